@@ -1,0 +1,59 @@
+"""redundancy: analysis and control of redundant robot manipulators.
+
+Implements T. Yoshikawa, "Analysis and Control of Robot Manipulators with
+Redundancy" (Robotics Research: The First International Symposium, 1984): the
+measure of manipulability and its ellipsoid, and control that uses a
+manipulator's redundancy, on compiled kinematics kernels.
+
+>>> import numpy as np
+>>> import redundancy as rd
+>>> arm = rd.get_model("yoshikawa-fig2")
+>>> round(rd.manipulability(arm, np.radians([-4.7, 138.8, 75.9])), 3)
+0.11
+"""
+
+from .analysis import (
+    ManipulabilityAnalysis,
+    SelfMotion,
+    analyze,
+    manipulability,
+    manipulability_and_gradient,
+    manipulability_gradient,
+    self_motion,
+    singular_values,
+    unit_ball_volume,
+)
+from .errors import InputError, ModelError, RedundancyError, WorkspaceError
+from .kinematics import forward_kinematics, hessian, jacobian, manipulation_vector, tool_pose
+from .models import get_model, model_names
+from .robot import Joint, JointType, Robot
+from .task import Task
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "InputError",
+    "Joint",
+    "JointType",
+    "ManipulabilityAnalysis",
+    "ModelError",
+    "RedundancyError",
+    "Robot",
+    "SelfMotion",
+    "Task",
+    "WorkspaceError",
+    "analyze",
+    "forward_kinematics",
+    "get_model",
+    "hessian",
+    "jacobian",
+    "manipulability",
+    "manipulability_and_gradient",
+    "manipulability_gradient",
+    "manipulation_vector",
+    "model_names",
+    "self_motion",
+    "singular_values",
+    "tool_pose",
+    "unit_ball_volume",
+]

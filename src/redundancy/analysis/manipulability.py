@@ -1,0 +1,147 @@
+"""The measure of manipulability and its gradient (Yoshikawa sections 2 and 5).
+
+``w(q) = sqrt(det(J(q) J(q)^T))`` (eq. 2.5), over the task rows of the
+geometric Jacobian; ``w = sigma_1 ... sigma_m`` and ``w = |det J|`` when m = n
+(eq. 2.12). Its gradient (eq. 5.2, standard form)
+``dw/dq_l = w trace((J J^T)^-1 J (dJ/dq_l)^T)`` is computed analytically from
+the kinematic Hessian's structure, and through the SVD near a singularity so
+that it stays finite there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..kinematics import jacobian, tool_pose
+from ..kinematics import kernels as K
+from ..robot import Robot
+
+__all__ = [
+    "ManipulabilityAnalysis",
+    "analyze",
+    "manipulability",
+    "manipulability_and_gradient",
+    "manipulability_gradient",
+    "singular_values",
+    "unit_ball_volume",
+]
+
+
+def unit_ball_volume(m: int) -> float:
+    """Volume d_m of the unit ball in R^m (the constant of section 2).
+
+    ``(2 pi)^(m/2) / (2 4 ... m)`` for even m, ``2 (2 pi)^((m-1)/2) / (1 3 ... m)`` for odd m.
+    """
+    if m < 1:
+        raise ValueError(f"dimension must be >= 1, got {m}")
+    if m % 2 == 0:
+        return float((2 * math.pi) ** (m // 2) / math.prod(range(2, m + 1, 2)))
+    return float(2 * (2 * math.pi) ** ((m - 1) // 2) / math.prod(range(1, m + 1, 2)))
+
+
+def manipulability(robot: Robot, q: npt.ArrayLike) -> float | np.ndarray:
+    """w(q) for one configuration (a float) or a batch (N,) (eq. 2.5)."""
+    Q = robot.check_q(q)
+    c = robot.chain
+    if Q.ndim == 1:
+        frames = np.empty((c.n + 1, 4, 4))
+        J = np.empty((6, c.n))
+        K.forward(Q, c.parents, c.axes, c.types, frames)
+        K.jacobian(frames, c.axes, c.types, J)
+        return float(K.manipulability_only(J, c.rows, np.empty((c.m, c.m)), np.zeros((c.m, c.m))))
+    w = np.empty(Q.shape[0])
+    K.batch_manipulability(Q, c.parents, c.axes, c.types, c.rows, w, K.threads())
+    return w
+
+
+def manipulability_and_gradient(robot: Robot, q: npt.ArrayLike) -> tuple[float | np.ndarray, np.ndarray]:
+    """w and dw/dq (eq. 5.2) together: (float, (n,)) or ((N,), (N, n))."""
+    Q = robot.check_q(q)
+    c = robot.chain
+    n, m = c.n, c.m
+    if Q.ndim == 1:
+        grad = np.empty(n)
+        w = K.w_gradient(
+            Q, c.parents, c.axes, c.types, c.rows,
+            np.empty((n + 1, 4, 4)), np.empty((6, n)), np.empty((m, m)), np.zeros((m, m)),
+            np.empty((m, n)), np.empty((6, n)), grad,
+        )
+        return float(w), grad
+    W = np.empty(Q.shape[0])
+    grads = np.empty((Q.shape[0], n))
+    K.batch_w_gradient(Q, c.parents, c.axes, c.types, c.rows, W, grads, K.threads())
+    return W, grads
+
+
+def manipulability_gradient(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
+    """dw/dq [1/rad or 1/m]: (n,) or (N, n) (eq. 5.2)."""
+    return manipulability_and_gradient(robot, q)[1]
+
+
+def singular_values(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
+    """sigma_1 >= ... >= sigma_m of the task Jacobian: (m,) or (N, m)."""
+    return np.linalg.svd(jacobian(robot, q), compute_uv=False)
+
+
+@dataclass(frozen=True, eq=False)
+class ManipulabilityAnalysis:
+    """Everything section 2 says about one configuration.
+
+    Attributes:
+        q: (n,) joint values [rad or m].
+        w: manipulability measure (eq. 2.5).
+        singular_values: (m,) sigma_1 >= ... >= sigma_m.
+        directions: (m, m) columns u_i, the ellipsoid's principal directions.
+        volume: d_m w, the manipulability ellipsoid's volume.
+        condition_number: sigma_1 / sigma_m (inf at a singularity).
+        gradient: (n,) dw/dq (eq. 5.2).
+        center: (m,) task coordinates of the tool point when the task is
+            position-only, else None.
+    """
+
+    robot_name: str
+    task: str
+    q: np.ndarray
+    w: float
+    singular_values: np.ndarray
+    directions: np.ndarray
+    volume: float
+    condition_number: float
+    gradient: np.ndarray
+    center: np.ndarray | None
+
+    @property
+    def axes(self) -> np.ndarray:
+        """(m, m): row i is the principal semi-axis sigma_i u_i."""
+        return (self.directions * self.singular_values).T
+
+    @property
+    def sigma_min(self) -> float:
+        """The smallest singular value (distance to a singularity)."""
+        return float(self.singular_values[-1])
+
+
+def analyze(robot: Robot, q: npt.ArrayLike) -> ManipulabilityAnalysis:
+    """Manipulability, ellipsoid and gradient of one configuration (section 2)."""
+    Q = robot.check_q(q, batch=False)
+    J = jacobian(robot, Q)
+    U, S, _ = np.linalg.svd(J, full_matrices=False)
+    w, grad = manipulability_and_gradient(robot, Q)
+    cond = float(S[0] / S[-1]) if S[-1] > 1e-15 * max(S[0], 1e-300) else math.inf
+    center = tool_pose(robot, Q)[list(robot.task.rows), 3] if robot.task.is_position_only else None
+    return ManipulabilityAnalysis(
+        robot_name=robot.name,
+        task=robot.task.name,
+        q=Q,
+        w=float(w),
+        singular_values=S,
+        directions=U,
+        volume=unit_ball_volume(robot.m) * float(w),
+        condition_number=cond,
+        gradient=grad,
+        center=center,
+    )

@@ -1,0 +1,57 @@
+"""The compact array form of a robot that the compiled kernels read."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["PRISMATIC", "REVOLUTE", "Chain"]
+
+REVOLUTE = 0
+PRISMATIC = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """Contiguous float64/int64 arrays describing a serial chain and its task.
+
+    Attributes:
+        parents: (n + 1, 4, 4); ``parents[i]`` is joint i's origin (the base
+            folded into joint 0) and ``parents[n]`` is the tool transform.
+        axes: (n, 3) unit joint axes in the joint frames.
+        types: (n,) ``REVOLUTE`` (0) or ``PRISMATIC`` (1).
+        rows: (m,) indices of the task's rows in the 6-row Jacobian.
+    """
+
+    parents: np.ndarray
+    axes: np.ndarray
+    types: np.ndarray
+    rows: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.axes.shape[0])
+
+    @property
+    def m(self) -> int:
+        return int(self.rows.shape[0])
+
+    @classmethod
+    def from_robot(cls, robot: Robot) -> Chain:
+        n = robot.n
+        parents = np.empty((n + 1, 4, 4))
+        for i, joint in enumerate(robot.joints):
+            parents[i] = joint.origin
+        parents[0] = robot.base @ parents[0]
+        parents[n] = robot.tool
+        axes = np.ascontiguousarray([j.axis for j in robot.joints], dtype=float)
+        types = np.array([REVOLUTE if j.is_revolute else PRISMATIC for j in robot.joints])
+        rows = np.array(robot.task.rows, dtype=np.int64)
+        for a in (parents, axes, types, rows):
+            a.setflags(write=False)
+        return cls(parents=parents, axes=axes, types=types.astype(np.int64), rows=rows)

@@ -1,0 +1,510 @@
+"""Compiled kernels (numba) over the compact chain arrays.
+
+Conventions shared by every kernel:
+
+* ``frames`` (n + 1, 4, 4): world pose of each joint frame after its motion;
+  ``frames[n]`` is the tool frame.
+* ``J`` (6, n): geometric Jacobian at the tool point in the base (world) frame,
+  rows ``[vx, vy, vz, wx, wy, wz]``. Column i is ``[z_i x (p - o_i); z_i]`` for a
+  revolute joint and ``[z_i; 0]`` for a prismatic one.
+* ``H`` (n, 6, n): kinematic Hessian, ``H[l] = dJ/dq_l``.
+
+Single-configuration kernels write into arrays the caller owns and allocate
+nothing, except the SVD fallback of :func:`w_gradient` near a singularity.
+Batch kernels split the batch into one chunk per thread.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+PRISMATIC = 1
+
+# Cholesky pivots below this fraction of the largest diagonal element of
+# G = J J^T send w and its gradient to the SVD path (cond(J) above about 1e4).
+CHOLESKY_REL_TOL = 1e-8
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def forward(q, parents, axes, types, frames):  # type: ignore[no-untyped-def]
+    """World frames of every joint and of the tool, into ``frames``."""
+    n = q.shape[0]
+    for i in range(n):
+        P = parents[i]
+        F = frames[i]
+        if i == 0:
+            for r in range(4):
+                for c in range(4):
+                    F[r, c] = P[r, c]
+        else:
+            A = frames[i - 1]
+            for r in range(3):
+                for c in range(3):
+                    F[r, c] = A[r, 0] * P[0, c] + A[r, 1] * P[1, c] + A[r, 2] * P[2, c]
+                F[r, 3] = A[r, 0] * P[0, 3] + A[r, 1] * P[1, 3] + A[r, 2] * P[2, 3] + A[r, 3]
+            F[3, 0] = 0.0
+            F[3, 1] = 0.0
+            F[3, 2] = 0.0
+            F[3, 3] = 1.0
+        kx = axes[i, 0]
+        ky = axes[i, 1]
+        kz = axes[i, 2]
+        if types[i] == PRISMATIC:
+            d = q[i]
+            for r in range(3):
+                F[r, 3] += d * (F[r, 0] * kx + F[r, 1] * ky + F[r, 2] * kz)
+        else:
+            s = math.sin(q[i])
+            c1 = 1.0 - math.cos(q[i])
+            # Rodrigues: M = I + s K + (1 - c) K^2
+            m00 = 1.0 - c1 * (ky * ky + kz * kz)
+            m11 = 1.0 - c1 * (kx * kx + kz * kz)
+            m22 = 1.0 - c1 * (kx * kx + ky * ky)
+            m01 = c1 * kx * ky - s * kz
+            m10 = c1 * kx * ky + s * kz
+            m02 = c1 * kx * kz + s * ky
+            m20 = c1 * kx * kz - s * ky
+            m12 = c1 * ky * kz - s * kx
+            m21 = c1 * ky * kz + s * kx
+            for r in range(3):
+                a0 = F[r, 0]
+                a1 = F[r, 1]
+                a2 = F[r, 2]
+                F[r, 0] = a0 * m00 + a1 * m10 + a2 * m20
+                F[r, 1] = a0 * m01 + a1 * m11 + a2 * m21
+                F[r, 2] = a0 * m02 + a1 * m12 + a2 * m22
+    P = parents[n]
+    A = frames[n - 1]
+    F = frames[n]
+    for r in range(3):
+        for c in range(3):
+            F[r, c] = A[r, 0] * P[0, c] + A[r, 1] * P[1, c] + A[r, 2] * P[2, c]
+        F[r, 3] = A[r, 0] * P[0, 3] + A[r, 1] * P[1, 3] + A[r, 2] * P[2, 3] + A[r, 3]
+    F[3, 0] = 0.0
+    F[3, 1] = 0.0
+    F[3, 2] = 0.0
+    F[3, 3] = 1.0
+
+
+@_jit
+def jacobian(frames, axes, types, J):  # type: ignore[no-untyped-def]
+    """Geometric Jacobian (6, n) at the tool point, base frame, into ``J``."""
+    n = axes.shape[0]
+    px = frames[n, 0, 3]
+    py = frames[n, 1, 3]
+    pz = frames[n, 2, 3]
+    for i in range(n):
+        F = frames[i]
+        zx = F[0, 0] * axes[i, 0] + F[0, 1] * axes[i, 1] + F[0, 2] * axes[i, 2]
+        zy = F[1, 0] * axes[i, 0] + F[1, 1] * axes[i, 1] + F[1, 2] * axes[i, 2]
+        zz = F[2, 0] * axes[i, 0] + F[2, 1] * axes[i, 1] + F[2, 2] * axes[i, 2]
+        if types[i] == PRISMATIC:
+            J[0, i] = zx
+            J[1, i] = zy
+            J[2, i] = zz
+            J[3, i] = 0.0
+            J[4, i] = 0.0
+            J[5, i] = 0.0
+        else:
+            dx = px - F[0, 3]
+            dy = py - F[1, 3]
+            dz = pz - F[2, 3]
+            J[0, i] = zy * dz - zz * dy
+            J[1, i] = zz * dx - zx * dz
+            J[2, i] = zx * dy - zy * dx
+            J[3, i] = zx
+            J[4, i] = zy
+            J[5, i] = zz
+
+
+@_jit
+def _axis(J, types, i, z):  # type: ignore[no-untyped-def]
+    """World axis z_i of joint i, read back from the Jacobian's column."""
+    off = 0 if types[i] == PRISMATIC else 3
+    z[0] = J[off, i]
+    z[1] = J[off + 1, i]
+    z[2] = J[off + 2, i]
+
+
+@_jit
+def hessian(J, types, H):  # type: ignore[no-untyped-def]
+    """Kinematic Hessian (n, 6, n), ``H[l, :, i] = dJ[:, i]/dq_l``, into ``H``.
+
+    For l <= i: ``[z_l x Jv_i; z_l x Jw_i]`` if joint l is revolute, else 0.
+    For l > i: ``[z_i x Jv_l; 0]`` if joint i is revolute, else 0.
+    """
+    n = J.shape[1]
+    zl = np.empty(3)
+    zi = np.empty(3)
+    for l in range(n):  # noqa: E741
+        _axis(J, types, l, zl)
+        for i in range(n):
+            if l <= i:
+                if types[l] == PRISMATIC:
+                    for r in range(6):
+                        H[l, r, i] = 0.0
+                    continue
+                for b in range(0, 6, 3):
+                    ax = J[b, i]
+                    ay = J[b + 1, i]
+                    az = J[b + 2, i]
+                    H[l, b, i] = zl[1] * az - zl[2] * ay
+                    H[l, b + 1, i] = zl[2] * ax - zl[0] * az
+                    H[l, b + 2, i] = zl[0] * ay - zl[1] * ax
+            else:
+                for r in range(3, 6):
+                    H[l, r, i] = 0.0
+                if types[i] == PRISMATIC:
+                    for r in range(3):
+                        H[l, r, i] = 0.0
+                    continue
+                _axis(J, types, i, zi)
+                ax = J[0, l]
+                ay = J[1, l]
+                az = J[2, l]
+                H[l, 0, i] = zi[1] * az - zi[2] * ay
+                H[l, 1, i] = zi[2] * ax - zi[0] * az
+                H[l, 2, i] = zi[0] * ay - zi[1] * ax
+
+
+@_jit
+def cholesky(G, L):  # type: ignore[no-untyped-def]
+    """Lower Cholesky factor of the m x m matrix G into L.
+
+    Returns False (and leaves L partly written) when a pivot falls below
+    ``CHOLESKY_REL_TOL`` times the largest diagonal element of G.
+    """
+    m = G.shape[0]
+    dmax = 0.0
+    for a in range(m):
+        dmax = max(dmax, G[a, a])
+    tol = CHOLESKY_REL_TOL * dmax
+    if dmax <= 0.0:
+        return False
+    for a in range(m):
+        for b in range(a + 1):
+            s = G[a, b]
+            for k in range(b):
+                s -= L[a, k] * L[b, k]
+            if a == b:
+                if s <= tol:
+                    return False
+                L[a, a] = math.sqrt(s)
+            else:
+                L[a, b] = s / L[b, b]
+    return True
+
+
+@_jit
+def cho_solve_columns(L, B):  # type: ignore[no-untyped-def]
+    """Solve (L L^T) X = B in place for every column of B (m x k)."""
+    m = L.shape[0]
+    k = B.shape[1]
+    for c in range(k):
+        for a in range(m):
+            s = B[a, c]
+            for b in range(a):
+                s -= L[a, b] * B[b, c]
+            B[a, c] = s / L[a, a]
+        for a in range(m - 1, -1, -1):
+            s = B[a, c]
+            for b in range(a + 1, m):
+                s -= L[b, a] * B[b, c]
+            B[a, c] = s / L[a, a]
+
+
+@_jit
+def gram(J, rows, G):  # type: ignore[no-untyped-def]
+    """G = J_t J_t^T (m x m) for the task rows J_t = J[rows]."""
+    m = rows.shape[0]
+    n = J.shape[1]
+    for a in range(m):
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(n):
+                s += J[rows[a], i] * J[rows[b], i]
+            G[a, b] = s
+            G[b, a] = s
+
+
+@_jit
+def svd_rows(B, U, S):  # type: ignore[no-untyped-def]
+    """One-sided Jacobi SVD of the m x n matrix B (m <= n), in place.
+
+    On return ``B_in = U @ B_out``, the rows of ``B_out`` are orthogonal and
+    ``S[k] = |B_out[k]|``, so ``B_in = U diag(S) V^T`` with ``v_k = B_out[k] / S[k]``.
+    Written out (no LAPACK) so that it runs inside cached parallel kernels.
+    Singular values are not sorted.
+    """
+    m = B.shape[0]
+    n = B.shape[1]
+    for a in range(m):
+        for b in range(m):
+            U[a, b] = 1.0 if a == b else 0.0
+    for _sweep in range(60):
+        rotated = False
+        for p in range(m - 1):
+            for r in range(p + 1, m):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for i in range(n):
+                    alpha += B[p, i] * B[p, i]
+                    beta += B[r, i] * B[r, i]
+                    gamma += B[p, i] * B[r, i]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(n):
+                    bp = B[p, i]
+                    br = B[r, i]
+                    B[p, i] = c * bp - s * br
+                    B[r, i] = s * bp + c * br
+                for a in range(m):
+                    up = U[a, p]
+                    ur = U[a, r]
+                    U[a, p] = c * up - s * ur
+                    U[a, r] = s * up + c * ur
+        if not rotated:
+            break
+    for k in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += B[k, i] * B[k, i]
+        S[k] = math.sqrt(acc)
+
+
+@_jit
+def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
+    """w = sqrt(det(J_t J_t^T)) and Y = w (J_t J_t^T)^-1 J_t scattered into 6 rows.
+
+    ``X`` (m, n) receives (J_t J_t^T)^-1 J_t, i.e. (J_t^+)^T. When the Cholesky
+    factorization of G is not safe (near a singularity) the SVD limit is used:
+    Y = U diag(prod_{j != k} sigma_j) V^T, which stays finite, and X is the
+    transposed pseudo-inverse with singular values below 1e-12 sigma_max
+    dropped. At an exact singularity w is not differentiable; with a single
+    zero sigma_k the undefined v_k is taken as the null-space direction
+    closest to a coordinate axis, which gives a finite value (an element of
+    the generalized gradient), never NaN. Returns ``(w, ok)``, ``ok``
+    telling whether the Cholesky path was taken.
+    """
+    m = rows.shape[0]
+    n = J.shape[1]
+    gram(J, rows, G)
+    for r in range(6):
+        for i in range(n):
+            Y[r, i] = 0.0
+    if cholesky(G, L):
+        w = 1.0
+        for a in range(m):
+            w *= L[a, a]
+        for a in range(m):
+            for i in range(n):
+                X[a, i] = J[rows[a], i]
+        cho_solve_columns(L, X)
+        for a in range(m):
+            for i in range(n):
+                Y[rows[a], i] = w * X[a, i]
+        return w, True
+    B = np.empty((m, n))
+    U = np.empty((m, m))
+    S = np.empty(m)
+    for a in range(m):
+        for i in range(n):
+            B[a, i] = J[rows[a], i]
+    svd_rows(B, U, S)
+    smax = 0.0
+    w = 1.0
+    for k in range(m):
+        smax = max(smax, S[k])
+        w *= S[k]
+    cut = 1e-12 * smax
+    V = np.zeros((m, n))
+    zero_k = -1
+    for k in range(m):
+        if S[k] > cut:
+            for i in range(n):
+                V[k, i] = B[k, i] / S[k]
+        else:
+            zero_k = k
+    if zero_k >= 0:
+        # a unit vector orthogonal to the other right singular vectors
+        best = -1.0
+        for j in range(n):
+            res = np.zeros(n)
+            res[j] = 1.0
+            for k in range(m):
+                if k != zero_k and S[k] > cut:
+                    d = V[k, j]
+                    for i in range(n):
+                        res[i] -= d * V[k, i]
+            nr = math.sqrt(np.sum(res * res))
+            if nr > best + 1e-12:
+                best = nr
+                for i in range(n):
+                    V[zero_k, i] = res[i] / nr
+    for a in range(m):
+        for i in range(n):
+            X[a, i] = 0.0
+    for k in range(m):
+        ck = 1.0
+        for j in range(m):
+            if j != k:
+                ck *= S[j]
+        inv = 1.0 / S[k] if S[k] > cut else 0.0
+        for a in range(m):
+            for i in range(n):
+                Y[rows[a], i] += ck * U[a, k] * V[k, i]
+                X[a, i] += inv * U[a, k] * V[k, i]
+    return w, False
+
+
+@_jit
+def contract_hessian(J, types, Y, grad):  # type: ignore[no-untyped-def]
+    """grad_l = sum_{r,i} Y[r, i] dJ[r, i]/dq_l without forming the Hessian.
+
+    Uses the structure of the kinematic Hessian: O(n) work instead of O(6 n^2).
+    """
+    n = J.shape[1]
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for i in range(n - 1, -1, -1):
+        # c_i = Jv_i x Yv_i + Jw_i x Yw_i
+        sx += (J[1, i] * Y[2, i] - J[2, i] * Y[1, i]) + (J[4, i] * Y[5, i] - J[5, i] * Y[4, i])
+        sy += (J[2, i] * Y[0, i] - J[0, i] * Y[2, i]) + (J[5, i] * Y[3, i] - J[3, i] * Y[5, i])
+        sz += (J[0, i] * Y[1, i] - J[1, i] * Y[0, i]) + (J[3, i] * Y[4, i] - J[4, i] * Y[3, i])
+        if types[i] == PRISMATIC:
+            grad[i] = 0.0
+        else:
+            grad[i] = J[3, i] * sx + J[4, i] * sy + J[5, i] * sz
+    ex = 0.0
+    ey = 0.0
+    ez = 0.0
+    for l in range(n):  # noqa: E741
+        grad[l] += J[0, l] * ex + J[1, l] * ey + J[2, l] * ez
+        if types[l] != PRISMATIC:
+            # e += Yv_l x z_l, with z_l = Jw_l for a revolute joint
+            ex += Y[1, l] * J[5, l] - Y[2, l] * J[4, l]
+            ey += Y[2, l] * J[3, l] - Y[0, l] * J[5, l]
+            ez += Y[0, l] * J[4, l] - Y[1, l] * J[3, l]
+
+
+@_jit
+def w_gradient(q, parents, axes, types, rows, frames, J, G, L, X, Y, grad):  # type: ignore[no-untyped-def]
+    """Manipulability w (2.5) and its gradient dw/dq (5.2) into ``grad``; returns w.
+
+    dw/dq_l = w trace(G^-1 J_t (dJ_t/dq_l)^T), G = J_t J_t^T.
+    """
+    forward(q, parents, axes, types, frames)
+    jacobian(frames, axes, types, J)
+    w, _ = weighted_inverse(J, rows, G, L, X, Y)
+    contract_hessian(J, types, Y, grad)
+    return w
+
+
+@_jit
+def manipulability_only(J, rows, G, L):  # type: ignore[no-untyped-def]
+    """w = sqrt(det(J_t J_t^T)), with the SVD used near a singularity."""
+    m = rows.shape[0]
+    n = J.shape[1]
+    gram(J, rows, G)
+    if cholesky(G, L):
+        w = 1.0
+        for a in range(m):
+            w *= L[a, a]
+        return w
+    B = np.empty((m, n))
+    U = np.empty((m, m))
+    S = np.empty(m)
+    for a in range(m):
+        for i in range(n):
+            B[a, i] = J[rows[a], i]
+    svd_rows(B, U, S)
+    w = 1.0
+    for k in range(m):
+        w *= S[k]
+    return w
+
+
+# ---------------------------------------------------------------------------
+# batch kernels: one chunk of configurations per thread
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_forward(Q, parents, axes, types, frames_out):  # type: ignore[no-untyped-def]
+    N = Q.shape[0]
+    for k in nb.prange(N):
+        forward(Q[k], parents, axes, types, frames_out[k])
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_jacobian(Q, parents, axes, types, J_out, nthreads):  # type: ignore[no-untyped-def]
+    N, n = Q.shape
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            forward(Q[k], parents, axes, types, frames)
+            jacobian(frames, axes, types, J_out[k])
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_hessian(Q, parents, axes, types, H_out, nthreads):  # type: ignore[no-untyped-def]
+    N, n = Q.shape
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        J = np.empty((6, n))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            forward(Q[k], parents, axes, types, frames)
+            jacobian(frames, axes, types, J)
+            hessian(J, types, H_out[k])
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_w_gradient(Q, parents, axes, types, rows, w_out, grad_out, nthreads):  # type: ignore[no-untyped-def]
+    N, n = Q.shape
+    m = rows.shape[0]
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        J = np.empty((6, n))
+        G = np.empty((m, m))
+        L = np.zeros((m, m))
+        X = np.empty((m, n))
+        Y = np.empty((6, n))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            w_out[k] = w_gradient(
+                Q[k], parents, axes, types, rows, frames, J, G, L, X, Y, grad_out[k]
+            )
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_manipulability(Q, parents, axes, types, rows, w_out, nthreads):  # type: ignore[no-untyped-def]
+    N, n = Q.shape
+    m = rows.shape[0]
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        J = np.empty((6, n))
+        G = np.empty((m, m))
+        L = np.zeros((m, m))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            forward(Q[k], parents, axes, types, frames)
+            jacobian(frames, axes, types, J)
+            w_out[k] = manipulability_only(J, rows, G, L)
+
+
+def threads() -> int:
+    """Number of threads the batch kernels split their work into."""
+    return int(nb.get_num_threads())

@@ -1,0 +1,196 @@
+"""The built-in catalog of robot models, each with the source of its numbers."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+
+from ..errors import ModelError
+from ..robot import Robot
+from ..task import Task
+from ..transforms import translation
+from .dh import DHRow, from_dh
+from .planar import planar_arm
+
+__all__ = ["CATALOG", "ModelSpec", "get_model", "model_names"]
+
+_PI2 = math.pi / 2
+_DEG = math.pi / 180
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """A catalog entry: how to build the model and where its numbers come from."""
+
+    name: str
+    summary: str
+    source: str
+    build: Callable[[], Robot]
+
+
+def _yoshikawa_fig2() -> Robot:
+    return planar_arm(
+        (0.432, 0.432, 0.15),
+        0.67,
+        name="yoshikawa-fig2",
+        source="Yoshikawa 1984, Figure 1/2: l0 = 0.67, l1 = l2 = 0.432, l3 = 0.15 m",
+    )
+
+
+def _yoshikawa_fig3() -> Robot:
+    return planar_arm(
+        (0.6, 0.85, 0.2),
+        0.7,
+        name="yoshikawa-fig3",
+        source="Yoshikawa 1984, section 5 / Figure 3: l0 = 0.7, l1 = 0.6, l2 = 0.85, l3 = 0.2 m",
+    )
+
+
+_PANDA_LIMITS = (
+    (-2.8973, 2.8973, 2.1750),
+    (-1.7628, 1.7628, 2.1750),
+    (-2.8973, 2.8973, 2.1750),
+    (-3.0718, -0.0698, 2.1750),
+    (-2.8973, 2.8973, 2.6100),
+    (-0.0175, 3.7525, 2.6100),
+    (-2.8973, 2.8973, 2.6100),
+)
+
+
+def _panda() -> Robot:
+    # (a_{i-1}, alpha_{i-1}, d_i) of the Franka Control Interface documentation.
+    table = (
+        (0.0, 0.0, 0.333),
+        (0.0, -_PI2, 0.0),
+        (0.0, _PI2, 0.316),
+        (0.0825, _PI2, 0.0),
+        (-0.0825, -_PI2, 0.384),
+        (0.0, _PI2, 0.0),
+        (0.088, _PI2, 0.0),
+    )
+    rows = [
+        DHRow(a=a, alpha=al, d=d, lower=lo, upper=hi, velocity_limit=v, name=f"panda_joint{i + 1}")
+        for i, ((a, al, d), (lo, hi, v)) in enumerate(zip(table, _PANDA_LIMITS, strict=True))
+    ]
+    return from_dh(
+        "panda",
+        rows,
+        convention="modified",
+        tool=translation(z=0.107),
+        source=(
+            "Franka Emika Panda: modified DH parameters, joint position and velocity limits "
+            "from the Franka Control Interface documentation (robot and interface "
+            "specifications); tool point at the flange, d = 0.107 m"
+        ),
+    )
+
+
+def _iiwa14() -> Robot:
+    d = (0.36, 0.0, 0.42, 0.0, 0.40, 0.0, 0.126)
+    alpha = (-_PI2, _PI2, _PI2, -_PI2, -_PI2, _PI2, 0.0)
+    lim = (170, 120, 170, 120, 170, 120, 175)
+    vel = (85, 85, 100, 75, 130, 135, 135)
+    rows = [
+        DHRow(
+            d=d[i],
+            alpha=alpha[i],
+            lower=-lim[i] * _DEG,
+            upper=lim[i] * _DEG,
+            velocity_limit=vel[i] * _DEG,
+            name=f"iiwa_joint_{i + 1}",
+        )
+        for i in range(7)
+    ]
+    return from_dh(
+        "iiwa14",
+        rows,
+        source=(
+            "KUKA LBR iiwa 14 R820: standard DH from the published link dimensions "
+            "(0.36, 0.42, 0.40 m, flange 0.126 m), axis ranges and rated speeds from "
+            "KUKA's LBR iiwa specification"
+        ),
+    )
+
+
+def _puma560() -> Robot:
+    a = (0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0)
+    d = (0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0)
+    alpha = (_PI2, 0.0, -_PI2, _PI2, -_PI2, 0.0)
+    lo = (-160, -110, -135, -266, -100, -266)
+    hi = (160, 110, 135, 266, 100, 266)
+    rows = [
+        DHRow(a=a[i], alpha=alpha[i], d=d[i], lower=lo[i] * _DEG, upper=hi[i] * _DEG,
+              name=f"puma_joint{i + 1}")
+        for i in range(6)
+    ]
+    return from_dh(
+        "puma560",
+        rows,
+        source=(
+            "Unimation PUMA 560: standard DH and joint ranges of Corke & Armstrong-Helouvry "
+            "(1994), as in Corke's Robotics Toolbox; velocity limits not published there "
+            "(unlimited)"
+        ),
+    )
+
+
+def _ur5() -> Robot:
+    a = (0.0, -0.425, -0.39225, 0.0, 0.0, 0.0)
+    d = (0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823)
+    alpha = (_PI2, 0.0, 0.0, _PI2, -_PI2, 0.0)
+    names = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+    rows = [
+        DHRow(a=a[i], alpha=alpha[i], d=d[i], lower=-2 * math.pi, upper=2 * math.pi,
+              velocity_limit=math.pi, name=f"{names[i]}_joint")
+        for i in range(6)
+    ]
+    return from_dh(
+        "ur5",
+        rows,
+        source=(
+            "Universal Robots UR5 (CB3): standard DH parameters published by Universal "
+            "Robots; ranges +-360 deg and 180 deg/s from its technical specification; "
+            "tool point at the tool flange"
+        ),
+    )
+
+
+CATALOG: dict[str, ModelSpec] = {
+    spec.name: spec
+    for spec in (
+        ModelSpec("yoshikawa-fig2", "planar 3R arm of the paper's Figure 2",
+                  "Yoshikawa 1984, Figure 1", _yoshikawa_fig2),
+        ModelSpec("yoshikawa-fig3", "planar 3R arm of the paper's Figures 3 and 4",
+                  "Yoshikawa 1984, section 5", _yoshikawa_fig3),
+        ModelSpec("panda", "Franka Emika Panda, 7-DOF", "Franka documentation", _panda),
+        ModelSpec("iiwa14", "KUKA LBR iiwa 14 R820, 7-DOF", "KUKA specification", _iiwa14),
+        ModelSpec("puma560", "Unimation PUMA 560, 6-DOF", "Corke & Armstrong-Helouvry 1994",
+                  _puma560),
+        ModelSpec("ur5", "Universal Robots UR5, 6-DOF", "Universal Robots", _ur5),
+    )
+}
+
+
+def model_names() -> tuple[str, ...]:
+    """Names of the catalog's models."""
+    return tuple(CATALOG)
+
+
+@lru_cache(maxsize=None)
+def _build(name: str) -> Robot:
+    return CATALOG[name].build()
+
+
+def get_model(name: str, task: Task | str | None = None) -> Robot:
+    """A catalog model by name, optionally with another task.
+
+    Raises:
+        ModelError: the name is not in the catalog (the message lists the known ones).
+    """
+    key = name.strip().lower()
+    if key not in CATALOG:
+        raise ModelError(f"unknown model {name!r}; known models: {', '.join(CATALOG)}")
+    robot = _build(key)
+    return robot if task is None else robot.with_task(task)
