@@ -130,6 +130,7 @@ def analyze(robot: Robot, q: npt.ArrayLike) -> ManipulabilityAnalysis:
     Q = robot.check_q(q, batch=False)
     J = jacobian(robot, Q)
     U, S, _ = np.linalg.svd(J, full_matrices=False)
+    S = np.abs(S)  # LAPACK may return -0.0 for an exactly zero singular value
     w, grad = manipulability_and_gradient(robot, Q)
     cond = float(S[0] / S[-1]) if S[-1] > 1e-15 * max(S[0], 1e-300) else math.inf
     center = tool_pose(robot, Q)[list(robot.task.rows), 3] if robot.task.is_position_only else None

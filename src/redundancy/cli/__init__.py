@@ -1,0 +1,1 @@
+"""The ``redundancy`` command line: one module per command, parsing and printing only."""

@@ -1,0 +1,30 @@
+"""``redundancy reproduce``: the paper's figures and a table of its numbers beside ours."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..reproduction import reproduce
+from .common import print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("reproduce", help="reproduce the paper's figures and numbers")
+    p.add_argument("--out", default="reproduction", help="output folder (default: ./reproduction)")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    def progress(name: str) -> None:
+        print(f"reproducing {name} ...", file=sys.stderr, flush=True)
+
+    result = reproduce(args.out, progress=progress)
+    if args.json:
+        print_json(result.as_json())
+    else:
+        print(result.as_markdown())
+        print()
+        print("wrote " + ", ".join(str(f) for f in result.files))
+    return 0 if result.all_agree else 1
