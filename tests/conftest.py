@@ -9,20 +9,23 @@ from redundancy import Joint, JointType, Robot, Task
 from redundancy.transforms import from_rpy
 
 
-def random_robot(seed: int, *, n: int | None = None, task: str | None = None,
-                 prismatic: bool = True) -> Robot:
+def random_robot(
+    seed: int, *, n: int | None = None, task: str | None = None, prismatic: bool = True
+) -> Robot:
     """A random serial chain: random origins, axes, joint types, tool and task."""
     rng = np.random.default_rng(seed)
     n = int(rng.integers(1, 8)) if n is None else n
     joints = []
     for i in range(n):
         kind = JointType.PRISMATIC if prismatic and rng.random() < 0.25 else JointType.REVOLUTE
-        joints.append(Joint(
-            name=f"j{i}",
-            type=kind,
-            origin=from_rpy(rng.uniform(-0.4, 0.4, 3), rng.uniform(-np.pi, np.pi, 3)),
-            axis=rng.normal(size=3),
-        ))
+        joints.append(
+            Joint(
+                name=f"j{i}",
+                type=kind,
+                origin=from_rpy(rng.uniform(-0.4, 0.4, 3), rng.uniform(-np.pi, np.pi, 3)),
+                axis=rng.normal(size=3),
+            )
+        )
     if task is None:
         k = int(rng.integers(1, min(n, 6) + 1))
         comps = tuple(sorted(rng.choice(6, size=k, replace=False)))

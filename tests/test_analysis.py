@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from conftest import central_difference, random_robot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import redundancy as rd
+from conftest import central_difference, random_robot
 
 FIG2 = {  # Yoshikawa 1984, Figure 2 caption [deg] and printed w
     "a": ((-34.1, 155.9, 28.2), 0.082),
@@ -40,8 +40,9 @@ def test_self_motion_range_of_figure2() -> None:
     assert sm.w_min == pytest.approx(0.051, abs=5e-4)
     assert sm.w_max == pytest.approx(0.110, abs=5e-4)
     for b in sm.branches:  # every traced posture keeps the end point
-        np.testing.assert_allclose(rd.manipulation_vector(arm, b.q), np.tile([0.2, 0.67], (len(b.q), 1)),
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            rd.manipulation_vector(arm, b.q), np.tile([0.2, 0.67], (len(b.q), 1)), atol=1e-9
+        )
     np.testing.assert_allclose(rd.manipulation_vector(arm, sm.q_best), [0.2, 0.67], atol=1e-9)
     assert rd.manipulability(arm, sm.q_best) == pytest.approx(sm.w_max, rel=1e-12)
 
@@ -95,9 +96,17 @@ def test_analysis_ellipsoid_axes_and_volume() -> None:
     assert a.sigma_min == a.singular_values[-1]
 
 
-@pytest.mark.parametrize("m, expected", [(1, 2.0), (2, math.pi), (3, 4 * math.pi / 3),
-                                         (4, math.pi**2 / 2), (5, 8 * math.pi**2 / 15),
-                                         (6, math.pi**3 / 6)])
+@pytest.mark.parametrize(
+    "m, expected",
+    [
+        (1, 2.0),
+        (2, math.pi),
+        (3, 4 * math.pi / 3),
+        (4, math.pi**2 / 2),
+        (5, 8 * math.pi**2 / 15),
+        (6, math.pi**3 / 6),
+    ],
+)
 def test_unit_ball_volume(m: int, expected: float) -> None:
     assert rd.unit_ball_volume(m) == pytest.approx(expected)
 

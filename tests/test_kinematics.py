@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import central_difference, random_robot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import redundancy as rd
+from conftest import central_difference, random_robot
 from redundancy.transforms import is_rigid
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
@@ -51,7 +51,7 @@ def test_hessian_matches_finite_differences(seed: int) -> None:
     np.testing.assert_allclose(H[:, :3, :], np.transpose(H[:, :3, :], (2, 1, 0)), atol=1e-12)
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(seed=SEEDS)
 def test_gradient_matches_finite_differences_every_task_and_tool(seed: int) -> None:
     robot = random_robot(seed)
@@ -60,7 +60,8 @@ def test_gradient_matches_finite_differences_every_task_and_tool(seed: int) -> N
     if s[-1] < 1e-3 * s[0]:
         return  # too close to a singularity for finite differences to be an oracle
     w, g = rd.manipulability_and_gradient(robot, q)
-    fd = central_difference(lambda x: rd.manipulability(robot, x), q)
+    # h = 1e-5 balances truncation against the rounding of w, which grows with cond(J)^2
+    fd = central_difference(lambda x: rd.manipulability(robot, x), q, h=1e-5)
     np.testing.assert_allclose(g, fd, atol=1e-7 * max(1.0, w), rtol=1e-5)
     np.testing.assert_allclose(w, np.prod(s), rtol=1e-10)
 
@@ -128,10 +129,12 @@ def test_planar_jacobian_is_equation_2_13(rng: np.random.Generator) -> None:
     for q in rng.uniform(-np.pi, np.pi, size=(20, 3)):
         c1, c12, c123 = np.cos(q[0]), np.cos(q[0] + q[1]), np.cos(q.sum())
         s1, s12, s123 = np.sin(q[0]), np.sin(q[0] + q[1]), np.sin(q.sum())
-        J = np.array([
-            [l1 * c1 + l2 * c12 + l3 * c123, l2 * c12 + l3 * c123, l3 * c123],
-            [-l1 * s1 - l2 * s12 - l3 * s123, -l2 * s12 - l3 * s123, -l3 * s123],
-        ])
+        J = np.array(
+            [
+                [l1 * c1 + l2 * c12 + l3 * c123, l2 * c12 + l3 * c123, l3 * c123],
+                [-l1 * s1 - l2 * s12 - l3 * s123, -l2 * s12 - l3 * s123, -l3 * s123],
+            ]
+        )
         np.testing.assert_allclose(rd.jacobian(arm, q), J, atol=1e-14)
         x = l1 * s1 + l2 * s12 + l3 * s123
         y = 0.67 + l1 * c1 + l2 * c12 + l3 * c123

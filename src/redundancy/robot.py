@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from enum import Enum
+from enum import StrEnum
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 __all__ = ["Joint", "JointType", "Robot"]
 
 
-class JointType(str, Enum):
+class JointType(StrEnum):
     """Kind of a joint: rotation [rad] or translation [m] along its axis."""
 
     REVOLUTE = "revolute"
@@ -207,8 +207,10 @@ class Robot:
             arr = np.array(q, dtype=float)
         except (TypeError, ValueError) as exc:
             raise InputError(f"joint values must be numbers: {exc}") from None
-        if arr.ndim not in (1, 2) or (batch is True and arr.ndim != 2) or (
-            batch is False and arr.ndim != 1
+        if (
+            arr.ndim not in (1, 2)
+            or (batch is True and arr.ndim != 2)
+            or (batch is False and arr.ndim != 1)
         ):
             want = {True: "(N, n)", False: "(n,)", None: "(n,) or (N, n)"}[batch]
             raise InputError(f"joint values must have shape {want}, got {arr.shape}")
@@ -218,8 +220,8 @@ class Robot:
                 f"({', '.join(self.joint_names)}), got {arr.shape[-1]} joint values"
             )
         if not np.all(np.isfinite(arr)):
-            bad = np.argwhere(~np.isfinite(arr))[0]
-            raise InputError(f"joint values must be finite; got {arr[tuple(bad)]} at index {tuple(int(b) for b in bad)}")
+            bad = tuple(int(b) for b in np.argwhere(~np.isfinite(arr))[0])
+            raise InputError(f"joint values must be finite; got {arr[bad]} at index {bad}")
         return np.ascontiguousarray(arr)
 
     def describe(self) -> str:

@@ -16,8 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ..kinematics import jacobian, tool_pose
-from ..kinematics import kernels as K
+from ..kinematics import jacobian, kernels, tool_pose
 from ..robot import Robot
 
 __all__ = [
@@ -50,30 +49,43 @@ def manipulability(robot: Robot, q: npt.ArrayLike) -> float | np.ndarray:
     if Q.ndim == 1:
         frames = np.empty((c.n + 1, 4, 4))
         J = np.empty((6, c.n))
-        K.forward(Q, c.parents, c.axes, c.types, frames)
-        K.jacobian(frames, c.axes, c.types, J)
-        return float(K.manipulability_only(J, c.rows, np.empty((c.m, c.m)), np.zeros((c.m, c.m))))
+        kernels.forward(Q, c.parents, c.axes, c.types, frames)
+        kernels.jacobian(frames, c.axes, c.types, J)
+        return float(
+            kernels.manipulability_only(J, c.rows, np.empty((c.m, c.m)), np.zeros((c.m, c.m)))
+        )
     w = np.empty(Q.shape[0])
-    K.batch_manipulability(Q, c.parents, c.axes, c.types, c.rows, w, K.threads())
+    kernels.batch_manipulability(Q, c.parents, c.axes, c.types, c.rows, w, kernels.threads())
     return w
 
 
-def manipulability_and_gradient(robot: Robot, q: npt.ArrayLike) -> tuple[float | np.ndarray, np.ndarray]:
+def manipulability_and_gradient(
+    robot: Robot, q: npt.ArrayLike
+) -> tuple[float | np.ndarray, np.ndarray]:
     """w and dw/dq (eq. 5.2) together: (float, (n,)) or ((N,), (N, n))."""
     Q = robot.check_q(q)
     c = robot.chain
     n, m = c.n, c.m
     if Q.ndim == 1:
         grad = np.empty(n)
-        w = K.w_gradient(
-            Q, c.parents, c.axes, c.types, c.rows,
-            np.empty((n + 1, 4, 4)), np.empty((6, n)), np.empty((m, m)), np.zeros((m, m)),
-            np.empty((m, n)), np.empty((6, n)), grad,
+        w = kernels.w_gradient(
+            Q,
+            c.parents,
+            c.axes,
+            c.types,
+            c.rows,
+            np.empty((n + 1, 4, 4)),
+            np.empty((6, n)),
+            np.empty((m, m)),
+            np.zeros((m, m)),
+            np.empty((m, n)),
+            np.empty((6, n)),
+            grad,
         )
         return float(w), grad
     W = np.empty(Q.shape[0])
     grads = np.empty((Q.shape[0], n))
-    K.batch_w_gradient(Q, c.parents, c.axes, c.types, c.rows, W, grads, K.threads())
+    kernels.batch_w_gradient(Q, c.parents, c.axes, c.types, c.rows, W, grads, kernels.threads())
     return W, grads
 
 

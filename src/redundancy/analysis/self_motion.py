@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError, WorkspaceError
-from ..kinematics import kernels as K
+from ..kinematics import kernels
 from ..robot import Robot
 
 __all__ = ["SelfMotion", "SelfMotionBranch", "self_motion"]
@@ -71,8 +71,8 @@ class _Chain:
 
     def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c = self.c
-        K.forward(q, c.parents, c.axes, c.types, self.frames)
-        K.jacobian(self.frames, c.axes, c.types, self.J)
+        kernels.forward(q, c.parents, c.axes, c.types, self.frames)
+        kernels.jacobian(self.frames, c.axes, c.types, self.J)
         return self.frames[-1, self.pos_rows, 3].copy(), self.J[self.pos_rows].copy()
 
 
@@ -152,9 +152,11 @@ def _trace(
         if not _inside(robot, q):
             return pts, False
         pts.append(q)
-        if travelled > 4 * step and np.linalg.norm(_wrap(q - q0, circular)) < 1.5 * step and float(
-            t @ t0
-        ) > 0:
+        if (
+            travelled > 4 * step
+            and np.linalg.norm(_wrap(q - q0, circular)) < 1.5 * step
+            and float(t @ t0) > 0
+        ):
             return pts, True
     return pts, False
 
@@ -184,7 +186,9 @@ def self_motion(
         WorkspaceError: no posture reaches the position.
     """
     if not robot.task.is_position_only:
-        raise InputError(f"self-motion needs a position task; {robot.name!r} has {robot.task.name!r}")
+        raise InputError(
+            f"self-motion needs a position task; {robot.name!r} has {robot.task.name!r}"
+        )
     if robot.redundancy != 1:
         raise InputError(
             f"self-motion tracing needs a degree of redundancy 1; {robot.name!r} with task "
@@ -212,7 +216,10 @@ def self_motion(
         q0 = _newton(ev, q_seed, target)
         if q0 is None or not _inside(robot, q0):
             continue
-        if len(cloud) and np.min(np.linalg.norm(_wrap_all(cloud - q0, circular), axis=1)) < 3 * step:
+        if (
+            len(cloud)
+            and np.min(np.linalg.norm(_wrap_all(cloud - q0, circular), axis=1)) < 3 * step
+        ):
             continue
         fwd, closed = _trace(robot, ev, q0, target, 1.0, step, circular, max_steps)
         if closed:

@@ -21,19 +21,21 @@ def run(args: argparse.Namespace) -> int:
     robot = resolve_model(args)
     a = analyze(robot, joint_values(robot, args.q, args.deg))
     if args.json:
-        print_json({
-            "model": robot.name,
-            "task": robot.task.name,
-            "q": a.q,
-            "w": a.w,
-            "singular_values": a.singular_values,
-            "ellipsoid_axes": a.axes,
-            "ellipsoid_volume": a.volume,
-            "condition_number": a.condition_number,
-            "sigma_min": a.sigma_min,
-            "gradient": a.gradient,
-            "end_point": a.center,
-        })
+        print_json(
+            {
+                "model": robot.name,
+                "task": robot.task.name,
+                "q": a.q,
+                "w": a.w,
+                "singular_values": a.singular_values,
+                "ellipsoid_axes": a.axes,
+                "ellipsoid_volume": a.volume,
+                "condition_number": a.condition_number,
+                "sigma_min": a.sigma_min,
+                "gradient": a.gradient,
+                "end_point": a.center,
+            }
+        )
         return 0
     print(f"model       {robot.name} (n = {robot.n}, task {robot.task.name}, m = {robot.m})")
     print(f"q [rad/m]   {fmt(a.q)}")

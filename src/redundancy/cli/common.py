@@ -16,8 +16,12 @@ from ..robot import Robot
 
 
 def add_model_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("model", metavar="MODEL", help="catalog model name (see `redundancy models`)")
-    parser.add_argument("--task", help="task: planar, position, pose, orientation or a list like x,y,rz")
+    parser.add_argument(
+        "model", metavar="MODEL", help="catalog model name (see `redundancy models`)"
+    )
+    parser.add_argument(
+        "--task", help="task: planar, position, pose, orientation or a list like x,y,rz"
+    )
 
 
 def resolve_model(args: argparse.Namespace) -> Robot:

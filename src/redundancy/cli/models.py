@@ -15,15 +15,22 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    rows = []
+    rows: list[dict[str, str | int]] = []
     for name in CATALOG:
         robot = get_model(name)
-        rows.append({"name": name, "joints": robot.n, "task": robot.task.name, "m": robot.m,
-                     "source": robot.source})
+        rows.append(
+            {
+                "name": name,
+                "joints": robot.n,
+                "task": robot.task.name,
+                "m": robot.m,
+                "source": robot.source,
+            }
+        )
     if args.json:
         print_json({"models": rows})
         return 0
-    width = max(len(r["name"]) for r in rows)
+    width = max(len(str(r["name"])) for r in rows)
     print(f"{'name':<{width}}  joints  task      source")
     for r in rows:
         print(f"{r['name']:<{width}}  {r['joints']:>6}  {r['task']:<8}  {r['source']}")

@@ -24,20 +24,30 @@ def run(args: argparse.Namespace) -> int:
     sm = self_motion(robot, parse_floats(args.position, "--position"), step=args.step)
     revolute = robot.revolute
     if args.json:
-        print_json({
-            "model": robot.name,
-            "position": sm.position,
-            "w_min": sm.w_min,
-            "w_max": sm.w_max,
-            "q_best": sm.q_best,
-            "q_worst": sm.q_worst,
-            "q_best_deg": np.where(revolute, np.degrees(sm.q_best), sm.q_best),
-            "branches": [{"samples": len(b.w), "closed": b.closed, "w_min": float(b.w.min()),
-                          "w_max": float(b.w.max())} for b in sm.branches],
-        })
+        print_json(
+            {
+                "model": robot.name,
+                "position": sm.position,
+                "w_min": sm.w_min,
+                "w_max": sm.w_max,
+                "q_best": sm.q_best,
+                "q_worst": sm.q_worst,
+                "q_best_deg": np.where(revolute, np.degrees(sm.q_best), sm.q_best),
+                "branches": [
+                    {
+                        "samples": len(b.w),
+                        "closed": b.closed,
+                        "w_min": float(b.w.min()),
+                        "w_max": float(b.w.max()),
+                    }
+                    for b in sm.branches
+                ],
+            }
+        )
         return 0
     print(f"model     {robot.name}, end point {fmt(sm.position)} m")
-    print(f"branches  {len(sm.branches)} ({', '.join('closed' if b.closed else 'arc' for b in sm.branches)})")
+    kinds = ", ".join("closed" if b.closed else "arc" for b in sm.branches)
+    print(f"branches  {len(sm.branches)} ({kinds})")
     print(f"w range   {sm.w_min:.6g} .. {sm.w_max:.6g}")
     print(f"q best    {fmt(sm.q_best)} rad = {fmt(np.degrees(sm.q_best), 5)} deg")
     print(f"q worst   {fmt(sm.q_worst)} rad")

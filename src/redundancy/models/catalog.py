@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 from ..errors import ModelError
 from ..robot import Robot
@@ -121,8 +121,14 @@ def _puma560() -> Robot:
     lo = (-160, -110, -135, -266, -100, -266)
     hi = (160, 110, 135, 266, 100, 266)
     rows = [
-        DHRow(a=a[i], alpha=alpha[i], d=d[i], lower=lo[i] * _DEG, upper=hi[i] * _DEG,
-              name=f"puma_joint{i + 1}")
+        DHRow(
+            a=a[i],
+            alpha=alpha[i],
+            d=d[i],
+            lower=lo[i] * _DEG,
+            upper=hi[i] * _DEG,
+            name=f"puma_joint{i + 1}",
+        )
         for i in range(6)
     ]
     return from_dh(
@@ -142,8 +148,15 @@ def _ur5() -> Robot:
     alpha = (_PI2, 0.0, 0.0, _PI2, -_PI2, 0.0)
     names = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
     rows = [
-        DHRow(a=a[i], alpha=alpha[i], d=d[i], lower=-2 * math.pi, upper=2 * math.pi,
-              velocity_limit=math.pi, name=f"{names[i]}_joint")
+        DHRow(
+            a=a[i],
+            alpha=alpha[i],
+            d=d[i],
+            lower=-2 * math.pi,
+            upper=2 * math.pi,
+            velocity_limit=math.pi,
+            name=f"{names[i]}_joint",
+        )
         for i in range(6)
     ]
     return from_dh(
@@ -160,14 +173,23 @@ def _ur5() -> Robot:
 CATALOG: dict[str, ModelSpec] = {
     spec.name: spec
     for spec in (
-        ModelSpec("yoshikawa-fig2", "planar 3R arm of the paper's Figure 2",
-                  "Yoshikawa 1984, Figure 1", _yoshikawa_fig2),
-        ModelSpec("yoshikawa-fig3", "planar 3R arm of the paper's Figures 3 and 4",
-                  "Yoshikawa 1984, section 5", _yoshikawa_fig3),
+        ModelSpec(
+            "yoshikawa-fig2",
+            "planar 3R arm of the paper's Figure 2",
+            "Yoshikawa 1984, Figure 1",
+            _yoshikawa_fig2,
+        ),
+        ModelSpec(
+            "yoshikawa-fig3",
+            "planar 3R arm of the paper's Figures 3 and 4",
+            "Yoshikawa 1984, section 5",
+            _yoshikawa_fig3,
+        ),
         ModelSpec("panda", "Franka Emika Panda, 7-DOF", "Franka documentation", _panda),
         ModelSpec("iiwa14", "KUKA LBR iiwa 14 R820, 7-DOF", "KUKA specification", _iiwa14),
-        ModelSpec("puma560", "Unimation PUMA 560, 6-DOF", "Corke & Armstrong-Helouvry 1994",
-                  _puma560),
+        ModelSpec(
+            "puma560", "Unimation PUMA 560, 6-DOF", "Corke & Armstrong-Helouvry 1994", _puma560
+        ),
         ModelSpec("ur5", "Universal Robots UR5, 6-DOF", "Universal Robots", _ur5),
     )
 }
@@ -178,7 +200,7 @@ def model_names() -> tuple[str, ...]:
     return tuple(CATALOG)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _build(name: str) -> Robot:
     return CATALOG[name].build()
 

@@ -72,6 +72,7 @@ def planar_arm(
         joints=tuple(joints),
         task=Task.parse("planar"),
         tool=translation(0.0, ls[-1]),
-        source=source or f"planar {n}R arm, l0 = {base_height:g}, l = {', '.join(f'{v:g}' for v in ls)} m",
+        source=source
+        or f"planar {n}R arm, l0 = {base_height:g}, l = {', '.join(f'{v:g}' for v in ls)} m",
         planar=True,
     )

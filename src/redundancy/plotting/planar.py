@@ -25,8 +25,15 @@ def _require_planar(robot: Robot) -> None:
 
 
 def draw_planar_arm(
-    ax: Axes, robot: Robot, q: npt.ArrayLike, *, color: Any = "k", label: str | None = None,
-    linestyle: str = "-", alpha: float = 1.0, pedestal: bool = True,
+    ax: Axes,
+    robot: Robot,
+    q: npt.ArrayLike,
+    *,
+    color: Any = "k",
+    label: str | None = None,
+    linestyle: str = "-",
+    alpha: float = 1.0,
+    pedestal: bool = True,
 ) -> np.ndarray:
     """Draw the arm's links and joints in the x-y plane; returns the (n + 2, 2) points drawn."""
     _require_planar(robot)
@@ -42,8 +49,14 @@ def draw_planar_arm(
 
 
 def draw_ellipse(
-    ax: Axes, center: npt.ArrayLike, axes: np.ndarray, *, scale: float = 1.0, color: Any = "k",
-    linestyle: str = "-", samples: int = 181,
+    ax: Axes,
+    center: npt.ArrayLike,
+    axes: np.ndarray,
+    *,
+    scale: float = 1.0,
+    color: Any = "k",
+    linestyle: str = "-",
+    samples: int = 181,
 ) -> None:
     """Draw the ellipse with semi-axes the rows of ``axes`` (2, 2) around ``center``."""
     t = np.linspace(0.0, 2 * np.pi, samples)
@@ -73,8 +86,15 @@ def plot_postures(
     for k, (label, q) in enumerate(postures):
         a = analyze(robot, q)
         color, ls = colors[k % len(colors)], styles[k % len(styles)]
-        draw_planar_arm(ax, robot, q, color=color, linestyle=ls, label=f"{label}: w = {a.w:.3f}",
-                        pedestal=k == 0)
+        draw_planar_arm(
+            ax,
+            robot,
+            q,
+            color=color,
+            linestyle=ls,
+            label=f"{label}: w = {a.w:.3f}",
+            pedestal=k == 0,
+        )
         if a.center is not None:
             draw_ellipse(ax, a.center, a.axes, scale=ellipse_scale, color=color, linestyle=ls)
     ax.set_aspect("equal")
