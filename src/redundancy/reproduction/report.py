@@ -1,0 +1,102 @@
+"""The table of the paper's numbers beside the computed ones."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+__all__ = ["Comparison", "Reproduction", "reproduce"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One number of the paper beside the value computed here.
+
+    ``tolerance`` is the half-width of the paper's last printed digit unless a
+    note says otherwise; ``agrees`` is whether the two are that close.
+    """
+
+    experiment: str
+    quantity: str
+    paper: float
+    computed: float
+    tolerance: float
+    unit: str = ""
+    note: str = ""
+
+    @property
+    def agrees(self) -> bool:
+        return math.isfinite(self.computed) and abs(self.computed - self.paper) <= self.tolerance
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """What ``reproduce`` made: the table and the files written."""
+
+    rows: tuple[Comparison, ...]
+    files: tuple[Path, ...]
+    notes: tuple[str, ...]
+
+    @property
+    def all_agree(self) -> bool:
+        return all(r.agrees for r in self.rows)
+
+    def as_markdown(self) -> str:
+        lines = [
+            "| experiment | quantity | paper | computed | agrees | note |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in self.rows:
+            unit = f" {r.unit}" if r.unit else ""
+            lines.append(
+                f"| {r.experiment} | {r.quantity} | {r.paper:g}{unit} | {r.computed:.5g}{unit} | "
+                f"{'yes' if r.agrees else 'NO'} | {r.note} |"
+            )
+        if self.notes:
+            lines.append("")
+            lines.extend(f"- {n}" for n in self.notes)
+        return "\n".join(lines)
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "rows": [asdict(r) | {"agrees": r.agrees} for r in self.rows],
+            "files": [str(f) for f in self.files],
+            "notes": list(self.notes),
+            "all_agree": self.all_agree,
+        }
+
+
+Experiment = Callable[[Path], tuple[list[Comparison], list[Path], list[str]]]
+
+
+def _experiments() -> list[tuple[str, Experiment]]:
+    from . import figure2
+
+    return [("Figure 2", figure2.run)]
+
+
+def reproduce(
+    out_dir: str | Path = "reproduction", *, progress: Callable[[str], None] | None = None
+) -> Reproduction:
+    """Run every experiment, write its figures and ``results.md``/``results.json`` to ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[Comparison] = []
+    files: list[Path] = []
+    notes: list[str] = []
+    for name, run in _experiments():
+        if progress is not None:
+            progress(name)
+        r, f, n = run(out)
+        rows += r
+        files += f
+        notes += n
+    md = out / "results.md"
+    js = out / "results.json"
+    result = Reproduction(tuple(rows), tuple([*files, md, js]), tuple(notes))
+    md.write_text("# Yoshikawa 1984: paper against computed\n\n" + result.as_markdown() + "\n")
+    js.write_text(json.dumps(result.as_json(), indent=2) + "\n")
+    return result
