@@ -7,7 +7,16 @@ these into a one-line message and a non-zero exit status.
 
 from __future__ import annotations
 
-__all__ = ["InputError", "ModelError", "RedundancyError", "WorkspaceError"]
+from typing import Any
+
+__all__ = [
+    "InputError",
+    "ModelError",
+    "NumericalError",
+    "RedundancyError",
+    "SimulationError",
+    "WorkspaceError",
+]
 
 
 class RedundancyError(Exception):
@@ -24,3 +33,21 @@ class InputError(RedundancyError, ValueError):
 
 class WorkspaceError(RedundancyError):
     """A requested end-effector position or pose cannot be reached."""
+
+
+class NumericalError(RedundancyError):
+    """A computation produced NaN or infinity (e.g. a criterion returned NaN)."""
+
+
+class SimulationError(RedundancyError):
+    """A simulation stopped early; ``result`` holds the run up to that point.
+
+    Attributes:
+        t: simulated time [s] at which the run stopped.
+        result: the :class:`~redundancy.simulation.Result` recorded until then.
+    """
+
+    def __init__(self, message: str, *, t: float, result: Any) -> None:
+        super().__init__(message)
+        self.t = t
+        self.result = result

@@ -27,19 +27,46 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
     rows: list[Comparison] = []
     for label, (deg, w_paper) in POSTURES.items():
         q = np.radians(deg)
-        rows.append(Comparison("Figure 2", f"w({label})", w_paper, float(manipulability(arm, q)), 5e-4))
+        rows.append(
+            Comparison("Figure 2", f"w({label})", w_paper, float(manipulability(arm, q)), 5e-4)
+        )
         r = manipulation_vector(arm, q)
         for k, axis in enumerate("xy"):
             rows.append(
-                Comparison("Figure 2", f"{axis}({label})", END_POINT[k], float(r[k]), 1e-3, "m",
-                           "angles printed to 0.1 deg move the end point by up to 1 mm")
+                Comparison(
+                    "Figure 2",
+                    f"{axis}({label})",
+                    END_POINT[k],
+                    float(r[k]),
+                    1e-3,
+                    "m",
+                    "angles printed to 0.1 deg move the end point by up to 1 mm",
+                )
             )
     sm = self_motion(arm, END_POINT)
     lo, hi = SELF_MOTION_RANGE
-    rows.append(Comparison("Figure 2", "min w over self-motion", lo, sm.w_min, 5e-4, "",
-                           f"{len(sm.branches)} branches traced"))
-    rows.append(Comparison("Figure 2", "max w over self-motion", hi, sm.w_max, 5e-4, "",
-                           "best posture [deg]: " + ", ".join(f"{v:.1f}" for v in np.degrees(sm.q_best))))
+    rows.append(
+        Comparison(
+            "Figure 2",
+            "min w over self-motion",
+            lo,
+            sm.w_min,
+            5e-4,
+            "",
+            f"{len(sm.branches)} branches traced",
+        )
+    )
+    rows.append(
+        Comparison(
+            "Figure 2",
+            "max w over self-motion",
+            hi,
+            sm.w_max,
+            5e-4,
+            "",
+            "best posture [deg]: " + ", ".join(f"{v:.1f}" for v in np.degrees(sm.q_best)),
+        )
+    )
     path = out / "figure2.png"
     plot_postures(
         arm,

@@ -26,10 +26,17 @@ class Comparison:
     tolerance: float
     unit: str = ""
     note: str = ""
+    known_discrepancy: bool = False
 
     @property
     def agrees(self) -> bool:
         return math.isfinite(self.computed) and abs(self.computed - self.paper) <= self.tolerance
+
+    @property
+    def verdict(self) -> str:
+        if self.agrees:
+            return "yes"
+        return "no (known, see note)" if self.known_discrepancy else "NO"
 
 
 @dataclass(frozen=True)
@@ -42,7 +49,8 @@ class Reproduction:
 
     @property
     def all_agree(self) -> bool:
-        return all(r.agrees for r in self.rows)
+        """True when every row agrees or is a documented discrepancy of the paper."""
+        return all(r.agrees or r.known_discrepancy for r in self.rows)
 
     def as_markdown(self) -> str:
         lines = [
@@ -53,7 +61,7 @@ class Reproduction:
             unit = f" {r.unit}" if r.unit else ""
             lines.append(
                 f"| {r.experiment} | {r.quantity} | {r.paper:g}{unit} | {r.computed:.5g}{unit} | "
-                f"{'yes' if r.agrees else 'NO'} | {r.note} |"
+                f"{r.verdict} | {r.note} |"
             )
         if self.notes:
             lines.append("")
@@ -73,9 +81,9 @@ Experiment = Callable[[Path], tuple[list[Comparison], list[Path], list[str]]]
 
 
 def _experiments() -> list[tuple[str, Experiment]]:
-    from . import figure2
+    from . import figure2, figure3
 
-    return [("Figure 2", figure2.run)]
+    return [("Figure 2", figure2.run), ("Figures 3 and 4", figure3.run)]
 
 
 def reproduce(

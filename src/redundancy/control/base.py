@@ -1,0 +1,137 @@
+"""What every controller shares: the reference it tracks and the options of every law."""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError, ModelError
+from ..robot import Robot
+
+__all__ = ["ControlInfo", "Controller", "Damping", "RateLimit", "Reference"]
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The desired tool motion at one instant.
+
+    Attributes:
+        pose: (4, 4) desired tool pose r*(t) (only the task's components count).
+        velocity: (6,) desired tool velocity r_dot*(t) [m/s, rad/s], base frame.
+    """
+
+    pose: np.ndarray
+    velocity: np.ndarray
+
+    @classmethod
+    def hold(cls, pose: npt.ArrayLike) -> Reference:
+        """Stay at ``pose``: zero desired velocity."""
+        return cls(np.asarray(pose, dtype=float), np.zeros(6))
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Damped least squares that switches on only near a singularity.
+
+    lambda^2 = max_damping^2 (1 - (sigma_min / threshold)^2) when the smallest
+    singular value sigma_min of the task Jacobian falls below ``threshold``,
+    else 0 (Nakamura & Hanafusa 1986; the smooth form of Maciejewski & Klein
+    1988). J# = J^T (J J^T + lambda^2 I)^-1 replaces J^+ in every term.
+    """
+
+    threshold: float = 0.04
+    max_damping: float = 0.04
+
+    def __post_init__(self) -> None:
+        if not (self.threshold > 0 and self.max_damping > 0):
+            raise InputError(
+                f"damping threshold and max_damping must be > 0, got {self.threshold}, "
+                f"{self.max_damping}"
+            )
+
+
+@dataclass(frozen=True)
+class RateLimit:
+    """The paper's limit on k1 (section 4): ||q_dot_0|| <= k3 q_dot_H.
+
+    k1 <= k3 q_dot_H / sqrt(xi^T (I - J^+ J) xi); q_dot_H defaults to the
+    smallest of the robot's joint velocity limits.
+    """
+
+    k3: float = 0.5
+    qdot_h: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 0 < self.k3 <= 1:
+            raise InputError(f"k3 must be in (0, 1], got {self.k3}")
+        if self.qdot_h is not None and not self.qdot_h > 0:
+            raise InputError(f"q_dot_H must be > 0, got {self.qdot_h}")
+
+    def cap(self, robot: Robot) -> float:
+        """k3 q_dot_H [rad/s]."""
+        qh = self.qdot_h
+        if qh is None:
+            finite = robot.velocity_limits[np.isfinite(robot.velocity_limits)]
+            if finite.size == 0:
+                raise ModelError(
+                    f"robot {robot.name!r} has no joint velocity limits; give RateLimit(qdot_h=...)"
+                )
+            qh = float(finite.min())
+        return self.k3 * qh
+
+
+@dataclass(frozen=True)
+class ControlInfo:
+    """What the last control step computed besides q_dot.
+
+    Attributes:
+        w: manipulability of the task Jacobian.
+        p: criterion value (w for the manipulability criterion; 0 for (5.3)).
+        k1: gain used after the rate limit.
+        null_speed: ||q_dot_0|| of the null-space term [rad/s].
+        sigma_min: smallest singular value (NaN unless damping is on).
+        damping: lambda^2 used.
+    """
+
+    w: float
+    p: float
+    k1: float
+    null_speed: float
+    sigma_min: float = math.nan
+    damping: float = 0.0
+
+
+class Controller(ABC):
+    """Maps (q, t, r*(t), r_dot*(t)) to a joint velocity q_dot."""
+
+    name: str = "controller"
+    robot: Robot
+
+    @abstractmethod
+    def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
+        """Joint velocity q_dot (n,) [rad/s or m/s] for joint values q at time t."""
+
+    @property
+    @abstractmethod
+    def info(self) -> ControlInfo:
+        """Details of the last call to :meth:`velocity`."""
+
+
+def gains6(robot: Robot, h1: float | npt.ArrayLike | None) -> np.ndarray:
+    """Feedback gains of (6.4) per Jacobian row: H1 = diag(h1) over the task."""
+    out = np.zeros(6)
+    if h1 is None:
+        return out
+    g = np.asarray(h1, dtype=float).reshape(-1)
+    if g.size == 1:
+        g = np.full(robot.m, g[0])
+    if g.shape != (robot.m,):
+        raise InputError(f"feedback gains H1 need 1 or m = {robot.m} values, got {g.size}")
+    if not np.all(np.isfinite(g)) or np.any(g <= 0):
+        raise InputError(f"feedback gains H1 must be > 0, got {g.tolist()}")
+    out[list(robot.task.rows)] = g
+    return out

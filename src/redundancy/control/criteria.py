@@ -1,0 +1,214 @@
+"""Performance criteria p = g(q) for the null-space term of (4.8).
+
+A criterion has a value p(q) and a gradient xi = dp/dq (eq. 4.5). The
+controllers keep p large. The built-in criteria (manipulability, reference
+posture, joint limits) are evaluated inside the fused control kernel; others
+are evaluated in Python and their gradient is added to the kernel's.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from ..analysis import manipulability, manipulability_gradient
+from ..errors import InputError, NumericalError
+from ..robot import Robot
+
+__all__ = [
+    "Combined",
+    "Criterion",
+    "CustomCriterion",
+    "FusedTerms",
+    "JointLimits",
+    "Manipulability",
+    "ReferencePosture",
+]
+
+
+@dataclass
+class FusedTerms:
+    """Weights of the built-in criteria as the fused kernel reads them."""
+
+    c_w: float
+    h2: np.ndarray
+    q_r: np.ndarray
+    c_l: float
+
+    @classmethod
+    def zero(cls, n: int) -> FusedTerms:
+        return cls(0.0, np.zeros(n), np.zeros(n), 0.0)
+
+
+class Criterion(ABC):
+    """A scalar performance criterion p = g(q) to keep large (section 4)."""
+
+    name: str = "criterion"
+
+    @abstractmethod
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        """p(q)."""
+
+    @abstractmethod
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        """xi = dp/dq, shape (n,) (eq. 4.5)."""
+
+    def fuse(self, robot: Robot, terms: FusedTerms, weight: float) -> bool:
+        """Add this criterion to ``terms`` if the kernel evaluates it; False if not."""
+        return False
+
+    def __add__(self, other: Criterion) -> Combined:
+        return Combined(((1.0, self), (1.0, other)))
+
+    def __rmul__(self, weight: float) -> Combined:
+        return Combined(((float(weight), self),))
+
+
+class Manipulability(Criterion):
+    """p = w(q) = sqrt(det(J J^T)) with the analytic gradient (5.2): singularity avoidance."""
+
+    name = "manipulability"
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        return float(manipulability(robot, q))
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        return np.asarray(manipulability_gradient(robot, q))
+
+    def fuse(self, robot: Robot, terms: FusedTerms, weight: float) -> bool:
+        terms.c_w += weight
+        return True
+
+
+@dataclass(frozen=True, eq=False)
+class ReferencePosture(Criterion):
+    """p = -1/2 (q - q_r)^T H2 (q - q_r), H2 = diag(h2) > 0 (eqs. 6.1-6.3).
+
+    Keeps the arm close to a taught posture q_r; xi = -H2 (q - q_r).
+    """
+
+    q_ref: npt.ArrayLike
+    weights: npt.ArrayLike = 1.0
+    name: str = field(default="reference-posture", init=False)
+
+    def _arrays(self, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+        q_r = robot.check_q(self.q_ref, batch=False)
+        h2 = np.broadcast_to(np.asarray(self.weights, dtype=float), (robot.n,)).copy()
+        if not np.all(np.isfinite(h2)) or np.any(h2 <= 0):
+            raise InputError(f"reference-posture weights H2 must be > 0, got {h2.tolist()}")
+        return q_r, h2
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        q_r, h2 = self._arrays(robot)
+        d = q - q_r
+        return float(-0.5 * d @ (h2 * d))
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        q_r, h2 = self._arrays(robot)
+        return -h2 * (q - q_r)
+
+    def fuse(self, robot: Robot, terms: FusedTerms, weight: float) -> bool:
+        if np.any(terms.h2 != 0):
+            return False  # a second posture criterion goes through Python
+        q_r, h2 = self._arrays(robot)
+        terms.h2 = weight * h2
+        terms.q_r = q_r
+        return True
+
+
+class JointLimits(Criterion):
+    """p = -1/(2n) sum_i ((q_i - a_i) / (q_max,i - q_min,i))^2, a_i the mid-range.
+
+    Liegeois' (1977) distance from the joint limits; joints without finite
+    limits do not count.
+    """
+
+    name = "joint-limits"
+
+    @staticmethod
+    def arrays(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+        """(mid-points, 1 / range^2), zero for unlimited joints."""
+        finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
+        lo = np.where(finite, robot.lower, 0.0)
+        hi = np.where(finite, robot.upper, 0.0)
+        span = np.where(finite, hi - lo, 1.0)
+        mid = 0.5 * (hi + lo)
+        inv = np.where(finite & (span > 0), 1.0 / span**2, 0.0)
+        return mid, inv
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        mid, inv = self.arrays(robot)
+        return float(-0.5 * np.sum((q - mid) ** 2 * inv) / robot.n)
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        mid, inv = self.arrays(robot)
+        return -(q - mid) * inv / robot.n
+
+    def fuse(self, robot: Robot, terms: FusedTerms, weight: float) -> bool:
+        terms.c_l += weight
+        return True
+
+
+@dataclass(frozen=True, eq=False)
+class CustomCriterion(Criterion):
+    """A user-supplied criterion: ``fn(q) -> p`` and optionally ``gradient(q) -> xi``.
+
+    With no gradient given, xi is computed by central finite differences with
+    step ``step`` [rad or m] (2 n evaluations of ``fn`` per control step).
+    """
+
+    fn: Callable[[np.ndarray], float]
+    grad_fn: Callable[[np.ndarray], npt.ArrayLike] | None = None
+    step: float = 1e-6
+    name: str = "custom"
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        p = float(self.fn(q))
+        if not math.isfinite(p):
+            raise NumericalError(f"criterion {self.name!r} returned {p} at q = {q.tolist()}")
+        return p
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        if self.grad_fn is not None:
+            g = np.asarray(self.grad_fn(q), dtype=float).reshape(-1)
+            if g.shape != (robot.n,):
+                raise InputError(
+                    f"gradient of criterion {self.name!r} has shape {g.shape}, expected ({robot.n},)"
+                )
+        else:
+            g = np.empty(robot.n)
+            for i in range(robot.n):
+                e = np.zeros(robot.n)
+                e[i] = self.step
+                g[i] = (self.value(robot, q + e) - self.value(robot, q - e)) / (2 * self.step)
+        if not np.all(np.isfinite(g)):
+            raise NumericalError(
+                f"criterion {self.name!r} gradient is not finite at q = {q.tolist()}"
+            )
+        return g
+
+
+@dataclass(frozen=True, eq=False)
+class Combined(Criterion):
+    """A weighted sum of criteria: p = sum_k a_k p_k."""
+
+    terms: Sequence[tuple[float, Criterion]]
+    name: str = field(default="combined", init=False)
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        return float(sum(a * c.value(robot, q) for a, c in self.terms))
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        return np.sum([a * c.gradient(robot, q) for a, c in self.terms], axis=0)
+
+    def __add__(self, other: Criterion) -> Combined:
+        more = other.terms if isinstance(other, Combined) else ((1.0, other),)
+        return Combined((*self.terms, *more))
+
+    def __rmul__(self, weight: float) -> Combined:
+        return Combined(tuple((weight * a, c) for a, c in self.terms))

@@ -1,0 +1,243 @@
+"""The fused control step (numba): from q and the task command to q_dot in one call.
+
+One call does forward kinematics, the Jacobian, w and its gradient (5.2),
+the (optionally damped) pseudo-inverse, the task-error feedback (6.4), the
+built-in criteria's gradient, the paper's k1 rate limit and the null-space
+term of (4.8). Nothing in it allocates except the SVD fallback near a
+singularity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..kinematics.kernels import (
+    cho_solve_columns,
+    cholesky,
+    contract_hessian,
+    forward,
+    jacobian,
+    svd_rows,
+    weighted_inverse,
+)
+
+_jit = nb.njit(cache=True, nogil=True)
+
+# indices into the float64 ``info`` vector the step fills
+INFO_W = 0  # manipulability w of the task Jacobian
+INFO_P = 1  # value of the built-in criteria
+INFO_K1 = 2  # k1 actually used (after the rate limit)
+INFO_NULL = 3  # ||q_dot_0||, the null-space joint speed
+INFO_SIGMA_MIN = 4  # smallest singular value (only when damping is on, else -1)
+INFO_DAMPING = 5  # lambda^2 used (0 when undamped)
+INFO_SIZE = 6
+
+
+@_jit
+def rotation_error(R, Rd, out):  # type: ignore[no-untyped-def]
+    """Rotation vector phi of E = R Rd^T (so omega = -k phi turns R towards Rd)."""
+    e = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            e[a, b] = R[a, 0] * Rd[b, 0] + R[a, 1] * Rd[b, 1] + R[a, 2] * Rd[b, 2]
+    tr = e[0, 0] + e[1, 1] + e[2, 2]
+    c = max(-1.0, min(1.0, 0.5 * (tr - 1.0)))
+    vx = 0.5 * (e[2, 1] - e[1, 2])
+    vy = 0.5 * (e[0, 2] - e[2, 0])
+    vz = 0.5 * (e[1, 0] - e[0, 1])
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    theta = math.atan2(s, c)
+    if s > 1e-6:
+        f = theta / s
+        out[0] = f * vx
+        out[1] = f * vy
+        out[2] = f * vz
+    elif c > 0.0:
+        out[0] = vx
+        out[1] = vy
+        out[2] = vz
+    else:
+        # near pi: axis from the symmetric part, sign from the skew part
+        ax = math.sqrt(max(0.0, 0.5 * (e[0, 0] + 1.0)))
+        ay = math.sqrt(max(0.0, 0.5 * (e[1, 1] + 1.0)))
+        az = math.sqrt(max(0.0, 0.5 * (e[2, 2] + 1.0)))
+        if ax >= ay and ax >= az:
+            ay = math.copysign(ay, e[0, 1] + e[1, 0])
+            az = math.copysign(az, e[0, 2] + e[2, 0])
+        elif ay >= az:
+            ax = math.copysign(ax, e[0, 1] + e[1, 0])
+            az = math.copysign(az, e[1, 2] + e[2, 1])
+        else:
+            ax = math.copysign(ax, e[0, 2] + e[2, 0])
+            ay = math.copysign(ay, e[1, 2] + e[2, 1])
+        out[0] = theta * ax
+        out[1] = theta * ay
+        out[2] = theta * az
+
+
+@_jit
+def task_error(frames, T_ref, e6):  # type: ignore[no-untyped-def]
+    """e6 = [p - p_ref; phi(R R_ref^T)] of the tool frame against T_ref."""
+    n = frames.shape[0] - 1
+    for a in range(3):
+        e6[a] = frames[n, a, 3] - T_ref[a, 3]
+    rotation_error(frames[n, :3, :3], T_ref[:3, :3], e6[3:])
+
+
+@_jit
+def control_step(  # type: ignore[no-untyped-def]
+    q,
+    parents,
+    axes,
+    types,
+    rows,
+    T_ref,
+    v_ref,
+    h1,
+    k1,
+    c_w,
+    h2,
+    q_r,
+    c_l,
+    mid,
+    inv_range2,
+    xi_extra,
+    rate_cap,
+    damp_eps,
+    damp_lmax2,
+    frames,
+    J,
+    G,
+    L,
+    X,
+    Y,
+    xi,
+    e6,
+    info,
+    qdot,
+):
+    """One step of (4.8) with feedback (6.4): q_dot = J# v + k1 (I - J# J) xi.
+
+    Args:
+        q: (n,) joint values.
+        parents, axes, types, rows: the chain (see :class:`Chain`).
+        T_ref: (4, 4) desired tool pose at this instant (6.4); used only where h1 > 0.
+        v_ref: (6,) desired tool velocity [m/s, rad/s]; the task uses v_ref[rows].
+        h1: (6,) feedback gains of (6.4) per component [1/s].
+        k1: gain of the null-space term [> 0], 0 for the pseudo-inverse law (5.3).
+        c_w: weight of the manipulability criterion (5.2).
+        h2, q_r: (n,) weights and taught posture of p = -1/2 (q - q_r)^T H2 (q - q_r) (6.1).
+        c_l: weight of the joint-limit criterion p = -1/2 sum ((q - mid) / range)^2 / n.
+        mid, inv_range2: (n,) limit mid-points and 1 / range^2 (0 for unlimited joints).
+        xi_extra: (n,) gradient of further criteria computed outside.
+        rate_cap: k3 q_dot_H of the paper's k1 limit, or <= 0 for none.
+        damp_eps, damp_lmax2: damped least squares; lambda^2 = lmax2 (1 - (sigma_min /
+            eps)^2) when sigma_min < eps, else 0. eps <= 0 turns damping off.
+        frames, J, G, L, X, Y, xi, e6: scratch, shapes (n+1,4,4), (6,n), (m,m),
+            (m,m), (m,n), (6,n), (n,), (6,).
+        info: (INFO_SIZE,) receives w, p, k1 used, ||q_dot_0||, sigma_min, lambda^2.
+        qdot: (n,) output joint velocity.
+    """
+    n = q.shape[0]
+    m = rows.shape[0]
+    forward(q, parents, axes, types, frames)
+    jacobian(frames, axes, types, J)
+    # w, Y = w G^-1 J_t (for the gradient), X = G^-1 J_t (= J_t^+ transposed)
+    w, _ok = weighted_inverse(J, rows, G, L, X, Y)
+    info[INFO_W] = w
+    info[INFO_SIGMA_MIN] = -1.0
+    info[INFO_DAMPING] = 0.0
+    # task command v = v_ref - H1 e (6.4)
+    need_err = False
+    for a in range(m):
+        if h1[rows[a]] != 0.0:
+            need_err = True
+    if need_err:
+        task_error(frames, T_ref, e6)
+    # damped least squares near a singularity: X = (G + lambda^2 I)^-1 J_t
+    if damp_eps > 0.0:
+        B = np.empty((m, n))
+        U = np.empty((m, m))
+        S = np.empty(m)
+        for a in range(m):
+            for i in range(n):
+                B[a, i] = J[rows[a], i]
+        svd_rows(B, U, S)
+        smin = S[0]
+        for k in range(m):
+            smin = min(smin, S[k])
+        info[INFO_SIGMA_MIN] = smin
+        if smin < damp_eps:
+            lam2 = damp_lmax2 * (1.0 - (smin / damp_eps) ** 2)
+            info[INFO_DAMPING] = lam2
+            for a in range(m):
+                for b in range(m):
+                    s = 0.0
+                    for i in range(n):
+                        s += J[rows[a], i] * J[rows[b], i]
+                    G[a, b] = s + (lam2 if a == b else 0.0)
+            cholesky(G, L)
+            for a in range(m):
+                for i in range(n):
+                    X[a, i] = J[rows[a], i]
+            cho_solve_columns(L, X)
+    # criterion gradient xi
+    p = 0.0
+    use_null = k1 > 0.0
+    if use_null:
+        if c_w != 0.0:
+            contract_hessian(J, types, Y, xi)
+            for i in range(n):
+                xi[i] *= c_w
+            p += c_w * w
+        else:
+            for i in range(n):
+                xi[i] = 0.0
+        for i in range(n):
+            d = q[i] - q_r[i]
+            xi[i] += -h2[i] * d + xi_extra[i]
+            p -= 0.5 * h2[i] * d * d
+            if c_l != 0.0:
+                dl = q[i] - mid[i]
+                xi[i] -= c_l * dl * inv_range2[i] / n
+                p -= 0.5 * c_l * dl * dl * inv_range2[i] / n
+    info[INFO_P] = p
+    # s = v - k1 J_t xi ; q_dot = X^T s + k1 xi  (J# = X^T)
+    # null-space term alone: q_dot_0 = k1 (xi - X^T J_t xi)
+    null2 = 0.0
+    k1_used = k1
+    if use_null:
+        # Jt xi
+        for a in range(m):
+            s = 0.0
+            for i in range(n):
+                s += J[rows[a], i] * xi[i]
+            e6_tmp = s
+            G[a, 0] = e6_tmp  # reuse G's first column as scratch for J_t xi
+        for i in range(n):
+            s = xi[i]
+            for a in range(m):
+                s -= X[a, i] * G[a, 0]
+            qdot[i] = s  # (I - J# J) xi
+            null2 += s * s
+        nn = math.sqrt(null2)
+        if rate_cap > 0.0 and k1 * nn > rate_cap:
+            k1_used = rate_cap / nn
+        for i in range(n):
+            qdot[i] *= k1_used
+        info[INFO_NULL] = k1_used * nn
+    else:
+        for i in range(n):
+            qdot[i] = 0.0
+        info[INFO_NULL] = 0.0
+    info[INFO_K1] = k1_used if use_null else 0.0
+    for a in range(m):
+        r = rows[a]
+        v = v_ref[r]
+        if h1[r] != 0.0:
+            v -= h1[r] * e6[r]
+        for i in range(n):
+            qdot[i] += X[a, i] * v

@@ -1,0 +1,193 @@
+"""Control laws: pseudo-inverse (5.3), gradient projection (4.8), task priority (section 3).
+
+Every law takes ``feedback`` (task-error feedback H1 of eq. 6.4) and
+``damping`` (damped least squares near a singularity, :class:`Damping`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError, NumericalError
+from ..robot import Robot
+from . import kernels as CK
+from .base import ControlInfo, Controller, Damping, RateLimit, Reference, gains6
+from .criteria import Combined, Criterion, FusedTerms, JointLimits
+
+__all__ = ["GradientProjection", "PseudoInverse"]
+
+
+def _flatten(criterion: Criterion, weight: float = 1.0) -> list[tuple[float, Criterion]]:
+    if isinstance(criterion, Combined):
+        out: list[tuple[float, Criterion]] = []
+        for a, c in criterion.terms:
+            out += _flatten(c, weight * a)
+        return out
+    return [(weight, criterion)]
+
+
+class _FusedLaw(Controller):
+    """Shared machinery: buffers and one call of the fused kernel per step."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        k1: float,
+        criterion: Criterion | None,
+        feedback: float | npt.ArrayLike | None,
+        damping: Damping | None,
+        rate_limit: RateLimit | None,
+    ) -> None:
+        self.robot = robot
+        c = robot.chain
+        n, m = c.n, c.m
+        self._c = c
+        self.k1 = float(k1)
+        self.criterion = criterion
+        self.feedback = feedback
+        self.damping = damping
+        self.rate_limit = rate_limit
+        self._h1 = gains6(robot, feedback)
+        terms = FusedTerms.zero(n)
+        self._python_terms: list[tuple[float, Criterion]] = []
+        if criterion is not None:
+            for a, crit in _flatten(criterion):
+                if not crit.fuse(robot, terms, a):
+                    self._python_terms.append((a, crit))
+        self._terms = terms
+        self._mid, self._inv_range2 = JointLimits.arrays(robot)
+        self._rate_cap = rate_limit.cap(robot) if rate_limit is not None else 0.0
+        self._damp_eps = damping.threshold if damping is not None else 0.0
+        self._damp_l2 = damping.max_damping**2 if damping is not None else 0.0
+        # scratch
+        self._frames = np.empty((n + 1, 4, 4))
+        self._J = np.empty((6, n))
+        self._G = np.empty((m, m))
+        self._L = np.zeros((m, m))
+        self._X = np.empty((m, n))
+        self._Y = np.empty((6, n))
+        self._xi = np.empty(n)
+        self._e6 = np.zeros(6)
+        self._info = np.zeros(CK.INFO_SIZE)
+        self._qdot = np.empty(n)
+        self._xi_extra = np.zeros(n)
+        self._eye = np.eye(4)
+        self._zero6 = np.zeros(6)
+
+    def _extra(self, q: np.ndarray) -> float:
+        p = 0.0
+        self._xi_extra[:] = 0.0
+        for a, crit in self._python_terms:
+            self._xi_extra += a * crit.gradient(self.robot, q)
+            p += a * crit.value(self.robot, q)
+        return p
+
+    def step(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The fast path: q (n,), desired pose (4, 4) and velocity (6,), all float64.
+
+        Inputs are not validated and the returned array is overwritten by the
+        next call; :meth:`velocity` is the checked entry point.
+        """
+        p_extra = self._extra(q) if self._python_terms else 0.0
+        c, t = self._c, self._terms
+        CK.control_step(
+            q, c.parents, c.axes, c.types, c.rows,
+            pose, velocity, self._h1,
+            self.k1, t.c_w, t.h2, t.q_r, t.c_l, self._mid, self._inv_range2, self._xi_extra,
+            self._rate_cap, self._damp_eps, self._damp_l2,
+            self._frames, self._J, self._G, self._L, self._X, self._Y, self._xi, self._e6,
+            self._info, self._qdot,
+        )  # fmt: skip
+        self._info[CK.INFO_P] += p_extra
+        return self._qdot
+
+    def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
+        Q = self.robot.check_q(q, batch=False)
+        qdot = self.step(
+            Q,
+            np.ascontiguousarray(reference.pose, dtype=float),
+            np.ascontiguousarray(reference.velocity, dtype=float),
+        )
+        if not np.all(np.isfinite(qdot)):
+            raise NumericalError(
+                f"{self.name}: joint velocity is not finite at q = {Q.tolist()} "
+                f"(w = {self._info[CK.INFO_W]:.3g})"
+            )
+        return qdot.copy()
+
+    @property
+    def info(self) -> ControlInfo:
+        i = self._info
+        smin = i[CK.INFO_SIGMA_MIN]
+        return ControlInfo(
+            w=float(i[CK.INFO_W]),
+            p=float(i[CK.INFO_P]),
+            k1=float(i[CK.INFO_K1]),
+            null_speed=float(i[CK.INFO_NULL]),
+            sigma_min=float(smin) if smin >= 0 else math.nan,
+            damping=float(i[CK.INFO_DAMPING]),
+        )
+
+    @property
+    def tool_frame(self) -> np.ndarray:
+        """(4, 4) tool pose computed by the last step."""
+        return self._frames[-1]
+
+    @property
+    def task_error(self) -> np.ndarray:
+        """(6,) last task error [p - p*; phi] (only filled when feedback is on)."""
+        return self._e6
+
+
+class PseudoInverse(_FusedLaw):
+    """q_dot = J^+ r_dot* (eq. 5.3), with optional feedback (6.4) and damping.
+
+    With feedback, r_dot* is replaced by r_dot*_M = r_dot* - H1 (r - r*) (6.4).
+    """
+
+    name = "pseudoinverse"
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        feedback: float | npt.ArrayLike | None = None,
+        damping: Damping | None = None,
+    ) -> None:
+        super().__init__(
+            robot, k1=0.0, criterion=None, feedback=feedback, damping=damping, rate_limit=None
+        )
+
+
+class GradientProjection(_FusedLaw):
+    """q_dot = J^+ r_dot* + k1 (I - J^+ J) xi (eq. 4.8), xi = dp/dq of a criterion.
+
+    The null-space term raises p: p_dot gains k1 xi^T (I - J^+ J) xi >= 0
+    (eq. 4.9). With ``rate_limit`` k1 is lowered, step by step, to keep
+    ||q_dot_0|| <= k3 q_dot_H. With ``feedback`` r_dot* becomes r_dot*_M (6.4);
+    with the reference-posture criterion this is the law (6.3)+(6.4).
+    """
+
+    name = "gradient-projection"
+
+    def __init__(
+        self,
+        robot: Robot,
+        criterion: Criterion,
+        k1: float,
+        *,
+        feedback: float | npt.ArrayLike | None = None,
+        damping: Damping | None = None,
+        rate_limit: RateLimit | None = None,
+    ) -> None:
+        if not (math.isfinite(k1) and k1 > 0):
+            raise InputError(f"k1 must be a positive number, got {k1}")
+        super().__init__(
+            robot, k1=k1, criterion=criterion, feedback=feedback, damping=damping,
+            rate_limit=rate_limit,
+        )  # fmt: skip
+        self.name = f"gradient-projection({criterion.name})"

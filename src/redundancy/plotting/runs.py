@@ -1,0 +1,101 @@
+"""Figures of simulated runs: the arm drawn at intervals (Figure 3) and w against time (Figure 4)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from ..kinematics import forward_kinematics
+from ..robot import Robot
+from ..simulation.result import Result
+from .planar import draw_planar_arm
+
+__all__ = ["plot_stroboscopic", "plot_time_series", "stroboscopic_axes"]
+
+
+def stroboscopic_axes(
+    ax: Axes, robot: Robot, result: Result, *, every: float = 0.5, title: str = ""
+) -> None:
+    """Draw the arm every ``every`` seconds of ``result`` on ``ax`` (2-D or 3-D axes)."""
+    t = result.t
+    times = np.arange(t[0], t[-1] + 1e-9, every)
+    idx = np.unique(np.clip(np.searchsorted(t, times - 1e-9), 0, len(t) - 1))
+    colors = [
+        (0.1, 0.2 + 0.6 * k / max(len(idx) - 1, 1), 0.9 - 0.6 * k / max(len(idx) - 1, 1))
+        for k in range(len(idx))
+    ]
+    if robot.planar:
+        for k, i in enumerate(idx):
+            draw_planar_arm(ax, robot, result.q[i], color=colors[k], alpha=0.8, pedestal=k == 0)
+        ax.plot(
+            result.r_ref[:, 0], result.r_ref[:, 1], color="tab:red", lw=1, ls="--", label="r*(t)"
+        )
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, alpha=0.3)
+    else:
+        F = forward_kinematics(robot, result.q[idx])
+        for k in range(len(idx)):
+            pts = F[k, :, :3, 3]
+            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-o", color=colors[k], ms=2, lw=1.5)
+        tool = forward_kinematics(robot, result.q)[:, -1, :3, 3]
+        ax.plot(tool[:, 0], tool[:, 1], tool[:, 2], color="tab:red", lw=1, ls="--")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")  # type: ignore[attr-defined]
+    if title:
+        ax.set_title(title, fontsize=10)
+
+
+def plot_stroboscopic(
+    robot: Robot,
+    runs: Sequence[tuple[str, Result]],
+    *,
+    every: float = 0.5,
+    path: str | Path | None = None,
+    suptitle: str = "",
+) -> Figure:
+    """One panel per run, the arm drawn every ``every`` s (like the paper's Figure 3)."""
+    fig = Figure(figsize=(5.2 * len(runs), 5.6), layout="constrained")
+    for k, (label, result) in enumerate(runs, start=1):
+        proj = None if robot.planar else "3d"
+        ax = fig.add_subplot(1, len(runs), k, projection=proj)
+        stroboscopic_axes(ax, robot, result, every=every, title=label)
+    if suptitle:
+        fig.suptitle(suptitle, fontsize=11)
+    if path is not None:
+        fig.savefig(path, dpi=140)
+    return fig
+
+
+def plot_time_series(
+    runs: Sequence[tuple[str, Result]],
+    *,
+    series: str = "w",
+    ylabel: str = "manipulability w",
+    path: str | Path | None = None,
+    title: str = "",
+    reference: tuple[np.ndarray, np.ndarray, str] | None = None,
+) -> Figure:
+    """A scalar series of several runs against time (like the paper's Figure 4)."""
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    styles = ["-", "--", ":", "-."]
+    for k, (label, result) in enumerate(runs):
+        ax.plot(result.t, getattr(result, series), ls=styles[k % 4], lw=1.8, label=label)
+    if reference is not None:
+        ax.plot(reference[0], reference[1], color="0.5", lw=1, ls=":", label=reference[2])
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=9)
+    if title:
+        ax.set_title(title, fontsize=10)
+    if path is not None:
+        fig.savefig(path, dpi=140)
+    return fig

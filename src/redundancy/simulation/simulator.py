@@ -1,0 +1,202 @@
+"""The kinematic simulator: integrate q_dot = controller(q, t) along r*(t)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..control.base import Controller, Reference
+from ..control.kernels import rotation_error
+from ..control.laws import _FusedLaw
+from ..errors import InputError, NumericalError, SimulationError
+from ..kinematics import kernels as K
+from .result import Result
+from .trajectory import Trajectory
+
+__all__ = ["METHODS", "simulate"]
+
+METHODS = ("rk4", "euler")
+
+
+class _Recorder:
+    def __init__(self, n: int, m: int, steps: int) -> None:
+        T = steps + 1
+        self.k = 0
+        self.t = np.empty(T)
+        self.q = np.empty((T, n))
+        self.qdot = np.empty((T, n))
+        self.r = np.empty((T, m))
+        self.r_ref = np.empty((T, m))
+        self.err = np.empty(T)
+        self.w = np.empty(T)
+        self.p = np.empty(T)
+        self.null = np.empty(T)
+        self.k1 = np.empty(T)
+        self.lim = np.empty(T, dtype=bool)
+        self.vel = np.empty(T, dtype=bool)
+
+    def result(self, meta: dict[str, Any]) -> Result:
+        k = self.k
+        return Result(
+            t=self.t[:k].copy(), q=self.q[:k].copy(), qdot=self.qdot[:k].copy(),
+            r=self.r[:k].copy(), r_ref=self.r_ref[:k].copy(), tracking_error=self.err[:k].copy(),
+            w=self.w[:k].copy(), criterion=self.p[:k].copy(), null_speed=self.null[:k].copy(),
+            k1=self.k1[:k].copy(), limit_hit=self.lim[:k].copy(), velocity_hit=self.vel[:k].copy(),
+            meta=meta,
+        )  # fmt: skip
+
+
+def simulate(
+    controller: Controller,
+    trajectory: Trajectory,
+    q0: npt.ArrayLike,
+    *,
+    duration: float | None = None,
+    dt: float = 0.01,
+    method: str = "rk4",
+    max_tracking_error: float = 0.05,
+    max_joint_speed: float = 1e3,
+    clamp_to_limits: bool = False,
+    progress: Callable[[float], None] | None = None,
+    meta: dict[str, Any] | None = None,
+) -> Result:
+    """Integrate the controller's q_dot from q0 along the trajectory with a fixed step.
+
+    Args:
+        controller: any :class:`Controller` (its robot is the simulated one).
+        trajectory: desired tool position r*(t); an unset start is the initial tool point.
+            The desired orientation is the initial one.
+        q0: (n,) initial joint values.
+        duration: simulated time [s]; default the trajectory's.
+        dt: integration step [s].
+        method: ``"rk4"`` (classical Runge-Kutta, the default: the paper's runs
+            track to 1e-6 m at dt = 0.01 s) or ``"euler"``.
+        max_tracking_error: stop when |r - r*| exceeds this [m]: the trajectory
+            has left what the arm can follow.
+        max_joint_speed: stop when |q_dot| exceeds this [rad/s]: the step diverged.
+        clamp_to_limits: clamp q to the joint limits after every step.
+        progress: called with the fraction done.
+
+    Raises:
+        InputError: bad step, method, duration or q0.
+        SimulationError: the run stopped early; its ``result`` holds the run so far.
+    """
+    robot = controller.robot
+    q = robot.check_q(q0, batch=False).copy()
+    if method not in METHODS:
+        raise InputError(f"unknown integration method {method!r}; valid: {', '.join(METHODS)}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"time step dt must be > 0, got {dt}")
+    T_end = duration if duration is not None else trajectory.duration
+    if T_end is None or not (math.isfinite(T_end) and T_end > 0):
+        raise InputError(f"simulation duration must be > 0 s, got {T_end}")
+    steps = max(1, round(T_end / dt))
+    c = robot.chain
+    rows = list(robot.task.rows)
+    frames = np.empty((c.n + 1, 4, 4))
+    K.forward(q, c.parents, c.axes, c.types, frames)
+    R0 = frames[-1, :3, :3].copy()
+    traj = trajectory.anchored(frames[-1, :3, 3].copy())
+    rec = _Recorder(c.n, c.m, steps)
+    info_meta = {
+        "robot": robot.name, "controller": controller.name, "dt": dt, "method": method,
+        "task": robot.task.name, **(meta or {}),
+    }  # fmt: skip
+    pose = np.eye(4)
+    pose[:3, :3] = R0
+    vel6 = np.zeros(6)
+    e6 = np.zeros(6)
+    rotvec = np.zeros(3)
+    fused = controller if isinstance(controller, _FusedLaw) else None
+
+    def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
+        p, v = traj.at(t)
+        pose[:3, 3] = p
+        vel6[:3] = v
+        return pose, vel6
+
+    def rate(qq: np.ndarray, t: float) -> np.ndarray:
+        P, V = reference(t)
+        if fused is not None:
+            out = fused.step(qq, P, V).copy()
+        else:
+            out = controller.velocity(qq, Reference(P.copy(), V.copy()), t)
+        if not np.all(np.isfinite(out)):
+            raise NumericalError(f"joint velocity is not finite (w = {controller.info.w:.3g})")
+        speed = float(np.linalg.norm(out))
+        if speed > max_joint_speed:
+            raise NumericalError(
+                f"step diverged: |q_dot| = {speed:.3g} rad/s > {max_joint_speed:g} "
+                f"(w = {controller.info.w:.3g}, near a singularity)"
+            )
+        return out
+
+    def record(t: float, qq: np.ndarray, qd: np.ndarray) -> float:
+        k = rec.k
+        K.forward(qq, c.parents, c.axes, c.types, frames)
+        P, _ = reference(t)
+        e6[:3] = frames[-1, :3, 3] - P[:3, 3]
+        rotation_error(frames[-1, :3, :3], P[:3, :3], e6[3:])
+        rotation_error(frames[-1, :3, :3], R0, rotvec)
+        r6 = np.concatenate([frames[-1, :3, 3], rotvec])
+        rr6 = np.concatenate([P[:3, 3], np.zeros(3)])
+        info = controller.info
+        rec.t[k] = t
+        rec.q[k] = qq
+        rec.qdot[k] = qd
+        rec.r[k] = r6[rows]
+        rec.r_ref[k] = rr6[rows]
+        rec.err[k] = float(np.linalg.norm(e6[rows]))
+        rec.w[k] = info.w
+        rec.p[k] = info.p
+        rec.null[k] = info.null_speed
+        rec.k1[k] = info.k1
+        rec.lim[k] = bool(np.any(qq < robot.lower) or np.any(qq > robot.upper))
+        rec.vel[k] = bool(np.any(np.abs(qd) > robot.velocity_limits))
+        rec.k = k + 1
+        return rec.err[k]
+
+    def fail(t: float, message: str) -> SimulationError:
+        meta_f = info_meta | {"completed": False, "error": message, "t_stop": t}
+        return SimulationError(
+            f"simulation stopped at t = {t:.4g} s: {message}", t=t, result=rec.result(meta_f)
+        )
+
+    report_every = max(1, steps // 100)
+    t = 0.0
+    for k in range(steps + 1):
+        t = k * dt
+        try:
+            k1 = rate(q, t)
+        except NumericalError as exc:
+            raise fail(t, str(exc)) from None
+        err = record(t, q, k1)
+        if err > max_tracking_error:
+            raise fail(
+                t,
+                f"tracking error {err:.4g} m exceeds {max_tracking_error:g} m: the desired "
+                "trajectory leaves what the arm can reach or follow",
+            )
+        if k == steps:
+            break
+        try:
+            if method == "euler":
+                q = q + dt * k1
+            else:
+                k2 = rate(q + 0.5 * dt * k1, t + 0.5 * dt)
+                k3 = rate(q + 0.5 * dt * k2, t + 0.5 * dt)
+                k4 = rate(q + dt * k3, t + dt)
+                q = q + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        except NumericalError as exc:
+            raise fail(t, str(exc)) from None
+        if clamp_to_limits:
+            q = np.clip(q, robot.lower, robot.upper)
+        if progress is not None and k % report_every == 0:
+            progress(k / steps)
+    if progress is not None:
+        progress(1.0)
+    return rec.result(info_meta | {"completed": True})
