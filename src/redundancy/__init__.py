@@ -23,16 +23,54 @@ from .analysis import (
     singular_values,
     unit_ball_volume,
 )
-from .errors import InputError, ModelError, RedundancyError, WorkspaceError
+from . import control, simulation
+from .control import (
+    Damping,
+    GradientProjection,
+    JointLimits,
+    Manipulability,
+    PseudoInverse,
+    RateLimit,
+    Reference,
+    ReferencePosture,
+    TaskPriority,
+    make_controller,
+)
+from .errors import (
+    InputError,
+    ModelError,
+    NumericalError,
+    RedundancyError,
+    SimulationError,
+    WorkspaceError,
+)
 from .kinematics import forward_kinematics, hessian, jacobian, manipulation_vector, tool_pose
 from .models import get_model, model_names
 from .robot import Joint, JointType, Robot
+from .simulation import Result, get_scenario, simulate
 from .task import Task
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Damping",
+    "GradientProjection",
     "InputError",
+    "JointLimits",
+    "Manipulability",
+    "NumericalError",
+    "PseudoInverse",
+    "RateLimit",
+    "Reference",
+    "ReferencePosture",
+    "Result",
+    "SimulationError",
+    "TaskPriority",
+    "control",
+    "get_scenario",
+    "make_controller",
+    "simulate",
+    "simulation",
     "Joint",
     "JointType",
     "ManipulabilityAnalysis",
