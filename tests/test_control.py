@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_robot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import redundancy as rd
+from conftest import random_robot
 from redundancy.control import (
     CustomCriterion,
     Damping,

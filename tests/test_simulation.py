@@ -119,7 +119,7 @@ def test_trajectories_velocity_is_the_derivative() -> None:
     h = 1e-6
     for tr in trajs:
         for t in (0.3, 1.7, 2.5):
-            p, v = tr.at(t)
+            _, v = tr.at(t)
             fd = (tr.at(t + h)[0] - tr.at(t - h)[0]) / (2 * h)
             np.testing.assert_allclose(v, fd, atol=1e-6)
     c = trajs[2]
