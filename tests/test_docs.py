@@ -24,7 +24,10 @@ def test_readme_has_examples() -> None:
 
 
 @pytest.mark.parametrize("index", range(len(_python_blocks())))
-def test_readme_python_blocks_run(index: int) -> None:
+def test_readme_python_blocks_run(
+    index: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # examples may write files
     exec(compile(_python_blocks()[index], f"README.md[{index}]", "exec"), {})
 
 
