@@ -26,6 +26,7 @@ from .task import Task
 from .transforms import is_rigid
 
 if TYPE_CHECKING:
+    from .geometry.links import LinkGeometry
     from .kinematics.chain import Chain
 
 __all__ = ["Joint", "JointType", "Robot"]
@@ -106,6 +107,7 @@ class Robot:
         base: (4, 4) world pose of joint 0's parent frame.
         source: where the model's numbers come from.
         planar: True for arms that move in the world x-y plane (drawn in 2-D).
+        geometry: capsules fixed to the chain's frames, for clearances.
     """
 
     name: str
@@ -115,6 +117,7 @@ class Robot:
     base: np.ndarray = field(default_factory=lambda: np.eye(4))
     source: str = ""
     planar: bool = False
+    geometry: tuple[LinkGeometry, ...] = ()
 
     def __post_init__(self) -> None:
         joints = tuple(self.joints)
@@ -129,6 +132,13 @@ class Robot:
             if not is_rigid(T):
                 raise ModelError(f"robot {self.name!r} {attr} is not a rigid transform")
             object.__setattr__(self, attr, T)
+        object.__setattr__(self, "geometry", tuple(self.geometry))
+        for g in self.geometry:
+            if not -1 <= g.frame <= len(joints):
+                raise ModelError(
+                    f"robot {self.name!r}: link geometry {g.name!r} names frame {g.frame}, "
+                    f"valid -1..{len(joints)}"
+                )
         if self.task.m > len(joints):
             raise InputError(
                 f"task {self.task.name!r} has m = {self.task.m} components but robot "
@@ -186,6 +196,10 @@ class Robot:
     def with_task(self, task: Task | str | tuple[str, ...]) -> Robot:
         """The same chain with another task."""
         return replace(self, task=Task.parse(task))
+
+    def with_geometry(self, geometry: Sequence[LinkGeometry]) -> Robot:
+        """The same chain with other link geometry."""
+        return replace(self, geometry=tuple(geometry))
 
     def with_tool(self, tool: npt.ArrayLike) -> Robot:
         """The same chain with another tool transform (4 x 4)."""

@@ -2,6 +2,7 @@
 
 from .base import ControlInfo, Controller, Damping, RateLimit, Reference
 from .criteria import (
+    Clearance,
     Combined,
     Criterion,
     CustomCriterion,
@@ -16,6 +17,7 @@ from .task_priority import JointSubset, LinkPoint, SecondaryTask, TaskPriority
 
 __all__ = [
     "CONTROLLERS",
+    "Clearance",
     "Combined",
     "ControlInfo",
     "Controller",

@@ -12,6 +12,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +22,7 @@ from ..errors import InputError, NumericalError
 from ..robot import Robot
 
 __all__ = [
+    "Clearance",
     "Combined",
     "Criterion",
     "CustomCriterion",
@@ -28,6 +30,7 @@ __all__ = [
     "JointLimits",
     "Manipulability",
     "ReferencePosture",
+    "point_jacobian",
 ]
 
 
@@ -212,3 +215,60 @@ class Combined(Criterion):
 
     def __rmul__(self, weight: float) -> Combined:
         return Combined(tuple((weight * a, c) for a, c in self.terms))
+
+
+def point_jacobian(
+    robot: Robot, frames: np.ndarray, J: np.ndarray, frame: int, point: np.ndarray
+) -> np.ndarray:
+    """Position Jacobian (3, n) of a world point fixed to geometry frame ``frame`` (-1 = base)."""
+    Jp = np.zeros((3, robot.n))
+    for i in range(min(frame + 1, robot.n)):
+        if robot.revolute[i]:
+            Jp[:, i] = np.cross(J[3:, i], point - frames[i, :3, 3])
+        else:
+            Jp[:, i] = J[:3, i]
+    return Jp
+
+
+@dataclass(frozen=True, eq=False)
+class Clearance(Criterion):
+    """Keep the links away from obstacles (after Maciejewski & Klein 1985).
+
+    p = -1/2 sum over link-obstacle pairs closer than ``influence`` [m] of
+    (influence - d)^2, d the signed distance. Its gradient goes through the
+    Jacobian of each pair's nearest link point: xi = sum (influence - d) n^T J_p,
+    n the unit normal that increases d. The robot's link geometry is used.
+    """
+
+    obstacles: Sequence[Any]
+    influence: float = 0.15
+    name: str = field(default="clearance", init=False)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.influence) and self.influence > 0):
+            raise InputError(f"clearance influence distance must be > 0, got {self.influence}")
+
+    def _pairs(self, robot: Robot, q: np.ndarray) -> tuple[list[Any], np.ndarray, np.ndarray]:
+        from ..geometry.links import clearances
+        from ..kinematics import forward_kinematics, jacobian
+
+        if not robot.geometry:
+            raise InputError(
+                f"robot {robot.name!r} has no link geometry for the clearance criterion"
+            )
+        frames = forward_kinematics(robot, q)
+        return clearances(robot, frames, self.obstacles), frames, jacobian(robot, q, full=True)
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        pairs, _, _ = self._pairs(robot, q)
+        return float(-0.5 * sum((self.influence - c.distance) ** 2 for c in pairs
+                                if c.distance < self.influence))  # fmt: skip
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        pairs, frames, J = self._pairs(robot, q)
+        xi = np.zeros(robot.n)
+        for c in pairs:
+            if c.distance < self.influence:
+                Jp = point_jacobian(robot, frames, J, c.frame, c.point_link)
+                xi += (self.influence - c.distance) * (c.normal @ Jp)
+        return xi

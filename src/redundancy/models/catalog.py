@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from functools import cache
 
 from ..errors import ModelError
+from ..geometry.links import LinkGeometry
+from ..geometry.shapes import Capsule
 from ..robot import Robot
 from ..task import Task
 from ..transforms import translation
@@ -30,22 +32,39 @@ class ModelSpec:
     build: Callable[[], Robot]
 
 
+def capsules_along_links(robot: Robot, radii: tuple[float, ...]) -> Robot:
+    """The robot with a capsule from each joint's origin to the next one's.
+
+    ``radii`` has n + 1 values: the base column (base frame to joint 0) and
+    links 1..n (joint i to joint i+1, the last one to the tool point).
+    """
+    if len(radii) != robot.n + 1:
+        raise ModelError(f"{robot.name}: need {robot.n + 1} capsule radii, got {len(radii)}")
+    geo = [LinkGeometry("base", -1, Capsule((0, 0, 0), robot.joints[0].origin[:3, 3], radii[0]))]
+    for i in range(robot.n):
+        end = robot.joints[i + 1].origin[:3, 3] if i + 1 < robot.n else robot.tool[:3, 3]
+        geo.append(LinkGeometry(f"link{i + 1}", i, Capsule((0, 0, 0), end, radii[i + 1])))
+    return robot.with_geometry(geo)
+
+
 def _yoshikawa_fig2() -> Robot:
-    return planar_arm(
+    arm = planar_arm(
         (0.432, 0.432, 0.15),
         0.67,
         name="yoshikawa-fig2",
         source="Yoshikawa 1984, Figure 1/2: l0 = 0.67, l1 = l2 = 0.432, l3 = 0.15 m",
     )
+    return capsules_along_links(arm, (0.03, 0.02, 0.02, 0.015))
 
 
 def _yoshikawa_fig3() -> Robot:
-    return planar_arm(
+    arm = planar_arm(
         (0.6, 0.85, 0.2),
         0.7,
         name="yoshikawa-fig3",
         source="Yoshikawa 1984, section 5 / Figure 3: l0 = 0.7, l1 = 0.6, l2 = 0.85, l3 = 0.2 m",
     )
+    return capsules_along_links(arm, (0.03, 0.02, 0.02, 0.015))
 
 
 _PANDA_LIMITS = (
@@ -74,7 +93,7 @@ def _panda() -> Robot:
         DHRow(a=a, alpha=al, d=d, lower=lo, upper=hi, velocity_limit=v, name=f"panda_joint{i + 1}")
         for i, ((a, al, d), (lo, hi, v)) in enumerate(zip(table, _PANDA_LIMITS, strict=True))
     ]
-    return from_dh(
+    robot = from_dh(
         "panda",
         rows,
         convention="modified",
@@ -82,9 +101,11 @@ def _panda() -> Robot:
         source=(
             "Franka Emika Panda: modified DH parameters, joint position and velocity limits "
             "from the Franka Control Interface documentation (robot and interface "
-            "specifications); tool point at the flange, d = 0.107 m"
+            "specifications); tool point at the flange, d = 0.107 m; link capsules sized "
+            "here to enclose the links"
         ),
     )
+    return capsules_along_links(robot, (0.08, 0.07, 0.07, 0.07, 0.065, 0.06, 0.055, 0.05))
 
 
 def _iiwa14() -> Robot:
@@ -103,15 +124,16 @@ def _iiwa14() -> Robot:
         )
         for i in range(7)
     ]
-    return from_dh(
+    robot = from_dh(
         "iiwa14",
         rows,
         source=(
             "KUKA LBR iiwa 14 R820: standard DH from the published link dimensions "
             "(0.36, 0.42, 0.40 m, flange 0.126 m), axis ranges and rated speeds from "
-            "KUKA's LBR iiwa specification"
+            "KUKA's LBR iiwa specification; link capsules sized here to enclose the links"
         ),
     )
+    return capsules_along_links(robot, (0.09, 0.08, 0.08, 0.075, 0.07, 0.065, 0.06, 0.05))
 
 
 def _puma560() -> Robot:
@@ -131,15 +153,16 @@ def _puma560() -> Robot:
         )
         for i in range(6)
     ]
-    return from_dh(
+    robot = from_dh(
         "puma560",
         rows,
         source=(
             "Unimation PUMA 560: standard DH and joint ranges of Corke & Armstrong-Helouvry "
             "(1994), as in Corke's Robotics Toolbox; velocity limits not published there "
-            "(unlimited)"
+            "(unlimited); link capsules sized here"
         ),
     )
+    return capsules_along_links(robot, (0.1, 0.09, 0.08, 0.06, 0.05, 0.05, 0.04))
 
 
 def _ur5() -> Robot:
@@ -159,15 +182,16 @@ def _ur5() -> Robot:
         )
         for i in range(6)
     ]
-    return from_dh(
+    robot = from_dh(
         "ur5",
         rows,
         source=(
             "Universal Robots UR5 (CB3): standard DH parameters published by Universal "
             "Robots; ranges +-360 deg and 180 deg/s from its technical specification; "
-            "tool point at the tool flange"
+            "tool point at the tool flange; link capsules sized here"
         ),
     )
+    return capsules_along_links(robot, (0.08, 0.07, 0.06, 0.05, 0.045, 0.045, 0.04))
 
 
 CATALOG: dict[str, ModelSpec] = {

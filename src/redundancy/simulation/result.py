@@ -27,7 +27,12 @@ _SERIES = (
     "k1",
     "limit_hit",
     "velocity_hit",
+    "clearance",
+    "clearance_link",
+    "clearance_obstacle",
 )
+_SCALARS = ("tracking_error", "w", "criterion", "null_speed", "k1", "clearance")
+_FLAGS = ("limit_hit", "velocity_hit", "clearance_link", "clearance_obstacle")
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,6 +49,10 @@ class Result:
         w: (T,) manipulability; criterion: (T,) the controller's criterion p.
         null_speed: (T,) |q_dot_0| of the null-space term; k1: (T,) gain used.
         limit_hit, velocity_hit: (T,) a joint beyond its position / rate limit.
+        clearance: (T,) smallest signed distance between the links and the
+            obstacles [m] (inf without obstacles); clearance_link and
+            clearance_obstacle: (T,) indices of that pair into meta["links"]
+            and meta["obstacles"] (-1 without obstacles).
         meta: robot, controller, scenario, dt, method, and how the run ended.
     """
 
@@ -59,6 +68,9 @@ class Result:
     k1: np.ndarray
     limit_hit: np.ndarray
     velocity_hit: np.ndarray
+    clearance: np.ndarray
+    clearance_link: np.ndarray
+    clearance_obstacle: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -97,7 +109,36 @@ class Result:
             "max_null_speed": float(self.null_speed.max()) if not empty else None,
             "limit_hit": bool(self.limit_hit.any()),
             "velocity_limit_hit": bool(self.velocity_hit.any()),
+            "min_clearance": self.min_clearance,
+            "collision": self.collision,
             "error": self.meta.get("error"),
+        }
+
+    @property
+    def has_obstacles(self) -> bool:
+        return bool(self.meta.get("obstacles"))
+
+    @property
+    def min_clearance(self) -> float | None:
+        """Smallest clearance over the run [m], None without obstacles."""
+        if not self.has_obstacles or len(self) == 0:
+            return None
+        return float(self.clearance.min())
+
+    @property
+    def collision(self) -> dict[str, Any] | None:
+        """The first instant with clearance <= 0: ``{"t", "link", "obstacle", "depth"}``, or None."""
+        if not self.has_obstacles:
+            return None
+        hit = np.flatnonzero(self.clearance <= 0.0)
+        if hit.size == 0:
+            return None
+        k = int(hit[0])
+        return {
+            "t": float(self.t[k]),
+            "link": self.meta["links"][int(self.clearance_link[k])],
+            "obstacle": self.meta["obstacles"][int(self.clearance_obstacle[k])],
+            "depth": float(-self.clearance.min()),
         }
 
     # -- files ---------------------------------------------------------------
@@ -114,8 +155,7 @@ class Result:
         m = self.r.shape[1]
         header = (["t"] + [f"q{i}" for i in range(n)] + [f"qdot{i}" for i in range(n)]
                   + [f"r{j}" for j in range(m)] + [f"r_ref{j}" for j in range(m)]
-                  + ["tracking_error", "w", "criterion", "null_speed", "k1", "limit_hit",
-                     "velocity_hit"])  # fmt: skip
+                  + list(_SCALARS) + list(_FLAGS))  # fmt: skip
         with p.open("w", newline="") as fh:
             fh.write("# " + json.dumps(self.meta) + "\n")
             writer = csv.writer(fh)
@@ -124,9 +164,8 @@ class Result:
                 writer.writerow(
                     [repr(float(self.t[k]))]
                     + [repr(float(v)) for v in (*self.q[k], *self.qdot[k], *self.r[k], *self.r_ref[k])]
-                    + [repr(float(getattr(self, s)[k])) for s in
-                       ("tracking_error", "w", "criterion", "null_speed", "k1")]
-                    + [int(self.limit_hit[k]), int(self.velocity_hit[k])]
+                    + [repr(float(getattr(self, s)[k])) for s in _SCALARS]
+                    + [int(getattr(self, s)[k]) for s in _FLAGS]
                 )  # fmt: skip
         return p
 
@@ -157,14 +196,11 @@ class Result:
             def block(prefix: str, k: int) -> np.ndarray:
                 return rows[:, [col[f"{prefix}{i}"] for i in range(k)]]
 
-            return cls(
-                t=rows[:, col["t"]], q=block("q", n), qdot=block("qdot", n), r=block("r", m),
-                r_ref=block("r_ref", m), tracking_error=rows[:, col["tracking_error"]],
-                w=rows[:, col["w"]], criterion=rows[:, col["criterion"]],
-                null_speed=rows[:, col["null_speed"]], k1=rows[:, col["k1"]],
-                limit_hit=rows[:, col["limit_hit"]].astype(bool),
-                velocity_hit=rows[:, col["velocity_hit"]].astype(bool), meta=meta,
-            )  # fmt: skip
+            scalars = {s: rows[:, col[s]] for s in _SCALARS}
+            flags = {s: rows[:, col[s]].astype(bool if s.endswith("hit") else np.int64)
+                     for s in _FLAGS}  # fmt: skip
+            return cls(t=rows[:, col["t"]], q=block("q", n), qdot=block("qdot", n),
+                       r=block("r", m), r_ref=block("r_ref", m), **scalars, **flags, meta=meta)  # fmt: skip
         raise InputError(f"unknown result format {p.suffix!r}; valid: .npz, .csv")
 
     def equals(self, other: Result, tol: float = 0.0) -> bool:

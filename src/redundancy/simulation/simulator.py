@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -13,6 +13,8 @@ from ..control.base import Controller, Reference
 from ..control.kernels import rotation_error
 from ..control.laws import _FusedLaw
 from ..errors import InputError, NumericalError, SimulationError
+from ..geometry.links import clearances
+from ..geometry.shapes import Obstacle
 from ..kinematics import kernels as K
 from .result import Result
 from .trajectory import Trajectory
@@ -38,6 +40,9 @@ class _Recorder:
         self.k1 = np.empty(T)
         self.lim = np.empty(T, dtype=bool)
         self.vel = np.empty(T, dtype=bool)
+        self.clr = np.full(T, np.inf)
+        self.clr_link = np.full(T, -1, dtype=np.int64)
+        self.clr_obs = np.full(T, -1, dtype=np.int64)
 
     def result(self, meta: dict[str, Any]) -> Result:
         k = self.k
@@ -46,7 +51,8 @@ class _Recorder:
             r=self.r[:k].copy(), r_ref=self.r_ref[:k].copy(), tracking_error=self.err[:k].copy(),
             w=self.w[:k].copy(), criterion=self.p[:k].copy(), null_speed=self.null[:k].copy(),
             k1=self.k1[:k].copy(), limit_hit=self.lim[:k].copy(), velocity_hit=self.vel[:k].copy(),
-            meta=meta,
+            clearance=self.clr[:k].copy(), clearance_link=self.clr_link[:k].copy(),
+            clearance_obstacle=self.clr_obs[:k].copy(), meta=meta,
         )  # fmt: skip
 
 
@@ -61,6 +67,7 @@ def simulate(
     max_tracking_error: float = 0.05,
     max_joint_speed: float = 1e3,
     clamp_to_limits: bool = False,
+    obstacles: Sequence[Obstacle] = (),
     progress: Callable[[float], None] | None = None,
     meta: dict[str, Any] | None = None,
 ) -> Result:
@@ -79,6 +86,8 @@ def simulate(
             has left what the arm can follow.
         max_joint_speed: stop when |q_dot| exceeds this [rad/s]: the step diverged.
         clamp_to_limits: clamp q to the joint limits after every step.
+        obstacles: obstacles whose clearance to the robot's link geometry is
+            recorded at every step (a collision does not stop the run).
         progress: called with the fraction done.
 
     Raises:
@@ -102,9 +111,13 @@ def simulate(
     R0 = frames[-1, :3, :3].copy()
     traj = trajectory.anchored(frames[-1, :3, 3].copy())
     rec = _Recorder(c.n, c.m, steps)
+    obstacles = tuple(obstacles)
+    if obstacles and not robot.geometry:
+        raise InputError(f"robot {robot.name!r} has no link geometry to measure clearances with")
     info_meta = {
         "robot": robot.name, "controller": controller.name, "dt": dt, "method": method,
-        "task": robot.task.name, **(meta or {}),
+        "task": robot.task.name, "links": [g.name for g in robot.geometry] if obstacles else [],
+        "obstacles": [o.name for o in obstacles], **(meta or {}),
     }  # fmt: skip
     pose = np.eye(4)
     pose[:3, :3] = R0
@@ -157,6 +170,11 @@ def simulate(
         rec.k1[k] = info.k1
         rec.lim[k] = bool(np.any(qq < robot.lower) or np.any(qq > robot.upper))
         rec.vel[k] = bool(np.any(np.abs(qd) > robot.velocity_limits))
+        if obstacles:
+            nearest = min(clearances(robot, frames, obstacles), key=lambda c: c.distance)
+            rec.clr[k] = nearest.distance
+            rec.clr_link[k] = nearest.link_index
+            rec.clr_obs[k] = nearest.obstacle_index
         rec.k = k + 1
         return rec.err[k]
 

@@ -1,0 +1,212 @@
+"""Serial chains from URDF files (parsed by yourdfpy).
+
+The chain runs from a base link to a tip link (defaults: the root, and the
+single deepest leaf). Fixed joints are folded into the next joint's origin (or
+the tool transform); revolute, continuous and prismatic joints become the
+chain's joints with the file's limits. Collision geometry (boxes, cylinders,
+spheres; meshes by their bounding capsule) becomes the link capsules.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ModelError
+from ..geometry.links import LinkGeometry, bounding_capsule
+from ..geometry.shapes import Capsule
+from ..robot import Joint, JointType, Robot, joints_from_sequence
+from ..task import Task
+
+__all__ = ["load_urdf"]
+
+_MOVING = {"revolute": JointType.REVOLUTE, "continuous": JointType.REVOLUTE,
+           "prismatic": JointType.PRISMATIC}  # fmt: skip
+
+
+def _err(path: Path, what: str) -> ModelError:
+    return ModelError(f"{path}: {what}")
+
+
+def _origin(T: np.ndarray | None) -> np.ndarray:
+    return np.eye(4) if T is None else np.asarray(T, dtype=float)
+
+
+def _box_corners(size: np.ndarray) -> np.ndarray:
+    h = 0.5 * np.asarray(size, dtype=float)
+    return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+
+
+def _collision_capsules(path: Path, link: Any, frame_T: np.ndarray) -> list[Capsule]:
+    """Capsules (in the moving frame) of one link's collision elements."""
+    import trimesh
+    import yourdfpy
+
+    out: list[Capsule] = []
+    for col in getattr(link, "collisions", []) or []:
+        T = frame_T @ _origin(col.origin)
+        g = col.geometry
+        if g.sphere is not None:
+            cap = Capsule((0, 0, 0), (0, 0, 0), float(g.sphere.radius))
+        elif g.cylinder is not None:
+            half = 0.5 * float(g.cylinder.length)
+            cap = Capsule((0, 0, -half), (0, 0, half), float(g.cylinder.radius))
+        elif g.box is not None:
+            cap = bounding_capsule(_box_corners(np.asarray(g.box.size)))
+        elif g.mesh is not None:
+            fname = yourdfpy.filename_handler_magic(g.mesh.filename, dir=str(path.parent))
+            if not Path(fname).is_file():
+                raise _err(path, f"link {link.name!r}: mesh file not found: {g.mesh.filename}")
+            try:
+                mesh = trimesh.load(fname, force="mesh")
+            except Exception as exc:  # trimesh raises many kinds
+                raise _err(
+                    path, f"link {link.name!r}: cannot read mesh {g.mesh.filename}: {exc}"
+                ) from None
+            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64)
+            if verts.size == 0:
+                raise _err(path, f"link {link.name!r}: mesh {g.mesh.filename} has no vertices")
+            scale = np.asarray(g.mesh.scale if g.mesh.scale is not None else 1.0, dtype=float)
+            cap = bounding_capsule(verts * scale)
+        else:
+            continue
+        out.append(cap.transformed(T))
+    return out
+
+
+def load_urdf(
+    path: str | Path,
+    *,
+    base: str | None = None,
+    tip: str | None = None,
+    task: Task | str = "pose",
+    collision: bool = True,
+) -> Robot:
+    """Load the serial chain from ``base`` to ``tip`` of a URDF file.
+
+    Args:
+        path: the URDF file.
+        base, tip: link names; defaults are the root link and the single deepest leaf.
+        task: the manipulation variables (default the 6-D pose of the tip).
+        collision: read collision geometry into link capsules (meshes are read
+            to bound them).
+
+    Raises:
+        ModelError: the file does not parse, a link is unknown, the tip is
+            ambiguous, the chain has a mimic, floating or planar joint or is
+            closed, or a mesh is missing. The message names the file and the element.
+    """
+    import yourdfpy
+
+    p = Path(path)
+    if not p.is_file():
+        raise ModelError(f"{p}: no such URDF file")
+    try:
+        urdf = yourdfpy.URDF.load(str(p), build_scene_graph=False, load_meshes=False,
+                                  load_collision_meshes=False)  # fmt: skip
+    except Exception as exc:  # lxml and yourdfpy raise many kinds
+        raise ModelError(f"{p}: does not parse as URDF: {exc}") from None
+    model = urdf.robot
+    links = {lk.name: lk for lk in model.links}
+    if not links:
+        raise _err(p, "has no links")
+    child_of: dict[str, Any] = {}
+    for j in model.joints:
+        if j.child in child_of:
+            raise _err(p, f"link {j.child!r} is the child of two joints: a closed chain")
+        if j.parent not in links or j.child not in links:
+            raise _err(p, f"joint {j.name!r} names a link that does not exist")
+        child_of[j.child] = j
+    roots = [n for n in links if n not in child_of]
+    if len(roots) != 1:
+        raise _err(p, f"expected one root link, found {len(roots)}: {', '.join(roots)}")
+    children: dict[str, list[str]] = {n: [] for n in links}
+    for j in model.joints:
+        children[j.parent].append(j.child)
+
+    def depth(name: str) -> int:
+        d = 0
+        while name in child_of:
+            name = child_of[name].parent
+            d += 1
+        return d
+
+    base_link = base or roots[0]
+    if base_link not in links:
+        raise _err(p, f"base link {base_link!r} does not exist; links: {', '.join(links)}")
+    if tip is None:
+        leaves = [n for n in links if not children[n]]
+        deepest = max(depth(n) for n in leaves)
+        candidates = [n for n in leaves if depth(n) == deepest]
+        if len(candidates) > 1:
+            raise _err(
+                p, f"several deepest leaf links, name one with --tip: {', '.join(candidates)}"
+            )
+        tip = candidates[0]
+    if tip not in links:
+        raise _err(p, f"tip link {tip!r} does not exist; links: {', '.join(links)}")
+    path_joints = []
+    name = tip
+    while name != base_link:
+        if name not in child_of:
+            raise _err(p, f"tip link {tip!r} is not below base link {base_link!r}")
+        j = child_of[name]
+        path_joints.append(j)
+        name = j.parent
+    path_joints.reverse()
+
+    joints: list[Joint] = []
+    geometry: list[LinkGeometry] = []
+    pending = np.eye(4)  # fixed transforms since the last moving joint
+    frame = -1
+    if collision:
+        for cap in _collision_capsules(p, links[base_link], pending):
+            geometry.append(LinkGeometry(base_link, frame, cap))
+    for j in path_joints:
+        jtype = j.type
+        if j.mimic is not None:
+            raise _err(p, f"joint {j.name!r} is a mimic joint; mimic joints are not supported")
+        if jtype == "fixed":
+            pending = pending @ _origin(j.origin)
+        elif jtype in _MOVING:
+            lim = j.limit
+            lower, upper, vel = -math.inf, math.inf, math.inf
+            if lim is not None and jtype != "continuous":
+                lower = lim.lower if lim.lower is not None else -math.inf
+                upper = lim.upper if lim.upper is not None else math.inf
+            if lim is not None and lim.velocity is not None and lim.velocity > 0:
+                vel = float(lim.velocity)
+            axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            try:
+                joints.append(Joint(name=j.name, type=_MOVING[jtype],
+                                    origin=pending @ _origin(j.origin), axis=axis,
+                                    lower=lower, upper=upper, velocity_limit=vel))  # fmt: skip
+            except ModelError as exc:
+                raise _err(p, f"joint {j.name!r}: {exc}") from None
+            pending = np.eye(4)
+            frame += 1
+        else:
+            raise _err(
+                p,
+                f"joint {j.name!r} is {jtype}; only revolute, continuous, prismatic and "
+                "fixed joints are supported in a serial chain",
+            )
+        if collision:
+            for cap in _collision_capsules(p, links[j.child], pending):
+                geometry.append(LinkGeometry(j.child, frame, cap))
+    if not joints:
+        raise _err(p, f"no moving joint between {base_link!r} and {tip!r}")
+    task_obj = Task.parse(task)
+    if task_obj.m > len(joints):
+        task_obj = Task.parse("position") if len(joints) >= 3 else Task(("x",))
+    return Robot(
+        name=p.stem,
+        joints=joints_from_sequence(joints),
+        task=task_obj,
+        tool=pending,
+        source=f"URDF {p} ({base_link} -> {tip})",
+        geometry=tuple(geometry),
+    )
