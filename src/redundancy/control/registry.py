@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy.typing as npt
 
 from ..errors import InputError
 from ..robot import Robot
 from .base import Controller, Damping, RateLimit
-from .criteria import JointLimits, Manipulability, ReferencePosture
+from .criteria import Clearance, JointLimits, Manipulability, ReferencePosture
 from .laws import GradientProjection, PseudoInverse
 
 __all__ = ["CONTROLLERS", "make_controller"]
@@ -17,6 +20,7 @@ CONTROLLERS: dict[str, str] = {
     "manipulability": "gradient projection (4.8) with p = w, the measure of manipulability (5.2)",
     "reference-posture": "gradient projection with p = -1/2 (q - q_r)' H2 (q - q_r) (6.1-6.3)",
     "joint-limits": "gradient projection with the distance from the joint limits (Liegeois 1977)",
+    "clearance": "gradient projection with the clearance from obstacles (Maciejewski & Klein 1985)",
 }
 
 
@@ -30,6 +34,8 @@ def make_controller(
     rate_limit: RateLimit | None = None,
     q_ref: npt.ArrayLike | None = None,
     h2: float | npt.ArrayLike = 1.0,
+    obstacles: Sequence[Any] = (),
+    influence: float = 0.2,
 ) -> Controller:
     """Build the named controller for ``robot``.
 
@@ -48,6 +54,10 @@ def make_controller(
         criterion = ReferencePosture(q_ref, h2)  # type: ignore[assignment]
     elif key == "joint-limits":
         criterion = JointLimits()  # type: ignore[assignment]
+    elif key == "clearance":
+        if not obstacles:
+            raise InputError("the clearance controller needs obstacles (a scenario that has them)")
+        criterion = Clearance(obstacles, influence)  # type: ignore[assignment]
     else:
         raise InputError(
             f"unknown controller {name!r}; known controllers: {', '.join(CONTROLLERS)}"

@@ -9,16 +9,57 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from ..geometry.shapes import Capsule, Obstacle, Sphere
 from ..kinematics import forward_kinematics
 from ..robot import Robot
 from ..simulation.result import Result
 from .planar import draw_planar_arm
 
-__all__ = ["plot_stroboscopic", "plot_time_series", "stroboscopic_axes"]
+__all__ = ["draw_obstacles", "plot_stroboscopic", "plot_time_series", "stroboscopic_axes"]
+
+
+def draw_obstacles(ax: Axes, obstacles: Sequence[Obstacle], *, planar: bool) -> None:
+    """Spheres, capsules and boxes in red: circles in 2-D, wireframes in 3-D."""
+    u = np.linspace(0, 2 * np.pi, 40)
+    for ob in obstacles:
+        sh = ob.shape
+        if isinstance(sh, Sphere | Capsule):
+            cap = sh if isinstance(sh, Capsule) else Capsule(sh.center, sh.center, sh.radius)
+            a, b, r = np.asarray(cap.a), np.asarray(cap.b), cap.radius
+            if planar:
+                for c in (a, b):
+                    ax.fill(c[0] + r * np.cos(u), c[1] + r * np.sin(u), color="tab:red", alpha=0.35)
+            else:
+                v = np.linspace(0, np.pi, 20)
+                for c in (a, b):
+                    x = c[0] + r * np.outer(np.cos(u), np.sin(v))
+                    y = c[1] + r * np.outer(np.sin(u), np.sin(v))
+                    z = c[2] + r * np.outer(np.ones_like(u), np.cos(v))
+                    ax.plot_wireframe(x, y, z, color="tab:red", lw=0.4, alpha=0.6)  # type: ignore[attr-defined]
+                if np.linalg.norm(b - a) > 0:
+                    ax.plot(*np.stack([a, b]).T, color="tab:red", lw=2)
+        else:
+            R, h, c = np.asarray(sh.rotation), np.asarray(sh.half_extents), np.asarray(sh.center)
+            corners = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)]) * h
+            world = corners @ R.T + c
+            for i in range(8):
+                for j in range(i + 1, 8):
+                    if np.sum(np.abs(corners[i] - corners[j]) > 1e-12) == 1:
+                        seg = world[[i, j]]
+                        if planar:
+                            ax.plot(seg[:, 0], seg[:, 1], color="tab:red", lw=1)
+                        else:
+                            ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color="tab:red", lw=1)
 
 
 def stroboscopic_axes(
-    ax: Axes, robot: Robot, result: Result, *, every: float = 0.5, title: str = ""
+    ax: Axes,
+    robot: Robot,
+    result: Result,
+    *,
+    every: float = 0.5,
+    title: str = "",
+    obstacles: Sequence[Obstacle] = (),
 ) -> None:
     """Draw the arm every ``every`` seconds of ``result`` on ``ax`` (2-D or 3-D axes)."""
     t = result.t
@@ -48,8 +89,20 @@ def stroboscopic_axes(
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")  # type: ignore[attr-defined]
+    if obstacles:
+        draw_obstacles(ax, obstacles, planar=robot.planar)
+    if not robot.planar:
+        _equal_3d(ax, forward_kinematics(robot, result.q[idx])[:, :, :3, 3].reshape(-1, 3))
     if title:
         ax.set_title(title, fontsize=10)
+
+
+def _equal_3d(ax: Axes, pts: np.ndarray) -> None:
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    c, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) + 0.05
+    ax.set_xlim(c[0] - half, c[0] + half)
+    ax.set_ylim(c[1] - half, c[1] + half)
+    ax.set_zlim(c[2] - half, c[2] + half)  # type: ignore[attr-defined]
 
 
 def plot_stroboscopic(
@@ -59,13 +112,14 @@ def plot_stroboscopic(
     every: float = 0.5,
     path: str | Path | None = None,
     suptitle: str = "",
+    obstacles: Sequence[Obstacle] = (),
 ) -> Figure:
     """One panel per run, the arm drawn every ``every`` s (like the paper's Figure 3)."""
     fig = Figure(figsize=(5.2 * len(runs), 5.6), layout="constrained")
     for k, (label, result) in enumerate(runs, start=1):
         proj = None if robot.planar else "3d"
         ax = fig.add_subplot(1, len(runs), k, projection=proj)
-        stroboscopic_axes(ax, robot, result, every=every, title=label)
+        stroboscopic_axes(ax, robot, result, every=every, title=label, obstacles=obstacles)
     if suptitle:
         fig.suptitle(suptitle, fontsize=11)
     if path is not None:

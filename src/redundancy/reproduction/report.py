@@ -81,9 +81,10 @@ Experiment = Callable[[Path], tuple[list[Comparison], list[Path], list[str]]]
 
 
 def _experiments() -> list[tuple[str, Experiment]]:
-    from . import figure2, figure3
+    from . import figure2, figure3, figure8
 
-    return [("Figure 2", figure2.run), ("Figures 3 and 4", figure3.run)]
+    return [("Figure 2", figure2.run), ("Figures 3 and 4", figure3.run),
+            ("Figures 6 to 8", figure8.run)]  # fmt: skip
 
 
 def reproduce(

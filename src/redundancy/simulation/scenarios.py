@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
 
 from ..control import CONTROLLERS, Controller, Damping, RateLimit, make_controller
 from ..errors import InputError
+from ..geometry.shapes import Obstacle, Sphere
 from ..models import get_model
 from ..robot import Robot
 from .result import Result
@@ -45,9 +46,21 @@ class Scenario:
     q_ref: tuple[float, ...] | None = None
     h2: float = 1.0
     dt: float = 0.01
+    task: str | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+    controller_k1: tuple[tuple[str, float], ...] = ()
+    notes: str = ""
 
     def robot(self) -> Robot:
-        return get_model(self.model)
+        return get_model(self.model, task=self.task)
+
+    def default_k1(self, controller: str) -> float:
+        """The scenario's gain for a controller (its own, else the scenario's k1)."""
+        return dict(self.controller_k1).get(controller, self.k1)
+
+    def shifted(self, offset: npt.ArrayLike) -> Scenario:
+        """The same scenario with every obstacle moved by ``offset`` (3,) [m]."""
+        return replace(self, obstacles=tuple(o.shifted(offset) for o in self.obstacles))
 
     def controller(
         self,
@@ -59,15 +72,17 @@ class Scenario:
         rate_limit: RateLimit | None = None,
     ) -> Controller:
         """The named controller with this scenario's defaults for what is not given."""
+        key = name or self.default_controller
         return make_controller(
-            name or self.default_controller,
+            key,
             self.robot(),
-            k1=self.k1 if k1 is None else k1,
+            k1=self.default_k1(key) if k1 is None else k1,
             feedback=self.feedback if feedback is None else feedback,
             damping=damping,
             rate_limit=rate_limit,
             q_ref=self.q_ref if self.q_ref is not None else self.q0,
             h2=self.h2,
+            obstacles=self.obstacles,
         )
 
     def run(
@@ -90,7 +105,7 @@ class Scenario:
         return simulate(
             ctrl, self.trajectory, self.q0, duration=duration or self.duration,
             dt=self.dt if dt is None else dt, method=method, progress=progress,
-            meta={"scenario": self.name},
+            obstacles=self.obstacles, meta={"scenario": self.name},
         )  # fmt: skip
 
 
@@ -112,6 +127,36 @@ SCENARIOS: dict[str, Scenario] = {
             source="Yoshikawa 1984, section 5, Figures 3 and 4 (k1 = 5.0)",
             default_controller="manipulability",
             k1=5.0,
+        ),
+        Scenario(
+            name="yoshikawa-fig8",
+            description=(
+                "Section 6 obstacle avoidance staged on the Franka Panda (UJIBOT's kinematics "
+                "are not published): position task, hand moving along +y at 0.1 m/s for "
+                "6.58 s past a ball beside the forearm's path"
+            ),
+            model="panda",
+            task="position",
+            q0=(-0.6, 0.3, 0.0, -1.9, 0.0, 2.2, 0.8),
+            trajectory=Line(velocity=(0.0, 0.1, 0.0)),
+            duration=6.58,
+            source=(
+                "Yoshikawa 1984, section 6, Figures 6-8: H1 = diag[3, 3, 3], k1 = 1, "
+                "H2 = diag[0.3, ..., 0.3]; robot, obstacle and taught posture chosen here"
+            ),
+            default_controller="reference-posture",
+            k1=1.0,
+            feedback=3.0,
+            q_ref=(-0.84, 1.37, 1.35, -1.84, 0.74, 1.33, 0.22),
+            h2=0.3,
+            obstacles=(Obstacle("ball", Sphere((0.32, 0.11, 0.53), 0.05)),),
+            controller_k1=(("clearance", 20.0), ("joint-limits", 5.0)),
+            notes=(
+                "The ball (radius 0.05 m) sits where the pseudo-inverse law's forearm passes "
+                "at t = 5.5 s. The taught posture q_r is what an operator would show the arm: "
+                "the hand at that point of the path, the elbow swung up and out, clear of the "
+                "ball and inside the joint limits."
+            ),
         ),
     )
 }
