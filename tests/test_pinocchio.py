@@ -6,22 +6,13 @@ oracle for forward kinematics, Jacobians and the kinematic Hessian.
 
 from __future__ import annotations
 
-import importlib.metadata
-
 import numpy as np
 import pytest
 
 import redundancy as rd
+from robot_data import erd_urdf
 
 pin = pytest.importorskip("pinocchio")
-
-
-def erd_urdf(suffix: str) -> str:
-    dist = importlib.metadata.distribution("example-robot-data")
-    for f in dist.files or []:
-        if str(f).endswith(suffix):
-            return str(dist.locate_file(f))
-    raise FileNotFoundError(suffix)
 
 
 def configurations(robot: rd.Robot, count: int = 25) -> np.ndarray:

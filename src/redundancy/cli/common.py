@@ -11,21 +11,40 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..models import get_model
+from ..models import get_model, model_names
 from ..robot import Robot
 
 
 def add_model_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "model", metavar="MODEL", help="catalog model name (see `redundancy models`)"
+        "model",
+        metavar="MODEL",
+        nargs="?",
+        help="catalog model name (see `redundancy models`), or use --urdf",
     )
+    parser.add_argument("--urdf", metavar="PATH", help="load the robot from a URDF file instead")
+    parser.add_argument("--base", metavar="LINK", help="with --urdf: the chain's base link")
+    parser.add_argument("--tip", metavar="LINK", help="with --urdf: the chain's tip link")
     parser.add_argument(
         "--task", help="task: planar, position, pose, orientation or a list like x,y,rz"
     )
 
 
 def resolve_model(args: argparse.Namespace) -> Robot:
-    return get_model(args.model, task=getattr(args, "task", None))
+    """The robot named by MODEL or --urdf (with --base, --tip, --task)."""
+    task = getattr(args, "task", None)
+    urdf = getattr(args, "urdf", None)
+    if urdf:
+        if args.model:
+            raise InputError("give either MODEL or --urdf, not both")
+        from ..models.urdf import load_urdf
+
+        return load_urdf(urdf, base=args.base, tip=args.tip, task=task or "pose")
+    if getattr(args, "base", None) or getattr(args, "tip", None):
+        raise InputError("--base and --tip go with --urdf")
+    if not args.model:
+        raise InputError(f"give a MODEL ({', '.join(model_names())}) or --urdf PATH")
+    return get_model(args.model, task=task)
 
 
 def parse_floats(text: str, what: str) -> np.ndarray:

@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def _series(result: Result) -> dict[str, Any]:
     s = result.sample(100.0)
     return {"t": s.t, "w": s.w, "q": s.q, "r": s.r, "r_ref": s.r_ref,
-            "tracking_error": s.tracking_error, "criterion": s.criterion}  # fmt: skip
+            "tracking_error": s.tracking_error, "criterion": s.criterion, "clearance": s.clearance}  # fmt: skip
 
 
 def _write(result: Result, out: Path, robot_label: str) -> list[Path]:

@@ -9,9 +9,11 @@ spheres; meshes by their bounding capsule) becomes the link capsules.
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -105,10 +107,20 @@ def load_urdf(
     if not p.is_file():
         raise ModelError(f"{p}: no such URDF file")
     try:
-        urdf = yourdfpy.URDF.load(str(p), build_scene_graph=False, load_meshes=False,
-                                  load_collision_meshes=False)  # fmt: skip
+        ElementTree.parse(p)  # well-formed XML first: yourdfpy would quietly "recover"
+    except ElementTree.ParseError as exc:
+        raise ModelError(f"{p}: does not parse as XML: {exc}") from None
+    log = logging.getLogger("yourdfpy")
+    level = log.level
+    log.setLevel(logging.CRITICAL)  # its own error log lines would break one-line messages
+    try:
+        urdf = yourdfpy.URDF.load(
+            str(p), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
+        )
     except Exception as exc:  # lxml and yourdfpy raise many kinds
         raise ModelError(f"{p}: does not parse as URDF: {exc}") from None
+    finally:
+        log.setLevel(level)
     model = urdf.robot
     links = {lk.name: lk for lk in model.links}
     if not links:

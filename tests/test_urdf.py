@@ -1,0 +1,138 @@
+"""URDF loading: real files no one here wrote, checked against Pinocchio; bad files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import redundancy as rd
+from redundancy.cli.main import main
+from redundancy.kinematics import forward_kinematics
+from redundancy.models import load_urdf
+from robot_data import erd_urdf
+
+pin = pytest.importorskip("pinocchio")
+
+ARMS = [  # (file, tip): the catalog's arms and others
+    ("panda_description/urdf/panda.urdf", "panda_link8"),
+    ("ur_description/urdf/ur5_robot.urdf", "tool0"),
+    ("xarm_description/urdf/xarm7.urdf", None),
+    ("z1_description/urdf/z1.urdf", "link06"),
+    ("so_arm_description/urdf/so100.urdf", None),
+    ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+]
+
+
+@pytest.mark.parametrize("urdf, tip", ARMS)
+def test_urdf_chain_agrees_with_pinocchio(urdf: str, tip: str | None) -> None:
+    path = erd_urdf(urdf)
+    robot = load_urdf(path, tip=tip, collision=False)
+    model = pin.buildModelFromUrdf(path)
+    data = model.createData()
+    frame = model.getFrameId(tip or robot.source.split("-> ")[1].rstrip(")"))
+    joints = [model.joints[model.getJointId(name)] for name in robot.joint_names]
+    rng = np.random.default_rng(11)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    for q in rng.uniform(lo, hi, size=(15, robot.n)):
+        qp = pin.neutral(model)
+        for jm, v in zip(joints, q, strict=True):
+            if jm.nq == 2:  # continuous joints are (cos, sin) in Pinocchio
+                qp[jm.idx_q : jm.idx_q + 2] = (np.cos(v), np.sin(v))
+            else:
+                qp[jm.idx_q] = v
+        pin.forwardKinematics(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        np.testing.assert_allclose(rd.tool_pose(robot, q), data.oMf[frame].homogeneous, atol=1e-9)
+        J = pin.computeFrameJacobian(model, data, qp, frame, pin.LOCAL_WORLD_ALIGNED)
+        vidx = [model.joints[model.getJointId(name)].idx_v for name in robot.joint_names]
+        np.testing.assert_allclose(
+            rd.jacobian(robot, q, full=True), np.asarray(J)[:, vidx], atol=1e-9
+        )
+
+
+def test_urdf_limits_and_geometry() -> None:
+    robot = load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8")
+    catalog = rd.get_model("panda")
+    np.testing.assert_allclose(robot.lower, catalog.lower)
+    np.testing.assert_allclose(robot.upper, catalog.upper)
+    np.testing.assert_allclose(robot.velocity_limits, catalog.velocity_limits)
+    assert {g.name for g in robot.geometry} >= {f"panda_link{i}" for i in range(8)}
+    assert all(g.capsule.radius > 0.01 for g in robot.geometry)
+
+
+def test_mesh_bounding_capsule_encloses_the_mesh() -> None:
+    import trimesh
+
+    from redundancy.geometry import Sphere, signed_distance
+    from redundancy.geometry.links import bounding_capsule
+
+    path = Path(erd_urdf("panda_description/meshes/collision/link4.stl"))
+    verts = np.asarray(trimesh.load(path, force="mesh").vertices)
+    cap = bounding_capsule(verts)
+    for v in verts[::7]:
+        assert signed_distance(Sphere(v, 1e-9), cap).distance <= 1e-9
+
+
+def _write(tmp: Path, body: str) -> Path:
+    p = tmp / "robot.urdf"
+    p.write_text(f'<?xml version="1.0"?>\n<robot name="r">{body}</robot>\n')
+    return p
+
+
+LINK = '<link name="{0}"/>'
+JOINT = ('<joint name="{0}" type="{1}"><parent link="{2}"/><child link="{3}"/>'
+         '<origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
+         '<limit lower="-1" upper="1" velocity="1" effort="1"/>{4}</joint>')  # fmt: skip
+
+
+def test_bad_urdfs_give_one_line_errors(tmp_path: Path) -> None:
+    cases = {
+        "does not parse as XML": "<link name='a'><unclosed></link>",
+        "mesh file not found": LINK.format("a") + '<link name="b"><collision><geometry>'
+        '<mesh filename="package://nowhere/missing.stl"/></geometry></collision></link>'
+        + JOINT.format("j", "revolute", "a", "b", ""),
+        "floating": LINK.format("a") + LINK.format("b") + JOINT.format("j", "floating", "a", "b", ""),
+        "mimic": LINK.format("a") + LINK.format("b") + LINK.format("c")
+        + JOINT.format("j1", "revolute", "a", "b", "")
+        + JOINT.format("j2", "revolute", "b", "c", '<mimic joint="j1"/>'),
+        "closed chain": LINK.format("a") + LINK.format("b") + LINK.format("c")
+        + JOINT.format("j1", "revolute", "a", "b", "") + JOINT.format("j2", "revolute", "b", "c", "")
+        + JOINT.format("j3", "revolute", "a", "c", ""),
+        "several deepest leaf links": LINK.format("a") + LINK.format("b") + LINK.format("c")
+        + JOINT.format("j1", "revolute", "a", "b", "") + JOINT.format("j2", "revolute", "a", "c", ""),
+    }  # fmt: skip
+    for message, body in cases.items():
+        path = _write(tmp_path, body)
+        with pytest.raises(rd.ModelError, match=message) as exc:
+            load_urdf(path)
+        assert str(path) in str(exc.value) and "\n" not in str(exc.value)
+    ok = _write(
+        tmp_path, LINK.format("a") + LINK.format("b") + JOINT.format("j", "revolute", "a", "b", "")
+    )
+    with pytest.raises(rd.ModelError, match="tip link 'zzz' does not exist"):
+        load_urdf(ok, tip="zzz")
+    assert load_urdf(ok).n == 1
+
+
+def test_cli_urdf_option(capsys: pytest.CaptureFixture[str]) -> None:
+    path = erd_urdf("xarm_description/urdf/xarm7.urdf")
+    code = main(["analyze", "--urdf", path, "--q", "0,0.3,0,0.5,0,0.2,0", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "w" in out
+    code = main(["analyze", "--urdf", path + ".missing", "--q", "0"])
+    err = capsys.readouterr().err
+    assert code == 2 and "no such URDF file" in err and err.count("\n") == 1
+
+
+def test_fixed_joints_are_folded() -> None:
+    """panda_hand hangs on a fixed joint rotated -pi/4 beyond the flange."""
+    path = erd_urdf("panda_description/urdf/panda.urdf")
+    hand = load_urdf(path, tip="panda_hand", collision=False)
+    flange = load_urdf(path, tip="panda_link8", collision=False)
+    q = np.array([0.1, -0.2, 0.3, -1.5, 0.2, 1.2, 0.4])
+    T = forward_kinematics(flange, q)[-1] @ rd.transforms.rot_z(-np.pi / 4)
+    np.testing.assert_allclose(rd.tool_pose(hand, q), T, atol=1e-12)
