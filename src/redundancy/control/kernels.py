@@ -87,6 +87,35 @@ def task_error(frames, T_ref, e6):  # type: ignore[no-untyped-def]
     rotation_error(frames[n, :3, :3], T_ref[:3, :3], e6[3:])
 
 
+@nb.njit(cache=True, nogil=True, inline="never")
+def damped_inverse(J, rows, G, L, X, B, U, S, damp_eps, damp_lmax2, info):  # type: ignore[no-untyped-def]
+    """X = (J_t J_t^T + lambda^2 I)^-1 J_t with lambda^2 from the smallest singular value."""
+    m = rows.shape[0]
+    n = J.shape[1]
+    for a in range(m):
+        for i in range(n):
+            B[a, i] = J[rows[a], i]
+    svd_rows(B, U, S)
+    smin = S[0]
+    for k in range(m):
+        smin = min(smin, S[k])
+    info[INFO_SIGMA_MIN] = smin
+    if smin < damp_eps:
+        lam2 = damp_lmax2 * (1.0 - (smin / damp_eps) ** 2)
+        info[INFO_DAMPING] = lam2
+        for a in range(m):
+            for b in range(m):
+                s = 0.0
+                for i in range(n):
+                    s += J[rows[a], i] * J[rows[b], i]
+                G[a, b] = s + (lam2 if a == b else 0.0)
+        cholesky(G, L)
+        for a in range(m):
+            for i in range(n):
+                X[a, i] = J[rows[a], i]
+        cho_solve_columns(L, X)
+
+
 @_jit
 def control_step(  # type: ignore[no-untyped-def]
     q,
@@ -116,6 +145,9 @@ def control_step(  # type: ignore[no-untyped-def]
     Y,
     xi,
     e6,
+    B,
+    U,
+    S,
     info,
     qdot,
 ):
@@ -136,8 +168,8 @@ def control_step(  # type: ignore[no-untyped-def]
         rate_cap: k3 q_dot_H of the paper's k1 limit, or <= 0 for none.
         damp_eps, damp_lmax2: damped least squares; lambda^2 = lmax2 (1 - (sigma_min /
             eps)^2) when sigma_min < eps, else 0. eps <= 0 turns damping off.
-        frames, J, G, L, X, Y, xi, e6: scratch, shapes (n+1,4,4), (6,n), (m,m),
-            (m,m), (m,n), (6,n), (n,), (6,).
+        frames, J, G, L, X, Y, xi, e6, B, U, S: scratch, shapes (n+1,4,4), (6,n),
+            (m,m), (m,m), (m,n), (6,n), (n,), (6,), (m,n), (m,m), (m,).
         info: (INFO_SIZE,) receives w, p, k1 used, ||q_dot_0||, sigma_min, lambda^2.
         qdot: (n,) output joint velocity.
     """
@@ -159,31 +191,7 @@ def control_step(  # type: ignore[no-untyped-def]
         task_error(frames, T_ref, e6)
     # damped least squares near a singularity: X = (G + lambda^2 I)^-1 J_t
     if damp_eps > 0.0:
-        B = np.empty((m, n))
-        U = np.empty((m, m))
-        S = np.empty(m)
-        for a in range(m):
-            for i in range(n):
-                B[a, i] = J[rows[a], i]
-        svd_rows(B, U, S)
-        smin = S[0]
-        for k in range(m):
-            smin = min(smin, S[k])
-        info[INFO_SIGMA_MIN] = smin
-        if smin < damp_eps:
-            lam2 = damp_lmax2 * (1.0 - (smin / damp_eps) ** 2)
-            info[INFO_DAMPING] = lam2
-            for a in range(m):
-                for b in range(m):
-                    s = 0.0
-                    for i in range(n):
-                        s += J[rows[a], i] * J[rows[b], i]
-                    G[a, b] = s + (lam2 if a == b else 0.0)
-            cholesky(G, L)
-            for a in range(m):
-                for i in range(n):
-                    X[a, i] = J[rows[a], i]
-            cho_solve_columns(L, X)
+        damped_inverse(J, rows, G, L, X, B, U, S, damp_eps, damp_lmax2, info)
     # criterion gradient xi
     p = 0.0
     use_null = k1 > 0.0
@@ -241,3 +249,134 @@ def control_step(  # type: ignore[no-untyped-def]
             v -= h1[r] * e6[r]
         for i in range(n):
             qdot[i] += X[a, i] * v
+
+
+# -- the packed entry point -------------------------------------------------
+# A Python call into numba costs about 0.1 us per array argument, so the fused
+# step takes its fixed data in two flat buffers laid out by ``pack_plan``.
+
+N_SCALARS = 6  # k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2
+
+
+def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
+    """Lengths of the float, int and scratch buffers for n joints and m task rows."""
+    nf = 16 * (n + 1) + 3 * n + 6 + 5 * n + N_SCALARS
+    ni = 2 + n + m
+    ns = 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n + n + 6 + m * n + m * m + m + INFO_SIZE
+    return nf, ni, ns
+
+
+@_jit
+def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
+    s = 0
+    frames = sc[s : s + 16 * (n + 1)].reshape((n + 1, 4, 4))
+    s += 16 * (n + 1)
+    J = sc[s : s + 6 * n].reshape((6, n))
+    s += 6 * n
+    G = sc[s : s + m * m].reshape((m, m))
+    s += m * m
+    L = sc[s : s + m * m].reshape((m, m))
+    s += m * m
+    X = sc[s : s + m * n].reshape((m, n))
+    s += m * n
+    Y = sc[s : s + 6 * n].reshape((6, n))
+    s += 6 * n
+    xi = sc[s : s + n]
+    s += n
+    e6 = sc[s : s + 6]
+    s += 6
+    B = sc[s : s + m * n].reshape((m, n))
+    s += m * n
+    U = sc[s : s + m * m].reshape((m, m))
+    s += m * m
+    S = sc[s : s + m]
+    s += m
+    info = sc[s : s + INFO_SIZE]
+    return frames, J, G, L, X, Y, xi, e6, B, U, S, info
+
+
+@_jit
+def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped-def]
+    """The fused control step with its data in the buffers of ``pack_plan``."""
+    n = ib[0]
+    m = ib[1]
+    o = 0
+    parents = fb[o : o + 16 * (n + 1)].reshape((n + 1, 4, 4))
+    o += 16 * (n + 1)
+    axes = fb[o : o + 3 * n].reshape((n, 3))
+    o += 3 * n
+    h1 = fb[o : o + 6]
+    o += 6
+    h2 = fb[o : o + n]
+    q_r = fb[o + n : o + 2 * n]
+    mid = fb[o + 2 * n : o + 3 * n]
+    inv_range2 = fb[o + 3 * n : o + 4 * n]
+    xi_extra = fb[o + 4 * n : o + 5 * n]
+    o += 5 * n
+    types = ib[2 : 2 + n]
+    rows = ib[2 + n : 2 + n + m]
+    frames, J, G, L, X, Y, xi, e6, B, U, S, info = unpack_scratch(sc, n, m)
+    control_step(
+        q, parents, axes, types, rows, pose, velocity, h1,
+        fb[o], fb[o + 1], h2, q_r, fb[o + 2], mid, inv_range2, xi_extra,
+        fb[o + 3], fb[o + 4], fb[o + 5],
+        frames, J, G, L, X, Y, xi, e6, B, U, S, info, qdot,
+    )  # fmt: skip
+
+
+def pack_plan(
+    parents: np.ndarray,
+    axes: np.ndarray,
+    types: np.ndarray,
+    rows: np.ndarray,
+    h1: np.ndarray,
+    h2: np.ndarray,
+    q_r: np.ndarray,
+    mid: np.ndarray,
+    inv_range2: np.ndarray,
+    k1: float,
+    c_w: float,
+    c_l: float,
+    rate_cap: float,
+    damp_eps: float,
+    damp_lmax2: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(float buffer, int buffer, scratch) for :func:`step_packed`.
+
+    The float buffer's ``xi_extra`` slot (n values after the joint-limit data)
+    is where criteria computed in Python add their gradient.
+    """
+    n = axes.shape[0]
+    m = rows.shape[0]
+    nf, ni, ns = plan_sizes(n, m)
+    fb = np.concatenate([
+        parents.ravel(), axes.ravel(), h1, h2, q_r, mid, inv_range2, np.zeros(n),
+        [k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2],
+    ]).astype(np.float64)  # fmt: skip
+    ib = np.concatenate([[n, m], types, rows]).astype(np.int64)
+    if fb.shape != (nf,) or ib.shape != (ni,):
+        raise RuntimeError("internal error: control plan layout mismatch")
+    return fb, ib, np.zeros(ns)
+
+
+def xi_extra_slice(n: int) -> slice:
+    """Where ``xi_extra`` sits in the float buffer."""
+    o = 16 * (n + 1) + 3 * n + 6 + 4 * n
+    return slice(o, o + n)
+
+
+def info_slice(n: int, m: int) -> slice:
+    """Where ``info`` sits in the scratch buffer."""
+    ns = plan_sizes(n, m)[2]
+    return slice(ns - INFO_SIZE, ns)
+
+
+def frames_slice(n: int) -> slice:
+    """Where the frames (n + 1, 4, 4) sit in the scratch buffer."""
+    return slice(0, 16 * (n + 1))
+
+
+def e6_slice(n: int, m: int) -> slice:
+    """Where the task error (6,) sits in the scratch buffer."""
+    o = 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n + n
+    return slice(o, o + 6)

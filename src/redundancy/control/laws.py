@@ -59,24 +59,19 @@ class _FusedLaw(Controller):
                 if not crit.fuse(robot, terms, a):
                     self._python_terms.append((a, crit))
         self._terms = terms
-        self._mid, self._inv_range2 = JointLimits.arrays(robot)
+        mid, inv_range2 = JointLimits.arrays(robot)
         self._rate_cap = rate_limit.cap(robot) if rate_limit is not None else 0.0
-        self._damp_eps = damping.threshold if damping is not None else 0.0
-        self._damp_l2 = damping.max_damping**2 if damping is not None else 0.0
-        # scratch
-        self._frames = np.empty((n + 1, 4, 4))
-        self._J = np.empty((6, n))
-        self._G = np.empty((m, m))
-        self._L = np.zeros((m, m))
-        self._X = np.empty((m, n))
-        self._Y = np.empty((6, n))
-        self._xi = np.empty(n)
-        self._e6 = np.zeros(6)
-        self._info = np.zeros(CK.INFO_SIZE)
+        damp_eps = damping.threshold if damping is not None else 0.0
+        damp_l2 = damping.max_damping**2 if damping is not None else 0.0
+        self._fb, self._ib, self._sc = CK.pack_plan(
+            c.parents, c.axes, c.types, c.rows, self._h1, terms.h2, terms.q_r, mid, inv_range2,
+            self.k1, terms.c_w, terms.c_l, self._rate_cap, damp_eps, damp_l2,
+        )  # fmt: skip
+        self._xi_extra = self._fb[CK.xi_extra_slice(n)]  # a view: written in place
+        self._info = self._sc[CK.info_slice(n, m)]
+        self._frames = self._sc[CK.frames_slice(n)].reshape(n + 1, 4, 4)
+        self._e6 = self._sc[CK.e6_slice(n, m)]
         self._qdot = np.empty(n)
-        self._xi_extra = np.zeros(n)
-        self._eye = np.eye(4)
-        self._zero6 = np.zeros(6)
 
     def _extra(self, q: np.ndarray) -> float:
         p = 0.0
@@ -87,22 +82,18 @@ class _FusedLaw(Controller):
         return p
 
     def step(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """The fast path: q (n,), desired pose (4, 4) and velocity (6,), all float64.
+        """The fast path: q (n,), desired pose (4, 4) and velocity (6,), all float64 and
+        C-contiguous; one call of the fused kernel.
 
         Inputs are not validated and the returned array is overwritten by the
         next call; :meth:`velocity` is the checked entry point.
         """
-        p_extra = self._extra(q) if self._python_terms else 0.0
-        c, t = self._c, self._terms
-        CK.control_step(
-            q, c.parents, c.axes, c.types, c.rows,
-            pose, velocity, self._h1,
-            self.k1, t.c_w, t.h2, t.q_r, t.c_l, self._mid, self._inv_range2, self._xi_extra,
-            self._rate_cap, self._damp_eps, self._damp_l2,
-            self._frames, self._J, self._G, self._L, self._X, self._Y, self._xi, self._e6,
-            self._info, self._qdot,
-        )  # fmt: skip
-        self._info[CK.INFO_P] += p_extra
+        if self._python_terms:
+            p_extra = self._extra(q)
+            CK.step_packed(q, pose, velocity, self._fb, self._ib, self._sc, self._qdot)
+            self._info[CK.INFO_P] += p_extra
+        else:
+            CK.step_packed(q, pose, velocity, self._fb, self._ib, self._sc, self._qdot)
         return self._qdot
 
     def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:

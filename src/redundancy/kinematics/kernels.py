@@ -27,7 +27,7 @@ PRISMATIC = 1
 # G = J J^T send w and its gradient to the SVD path (cond(J) above about 1e4).
 CHOLESKY_REL_TOL = 1e-8
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 
 @_jit
@@ -174,8 +174,9 @@ def hessian(J, types, H):  # type: ignore[no-untyped-def]
 
 @_jit
 def cholesky(G, L):  # type: ignore[no-untyped-def]
-    """Lower Cholesky factor of the m x m matrix G into L.
+    """Lower Cholesky factor of the m x m matrix G into L, with 1 / l_aa on the diagonal.
 
+    Storing reciprocals turns every later division into a multiplication.
     Returns False (and leaves L partly written) when a pivot falls below
     ``CHOLESKY_REL_TOL`` times the largest diagonal element of G.
     """
@@ -194,28 +195,43 @@ def cholesky(G, L):  # type: ignore[no-untyped-def]
             if a == b:
                 if s <= tol:
                     return False
-                L[a, a] = math.sqrt(s)
+                L[a, a] = 1.0 / math.sqrt(s)
             else:
-                L[a, b] = s / L[b, b]
+                L[a, b] = s * L[b, b]
     return True
 
 
 @_jit
+def cholesky_det_sqrt(L):  # type: ignore[no-untyped-def]
+    """sqrt(det G) = prod l_aa from a factor written by :func:`cholesky`."""
+    p = 1.0
+    for a in range(L.shape[0]):
+        p *= L[a, a]
+    return 1.0 / p
+
+
+@_jit
 def cho_solve_columns(L, B):  # type: ignore[no-untyped-def]
-    """Solve (L L^T) X = B in place for every column of B (m x k)."""
+    """Solve (L L^T) X = B in place for every column of B (m x k); L from :func:`cholesky`."""
     m = L.shape[0]
     k = B.shape[1]
-    for c in range(k):
-        for a in range(m):
-            s = B[a, c]
-            for b in range(a):
-                s -= L[a, b] * B[b, c]
-            B[a, c] = s / L[a, a]
-        for a in range(m - 1, -1, -1):
-            s = B[a, c]
-            for b in range(a + 1, m):
-                s -= L[b, a] * B[b, c]
-            B[a, c] = s / L[a, a]
+    # row-oriented: the inner loops run along B's contiguous rows, columns independent
+    for a in range(m):
+        for b in range(a):
+            lab = L[a, b]
+            for c in range(k):
+                B[a, c] -= lab * B[b, c]
+        d = L[a, a]
+        for c in range(k):
+            B[a, c] *= d
+    for a in range(m - 1, -1, -1):
+        for b in range(a + 1, m):
+            lba = L[b, a]
+            for c in range(k):
+                B[a, c] -= lba * B[b, c]
+        d = L[a, a]
+        for c in range(k):
+            B[a, c] *= d
 
 
 @_jit
@@ -284,37 +300,14 @@ def svd_rows(B, U, S):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
-    """w = sqrt(det(J_t J_t^T)) and Y = w (J_t J_t^T)^-1 J_t scattered into 6 rows.
+def weighted_inverse_svd(J, rows, X, Y):  # type: ignore[no-untyped-def]
+    """The SVD limit of :func:`weighted_inverse` near a singularity; returns w.
 
-    ``X`` (m, n) receives (J_t J_t^T)^-1 J_t, i.e. (J_t^+)^T. When the Cholesky
-    factorization of G is not safe (near a singularity) the SVD limit is used:
-    Y = U diag(prod_{j != k} sigma_j) V^T, which stays finite, and X is the
-    transposed pseudo-inverse with singular values below 1e-12 sigma_max
-    dropped. At an exact singularity w is not differentiable; with a single
-    zero sigma_k the undefined v_k is taken as the null-space direction
-    closest to a coordinate axis, which gives a finite value (an element of
-    the generalized gradient), never NaN. Returns ``(w, ok)``, ``ok``
-    telling whether the Cholesky path was taken.
+    Kept out of the fast path: it allocates, and its presence there would slow
+    the common case.
     """
     m = rows.shape[0]
     n = J.shape[1]
-    gram(J, rows, G)
-    for r in range(6):
-        for i in range(n):
-            Y[r, i] = 0.0
-    if cholesky(G, L):
-        w = 1.0
-        for a in range(m):
-            w *= L[a, a]
-        for a in range(m):
-            for i in range(n):
-                X[a, i] = J[rows[a], i]
-        cho_solve_columns(L, X)
-        for a in range(m):
-            for i in range(n):
-                Y[rows[a], i] = w * X[a, i]
-        return w, True
     B = np.empty((m, n))
     U = np.empty((m, m))
     S = np.empty(m)
@@ -365,7 +358,40 @@ def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
             for i in range(n):
                 Y[rows[a], i] += ck * U[a, k] * V[k, i]
                 X[a, i] += inv * U[a, k] * V[k, i]
-    return w, False
+    return w
+
+
+@_jit
+def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
+    """w = sqrt(det(J_t J_t^T)) and Y = w (J_t J_t^T)^-1 J_t scattered into 6 rows.
+
+    ``X`` (m, n) receives (J_t J_t^T)^-1 J_t, i.e. (J_t^+)^T. When the Cholesky
+    factorization of G is not safe (near a singularity) the SVD limit is used:
+    Y = U diag(prod_{j != k} sigma_j) V^T, which stays finite, and X is the
+    transposed pseudo-inverse with singular values below 1e-12 sigma_max
+    dropped. At an exact singularity w is not differentiable; with a single
+    zero sigma_k the undefined v_k is taken as the null-space direction
+    closest to a coordinate axis, which gives a finite value (an element of
+    the generalized gradient), never NaN. Returns ``(w, ok)``, ``ok``
+    telling whether the Cholesky path was taken.
+    """
+    m = rows.shape[0]
+    n = J.shape[1]
+    gram(J, rows, G)
+    for r in range(6):
+        for i in range(n):
+            Y[r, i] = 0.0
+    if cholesky(G, L):
+        w = cholesky_det_sqrt(L)
+        for a in range(m):
+            for i in range(n):
+                X[a, i] = J[rows[a], i]
+        cho_solve_columns(L, X)
+        for a in range(m):
+            for i in range(n):
+                Y[rows[a], i] = w * X[a, i]
+        return w, True
+    return weighted_inverse_svd(J, rows, X, Y), False
 
 
 @_jit
@@ -413,16 +439,10 @@ def w_gradient(q, parents, axes, types, rows, frames, J, G, L, X, Y, grad):  # t
 
 
 @_jit
-def manipulability_only(J, rows, G, L):  # type: ignore[no-untyped-def]
-    """w = sqrt(det(J_t J_t^T)), with the SVD used near a singularity."""
+def manipulability_svd(J, rows):  # type: ignore[no-untyped-def]
+    """w from the singular values (the path near a singularity; allocates)."""
     m = rows.shape[0]
     n = J.shape[1]
-    gram(J, rows, G)
-    if cholesky(G, L):
-        w = 1.0
-        for a in range(m):
-            w *= L[a, a]
-        return w
     B = np.empty((m, n))
     U = np.empty((m, m))
     S = np.empty(m)
@@ -434,6 +454,15 @@ def manipulability_only(J, rows, G, L):  # type: ignore[no-untyped-def]
     for k in range(m):
         w *= S[k]
     return w
+
+
+@_jit
+def manipulability_only(J, rows, G, L):  # type: ignore[no-untyped-def]
+    """w = sqrt(det(J_t J_t^T)), with the SVD used near a singularity."""
+    gram(J, rows, G)
+    if cholesky(G, L):
+        return cholesky_det_sqrt(L)
+    return manipulability_svd(J, rows)
 
 
 # ---------------------------------------------------------------------------
