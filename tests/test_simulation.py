@@ -185,3 +185,26 @@ def test_simulate_cli_writes_files_and_keeps_partial_runs(
     capsys.readouterr()
     code = main(["simulate", "yoshikawa-fig3", "--duration", "-1"])
     assert code == 2 and "duration" in capsys.readouterr().err
+
+
+def test_compiled_loop_equals_the_python_loop() -> None:
+    """A Line takes the compiled loop; the same line as a callable takes the Python loop."""
+    sc = get_scenario("yoshikawa-fig3")
+    p0 = rd.tool_pose(sc.robot(), sc.q0)[:3, 3]
+    as_function = FunctionTrajectory(lambda t: (p0 + np.array([0.0, -0.01, 0.0]) * t,
+                                                np.array([0.0, -0.01, 0.0])))  # fmt: skip
+    for law in ("pseudoinverse", "manipulability"):
+        for method in ("rk4", "euler"):
+            fast = simulate(sc.controller(law), sc.trajectory, sc.q0, duration=4.0, method=method)
+            slow = simulate(sc.controller(law), as_function, sc.q0, duration=4.0, method=method)
+            assert fast.equals(slow, tol=1e-12)
+    with pytest.raises(rd.SimulationError, match="tracking error") as exc:
+        simulate(
+            sc.controller("manipulability"), Line(velocity=(0.5, 0.0, 0.0)), sc.q0, duration=10.0
+        )
+    with pytest.raises(rd.SimulationError, match="tracking error") as exc2:
+        simulate(sc.controller("manipulability"),
+                 FunctionTrajectory(lambda t: (p0 + np.array([0.5, 0.0, 0.0]) * t, np.array([0.5, 0.0, 0.0]))),
+                 sc.q0, duration=10.0)  # fmt: skip
+    assert exc.value.t == pytest.approx(exc2.value.t)
+    assert exc.value.result.equals(exc2.value.result, tol=1e-9)

@@ -73,6 +73,11 @@ class _FusedLaw(Controller):
         self._e6 = self._sc[CK.e6_slice(n, m)]
         self._qdot = np.empty(n)
 
+    @property
+    def has_python_criteria(self) -> bool:
+        """Whether some criterion is evaluated in Python (not in the fused kernel)."""
+        return bool(self._python_terms)
+
     def _extra(self, q: np.ndarray) -> float:
         p = 0.0
         self._xi_extra[:] = 0.0

@@ -16,8 +16,9 @@ from ..errors import InputError, NumericalError, SimulationError
 from ..geometry.links import clearances
 from ..geometry.shapes import Obstacle
 from ..kinematics import kernels as K
+from . import kernels as SK
 from .result import Result
-from .trajectory import Trajectory
+from .trajectory import Hold, Line, Trajectory
 
 __all__ = ["METHODS", "simulate"]
 
@@ -125,6 +126,10 @@ def simulate(
     e6 = np.zeros(6)
     rotvec = np.zeros(3)
     fused = controller if isinstance(controller, _FusedLaw) else None
+    if (fused is not None and not fused.has_python_criteria and not obstacles
+            and not clamp_to_limits and isinstance(traj, Line | Hold)):  # fmt: skip
+        return _simulate_compiled(fused, traj, q, R0, dt, steps, method, max_tracking_error,
+                                  max_joint_speed, rec, info_meta, progress)  # fmt: skip
 
     def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
         p, v = traj.at(t)
@@ -218,3 +223,48 @@ def simulate(
     if progress is not None:
         progress(1.0)
     return rec.result(info_meta | {"completed": True})
+
+
+def _simulate_compiled(
+    law: _FusedLaw,
+    traj: Line | Hold,
+    q0: np.ndarray,
+    R0: np.ndarray,
+    dt: float,
+    steps: int,
+    method: str,
+    max_err: float,
+    max_speed: float,
+    rec: _Recorder,
+    meta: dict[str, Any],
+    progress: Callable[[float], None] | None,
+) -> Result:
+    """The whole run in one compiled loop (see :mod:`redundancy.simulation.kernels`)."""
+    robot = law.robot
+    start, vel = traj.at(0.0)
+    k, code = SK.integrate_line(
+        q0, np.ascontiguousarray(R0), start, vel, dt, steps, method == "rk4",
+        law._fb, law._ib, law._sc,
+        np.ascontiguousarray(robot.lower), np.ascontiguousarray(robot.upper),
+        np.ascontiguousarray(robot.velocity_limits), max_err, max_speed,
+        rec.q, rec.qdot, rec.r, rec.r_ref, rec.err, rec.w, rec.p, rec.null, rec.k1,
+        rec.lim, rec.vel,
+    )  # fmt: skip
+    rec.t[:k] = np.arange(k) * dt
+    rec.k = int(k)
+    if progress is not None:
+        progress(1.0)
+    if code == SK.STOP_NONE:
+        return rec.result(meta | {"completed": True})
+    t_stop = (k - 1 if code == SK.STOP_TRACKING else k) * dt
+    w = float(rec.w[k - 1]) if k > 0 else float("nan")
+    message = {
+        SK.STOP_NONFINITE: f"joint velocity is not finite (w = {w:.3g})",
+        SK.STOP_SPEED: f"step diverged: |q_dot| > {max_speed:g} rad/s (w = {w:.3g}, near a singularity)",
+        SK.STOP_TRACKING: (f"tracking error {rec.err[k - 1]:.4g} m exceeds {max_err:g} m: the "
+                           "desired trajectory leaves what the arm can reach or follow"),
+    }[int(code)]  # fmt: skip
+    meta_f = meta | {"completed": False, "error": message, "t_stop": t_stop}
+    raise SimulationError(
+        f"simulation stopped at t = {t_stop:.4g} s: {message}", t=t_stop, result=rec.result(meta_f)
+    )
