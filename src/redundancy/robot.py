@@ -216,7 +216,19 @@ class Robot:
 
         Raises:
             InputError: wrong number of values, wrong rank, NaN or infinity.
+
+        A float64 C-contiguous (n,) array that passes is returned as it is (not copied).
         """
+        if (
+            type(q) is np.ndarray
+            and q.dtype == np.float64
+            and q.ndim == 1
+            and q.shape[0] == self.n
+            and batch is not True
+            and q.flags.c_contiguous
+            and all_finite(q)
+        ):
+            return q  # the common case, checked cheaply
         try:
             arr = np.array(q, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -255,3 +267,7 @@ def joints_from_sequence(joints: Sequence[Joint]) -> tuple[Joint, ...]:
     if dupes:
         raise ModelError(f"joint names repeat: {', '.join(dupes)}")
     return tuple(joints)
+
+
+# Imported last: the kinematics package imports this module.
+from .kinematics.kernels import all_finite  # noqa: E402

@@ -11,12 +11,15 @@ that it stays finite there.
 from __future__ import annotations
 
 import math
+import threading
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from ..kinematics import jacobian, kernels, tool_pose
+from ..kinematics.chain import Chain
 from ..robot import Robot
 
 __all__ = [
@@ -42,18 +45,36 @@ def unit_ball_volume(m: int) -> float:
     return float(2 * (2 * math.pi) ** ((m - 1) // 2) / math.prod(range(1, m + 1, 2)))
 
 
+class _Buffers:
+    """Packed chain and scratch for the single-configuration kernels of one chain."""
+
+    def __init__(self, chain: Chain) -> None:
+        self.fb, self.ib, self.sc = kernels.pack_chain(chain.parents, chain.axes, chain.types,
+                                                        chain.rows)  # fmt: skip
+        self.none = np.empty(0)
+
+
+_local = threading.local()
+
+
+def _buffers(chain: Chain) -> _Buffers:
+    """Per-thread scratch for ``chain``, made once (results are copied out of it)."""
+    cache = getattr(_local, "cache", None)
+    if cache is None:
+        cache = _local.cache = weakref.WeakKeyDictionary()
+    buf = cache.get(chain)
+    if buf is None:
+        buf = cache[chain] = _Buffers(chain)
+    return buf
+
+
 def manipulability(robot: Robot, q: npt.ArrayLike) -> float | np.ndarray:
     """w(q) for one configuration (a float) or a batch (N,) (eq. 2.5)."""
     Q = robot.check_q(q)
     c = robot.chain
     if Q.ndim == 1:
-        frames = np.empty((c.n + 1, 4, 4))
-        J = np.empty((6, c.n))
-        kernels.forward(Q, c.parents, c.axes, c.types, frames)
-        kernels.jacobian(frames, c.axes, c.types, J)
-        return float(
-            kernels.manipulability_only(J, c.rows, np.empty((c.m, c.m)), np.zeros((c.m, c.m)))
-        )
+        b = _buffers(c)
+        return float(kernels.w_gradient_flat(Q, b.fb, b.ib, b.sc, b.none))
     w = np.empty(Q.shape[0])
     kernels.batch_manipulability(Q, c.parents, c.axes, c.types, c.rows, w, kernels.threads())
     return w
@@ -65,23 +86,11 @@ def manipulability_and_gradient(
     """w and dw/dq (eq. 5.2) together: (float, (n,)) or ((N,), (N, n))."""
     Q = robot.check_q(q)
     c = robot.chain
-    n, m = c.n, c.m
+    n = c.n
     if Q.ndim == 1:
+        b = _buffers(c)
         grad = np.empty(n)
-        w = kernels.w_gradient(
-            Q,
-            c.parents,
-            c.axes,
-            c.types,
-            c.rows,
-            np.empty((n + 1, 4, 4)),
-            np.empty((6, n)),
-            np.empty((m, m)),
-            np.zeros((m, m)),
-            np.empty((m, n)),
-            np.empty((6, n)),
-            grad,
-        )
+        w = kernels.w_gradient_flat(Q, b.fb, b.ib, b.sc, grad)
         return float(w), grad
     W = np.empty(Q.shape[0])
     grads = np.empty((Q.shape[0], n))
@@ -149,7 +158,7 @@ def analyze(robot: Robot, q: npt.ArrayLike) -> ManipulabilityAnalysis:
     return ManipulabilityAnalysis(
         robot_name=robot.name,
         task=robot.task.name,
-        q=Q,
+        q=Q.copy(),
         w=float(w),
         singular_values=S,
         directions=U,

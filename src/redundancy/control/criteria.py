@@ -237,38 +237,62 @@ class Clearance(Criterion):
     p = -1/2 sum over link-obstacle pairs closer than ``influence`` [m] of
     (influence - d)^2, d the signed distance. Its gradient goes through the
     Jacobian of each pair's nearest link point: xi = sum (influence - d) n^T J_p,
-    n the unit normal that increases d. The robot's link geometry is used.
+    n the unit normal that increases d. The robot's link geometry is used;
+    sphere and capsule obstacles are evaluated by a compiled kernel, boxes in Python.
     """
 
     obstacles: Sequence[Any]
     influence: float = 0.15
     name: str = field(default="clearance", init=False)
+    _memo: dict[str, Any] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.influence) and self.influence > 0):
             raise InputError(f"clearance influence distance must be > 0, got {self.influence}")
 
-    def _pairs(self, robot: Robot, q: np.ndarray) -> tuple[list[Any], np.ndarray, np.ndarray]:
-        from ..geometry.links import clearances
-        from ..kinematics import forward_kinematics, jacobian
-
+    def _evaluate(self, robot: Robot, q: np.ndarray) -> tuple[float, np.ndarray]:
+        key = (id(robot), q.tobytes())
+        if self._memo.get("key") == key:
+            return self._memo["p"], self._memo["xi"]
         if not robot.geometry:
             raise InputError(
                 f"robot {robot.name!r} has no link geometry for the clearance criterion"
             )
+        from ..geometry import kernels as GK
+        from ..kinematics import forward_kinematics, jacobian
+
         frames = forward_kinematics(robot, q)
-        return clearances(robot, frames, self.obstacles), frames, jacobian(robot, q, full=True)
+        J = jacobian(robot, q, full=True)
+        if self._memo.get("robot") is not robot:
+            geo, gframe = GK.pack_geometry(robot)
+            self._memo.update(
+                robot=robot, geo=geo, gframe=gframe, obs=GK.pack_obstacles(self.obstacles)
+            )
+        obs = self._memo["obs"]
+        if obs is not None:
+            xi = np.empty(robot.n)
+            p = float(GK.clearance_criterion(frames, J, robot.chain.types, np.asarray(robot.base),
+                                             self._memo["geo"], self._memo["gframe"], obs,
+                                             self.influence, xi))  # fmt: skip
+        else:
+            p, xi = self._python(robot, frames, J)
+        self._memo.update(key=key, p=p, xi=xi)
+        return p, xi
 
-    def value(self, robot: Robot, q: np.ndarray) -> float:
-        pairs, _, _ = self._pairs(robot, q)
-        return float(-0.5 * sum((self.influence - c.distance) ** 2 for c in pairs
-                                if c.distance < self.influence))  # fmt: skip
+    def _python(self, robot: Robot, frames: np.ndarray, J: np.ndarray) -> tuple[float, np.ndarray]:
+        from ..geometry.links import clearances
 
-    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
-        pairs, frames, J = self._pairs(robot, q)
         xi = np.zeros(robot.n)
-        for c in pairs:
+        p = 0.0
+        for c in clearances(robot, frames, self.obstacles):
             if c.distance < self.influence:
+                p -= 0.5 * (self.influence - c.distance) ** 2
                 Jp = point_jacobian(robot, frames, J, c.frame, c.point_link)
                 xi += (self.influence - c.distance) * (c.normal @ Jp)
-        return xi
+        return p, xi
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        return self._evaluate(robot, q)[0]
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        return self._evaluate(robot, q)[1].copy()

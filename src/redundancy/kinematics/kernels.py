@@ -537,3 +537,53 @@ def batch_manipulability(Q, parents, axes, types, rows, w_out, nthreads):  # typ
 def threads() -> int:
     """Number of threads the batch kernels split their work into."""
     return int(nb.get_num_threads())
+
+
+@_jit
+def all_finite(x):  # type: ignore[no-untyped-def]
+    """Whether every element of a 1-D array is finite (cheaper than numpy for small arrays)."""
+    for i in range(x.shape[0]):  # noqa: SIM110 (numba has no generator all())
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+def pack_chain(
+    parents: np.ndarray, axes: np.ndarray, types: np.ndarray, rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(float buffer, int buffer, scratch) for :func:`w_gradient_flat`: fewer arguments
+    per call, since each array argument costs about 0.1 us in a call from Python."""
+    n = axes.shape[0]
+    m = rows.shape[0]
+    fb = np.concatenate([parents.ravel(), axes.ravel()]).astype(np.float64)
+    ib = np.concatenate([[n, m], types, rows]).astype(np.int64)
+    sc = np.zeros(16 * (n + 1) + 6 * n + 2 * m * m + 2 * m * n + 6 * n)
+    return fb, ib, sc
+
+
+@_jit
+def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
+    """:func:`w_gradient` with the chain and scratch in the buffers of :func:`pack_chain`."""
+    n = ib[0]
+    m = ib[1]
+    parents = fb[: 16 * (n + 1)].reshape((n + 1, 4, 4))
+    axes = fb[16 * (n + 1) : 16 * (n + 1) + 3 * n].reshape((n, 3))
+    types = ib[2 : 2 + n]
+    rows = ib[2 + n : 2 + n + m]
+    s = 0
+    frames = sc[s : s + 16 * (n + 1)].reshape((n + 1, 4, 4))
+    s += 16 * (n + 1)
+    J = sc[s : s + 6 * n].reshape((6, n))
+    s += 6 * n
+    G = sc[s : s + m * m].reshape((m, m))
+    s += m * m
+    L = sc[s : s + m * m].reshape((m, m))
+    s += m * m
+    X = sc[s : s + m * n].reshape((m, n))
+    s += m * n
+    Y = sc[s : s + 6 * n].reshape((6, n))
+    if grad.shape[0] == 0:
+        forward(q, parents, axes, types, frames)
+        jacobian(frames, axes, types, J)
+        return manipulability_only(J, rows, G, L)
+    return w_gradient(q, parents, axes, types, rows, frames, J, G, L, X, Y, grad)

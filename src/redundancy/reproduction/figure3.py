@@ -31,7 +31,7 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
     arm = sc.robot()
     pinv = sc.run("pseudoinverse")
     grad = sc.run("manipulability")
-    times = np.arange(0.0, 10.01, 0.5)
+    times = np.arange(0.0, 10.01, 1.0)
     best = best_w_along(grad, times)
     grad_at = np.interp(times, grad.t, grad.w)
     reached = times[grad_at >= 0.95 * best]

@@ -13,6 +13,7 @@ from ..control.base import Controller, Reference
 from ..control.kernels import rotation_error
 from ..control.laws import _FusedLaw
 from ..errors import InputError, NumericalError, SimulationError
+from ..geometry import kernels as GK
 from ..geometry.links import clearances
 from ..geometry.shapes import Obstacle
 from ..kinematics import kernels as K
@@ -126,6 +127,12 @@ def simulate(
     e6 = np.zeros(6)
     rotvec = np.zeros(3)
     fused = controller if isinstance(controller, _FusedLaw) else None
+    packed_obs = GK.pack_obstacles(obstacles) if obstacles else None
+    geo, gframe = GK.pack_geometry(robot)
+    base = np.ascontiguousarray(robot.base)
+    D = np.empty((len(geo), len(obstacles)))
+    PA = np.empty((len(geo), len(obstacles), 3))
+    PB = np.empty((len(geo), len(obstacles), 3))
     if (fused is not None and not fused.has_python_criteria and not obstacles
             and not clamp_to_limits and isinstance(traj, Line | Hold)):  # fmt: skip
         return _simulate_compiled(fused, traj, q, R0, dt, steps, method, max_tracking_error,
@@ -175,7 +182,13 @@ def simulate(
         rec.k1[k] = info.k1
         rec.lim[k] = bool(np.any(qq < robot.lower) or np.any(qq > robot.upper))
         rec.vel[k] = bool(np.any(np.abs(qd) > robot.velocity_limits))
-        if obstacles:
+        if obstacles and packed_obs is not None:
+            GK.clearances(frames, base, geo, gframe, packed_obs, D, PA, PB)
+            li, oi = np.unravel_index(int(np.argmin(D)), D.shape)
+            rec.clr[k] = D[li, oi]
+            rec.clr_link[k] = li
+            rec.clr_obs[k] = oi
+        elif obstacles:
             nearest = min(clearances(robot, frames, obstacles), key=lambda c: c.distance)
             rec.clr[k] = nearest.distance
             rec.clr_link[k] = nearest.link_index
