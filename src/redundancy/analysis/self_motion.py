@@ -165,7 +165,7 @@ def self_motion(
     robot: Robot,
     position: npt.ArrayLike,
     *,
-    seeds: int = 200,
+    seeds: int = 64,
     step: float = 0.01,
     seed: int = 0,
     max_steps: int = 200_000,

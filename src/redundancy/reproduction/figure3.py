@@ -22,7 +22,7 @@ def best_w_along(result: Result, times: np.ndarray) -> np.ndarray:
     out = []
     for t in times:
         k = int(np.argmin(np.abs(result.t - t)))
-        out.append(self_motion(arm, result.r_ref[k], step=0.05, seeds=30).w_max)
+        out.append(self_motion(arm, result.r_ref[k], step=0.05, seeds=16).w_max)
     return np.array(out)
 
 
