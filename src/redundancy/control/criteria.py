@@ -27,6 +27,7 @@ __all__ = [
     "Criterion",
     "CustomCriterion",
     "FusedTerms",
+    "JointLimitBarrier",
     "JointLimits",
     "Manipulability",
     "ReferencePosture",
@@ -42,10 +43,11 @@ class FusedTerms:
     h2: np.ndarray
     q_r: np.ndarray
     c_l: float
+    c_b: float = 0.0
 
     @classmethod
     def zero(cls, n: int) -> FusedTerms:
-        return cls(0.0, np.zeros(n), np.zeros(n), 0.0)
+        return cls(0.0, np.zeros(n), np.zeros(n), 0.0, 0.0)
 
 
 class Criterion(ABC):
@@ -154,6 +156,38 @@ class JointLimits(Criterion):
 
     def fuse(self, robot: Robot, terms: FusedTerms, weight: float) -> bool:
         terms.c_l += weight
+        return True
+
+
+class JointLimitBarrier(Criterion):
+    """p = -sum_i (r_i / 2)^2 / ((q_i - lo_i)(hi_i - q_i)), r_i = hi_i - lo_i.
+
+    Each term is -1 at mid-range and falls without bound at a limit, so the
+    gradient pushes harder the closer a joint gets (a barrier, unlike the
+    quadratic :class:`JointLimits`). Joints without finite limits do not count.
+    """
+
+    name = "joint-limit-barrier"
+
+    @staticmethod
+    def _terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        mid, inv = JointLimits.arrays(robot)
+        h = np.where(inv > 0, 0.25 / np.where(inv > 0, inv, 1.0), 0.0)
+        d = q - mid
+        gap = np.maximum(h - d * d, 1e-12 * h)
+        return h, d, gap
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        h, _, gap = self._terms(robot, q)
+        mask = h > 0
+        return float(-np.sum(h[mask] / gap[mask]))
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        h, d, gap = self._terms(robot, q)
+        return np.where(h > 0, -h * 2.0 * d / np.where(h > 0, gap, 1.0) ** 2, 0.0)
+
+    def fuse(self, robot: Robot, terms: FusedTerms, weight: float) -> bool:
+        terms.c_b += weight
         return True
 
 

@@ -131,6 +131,7 @@ def control_step(  # type: ignore[no-untyped-def]
     h2,
     q_r,
     c_l,
+    c_b,
     mid,
     inv_range2,
     xi_extra,
@@ -163,6 +164,7 @@ def control_step(  # type: ignore[no-untyped-def]
         c_w: weight of the manipulability criterion (5.2).
         h2, q_r: (n,) weights and taught posture of p = -1/2 (q - q_r)^T H2 (q - q_r) (6.1).
         c_l: weight of the joint-limit criterion p = -1/2 sum ((q - mid) / range)^2 / n.
+        c_b: weight of the joint-limit barrier p = -sum (r^2/4) / ((q - lo)(hi - q)).
         mid, inv_range2: (n,) limit mid-points and 1 / range^2 (0 for unlimited joints).
         xi_extra: (n,) gradient of further criteria computed outside.
         rate_cap: k3 q_dot_H of the paper's k1 limit, or <= 0 for none.
@@ -212,6 +214,12 @@ def control_step(  # type: ignore[no-untyped-def]
                 dl = q[i] - mid[i]
                 xi[i] -= c_l * dl * inv_range2[i] / n
                 p -= 0.5 * c_l * dl * dl * inv_range2[i] / n
+            if c_b != 0.0 and inv_range2[i] > 0.0:
+                d = q[i] - mid[i]
+                h = 0.25 / inv_range2[i]  # (r / 2)^2
+                gap = max(h - d * d, 1e-12 * h)  # (q - lo)(hi - q)
+                xi[i] -= c_b * h * 2.0 * d / (gap * gap)
+                p -= c_b * h / gap
     info[INFO_P] = p
     # s = v - k1 J_t xi ; q_dot = X^T s + k1 xi  (J# = X^T)
     # null-space term alone: q_dot_0 = k1 (xi - X^T J_t xi)
@@ -255,7 +263,7 @@ def control_step(  # type: ignore[no-untyped-def]
 # A Python call into numba costs about 0.1 us per array argument, so the fused
 # step takes its fixed data in two flat buffers laid out by ``pack_plan``.
 
-N_SCALARS = 6  # k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2
+N_SCALARS = 7  # k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2, c_b
 
 
 def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
@@ -318,7 +326,7 @@ def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped
     frames, J, G, L, X, Y, xi, e6, B, U, S, info = unpack_scratch(sc, n, m)
     control_step(
         q, parents, axes, types, rows, pose, velocity, h1,
-        fb[o], fb[o + 1], h2, q_r, fb[o + 2], mid, inv_range2, xi_extra,
+        fb[o], fb[o + 1], h2, q_r, fb[o + 2], fb[o + 6], mid, inv_range2, xi_extra,
         fb[o + 3], fb[o + 4], fb[o + 5],
         frames, J, G, L, X, Y, xi, e6, B, U, S, info, qdot,
     )  # fmt: skip
@@ -340,6 +348,7 @@ def pack_plan(
     rate_cap: float,
     damp_eps: float,
     damp_lmax2: float,
+    c_b: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(float buffer, int buffer, scratch) for :func:`step_packed`.
 
@@ -351,7 +360,7 @@ def pack_plan(
     nf, ni, ns = plan_sizes(n, m)
     fb = np.concatenate([
         parents.ravel(), axes.ravel(), h1, h2, q_r, mid, inv_range2, np.zeros(n),
-        [k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2],
+        [k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2, c_b],
     ]).astype(np.float64)  # fmt: skip
     ib = np.concatenate([[n, m], types, rows]).astype(np.int64)
     if fb.shape != (nf,) or ib.shape != (ni,):

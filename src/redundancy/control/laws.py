@@ -65,7 +65,7 @@ class _FusedLaw(Controller):
         damp_l2 = damping.max_damping**2 if damping is not None else 0.0
         self._fb, self._ib, self._sc = CK.pack_plan(
             c.parents, c.axes, c.types, c.rows, self._h1, terms.h2, terms.q_r, mid, inv_range2,
-            self.k1, terms.c_w, terms.c_l, self._rate_cap, damp_eps, damp_l2,
+            self.k1, terms.c_w, terms.c_l, self._rate_cap, damp_eps, damp_l2, terms.c_b,
         )  # fmt: skip
         self._xi_extra = self._fb[CK.xi_extra_slice(n)]  # a view: written in place
         self._info = self._sc[CK.info_slice(n, m)]
