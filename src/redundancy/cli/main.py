@@ -8,9 +8,9 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import RedundancyError
-from . import analyze, models, reproduce, scenarios, self_motion, simulate
+from . import analyze, benchmark, models, reproduce, scenarios, self_motion, simulate
 
-COMMANDS = (models, analyze, self_motion, scenarios, simulate, reproduce)
+COMMANDS = (models, analyze, self_motion, scenarios, simulate, reproduce, benchmark)
 
 # Options whose values are number lists that may start with a minus sign
 # ("--q -0.5,1.2"), which argparse would otherwise take for an option.

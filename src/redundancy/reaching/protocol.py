@@ -110,15 +110,13 @@ def _w_limits(robot: Robot) -> _FusedLaw:
     return GradientProjection(robot, Manipulability() + 0.05 * JointLimits(), k1=1.0 / LAMBDA_PARK)
 
 
-def _yoshikawa_plus(robot: Robot) -> _FusedLaw:
-    """This project's best law (see LAWS)."""
-    return GradientProjection(
-        robot,
-        Manipulability() + 0.2 * JointLimits(),
-        k1=20.0,
-        rate_limit=RateLimit(k3=0.5),
-        damping=Damping(threshold=0.02, max_damping=0.02),
-    )
+# The project's reaching law (see kernel.qp_velocity): lambda, k_w, rho_i, rho_s, xi_d, beta0
+QP_PARAMS = (0.01, 3.0, 0.9, 0.03, 1.0, 2.0)
+
+
+def _qp_plan(robot: Robot) -> _FusedLaw:
+    # the plan computes J, w and dw/dq; the QP in kernel.qp_velocity makes the step
+    return GradientProjection(robot, Manipulability(), k1=1.0)
 
 
 @dataclass(frozen=True)
@@ -127,6 +125,7 @@ class Law:
     summary: str
     build: Callable[[Robot], _FusedLaw]
     ours: bool
+    qp: tuple[float, ...] | None = None
 
 
 LAWS: dict[str, Law] = {
@@ -134,29 +133,15 @@ LAWS: dict[str, Law] = {
     for law in (
         Law("rrmc", "resolved-rate motion control: q_dot = J+ nu", _rrmc, False),
         Law("park", "Park's law: (4.8) with w and k1 = 1/lambda, lambda = 0.01", _park, False),
-        Law(
-            "park-rate-limit",
-            "Park's law with the paper's k1 rate limit, k3 = 0.5",
-            _park_rate,
-            True,
-        ),
+        Law("park-rate-limit", "Park's law with the paper's k1 rate limit, k3 = 0.5", _park_rate, True),
         Law("park-dls", "Park's law with damped least squares near singularities", _park_dls, True),
-        Law(
-            "w-joint-limits",
-            "(4.8) with w + 0.05 x the joint-limit criterion, k1 = 100",
-            _w_limits,
-            True,
-        ),
-        Law(
-            "yoshikawa-plus",
-            "(4.8) with w + 0.2 x joint limits, k1 = 20, rate limit k3 = 0.5, "
-            "damping below sigma_min = 0.02",
-            _yoshikawa_plus,
-            True,
-        ),
+        Law("w-joint-limits", "(4.8) with w + 0.05 x the joint-limit criterion, k1 = 100", _w_limits, True),
+        Law("qp-manipulability",
+            "box-constrained least squares: task weighted 2/|e|, w gradient k_w = 3, "
+            "damping 0.01, velocity dampers within 0.9 rad of a limit", _qp_plan, True, QP_PARAMS),
     )
-}
-BEST = "yoshikawa-plus"
+}  # fmt: skip
+BEST = "qp-manipulability"
 
 
 def make_law(name: str, robot: Robot) -> _FusedLaw:
@@ -172,19 +157,31 @@ def run_trials(
     poses: np.ndarray,
     protocol: Protocol,
     progress: Callable[[int], None] | None = None,
+    qp: Sequence[float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(outcomes (N,), steps (N,), w series (N, max_steps + 1) with NaN after the end)."""
+    """(outcomes (N,), steps (N,), w series (N, max_steps + 2) with NaN after the end).
+
+    With ``qp`` the step is the box-constrained law of :func:`kernel.qp_velocity`.
+    """
     robot = law.robot
     N = starts.shape[0]
+    vlim = np.ascontiguousarray(robot.velocity_limits)
+    params = None if qp is None else np.asarray(qp, dtype=np.float64)
     outcome = np.empty(N, dtype=np.int64)
     steps = np.empty(N, dtype=np.int64)
     W = np.full((N, protocol.max_steps + 2), np.nan)
     lo = np.ascontiguousarray(robot.lower)
     hi = np.ascontiguousarray(robot.upper)
     for i in range(N):
-        o, s, _ = RK.run_trial(np.ascontiguousarray(starts[i]), poses[i], law._fb, law._ib, law._sc,
-                               lo, hi, protocol.dt, protocol.max_steps, protocol.gain,
-                               protocol.threshold, W[i])  # fmt: skip
+        if params is None:
+            o, s, _ = RK.run_trial(np.ascontiguousarray(starts[i]), poses[i], law._fb, law._ib,
+                                   law._sc, lo, hi, protocol.dt, protocol.max_steps, protocol.gain,
+                                   protocol.threshold, W[i])  # fmt: skip
+        else:
+            o, s, _ = RK.run_trial_qp(np.ascontiguousarray(starts[i]), poses[i], law._fb, law._ib,
+                                      law._sc, lo, hi, vlim, params, protocol.dt,
+                                      protocol.max_steps, protocol.gain, protocol.threshold,
+                                      W[i])  # fmt: skip
         outcome[i] = o
         steps[i] = s
         if progress is not None:

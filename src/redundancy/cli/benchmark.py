@@ -1,0 +1,45 @@
+"""``redundancy benchmark reaching``: controllers on thousands of random reaching tasks."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import InputError
+from ..progress import ProgressBar
+from ..reaching import LAWS, reaching_benchmark
+from .common import print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("benchmark", help="controller benchmarks")
+    kinds = p.add_subparsers(dest="kind", metavar="KIND", required=True)
+    r = kinds.add_parser("reaching", help="random reaching tasks (Haviland & Corke 2020)")
+    r.add_argument("--robot", default="panda", help="catalog model (default panda)")
+    r.add_argument("--trials", type=int, default=2000, help="number of trials (default 2000)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
+    r.add_argument("--controllers", help=f"comma list from: {', '.join(LAWS)}")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.add_argument("--out", help="write trials.csv and w.png to this folder")
+    r.add_argument("--scheduler", help="a Dask scheduler address (not available yet)")
+    r.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.scheduler:
+        raise InputError("--scheduler is not available yet: the trials run on this machine only")
+    names = (
+        [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
+    )
+    bar = ProgressBar(f"reaching x {args.trials}")
+    result = reaching_benchmark(args.robot, args.trials, args.seed, names, progress=bar)
+    files = result.write(args.out) if args.out else []
+    if args.json:
+        print_json(result.as_json())
+        return 0
+    print(f"robot {result.robot}, {args.trials} trials, seed {args.seed}; mean and final w over "
+          f"the {int(result.all_arrived.sum())} trials every controller arrived in")  # fmt: skip
+    print(result.table())
+    print(f"best of this project's laws: {result.best}")
+    if files:
+        print("wrote " + ", ".join(str(f) for f in files))
+    return 0
