@@ -117,3 +117,16 @@ def test_cli_json(capsys: pytest.CaptureFixture[str], tmp_path) -> None:  # type
     code = main(["benchmark", "reaching", "--controllers", "rrmc,nope", "--trials", "2"])
     assert code == 2 and "known controllers" in capsys.readouterr().err
     assert LAWS["rrmc"].ours is False and LAWS["park"].ours is False
+
+
+def test_best_law_beats_the_published_mmc_on_2000_trials() -> None:
+    """Haviland & Corke's table: MMC mean w 0.0942 and 8.0 % failures, the best there."""
+    res = reaching_benchmark("panda", trials=2000, seed=0)
+    best = res.controllers[res.best]
+    assert LAWS[res.best].ours
+    assert best.mean_w > 0.0942
+    assert best.failed < 0.080
+    # and the published laws are what they are: worse on both counts here
+    for name in ("rrmc", "park"):
+        assert res.controllers[name].mean_w < best.mean_w
+        assert res.controllers[name].failed > best.failed
