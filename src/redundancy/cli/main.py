@@ -8,9 +8,9 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import RedundancyError
-from . import analyze, benchmark, models, reproduce, scenarios, self_motion, simulate
+from . import analyze, benchmark, models, reproduce, scenarios, self_motion, simulate, workspace
 
-COMMANDS = (models, analyze, self_motion, scenarios, simulate, reproduce, benchmark)
+COMMANDS = (models, analyze, self_motion, scenarios, simulate, reproduce, benchmark, workspace)
 
 # Options whose values are number lists that may start with a minus sign
 # ("--q -0.5,1.2"), which argparse would otherwise take for an option.

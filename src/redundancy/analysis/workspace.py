@@ -1,0 +1,235 @@
+"""Workspace maps: how manipulable an arm is across the points it can reach.
+
+Planar 3R arms: at each point of a grid of end-point positions, the best w
+over the self-motion, from the closed-form inverse kinematics of every end
+angle phi (both elbow branches) — the paper's use of w for arm design.
+Spatial arms: w statistics of sampled configurations, binned by end-point
+position.
+
+The work is split into chunks (rows of the grid, or batches of samples) that
+each run the compiled batch kernel; :mod:`redundancy.analysis.sweep` runs them
+locally or on a Dask cluster and resumes from finished chunks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..robot import Robot
+
+__all__ = ["PlanarArm3R", "WorkspaceMap", "planar_best_w_rows", "planar_grid", "workspace_map"]
+
+
+@dataclass(frozen=True)
+class PlanarArm3R:
+    """The numbers of a planar 3R arm in the paper's convention [m]."""
+
+    l0: float
+    l1: float
+    l2: float
+    l3: float
+
+    @classmethod
+    def from_robot(cls, robot: Robot) -> PlanarArm3R:
+        if not robot.planar or robot.n != 3:
+            raise InputError(
+                f"the planar workspace map needs a planar 3R arm; {robot.name!r} is not one"
+            )
+        l0 = float(robot.joints[0].origin[1, 3])
+        l1 = float(robot.joints[1].origin[1, 3])
+        l2 = float(robot.joints[2].origin[1, 3])
+        l3 = float(robot.tool[1, 3])
+        return cls(l0, l1, l2, l3)
+
+    @property
+    def reach(self) -> float:
+        return self.l1 + self.l2 + self.l3
+
+
+def planar_grid(arm: PlanarArm3R, resolution: int) -> tuple[np.ndarray, np.ndarray]:
+    """Grid coordinates (xs (R,), ys (R,)) covering the reachable disc [m]."""
+    if resolution < 2:
+        raise InputError(f"resolution must be at least 2, got {resolution}")
+    R = arm.reach * 1.02
+    return np.linspace(-R, R, resolution), np.linspace(arm.l0 - R, arm.l0 + R, resolution)
+
+
+def _w_planar(arm: PlanarArm3R, t2: np.ndarray, t3: np.ndarray) -> np.ndarray:
+    """w of the planar 3R position task, closed form: |det| of the 2x2 minors combined."""
+    # J columns in a frame where theta1 = 0; w does not depend on theta1
+    c2, s2 = np.cos(t2), np.sin(t2)
+    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    a = np.stack(
+        [arm.l1 + arm.l2 * c2 + arm.l3 * c23, arm.l2 * s2 + arm.l3 * s23]
+    )  # col 1 (rotated)
+    b = np.stack([arm.l2 * c2 + arm.l3 * c23, arm.l2 * s2 + arm.l3 * s23])
+    c = np.stack([arm.l3 * c23, arm.l3 * s23])
+    # J J^T = sum of outer products; w = sqrt(det)
+    g11 = a[0] ** 2 + b[0] ** 2 + c[0] ** 2
+    g22 = a[1] ** 2 + b[1] ** 2 + c[1] ** 2
+    g12 = a[0] * a[1] + b[0] * b[1] + c[0] * c[1]
+    return np.sqrt(np.maximum(g11 * g22 - g12 * g12, 0.0))
+
+
+def planar_best_w_rows(
+    arm: PlanarArm3R, xs: np.ndarray, ys: np.ndarray, phis: int = 720
+) -> np.ndarray:
+    """Best w over the self-motion at every (x, y) of the rows ``ys`` x columns ``xs``.
+
+    NaN where the point is out of reach. Shape (len(ys), len(xs)).
+    """
+    phi = np.linspace(0.0, 2 * np.pi, phis, endpoint=False)
+    X, Y, P = np.meshgrid(xs, ys, phi, indexing="xy")  # (ny, nx, nphi)
+    wx = X - arm.l3 * np.sin(P)
+    wy = (Y - arm.l0) - arm.l3 * np.cos(P)
+    c2 = (wx**2 + wy**2 - arm.l1**2 - arm.l2**2) / (2 * arm.l1 * arm.l2)
+    ok = np.abs(c2) <= 1.0
+    t2 = np.arccos(np.clip(c2, -1.0, 1.0))
+    best = np.full(X.shape[:2], -np.inf)
+    for sign in (1.0, -1.0):
+        th2 = sign * t2
+        t1 = np.arctan2(wx, wy) - np.arctan2(arm.l2 * np.sin(th2), arm.l1 + arm.l2 * np.cos(th2))
+        th3 = P - t1 - th2
+        w = np.where(ok, _w_planar(arm, th2, th3), -np.inf)
+        best = np.maximum(best, w.max(axis=2))
+    return np.where(np.isfinite(best), best, np.nan)
+
+
+@dataclass(frozen=True, eq=False)
+class WorkspaceMap:
+    """A map of manipulability over end-point positions.
+
+    Attributes:
+        kind: ``"planar-best-w"`` (best w over the self-motion) or
+            ``"spatial-sampled"`` (statistics of sampled configurations).
+        xs, ys: (R,) cell centers [m] (for spatial maps x and y of the base frame,
+            the statistics taken over all heights z).
+        values: (R, R) best w (planar) or max w (spatial); NaN where unreached.
+        mean: (R, R) mean w of the samples (spatial only, else NaN).
+        count: (R, R) samples per cell (spatial only, else 0).
+    """
+
+    robot: str
+    kind: str
+    xs: np.ndarray
+    ys: np.ndarray
+    values: np.ndarray
+    mean: np.ndarray
+    count: np.ndarray
+
+    @property
+    def reachable_fraction(self) -> float:
+        return float(np.isfinite(self.values).mean())
+
+    @property
+    def average(self) -> float:
+        """Mean of ``values`` over the reached cells: the workspace-averaged manipulability."""
+        v = self.values[np.isfinite(self.values)]
+        return float(v.mean()) if v.size else float("nan")
+
+    def save(self, path: str) -> None:
+        np.savez_compressed(path, robot=self.robot, kind=self.kind, xs=self.xs, ys=self.ys,
+                            values=self.values, mean=self.mean, count=self.count)  # fmt: skip
+
+
+def spatial_chunk(
+    robot_name: str, task: str, seed: int, chunk: int, samples: int, xs: np.ndarray, ys: np.ndarray
+) -> np.ndarray:
+    """(3, R, R): count, sum of w and max of w of ``samples`` random configurations,
+    binned by tool (x, y). A top-level function, so that Dask can run it."""
+    from ..kinematics import tool_pose
+    from ..models import get_model
+    from .manipulability import manipulability
+
+    robot = get_model(robot_name, task=task)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    Q = np.random.default_rng([seed, chunk]).uniform(lo, hi, size=(samples, robot.n))
+    p = tool_pose(robot, Q)[:, :3, 3]
+    w = np.asarray(manipulability(robot, Q))
+    R = xs.size
+    dx = xs[1] - xs[0]
+    ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
+    iy = np.clip(np.round((p[:, 1] - ys[0]) / dx).astype(int), 0, R - 1)
+    out = np.zeros((3, R, R))
+    np.add.at(out[0], (iy, ix), 1.0)
+    np.add.at(out[1], (iy, ix), w)
+    out[2] = -np.inf
+    np.maximum.at(out[2], (iy, ix), w)
+    return out
+
+
+def planar_chunk(
+    l0: float, l1: float, l2: float, l3: float, xs: np.ndarray, ys: np.ndarray, phis: int
+) -> np.ndarray:
+    """:func:`planar_best_w_rows` as a top-level function of plain numbers (for Dask)."""
+    return planar_best_w_rows(PlanarArm3R(l0, l1, l2, l3), xs, ys, phis)
+
+
+def workspace_map(
+    robot: Robot,
+    resolution: int = 80,
+    *,
+    samples: int = 400_000,
+    phis: int = 720,
+    seed: int = 0,
+    chunks: int = 16,
+    out: str | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> WorkspaceMap:
+    """The manipulability map of ``robot`` (planar 3R: best w; else sampled statistics).
+
+    The work runs in ``chunks`` pieces (locally, or on Dask with ``scheduler``);
+    with ``out`` finished pieces are kept in ``out/chunks`` and reused by a rerun.
+    """
+    from .sweep import run_chunks, sweep_key
+
+    if chunks < 1:
+        raise InputError(f"chunks must be >= 1, got {chunks}")
+    if robot.planar and robot.n == 3:
+        arm = PlanarArm3R.from_robot(robot)
+        xs, ys = planar_grid(arm, resolution)
+        parts = np.array_split(np.arange(resolution), min(chunks, resolution))
+        args = [(arm.l0, arm.l1, arm.l2, arm.l3, xs, ys[idx], phis) for idx in parts]
+        key = sweep_key({"kind": "planar", "arm": [arm.l0, arm.l1, arm.l2, arm.l3],
+                         "resolution": resolution, "phis": phis})  # fmt: skip
+        rows = run_chunks(planar_chunk, args, key=key, out=out, scheduler=scheduler,
+                          progress=progress)  # fmt: skip
+        values = np.vstack(rows)
+        nan = np.full_like(values, np.nan)
+        return WorkspaceMap(robot.name, "planar-best-w", xs, ys, values, nan, np.zeros_like(values))
+    if robot.name not in _catalog_names():
+        raise InputError(
+            "the sampled workspace map runs on catalog models (it rebuilds them by name)"
+        )
+    reach = float(np.sum([np.linalg.norm(j.origin[:3, 3]) for j in robot.joints]) +
+                  np.linalg.norm(np.asarray(robot.tool)[:3, 3]))  # fmt: skip
+    xs = np.linspace(-reach, reach, resolution)
+    ys = xs.copy()
+    per = max(1, samples // chunks)
+    sargs: list[tuple[object, ...]] = [
+        (robot.name, robot.task.name, seed, c, per, xs, ys) for c in range(chunks)
+    ]
+    key = sweep_key({"kind": "spatial", "robot": robot.name, "task": robot.task.name,
+                     "resolution": resolution, "samples": per, "chunks": chunks, "seed": seed})  # fmt: skip
+    parts = run_chunks(
+        spatial_chunk, sargs, key=key, out=out, scheduler=scheduler, progress=progress
+    )
+    count = np.sum([p[0] for p in parts], axis=0)
+    total = np.sum([p[1] for p in parts], axis=0)
+    mx = np.max([p[2] for p in parts], axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(count > 0, total / count, np.nan)
+    values = np.where(count > 0, mx, np.nan)
+    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count)
+
+
+def _catalog_names() -> tuple[str, ...]:
+    from ..models import model_names
+
+    return model_names()

@@ -1,0 +1,100 @@
+"""``redundancy workspace`` and ``redundancy design``: manipulability maps and design ranking."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+from ..analysis.design import compare_designs, parse_grid
+from ..analysis.workspace import PlanarArm3R, workspace_map
+from ..errors import InputError
+from ..plotting.maps import plot_designs, plot_workspace
+from ..progress import ProgressBar
+from .common import add_model_argument, print_json, resolve_model
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("workspace", help="a map of manipulability over the workspace")
+    add_model_argument(p)
+    p.add_argument("--resolution", type=int, default=80, help="grid cells per side (default 80)")
+    p.add_argument("--samples", type=int, default=400_000, help="configurations for spatial arms")
+    p.add_argument("--chunks", type=int, default=16, help="pieces of work (default 16)")
+    p.add_argument("--out", default="workspace", help="output folder (default ./workspace)")
+    p.add_argument("--scheduler", help="address of a Dask distributed scheduler")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(run=run_workspace)
+    d = sub.add_parser(
+        "design", help="rank link-length variants of a planar 3R arm by manipulability"
+    )
+    d.add_argument("--grid", help='variants, e.g. "l0=0.7;l1=0.4:0.8:3;l2=0.6:1.0:3;l3=0.2"')
+    d.add_argument("--file", help="a CSV with columns l0,l1,l2,l3, one variant a row")
+    d.add_argument("--resolution", type=int, default=50, help="grid cells per side (default 50)")
+    d.add_argument("--out", default="design", help="output folder (default ./design)")
+    d.add_argument("--scheduler", help="address of a Dask distributed scheduler")
+    d.add_argument("--json", action="store_true", help="print the ranking as JSON")
+    d.set_defaults(run=run_design)
+
+
+def run_workspace(args: argparse.Namespace) -> int:
+    robot = resolve_model(args)
+    out = Path(args.out)
+    m = workspace_map(robot, args.resolution, samples=args.samples, chunks=args.chunks,
+                      out=str(out), scheduler=args.scheduler,
+                      progress=ProgressBar(f"workspace {robot.name}"))  # fmt: skip
+    m.save(str(out / "workspace.npz"))
+    plot_workspace(m, path=out / "workspace.png")
+    summary = {"robot": robot.name, "kind": m.kind, "resolution": args.resolution,
+               "average_w": m.average, "reachable_fraction": m.reachable_fraction,
+               "files": [str(out / "workspace.npz"), str(out / "workspace.png")]}  # fmt: skip
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{robot.name}: {m.kind}, workspace-averaged w {m.average:.4f}, "
+              f"{100 * m.reachable_fraction:.1f}% of the grid reached")  # fmt: skip
+        print(f"wrote {out / 'workspace.npz'}, {out / 'workspace.png'}")
+    return 0
+
+
+def _variants(args: argparse.Namespace) -> list[PlanarArm3R]:
+    if bool(args.grid) == bool(args.file):
+        raise InputError("give either --grid or --file")
+    if args.grid:
+        return parse_grid(args.grid)
+    path = Path(args.file)
+    if not path.is_file():
+        raise InputError(f"no such design file: {path}")
+    out = []
+    with path.open() as fh:
+        for k, row in enumerate(csv.DictReader(fh), start=2):
+            try:
+                out.append(PlanarArm3R(*(float(row[c]) for c in ("l0", "l1", "l2", "l3"))))
+            except (KeyError, TypeError, ValueError):
+                raise InputError(f"{path}:{k}: need numbers in columns l0,l1,l2,l3") from None
+    return out
+
+
+def run_design(args: argparse.Namespace) -> int:
+    variants = _variants(args)
+    out = Path(args.out)
+    d = compare_designs(variants, resolution=args.resolution, out=str(out),
+                        scheduler=args.scheduler, progress=ProgressBar("design"))  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "ranking.md").write_text(d.table() + "\n")
+    with (out / "ranking.csv").open("w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["rank", "l0", "l1", "l2", "l3", "average_w", "reachable_cells"])
+        for r, i in enumerate(d.ranking, start=1):
+            a = d.variants[i]
+            wr.writerow([r, a.l0, a.l1, a.l2, a.l3, d.average_w[i], int(d.coverage[i])])
+    plot_designs(d, path=out / "ranking.png")
+    if args.json:
+        print_json({"ranking": [{"l0": d.variants[i].l0, "l1": d.variants[i].l1,
+                                 "l2": d.variants[i].l2, "l3": d.variants[i].l3,
+                                 "average_w": d.average_w[i]} for i in d.ranking]})  # fmt: skip
+    else:
+        print(d.table())
+        print(f"wrote {out / 'ranking.md'}, {out / 'ranking.csv'}, {out / 'ranking.png'}",
+              file=sys.stdout)  # fmt: skip
+    return 0
