@@ -145,3 +145,19 @@ def test_self_motion_errors() -> None:
         rd.self_motion(rd.get_model("panda"), [0.2, 0.1, 0.5])
     with pytest.raises(rd.InputError, match="finite"):
         rd.self_motion(arm, [np.nan, 0.5])
+
+
+def test_batch_ellipsoids_match_numpy_svd() -> None:
+    panda = rd.get_model("panda")
+    Q = np.random.default_rng(8).uniform(panda.lower, panda.upper, size=(200, 7))
+    S, U = rd.ellipsoid_axes(panda, Q)
+    J = rd.jacobian(panda, Q)
+    U2, S2, _ = np.linalg.svd(J, full_matrices=False)
+    np.testing.assert_allclose(S, S2, atol=1e-12)
+    np.testing.assert_allclose(
+        np.abs(np.einsum("kaj,kaj->kj", U, U2)), 1.0, atol=1e-9
+    )  # same axes up to sign
+    np.testing.assert_allclose(rd.singular_values(panda, Q), S2, atol=1e-12)
+    np.testing.assert_allclose(
+        np.prod(S, axis=1), rd.manipulability(panda, Q), rtol=1e-9, atol=1e-14
+    )

@@ -3,6 +3,7 @@
 from .manipulability import (
     ManipulabilityAnalysis,
     analyze,
+    ellipsoid_axes,
     manipulability,
     manipulability_and_gradient,
     manipulability_gradient,
@@ -16,6 +17,7 @@ __all__ = [
     "SelfMotion",
     "SelfMotionBranch",
     "analyze",
+    "ellipsoid_axes",
     "manipulability",
     "manipulability_and_gradient",
     "manipulability_gradient",

@@ -25,6 +25,7 @@ from ..robot import Robot
 __all__ = [
     "ManipulabilityAnalysis",
     "analyze",
+    "ellipsoid_axes",
     "manipulability",
     "manipulability_and_gradient",
     "manipulability_gradient",
@@ -104,8 +105,27 @@ def manipulability_gradient(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
 
 
 def singular_values(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
-    """sigma_1 >= ... >= sigma_m of the task Jacobian: (m,) or (N, m)."""
-    return np.linalg.svd(jacobian(robot, q), compute_uv=False)
+    """sigma_1 >= ... >= sigma_m of the task Jacobian: (m,) or, for a batch, (N, m) on all cores."""
+    Q = robot.check_q(q)
+    if Q.ndim == 1:
+        return np.abs(np.linalg.svd(jacobian(robot, Q), compute_uv=False))
+    return ellipsoid_axes(robot, Q)[0]
+
+
+def ellipsoid_axes(robot: Robot, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Manipulability ellipsoids: (sigma (..., m), directions (..., m, m) with columns u_i).
+
+    The semi-axes are sigma_i u_i. A batch (N, n) runs on all cores.
+    """
+    Q = robot.check_q(q)
+    if Q.ndim == 1:
+        U, S, _ = np.linalg.svd(jacobian(robot, Q), full_matrices=False)
+        return np.abs(S), U
+    c = robot.chain
+    S = np.empty((Q.shape[0], c.m))
+    U = np.empty((Q.shape[0], c.m, c.m))
+    kernels.batch_singular_values(Q, c.parents, c.axes, c.types, c.rows, S, U, kernels.threads())
+    return S, U
 
 
 @dataclass(frozen=True, eq=False)

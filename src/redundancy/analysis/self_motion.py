@@ -256,9 +256,11 @@ def _wrap_all(D: np.ndarray, circular: np.ndarray) -> np.ndarray:
 
 
 def _w_along(robot: Robot, Q: np.ndarray) -> np.ndarray:
-    from .manipulability import manipulability
-
-    return np.asarray(manipulability(robot, Q), dtype=float)
+    c = robot.chain
+    fb, ib, sc = kernels.pack_chain(c.parents, c.axes, c.types, c.rows)
+    w = np.empty(Q.shape[0])
+    kernels.serial_manipulability(np.ascontiguousarray(Q, dtype=float), fb, ib, sc, w)
+    return w
 
 
 def _extreme(

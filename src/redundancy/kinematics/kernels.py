@@ -587,3 +587,37 @@ def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
         jacobian(frames, axes, types, J)
         return manipulability_only(J, rows, G, L)
     return w_gradient(q, parents, axes, types, rows, frames, J, G, L, X, Y, grad)
+
+
+@_jit
+def serial_manipulability(Q, fb, ib, sc, w_out):  # type: ignore[no-untyped-def]
+    """w for every row of Q on one thread: cheap to compile, for small batches."""
+    empty = np.empty(0)
+    for k in range(Q.shape[0]):
+        w_out[k] = w_gradient_flat(Q[k], fb, ib, sc, empty)
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_singular_values(Q, parents, axes, types, rows, S_out, U_out, nthreads):  # type: ignore[no-untyped-def]
+    """Sorted singular values (N, m) and left singular vectors (N, m, m) of the task Jacobians."""
+    N, n = Q.shape
+    m = rows.shape[0]
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        J = np.empty((6, n))
+        B = np.empty((m, n))
+        U = np.empty((m, m))
+        S = np.empty(m)
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            forward(Q[k], parents, axes, types, frames)
+            jacobian(frames, axes, types, J)
+            for a in range(m):
+                for i in range(n):
+                    B[a, i] = J[rows[a], i]
+            svd_rows(B, U, S)
+            order = np.argsort(-S)
+            for j in range(m):
+                S_out[k, j] = S[order[j]]
+                for a in range(m):
+                    U_out[k, a, j] = U[a, order[j]]
