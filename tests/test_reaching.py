@@ -130,3 +130,16 @@ def test_best_law_beats_the_published_mmc_on_2000_trials() -> None:
     for name in ("rrmc", "park"):
         assert res.controllers[name].mean_w < best.mean_w
         assert res.controllers[name].failed > best.failed
+
+
+def test_dask_cluster_gives_the_same_table() -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    local = reaching_benchmark("panda", trials=60, seed=9)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        remote = reaching_benchmark("panda", trials=60, seed=9, scheduler=cluster.scheduler_address,
+                                    chunks=4)  # fmt: skip
+    assert remote.as_json() == local.as_json()
+    for name in local.outcomes:
+        np.testing.assert_array_equal(remote.outcomes[name], local.outcomes[name])
+        np.testing.assert_array_equal(remote.w[name], local.w[name])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import InputError
 from ..progress import ProgressBar
 from ..reaching import LAWS, reaching_benchmark
 from .common import print_json
@@ -20,18 +19,19 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     r.add_argument("--controllers", help=f"comma list from: {', '.join(LAWS)}")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.add_argument("--out", help="write trials.csv and w.png to this folder")
-    r.add_argument("--scheduler", help="a Dask scheduler address (not available yet)")
+    r.add_argument(
+        "--scheduler", help="address of a Dask distributed scheduler to run the trials on"
+    )
     r.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.scheduler:
-        raise InputError("--scheduler is not available yet: the trials run on this machine only")
     names = (
         [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
     )
     bar = ProgressBar(f"reaching x {args.trials}")
-    result = reaching_benchmark(args.robot, args.trials, args.seed, names, progress=bar)
+    result = reaching_benchmark(args.robot, args.trials, args.seed, names, progress=bar,
+                                scheduler=args.scheduler)  # fmt: skip
     files = result.write(args.out) if args.out else []
     if args.json:
         print_json(result.as_json())

@@ -110,6 +110,24 @@ class ReachingResult:
         return [csv_path, png]
 
 
+def trials_chunk(
+    robot: str,
+    law: str,
+    starts: np.ndarray,
+    poses: np.ndarray,
+    protocol: tuple[float, float, float, float, int],
+) -> np.ndarray:
+    """One piece of a distributed run: (N, 2 + steps) rows [outcome, steps, w...].
+
+    A top-level function of plain values, so that Dask ships it by reference.
+    """
+    k, gain, threshold, dt, max_steps = protocol
+    proto = Protocol(k=k, gain=gain, threshold=threshold, dt=dt, max_steps=int(max_steps))
+    r = benchmark_robot(robot)
+    o, s, w = run_trials(make_law(law, r), starts, poses, proto, None, LAWS[law].qp)
+    return np.column_stack([o.astype(float), s.astype(float), w])
+
+
 def reaching_benchmark(
     robot: str = "panda",
     trials: int = 2000,
@@ -117,8 +135,14 @@ def reaching_benchmark(
     controllers: Sequence[str] | None = None,
     protocol: Protocol = PROTOCOL,
     progress: Callable[[float], None] | None = None,
+    scheduler: str | None = None,
+    chunks: int = 8,
 ) -> ReachingResult:
-    """Run every controller on the same seeded trials (Haviland & Corke's protocol)."""
+    """Run every controller on the same seeded trials (Haviland & Corke's protocol).
+
+    With ``scheduler`` (a Dask distributed scheduler's address) the trials run
+    in ``chunks`` pieces on the cluster; the result is the same as here.
+    """
     names = names_or_default(controllers)
     r = benchmark_robot(robot)
     starts, _, poses = sample_trials(r, trials, seed, protocol.k)
@@ -127,13 +151,22 @@ def reaching_benchmark(
     ws: dict[str, np.ndarray] = {}
     total = len(names) * trials
     for c, name in enumerate(names):
-        law = make_law(name, r)
+        if scheduler:
+            from ..analysis.sweep import run_chunks
 
-        def tick(i: int, c: int = c) -> None:
-            if progress is not None and i % 50 == 0:
-                progress((c * trials + i) / total)
+            parts = np.array_split(np.arange(trials), max(1, min(chunks, trials)))
+            proto = (protocol.k, protocol.gain, protocol.threshold, protocol.dt, protocol.max_steps)
+            args = [(robot, name, starts[idx], poses[idx], proto) for idx in parts]
+            rows = np.vstack(run_chunks(trials_chunk, args, key="reaching", scheduler=scheduler))
+            o, s, w = rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64), rows[:, 2:]
+        else:
+            law = make_law(name, r)
 
-        o, s, w = run_trials(law, starts, poses, protocol, tick, LAWS[name].qp)
+            def tick(i: int, c: int = c) -> None:
+                if progress is not None and i % 50 == 0:
+                    progress((c * trials + i) / total)
+
+            o, s, w = run_trials(law, starts, poses, protocol, tick, LAWS[name].qp)
         outcomes[name], steps[name], ws[name] = o, s, w
     if progress is not None:
         progress(1.0)
