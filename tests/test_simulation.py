@@ -208,3 +208,18 @@ def test_compiled_loop_equals_the_python_loop() -> None:
                  sc.q0, duration=10.0)  # fmt: skip
     assert exc.value.t == pytest.approx(exc2.value.t)
     assert exc.value.result.equals(exc2.value.result, tol=1e-9)
+
+
+def test_animation_gif(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from redundancy.plotting.animation import animate
+
+    sc = get_scenario("yoshikawa-fig3")
+    run = sc.run("manipulability", duration=1.0)
+    gif = animate(sc.robot(), run, tmp_path / "run.gif", fps=10)
+    with Image.open(gif) as im:
+        assert im.n_frames == 11
+    with pytest.raises(rd.InputError, match=r"\.gif or \.mp4"):
+        animate(sc.robot(), run, tmp_path / "run.avi")
+    assert main(["simulate", "yoshikawa-fig3", "--animate", str(tmp_path / "x.avi")]) == 2

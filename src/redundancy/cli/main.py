@@ -8,9 +8,29 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import RedundancyError
-from . import analyze, benchmark, models, reproduce, scenarios, self_motion, simulate, workspace
+from . import (
+    analyze,
+    benchmark,
+    models,
+    reproduce,
+    scenarios,
+    self_motion,
+    simulate,
+    view,
+    workspace,
+)
 
-COMMANDS = (models, analyze, self_motion, scenarios, simulate, reproduce, benchmark, workspace)
+COMMANDS = (
+    models,
+    analyze,
+    self_motion,
+    scenarios,
+    simulate,
+    reproduce,
+    benchmark,
+    workspace,
+    view,
+)
 
 # Options whose values are number lists that may start with a minus sign
 # ("--q -0.5,1.2"), which argparse would otherwise take for an option.

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..control import Damping, RateLimit
-from ..errors import SimulationError
+from ..errors import InputError, SimulationError
 from ..plotting import plot_stroboscopic, plot_time_series
 from ..progress import ProgressBar
 from ..simulation import METHODS, Result, get_scenario
@@ -33,6 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--k3", type=float, help="rate limit ||q_dot_0|| <= k3 q_dot_H (paper, sec. 4)")
     p.add_argument("--out", help="write result.npz, result.csv and plots to this folder")
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
+    p.add_argument(
+        "--animate",
+        metavar="FILE",
+        help="write an animation of the run (.gif, or .mp4 with ffmpeg)",
+    )
     p.set_defaults(run=run)
 
 
@@ -56,6 +61,8 @@ def _write(result: Result, out: Path, robot_label: str) -> list[Path]:
 
 def run(args: argparse.Namespace) -> int:
     sc = get_scenario(args.scenario)
+    if args.animate and Path(args.animate).suffix not in (".gif", ".mp4"):
+        raise InputError(f"animation files end in .gif or .mp4, got {Path(args.animate).name!r}")
     feedback = parse_floats(args.feedback, "--feedback") if args.feedback else None
     damping = Damping(threshold=args.damping) if args.damping is not None else None
     rate = RateLimit(k3=args.k3) if args.k3 is not None else None
@@ -72,6 +79,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"redundancy: error: {exc}", file=sys.stderr)
         return 2
     files = _write(result, Path(args.out), str(result.meta.get("controller"))) if args.out else []
+    if args.animate:
+        from ..plotting.animation import animate
+
+        files.append(animate(sc.robot(), result, args.animate, obstacles=sc.obstacles))
     if args.json:
         print_json({"scenario": sc.name, "summary": result.summary(), "series": _series(result)})
         return 0

@@ -1,0 +1,62 @@
+"""``redundancy view``: the interactive web viewer."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from ..errors import InputError
+from ..models import get_model
+from ..simulation import Result, get_scenario
+from .common import add_model_argument, resolve_model
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("view", help="an interactive web viewer (viser)")
+    add_model_argument(p)
+    p.add_argument("--scenario", help="show a scenario's robot, start posture and obstacles")
+    p.add_argument("--result", metavar="RUN.npz", help="replay a saved simulation")
+    p.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (default: loopback only)"
+    )
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..viewer import RobotViewer
+
+    result = Result.load(args.result) if args.result else None
+    obstacles: tuple[Any, ...] = ()
+    q0 = None
+    if args.scenario:
+        sc = get_scenario(args.scenario)
+        robot, obstacles, q0 = sc.robot(), sc.obstacles, sc.q0
+    elif result is not None and not (args.model or args.urdf):
+        name = str(result.meta.get("robot"))
+        scenario = result.meta.get("scenario")
+        robot = get_scenario(scenario).robot() if scenario else get_model(name)
+        obstacles = get_scenario(scenario).obstacles if scenario else ()
+    else:
+        robot = resolve_model(args)
+    if result is not None and result.q.shape[1] != robot.n:
+        raise InputError(
+            f"{args.result} holds a run of {result.q.shape[1]} joints, {robot.name} has {robot.n}"
+        )
+    viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles)
+    if result is not None:
+        viewer.replay(result)
+    where = (
+        "loopback only" if args.host in ("127.0.0.1", "localhost", "::1") else f"host {args.host}"
+    )
+    print(f"viewer for {robot.name} at {viewer.url} (listening on {where}; --host changes it). "
+          "Ctrl-C stops it.", flush=True)  # fmt: skip
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        viewer.close()
+        print("viewer stopped", file=sys.stderr)
+    return 0
