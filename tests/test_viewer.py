@@ -105,3 +105,23 @@ def test_viewer_says_it_listens_on_loopback() -> None:
     finally:
         proc.terminate()
         proc.wait(timeout=20)
+
+
+def test_urdf_visual_meshes_follow_their_frames() -> None:
+    from redundancy.models import load_urdf
+    from redundancy.viewer import RobotViewer, free_port
+    from robot_data import erd_urdf
+
+    robot = load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8")
+    assert {v.name for v in robot.visuals} >= {f"panda_link{i}" for i in range(8)}
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        assert len(viewer._visual_handles) == len(robot.visuals)
+        q = np.array([0.3, -0.4, 0.2, -1.8, 0.1, 1.5, 0.2])
+        viewer.set_q(q)
+        frames = rd.forward_kinematics(robot, q)
+        for vm, handle in viewer._visual_handles:
+            F = np.asarray(robot.base) if vm.frame < 0 else frames[vm.frame]
+            np.testing.assert_allclose(handle.position, F[:3, 3], atol=1e-6)
+    finally:
+        viewer.close()

@@ -26,7 +26,7 @@ from .task import Task
 from .transforms import is_rigid
 
 if TYPE_CHECKING:
-    from .geometry.links import LinkGeometry
+    from .geometry.links import LinkGeometry, VisualMesh
     from .kinematics.chain import Chain
 
 __all__ = ["Joint", "JointType", "Robot"]
@@ -108,6 +108,7 @@ class Robot:
         source: where the model's numbers come from.
         planar: True for arms that move in the world x-y plane (drawn in 2-D).
         geometry: capsules fixed to the chain's frames, for clearances.
+        visuals: visual meshes of a URDF fixed to the chain's frames (for viewers).
     """
 
     name: str
@@ -118,6 +119,7 @@ class Robot:
     source: str = ""
     planar: bool = False
     geometry: tuple[LinkGeometry, ...] = ()
+    visuals: tuple[VisualMesh, ...] = ()
 
     def __post_init__(self) -> None:
         joints = tuple(self.joints)
@@ -133,6 +135,7 @@ class Robot:
                 raise ModelError(f"robot {self.name!r} {attr} is not a rigid transform")
             object.__setattr__(self, attr, T)
         object.__setattr__(self, "geometry", tuple(self.geometry))
+        object.__setattr__(self, "visuals", tuple(self.visuals))
         for g in self.geometry:
             if not -1 <= g.frame <= len(joints):
                 raise ModelError(

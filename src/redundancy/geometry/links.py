@@ -14,7 +14,33 @@ from .shapes import Capsule, Obstacle
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["Clearance", "LinkGeometry", "bounding_capsule", "clearances", "link_capsules"]
+__all__ = [
+    "Clearance",
+    "LinkGeometry",
+    "VisualMesh",
+    "bounding_capsule",
+    "clearances",
+    "link_capsules",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class VisualMesh:
+    """A visual mesh file of a URDF, fixed to one frame of the chain (for viewers).
+
+    Attributes:
+        name: link name.
+        frame: -1 for the base, i for joint i's frame, n for the tool frame.
+        path: the mesh file.
+        origin: (4, 4) pose of the mesh in that frame.
+        scale: (3,) scale factors of the mesh.
+    """
+
+    name: str
+    frame: int
+    path: str
+    origin: np.ndarray
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
 
 @dataclass(frozen=True, eq=False)

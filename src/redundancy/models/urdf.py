@@ -18,7 +18,7 @@ from xml.etree import ElementTree
 import numpy as np
 
 from ..errors import ModelError
-from ..geometry.links import LinkGeometry, bounding_capsule
+from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
 from ..geometry.shapes import Capsule
 from ..robot import Joint, JointType, Robot, joints_from_sequence
 from ..task import Task
@@ -76,6 +76,26 @@ def _collision_capsules(path: Path, link: Any, frame_T: np.ndarray) -> list[Caps
         else:
             continue
         out.append(cap.transformed(T))
+    return out
+
+
+def _visual_meshes(path: Path, link: Any, frame: int, frame_T: np.ndarray) -> list[VisualMesh]:
+    """The link's visual mesh files that exist (others are left to the capsules)."""
+    import yourdfpy
+
+    out = []
+    for vis in getattr(link, "visuals", []) or []:
+        g = vis.geometry
+        if g is None or g.mesh is None:
+            continue
+        fname = yourdfpy.filename_handler_magic(g.mesh.filename, dir=str(path.parent))
+        if not Path(fname).is_file():
+            continue
+        scale = np.broadcast_to(
+            np.asarray(g.mesh.scale if g.mesh.scale is not None else 1.0, float), (3,)
+        )
+        out.append(VisualMesh(link.name, frame, str(fname), frame_T @ _origin(vis.origin),
+                              (float(scale[0]), float(scale[1]), float(scale[2]))))  # fmt: skip
     return out
 
 
@@ -172,11 +192,13 @@ def load_urdf(
 
     joints: list[Joint] = []
     geometry: list[LinkGeometry] = []
+    visuals: list[VisualMesh] = []
     pending = np.eye(4)  # fixed transforms since the last moving joint
     frame = -1
     if collision:
         for cap in _collision_capsules(p, links[base_link], pending):
             geometry.append(LinkGeometry(base_link, frame, cap))
+    visuals += _visual_meshes(p, links[base_link], frame, pending)
     for j in path_joints:
         jtype = j.type
         if j.mimic is not None:
@@ -209,6 +231,7 @@ def load_urdf(
         if collision:
             for cap in _collision_capsules(p, links[j.child], pending):
                 geometry.append(LinkGeometry(j.child, frame, cap))
+        visuals += _visual_meshes(p, links[j.child], frame, pending)
     if not joints:
         raise _err(p, f"no moving joint between {base_link!r} and {tip!r}")
     task_obj = Task.parse(task)
@@ -221,4 +244,5 @@ def load_urdf(
         tool=pending,
         source=f"URDF {p} ({base_link} -> {tip})",
         geometry=tuple(geometry),
+        visuals=tuple(visuals),
     )

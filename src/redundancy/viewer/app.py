@@ -123,6 +123,7 @@ class RobotViewer:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._lock = threading.RLock()
         self._updating = False
+        self._visual_handles = self._load_visuals()
         self._build_gui()
         self._draw()
 
@@ -296,6 +297,43 @@ class RobotViewer:
             self._draw()
 
     # -- scene -----------------------------------------------------------------
+    def _load_visuals(self) -> list[tuple[Any, Any]]:
+        """Add the URDF's visual meshes once; :meth:`_draw` moves them with their frames."""
+        import trimesh
+
+        out = []
+        for k, vm in enumerate(self.robot.visuals):
+            try:
+                mesh = trimesh.load(vm.path, force="mesh")
+            except Exception:  # an unreadable visual mesh: the capsules still show the link
+                continue
+            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64) * np.asarray(
+                vm.scale
+            )
+            verts = verts @ vm.origin[:3, :3].T + vm.origin[:3, 3]
+            handle = self.server.scene.add_mesh_simple(
+                f"/visual/{k}_{vm.name}", verts.astype(np.float32),
+                np.asarray(getattr(mesh, "faces", ()), dtype=np.uint32), color=(210, 210, 215),
+            )  # fmt: skip
+            out.append((vm, handle))
+        return out
+
+    @staticmethod
+    def _wxyz(R: np.ndarray) -> np.ndarray:
+        w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2.0
+        if w > 1e-6:
+            return np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),
+                             (R[1, 0] - R[0, 1]) / (4 * w)])  # fmt: skip
+        k = int(np.argmax(np.diag(R)))
+        i, j = (k + 1) % 3, (k + 2) % 3
+        v = np.sqrt(max(0.0, 1.0 + R[k, k] - R[i, i] - R[j, j])) / 2.0
+        q = np.zeros(4)
+        q[1 + k] = v
+        q[0] = (R[j, i] - R[i, j]) / (4 * v)
+        q[1 + i] = (R[i, k] + R[k, i]) / (4 * v)
+        q[1 + j] = (R[j, k] + R[k, j]) / (4 * v)
+        return q
+
     def _ellipsoid(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         U, S, _ = np.linalg.svd(J, full_matrices=False)
         if self.show_force.value:
@@ -312,7 +350,11 @@ class RobotViewer:
         r = self.robot
         frames = forward_kinematics(r, self.q)
         scene = self.server.scene
-        caps = link_capsules(r, frames) if r.geometry else []
+        for vm, handle in self._visual_handles:
+            F = np.asarray(r.base) if vm.frame < 0 else frames[vm.frame]
+            handle.position = F[:3, 3]
+            handle.wxyz = self._wxyz(F[:3, :3])
+        caps = link_capsules(r, frames) if (r.geometry and not self._visual_handles) else []
         for i, cap in enumerate(caps):
             a, b = np.asarray(cap.a), np.asarray(cap.b)
             scene.add_line_segments(f"/robot/link{i}", np.stack([a, b])[None], (90, 140, 220),
