@@ -123,6 +123,7 @@ class RobotViewer:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._lock = threading.RLock()
         self._updating = False
+        self._frame_camera()
         self._visual_handles = self._load_visuals()
         self._build_gui()
         self._draw()
@@ -297,6 +298,21 @@ class RobotViewer:
             self._draw()
 
     # -- scene -----------------------------------------------------------------
+    def _frame_camera(self) -> None:
+        """Start the camera where the whole reach of the arm is in view."""
+        r = self.robot
+        reach = float(sum(np.linalg.norm(j.origin[:3, 3]) for j in r.joints)
+                      + np.linalg.norm(np.asarray(r.tool)[:3, 3]))  # fmt: skip
+        center = forward_kinematics(r, self.q)[:, :3, 3].mean(axis=0)
+        cam = self.server.initial_camera
+        if r.planar:  # look at the plane from +z
+            cam.position = (float(center[0]), float(center[1]), 1.6 * reach)
+            cam.up = (0.0, 1.0, 0.0)
+        else:
+            cam.position = center + reach * np.array([0.75, 0.75, 0.45])
+            cam.up = (0.0, 0.0, 1.0)
+        cam.look_at = center
+
     def _load_visuals(self) -> list[tuple[Any, Any]]:
         """Add the URDF's visual meshes once; :meth:`_draw` moves them with their frames."""
         import trimesh
