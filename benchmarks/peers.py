@@ -9,17 +9,13 @@ carries the tool point in Pinocchio, its column dropped).
 
 from __future__ import annotations
 
-import importlib.metadata
-
 import numpy as np
+
+from redundancy.models import example_urdf
 
 
 def _erd(suffix: str) -> str:
-    dist = importlib.metadata.distribution("example-robot-data")
-    for f in dist.files or []:
-        if str(f).endswith(suffix):
-            return str(dist.locate_file(f))
-    raise FileNotFoundError(suffix)
+    return str(example_urdf(suffix))
 
 
 class PinocchioArm:
@@ -62,7 +58,8 @@ class PinocchioArm:
             return q
         return np.concatenate([q, np.zeros(self.model.nq - self.n)])
 
-    def w_and_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray]:
+    def _j_h(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """J (m, n) and H[r, i, l] = dJ[r, i]/dq_l at the measured frame."""
         pin = self.pin
         qq = self._q(q)
         pin.computeJointJacobians(self.model, self.data, qq)
@@ -71,22 +68,19 @@ class PinocchioArm:
         raw = pin.getJointKinematicHessian(self.model, self.data, self.joint, self.frame)
         # Pinocchio 4.1 hands back column-major data flagged C-contiguous (checked in the tests)
         H = np.reshape(raw.ravel(order="K"), raw.shape, order="F")[self.rows, : self.n, : self.n]
+        return J, H
+
+    def w_and_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray]:
+        J, H = self._j_h(q)
         G = J @ J.T
         w = float(np.sqrt(np.linalg.det(G)))
-        grad = w * np.einsum("ri,ril->l", np.linalg.solve(G, J), H)
-        return w, grad
+        return w, w * np.einsum("ri,ril->l", np.linalg.solve(G, J), H)
 
     def step(self, q: np.ndarray, v: np.ndarray, k1: float) -> np.ndarray:
-        pin = self.pin
-        qq = self._q(q)
-        pin.computeJointJacobians(self.model, self.data, qq)
-        pin.computeJointKinematicHessians(self.model, self.data, qq)
-        J = pin.getJointJacobian(self.model, self.data, self.joint, self.frame)[self.rows, : self.n]
-        raw = pin.getJointKinematicHessian(self.model, self.data, self.joint, self.frame)
-        H = np.reshape(raw.ravel(order="K"), raw.shape, order="F")[self.rows, : self.n, : self.n]
-        G = J @ J.T
-        w = np.sqrt(np.linalg.det(G))
-        xi = w * np.einsum("ri,ril->l", np.linalg.solve(G, J), H)
+        _, xi = self.w_and_gradient(q)
+        J = self.pin.getJointJacobian(self.model, self.data, self.joint, self.frame)[
+            self.rows, : self.n
+        ]
         Jp = np.linalg.pinv(J)
         return Jp @ v + k1 * (xi - Jp @ (J @ xi))
 

@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.metadata
+from redundancy.models import example_urdf
 
 
 def erd_urdf(suffix: str) -> str:
-    dist = importlib.metadata.distribution("example-robot-data")
-    for f in dist.files or []:
-        if str(f).endswith(suffix):
-            return str(dist.locate_file(f))
-    raise FileNotFoundError(suffix)
+    return str(example_urdf(suffix))

@@ -1,10 +1,18 @@
-"""Robot model builders (planar, DH) and the built-in catalog."""
+"""Robot model builders (planar, DH, URDF) and the built-in catalog."""
 
 from .catalog import CATALOG, ModelSpec, get_model, model_names
 from .dh import DHRow, from_dh
 from .planar import planar_arm
+from .urdf import example_urdf, load_urdf
 
-__all__ = ["CATALOG", "DHRow", "ModelSpec", "from_dh", "get_model", "model_names", "planar_arm"]
-from .urdf import load_urdf
-
-__all__ += ["load_urdf"]
+__all__ = [
+    "CATALOG",
+    "DHRow",
+    "ModelSpec",
+    "example_urdf",
+    "from_dh",
+    "get_model",
+    "load_urdf",
+    "model_names",
+    "planar_arm",
+]

@@ -23,7 +23,29 @@ from ..geometry.shapes import Capsule
 from ..robot import Joint, JointType, Robot, joints_from_sequence
 from ..task import Task
 
-__all__ = ["load_urdf"]
+__all__ = ["example_urdf", "load_urdf"]
+
+
+def example_urdf(suffix: str) -> Path:
+    """The file of the ``example-robot-data`` package whose path ends with ``suffix``,
+    e.g. ``"panda_description/urdf/panda.urdf"``.
+
+    Raises:
+        ModelError: the package is not installed, or has no such file.
+    """
+    import importlib.metadata
+
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        raise ModelError(
+            "example-robot-data is not installed: pip install example-robot-data"
+        ) from None
+    for f in dist.files or []:
+        if str(f).endswith(suffix):
+            return Path(str(dist.locate_file(f)))
+    raise ModelError(f"example-robot-data has no file ending in {suffix!r}")
+
 
 _MOVING = {"revolute": JointType.REVOLUTE, "continuous": JointType.REVOLUTE,
            "prismatic": JointType.PRISMATIC}  # fmt: skip

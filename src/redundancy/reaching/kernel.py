@@ -31,55 +31,6 @@ def servo_error(Te, Tg, e):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, nogil=True)
-def run_trial(q0, Tg, fb, ib, sc, lower, upper, dt, max_steps, gain, threshold, w_out):  # type: ignore[no-untyped-def]
-    """One reaching trial; returns (outcome, steps taken, arrival step or -1).
-
-    Explicit Euler with step dt, q clamped to the limits after every step;
-    failed when a joint reaches or passes its limit or the step is not finite;
-    arrived when sum |e| < threshold. w_out[k] is w at the k-th configuration.
-    """
-    n = q0.shape[0]
-    q = q0.copy()
-    qd = np.empty(n)
-    e = np.empty(6)
-    nu = np.zeros(6)
-    info = sc[sc.shape[0] - CK.INFO_SIZE :]
-    frames = sc[: 16 * (n + 1)].reshape((n + 1, 4, 4))
-    for k in range(max_steps + 1):
-        CK.step_packed(q, Tg, nu, fb, ib, sc, qd)  # kinematics at q (nu = 0: w only)
-        Te = frames[n]
-        servo_error(Te, Tg, e)
-        w_out[k] = info[CK.INFO_W]
-        s = 0.0
-        for a in range(6):
-            s += abs(e[a])
-        if s < threshold:
-            return ARRIVED, k, k
-        if k == max_steps:
-            return MISSED, k, -1
-        # nu in the base frame: [R t; R rpy] with gain
-        for a in range(3):
-            nu[a] = gain * (Te[a, 0] * e[0] + Te[a, 1] * e[1] + Te[a, 2] * e[2])
-            nu[3 + a] = gain * (Te[a, 0] * e[3] + Te[a, 1] * e[4] + Te[a, 2] * e[5])
-        CK.step_packed(q, Tg, nu, fb, ib, sc, qd)
-        for a in range(3):
-            nu[a] = 0.0
-            nu[3 + a] = 0.0
-        failed = False
-        for i in range(n):
-            if not math.isfinite(qd[i]):
-                return FAILED, k, -1
-            q[i] += dt * qd[i]
-            if q[i] <= lower[i] or q[i] >= upper[i]:
-                failed = True
-            q[i] = min(max(q[i], lower[i]), upper[i])
-        if failed:
-            w_out[k + 1] = math.nan
-            return FAILED, k + 1, -1
-    return MISSED, max_steps, -1
-
-
-@nb.njit(cache=True, nogil=True)
 def box_qp(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     """min 1/2 x'Hx + f'x subject to lo <= x <= hi (H positive definite), by active sets.
 
@@ -231,10 +182,17 @@ def qp_velocity(q, nu, J, xi, X, lower, upper, vlim, params, err, qd):  # type: 
 
 
 @nb.njit(cache=True, nogil=True)
-def run_trial_qp(
+def run_trial(  # type: ignore[no-untyped-def]
     q0, Tg, fb, ib, sc, lower, upper, vlim, params, dt, max_steps, gain, threshold, w_out
-):  # type: ignore[no-untyped-def]
-    """:func:`run_trial` with :func:`qp_velocity` as the law (the plan gives J and dw/dq)."""
+):
+    """One reaching trial; returns (outcome, steps taken).
+
+    Explicit Euler with step dt, q clamped to the limits after every step;
+    failed when a joint reaches or passes its limit or the step is not finite;
+    arrived when sum |e| < threshold. w_out[k] is w at the k-th configuration.
+    The law is the fused plan's (fb, ib, sc) when ``params`` is empty, else
+    :func:`qp_velocity` with those parameters (the plan then gives J and dw/dq).
+    """
     n = q0.shape[0]
     m = ib[1]
     q = q0.copy()
@@ -242,9 +200,10 @@ def run_trial_qp(
     tmp = np.empty(n)
     e = np.empty(6)
     nu = np.zeros(6)
+    qp = params.shape[0] > 0
     frames, J, _, _, X, _, xi, _, _, _, _, info = CK.unpack_scratch(sc, n, m)
     for k in range(max_steps + 1):
-        CK.step_packed(q, Tg, nu, fb, ib, sc, tmp)  # frames, J, w, xi = dw/dq at q
+        CK.step_packed(q, Tg, nu, fb, ib, sc, tmp)  # kinematics, w and dw/dq at q (nu = 0)
         Te = frames[n]
         servo_error(Te, Tg, e)
         w_out[k] = info[CK.INFO_W]
@@ -252,24 +211,28 @@ def run_trial_qp(
         for a in range(6):
             s += abs(e[a])
         if s < threshold:
-            return ARRIVED, k, k
+            return ARRIVED, k
         if k == max_steps:
-            return MISSED, k, -1
+            return MISSED, k
+        # nu in the base frame: gain [R t; R rpy]
         for a in range(3):
             nu[a] = gain * (Te[a, 0] * e[0] + Te[a, 1] * e[1] + Te[a, 2] * e[2])
             nu[3 + a] = gain * (Te[a, 0] * e[3] + Te[a, 1] * e[4] + Te[a, 2] * e[5])
-        qp_velocity(q, nu, J, xi, X, lower, upper, vlim, params, s, qd)
+        if qp:
+            qp_velocity(q, nu, J, xi, X, lower, upper, vlim, params, s, qd)
+        else:
+            CK.step_packed(q, Tg, nu, fb, ib, sc, qd)
         for a in range(6):
             nu[a] = 0.0
         failed = False
         for i in range(n):
             if not math.isfinite(qd[i]):
-                return FAILED, k, -1
+                return FAILED, k
             q[i] += dt * qd[i]
             if q[i] <= lower[i] or q[i] >= upper[i]:
                 failed = True
             q[i] = min(max(q[i], lower[i]), upper[i])
         if failed:
             w_out[k + 1] = math.nan
-            return FAILED, k + 1, -1
-    return MISSED, max_steps, -1
+            return FAILED, k + 1
+    return MISSED, max_steps

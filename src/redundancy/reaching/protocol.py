@@ -166,22 +166,16 @@ def run_trials(
     robot = law.robot
     N = starts.shape[0]
     vlim = np.ascontiguousarray(robot.velocity_limits)
-    params = None if qp is None else np.asarray(qp, dtype=np.float64)
+    params = np.asarray(qp if qp is not None else (), dtype=np.float64)
     outcome = np.empty(N, dtype=np.int64)
     steps = np.empty(N, dtype=np.int64)
     W = np.full((N, protocol.max_steps + 2), np.nan)
     lo = np.ascontiguousarray(robot.lower)
     hi = np.ascontiguousarray(robot.upper)
     for i in range(N):
-        if params is None:
-            o, s, _ = RK.run_trial(np.ascontiguousarray(starts[i]), poses[i], law._fb, law._ib,
-                                   law._sc, lo, hi, protocol.dt, protocol.max_steps, protocol.gain,
-                                   protocol.threshold, W[i])  # fmt: skip
-        else:
-            o, s, _ = RK.run_trial_qp(np.ascontiguousarray(starts[i]), poses[i], law._fb, law._ib,
-                                      law._sc, lo, hi, vlim, params, protocol.dt,
-                                      protocol.max_steps, protocol.gain, protocol.threshold,
-                                      W[i])  # fmt: skip
+        o, s = RK.run_trial(np.ascontiguousarray(starts[i]), poses[i], law._fb, law._ib, law._sc,
+                            lo, hi, vlim, params, protocol.dt, protocol.max_steps, protocol.gain,
+                            protocol.threshold, W[i])  # fmt: skip
         outcome[i] = o
         steps[i] = s
         if progress is not None:
