@@ -123,7 +123,7 @@ def plot_stroboscopic(
     if suptitle:
         fig.suptitle(suptitle, fontsize=11)
     if path is not None:
-        fig.savefig(path, dpi=140)
+        fig.savefig(path, dpi=110)
     return fig
 
 
@@ -151,5 +151,5 @@ def plot_time_series(
     if title:
         ax.set_title(title, fontsize=10)
     if path is not None:
-        fig.savefig(path, dpi=140)
+        fig.savefig(path, dpi=110)
     return fig

@@ -43,7 +43,7 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
                     "angles printed to 0.1 deg move the end point by up to 1 mm",
                 )
             )
-    sm = self_motion(arm, END_POINT)
+    sm = self_motion(arm, END_POINT, step=0.02)
     lo, hi = SELF_MOTION_RANGE
     rows.append(
         Comparison(

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis import self_motion
+from ..analysis.workspace import PlanarArm3R, planar_best_w_rows
 from ..kinematics import manipulation_vector
 from ..plotting import plot_stroboscopic, plot_time_series
 from ..simulation import Result, get_scenario
@@ -17,12 +17,17 @@ PAPER_SETTLING_TIME = 4.0  # "in about 4 sec the state is around the maximum man
 
 
 def best_w_along(result: Result, times: np.ndarray) -> np.ndarray:
-    """Max of w over the self-motion of the reference end point at each time."""
-    arm = get_scenario("yoshikawa-fig3").robot()
+    """Max of w over the self-motion of the reference end point at each time.
+
+    Closed-form planar 3R inverse kinematics over 3,600 end angles (the
+    tests check it against the traced self-motion).
+    """
+    arm = PlanarArm3R.from_robot(get_scenario("yoshikawa-fig3").robot())
     out = []
     for t in times:
         k = int(np.argmin(np.abs(result.t - t)))
-        out.append(self_motion(arm, result.r_ref[k], step=0.05, seeds=16).w_max)
+        x, y = result.r_ref[k]
+        out.append(float(planar_best_w_rows(arm, np.array([x]), np.array([y]), phis=3600)[0, 0]))
     return np.array(out)
 
 
@@ -31,7 +36,7 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
     arm = sc.robot()
     pinv = sc.run("pseudoinverse")
     grad = sc.run("manipulability")
-    times = np.arange(0.0, 10.01, 1.0)
+    times = np.arange(0.0, 10.01, 0.25)
     best = best_w_along(grad, times)
     grad_at = np.interp(times, grad.t, grad.w)
     reached = times[grad_at >= 0.95 * best]

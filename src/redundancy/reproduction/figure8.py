@@ -39,7 +39,7 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
         f"{not bool(limits.limit_hit.any())}.",
     ]
     fig = out / "figure8.png"
-    plot_stroboscopic(robot, [(label, runs[name]) for name, label in LAWS], every=0.7,
+    plot_stroboscopic(robot, [(label, runs[name]) for name, label in LAWS], every=1.0,
                       obstacles=sc.obstacles, path=fig,
                       suptitle="Figures 6-8: trajectory control past an obstacle (Panda)")  # fmt: skip
     clr = out / "figure8_clearance.png"
