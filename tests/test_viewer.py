@@ -125,3 +125,19 @@ def test_urdf_visual_meshes_follow_their_frames() -> None:
             np.testing.assert_allclose(handle.position, F[:3, 3], atol=1e-6)
     finally:
         viewer.close()
+
+
+def test_replay_follows_the_time_slider() -> None:
+    from redundancy.viewer import RobotViewer, free_port
+
+    sc = rd.get_scenario("yoshikawa-fig3")
+    run = sc.run("manipulability", duration=2.0)
+    viewer = RobotViewer(sc.robot(), port=free_port(), q0=sc.q0)
+    try:
+        viewer.replay(run)
+        np.testing.assert_allclose(viewer.q, run.q[0])
+        viewer.show_time(1.5)
+        np.testing.assert_allclose(viewer.q, run.q[150])
+        assert viewer.replay_slider.max == pytest.approx(2.0)
+    finally:
+        viewer.close()

@@ -417,12 +417,17 @@ class RobotViewer:
         play = gui.add_button("play")
         pause = gui.add_button("pause")
         info = gui.add_markdown("")
-        state: dict[str, Any] = {"playing": False}
+        curve = gui.add_image(self._curve_image(T, result.w, float(T[0])), label="w against time")
+        state: dict[str, Any] = {"playing": False, "drawn": 0.0}
 
         def show(t: float) -> None:
             k = int(np.clip(np.searchsorted(T, t), 0, len(T) - 1))
             self.set_q(result.q[k])
             info.content = f"t = {T[k]:.2f} s, w = {result.w[k]:.4g}"
+            now = time.monotonic()
+            if now - state["drawn"] > 0.25 or not state["playing"]:  # the curve at about 4 Hz
+                curve.image = self._curve_image(T, result.w, float(T[k]))
+                state["drawn"] = now
 
         slider.on_update(lambda _e: show(slider.value))
         play.on_click(lambda _e: state.update(playing=True))
@@ -438,7 +443,28 @@ class RobotViewer:
 
         threading.Thread(target=loop, daemon=True).start()
         self._replay_state = state
+        self.replay_slider = slider
+        self.show_time = show
         show(float(T[0]))
+
+    @staticmethod
+    def _curve_image(t: np.ndarray, w: np.ndarray, now: float) -> np.ndarray:
+        """A small PNG-like RGB image of w against t with a cursor at ``now``."""
+        import matplotlib.image
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(3.2, 1.8), dpi=90, layout="constrained")
+        ax = fig.add_subplot()
+        ax.plot(t, w)
+        ax.axvline(now, color="tab:red", lw=1)
+        ax.set_xlabel("t [s]", fontsize=7)
+        ax.set_ylabel("w", fontsize=7)
+        ax.tick_params(labelsize=6)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        return (matplotlib.image.imread(io.BytesIO(buf.getvalue()))[:, :, :3] * 255).astype(
+            np.uint8
+        )
 
     def close(self) -> None:
         if hasattr(self, "_replay_state"):
