@@ -9,7 +9,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
-from ..control import CONTROLLERS, Controller, Damping, RateLimit, make_controller
+from ..control import Controller, Damping, RateLimit, make_controller
 from ..errors import InputError
 from ..geometry.shapes import Obstacle, Sphere
 from ..models import get_model
@@ -176,7 +176,3 @@ def get_scenario(name: str) -> Scenario:
     if key not in SCENARIOS:
         raise InputError(f"unknown scenario {name!r}; known scenarios: {', '.join(SCENARIOS)}")
     return SCENARIOS[key]
-
-
-def known_controllers() -> tuple[str, ...]:
-    return tuple(CONTROLLERS)
