@@ -32,11 +32,16 @@ class Proximity:
     @property
     def normal(self) -> np.ndarray:
         """Unit vector from b's witness towards a's: moving a along it increases the distance."""
-        d = self.point_a - self.point_b
-        nrm = float(np.linalg.norm(d))
-        if nrm < 1e-15:
-            return np.zeros(3)
-        return d / nrm if self.distance >= 0 else -d / nrm
+        return separating_normal(self.point_a, self.point_b, self.distance)
+
+
+def separating_normal(point_a: np.ndarray, point_b: np.ndarray, distance: float) -> np.ndarray:
+    """The unit direction in which moving a's witness raises the signed distance (0 if undefined)."""
+    d = point_a - point_b
+    nrm = float(np.linalg.norm(d))
+    if nrm < 1e-15:
+        return np.zeros(3)
+    return d / nrm if distance >= 0 else -d / nrm
 
 
 def segment_segment(

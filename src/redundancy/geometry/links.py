@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .distance import signed_distance
+from .distance import separating_normal, signed_distance
 from .shapes import Capsule, Obstacle
 
 if TYPE_CHECKING:
@@ -75,11 +75,7 @@ class Clearance:
     @property
     def normal(self) -> np.ndarray:
         """Unit vector along which moving the link point raises the distance."""
-        d = self.point_link - self.point_obstacle
-        nrm = float(np.linalg.norm(d))
-        if nrm < 1e-15:
-            return np.zeros(3)
-        return d / nrm if self.distance >= 0 else -d / nrm
+        return separating_normal(self.point_link, self.point_obstacle, self.distance)
 
 
 def frame_pose(robot: Robot, frames: np.ndarray, frame: int) -> np.ndarray:

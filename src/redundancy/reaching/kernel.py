@@ -8,6 +8,7 @@ import numba as nb
 import numpy as np
 
 from ..control import kernels as CK
+from ..kinematics import kernels as K
 
 ARRIVED = 0
 FAILED = 1
@@ -50,41 +51,27 @@ def box_qp(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
                 x[i] = lo[i] if state[i] < 0 else hi[i]
         if nf > 0:
             A = np.empty((nf, nf))
-            b = np.empty(nf)
+            L = np.zeros((nf, nf))
+            b = np.empty((nf, 1))
             for a in range(nf):
                 ia = free[a]
                 s = -f[ia]
                 for j in range(n):
                     if state[j] != 0:
                         s -= H[ia, j] * x[j]
-                b[a] = s
+                b[a, 0] = s
                 for c in range(nf):
                     A[a, c] = H[ia, free[c]]
-            # Cholesky solve
-            for a in range(nf):
-                for c in range(a + 1):
-                    s = A[a, c]
-                    for k in range(c):
-                        s -= A[a, k] * A[c, k]
-                    if a == c:
-                        A[a, a] = math.sqrt(max(s, 1e-300))
-                    else:
-                        A[a, c] = s / A[c, c]
-            for a in range(nf):
-                s = b[a]
-                for k in range(a):
-                    s -= A[a, k] * b[k]
-                b[a] = s / A[a, a]
-            for a in range(nf - 1, -1, -1):
-                s = b[a]
-                for k in range(a + 1, nf):
-                    s -= A[k, a] * b[k]
-                b[a] = s / A[a, a]
+            if K.cholesky(A, L):  # H is positive definite (lambda > 0)
+                K.cho_solve_columns(L, b)
+            else:  # not reached with the benchmark's gains; a diagonal step keeps it finite
+                for a in range(nf):
+                    b[a, 0] /= max(A[a, a], 1e-300)
             worst = -1
             excess = 0.0
             for a in range(nf):
                 i = free[a]
-                x[i] = b[a]
+                x[i] = b[a, 0]
                 over = max(lo[i] - x[i], x[i] - hi[i])
                 if over > excess:
                     excess = over
