@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -9,6 +10,7 @@ from hypothesis import strategies as st
 
 import redundancy as rd
 from conftest import central_difference, random_robot
+from redundancy.kinematics.views import view2, view3
 from redundancy.transforms import is_rigid
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
@@ -144,3 +146,28 @@ def test_planar_jacobian_is_equation_2_13(rng: np.random.Generator) -> None:
 def test_manipulation_vector_needs_position_task() -> None:
     with pytest.raises(rd.InputError, match="rotational"):
         rd.manipulation_vector(rd.get_model("panda"), np.zeros(7))
+
+
+@nb.njit(cache=False)
+def _carve(buf, o2, r, c, o3, a, b, d):  # type: ignore[no-untyped-def]
+    x = view2(buf, o2, (r, c))
+    y = view3(buf, o3, (a, b, d))
+    x[r - 1, c - 1] = -1.0  # writes through to buf
+    return x.copy(), y.copy()
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.integers(0, 5), st.integers(1, 4), st.integers(1, 5),
+    st.integers(0, 5), st.integers(1, 3), st.integers(1, 3), st.integers(1, 4),
+)  # fmt: skip
+def test_packed_views_are_the_reshaped_slices(
+    o2: int, r: int, c: int, o3: int, a: int, b: int, d: int
+) -> None:
+    buf = np.arange(80.0)
+    ref = buf.copy()
+    x, y = _carve(buf, o2, r, c, o3, a, b, d)
+    ref[o2 + r * c - 1] = -1.0
+    np.testing.assert_array_equal(buf, ref)
+    np.testing.assert_array_equal(x, ref[o2 : o2 + r * c].reshape(r, c))
+    np.testing.assert_array_equal(y, ref[o3 : o3 + a * b * d].reshape(a, b, d))

@@ -23,6 +23,7 @@ from ..kinematics.kernels import (
     svd_rows,
     weighted_inverse,
 )
+from ..kinematics.views import view2, view3
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -277,25 +278,25 @@ def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
 @_jit
 def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
     s = 0
-    frames = sc[s : s + 16 * (n + 1)].reshape((n + 1, 4, 4))
+    frames = view3(sc, s, (n + 1, 4, 4))
     s += 16 * (n + 1)
-    J = sc[s : s + 6 * n].reshape((6, n))
+    J = view2(sc, s, (6, n))
     s += 6 * n
-    G = sc[s : s + m * m].reshape((m, m))
+    G = view2(sc, s, (m, m))
     s += m * m
-    L = sc[s : s + m * m].reshape((m, m))
+    L = view2(sc, s, (m, m))
     s += m * m
-    X = sc[s : s + m * n].reshape((m, n))
+    X = view2(sc, s, (m, n))
     s += m * n
-    Y = sc[s : s + 6 * n].reshape((6, n))
+    Y = view2(sc, s, (6, n))
     s += 6 * n
     xi = sc[s : s + n]
     s += n
     e6 = sc[s : s + 6]
     s += 6
-    B = sc[s : s + m * n].reshape((m, n))
+    B = view2(sc, s, (m, n))
     s += m * n
-    U = sc[s : s + m * m].reshape((m, m))
+    U = view2(sc, s, (m, m))
     s += m * m
     S = sc[s : s + m]
     s += m
@@ -309,9 +310,9 @@ def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped
     n = ib[0]
     m = ib[1]
     o = 0
-    parents = fb[o : o + 16 * (n + 1)].reshape((n + 1, 4, 4))
+    parents = view3(fb, o, (n + 1, 4, 4))
     o += 16 * (n + 1)
-    axes = fb[o : o + 3 * n].reshape((n, 3))
+    axes = view2(fb, o, (n, 3))
     o += 3 * n
     h1 = fb[o : o + 6]
     o += 6

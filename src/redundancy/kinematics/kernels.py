@@ -21,6 +21,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .views import view2, view3
+
 PRISMATIC = 1
 
 # Cholesky pivots below this fraction of the largest diagonal element of
@@ -566,22 +568,22 @@ def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
     """:func:`w_gradient` with the chain and scratch in the buffers of :func:`pack_chain`."""
     n = ib[0]
     m = ib[1]
-    parents = fb[: 16 * (n + 1)].reshape((n + 1, 4, 4))
-    axes = fb[16 * (n + 1) : 16 * (n + 1) + 3 * n].reshape((n, 3))
+    parents = view3(fb, 0, (n + 1, 4, 4))
+    axes = view2(fb, 16 * (n + 1), (n, 3))
     types = ib[2 : 2 + n]
     rows = ib[2 + n : 2 + n + m]
     s = 0
-    frames = sc[s : s + 16 * (n + 1)].reshape((n + 1, 4, 4))
+    frames = view3(sc, s, (n + 1, 4, 4))
     s += 16 * (n + 1)
-    J = sc[s : s + 6 * n].reshape((6, n))
+    J = view2(sc, s, (6, n))
     s += 6 * n
-    G = sc[s : s + m * m].reshape((m, m))
+    G = view2(sc, s, (m, m))
     s += m * m
-    L = sc[s : s + m * m].reshape((m, m))
+    L = view2(sc, s, (m, m))
     s += m * m
-    X = sc[s : s + m * n].reshape((m, n))
+    X = view2(sc, s, (m, n))
     s += m * n
-    Y = sc[s : s + 6 * n].reshape((6, n))
+    Y = view2(sc, s, (6, n))
     if grad.shape[0] == 0:
         forward(q, parents, axes, types, frames)
         jacobian(frames, axes, types, J)

@@ -14,6 +14,7 @@ import numba as nb
 import numpy as np
 
 from ..control import kernels as CK
+from ..kinematics.views import view3
 
 STOP_NONE = 0
 STOP_NONFINITE = 1
@@ -81,7 +82,7 @@ def integrate_line(  # type: ignore[no-untyped-def]
     m = ib[1]
     rows = ib[2 + n : 2 + n + m]
     info = sc[sc.shape[0] - CK.INFO_SIZE :]
-    frames = sc[: 16 * (n + 1)].reshape((n + 1, 4, 4))
+    frames = view3(sc, 0, (n + 1, 4, 4))
     pose = np.eye(4)
     v6 = np.zeros(6)
     for a in range(3):
