@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--jobs",
         type=int,
-        default=None,
+        default=default_jobs(),
         help=f"worker processes for the experiments (default: {default_jobs()}, one per core "
         "up to 2; 1 runs them in this process)",
     )

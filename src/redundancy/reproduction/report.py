@@ -101,18 +101,20 @@ def reproduce(
     out_dir: str | Path = "reproduction",
     *,
     progress: Callable[[str], None] | None = None,
-    jobs: int | None = None,
+    jobs: int = 1,
 ) -> Reproduction:
     """Run every experiment, write its figures and ``results.md``/``results.json`` to ``out_dir``.
 
-    With ``jobs`` >= 2 (the default on a machine with two cores or more) the
-    experiments run in that many worker processes, so that the compilation of
-    their kernels on a first run and their drawing share the cores; ``jobs=1``
-    runs them one after the other in this process. The results are the same.
+    ``jobs=1`` runs the experiments one after the other in this process. With
+    ``jobs`` >= 2 they run in that many worker processes (started by spawn,
+    so a calling script needs the usual ``if __name__ == "__main__":`` guard),
+    which lets the compilation of their kernels on a first run and their
+    drawing share the cores; the command line does this by default
+    (:func:`default_jobs`). The results are the same.
     """
-    n_jobs = default_jobs() if jobs is None else jobs
-    if n_jobs < 1:
-        raise InputError(f"jobs must be a whole number >= 1, got {n_jobs}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise InputError(f"jobs must be a whole number >= 1, got {jobs!r}")
+    n_jobs = jobs
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     experiments = _experiments()
