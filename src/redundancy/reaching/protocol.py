@@ -110,8 +110,10 @@ def _w_limits(robot: Robot) -> _FusedLaw:
     return GradientProjection(robot, Manipulability() + 0.05 * JointLimits(), k1=1.0 / LAMBDA_PARK)
 
 
-# The project's reaching law (see kernel.qp_velocity): lambda, k_w, rho_i, rho_s, xi_d, beta0
-QP_PARAMS = (0.01, 3.0, 0.9, 0.03, 1.0, 2.0)
+# The project's reaching law (see kernel.qp_velocity): lambda, k_w, rho_i, rho_s, xi_d, beta0.
+# Chosen on 600 trials of seed 1 (most arrivals with no failure, then the highest w),
+# checked on 2,000 trials of seed 2, then run on seed 0 for the README table.
+QP_PARAMS = (0.01, 5.0, 0.7, 0.01, 2.0, 5.0)
 
 
 def _qp_plan(robot: Robot) -> _FusedLaw:
@@ -137,8 +139,8 @@ LAWS: dict[str, Law] = {
         Law("park-dls", "Park's law with damped least squares near singularities", _park_dls, True),
         Law("w-joint-limits", "(4.8) with w + 0.05 x the joint-limit criterion, k1 = 100", _w_limits, True),
         Law("qp-manipulability",
-            "box-constrained least squares: task weighted 2/|e|, w gradient k_w = 3, "
-            "damping 0.01, velocity dampers within 0.9 rad of a limit", _qp_plan, True, QP_PARAMS),
+            "box-constrained least squares: task weighted 5/|e|, w gradient k_w = 5, "
+            "damping 0.01, velocity dampers within 0.7 rad of a limit", _qp_plan, True, QP_PARAMS),
     )
 }  # fmt: skip
 BEST = "qp-manipulability"
