@@ -117,49 +117,65 @@ def damped_inverse(J, rows, G, L, X, B, U, S, damp_eps, damp_lmax2, info):  # ty
         cho_solve_columns(L, X)
 
 
+# -- the packed entry point -------------------------------------------------
+# A Python call into numba costs about 0.1 us per array argument, so the fused
+# step takes its fixed data in two flat buffers laid out by ``pack_plan``.
+
+N_SCALARS = 7  # k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2, c_b
+
+
+def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
+    """Lengths of the float, int and scratch buffers for n joints and m task rows."""
+    nf = 16 * (n + 1) + 3 * n + 6 + 5 * n + N_SCALARS
+    ni = 2 + n + m
+    ns = 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n + n + 6 + m * n + m * m + m + INFO_SIZE
+    return nf, ni, ns
+
+
 @_jit
-def control_step(  # type: ignore[no-untyped-def]
-    q,
-    parents,
-    axes,
-    types,
-    rows,
-    T_ref,
-    v_ref,
-    h1,
-    k1,
-    c_w,
-    h2,
-    q_r,
-    c_l,
-    c_b,
-    mid,
-    inv_range2,
-    xi_extra,
-    rate_cap,
-    damp_eps,
-    damp_lmax2,
-    frames,
-    J,
-    G,
-    L,
-    X,
-    Y,
-    xi,
-    e6,
-    B,
-    U,
-    S,
-    info,
-    qdot,
-):
+def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
+    s = 0
+    frames = view3(sc, s, (n + 1, 4, 4))
+    s += 16 * (n + 1)
+    J = view2(sc, s, (6, n))
+    s += 6 * n
+    G = view2(sc, s, (m, m))
+    s += m * m
+    L = view2(sc, s, (m, m))
+    s += m * m
+    X = view2(sc, s, (m, n))
+    s += m * n
+    Y = view2(sc, s, (6, n))
+    s += 6 * n
+    xi = sc[s : s + n]
+    s += n
+    e6 = sc[s : s + 6]
+    s += 6
+    B = view2(sc, s, (m, n))
+    s += m * n
+    U = view2(sc, s, (m, m))
+    s += m * m
+    S = sc[s : s + m]
+    s += m
+    info = sc[s : s + INFO_SIZE]
+    return frames, J, G, L, X, Y, xi, e6, B, U, S, info
+
+
+@_jit
+def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped-def]
     """One step of (4.8) with feedback (6.4): q_dot = J# v + k1 (I - J# J) xi.
 
-    Args:
+    The data sit in the buffers of :func:`pack_plan`: ``fb`` holds the chain's
+    float arrays, the gains and the scalars, ``ib`` the sizes, joint types and
+    task rows, ``sc`` the scratch and ``info``. One function, not a wrapper
+    around a kernel with every array as an argument: passing some thirty
+    arrays between compiled functions cost about 0.25 us a step.
+
+    Args (as carved from the buffers):
         q: (n,) joint values.
         parents, axes, types, rows: the chain (see :class:`Chain`).
-        T_ref: (4, 4) desired tool pose at this instant (6.4); used only where h1 > 0.
-        v_ref: (6,) desired tool velocity [m/s, rad/s]; the task uses v_ref[rows].
+        T_ref (``pose``): (4, 4) desired tool pose at this instant (6.4); used only where h1 > 0.
+        v_ref (``velocity``): (6,) desired tool velocity [m/s, rad/s]; the task uses v_ref[rows].
         h1: (6,) feedback gains of (6.4) per component [1/s].
         k1: gain of the null-space term [> 0], 0 for the pseudo-inverse law (5.3).
         c_w: weight of the manipulability criterion (5.2).
@@ -176,8 +192,33 @@ def control_step(  # type: ignore[no-untyped-def]
         info: (INFO_SIZE,) receives w, p, k1 used, ||q_dot_0||, sigma_min, lambda^2.
         qdot: (n,) output joint velocity.
     """
-    n = q.shape[0]
-    m = rows.shape[0]
+    n = ib[0]
+    m = ib[1]
+    o = 0
+    parents = view3(fb, o, (n + 1, 4, 4))
+    o += 16 * (n + 1)
+    axes = view2(fb, o, (n, 3))
+    o += 3 * n
+    h1 = fb[o : o + 6]
+    o += 6
+    h2 = fb[o : o + n]
+    q_r = fb[o + n : o + 2 * n]
+    mid = fb[o + 2 * n : o + 3 * n]
+    inv_range2 = fb[o + 3 * n : o + 4 * n]
+    xi_extra = fb[o + 4 * n : o + 5 * n]
+    o += 5 * n
+    k1 = fb[o]
+    c_w = fb[o + 1]
+    c_l = fb[o + 2]
+    rate_cap = fb[o + 3]
+    damp_eps = fb[o + 4]
+    damp_lmax2 = fb[o + 5]
+    c_b = fb[o + 6]
+    types = ib[2 : 2 + n]
+    rows = ib[2 + n : 2 + n + m]
+    T_ref = pose
+    v_ref = velocity
+    frames, J, G, L, X, Y, xi, e6, B, U, S, info = unpack_scratch(sc, n, m)
     forward(q, parents, axes, types, frames)
     jacobian(frames, axes, types, J)
     # w, Y = w G^-1 J_t (for the gradient), X = G^-1 J_t (= J_t^+ transposed)
@@ -258,79 +299,6 @@ def control_step(  # type: ignore[no-untyped-def]
             v -= h1[r] * e6[r]
         for i in range(n):
             qdot[i] += X[a, i] * v
-
-
-# -- the packed entry point -------------------------------------------------
-# A Python call into numba costs about 0.1 us per array argument, so the fused
-# step takes its fixed data in two flat buffers laid out by ``pack_plan``.
-
-N_SCALARS = 7  # k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2, c_b
-
-
-def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
-    """Lengths of the float, int and scratch buffers for n joints and m task rows."""
-    nf = 16 * (n + 1) + 3 * n + 6 + 5 * n + N_SCALARS
-    ni = 2 + n + m
-    ns = 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n + n + 6 + m * n + m * m + m + INFO_SIZE
-    return nf, ni, ns
-
-
-@_jit
-def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
-    s = 0
-    frames = view3(sc, s, (n + 1, 4, 4))
-    s += 16 * (n + 1)
-    J = view2(sc, s, (6, n))
-    s += 6 * n
-    G = view2(sc, s, (m, m))
-    s += m * m
-    L = view2(sc, s, (m, m))
-    s += m * m
-    X = view2(sc, s, (m, n))
-    s += m * n
-    Y = view2(sc, s, (6, n))
-    s += 6 * n
-    xi = sc[s : s + n]
-    s += n
-    e6 = sc[s : s + 6]
-    s += 6
-    B = view2(sc, s, (m, n))
-    s += m * n
-    U = view2(sc, s, (m, m))
-    s += m * m
-    S = sc[s : s + m]
-    s += m
-    info = sc[s : s + INFO_SIZE]
-    return frames, J, G, L, X, Y, xi, e6, B, U, S, info
-
-
-@_jit
-def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped-def]
-    """The fused control step with its data in the buffers of ``pack_plan``."""
-    n = ib[0]
-    m = ib[1]
-    o = 0
-    parents = view3(fb, o, (n + 1, 4, 4))
-    o += 16 * (n + 1)
-    axes = view2(fb, o, (n, 3))
-    o += 3 * n
-    h1 = fb[o : o + 6]
-    o += 6
-    h2 = fb[o : o + n]
-    q_r = fb[o + n : o + 2 * n]
-    mid = fb[o + 2 * n : o + 3 * n]
-    inv_range2 = fb[o + 3 * n : o + 4 * n]
-    xi_extra = fb[o + 4 * n : o + 5 * n]
-    o += 5 * n
-    types = ib[2 : 2 + n]
-    rows = ib[2 + n : 2 + n + m]
-    frames, J, G, L, X, Y, xi, e6, B, U, S, info = unpack_scratch(sc, n, m)
-    control_step(
-        q, parents, axes, types, rows, pose, velocity, h1,
-        fb[o], fb[o + 1], h2, q_r, fb[o + 2], fb[o + 6], mid, inv_range2, xi_extra,
-        fb[o + 3], fb[o + 4], fb[o + 5],
-        frames, J, G, L, X, Y, xi, e6, B, U, S, info, qdot,
-    )  # fmt: skip
 
 
 def pack_plan(

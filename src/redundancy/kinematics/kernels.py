@@ -584,11 +584,15 @@ def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
     X = view2(sc, s, (m, n))
     s += m * n
     Y = view2(sc, s, (6, n))
+    # the body of w_gradient written out: a call passing a dozen arrays costs more
+    # than the work of contract_hessian
+    forward(q, parents, axes, types, frames)
+    jacobian(frames, axes, types, J)
     if grad.shape[0] == 0:
-        forward(q, parents, axes, types, frames)
-        jacobian(frames, axes, types, J)
         return manipulability_only(J, rows, G, L)
-    return w_gradient(q, parents, axes, types, rows, frames, J, G, L, X, Y, grad)
+    w, _ = weighted_inverse(J, rows, G, L, X, Y)
+    contract_hessian(J, types, Y, grad)
+    return w
 
 
 @_jit
