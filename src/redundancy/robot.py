@@ -149,7 +149,7 @@ class Robot:
             )
 
     # -- sizes ---------------------------------------------------------------
-    @property
+    @cached_property
     def n(self) -> int:
         """Number of joints n."""
         return len(self.joints)

@@ -11,8 +11,6 @@ that it stays finite there.
 from __future__ import annotations
 
 import math
-import threading
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,17 +53,11 @@ class _Buffers:
         self.none = np.empty(0)
 
 
-_local = threading.local()
-
-
 def _buffers(chain: Chain) -> _Buffers:
-    """Per-thread scratch for ``chain``, made once (results are copied out of it)."""
-    cache = getattr(_local, "cache", None)
-    if cache is None:
-        cache = _local.cache = weakref.WeakKeyDictionary()
-    buf = cache.get(chain)
+    """This thread's scratch for ``chain``, made once (results are copied out of it)."""
+    buf: _Buffers | None = getattr(chain.scratch, "w_gradient", None)
     if buf is None:
-        buf = cache[chain] = _Buffers(chain)
+        buf = chain.scratch.w_gradient = _Buffers(chain)
     return buf
 
 

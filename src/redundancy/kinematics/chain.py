@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,12 +27,21 @@ class Chain:
         axes: (n, 3) unit joint axes in the joint frames.
         types: (n,) ``REVOLUTE`` (0) or ``PRISMATIC`` (1).
         rows: (m,) indices of the task's rows in the 6-row Jacobian.
+        scratch: a namespace private to the calling thread, where callers of
+            the kernels keep buffers they reuse for this chain.
     """
 
     parents: np.ndarray
     axes: np.ndarray
     types: np.ndarray
     rows: np.ndarray
+    scratch: threading.local = field(
+        default_factory=threading.local, init=False, repr=False, compare=False
+    )
+
+    def __reduce__(self) -> tuple[type[Chain], tuple[np.ndarray, ...]]:
+        # the per-thread scratch stays behind (it cannot be pickled, nor should it travel)
+        return (Chain, (self.parents, self.axes, self.types, self.rows))
 
     @property
     def n(self) -> int:
