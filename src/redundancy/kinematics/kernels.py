@@ -515,9 +515,11 @@ def batch_w_gradient(Q, parents, axes, types, rows, w_out, grad_out, nthreads): 
         X = np.empty((m, n))
         Y = np.empty((6, n))
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
-            w_out[k] = w_gradient(
-                Q[k], parents, axes, types, rows, frames, J, G, L, X, Y, grad_out[k]
-            )
+            # w_gradient's body, written out (cheaper than the call with a dozen arrays)
+            forward(Q[k], parents, axes, types, frames)
+            jacobian(frames, axes, types, J)
+            w_out[k], _ = weighted_inverse(J, rows, G, L, X, Y)
+            contract_hessian(J, types, Y, grad_out[k])
 
 
 @nb.njit(cache=True, parallel=True)
