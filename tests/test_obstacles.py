@@ -50,6 +50,20 @@ def test_joint_limit_law_stays_inside_the_limits(scenario) -> None:  # type: ign
     assert r.tracking_error.max() < 1e-3
 
 
+def test_stroboscopic_figure_marks_the_collision_and_the_closest_approach(scenario) -> None:  # type: ignore[no-untyped-def]
+    from redundancy.plotting import plot_stroboscopic
+
+    runs = [(law, scenario.run(law)) for law in ("pseudoinverse", "reference-posture")]
+    fig = plot_stroboscopic(scenario.robot(), runs, every=1.0, obstacles=scenario.obstacles)
+    hit, clear = (ax.get_title() for ax in fig.axes)
+    t_hit = runs[0][1].collision["t"]  # type: ignore[index]
+    assert f"hits ball at t = {t_hit:.2f} s" in hit
+    assert f"closest {runs[1][1].min_clearance * 100:.1f} cm" in clear
+    # one arm drawn in red: the posture at the first contact
+    red = [ln for ln in fig.axes[0].get_lines() if ln.get_color() == "tab:red" and ln.get_lw() > 2]
+    assert len(red) == 1
+
+
 def test_clearance_gradient_matches_differences(scenario) -> None:  # type: ignore[no-untyped-def]
     robot = scenario.robot()
     c = Clearance(scenario.obstacles, influence=0.4)

@@ -91,10 +91,36 @@ def stroboscopic_axes(
         ax.set_zlabel("z [m]")  # type: ignore[attr-defined]
     if obstacles:
         draw_obstacles(ax, obstacles, planar=robot.planar)
+        title = _mark_closest_approach(ax, robot, result, title)
     if not robot.planar:
         _equal_3d(ax, forward_kinematics(robot, result.q[idx])[:, :, :3, 3].reshape(-1, 3))
+        # leave room for the axis labels, which constrained layout does not see in 3-D
+        ax.set_box_aspect(None, zoom=0.85)  # type: ignore[call-arg]  # Axes3D takes zoom
     if title:
         ax.set_title(title, fontsize=10)
+
+
+def _mark_closest_approach(ax: Axes, robot: Robot, result: Result, title: str) -> str:
+    """Draw the arm where it came closest to an obstacle (red when it hit); the title says so."""
+    if result.min_clearance is None or not np.isfinite(result.min_clearance):
+        return title
+    hit = result.collision
+    k = (
+        int(np.argmin(result.clearance))
+        if hit is None
+        else int(np.searchsorted(result.t, hit["t"]))
+    )
+    color = "tab:red" if hit is not None else "0.25"
+    if robot.planar:
+        draw_planar_arm(ax, robot, result.q[k], color=color, alpha=1.0, pedestal=False)
+    else:
+        pts = forward_kinematics(robot, result.q[k])[:, :3, 3]
+        ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-o", color=color, ms=3, lw=2.5)
+    if hit is not None:
+        note = f"hits {hit['obstacle']} at t = {hit['t']:.2f} s ({hit['link']})"
+    else:
+        note = f"closest {result.min_clearance * 100:.1f} cm at t = {result.t[k]:.2f} s"
+    return f"{title}\n{note}" if title else note
 
 
 def _equal_3d(ax: Axes, pts: np.ndarray) -> None:
