@@ -170,6 +170,11 @@ def plot_time_series(
         ax.plot(result.t, getattr(result, series), ls=styles[k % 4], lw=1.8, label=label)
     if reference is not None:
         ax.plot(reference[0], reference[1], color="0.5", lw=1, ls=":", label=reference[2])
+    if series == "clearance":
+        lo, hi = ax.get_ylim()
+        ax.axhspan(min(lo, 0.0), 0.0, color="tab:red", alpha=0.08, lw=0)
+        ax.axhline(0.0, color="tab:red", lw=0.8, label="contact (below: collision)")
+        ax.set_ylim(lo, hi)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
