@@ -312,6 +312,10 @@ class RobotViewer:
             cam.position = center + reach * np.array([0.75, 0.75, 0.45])
             cam.up = (0.0, 0.0, 1.0)
         cam.look_at = center
+        # a floor (or, for a planar arm, its plane) in 10 cm cells, 1 m sections
+        size = float(2.0 * max(np.ceil(reach), 1.0))
+        self.server.scene.add_grid("/grid", width=size, height=size, plane="xy",
+                                   cell_size=0.1, section_size=1.0)  # fmt: skip
 
     def _load_visuals(self) -> list[tuple[Any, Any]]:
         """Add the URDF's visual meshes once; :meth:`_draw` moves them with their frames."""
