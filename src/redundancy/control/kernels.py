@@ -21,6 +21,8 @@ from ..kinematics.kernels import (
     forward,
     jacobian,
     svd_rows,
+    w_scratch,
+    w_scratch_size,
     weighted_inverse,
 )
 from ..kinematics.views import view2, view3
@@ -128,25 +130,14 @@ def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
     """Lengths of the float, int and scratch buffers for n joints and m task rows."""
     nf = 16 * (n + 1) + 3 * n + 6 + 5 * n + N_SCALARS
     ni = 2 + n + m
-    ns = 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n + n + 6 + m * n + m * m + m + INFO_SIZE
+    ns = int(w_scratch_size(n, m)) + n + 6 + m * n + m * m + m + INFO_SIZE
     return nf, ni, ns
 
 
 @_jit
 def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
-    s = 0
-    frames = view3(sc, s, (n + 1, 4, 4))
-    s += 16 * (n + 1)
-    J = view2(sc, s, (6, n))
-    s += 6 * n
-    G = view2(sc, s, (m, m))
-    s += m * m
-    L = view2(sc, s, (m, m))
-    s += m * m
-    X = view2(sc, s, (m, n))
-    s += m * n
-    Y = view2(sc, s, (6, n))
-    s += 6 * n
+    frames, J, G, L, X, Y = w_scratch(sc, n, m)
+    s = w_scratch_size(n, m)
     xi = sc[s : s + n]
     s += n
     e6 = sc[s : s + 6]
@@ -356,5 +347,5 @@ def frames_slice(n: int) -> slice:
 
 def e6_slice(n: int, m: int) -> slice:
     """Where the task error (6,) sits in the scratch buffer."""
-    o = 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n + n
+    o = int(w_scratch_size(n, m)) + n
     return slice(o, o + 6)

@@ -561,19 +561,21 @@ def pack_chain(
     m = rows.shape[0]
     fb = np.concatenate([parents.ravel(), axes.ravel()]).astype(np.float64)
     ib = np.concatenate([[n, m], types, rows]).astype(np.int64)
-    sc = np.zeros(16 * (n + 1) + 6 * n + 2 * m * m + 2 * m * n + 6 * n)
+    sc = np.zeros(int(w_scratch_size(n, m)) + m * n)
     return fb, ib, sc
 
 
 @_jit
-def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
-    """:func:`w_gradient` with the chain and scratch in the buffers of :func:`pack_chain`."""
-    n = ib[0]
-    m = ib[1]
-    parents = view3(fb, 0, (n + 1, 4, 4))
-    axes = view2(fb, 16 * (n + 1), (n, 3))
-    types = ib[2 : 2 + n]
-    rows = ib[2 + n : 2 + n + m]
+def w_scratch_size(n, m):  # type: ignore[no-untyped-def]
+    """Length of the scratch :func:`w_scratch` carves, for n joints and m task rows."""
+    return 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n
+
+
+@_jit
+def w_scratch(sc, n, m):  # type: ignore[no-untyped-def]
+    """Views of the w and dw/dq scratch at the start of ``sc``: frames (n+1, 4, 4),
+    J (6, n), G (m, m), L (m, m), X (m, n), Y (6, n). Other scratch layouts (the
+    control step's) begin with this one."""
     s = 0
     frames = view3(sc, s, (n + 1, 4, 4))
     s += 16 * (n + 1)
@@ -586,6 +588,19 @@ def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
     X = view2(sc, s, (m, n))
     s += m * n
     Y = view2(sc, s, (6, n))
+    return frames, J, G, L, X, Y
+
+
+@_jit
+def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
+    """:func:`w_gradient` with the chain and scratch in the buffers of :func:`pack_chain`."""
+    n = ib[0]
+    m = ib[1]
+    parents = view3(fb, 0, (n + 1, 4, 4))
+    axes = view2(fb, 16 * (n + 1), (n, 3))
+    types = ib[2 : 2 + n]
+    rows = ib[2 + n : 2 + n + m]
+    frames, J, G, L, X, Y = w_scratch(sc, n, m)
     # the body of w_gradient written out: a call passing a dozen arrays costs more
     # than the work of contract_hessian
     forward(q, parents, axes, types, frames)
