@@ -72,7 +72,6 @@ def test_self_motion_json(capsys: pytest.CaptureFixture[str]) -> None:
         (["analyze", "panda", "--q", "1,2,x"], "numbers"),
         (["analyze", "yoshikawa-fig2", "--q", "1,2,3", "--task", "pose"], "m must be <= n"),
         (["self-motion", "yoshikawa-fig2", "--position", "3,0.67"], "outside the workspace"),
-        (["reproduce", "--jobs", "0"], "jobs must be a whole number >= 1"),
     ],
 )
 def test_errors_are_one_line(
@@ -93,11 +92,6 @@ def test_reproduce_writes_figure_and_table(
     assert "w(θc)" in (tmp_path / "results.md").read_text()
     rows = {r["quantity"]: r for r in data["rows"]}
     assert rows["min w over self-motion"]["computed"] == pytest.approx(0.0509, abs=1e-4)
-    # the experiments ran in worker processes; in this process they give the same table
-    code1, out1, _ = run(
-        capsys, "reproduce", "--out", str(tmp_path / "serial"), "--json", "--jobs", "1"
-    )
-    assert code1 == 0 and json.loads(out1)["rows"] == data["rows"]
 
 
 def test_entry_point_runs_as_a_program() -> None:

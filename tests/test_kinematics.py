@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import redundancy as rd
 from conftest import central_difference, random_robot
-from redundancy.kinematics.views import view2, view3
+from redundancy.kinematics.views import view2, view2_readonly, view3, view3_readonly
 from redundancy.transforms import is_rigid
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
@@ -171,3 +171,15 @@ def test_packed_views_are_the_reshaped_slices(
     np.testing.assert_array_equal(buf, ref)
     np.testing.assert_array_equal(x, ref[o2 : o2 + r * c].reshape(r, c))
     np.testing.assert_array_equal(y, ref[o3 : o3 + a * b * d].reshape(a, b, d))
+
+
+@nb.njit(cache=False)
+def _carve_readonly(buf):  # type: ignore[no-untyped-def]
+    return view2_readonly(buf, 2, (3, 4)).sum(), view3_readonly(buf, 1, (2, 2, 2))[1, 0, 1]
+
+
+def test_readonly_views_read_the_same_values() -> None:
+    buf = np.arange(30.0)
+    total, x = _carve_readonly(buf)
+    assert total == buf[2:14].sum() and x == buf[1:9].reshape(2, 2, 2)[1, 0, 1]
+    assert _carve_readonly.nopython_signatures  # compiled, not object mode

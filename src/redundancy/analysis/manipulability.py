@@ -50,7 +50,7 @@ class _Buffers:
     def __init__(self, chain: Chain) -> None:
         self.fb, self.ib, self.sc = kernels.pack_chain(chain.parents, chain.axes, chain.types,
                                                         chain.rows)  # fmt: skip
-        self.none = np.empty(0)
+        self.grad = np.empty(chain.n)  # scratch for the calls that want w alone
 
 
 def _buffers(chain: Chain) -> _Buffers:
@@ -67,7 +67,7 @@ def manipulability(robot: Robot, q: npt.ArrayLike) -> float | np.ndarray:
     c = robot.chain
     if Q.ndim == 1:
         b = _buffers(c)
-        return float(kernels.w_gradient_flat(Q, b.fb, b.ib, b.sc, b.none))
+        return float(kernels.w_gradient_flat(Q, b.fb, b.ib, b.sc, b.grad))
     w = np.empty(Q.shape[0])
     kernels.batch_manipulability(Q, c.parents, c.axes, c.types, c.rows, w, kernels.threads())
     return w

@@ -6,7 +6,6 @@ import argparse
 import sys
 
 from ..reproduction import reproduce
-from ..reproduction.report import default_jobs
 from .common import print_json
 
 
@@ -14,13 +13,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("reproduce", help="reproduce the paper's figures and numbers")
     p.add_argument("--out", default="reproduction", help="output folder (default: ./reproduction)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
-    p.add_argument(
-        "--jobs",
-        type=int,
-        default=default_jobs(),
-        help=f"worker processes for the experiments (default: {default_jobs()}, one per core "
-        "up to 2; 1 runs them in this process)",
-    )
     p.set_defaults(run=run)
 
 
@@ -28,7 +20,7 @@ def run(args: argparse.Namespace) -> int:
     def progress(name: str) -> None:
         print(f"reproducing {name} ...", file=sys.stderr, flush=True)
 
-    result = reproduce(args.out, progress=progress, jobs=args.jobs)
+    result = reproduce(args.out, progress=progress)
     if args.json:
         print_json(result.as_json())
     else:

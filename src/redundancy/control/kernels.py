@@ -25,7 +25,7 @@ from ..kinematics.kernels import (
     w_scratch_size,
     weighted_inverse,
 )
-from ..kinematics.views import view2, view3
+from ..kinematics.views import view2, view2_readonly, view3_readonly
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -186,9 +186,9 @@ def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped
     n = ib[0]
     m = ib[1]
     o = 0
-    parents = view3(fb, o, (n + 1, 4, 4))
+    parents = view3_readonly(fb, o, (n + 1, 4, 4))
     o += 16 * (n + 1)
-    axes = view2(fb, o, (n, 3))
+    axes = view2_readonly(fb, o, (n, 3))
     o += 3 * n
     h1 = fb[o : o + 6]
     o += 6

@@ -21,7 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .views import view2, view3
+from .views import view2, view2_readonly, view3, view3_readonly
 
 PRISMATIC = 1
 
@@ -596,17 +596,16 @@ def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
     """:func:`w_gradient` with the chain and scratch in the buffers of :func:`pack_chain`."""
     n = ib[0]
     m = ib[1]
-    parents = view3(fb, 0, (n + 1, 4, 4))
-    axes = view2(fb, 16 * (n + 1), (n, 3))
+    parents = view3_readonly(fb, 0, (n + 1, 4, 4))
+    axes = view2_readonly(fb, 16 * (n + 1), (n, 3))
     types = ib[2 : 2 + n]
     rows = ib[2 + n : 2 + n + m]
     frames, J, G, L, X, Y = w_scratch(sc, n, m)
     # the body of w_gradient written out: a call passing a dozen arrays costs more
-    # than the work of contract_hessian
+    # than the work of contract_hessian. Callers that want w alone pass a scratch
+    # grad: the gradient costs ~0.2 us, a second (w-only) path seconds of compilation.
     forward(q, parents, axes, types, frames)
     jacobian(frames, axes, types, J)
-    if grad.shape[0] == 0:
-        return manipulability_only(J, rows, G, L)
     w, _ = weighted_inverse(J, rows, G, L, X, Y)
     contract_hessian(J, types, Y, grad)
     return w
@@ -615,9 +614,9 @@ def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
 @_jit
 def serial_manipulability(Q, fb, ib, sc, w_out):  # type: ignore[no-untyped-def]
     """w for every row of Q on one thread: cheap to compile, for small batches."""
-    empty = np.empty(0)
+    grad = np.empty(Q.shape[1])
     for k in range(Q.shape[0]):
-        w_out[k] = w_gradient_flat(Q[k], fb, ib, sc, empty)
+        w_out[k] = w_gradient_flat(Q[k], fb, ib, sc, grad)
 
 
 @nb.njit(cache=True, parallel=True)

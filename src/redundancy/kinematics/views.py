@@ -19,10 +19,10 @@ from numba import types
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
-__all__ = ["view2", "view3"]
+__all__ = ["view2", "view2_readonly", "view3", "view3_readonly"]
 
 
-def _view_intrinsic(ndim: int) -> Any:
+def _view_intrinsic(ndim: int, readonly: bool = False) -> Any:
     def typer(typingctx: Any, buf: Any, offset: Any, shape: Any) -> Any:
         if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"):
             return None
@@ -30,7 +30,7 @@ def _view_intrinsic(ndim: int) -> Any:
             return None
         if shape.count != ndim or not isinstance(shape.dtype, types.Integer):
             return None
-        view_type = types.Array(buf.dtype, ndim, "C", readonly=not buf.mutable)
+        view_type = types.Array(buf.dtype, ndim, "C", readonly=readonly or not buf.mutable)
 
         def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
             buf_t, off_t, shape_t = sig.args
@@ -64,7 +64,7 @@ def _view_intrinsic(ndim: int) -> Any:
 
         return view_type(buf, offset, shape), codegen
 
-    typer.__name__ = f"view{ndim}"
+    typer.__name__ = f"view{ndim}" + ("_readonly" if readonly else "")
     return intrinsic(typer)
 
 
@@ -74,3 +74,7 @@ view2 = _view_intrinsic(2)
 #: ``view3(buf, offset, (a, b, c))``: the C-ordered 3-D view of
 #: ``buf[offset : offset + a * b * c]``.
 view3 = _view_intrinsic(3)
+#: The same views typed read-only: for the chain's data, so that a kernel called on them
+#: has the signature it has on the (read-only) arrays of a :class:`Chain` and is compiled once.
+view2_readonly = _view_intrinsic(2, readonly=True)
+view3_readonly = _view_intrinsic(3, readonly=True)

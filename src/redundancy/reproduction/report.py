@@ -4,14 +4,9 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
-import os
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
-
-from ..errors import InputError
 
 __all__ = ["Comparison", "Reproduction", "reproduce"]
 
@@ -92,52 +87,19 @@ def _experiments() -> list[tuple[str, Experiment]]:
             ("Figures 6 to 8", figure8.run)]  # fmt: skip
 
 
-def default_jobs() -> int:
-    """Worker processes ``reproduce`` uses by default: one per core, at most 2."""
-    return max(1, min(2, os.cpu_count() or 1))
-
-
 def reproduce(
-    out_dir: str | Path = "reproduction",
-    *,
-    progress: Callable[[str], None] | None = None,
-    jobs: int = 1,
+    out_dir: str | Path = "reproduction", *, progress: Callable[[str], None] | None = None
 ) -> Reproduction:
-    """Run every experiment, write its figures and ``results.md``/``results.json`` to ``out_dir``.
-
-    ``jobs=1`` runs the experiments one after the other in this process. With
-    ``jobs`` >= 2 they run in that many worker processes (started by spawn,
-    so a calling script needs the usual ``if __name__ == "__main__":`` guard),
-    which lets the compilation of their kernels on a first run and their
-    drawing share the cores; the command line does this by default
-    (:func:`default_jobs`). The results are the same.
-    """
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise InputError(f"jobs must be a whole number >= 1, got {jobs!r}")
-    n_jobs = jobs
+    """Run every experiment, write its figures and ``results.md``/``results.json`` to ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    experiments = _experiments()
-    if n_jobs == 1:
-        outcomes = []
-        for name, run in experiments:
-            if progress is not None:
-                progress(name)
-            outcomes.append(run(out))
-    else:
-        # spawn, not fork: the parent may already hold numba's thread pool
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(n_jobs, len(experiments)), mp_context=ctx) as pool:
-            futures: list[Future[tuple[list[Comparison], list[Path], list[str]]]] = []
-            for name, run in experiments:
-                if progress is not None:
-                    progress(name)
-                futures.append(pool.submit(run, out))
-            outcomes = [f.result() for f in futures]
     rows: list[Comparison] = []
     files: list[Path] = []
     notes: list[str] = []
-    for r, f, n in outcomes:
+    for name, run in _experiments():
+        if progress is not None:
+            progress(name)
+        r, f, n = run(out)
         rows += r
         files += f
         notes += n

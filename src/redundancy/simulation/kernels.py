@@ -104,7 +104,7 @@ def integrate_line(  # type: ignore[no-untyped-def]
         for a in range(3):
             e6[a] = frames[n, a, 3] - pose[a, 3]
         CK.rotation_error(frames[n, :3, :3], pose[:3, :3], e6[3:])
-        CK.rotation_error(frames[n, :3, :3], R0, rv)
+        CK.rotation_error(frames[n, :3, :3], R0[:3, :3], rv)  # the layout of the call above
         err = 0.0
         for a in range(m):
             r = rows[a]

@@ -123,6 +123,9 @@ def simulate(
     }  # fmt: skip
     pose = np.eye(4)
     pose[:3, :3] = R0
+    R0_view = np.eye(4)
+    R0_view[:3, :3] = R0
+    R0_view = R0_view[:3, :3]  # strided like the other rotations: one compiled rotation_error
     vel6 = np.zeros(6)
     e6 = np.zeros(6)
     rotvec = np.zeros(3)
@@ -166,7 +169,7 @@ def simulate(
         P, _ = reference(t)
         e6[:3] = frames[-1, :3, 3] - P[:3, 3]
         rotation_error(frames[-1, :3, :3], P[:3, :3], e6[3:])
-        rotation_error(frames[-1, :3, :3], R0, rotvec)
+        rotation_error(frames[-1, :3, :3], R0_view, rotvec)
         r6 = np.concatenate([frames[-1, :3, 3], rotvec])
         rr6 = np.concatenate([P[:3, 3], np.zeros(3)])
         info = controller.info
