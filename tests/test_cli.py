@@ -72,6 +72,8 @@ def test_self_motion_json(capsys: pytest.CaptureFixture[str]) -> None:
         (["analyze", "panda", "--q", "1,2,x"], "numbers"),
         (["analyze", "yoshikawa-fig2", "--q", "1,2,3", "--task", "pose"], "m must be <= n"),
         (["self-motion", "yoshikawa-fig2", "--position", "3,0.67"], "outside the workspace"),
+        (["workspace", "panda", "--samples", "0"], "samples must be at least"),
+        (["simulate", "yoshikawa-fig3", "--duration", "1e7", "--dt", "1e-4"], "GiB"),
     ],
 )
 def test_errors_are_one_line(
@@ -103,3 +105,13 @@ def test_entry_point_runs_as_a_program() -> None:
     )
     assert proc.returncode == 2
     assert proc.stderr.startswith("redundancy: error: unknown model 'nope'")
+
+
+@pytest.mark.parametrize("port", ["99999", "-1", "http"])
+def test_view_port_out_of_range_is_a_usage_error(
+    capsys: pytest.CaptureFixture[str], port: str
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["view", "panda", "--port", port])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "--port: port must be" in err and "Traceback" not in err

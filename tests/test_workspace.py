@@ -120,3 +120,21 @@ def test_cli_workspace_and_design(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert code == 0 and (tmp_path / "d" / "ranking.csv").read_text().count("\n") == 3
     code = main(["workspace", "yoshikawa-fig3", "--resolution", "1"])
     assert code == 2 and "resolution" in capsys.readouterr().err
+
+
+def test_planar_rows_in_blocks_give_the_same_map(monkeypatch: pytest.MonkeyPatch) -> None:
+    from redundancy.analysis import workspace as ws
+
+    arm = PlanarArm3R.from_robot(rd.get_model("yoshikawa-fig3"))
+    xs, ys = ws.planar_grid(arm, 9)
+    whole = planar_best_w_rows(arm, xs, ys, phis=90)
+    monkeypatch.setattr(ws, "PLANAR_BLOCK_ELEMENTS", 2 * 9 * 90)  # two rows a block
+    np.testing.assert_array_equal(planar_best_w_rows(arm, xs, ys, phis=90), whole)
+    assert np.isfinite(whole).any() and np.isnan(whole).any()
+
+
+@pytest.mark.parametrize("model", ["yoshikawa-fig3", "panda"])
+@pytest.mark.parametrize("resolution", [1, 4001])
+def test_resolution_out_of_range_is_refused(model: str, resolution: int) -> None:
+    with pytest.raises(rd.InputError, match="resolution must be between 2 and 4000"):
+        workspace_map(rd.get_model(model), resolution)

@@ -50,10 +50,16 @@ class PlanarArm3R:
         return self.l1 + self.l2 + self.l3
 
 
+def _check_resolution(resolution: int) -> None:
+    if not 2 <= resolution <= MAX_RESOLUTION:
+        raise InputError(
+            f"resolution must be between 2 and {MAX_RESOLUTION} grid points a side, got {resolution}"
+        )
+
+
 def planar_grid(arm: PlanarArm3R, resolution: int) -> tuple[np.ndarray, np.ndarray]:
     """Grid coordinates (xs (R,), ys (R,)) covering the reachable disc [m]."""
-    if resolution < 2:
-        raise InputError(f"resolution must be at least 2, got {resolution}")
+    _check_resolution(resolution)
     R = arm.reach * 1.02
     return np.linspace(-R, R, resolution), np.linspace(arm.l0 - R, arm.l0 + R, resolution)
 
@@ -80,8 +86,23 @@ def planar_best_w_rows(
 ) -> np.ndarray:
     """Best w over the self-motion at every (x, y) of the rows ``ys`` x columns ``xs``.
 
-    NaN where the point is out of reach. Shape (len(ys), len(xs)).
+    NaN where the point is out of reach. Shape (len(ys), len(xs)). Rows are
+    done a block at a time, so that memory stays near 16 MB per temporary.
     """
+    xs = np.asarray(xs, dtype=float)
+    ys = np.asarray(ys, dtype=float)
+    out = np.empty((ys.size, xs.size))
+    block = max(1, PLANAR_BLOCK_ELEMENTS // max(1, xs.size * phis))
+    for start in range(0, ys.size, block):
+        out[start : start + block] = _planar_best_w_block(arm, xs, ys[start : start + block], phis)
+    return out
+
+
+PLANAR_BLOCK_ELEMENTS = 2_000_000  # (rows x columns x end angles) per block
+MAX_RESOLUTION = 4000
+
+
+def _planar_best_w_block(arm: PlanarArm3R, xs: np.ndarray, ys: np.ndarray, phis: int) -> np.ndarray:
     phi = np.linspace(0.0, 2 * np.pi, phis, endpoint=False)
     X, Y, P = np.meshgrid(xs, ys, phi, indexing="xy")  # (ny, nx, nphi)
     wx = X - arm.l3 * np.sin(P)
@@ -191,6 +212,11 @@ def workspace_map(
 
     if chunks < 1:
         raise InputError(f"chunks must be >= 1, got {chunks}")
+    if samples < chunks:
+        raise InputError(f"samples must be at least the number of chunks ({chunks}), got {samples}")
+    if phis < 1:
+        raise InputError(f"phis (end angles tried per point) must be >= 1, got {phis}")
+    _check_resolution(resolution)
     if robot.planar and robot.n == 3:
         arm = PlanarArm3R.from_robot(robot)
         xs, ys = planar_grid(arm, resolution)

@@ -72,6 +72,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RedundancyError as exc:
         print(f"redundancy: error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("redundancy: error: out of memory: ask for less work (a coarser grid, fewer "
+              "samples or steps)", file=sys.stderr)  # fmt: skip
+        return 2
     except BrokenPipeError:
         # the reader went away (e.g. `| head`): not an error of ours
         sys.stderr.close()

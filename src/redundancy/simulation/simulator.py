@@ -26,6 +26,10 @@ __all__ = ["METHODS", "simulate"]
 METHODS = ("rk4", "euler")
 
 
+# the largest time series a run may allocate (the recorder holds every step)
+MAX_RECORD_BYTES = 4 * 2**30
+
+
 class _Recorder:
     def __init__(self, n: int, m: int, steps: int) -> None:
         T = steps + 1
@@ -106,6 +110,13 @@ def simulate(
     if T_end is None or not (math.isfinite(T_end) and T_end > 0):
         raise InputError(f"simulation duration must be > 0 s, got {T_end}")
     steps = max(1, round(T_end / dt))
+    need = (steps + 1) * (8 * (2 * robot.n + 2 * robot.m + 6) + 2 + 16)  # the recorder's bytes
+    if need > MAX_RECORD_BYTES:
+        raise InputError(
+            f"{steps} steps (duration {T_end:g} s / dt {dt:g} s) would need {need / 2**30:.1f} GiB "
+            f"for the time series, more than {MAX_RECORD_BYTES / 2**30:.0f} GiB; "
+            "use a larger dt or a shorter duration"
+        )
     c = robot.chain
     rows = list(robot.task.rows)
     frames = np.empty((c.n + 1, 4, 4))

@@ -112,6 +112,8 @@ class RobotViewer:
             import viser
         except ImportError:
             raise InputError("the viewer needs viser: pip install 'redundancy[view]'") from None
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise InputError(f"port must be a whole number from 0 to 65535, got {port!r}")
         self.robot = robot
         self.obstacles = tuple(obstacles)
         if q0 is None:
