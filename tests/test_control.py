@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -197,3 +199,25 @@ def test_bad_gains_and_names() -> None:
         make_controller("nope", arm)
     with pytest.raises(rd.InputError, match="damping"):
         Damping(threshold=0.0)
+
+
+@pytest.mark.parametrize(
+    "pose, velocity, message",
+    [
+        (np.eye(3), np.zeros(6), "pose must have shape (4, 4)"),
+        (np.eye(4), np.zeros(3), "velocity must have shape (6,)"),
+        (np.full((4, 4), np.nan), np.zeros(6), "pose must be finite"),
+        ("x", np.zeros(6), "pose must be numbers"),
+    ],
+)
+def test_reference_is_checked_where_it_is_made(
+    pose: object, velocity: object, message: str
+) -> None:
+    with pytest.raises(rd.InputError, match=re.escape(message)):
+        rd.Reference(pose, velocity)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("k1", ["a", None, -1.0, 0.0, float("inf")])
+def test_gain_must_be_a_positive_number(k1: object) -> None:
+    with pytest.raises(rd.InputError, match="k1 must be a positive number"):
+        rd.GradientProjection(rd.get_model("panda"), rd.Manipulability(), k1=k1)  # type: ignore[arg-type]

@@ -15,6 +15,17 @@ from ..robot import Robot
 __all__ = ["ControlInfo", "Controller", "Damping", "RateLimit", "Reference"]
 
 
+def positive_number(value: object, what: str) -> float:
+    """``value`` as a float when it is a finite number > 0; else an InputError naming ``what``."""
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        x = math.nan
+    if not (math.isfinite(x) and x > 0):
+        raise InputError(f"{what} must be a positive number, got {value!r}")
+    return x
+
+
 @dataclass(frozen=True, eq=False)
 class Reference:
     """The desired tool motion at one instant.
@@ -26,6 +37,21 @@ class Reference:
 
     pose: np.ndarray
     velocity: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name, shape in (("pose", (4, 4)), ("velocity", (6,))):
+            try:
+                value = np.array(getattr(self, name), dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"reference {name} must be numbers: {exc}") from None
+            if value.shape != shape:
+                raise InputError(
+                    f"reference {name} must have shape {shape}, got {value.shape}"
+                    + (" (a 4 x 4 homogeneous transform)" if name == "pose" else " [m/s, rad/s]")
+                )
+            if not np.all(np.isfinite(value)):
+                raise InputError(f"reference {name} must be finite, got {value.tolist()}")
+            object.__setattr__(self, name, value)
 
     @classmethod
     def hold(cls, pose: npt.ArrayLike) -> Reference:

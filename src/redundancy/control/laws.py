@@ -11,10 +11,18 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import InputError, NumericalError
+from ..errors import NumericalError
 from ..robot import Robot
 from . import kernels as CK
-from .base import ControlInfo, Controller, Damping, RateLimit, Reference, gains6
+from .base import (
+    ControlInfo,
+    Controller,
+    Damping,
+    RateLimit,
+    Reference,
+    gains6,
+    positive_number,
+)
 from .criteria import Combined, Criterion, FusedTerms, JointLimits
 
 __all__ = ["GradientProjection", "PseudoInverse"]
@@ -180,8 +188,7 @@ class GradientProjection(_FusedLaw):
         damping: Damping | None = None,
         rate_limit: RateLimit | None = None,
     ) -> None:
-        if not (math.isfinite(k1) and k1 > 0):
-            raise InputError(f"k1 must be a positive number, got {k1}")
+        k1 = positive_number(k1, "k1")
         super().__init__(
             robot, k1=k1, criterion=criterion, feedback=feedback, damping=damping,
             rate_limit=rate_limit,

@@ -11,7 +11,6 @@ subtasks, still available to a criterion xi. v1 and v2 carry the feedback
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -23,7 +22,7 @@ from ..errors import InputError, NumericalError
 from ..kinematics import kernels as K
 from ..robot import Robot
 from . import kernels as CK
-from .base import ControlInfo, Controller, Damping, Reference, gains6
+from .base import ControlInfo, Controller, Damping, Reference, gains6, positive_number
 from .criteria import Criterion
 
 __all__ = ["JointSubset", "LinkPoint", "SecondaryTask", "TaskPriority"]
@@ -128,8 +127,8 @@ class TaskPriority(Controller):
         secondary_feedback: float | npt.ArrayLike | None = None,
         damping: Damping | None = None,
     ) -> None:
-        if criterion is not None and not (math.isfinite(k1) and k1 > 0):
-            raise InputError(f"k1 must be a positive number with a criterion, got {k1}")
+        if criterion is not None:
+            k1 = positive_number(k1, "k1 (with a criterion)")
         self.robot = robot
         self.secondary = secondary
         self.secondary_reference = secondary_reference
