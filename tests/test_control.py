@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import redundancy as rd
@@ -43,6 +43,7 @@ def _redundant_robot(seed: int) -> rd.Robot:
 
 @settings(max_examples=60, deadline=None)
 @given(seed=SEEDS)
+@example(seed=225473)  # rank 1 everywhere: a coordinate axis lies in the row space (was 1/0)
 def test_projector_identities_and_monotone_criterion(seed: int) -> None:
     robot = _redundant_robot(seed)
     q = np.random.default_rng(seed).uniform(-np.pi, np.pi, robot.n)

@@ -332,8 +332,10 @@ def weighted_inverse_svd(J, rows, X, Y):  # type: ignore[no-untyped-def]
         else:
             zero_k = k
     if zero_k >= 0:
-        # a unit vector orthogonal to the other right singular vectors
-        best = -1.0
+        # a unit vector orthogonal to the other right singular vectors: the residual
+        # of the coordinate axis farthest from their span (some axis is at least
+        # 1/sqrt(n) away, since they span fewer than n dimensions; one may be 0 away)
+        best = 0.0
         for j in range(n):
             res = np.zeros(n)
             res[j] = 1.0
