@@ -141,3 +141,26 @@ def test_replay_follows_the_time_slider() -> None:
         assert viewer.replay_slider.max == pytest.approx(2.0)
     finally:
         viewer.close()
+
+
+def test_self_motion_with_several_redundant_degrees_follows_w() -> None:
+    """Panda, position task (4 redundant degrees): the slider's path is the one along
+    which w rises (a fixed null vector can be joint 7 alone, where w does not change)."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    robot = rd.get_model("panda", task="position")
+    q0 = [-0.6, 0.3, 0.0, -1.9, 0.0, 2.2, 0.8]
+    viewer = RobotViewer(robot, port=free_port(), q0=q0)
+    try:
+        s, w = viewer.self_motion_curve(samples=21, span=0.5)
+        mid = len(s) // 2
+        assert np.all(np.isfinite(w)) and w.max() - w.min() > 1e-3
+        assert w[mid + 1] > w[mid] > w[mid - 1]  # rising through the current posture
+        tool = viewer.tool_position
+        viewer.null_slider.value = 0.02  # what a small drag does (0.02 pi rad)
+        viewer._on_null(0.02)
+        assert not np.allclose(viewer.q, q0)
+        np.testing.assert_allclose(viewer.tool_position, tool, atol=1e-6)
+        assert rd.manipulability(robot, viewer.q) > rd.manipulability(robot, np.array(q0))
+    finally:
+        viewer.server.stop()

@@ -121,6 +121,7 @@ class RobotViewer:
             hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
             q0 = np.clip(0.5 * (lo + hi) + 0.3, lo, hi)
         self.q = robot.check_q(q0, batch=False).copy()
+        self._null_dir: np.ndarray | None = None  # see _slider_direction
         self.host, self.port = host, port
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._lock = threading.RLock()
@@ -143,6 +144,7 @@ class RobotViewer:
         """Show joint values q (updates sliders, scene and readouts)."""
         with self._lock:
             self.q = self.robot.check_q(q, batch=False).copy()
+            self._null_dir = None
             self._sync_sliders()
             self._draw()
 
@@ -200,6 +202,7 @@ class RobotViewer:
             return
         with self._lock:
             self.q[i] = value
+            self._null_dir = None
             self._draw()
             self._plot_self_motion()
 
@@ -223,7 +226,29 @@ class RobotViewer:
         return q, direction
 
     def _null_direction(self, q: np.ndarray) -> np.ndarray:
-        return np.linalg.svd(jacobian(self.robot, q))[2][-1]
+        """The self-motion the slider starts along at q (n,), a unit null-space vector.
+
+        With one redundant degree it is the null space itself. With more, it is
+        the direction in which w rises fastest, (I - J+J) dw/dq, so that the slider
+        and the plot show how w varies (a fixed null vector could be, say, the
+        last wrist joint, along which w does not change at all); at a w peak of
+        the self-motion, where that vanishes, a fixed null vector.
+        """
+        if self.robot.redundancy > 1:
+            from ..analysis import manipulability_gradient
+
+            g = null_space_projector(self.robot, q) @ manipulability_gradient(self.robot, q)
+            ng = float(np.linalg.norm(g))
+            if ng > 1e-9:
+                return np.asarray(g / ng)
+        return np.asarray(np.linalg.svd(jacobian(self.robot, q))[2][-1])
+
+    def _slider_direction(self) -> np.ndarray:
+        """The direction the null-space slider moves along, carried from move to move
+        (so that the slider runs one way, whatever sign an SVD picks)."""
+        if self._null_dir is None:
+            self._null_dir = self._null_direction(self.q)
+        return self._null_dir
 
     def _on_null(self, value: float) -> None:
         if self._updating or self.robot.redundancy < 1:
@@ -233,7 +258,9 @@ class RobotViewer:
             self._null_value = value
             hold = Reference.hold(forward_kinematics(self.robot, self.q)[-1].copy())
             ctrl = PseudoInverse(self.robot, feedback=1.0)
-            self.q, _ = self._self_motion_step(self.q, ds, hold, ctrl, self._null_direction(self.q))
+            self.q, self._null_dir = self._self_motion_step(
+                self.q, ds, hold, ctrl, self._slider_direction()
+            )
             self._sync_sliders()
             self._draw()
 
@@ -249,9 +276,10 @@ class RobotViewer:
         w = np.full(samples, np.nan)
         mid = samples // 2
         w[mid] = float(manipulability(self.robot, self.q))
+        start = self._slider_direction()
         for sign in (1, -1):
             q = self.q.copy()
-            d = sign * self._null_direction(q)
+            d = sign * start
             for k in range(1, mid + 1):
                 idx = mid + sign * k
                 if not 0 <= idx < samples:
@@ -296,6 +324,7 @@ class RobotViewer:
             for _ in range(60):
                 q = q + 0.05 * law.velocity(q, ref)
             self.q = np.clip(q, self.robot.lower, self.robot.upper)
+            self._null_dir = None
             self._sync_sliders()
             self._draw()
 
