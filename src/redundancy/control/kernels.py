@@ -153,7 +153,7 @@ def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped-def]
+def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-def]
     """One step of (4.8) with feedback (6.4): q_dot = J# v + k1 (I - J# J) xi.
 
     The data sit in the buffers of :func:`pack_plan`: ``fb`` holds the chain's
@@ -165,8 +165,8 @@ def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped
     Args (as carved from the buffers):
         q: (n,) joint values.
         parents, axes, types, rows: the chain (see :class:`Chain`).
-        T_ref (``pose``): (4, 4) desired tool pose at this instant (6.4); used only where h1 > 0.
-        v_ref (``velocity``): (6,) desired tool velocity [m/s, rad/s]; the task uses v_ref[rows].
+        T_ref: (4, 4) desired tool pose at this instant (6.4); used only where h1 > 0.
+        v_ref: (6,) desired tool velocity [m/s, rad/s]; the task uses v_ref[rows].
         h1: (6,) feedback gains of (6.4) per component [1/s].
         k1: gain of the null-space term [> 0], 0 for the pseudo-inverse law (5.3).
         c_w: weight of the manipulability criterion (5.2).
@@ -207,8 +207,6 @@ def step_packed(q, pose, velocity, fb, ib, sc, qdot):  # type: ignore[no-untyped
     c_b = fb[o + 6]
     types = ib[2 : 2 + n]
     rows = ib[2 + n : 2 + n + m]
-    T_ref = pose
-    v_ref = velocity
     frames, J, G, L, X, Y, xi, e6, B, U, S, info = unpack_scratch(sc, n, m)
     forward(q, parents, axes, types, frames)
     jacobian(frames, axes, types, J)

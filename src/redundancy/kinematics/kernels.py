@@ -429,11 +429,12 @@ def contract_hessian(J, types, Y, grad):  # type: ignore[no-untyped-def]
             ez += Y[0, l] * J[4, l] - Y[1, l] * J[3, l]
 
 
-@_jit
+@nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"}, inline="always")
 def w_gradient(q, parents, axes, types, rows, frames, J, G, L, X, Y, grad):  # type: ignore[no-untyped-def]
     """Manipulability w (2.5) and its gradient dw/dq (5.2) into ``grad``; returns w.
 
-    dw/dq_l = w trace(G^-1 J_t (dJ_t/dq_l)^T), G = J_t J_t^T.
+    dw/dq_l = w trace(G^-1 J_t (dJ_t/dq_l)^T), G = J_t J_t^T. Inlined where it is
+    called: a compiled call passing a dozen arrays costs more than contract_hessian.
     """
     forward(q, parents, axes, types, frames)
     jacobian(frames, axes, types, J)
@@ -517,11 +518,9 @@ def batch_w_gradient(Q, parents, axes, types, rows, w_out, grad_out, nthreads): 
         X = np.empty((m, n))
         Y = np.empty((6, n))
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
-            # w_gradient's body, written out (cheaper than the call with a dozen arrays)
-            forward(Q[k], parents, axes, types, frames)
-            jacobian(frames, axes, types, J)
-            w_out[k], _ = weighted_inverse(J, rows, G, L, X, Y)
-            contract_hessian(J, types, Y, grad_out[k])
+            w_out[k] = w_gradient(
+                Q[k], parents, axes, types, rows, frames, J, G, L, X, Y, grad_out[k]
+            )
 
 
 @nb.njit(cache=True, parallel=True)
@@ -603,14 +602,9 @@ def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
     types = ib[2 : 2 + n]
     rows = ib[2 + n : 2 + n + m]
     frames, J, G, L, X, Y = w_scratch(sc, n, m)
-    # the body of w_gradient written out: a call passing a dozen arrays costs more
-    # than the work of contract_hessian. Callers that want w alone pass a scratch
-    # grad: the gradient costs ~0.2 us, a second (w-only) path seconds of compilation.
-    forward(q, parents, axes, types, frames)
-    jacobian(frames, axes, types, J)
-    w, _ = weighted_inverse(J, rows, G, L, X, Y)
-    contract_hessian(J, types, Y, grad)
-    return w
+    # callers that want w alone pass a scratch grad: the gradient costs ~0.2 us,
+    # a second (w-only) path seconds of compilation
+    return w_gradient(q, parents, axes, types, rows, frames, J, G, L, X, Y, grad)
 
 
 @_jit

@@ -94,7 +94,6 @@ def integrate_line(  # type: ignore[no-untyped-def]
     k4 = np.empty(n)
     tmp = np.empty(n)
     e6 = np.empty(6)
-    rv = np.empty(3)
     for k in range(steps + 1):
         t = k * dt
         code = _rate(q, t, pose, v6, R0, start, vel, fb, ib, sc, k1v, max_speed)
@@ -103,8 +102,9 @@ def integrate_line(  # type: ignore[no-untyped-def]
         # record from the frames of this evaluation
         for a in range(3):
             e6[a] = frames[n, a, 3] - pose[a, 3]
+        # the reference keeps the start orientation R0, so this error is also the
+        # rotation from R0 that r records for rotational task rows
         CK.rotation_error(frames[n, :3, :3], pose[:3, :3], e6[3:])
-        CK.rotation_error(frames[n, :3, :3], R0[:3, :3], rv)  # the layout of the call above
         err = 0.0
         for a in range(m):
             r = rows[a]
@@ -113,7 +113,7 @@ def integrate_line(  # type: ignore[no-untyped-def]
                 R6[k, a] = frames[n, r, 3]
                 RR6[k, a] = pose[r, 3]
             else:
-                R6[k, a] = rv[r - 3]
+                R6[k, a] = e6[r]
                 RR6[k, a] = 0.0
         ERR[k] = math.sqrt(err)
         lim = False

@@ -31,6 +31,12 @@ MAX_RECORD_BYTES = 4 * 2**30
 
 
 class _Recorder:
+    @staticmethod
+    def bytes_per_row(n: int, m: int) -> int:
+        """Memory of one recorded instant: the float64 fields below, two bool flags and
+        two int64 indices."""
+        return 8 * (2 * n + 2 * m + 7) + 2 + 16
+
     def __init__(self, n: int, m: int, steps: int) -> None:
         T = steps + 1
         self.k = 0
@@ -110,7 +116,7 @@ def simulate(
     if T_end is None or not (math.isfinite(T_end) and T_end > 0):
         raise InputError(f"simulation duration must be > 0 s, got {T_end}")
     steps = max(1, round(T_end / dt))
-    need = (steps + 1) * (8 * (2 * robot.n + 2 * robot.m + 6) + 2 + 16)  # the recorder's bytes
+    need = (steps + 1) * _Recorder.bytes_per_row(robot.n, robot.m)
     if need > MAX_RECORD_BYTES:
         raise InputError(
             f"{steps} steps (duration {T_end:g} s / dt {dt:g} s) would need {need / 2**30:.1f} GiB "
@@ -134,12 +140,8 @@ def simulate(
     }  # fmt: skip
     pose = np.eye(4)
     pose[:3, :3] = R0
-    R0_view = np.eye(4)
-    R0_view[:3, :3] = R0
-    R0_view = R0_view[:3, :3]  # strided like the other rotations: one compiled rotation_error
     vel6 = np.zeros(6)
     e6 = np.zeros(6)
-    rotvec = np.zeros(3)
     fused = controller if isinstance(controller, _FusedLaw) else None
     packed_obs = GK.pack_obstacles(obstacles) if obstacles else None
     geo, gframe = GK.pack_geometry(robot)
@@ -179,9 +181,10 @@ def simulate(
         K.forward(qq, c.parents, c.axes, c.types, frames)
         P, _ = reference(t)
         e6[:3] = frames[-1, :3, 3] - P[:3, 3]
+        # the reference keeps the start orientation R0, so this error is also the
+        # rotation from R0 that r records for rotational task rows
         rotation_error(frames[-1, :3, :3], P[:3, :3], e6[3:])
-        rotation_error(frames[-1, :3, :3], R0_view, rotvec)
-        r6 = np.concatenate([frames[-1, :3, 3], rotvec])
+        r6 = np.concatenate([frames[-1, :3, 3], e6[3:]])
         rr6 = np.concatenate([P[:3, 3], np.zeros(3)])
         info = controller.info
         rec.t[k] = t
