@@ -147,6 +147,7 @@ def test_self_motion_errors() -> None:
         rd.self_motion(arm, [np.nan, 0.5])
 
 
+@pytest.mark.slow
 def test_batch_ellipsoids_match_numpy_svd() -> None:
     panda = rd.get_model("panda")
     Q = np.random.default_rng(8).uniform(panda.lower, panda.upper, size=(200, 7))

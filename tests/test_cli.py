@@ -84,6 +84,7 @@ def test_errors_are_one_line(
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_reproduce_writes_figure_and_table(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

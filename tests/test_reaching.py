@@ -47,6 +47,7 @@ def test_servo_error_is_in_the_end_effector_frame() -> None:
     np.testing.assert_allclose(e[3:], (0.1, -0.2, 0.3), atol=1e-14)  # ZYX roll, pitch, yaw
 
 
+@pytest.mark.slow
 def test_arrival_at_start_and_failure_at_a_limit() -> None:
     panda = benchmark_robot("panda")
     law = make_law("rrmc", panda)
@@ -132,6 +133,7 @@ def test_best_law_beats_the_published_mmc_on_2000_trials() -> None:
         assert res.controllers[name].failed > best.failed
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_table() -> None:
     distributed = pytest.importorskip("dask.distributed")
     local = reaching_benchmark("panda", trials=60, seed=9)

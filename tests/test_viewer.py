@@ -36,6 +36,7 @@ def _wait(cond, timeout: float = 30.0) -> None:  # type: ignore[no-untyped-def]
         time.sleep(0.1)
 
 
+@pytest.mark.slow
 def test_viewer_page_self_motion_and_screenshot(tmp_path: Path) -> None:
     from redundancy.viewer import RobotViewer, free_port
 
@@ -90,6 +91,7 @@ def test_viewer_command_fails_like_the_others_for_a_bad_model() -> None:
     assert proc.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_viewer_says_it_listens_on_loopback() -> None:
     from redundancy.viewer import free_port
 

@@ -40,6 +40,7 @@ def test_spatial_map_counts_every_sample() -> None:
     assert np.nanmax(m.values) >= np.nanmax(m.mean)
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_map() -> None:
     distributed = pytest.importorskip("dask.distributed")
     arm = rd.get_model("yoshikawa-fig3")
