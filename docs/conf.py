@@ -34,7 +34,6 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "_generated", "Thumbs.db", ".DS_Store", "**.ipynb_checkpoints"]
-templates_path = ["_templates"]
 # "more than one target" for a bare shape letter read as a type, e.g. "(m, m): ..."
 suppress_warnings = ["ref.python"]
 

@@ -1,4 +1,8 @@
-"""Documentation examples run as tests: README's Python block and module doctests."""
+"""Documentation runs as tests: the README and guide code blocks, the gallery, module doctests.
+
+Also the README's promises: under 150 lines, its test and docs commands are the ones
+CI runs, and its models table is the catalog's.
+"""
 
 from __future__ import annotations
 
@@ -6,29 +10,90 @@ import doctest
 import importlib
 import pkgutil
 import re
+import runpy
 from pathlib import Path
 
 import pytest
 
 import redundancy
+from redundancy.models import CATALOG, get_model
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-
-
-def _python_blocks() -> list[str]:
-    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-
-
-def test_readme_has_examples() -> None:
-    assert _python_blocks()
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+GUIDE = sorted((ROOT / "docs" / "guide").glob("*.md"))
+EXAMPLES = sorted((ROOT / "examples").glob("plot_*.py"))
 
 
-@pytest.mark.parametrize("index", range(len(_python_blocks())))
+def _blocks(path: Path, lang: str = "python") -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", path.read_text(), flags=re.S)
+
+
+def _run(code: str, name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # examples may write files
+    exec(compile(code, name, "exec"), {"__name__": "__main__"})
+
+
+def test_readme_is_a_short_landing_page() -> None:
+    lines = README.read_text().splitlines()
+    assert len(lines) < 150
+    assert _blocks(README), "the README needs its Python example"
+    first = _blocks(README, "bash")[0].strip().splitlines()
+    assert first == ["pip install . && redundancy reproduce", 'pip install ".[test]" && pytest']
+
+
+def test_ci_runs_the_readme_commands() -> None:
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    test_command = _blocks(README, "bash")[0].strip().splitlines()[1]
+    assert test_command in ci
+    docs_command = next(
+        line for b in _blocks(README, "bash") for line in b.splitlines() if "sphinx-build" in line
+    )
+    assert docs_command in ci
+    assert "-W" in docs_command.split()
+
+
+def test_readme_models_table_is_the_catalog() -> None:
+    rows = re.findall(r"^\| `([\w-]+)` \| (\d+) \| (\w+) \|", README.read_text(), flags=re.M)
+    assert [name for name, _, _ in rows] == list(CATALOG)
+    for name, joints, task in rows:
+        robot = get_model(name)
+        assert (robot.n, robot.task.name) == (int(joints), task)
+
+
+@pytest.mark.parametrize("index", range(len(_blocks(README))))
 def test_readme_python_blocks_run(
     index: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.chdir(tmp_path)  # examples may write files
-    exec(compile(_python_blocks()[index], f"README.md[{index}]", "exec"), {})
+    _run(_blocks(README)[index], f"README.md[{index}]", tmp_path, monkeypatch)
+
+
+GUIDE_BLOCKS = [(p, i) for p in GUIDE for i in range(len(_blocks(p)))]
+
+
+@pytest.mark.parametrize(
+    ("page", "index"), GUIDE_BLOCKS, ids=[f"{p.stem}[{i}]" for p, i in GUIDE_BLOCKS]
+)
+def test_guide_python_blocks_run(
+    page: Path, index: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _run(_blocks(page)[index], f"{page.name}[{index}]", tmp_path, monkeypatch)
+
+
+def test_gallery_has_its_examples() -> None:
+    assert len(EXAMPLES) >= 8
+    for path in EXAMPLES:
+        title = path.read_text().split('"""')[1].strip().splitlines()
+        assert len(title) >= 2 and set(title[1]) == {"="}, f"{path.name}: no gallery title"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_gallery_examples_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib
+
+    matplotlib.use("agg")
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(path), run_name="__main__")
 
 
 def _modules() -> list[str]:
