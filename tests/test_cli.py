@@ -111,7 +111,6 @@ def test_entry_point_runs_as_a_program() -> None:
 def test_view_port_out_of_range_is_a_usage_error(
     capsys: pytest.CaptureFixture[str], port: str
 ) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["view", "panda", "--port", port])
+    assert main(["view", "panda", "--port", port]) == 2
     err = capsys.readouterr().err
-    assert exc.value.code == 2 and "--port: port must be" in err and "Traceback" not in err
+    assert err.startswith("redundancy: error: argument --port:") and err.count("\n") == 1

@@ -6,7 +6,7 @@ import argparse
 
 from ..progress import ProgressBar
 from ..reaching import LAWS, reaching_benchmark
-from .common import print_json
+from .common import output_folder, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     r.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
     r.add_argument("--controllers", help=f"comma list from: {', '.join(LAWS)}")
     r.add_argument("--json", action="store_true", help="print one JSON object")
-    r.add_argument("--out", help="write trials.csv and w.png to this folder")
+    r.add_argument("--out", type=output_folder, help="write trials.csv and w.png to this folder")
     r.add_argument(
         "--scheduler", help="address of a Dask distributed scheduler to run the trials on"
     )

@@ -5,14 +5,101 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
-from typing import Any
+from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 
 from ..errors import InputError
 from ..models import get_model, model_names
 from ..robot import Robot
+
+# the largest whole number an option takes (counts, seeds, ports): far past any
+# real request, and small enough that no arithmetic on it overflows
+MAX_INT_OPTION = 2**63 - 1
+
+
+class CommandLineError(Exception):
+    """A usage error found by the parser (printed as one line, exit status 2)."""
+
+
+def whole_number(text: str) -> int:
+    """An option value of ``type=int``: a whole number from 0 to 2^63 - 1."""
+    try:
+        value = int(text.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= value <= MAX_INT_OPTION:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return value
+
+
+def finite_number(text: str) -> float:
+    """An option value of ``type=float``: a finite number (no nan, inf or overflow)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+class Parser(argparse.ArgumentParser):
+    """The command line's parser: one-line usage errors, checked numbers.
+
+    Every option declared with ``type=int`` takes whole numbers from 0 to
+    :data:`MAX_INT_OPTION` and every ``type=float`` option finite numbers, on
+    every command and subcommand (the subparsers are of this class too). Ranges
+    beyond that (dt > 0, ...) are checked where the values are used.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.register("type", int, whole_number)
+        self.register("type", float, finite_number)
+
+    def error(self, message: str) -> NoReturn:
+        raise CommandLineError(f"{message} (see `{self.prog} --help`)")
+
+
+def output_folder(text: str) -> str:
+    """An option value naming a folder for output files (``type=output_folder``).
+
+    Checked when the command line is parsed, before any work: the path and its
+    parents must not be existing files, and the folder (or, if it does not exist
+    yet, the nearest existing parent in which it will be made) must be writable.
+    Nothing is created here.
+    """
+    path = Path(text)
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a folder, got an empty name")
+    for part in (path, *path.parents):
+        if not part.exists():
+            continue
+        if not part.is_dir():
+            raise argparse.ArgumentTypeError(f"{text}: {part} exists and is not a folder")
+        if not os.access(part, os.W_OK | os.X_OK):
+            raise argparse.ArgumentTypeError(f"{text}: {part} is not writable")
+        break
+    return text
+
+
+def animation_file(text: str) -> str:
+    """An option value naming an animation to write: ``.gif`` or ``.mp4`` in a writable folder."""
+    path = Path(text)
+    if path.suffix.lower() not in (".gif", ".mp4"):
+        raise argparse.ArgumentTypeError(f"animation files end in .gif or .mp4, got {path.name!r}")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a folder")
+    parent = path.parent
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: no such folder {parent}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text}: the folder {parent} is not writable")
+    return text
 
 
 def add_model_argument(parser: argparse.ArgumentParser) -> None:
@@ -39,7 +126,7 @@ def resolve_model(args: argparse.Namespace) -> Robot:
             raise InputError("give either MODEL or --urdf, not both")
         from ..models.urdf import load_urdf
 
-        return load_urdf(urdf, base=args.base, tip=args.tip, task=task or "pose")
+        return load_urdf(urdf, base=args.base, tip=args.tip, task=task)
     if getattr(args, "base", None) or getattr(args, "tip", None):
         raise InputError("--base and --tip go with --urdf")
     if not args.model:
@@ -56,6 +143,8 @@ def parse_floats(text: str, what: str) -> np.ndarray:
         raise InputError(f"{what} must be numbers separated by commas, got {text!r}") from None
     if values.size == 0:
         raise InputError(f"{what} is empty")
+    if not np.all(np.isfinite(values)):
+        raise InputError(f"{what} must be finite numbers, got {text!r}")
     return values
 
 

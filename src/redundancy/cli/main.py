@@ -1,4 +1,15 @@
-"""Entry point of the ``redundancy`` command."""
+"""Entry point of the ``redundancy`` command.
+
+The one boundary between the command line and the library: whatever a command
+raises ends here as exactly one line on stderr.
+
+* bad input (a usage error, or any :class:`~redundancy.errors.RedundancyError`,
+  or a file the system refuses): ``redundancy: error: ...``, exit status 2;
+* a bug (any other exception): ``redundancy: internal error: <Type>: ...`` with a
+  hint that ``--debug`` shows the traceback, exit status 1.
+
+``--debug`` (anywhere on the line) lets every exception through with its traceback.
+"""
 
 from __future__ import annotations
 
@@ -19,6 +30,7 @@ from . import (
     view,
     workspace,
 )
+from .common import CommandLineError, Parser
 
 COMMANDS = (
     models,
@@ -35,6 +47,9 @@ COMMANDS = (
 # Options whose values are number lists that may start with a minus sign
 # ("--q -0.5,1.2"), which argparse would otherwise take for an option.
 VALUE_LIST_OPTIONS = ("--q", "--position")
+
+EXIT_ERROR = 2  # bad input: the promised one-line error
+EXIT_BUG = 1  # an exception nobody meant to raise
 
 
 def _glue_negative_values(argv: Sequence[str]) -> list[str]:
@@ -53,36 +68,66 @@ def _glue_negative_values(argv: Sequence[str]) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="redundancy",
         description="Analysis and control of redundant manipulators (Yoshikawa 1984).",
     )
     parser.add_argument("--version", action="version", version=f"redundancy {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error (anywhere on the line)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for command in COMMANDS:
         command.register(sub)
     return parser
 
 
+def one_line(text: object) -> str:
+    """A message on one line (newlines and runs of blanks become one space)."""
+    return " ".join(str(text).split())
+
+
+def _error(message: object) -> int:
+    print(f"redundancy: error: {one_line(message) or 'failed'}", file=sys.stderr)
+    return EXIT_ERROR
+
+
+def _os_error(exc: OSError) -> str:
+    what = exc.strerror or type(exc).__name__
+    where = f"{exc.filename}: " if exc.filename is not None else ""
+    return f"{where}{what}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(_glue_negative_values(sys.argv[1:] if argv is None else argv))
+    tokens = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in tokens
+    tokens = [t for t in tokens if t != "--debug"]
     try:
+        args = build_parser().parse_args(_glue_negative_values(tokens))
         return int(args.run(args))
-    except RedundancyError as exc:
-        print(f"redundancy: error: {exc}", file=sys.stderr)
-        return 2
-    except MemoryError:
-        print("redundancy: error: out of memory: ask for less work (a coarser grid, fewer "
-              "samples or steps)", file=sys.stderr)  # fmt: skip
-        return 2
+    except SystemExit as exc:  # --help and --version; argparse's own errors are ours below
+        code = exc.code
+        return code if isinstance(code, int) else (0 if code is None else EXIT_ERROR)
+    except KeyboardInterrupt:
+        print("redundancy: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # the reader went away (e.g. `| head`): not an error of ours
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print("redundancy: interrupted", file=sys.stderr)
-        return 130
+    except Exception as exc:
+        if debug:
+            raise
+        if isinstance(exc, CommandLineError | RedundancyError):
+            return _error(exc)
+        if isinstance(exc, MemoryError):
+            return _error("out of memory: ask for less work (a coarser grid, fewer samples "
+                          "or steps)")  # fmt: skip
+        if isinstance(exc, OSError):
+            return _error(_os_error(exc))
+        print(f"redundancy: internal error: {type(exc).__name__}: {one_line(exc)} "
+              "(a bug; run again with --debug for the traceback)", file=sys.stderr)  # fmt: skip
+        return EXIT_BUG
 
 
 if __name__ == "__main__":

@@ -6,12 +6,12 @@ import argparse
 import sys
 
 from ..reproduction import reproduce
-from .common import print_json
+from .common import output_folder, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("reproduce", help="reproduce the paper's figures and numbers")
-    p.add_argument("--out", default="reproduction", help="output folder (default: ./reproduction)")
+    p.add_argument("--out", type=output_folder, default="reproduction", help="output folder (default: ./reproduction)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(run=run)
 

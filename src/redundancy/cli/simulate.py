@@ -12,7 +12,7 @@ from ..errors import InputError, SimulationError
 from ..plotting import plot_stroboscopic, plot_time_series
 from ..progress import ProgressBar
 from ..simulation import METHODS, Result, get_scenario
-from .common import parse_floats, print_json
+from .common import animation_file, output_folder, parse_floats, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -31,11 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="damped least squares below this smallest singular value",
     )
     p.add_argument("--k3", type=float, help="rate limit ||q_dot_0|| <= k3 q_dot_H (paper, sec. 4)")
-    p.add_argument("--out", help="write result.npz, result.csv and plots to this folder")
+    p.add_argument("--out", type=output_folder, help="write result.npz, result.csv and plots to this folder")
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
         "--animate",
         metavar="FILE",
+        type=animation_file,
         help="write an animation of the run (.gif, or .mp4 with ffmpeg)",
     )
     p.set_defaults(run=run)
@@ -61,8 +62,6 @@ def _write(result: Result, out: Path, robot_label: str) -> list[Path]:
 
 def run(args: argparse.Namespace) -> int:
     sc = get_scenario(args.scenario)
-    if args.animate and Path(args.animate).suffix not in (".gif", ".mp4"):
-        raise InputError(f"animation files end in .gif or .mp4, got {Path(args.animate).name!r}")
     feedback = parse_floats(args.feedback, "--feedback") if args.feedback else None
     damping = Damping(threshold=args.damping) if args.damping is not None else None
     rate = RateLimit(k3=args.k3) if args.k3 is not None else None

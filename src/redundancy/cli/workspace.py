@@ -12,7 +12,7 @@ from ..analysis.workspace import PlanarArm3R, workspace_map
 from ..errors import InputError
 from ..plotting.maps import plot_designs, plot_workspace
 from ..progress import ProgressBar
-from .common import add_model_argument, print_json, resolve_model
+from .common import add_model_argument, output_folder, print_json, resolve_model
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--resolution", type=int, default=80, help="grid cells per side (default 80)")
     p.add_argument("--samples", type=int, default=400_000, help="configurations for spatial arms")
     p.add_argument("--chunks", type=int, default=16, help="pieces of work (default 16)")
-    p.add_argument("--out", default="workspace", help="output folder (default ./workspace)")
+    p.add_argument("--out", type=output_folder, default="workspace", help="output folder (default ./workspace)")
     p.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(run=run_workspace)
@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     d.add_argument("--grid", help='variants, e.g. "l0=0.7;l1=0.4:0.8:3;l2=0.6:1.0:3;l3=0.2"')
     d.add_argument("--file", help="a CSV with columns l0,l1,l2,l3, one variant a row")
     d.add_argument("--resolution", type=int, default=50, help="grid cells per side (default 50)")
-    d.add_argument("--out", default="design", help="output folder (default ./design)")
+    d.add_argument("--out", type=output_folder, default="design", help="output folder (default ./design)")
     d.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     d.add_argument("--json", action="store_true", help="print the ranking as JSON")
     d.set_defaults(run=run_design)

@@ -188,7 +188,7 @@ def load_urdf(
             d += 1
         return d
 
-    base_link = base or roots[0]
+    base_link = roots[0] if base is None else base
     if base_link not in links:
         raise _err(p, f"base link {base_link!r} does not exist; links: {', '.join(links)}")
     if tip is None:

@@ -171,37 +171,29 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        """Load a result written by :meth:`save_npz` or :meth:`save_csv`."""
+        """Load a result written by :meth:`save_npz` or :meth:`save_csv`.
+
+        The file is checked before it is used: every series present, of one
+        length T >= 1 and of the shapes above, ``t``, ``q`` and ``w`` finite and
+        ``t`` non-decreasing, the metadata a JSON object with the types that
+        :meth:`save_npz` writes. Pickled arrays are refused, and the arrays'
+        sizes are read from their headers and checked against the memory
+        budget before they are decompressed.
+
+        Raises:
+            InputError: the file is missing, unreadable, of another format or
+                inconsistent; the message names the file and what is wrong.
+        """
         p = Path(path)
-        if not p.exists():
+        if not p.is_file():
             raise InputError(f"no such result file: {p}")
         if p.suffix == ".npz":
-            with np.load(p, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in _SERIES}
-                meta = json.loads(str(data["meta"]))
-            return cls(**arrays, meta=meta)
-        if p.suffix == ".csv":
-            with p.open() as fh:
-                first = fh.readline()
-                meta = json.loads(first[2:]) if first.startswith("# ") else {}
-                reader = csv.reader(fh)
-                header = next(reader)
-                rows = np.array([[float(v) for v in row] for row in reader]).reshape(
-                    -1, len(header)
-                )
-            col = {h: i for i, h in enumerate(header)}
-            n = sum(1 for h in header if h.startswith("q") and h[1:].isdigit())
-            m = sum(1 for h in header if h.startswith("r") and h[1:].isdigit())
-
-            def block(prefix: str, k: int) -> np.ndarray:
-                return rows[:, [col[f"{prefix}{i}"] for i in range(k)]]
-
-            scalars = {s: rows[:, col[s]] for s in _SCALARS}
-            flags = {s: rows[:, col[s]].astype(bool if s.endswith("hit") else np.int64)
-                     for s in _FLAGS}  # fmt: skip
-            return cls(t=rows[:, col["t"]], q=block("q", n), qdot=block("qdot", n),
-                       r=block("r", m), r_ref=block("r_ref", m), **scalars, **flags, meta=meta)  # fmt: skip
-        raise InputError(f"unknown result format {p.suffix!r}; valid: .npz, .csv")
+            arrays, meta = _read_npz(p)
+        elif p.suffix == ".csv":
+            arrays, meta = _read_csv(p)
+        else:
+            raise InputError(f"unknown result format {p.suffix!r}; valid: .npz, .csv")
+        return cls(**_checked_series(p, arrays), meta=_checked_meta(p, meta, arrays))
 
     def equals(self, other: Result, tol: float = 0.0) -> bool:
         """Whether every series agrees within ``tol`` (exactly, by default)."""
@@ -212,3 +204,159 @@ class Result:
             if a.shape != b.shape or not np.allclose(a, b, atol=tol, rtol=0):
                 return False
         return True
+
+
+# -- reading files back -------------------------------------------------------------
+
+
+def _bad(path: Path, what: str) -> InputError:
+    return InputError(f"{path} is not a result file of redundancy: {what}")
+
+
+def _read_npz(p: Path) -> tuple[dict[str, np.ndarray], Any]:
+    import zipfile
+    import zlib
+
+    from ..memory import require_memory
+
+    try:
+        with zipfile.ZipFile(p) as zf:
+            names = set(zf.namelist())
+            missing = [k for k in ("meta", *_SERIES) if f"{k}.npy" not in names]
+            if missing:
+                raise _bad(p, f"missing {', '.join(missing)}")
+            total = 0.0
+            for k in ("meta", *_SERIES):
+                with zf.open(f"{k}.npy") as fh:
+                    version = np.lib.format.read_magic(fh)
+                    read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                                   else np.lib.format.read_array_header_2_0)  # fmt: skip
+                    shape, _, dtype = read_header(fh)
+                if dtype.hasobject:
+                    raise _bad(p, f"{k} holds Python objects (pickled data is refused)")
+                total += float(np.prod(shape, dtype=float)) * dtype.itemsize
+            require_memory(total, f"the series in {p}", "this file cannot be loaded here")
+        with np.load(p, allow_pickle=False) as data:
+            arrays = {k: np.asarray(data[k]) for k in _SERIES}
+            meta_text = data["meta"]
+    except InputError:
+        raise
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        raise _bad(p, f"not a readable .npz archive ({type(exc).__name__}: {exc})") from None
+    if meta_text.shape != () or meta_text.dtype.kind != "U":
+        raise _bad(p, "meta is not a JSON string")
+    try:
+        meta = json.loads(str(meta_text))
+    except json.JSONDecodeError as exc:
+        raise _bad(p, f"meta is not valid JSON ({exc})") from None
+    return arrays, meta
+
+
+def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
+    try:
+        with p.open(newline="") as fh:
+            first = fh.readline()
+            if not first.startswith("# "):
+                raise _bad(p, "the first line is not '# ' and the JSON metadata")
+            try:
+                meta = json.loads(first[2:])
+            except json.JSONDecodeError as exc:
+                raise _bad(p, f"the metadata line is not valid JSON ({exc})") from None
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if not header:
+                raise _bad(p, "no header row")
+            rows: list[list[float]] = []
+            for line, row in enumerate(reader, start=3):
+                if len(row) != len(header):
+                    raise _bad(p, f"line {line} has {len(row)} fields, the header {len(header)}")
+                try:
+                    rows.append([float(v) for v in row])
+                except ValueError:
+                    raise _bad(p, f"line {line} holds a field that is not a number") from None
+    except UnicodeDecodeError:
+        raise _bad(p, "not a text file") from None
+    col = {h: i for i, h in enumerate(header)}
+    if len(col) != len(header):
+        raise _bad(p, "a column name repeats in the header")
+    n = sum(1 for h in header if h.startswith("q") and h[1:].isdigit())
+    m = sum(1 for h in header if h.startswith("r") and h[1:].isdigit())
+    need = (["t"] + [f"{b}{i}" for b in ("q", "qdot") for i in range(n)]
+            + [f"{b}{j}" for b in ("r", "r_ref") for j in range(m)]
+            + list(_SCALARS) + list(_FLAGS))  # fmt: skip
+    missing = [h for h in need if h not in col]
+    if missing:
+        raise _bad(p, f"missing columns {', '.join(missing[:6])}")
+    data = np.array(rows, dtype=float).reshape(-1, len(header))
+
+    def block(prefix: str, k: int) -> np.ndarray:
+        return data[:, [col[f"{prefix}{i}"] for i in range(k)]]
+
+    arrays = {"t": data[:, col["t"]], "q": block("q", n), "qdot": block("qdot", n),
+              "r": block("r", m), "r_ref": block("r_ref", m),
+              **{s: data[:, col[s]] for s in _SCALARS},
+              **{s: data[:, col[s]] for s in _FLAGS}}  # fmt: skip
+    return arrays, meta
+
+
+def _checked_series(p: Path, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    t = arrays["t"]
+    if t.ndim != 1 or t.shape[0] < 1:
+        raise _bad(p, f"t must be a series of at least one time, has shape {t.shape}")
+    T = t.shape[0]
+    q = arrays["q"]
+    if q.ndim != 2 or q.shape[0] != T or q.shape[1] < 1:
+        raise _bad(p, f"q must have shape ({T}, n), has {q.shape}")
+    n = q.shape[1]
+    r = arrays["r"]
+    if r.ndim != 2 or r.shape[0] != T or not 1 <= r.shape[1] <= 6:
+        raise _bad(p, f"r must have shape ({T}, m) with 1 <= m <= 6, has {r.shape}")
+    m = r.shape[1]
+    want = {"qdot": (T, n), "r_ref": (T, m), **{s: (T,) for s in (*_SCALARS, *_FLAGS)}}
+    out: dict[str, np.ndarray] = {}
+    for k in _SERIES:
+        a = arrays[k]
+        if k in want and a.shape != want[k]:
+            raise _bad(p, f"{k} must have shape {want[k]}, has {a.shape}")
+        if a.dtype.kind not in "biuf":
+            raise _bad(p, f"{k} must hold numbers, holds {a.dtype}")
+        out[k] = a
+    for k in ("t", "q", "w"):
+        if not np.all(np.isfinite(out[k])):
+            raise _bad(p, f"{k} holds NaN or infinity")
+    if np.any(np.diff(out["t"]) < 0):
+        raise _bad(p, "the times t decrease")
+    for k in ("limit_hit", "velocity_hit"):
+        if not np.all((out[k] == 0) | (out[k] == 1)):
+            raise _bad(p, f"{k} must hold 0 or 1")
+        out[k] = out[k].astype(bool)
+    for k in ("clearance_link", "clearance_obstacle"):
+        v = out[k]
+        if not np.all(np.isfinite(v)) or np.any(v != np.round(v)) or np.any(v < -1):
+            raise _bad(p, f"{k} must hold indices >= -1")
+        out[k] = v.astype(np.int64)
+    for k in ("t", "q", "qdot", "r", "r_ref", *_SCALARS):
+        out[k] = out[k].astype(float)
+    return out
+
+
+_META_TYPES: dict[str, tuple[type, ...]] = {
+    "robot": (str,), "controller": (str,), "scenario": (str, type(None)), "method": (str,),
+    "task": (str,), "dt": (int, float), "completed": (bool,), "error": (str, type(None)),
+    "links": (list,), "obstacles": (list,),
+}  # fmt: skip
+
+
+def _checked_meta(p: Path, meta: Any, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    if not isinstance(meta, dict):
+        raise _bad(p, "the metadata is not a JSON object")
+    for key, types in _META_TYPES.items():
+        if key in meta and not isinstance(meta[key], types):
+            raise _bad(p, f"metadata {key!r} has the wrong type ({type(meta[key]).__name__})")
+    for key, idx in (("links", "clearance_link"), ("obstacles", "clearance_obstacle")):
+        names = meta.get(key, [])
+        if not all(isinstance(x, str) for x in names):
+            raise _bad(p, f"metadata {key!r} must be a list of names")
+        if int(np.max(arrays[idx], initial=-1)) >= len(names):
+            raise _bad(p, f"{idx} indexes past the {len(names)} names of metadata {key!r}")
+    return dict(meta)

@@ -72,7 +72,7 @@ class Scenario:
         rate_limit: RateLimit | None = None,
     ) -> Controller:
         """The named controller with this scenario's defaults for what is not given."""
-        key = name or self.default_controller
+        key = self.default_controller if name is None else name
         return make_controller(
             key,
             self.robot(),
@@ -103,7 +103,7 @@ class Scenario:
                 self.controller(controller, k1=k1, feedback=feedback, damping=damping,
                                 rate_limit=rate_limit))  # fmt: skip
         return simulate(
-            ctrl, self.trajectory, self.q0, duration=duration or self.duration,
+            ctrl, self.trajectory, self.q0, duration=self.duration if duration is None else duration,
             dt=self.dt if dt is None else dt, method=method, progress=progress,
             obstacles=self.obstacles, meta={"scenario": self.name},
         )  # fmt: skip

@@ -115,7 +115,12 @@ def simulate(
     T_end = duration if duration is not None else trajectory.duration
     if T_end is None or not (math.isfinite(T_end) and T_end > 0):
         raise InputError(f"simulation duration must be > 0 s, got {T_end}")
-    steps = max(1, round(T_end / dt))
+    if dt > T_end:
+        raise InputError(
+            f"time step dt = {dt:g} s is longer than the duration {T_end:g} s; "
+            "give dt <= duration"
+        )
+    steps = round(T_end / dt)  # >= 1 since dt <= T_end; the run ends within dt / 2 of T_end
     need = (steps + 1) * _Recorder.bytes_per_row(robot.n, robot.m)
     if need > MAX_RECORD_BYTES:
         raise InputError(
@@ -156,6 +161,8 @@ def simulate(
 
     def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
         p, v = traj.at(t)
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
+            raise NumericalError(f"the desired trajectory is not finite at t = {t:.4g} s")
         pose[:3, 3] = p
         vel6[:3] = v
         return pose, vel6
@@ -225,7 +232,7 @@ def simulate(
         t = k * dt
         try:
             k1 = rate(q, t)
-        except NumericalError as exc:
+        except (NumericalError, InputError) as exc:  # a value the run itself produced
             raise fail(t, str(exc)) from None
         err = record(t, q, k1)
         if err > max_tracking_error:
@@ -244,7 +251,7 @@ def simulate(
                 k3 = rate(q + 0.5 * dt * k2, t + 0.5 * dt)
                 k4 = rate(q + dt * k3, t + dt)
                 q = q + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        except NumericalError as exc:
+        except (NumericalError, InputError) as exc:  # a value the run itself produced
             raise fail(t, str(exc)) from None
         if clamp_to_limits:
             q = np.clip(q, robot.lower, robot.upper)
