@@ -3,20 +3,34 @@
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InputError
-from .workspace import PlanarArm3R, planar_chunk
+from .workspace import PlanarArm3R, planar_best_w_rows
 
-__all__ = ["DesignComparison", "compare_designs", "parse_grid"]
+__all__ = ["DesignComparison", "compare_designs", "design_chunk", "parse_grid"]
+
+
+# the most variants a grid may name (each is a map of resolution^2 points)
+MAX_VARIANTS = 1_000_000
+# variants computed by one chunk of the sweep (one task on a Dask cluster)
+VARIANTS_PER_CHUNK = 16
 
 
 def parse_grid(text: str) -> list[PlanarArm3R]:
-    """Variants from ``"l0=0.7;l1=0.4:0.8:3;l2=0.6:1.0:3;l3=0.2"`` (value, or start:stop:count)."""
-    values: dict[str, list[float]] = {}
+    """Variants from ``"l0=0.7;l1=0.4:0.8:3;l2=0.6:1.0:3;l3=0.2"`` (value, or start:stop:count).
+
+    Raises:
+        InputError: an entry that is not ``name=value`` or ``name=start:stop:count``,
+            an unknown or repeated name, a number that is not finite, a length out
+            of range (see :class:`PlanarArm3R`), or more than :data:`MAX_VARIANTS`
+            variants (counted before anything is allocated).
+    """
+    specs: dict[str, tuple[float, float, int]] = {}
     for part in text.replace(",", ";").split(";"):
         if not part.strip():
             continue
@@ -25,27 +39,46 @@ def parse_grid(text: str) -> list[PlanarArm3R]:
         name, spec = (s.strip() for s in part.split("=", 1))
         if name not in ("l0", "l1", "l2", "l3"):
             raise InputError(f"unknown design parameter {name!r}; valid: l0, l1, l2, l3")
+        if name in specs:
+            raise InputError(f"design parameter {name} is given twice")
         try:
             nums = [float(v) for v in spec.split(":")]
         except ValueError:
             raise InputError(f"{name}: numbers expected, got {spec!r}") from None
+        if not all(math.isfinite(v) for v in nums):
+            raise InputError(f"{name}: finite numbers expected, got {spec!r}")
         if len(nums) == 1:
-            values[name] = nums
-        elif len(nums) == 3 and nums[2] >= 1 and float(nums[2]).is_integer():
-            values[name] = list(np.linspace(nums[0], nums[1], int(nums[2])))
+            specs[name] = (nums[0], nums[0], 1)
+        elif len(nums) == 3 and nums[2] >= 1 and nums[2].is_integer():
+            specs[name] = (nums[0], nums[1], int(nums[2]))
         else:
             raise InputError(f"{name}: give a value or start:stop:count, got {spec!r}")
-    missing = [k for k in ("l0", "l1", "l2", "l3") if k not in values]
+    missing = [k for k in ("l0", "l1", "l2", "l3") if k not in specs]
     if missing:
         raise InputError(f"design grid lacks {', '.join(missing)}")
-    arms = [
-        PlanarArm3R(*combo)
-        for combo in itertools.product(*(values[k] for k in ("l0", "l1", "l2", "l3")))
-    ]
-    for a in arms:
-        if min(a.l1, a.l2, a.l3) <= 0 or a.l0 < 0:
-            raise InputError(f"link lengths must be > 0 (and l0 >= 0), got {a}")
-    return arms
+    count = math.prod(specs[k][2] for k in ("l0", "l1", "l2", "l3"))
+    if count > MAX_VARIANTS:
+        raise InputError(
+            f"the design grid names {count:g} variants, more than {MAX_VARIANTS}; "
+            "use fewer steps per length"
+        )
+    values = [np.linspace(*specs[k]) for k in ("l0", "l1", "l2", "l3")]
+    return [PlanarArm3R(*combo) for combo in itertools.product(*values)]
+
+
+def design_chunk(lengths: np.ndarray, xs: np.ndarray, ys: np.ndarray, phis: int) -> np.ndarray:
+    """(k, 2): average best w and reached cells of each variant ``lengths`` (k, 4) [m].
+
+    A top-level function of plain arrays, so that Dask can run it; only the two
+    numbers of each map are kept, so a long sweep holds no maps.
+    """
+    out = np.empty((lengths.shape[0], 2))
+    for i, (l0, l1, l2, l3) in enumerate(lengths):
+        m = planar_best_w_rows(PlanarArm3R(l0, l1, l2, l3), xs, ys, phis)
+        reached = np.isfinite(m)
+        out[i, 0] = float(m[reached].mean()) if reached.any() else np.nan
+        out[i, 1] = float(reached.sum())
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,14 +126,23 @@ def compare_designs(
 
     if not variants:
         raise InputError("no design variants given")
+    from ..memory import require_memory
+    from .workspace import PLANAR_BLOCK_ELEMENTS, planar_grid
+
+    planar_grid(variants[0], resolution)  # checks the resolution
+    require_memory(
+        len(variants) * 400.0 + 8.0 * PLANAR_BLOCK_ELEMENTS * 12 + 24.0 * resolution**2,
+        f"{len(variants)} design variants", "use fewer variants or a smaller --resolution"
+    )
     R = 1.02 * max(a.reach for a in variants)
     l0 = max(a.l0 for a in variants)
     xs = np.linspace(-R, R, resolution)
     ys = np.linspace(l0 - R, l0 + R, resolution)
-    args = [(a.l0, a.l1, a.l2, a.l3, xs, ys, phis) for a in variants]
-    key = sweep_key({"kind": "design", "variants": [[a.l0, a.l1, a.l2, a.l3] for a in variants],
+    lengths = np.array([[a.l0, a.l1, a.l2, a.l3] for a in variants])
+    parts = [lengths[i : i + VARIANTS_PER_CHUNK] for i in range(0, len(lengths), VARIANTS_PER_CHUNK)]
+    args = [(part, xs, ys, phis) for part in parts]
+    key = sweep_key({"kind": "design-summary", "variants": lengths.tolist(),
                      "resolution": resolution, "phis": phis})  # fmt: skip
-    maps = run_chunks(planar_chunk, args, key=key, out=out, scheduler=scheduler, progress=progress)
-    avg = np.array([np.nanmean(m) if np.isfinite(m).any() else np.nan for m in maps])
-    cov = np.array([np.isfinite(m).sum() for m in maps], dtype=float)
-    return DesignComparison(tuple(variants), avg, cov, xs, ys)
+    rows = np.vstack(run_chunks(design_chunk, args, key=key, out=out, scheduler=scheduler,
+                                progress=progress))  # fmt: skip
+    return DesignComparison(tuple(variants), rows[:, 0].copy(), rows[:, 1].copy(), xs, ys)

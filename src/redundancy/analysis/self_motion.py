@@ -161,6 +161,9 @@ def _trace(
     return pts, False
 
 
+MIN_STEP = 1e-4  # [rad or m]; max_steps (200,000) samples then cover 20 rad
+MAX_STEP = 0.5  # [rad or m]; the tracer caps a single move at 0.5
+
 def self_motion(
     robot: Robot,
     position: npt.ArrayLike,
@@ -203,8 +206,10 @@ def self_motion(
             f"position must be {robot.m} finite numbers ({', '.join(robot.task.components)}), "
             f"got {np.array(position).tolist()}"
         )
-    if not step > 0:
-        raise InputError(f"step must be > 0, got {step}")
+    if not MIN_STEP <= step <= MAX_STEP:
+        # below MIN_STEP a branch of max_steps samples may be too short to close;
+        # above MAX_STEP the tracer's Newton corrections lose the branch
+        raise InputError(f"step must be between {MIN_STEP:g} and {MAX_STEP:g} rad, got {step:g}")
     ev = _Chain(robot)
     circular = robot.revolute & ((robot.upper - robot.lower) >= 2 * math.pi)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)

@@ -13,6 +13,7 @@ locally or on a Dask cluster and resumes from finished chunks.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -32,6 +33,21 @@ class PlanarArm3R:
     l1: float
     l2: float
     l3: float
+
+    def __post_init__(self) -> None:
+        for name in ("l0", "l1", "l2", "l3"):
+            try:
+                v = float(getattr(self, name))
+            except (TypeError, ValueError):
+                raise InputError(f"{name} must be a number [m], got {getattr(self, name)!r}") from None
+            low_ok = v >= 0 if name == "l0" else v > 0
+            if not (math.isfinite(v) and low_ok and v <= MAX_LINK_LENGTH):
+                bound = ">= 0" if name == "l0" else "> 0"
+                raise InputError(
+                    f"link length {name} must be finite, {bound} and at most "
+                    f"{MAX_LINK_LENGTH:g} m, got {v:g}"
+                )
+            object.__setattr__(self, name, v)
 
     @classmethod
     def from_robot(cls, robot: Robot) -> PlanarArm3R:
@@ -100,6 +116,11 @@ def planar_best_w_rows(
 
 PLANAR_BLOCK_ELEMENTS = 2_000_000  # (rows x columns x end angles) per block
 MAX_RESOLUTION = 4000
+# the longest link of a planar design [m]: far beyond any arm, and small enough
+# that the squares and products of the closed form stay finite
+MAX_LINK_LENGTH = 1e6
+# configurations evaluated at once by a sampled-map chunk (about 110 MB for n = 7)
+SPATIAL_BATCH = 100_000
 
 
 def _planar_best_w_block(arm: PlanarArm3R, xs: np.ndarray, ys: np.ndarray, phis: int) -> np.ndarray:
@@ -169,18 +190,21 @@ def spatial_chunk(
     robot = get_model(robot_name, task=task)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-    Q = np.random.default_rng([seed, chunk]).uniform(lo, hi, size=(samples, robot.n))
-    p = tool_pose(robot, Q)[:, :3, 3]
-    w = np.asarray(manipulability(robot, Q))
+    rng = np.random.default_rng([seed, chunk])
     R = xs.size
     dx = xs[1] - xs[0]
-    ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
-    iy = np.clip(np.round((p[:, 1] - ys[0]) / dx).astype(int), 0, R - 1)
     out = np.zeros((3, R, R))
-    np.add.at(out[0], (iy, ix), 1.0)
-    np.add.at(out[1], (iy, ix), w)
     out[2] = -np.inf
-    np.maximum.at(out[2], (iy, ix), w)
+    # a batch at a time (the draws are the same as in one call), so memory is bounded
+    for start in range(0, samples, SPATIAL_BATCH):
+        Q = rng.uniform(lo, hi, size=(min(SPATIAL_BATCH, samples - start), robot.n))
+        p = tool_pose(robot, Q)[:, :3, 3]
+        w = np.asarray(manipulability(robot, Q))
+        ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
+        iy = np.clip(np.round((p[:, 1] - ys[0]) / dx).astype(int), 0, R - 1)
+        np.add.at(out[0], (iy, ix), 1.0)
+        np.add.at(out[1], (iy, ix), w)
+        np.maximum.at(out[2], (iy, ix), w)
     return out
 
 
@@ -217,6 +241,17 @@ def workspace_map(
     if phis < 1:
         raise InputError(f"phis (end angles tried per point) must be >= 1, got {phis}")
     _check_resolution(resolution)
+    from ..memory import require_memory
+
+    cells = float(resolution) ** 2
+    if robot.planar and robot.n == 3:
+        require_memory(8.0 * cells * 3 + 8.0 * PLANAR_BLOCK_ELEMENTS * 12,
+                       f"a {resolution} x {resolution} map", "use a smaller --resolution")  # fmt: skip
+    else:
+        per_sample = 8.0 * (robot.n + 16 * (robot.n + 1) + 8)
+        require_memory(8.0 * 3 * cells * (chunks + 2) + per_sample * min(samples, SPATIAL_BATCH),
+                       f"{chunks} chunks of a {resolution} x {resolution} map",
+                       "use fewer --chunks or a smaller --resolution")  # fmt: skip
     if robot.planar and robot.n == 3:
         arm = PlanarArm3R.from_robot(robot)
         xs, ys = planar_grid(arm, resolution)

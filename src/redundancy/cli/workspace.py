@@ -7,7 +7,7 @@ import csv
 import sys
 from pathlib import Path
 
-from ..analysis.design import compare_designs, parse_grid
+from ..analysis.design import MAX_VARIANTS, compare_designs, parse_grid
 from ..analysis.workspace import PlanarArm3R, workspace_map
 from ..errors import InputError
 from ..plotting.maps import plot_designs, plot_workspace
@@ -65,13 +65,26 @@ def _variants(args: argparse.Namespace) -> list[PlanarArm3R]:
     path = Path(args.file)
     if not path.is_file():
         raise InputError(f"no such design file: {path}")
+    try:
+        return _read_variants(path)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{path}: not a CSV text file ({exc})") from None
+
+
+def _read_variants(path: Path) -> list[PlanarArm3R]:
     out = []
-    with path.open() as fh:
+    with path.open(newline="") as fh:
         for k, row in enumerate(csv.DictReader(fh), start=2):
+            if len(out) >= MAX_VARIANTS:
+                raise InputError(f"{path}: more than {MAX_VARIANTS} variants")
             try:
-                out.append(PlanarArm3R(*(float(row[c]) for c in ("l0", "l1", "l2", "l3"))))
+                values = [float(row[c]) for c in ("l0", "l1", "l2", "l3")]
             except (KeyError, TypeError, ValueError):
                 raise InputError(f"{path}:{k}: need numbers in columns l0,l1,l2,l3") from None
+            try:
+                out.append(PlanarArm3R(*values))
+            except InputError as exc:
+                raise InputError(f"{path}:{k}: {exc}") from None
     return out
 
 

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
 from .kernel import ARRIVED, FAILED, MISSED
 from .protocol import (
     BEST,
@@ -144,6 +145,13 @@ def reaching_benchmark(
     in ``chunks`` pieces on the cluster; the result is the same as here.
     """
     names = names_or_default(controllers)
+    if trials < 1:
+        raise InputError(f"the benchmark needs at least one trial, got {trials}")
+    from ..memory import require_memory
+
+    # the w series of every trial and controller, with the starts and goal poses
+    require_memory(8.0 * trials * (len(names) * (protocol.max_steps + 6) + 40),
+                   f"{trials} trials of {len(names)} controllers", "use fewer --trials")  # fmt: skip
     r = benchmark_robot(robot)
     starts, _, poses = sample_trials(r, trials, seed, protocol.k)
     outcomes: dict[str, np.ndarray] = {}

@@ -274,8 +274,8 @@ def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
                     rows.append([float(v) for v in row])
                 except ValueError:
                     raise _bad(p, f"line {line} holds a field that is not a number") from None
-    except UnicodeDecodeError:
-        raise _bad(p, "not a text file") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise _bad(p, f"not a CSV text file ({exc})") from None
     col = {h: i for i, h in enumerate(header)}
     if len(col) != len(header):
         raise _bad(p, "a column name repeats in the header")
