@@ -31,7 +31,8 @@ def test_urdf_chain_agrees_with_pinocchio(urdf: str, tip: str | None) -> None:
     robot = load_urdf(path, tip=tip, collision=False)
     model = pin.buildModelFromUrdf(path)
     data = model.createData()
-    frame = model.getFrameId(tip or robot.source.split("-> ")[1].rstrip(")"))
+    # the link's body frame (so100's link "gripper" shares its name with a joint)
+    frame = model.getFrameId(tip or robot.source.split("-> ")[1].rstrip(")"), pin.BODY)
     joints = [model.joints[model.getJointId(name)] for name in robot.joint_names]
     rng = np.random.default_rng(11)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
@@ -91,7 +92,7 @@ JOINT = ('<joint name="{0}" type="{1}"><parent link="{2}"/><child link="{3}"/>'
 def test_bad_urdfs_give_one_line_errors(tmp_path: Path) -> None:
     cases = {
         "does not parse as XML": "<link name='a'><unclosed></link>",
-        "mesh file not found": LINK.format("a") + '<link name="b"><collision><geometry>'
+        "cannot read collision mesh": LINK.format("a") + '<link name="b"><collision><geometry>'
         '<mesh filename="package://nowhere/missing.stl"/></geometry></collision></link>'
         + JOINT.format("j", "revolute", "a", "b", ""),
         "floating": LINK.format("a") + LINK.format("b") + JOINT.format("j", "floating", "a", "b", ""),

@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from .geometry.links import LinkGeometry, VisualMesh
     from .kinematics.chain import Chain
 
-__all__ = ["Joint", "JointType", "Robot"]
+__all__ = ["MAX_OFFSET", "Joint", "JointType", "Robot"]
 
 
 class JointType(StrEnum):
@@ -37,6 +37,17 @@ class JointType(StrEnum):
 
     REVOLUTE = "revolute"
     PRISMATIC = "prismatic"
+
+
+# the largest offset of a joint, tool or base transform [m]: far beyond any arm,
+# and small enough that w (a product of up to six lengths) cannot overflow
+MAX_OFFSET = 1e6
+
+
+def _check_offset(T: np.ndarray, what: str) -> None:
+    d = float(np.max(np.abs(T[:3, 3])))
+    if d > MAX_OFFSET:
+        raise ModelError(f"{what} is {d:g} m away; offsets up to {MAX_OFFSET:g} m are accepted")
 
 
 def _frozen_array(a: npt.ArrayLike, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -75,6 +86,7 @@ class Joint:
         origin = _frozen_array(self.origin, (4, 4), f"joint {self.name!r} origin")
         if not is_rigid(origin):
             raise ModelError(f"joint {self.name!r} origin is not a rigid transform")
+        _check_offset(origin, f"joint {self.name!r} origin")
         axis = np.array(self.axis, dtype=float).reshape(-1)
         norm = float(np.linalg.norm(axis)) if axis.shape == (3,) else 0.0
         if axis.shape != (3,) or not math.isfinite(norm) or norm < 1e-12:
@@ -133,6 +145,7 @@ class Robot:
             T = _frozen_array(getattr(self, attr), (4, 4), f"robot {self.name!r} {attr}")
             if not is_rigid(T):
                 raise ModelError(f"robot {self.name!r} {attr} is not a rigid transform")
+            _check_offset(T, f"robot {self.name!r} {attr}")
             object.__setattr__(self, attr, T)
         object.__setattr__(self, "geometry", tuple(self.geometry))
         object.__setattr__(self, "visuals", tuple(self.visuals))

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from ..errors import NumericalError
 from ..kinematics import jacobian, kernels, tool_pose
 from ..kinematics.chain import Chain
 from ..robot import Robot
@@ -61,15 +62,35 @@ def _buffers(chain: Chain) -> _Buffers:
     return buf
 
 
+def _finite(robot: Robot, Q: np.ndarray, *values: float | np.ndarray) -> None:
+    """Raise NumericalError unless every value is finite (w is never NaN)."""
+    for v in values:
+        if not np.all(np.isfinite(v)):
+            big = float(np.max(np.abs(Q))) if Q.size else 0.0
+            raise NumericalError(
+                f"w of {robot.name!r} overflowed at joint values up to {big:.3g}: the tool "
+                "is too far from the base for floating point (offsets or prismatic travel "
+                "too large)"
+            )
+
+
 def manipulability(robot: Robot, q: npt.ArrayLike) -> float | np.ndarray:
-    """w(q) for one configuration (a float) or a batch (N,) (eq. 2.5)."""
+    """w(q) for one configuration (a float) or a batch (N,) (eq. 2.5).
+
+    Raises:
+        InputError: q of the wrong shape or not finite.
+        NumericalError: w overflows (never returned as NaN or infinity).
+    """
     Q = robot.check_q(q)
     c = robot.chain
     if Q.ndim == 1:
         b = _buffers(c)
-        return float(kernels.w_gradient_flat(Q, b.fb, b.ib, b.sc, b.grad))
+        w1 = float(kernels.w_gradient_flat(Q, b.fb, b.ib, b.sc, b.grad))
+        _finite(robot, Q, w1)
+        return w1
     w = np.empty(Q.shape[0])
     kernels.batch_manipulability(Q, c.parents, c.axes, c.types, c.rows, w, kernels.threads())
+    _finite(robot, Q, w)
     return w
 
 
@@ -84,10 +105,12 @@ def manipulability_and_gradient(
         b = _buffers(c)
         grad = np.empty(n)
         w = kernels.w_gradient_flat(Q, b.fb, b.ib, b.sc, grad)
+        _finite(robot, Q, w, grad)
         return float(w), grad
     W = np.empty(Q.shape[0])
     grads = np.empty((Q.shape[0], n))
     kernels.batch_w_gradient(Q, c.parents, c.axes, c.types, c.rows, W, grads, kernels.threads())
+    _finite(robot, Q, W, grads)
     return W, grads
 
 
@@ -100,7 +123,9 @@ def singular_values(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
     """sigma_1 >= ... >= sigma_m of the task Jacobian: (m,) or, for a batch, (N, m) on all cores."""
     Q = robot.check_q(q)
     if Q.ndim == 1:
-        return np.abs(np.linalg.svd(jacobian(robot, Q), compute_uv=False))
+        J = jacobian(robot, Q)
+        _finite(robot, Q, J)
+        return np.abs(np.linalg.svd(J, compute_uv=False))
     return ellipsoid_axes(robot, Q)[0]
 
 
@@ -111,7 +136,9 @@ def ellipsoid_axes(robot: Robot, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarr
     """
     Q = robot.check_q(q)
     if Q.ndim == 1:
-        U, S, _ = np.linalg.svd(jacobian(robot, Q), full_matrices=False)
+        J = jacobian(robot, Q)
+        _finite(robot, Q, J)
+        U, S, _ = np.linalg.svd(J, full_matrices=False)
         return np.abs(S), U
     c = robot.chain
     S = np.empty((Q.shape[0], c.m))
@@ -162,6 +189,7 @@ def analyze(robot: Robot, q: npt.ArrayLike) -> ManipulabilityAnalysis:
     """Manipulability, ellipsoid and gradient of one configuration (section 2)."""
     Q = robot.check_q(q, batch=False)
     J = jacobian(robot, Q)
+    _finite(robot, Q, J)
     U, S, _ = np.linalg.svd(J, full_matrices=False)
     S = np.abs(S)  # LAPACK may return -0.0 for an exactly zero singular value
     w, grad = manipulability_and_gradient(robot, Q)

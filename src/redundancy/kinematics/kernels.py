@@ -28,6 +28,16 @@ PRISMATIC = 1
 # Cholesky pivots below this fraction of the largest diagonal element of
 # G = J J^T send w and its gradient to the SVD path (cond(J) above about 1e4).
 CHOLESKY_REL_TOL = 1e-8
+# On the SVD path, singular values below this fraction of sigma_max are dropped
+# from the pseudo-inverse X = (J^+)^T.
+PINV_REL_TOL = 1e-12
+# On the SVD path, the right singular vector v_k of a singular value above this
+# fraction of sigma_max is taken as computed (its error is about 1e-16 sigma_max /
+# sigma_k, so 1e-2 at the threshold); below it v_k is numerical noise and is
+# replaced by a unit null direction. The gradient dw/dq = sum_k (prod_{j != k}
+# sigma_j) u_k^T dJ/dq v_k is therefore continuous down to sigma_min / sigma_max
+# = 1e-14, where it tends to the one-sided limit of the analytic gradient.
+DIRECTION_REL_TOL = 1e-14
 
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
@@ -322,11 +332,12 @@ def weighted_inverse_svd(J, rows, X, Y):  # type: ignore[no-untyped-def]
     for k in range(m):
         smax = max(smax, S[k])
         w *= S[k]
-    cut = 1e-12 * smax
+    cut = PINV_REL_TOL * smax
+    known = DIRECTION_REL_TOL * smax
     V = np.zeros((m, n))
     zero_k = -1
     for k in range(m):
-        if S[k] > cut:
+        if S[k] > known:
             for i in range(n):
                 V[k, i] = B[k, i] / S[k]
         else:
@@ -340,7 +351,7 @@ def weighted_inverse_svd(J, rows, X, Y):  # type: ignore[no-untyped-def]
             res = np.zeros(n)
             res[j] = 1.0
             for k in range(m):
-                if k != zero_k and S[k] > cut:
+                if k != zero_k and S[k] > known:
                     d = V[k, j]
                     for i in range(n):
                         res[i] -= d * V[k, i]
@@ -372,12 +383,15 @@ def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
     ``X`` (m, n) receives (J_t J_t^T)^-1 J_t, i.e. (J_t^+)^T. When the Cholesky
     factorization of G is not safe (near a singularity) the SVD limit is used:
     Y = U diag(prod_{j != k} sigma_j) V^T, which stays finite, and X is the
-    transposed pseudo-inverse with singular values below 1e-12 sigma_max
-    dropped. At an exact singularity w is not differentiable; with a single
-    zero sigma_k the undefined v_k is taken as the null-space direction
-    closest to a coordinate axis, which gives a finite value (an element of
-    the generalized gradient), never NaN. Returns ``(w, ok)``, ``ok``
-    telling whether the Cholesky path was taken.
+    transposed pseudo-inverse with singular values below ``PINV_REL_TOL``
+    sigma_max dropped. Y uses every v_k whose sigma_k is above
+    ``DIRECTION_REL_TOL`` sigma_max (1e-14), so the gradient is continuous
+    into a singularity and tends to its one-sided limit there. At an exact
+    singularity (sigma_k below that) w is not differentiable and v_k is not
+    determined by J; it is then taken as the null-space direction closest to
+    a coordinate axis, which gives a finite value (an element of the
+    generalized gradient), never NaN. Returns ``(w, ok)``, ``ok`` telling
+    whether the Cholesky path was taken.
     """
     m = rows.shape[0]
     n = J.shape[1]

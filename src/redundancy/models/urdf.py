@@ -81,18 +81,23 @@ def _collision_capsules(path: Path, link: Any, frame_T: np.ndarray) -> list[Caps
         elif g.box is not None:
             cap = bounding_capsule(_box_corners(np.asarray(g.box.size)))
         elif g.mesh is not None:
+            # one message whether the file is missing, unreadable or empty, so that
+            # an error never tells which paths exist on this machine
+            unreadable = _err(
+                path,
+                f"link {link.name!r}: cannot read collision mesh {g.mesh.filename!r} (a mesh "
+                "file that trimesh reads, with vertices, is needed; or pass collision=False)",
+            )
             fname = yourdfpy.filename_handler_magic(g.mesh.filename, dir=str(path.parent))
             if not Path(fname).is_file():
-                raise _err(path, f"link {link.name!r}: mesh file not found: {g.mesh.filename}")
+                raise unreadable
             try:
                 mesh = trimesh.load(fname, force="mesh")
-            except Exception as exc:  # trimesh raises many kinds
-                raise _err(
-                    path, f"link {link.name!r}: cannot read mesh {g.mesh.filename}: {exc}"
-                ) from None
-            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64)
-            if verts.size == 0:
-                raise _err(path, f"link {link.name!r}: mesh {g.mesh.filename} has no vertices")
+                verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64)
+            except Exception:  # trimesh raises many kinds
+                raise unreadable from None
+            if verts.size == 0 or not np.all(np.isfinite(verts)):
+                raise unreadable
             scale = np.asarray(g.mesh.scale if g.mesh.scale is not None else 1.0, dtype=float)
             cap = bounding_capsule(verts * scale)
         else:
@@ -121,48 +126,102 @@ def _visual_meshes(path: Path, link: Any, frame: int, frame_T: np.ndarray) -> li
     return out
 
 
+# a moving joint whose name holds one of these words opens or closes a gripper;
+# a default tip stops before it (see load_urdf)
+GRIPPER_WORDS = ("gripper", "finger", "jaw")
+
+
+def is_gripper_joint(name: str) -> bool:
+    """Whether a joint is a gripper's by its name (see :data:`GRIPPER_WORDS`)."""
+    low = name.lower()
+    return any(word in low for word in GRIPPER_WORDS)
+
+
+def _check_structure(p: Path, root: ElementTree.Element) -> None:
+    """What URDF requires of the elements, said in words (yourdfpy raises KeyError)."""
+    if root.tag != "robot":
+        raise _err(p, f"the root element is <{root.tag}>, a URDF's is <robot>")
+    missing = []
+    if not root.get("name"):
+        missing.append("the name attribute of <robot>")
+    if root.find("link") is None:
+        missing.append("any <link> element")
+    if missing:
+        raise _err(p, f"is not a usable URDF: it lacks {' and '.join(missing)}")
+    for k, link in enumerate(root.findall("link"), start=1):
+        if not link.get("name"):
+            raise _err(p, f"<link> number {k} has no name attribute")
+    for k, joint in enumerate(root.findall("joint"), start=1):
+        label = f"<joint name={joint.get('name')!r}>" if joint.get("name") else f"<joint> number {k}"
+        for attr in ("name", "type"):
+            if not joint.get(attr):
+                raise _err(p, f"{label} has no {attr} attribute")
+        for tag in ("parent", "child"):
+            el = joint.find(tag)
+            if el is None or not el.get("link"):
+                raise _err(p, f"{label} has no <{tag} link=...> element")
+
+
 def load_urdf(
     path: str | Path,
     *,
     base: str | None = None,
     tip: str | None = None,
-    task: Task | str = "pose",
+    task: Task | str | None = None,
     collision: bool = True,
 ) -> Robot:
     """Load the serial chain from ``base`` to ``tip`` of a URDF file.
 
     Args:
         path: the URDF file.
-        base, tip: link names; defaults are the root link and the single deepest leaf.
-        task: the manipulation variables (default the 6-D pose of the tip).
+        base: the chain's first link; default the root link.
+        tip: the chain's last link. The default is the deepest leaf link of the
+            tree once every subtree below a gripper joint (a moving joint whose
+            name contains "gripper", "finger" or "jaw") is left out; when several
+            leaves are deepest, none is chosen and the message lists them. Name a
+            tip to include a gripper joint.
+        task: the manipulation variables. A task with more components than the
+            chain has joints is refused. The default is the 6-D pose of the tip,
+            or for a chain of fewer than 6 joints its position (3 to 5 joints) or
+            its x coordinate (1 or 2 joints).
         collision: read collision geometry into link capsules (meshes are read
             to bound them).
 
     Raises:
-        ModelError: the file does not parse, a link is unknown, the tip is
-            ambiguous, the chain has a mimic, floating or planar joint or is
-            closed, or a mesh is missing. The message names the file and the element.
+        ModelError: the file does not parse, lacks a required element or
+            attribute, a link is unknown, the tip is ambiguous, the chain has a
+            mimic, floating or planar joint or is closed, a collision mesh cannot
+            be read, or a requested task does not fit the chain. The message
+            names the file and the element.
     """
+    log = logging.getLogger("yourdfpy")
+    level = log.level
+    log.setLevel(logging.CRITICAL)  # its own log lines would break one-line messages
+    try:
+        return _load_urdf(Path(path), base, tip, task, collision)
+    finally:
+        log.setLevel(level)
+
+
+def _load_urdf(
+    p: Path, base: str | None, tip: str | None, task: Task | str | None, collision: bool
+) -> Robot:
     import yourdfpy
 
-    p = Path(path)
     if not p.is_file():
         raise ModelError(f"{p}: no such URDF file")
     try:
-        ElementTree.parse(p)  # well-formed XML first: yourdfpy would quietly "recover"
+        # well-formed XML first: yourdfpy would quietly "recover"
+        root = ElementTree.parse(p).getroot()
     except ElementTree.ParseError as exc:
         raise ModelError(f"{p}: does not parse as XML: {exc}") from None
-    log = logging.getLogger("yourdfpy")
-    level = log.level
-    log.setLevel(logging.CRITICAL)  # its own error log lines would break one-line messages
+    _check_structure(p, root)
     try:
         urdf = yourdfpy.URDF.load(
             str(p), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
         )
     except Exception as exc:  # lxml and yourdfpy raise many kinds
-        raise ModelError(f"{p}: does not parse as URDF: {exc}") from None
-    finally:
-        log.setLevel(level)
+        raise ModelError(f"{p}: does not parse as URDF ({type(exc).__name__}: {exc})") from None
     model = urdf.robot
     links = {lk.name: lk for lk in model.links}
     if not links:
@@ -192,7 +251,18 @@ def load_urdf(
     if base_link not in links:
         raise _err(p, f"base link {base_link!r} does not exist; links: {', '.join(links)}")
     if tip is None:
-        leaves = [n for n in links if not children[n]]
+        # the tree without what hangs below a gripper joint: its leaves are the
+        # parents of the gripper joints and the other leaves
+        kept = {n: [c for c in children[n] if not (child_of[c].type != "fixed"
+                                                   and is_gripper_joint(child_of[c].name))]
+                for n in links}  # fmt: skip
+        below: set[str] = set()
+        stack = [c for n in links for c in children[n] if c not in kept[n]]
+        while stack:
+            name = stack.pop()
+            below.add(name)
+            stack.extend(children[name])
+        leaves = [n for n in links if not kept[n] and n not in below]
         deepest = max(depth(n) for n in leaves)
         candidates = [n for n in leaves if depth(n) == deepest]
         if len(candidates) > 1:
@@ -256,9 +326,18 @@ def load_urdf(
         visuals += _visual_meshes(p, links[j.child], frame, pending)
     if not joints:
         raise _err(p, f"no moving joint between {base_link!r} and {tip!r}")
-    task_obj = Task.parse(task)
-    if task_obj.m > len(joints):
-        task_obj = Task.parse("position") if len(joints) >= 3 else Task(("x",))
+    n = len(joints)
+    if task is None:
+        task_obj = Task.parse("pose" if n >= 6 else "position" if n >= 3 else "x")
+    else:
+        task_obj = Task.parse(task)
+        if task_obj.m > n:
+            raise _err(
+                p,
+                f"task {task_obj.name!r} has {task_obj.m} components but the chain "
+                f"{base_link} -> {tip} has {n} joint{'s' if n != 1 else ''}; give a task "
+                f"of at most {n} components (e.g. {'position' if n >= 3 else 'x'}) or another tip",
+            )
     return Robot(
         name=p.stem,
         joints=joints_from_sequence(joints),
