@@ -87,6 +87,8 @@ class DesignComparison:
 
     w of a position task has units of m^2 for a planar arm, so longer arms score
     higher; the table also gives w / L^2 (L = l1 + l2 + l3), which compares shapes.
+    ``recomputed_chunks`` lists the chunks of a resumed sweep found damaged on disk
+    and computed again.
     """
 
     variants: tuple[PlanarArm3R, ...]
@@ -94,6 +96,7 @@ class DesignComparison:
     coverage: np.ndarray
     xs: np.ndarray
     ys: np.ndarray
+    recomputed_chunks: tuple[int, ...] = ()
 
     @property
     def ranking(self) -> np.ndarray:
@@ -122,7 +125,7 @@ def compare_designs(
     progress: Callable[[float], None] | None = None,
 ) -> DesignComparison:
     """Each variant's best-w map on one grid covering the largest reach, averaged."""
-    from .sweep import run_chunks, sweep_key
+    from .sweep import run_sweep, sweep_key
 
     if not variants:
         raise InputError("no design variants given")
@@ -143,6 +146,8 @@ def compare_designs(
     args = [(part, xs, ys, phis) for part in parts]
     key = sweep_key({"kind": "design-summary", "variants": lengths.tolist(),
                      "resolution": resolution, "phis": phis})  # fmt: skip
-    rows = np.vstack(run_chunks(design_chunk, args, key=key, out=out, scheduler=scheduler,
-                                progress=progress))  # fmt: skip
-    return DesignComparison(tuple(variants), rows[:, 0].copy(), rows[:, 1].copy(), xs, ys)
+    sweep = run_sweep(design_chunk, args, key=key, out=out, scheduler=scheduler,
+                      progress=progress)  # fmt: skip
+    rows = np.vstack(sweep.values)
+    return DesignComparison(tuple(variants), rows[:, 0].copy(), rows[:, 1].copy(), xs, ys,
+                            sweep.recomputed)  # fmt: skip

@@ -6,14 +6,23 @@ function (so Dask can ship it by reference). Finished chunks are written to
 parameters; a rerun with the same parameters loads them instead of computing
 them again. The caller assembles the whole only when every chunk is there,
 so an interrupted sweep never leaves a partial map that looks whole.
+
+Each chunk file ``<key>-<i>.npy`` has a record ``<key>-<i>.json`` beside it
+holding the SHA-256 of the file's bytes, its shape and dtype. A chunk is
+reused only when its record is there and agrees with the file; a chunk that
+is truncated, emptied, overwritten (zeros, NaN of the right shape) or has no
+record is computed again, and the sweep reports which (``recomputed``). The
+hash guards against damage, not against someone who rewrites both files.
 """
 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +30,7 @@ import numpy as np
 
 from ..errors import InputError, RedundancyError
 
-__all__ = ["run_chunks", "sweep_key"]
+__all__ = ["Sweep", "run_chunks", "run_sweep", "sweep_key"]
 
 
 def sweep_key(params: dict[str, Any]) -> str:
@@ -30,13 +39,56 @@ def sweep_key(params: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+@dataclass(frozen=True, eq=False)
+class Sweep:
+    """The chunks' results in order, and what happened to the chunks on disk.
+
+    Attributes:
+        values: one array per chunk, in the order of the arguments.
+        reused: indices of chunks loaded from disk (their records agreed).
+        recomputed: indices of chunks found on disk but damaged or without a
+            record, and computed again.
+    """
+
+    values: list[np.ndarray]
+    reused: tuple[int, ...] = ()
+    recomputed: tuple[int, ...] = ()
+
+
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
 def _save(path: Path, arr: np.ndarray) -> None:
+    """Write the chunk, then its record, each atomically (whole or absent)."""
     tmp = path.with_suffix(".tmp.npy")
     np.save(tmp, arr)
-    os.replace(tmp, path)  # atomic: a chunk file is either whole or absent
+    record = {"sha256": _digest(tmp.read_bytes()), "shape": list(arr.shape), "dtype": arr.dtype.str}
+    rec_tmp = path.with_suffix(".tmp.json")
+    rec_tmp.write_text(json.dumps(record))
+    os.replace(tmp, path)
+    os.replace(rec_tmp, path.with_suffix(".json"))
 
 
-def run_chunks(
+def _load(path: Path) -> np.ndarray | None:
+    """The chunk at ``path`` if its record is there and agrees with it, else None."""
+    try:
+        record = json.loads(path.with_suffix(".json").read_text())
+        data = path.read_bytes()
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get("sha256") != _digest(data):
+        return None
+    try:
+        arr = np.load(io.BytesIO(data), allow_pickle=False)
+    except (OSError, ValueError, EOFError):
+        return None
+    if list(arr.shape) != record.get("shape") or arr.dtype.str != record.get("dtype"):
+        return None
+    return np.asarray(arr)
+
+
+def run_sweep(
     fn: Callable[..., np.ndarray],
     args: Sequence[tuple[Any, ...]],
     *,
@@ -44,8 +96,8 @@ def run_chunks(
     out: str | Path | None = None,
     scheduler: str | None = None,
     progress: Callable[[float], None] | None = None,
-) -> list[np.ndarray]:
-    """Run ``fn(*a)`` for every ``a`` in ``args``; results in order.
+) -> Sweep:
+    """Run ``fn(*a)`` for every ``a`` in ``args``, reusing verified chunks in ``out``.
 
     Args:
         key: names this sweep's chunk files (see :func:`sweep_key`).
@@ -62,12 +114,18 @@ def run_chunks(
         return None if chunk_dir is None else chunk_dir / f"{key}-{i:05d}.npy"
 
     todo = []
+    reused = []
+    recomputed = []
     for i in range(len(args)):
         p = path(i)
-        if p is not None and p.exists():
-            results[i] = np.load(p)
-        else:
-            todo.append(i)
+        if p is not None and (p.exists() or p.with_suffix(".json").exists()):
+            arr = _load(p)
+            if arr is not None:
+                results[i] = arr
+                reused.append(i)
+                continue
+            recomputed.append(i)
+        todo.append(i)
     done = len(args) - len(todo)
 
     def finish(i: int, arr: np.ndarray) -> None:
@@ -89,7 +147,7 @@ def run_chunks(
             ) from None
         try:
             client = Client(scheduler, timeout=10)  # type: ignore[no-untyped-call]
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:
             raise RedundancyError(
                 f"cannot reach the Dask scheduler at {scheduler}: {exc}"
             ) from None
@@ -104,4 +162,17 @@ def run_chunks(
             finish(i, np.asarray(fn(*args[i])))
     if progress is not None:
         progress(1.0)
-    return [r for r in results if r is not None]
+    return Sweep([r for r in results if r is not None], tuple(reused), tuple(recomputed))
+
+
+def run_chunks(
+    fn: Callable[..., np.ndarray],
+    args: Sequence[tuple[Any, ...]],
+    *,
+    key: str,
+    out: str | Path | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> list[np.ndarray]:
+    """:func:`run_sweep`'s values alone: ``fn(*a)`` for every ``a`` in ``args``, in order."""
+    return run_sweep(fn, args, key=key, out=out, scheduler=scheduler, progress=progress).values

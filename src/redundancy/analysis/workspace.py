@@ -153,6 +153,8 @@ class WorkspaceMap:
         values: (R, R) best w (planar) or max w (spatial); NaN where unreached.
         mean: (R, R) mean w of the samples (spatial only, else NaN).
         count: (R, R) samples per cell (spatial only, else 0).
+        recomputed_chunks: chunks of a resumed sweep that were found damaged on
+            disk and computed again (see :mod:`redundancy.analysis.sweep`).
     """
 
     robot: str
@@ -162,6 +164,7 @@ class WorkspaceMap:
     values: np.ndarray
     mean: np.ndarray
     count: np.ndarray
+    recomputed_chunks: tuple[int, ...] = ()
 
     @property
     def reachable_fraction(self) -> float:
@@ -232,7 +235,7 @@ def workspace_map(
     The work runs in ``chunks`` pieces (locally, or on Dask with ``scheduler``);
     with ``out`` finished pieces are kept in ``out/chunks`` and reused by a rerun.
     """
-    from .sweep import run_chunks, sweep_key
+    from .sweep import run_sweep, sweep_key
 
     if chunks < 1:
         raise InputError(f"chunks must be >= 1, got {chunks}")
@@ -259,11 +262,12 @@ def workspace_map(
         args = [(arm.l0, arm.l1, arm.l2, arm.l3, xs, ys[idx], phis) for idx in parts]
         key = sweep_key({"kind": "planar", "arm": [arm.l0, arm.l1, arm.l2, arm.l3],
                          "resolution": resolution, "phis": phis})  # fmt: skip
-        rows = run_chunks(planar_chunk, args, key=key, out=out, scheduler=scheduler,
+        sweep = run_sweep(planar_chunk, args, key=key, out=out, scheduler=scheduler,
                           progress=progress)  # fmt: skip
-        values = np.vstack(rows)
+        values = np.vstack(sweep.values)
         nan = np.full_like(values, np.nan)
-        return WorkspaceMap(robot.name, "planar-best-w", xs, ys, values, nan, np.zeros_like(values))
+        return WorkspaceMap(robot.name, "planar-best-w", xs, ys, values, nan,
+                            np.zeros_like(values), sweep.recomputed)  # fmt: skip
     if robot.name not in _catalog_names():
         raise InputError(
             "the sampled workspace map runs on catalog models (it rebuilds them by name)"
@@ -278,16 +282,18 @@ def workspace_map(
     ]
     key = sweep_key({"kind": "spatial", "robot": robot.name, "task": robot.task.name,
                      "resolution": resolution, "samples": per, "chunks": chunks, "seed": seed})  # fmt: skip
-    parts = run_chunks(
+    sweep = run_sweep(
         spatial_chunk, sargs, key=key, out=out, scheduler=scheduler, progress=progress
     )
+    parts = sweep.values
     count = np.sum([p[0] for p in parts], axis=0)
     total = np.sum([p[1] for p in parts], axis=0)
     mx = np.max([p[2] for p in parts], axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, total / count, np.nan)
     values = np.where(count > 0, mx, np.nan)
-    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count)
+    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count,
+                        sweep.recomputed)  # fmt: skip
 
 
 def _catalog_names() -> tuple[str, ...]:

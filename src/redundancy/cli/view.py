@@ -23,6 +23,18 @@ def _port(text: str) -> int:
     return port
 
 
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine's loopback interface only."""
+    import ipaddress
+
+    if host.strip().lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip().strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("view", help="an interactive web viewer (viser)")
     add_model_argument(p)
@@ -55,12 +67,14 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"{args.result} holds a run of {result.q.shape[1]} joints, {robot.name} has {robot.n}"
         )
+    loopback = is_loopback(args.host)
+    if not loopback:
+        print(f"redundancy: warning: the viewer has no authentication; on --host {args.host} "
+              "anyone who can reach this machine on the network can use it", file=sys.stderr)  # fmt: skip
     viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles)
     if result is not None:
         viewer.replay(result)
-    where = (
-        "loopback only" if args.host in ("127.0.0.1", "localhost", "::1") else f"host {args.host}"
-    )
+    where = "loopback only" if loopback else f"host {args.host}"
     print(f"viewer for {robot.name} at {viewer.url} (listening on {where}; --host changes it). "
           "Ctrl-C stops it.", flush=True)  # fmt: skip
     try:

@@ -47,14 +47,23 @@ def run_workspace(args: argparse.Namespace) -> int:
     plot_workspace(m, path=out / "workspace.png")
     summary = {"robot": robot.name, "kind": m.kind, "resolution": args.resolution,
                "average_w": m.average, "reachable_fraction": m.reachable_fraction,
-               "files": [str(out / "workspace.npz"), str(out / "workspace.png")]}  # fmt: skip
+               "files": [str(out / "workspace.npz"), str(out / "workspace.png")],
+               "recomputed_chunks": list(m.recomputed_chunks)}  # fmt: skip
     if args.json:
         print_json(summary)
     else:
         print(f"{robot.name}: {m.kind}, workspace-averaged w {m.average:.4f}, "
               f"{100 * m.reachable_fraction:.1f}% of the grid reached")  # fmt: skip
+        _say_recomputed(m.recomputed_chunks, out)
         print(f"wrote {out / 'workspace.npz'}, {out / 'workspace.png'}")
     return 0
+
+
+def _say_recomputed(chunks: tuple[int, ...], out: Path) -> None:
+    if chunks:
+        print(f"recomputed {len(chunks)} damaged chunk{'s' if len(chunks) > 1 else ''} "
+              f"in {out / 'chunks'} (content hash did not match): "
+              f"{', '.join(str(i) for i in chunks)}")  # fmt: skip
 
 
 def _variants(args: argparse.Namespace) -> list[PlanarArm3R]:
@@ -105,9 +114,11 @@ def run_design(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"ranking": [{"l0": d.variants[i].l0, "l1": d.variants[i].l1,
                                  "l2": d.variants[i].l2, "l3": d.variants[i].l3,
-                                 "average_w": d.average_w[i]} for i in d.ranking]})  # fmt: skip
+                                 "average_w": d.average_w[i]} for i in d.ranking],
+                    "recomputed_chunks": list(d.recomputed_chunks)})  # fmt: skip
     else:
         print(d.table())
+        _say_recomputed(d.recomputed_chunks, out)
         print(f"wrote {out / 'ranking.md'}, {out / 'ranking.csv'}, {out / 'ranking.png'}",
               file=sys.stdout)  # fmt: skip
     return 0
