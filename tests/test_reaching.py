@@ -9,8 +9,9 @@ import pytest
 
 import redundancy as rd
 from redundancy.cli.main import main
+from redundancy.control import qp_kernels as QK
+from redundancy.control import reach_kernels as RK
 from redundancy.reaching import LAWS, PROTOCOL, benchmark_robot, reaching_benchmark, sample_trials
-from redundancy.reaching import kernel as RK
 from redundancy.reaching.protocol import make_law, run_trials, sampling_bounds
 from redundancy.transforms import from_rpy
 
@@ -42,7 +43,7 @@ def test_servo_error_is_in_the_end_effector_frame() -> None:
     Te = from_rpy((0.3, -0.2, 0.5), (0.4, 0.1, -0.7))
     offset = from_rpy((0.05, -0.02, 0.01), (0.1, -0.2, 0.3))  # expressed in the e-e frame
     e = np.empty(6)
-    RK.servo_error(Te, Te @ offset, e)
+    QK.servo_error(Te, Te @ offset, e)
     np.testing.assert_allclose(e[:3], (0.05, -0.02, 0.01), atol=1e-14)
     np.testing.assert_allclose(e[3:], (0.1, -0.2, 0.3), atol=1e-14)  # ZYX roll, pitch, yaw
 
@@ -116,14 +117,14 @@ def test_cli_json(capsys: pytest.CaptureFixture[str], tmp_path) -> None:  # type
     assert (tmp_path / "trials.csv").read_text().count("\n") == 1 + 3 * 25
     code = main(["benchmark", "reaching", "--controllers", "rrmc,nope", "--trials", "2"])
     assert code == 2 and "known controllers" in capsys.readouterr().err
-    assert LAWS["rrmc"].ours is False and LAWS["park"].ours is False
+    assert LAWS["rrmc"].published and LAWS["park"].published
 
 
 def test_best_law_beats_the_published_mmc_on_2000_trials() -> None:
     """Haviland & Corke's table: MMC mean w 0.0942 and 8.0 % failures, the best there."""
     res = reaching_benchmark("panda", trials=2000, seed=0)
     best = res.controllers[res.best]
-    assert LAWS[res.best].ours
+    assert not LAWS[res.best].published
     assert best.mean_w > 0.0942
     assert best.failed < 0.080
     # and the published laws are what they are: worse on both counts here

@@ -1,4 +1,9 @@
-"""Redundancy-resolution control laws (sections 3 to 6) and their criteria."""
+"""Redundancy-resolution control laws (sections 3 to 6), their criteria, and the registry.
+
+Every law is a :class:`Controller` (checked ``velocity``, unchecked ``step``, and
+a :class:`CompiledPlan` where it has a compiled form); :data:`LAWS` names them
+all; :func:`reach` servos a tool to a goal under any of them.
+"""
 
 from .base import ControlInfo, Controller, Damping, RateLimit, Reference
 from .criteria import (
@@ -12,14 +17,20 @@ from .criteria import (
     ReferencePosture,
 )
 from .laws import GradientProjection, PseudoInverse
+from .plan import CompiledPlan, plan_step
+from .priority import PriorityStack, TaskLevel
 from .projection import null_space_projector, pseudo_inverse
-from .registry import CONTROLLERS, make_controller
+from .qp import QPLaw, QPParameters
+from .reach import ReachResult, ReachSettings, goal_pose, reach
+from .registry import CONTROLLERS, LAWS, LawOptions, LawSpec, make_controller
 from .task_priority import JointSubset, LinkPoint, SecondaryTask, TaskPriority
 
 __all__ = [
     "CONTROLLERS",
+    "LAWS",
     "Clearance",
     "Combined",
+    "CompiledPlan",
     "ControlInfo",
     "Controller",
     "Criterion",
@@ -29,15 +40,26 @@ __all__ = [
     "JointLimitBarrier",
     "JointLimits",
     "JointSubset",
+    "LawOptions",
+    "LawSpec",
     "LinkPoint",
     "Manipulability",
+    "PriorityStack",
     "PseudoInverse",
+    "QPLaw",
+    "QPParameters",
     "RateLimit",
+    "ReachResult",
+    "ReachSettings",
     "Reference",
     "ReferencePosture",
     "SecondaryTask",
+    "TaskLevel",
     "TaskPriority",
+    "goal_pose",
     "make_controller",
     "null_space_projector",
+    "plan_step",
     "pseudo_inverse",
+    "reach",
 ]

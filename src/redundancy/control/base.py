@@ -5,12 +5,16 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, NumericalError
 from ..robot import Robot
+
+if TYPE_CHECKING:
+    from .plan import CompiledPlan
 
 __all__ = ["ControlInfo", "Controller", "Damping", "RateLimit", "Reference"]
 
@@ -132,19 +136,62 @@ class ControlInfo:
 
 
 class Controller(ABC):
-    """Maps (q, t, r*(t), r_dot*(t)) to a joint velocity q_dot."""
+    """A redundancy-resolution law: maps (q, r*(t), r_dot*(t)) to a joint velocity q_dot.
+
+    Every law has two entry points:
+
+    * :meth:`velocity` checks q and the reference once, calls :meth:`step`, checks
+      the result and returns a copy: the entry point for users.
+    * :meth:`step` is the unchecked one-call step for loops that have already
+      validated their inputs (float64, C-contiguous); its result may be a buffer that
+      the next call overwrites.
+
+    A law with a compiled form also hands out :attr:`plan`, the public
+    :class:`~redundancy.control.plan.CompiledPlan` that numba loops step with
+    :func:`~redundancy.control.plan.plan_step` (the simulator, the reaching
+    benchmark, a user's own loop). Laws without one return ``None``.
+    """
 
     name: str = "controller"
     robot: Robot
 
     @abstractmethod
-    def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
-        """Joint velocity q_dot (n,) [rad/s or m/s] for joint values q at time t."""
+    def step(
+        self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
+    ) -> np.ndarray:
+        """Unchecked q_dot (n,) [rad/s or m/s] for q (n,), desired tool pose (4, 4) and
+        velocity (6,) [m/s, rad/s] at time t [s]."""
 
     @property
     @abstractmethod
     def info(self) -> ControlInfo:
-        """Details of the last call to :meth:`velocity`."""
+        """Details of the last step."""
+
+    @property
+    def plan(self) -> CompiledPlan | None:
+        """The compiled form of this law, or None when it has none."""
+        return None
+
+    def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
+        """Joint velocity q_dot (n,) [rad/s or m/s] for joint values q at time t [s].
+
+        Raises:
+            InputError: q is not n finite numbers.
+            NumericalError: the law's q_dot is not finite.
+        """
+        Q = self.robot.check_q(q, batch=False)
+        qdot = self.step(
+            Q,
+            np.ascontiguousarray(reference.pose, dtype=float),
+            np.ascontiguousarray(reference.velocity, dtype=float),
+            t,
+        )
+        if not np.all(np.isfinite(qdot)):
+            raise NumericalError(
+                f"{self.name}: joint velocity is not finite at q = {Q.tolist()} "
+                f"(w = {self.info.w:.3g})"
+            )
+        return np.array(qdot, dtype=float)
 
 
 def gains6(robot: Robot, h1: float | npt.ArrayLike | None) -> np.ndarray:

@@ -347,3 +347,9 @@ def e6_slice(n: int, m: int) -> slice:
     """Where the task error (6,) sits in the scratch buffer."""
     o = int(w_scratch_size(n, m)) + n
     return slice(o, o + 6)
+
+
+@_jit
+def h1_offset(n):  # type: ignore[no-untyped-def]
+    """Where the feedback gains h1 (6,) sit in the float buffer (Python and numba)."""
+    return 16 * (n + 1) + 3 * n

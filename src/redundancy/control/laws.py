@@ -11,7 +11,6 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import NumericalError
 from ..robot import Robot
 from . import kernels as CK
 from .base import (
@@ -19,11 +18,11 @@ from .base import (
     Controller,
     Damping,
     RateLimit,
-    Reference,
     gains6,
     positive_number,
 )
 from .criteria import Combined, Criterion, FusedTerms, JointLimits
+from .plan import FUSED, CompiledPlan
 
 __all__ = ["GradientProjection", "PseudoInverse"]
 
@@ -71,15 +70,26 @@ class _FusedLaw(Controller):
         self._rate_cap = rate_limit.cap(robot) if rate_limit is not None else 0.0
         damp_eps = damping.threshold if damping is not None else 0.0
         damp_l2 = damping.max_damping**2 if damping is not None else 0.0
-        self._fb, self._ib, self._sc = CK.pack_plan(
+        fb, ib, sc = CK.pack_plan(
             c.parents, c.axes, c.types, c.rows, self._h1, terms.h2, terms.q_r, mid, inv_range2,
             self.k1, terms.c_w, terms.c_l, self._rate_cap, damp_eps, damp_l2, terms.c_b,
         )  # fmt: skip
-        self._xi_extra = self._fb[CK.xi_extra_slice(n)]  # a view: written in place
-        self._info = self._sc[CK.info_slice(n, m)]
-        self._frames = self._sc[CK.frames_slice(n)].reshape(n + 1, 4, 4)
-        self._e6 = self._sc[CK.e6_slice(n, m)]
+        self._fb, self._ib, self._sc = fb, ib, sc
+        self._compiled = CompiledPlan(fb, ib, sc, self._law_vector(), n, m)
+        self._xi_extra = self._compiled.xi_extra  # a view: written in place
+        self._info = self._compiled.info
+        self._frames = self._compiled.frames
+        self._e6 = self._compiled.task_error
         self._qdot = np.empty(n)
+
+    def _law_vector(self) -> np.ndarray:
+        """The plan's ``law`` vector (see :mod:`redundancy.control.plan`)."""
+        return np.array([float(FUSED)])
+
+    @property
+    def plan(self) -> CompiledPlan | None:
+        """The compiled plan, or None when some criterion is evaluated in Python."""
+        return None if self._python_terms else self._compiled
 
     @property
     def has_python_criteria(self) -> bool:
@@ -94,7 +104,9 @@ class _FusedLaw(Controller):
             p += a * crit.value(self.robot, q)
         return p
 
-    def step(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    def step(
+        self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
+    ) -> np.ndarray:
         """The fast path: q (n,), desired pose (4, 4) and velocity (6,), all float64 and
         C-contiguous; one call of the fused kernel.
 
@@ -108,20 +120,6 @@ class _FusedLaw(Controller):
         else:
             CK.step_packed(q, pose, velocity, self._fb, self._ib, self._sc, self._qdot)
         return self._qdot
-
-    def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
-        Q = self.robot.check_q(q, batch=False)
-        qdot = self.step(
-            Q,
-            np.ascontiguousarray(reference.pose, dtype=float),
-            np.ascontiguousarray(reference.velocity, dtype=float),
-        )
-        if not np.all(np.isfinite(qdot)):
-            raise NumericalError(
-                f"{self.name}: joint velocity is not finite at q = {Q.tolist()} "
-                f"(w = {self._info[CK.INFO_W]:.3g})"
-            )
-        return qdot.copy()
 
     @property
     def info(self) -> ControlInfo:

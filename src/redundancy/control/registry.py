@@ -1,34 +1,134 @@
-"""Controllers by name, as the command line and the scenarios spell them."""
+"""The one registry of control laws by name.
+
+The command line (``simulate``, ``reach``, ``benchmark``, ``view``), the
+scenarios, the viewer and the reaching benchmark all build their laws here::
+
+    ctrl = make_controller("qp-manipulability", robot)
+    for name, spec in LAWS.items():
+        print(name, spec.description)
+
+An alias (the benchmark's ``rrmc`` and ``park``) is the target law's own entry
+with preset options, not a copy.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 from typing import Any
 
+import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError
 from ..robot import Robot
 from .base import Controller, Damping, RateLimit
-from .criteria import Clearance, JointLimits, Manipulability, ReferencePosture
+from .criteria import Clearance, Criterion, JointLimits, Manipulability, ReferencePosture
 from .laws import GradientProjection, PseudoInverse
+from .qp import QPLaw, QPParameters
 
-__all__ = ["CONTROLLERS", "make_controller"]
+__all__ = [
+    "CONTROLLERS",
+    "LAWS",
+    "LawOptions",
+    "LawSpec",
+    "law_names",
+    "make_controller",
+    "register",
+]
 
-CONTROLLERS: dict[str, str] = {
-    "pseudoinverse": "q_dot = J+ r_dot* (5.3)",
-    "manipulability": "gradient projection (4.8) with p = w, the measure of manipulability (5.2)",
-    "reference-posture": "gradient projection with p = -1/2 (q - q_r)' H2 (q - q_r) (6.1-6.3)",
-    "joint-limits": "gradient projection with the distance from the joint limits (Liegeois 1977)",
-    "clearance": "gradient projection with the clearance from obstacles (Maciejewski & Klein 1985)",
-}
+
+@dataclass(frozen=True)
+class LawOptions:
+    """Everything a law may be built with; each law reads the options it uses.
+
+    Attributes:
+        k1: gain of the null-space term (None: the law's default).
+        feedback: H1 of (6.4), one value or one per task component.
+        damping: damped least squares near a singularity.
+        rate_limit: the paper's limit on k1 (section 4).
+        q_ref, h2: taught posture and weights of the reference-posture criterion (6.1).
+        obstacles: obstacles (clearance criterion, QP constraints).
+        influence: influence distance of the clearance criterion [m].
+        qp: gains of the QP laws (None: the law's defaults).
+    """
+
+    k1: float | None = None
+    feedback: float | npt.ArrayLike | None = None
+    damping: Damping | None = None
+    rate_limit: RateLimit | None = None
+    q_ref: npt.ArrayLike | None = None
+    h2: float | npt.ArrayLike = 1.0
+    obstacles: Sequence[Any] = ()
+    influence: float = 0.2
+    qp: QPParameters | None = None
+
+
+Builder = Callable[[Robot, LawOptions], Controller]
+
+
+@dataclass(frozen=True)
+class LawSpec:
+    """A law in the registry.
+
+    Attributes:
+        name: the registry name.
+        description: one line: what the law is (with the paper's equation number).
+        build: (robot, options) -> controller.
+        published: True for a published law run as published (not tuned here).
+        presets: options the entry fixes (an alias's k1, say), applied before the caller's.
+        alias_of: for an alias, the name of the entry it presets.
+    """
+
+    name: str
+    description: str
+    build: Builder
+    published: bool = False
+    presets: Mapping[str, Any] = field(default_factory=dict)
+    alias_of: str | None = None
+
+    def make(self, robot: Robot, options: LawOptions | None = None) -> Controller:
+        """The controller for ``robot``; the entry's presets fill options left unset."""
+        opts = options if options is not None else LawOptions()
+        unset = {k: v for k, v in self.presets.items() if getattr(opts, k) is None}
+        ctrl = self.build(robot, replace(opts, **unset))
+        ctrl.name = self.name
+        return ctrl
+
+
+_LAWS: dict[str, LawSpec] = {}
+LAWS: Mapping[str, LawSpec] = MappingProxyType(_LAWS)
+"""Every registered law by name (read-only; add with :func:`register`)."""
+
+
+def register(spec: LawSpec) -> LawSpec:
+    """Add a law to the registry (its name must be new)."""
+    if spec.name in _LAWS:
+        raise InputError(f"a law named {spec.name!r} is already registered")
+    _LAWS[spec.name] = spec
+    return spec
+
+
+def alias(
+    name: str, target: str, description: str, published: bool = False, **presets: Any
+) -> LawSpec:
+    """Register ``name`` as ``target``'s builder with ``presets``."""
+    spec = _LAWS[target]
+    return register(LawSpec(name, description, spec.build, published,
+                            {**spec.presets, **presets}, alias_of=target))  # fmt: skip
+
+
+def law_names() -> list[str]:
+    """The registered names, in registration order."""
+    return list(_LAWS)
 
 
 def make_controller(
     name: str,
     robot: Robot,
     *,
-    k1: float = 1.0,
+    k1: float | None = None,
     feedback: float | npt.ArrayLike | None = None,
     damping: Damping | None = None,
     rate_limit: RateLimit | None = None,
@@ -36,34 +136,132 @@ def make_controller(
     h2: float | npt.ArrayLike = 1.0,
     obstacles: Sequence[Any] = (),
     influence: float = 0.2,
+    qp: QPParameters | None = None,
 ) -> Controller:
-    """Build the named controller for ``robot``.
+    """Build the registered law ``name`` for ``robot`` (options: :class:`LawOptions`).
 
     Raises:
-        InputError: unknown name (the message lists the known ones), or a
-            reference-posture controller without ``q_ref``.
+        InputError: unknown name (the message lists the known ones), or an option the
+            law needs is missing (a taught posture, obstacles).
     """
     key = name.strip().lower()
-    if key == "pseudoinverse":
-        return PseudoInverse(robot, feedback=feedback, damping=damping)
-    if key == "manipulability":
-        criterion = Manipulability()
-    elif key == "reference-posture":
-        if q_ref is None:
-            raise InputError("the reference-posture controller needs a taught posture q_ref")
-        criterion = ReferencePosture(q_ref, h2)  # type: ignore[assignment]
-    elif key == "joint-limits":
-        criterion = JointLimits()  # type: ignore[assignment]
-    elif key == "clearance":
-        if not obstacles:
-            raise InputError("the clearance controller needs obstacles (a scenario that has them)")
-        criterion = Clearance(obstacles, influence)  # type: ignore[assignment]
-    else:
-        raise InputError(
-            f"unknown controller {name!r}; known controllers: {', '.join(CONTROLLERS)}"
-        )
-    ctrl = GradientProjection(
-        robot, criterion, k1, feedback=feedback, damping=damping, rate_limit=rate_limit
-    )
-    ctrl.name = key
-    return ctrl
+    if key not in _LAWS:
+        raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(_LAWS)}")
+    opts = LawOptions(k1=k1, feedback=feedback, damping=damping, rate_limit=rate_limit,
+                      q_ref=q_ref, h2=h2, obstacles=tuple(obstacles), influence=influence, qp=qp)  # fmt: skip
+    return _LAWS[key].make(robot, opts)
+
+
+# -- the laws ------------------------------------------------------------------
+
+
+def _gradient(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
+    def build(robot: Robot, o: LawOptions) -> Controller:
+        return GradientProjection(robot, criterion(robot, o), 1.0 if o.k1 is None else o.k1,
+                                  feedback=o.feedback, damping=o.damping, rate_limit=o.rate_limit)  # fmt: skip
+
+    return build
+
+
+def _pseudoinverse(robot: Robot, o: LawOptions) -> Controller:
+    return PseudoInverse(robot, feedback=o.feedback, damping=o.damping)
+
+
+def _posture(robot: Robot, o: LawOptions) -> Criterion:
+    if o.q_ref is None:
+        raise InputError("the reference-posture controller needs a taught posture q_ref")
+    return ReferencePosture(o.q_ref, o.h2)
+
+
+def _clearance(robot: Robot, o: LawOptions) -> Criterion:
+    if not o.obstacles:
+        raise InputError("the clearance controller needs obstacles (a scenario that has them)")
+    return Clearance(o.obstacles, o.influence)
+
+
+def _qp(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
+    def build(robot: Robot, o: LawOptions) -> Controller:
+        return QPLaw(robot, criterion(robot, o), o.qp, feedback=o.feedback, obstacles=o.obstacles)
+
+    return build
+
+
+register(LawSpec("pseudoinverse", "q_dot = J+ r_dot* (5.3)", _pseudoinverse))
+register(LawSpec(
+    "manipulability",
+    "gradient projection (4.8) with p = w, the measure of manipulability (5.2)",
+    _gradient(lambda r, o: Manipulability()),
+))  # fmt: skip
+register(LawSpec(
+    "reference-posture",
+    "gradient projection with p = -1/2 (q - q_r)' H2 (q - q_r) (6.1-6.3)",
+    _gradient(_posture),
+))  # fmt: skip
+register(LawSpec(
+    "joint-limits",
+    "gradient projection with the distance from the joint limits (Liegeois 1977)",
+    _gradient(lambda r, o: JointLimits()),
+))  # fmt: skip
+register(LawSpec(
+    "clearance",
+    "gradient projection with the clearance from obstacles (Maciejewski & Klein 1985)",
+    _gradient(_clearance),
+))  # fmt: skip
+register(LawSpec(
+    "qp-manipulability",
+    "QP: task weighted 5/sum|e|, w gradient k_w = 5, damping 0.01, joint velocity dampers "
+    "within 0.7 rad of a limit, velocity limits, obstacle clearance (control.qp)",
+    _qp(lambda r, o: Manipulability()),
+))  # fmt: skip
+register(LawSpec(
+    "qp-joint-limits",
+    "QP of qp-manipulability with the joint-limit criterion in place of w",
+    _qp(lambda r, o: JointLimits()),
+))  # fmt: skip
+
+# the reaching benchmark's laws (Haviland & Corke 2020), as published
+LAMBDA_PARK = 0.01
+alias("rrmc", "pseudoinverse", "resolved-rate motion control: q_dot = J+ nu", published=True)
+alias("park", "manipulability",
+      "Park's law: (4.8) with w and k1 = 1/lambda, lambda = 0.01", published=True,
+      k1=1.0 / LAMBDA_PARK)  # fmt: skip
+
+
+def _park_rate(robot: Robot, o: LawOptions) -> Controller:
+    # q_dot_H: the smallest joint velocity limit, 1 rad/s for a model that has none
+    limited = bool(np.any(np.isfinite(robot.velocity_limits)))
+    rate = o.rate_limit or RateLimit(k3=0.5, qdot_h=None if limited else 1.0)
+    return GradientProjection(robot, Manipulability(), 1.0 / LAMBDA_PARK if o.k1 is None else o.k1,
+                              feedback=o.feedback, damping=o.damping, rate_limit=rate)  # fmt: skip
+
+
+register(LawSpec(
+    "park-rate-limit",
+    "Park's law with the paper's k1 rate limit, k3 = 0.5 (q_dot_H the smallest joint "
+    "velocity limit, 1 rad/s without limits)",
+    _park_rate,
+))  # fmt: skip
+alias("park-dls", "manipulability", "Park's law with damped least squares near singularities",
+      k1=1.0 / LAMBDA_PARK, damping=Damping())  # fmt: skip
+register(LawSpec(
+    "w-joint-limits", "(4.8) with w + 0.05 x the joint-limit criterion, k1 = 100",
+    _gradient(lambda r, o: Manipulability() + 0.05 * JointLimits()),
+    presets={"k1": 1.0 / LAMBDA_PARK},
+))  # fmt: skip
+
+
+class _Descriptions(Mapping[str, str]):
+    """Name -> one-line description, read live from the registry."""
+
+    def __getitem__(self, name: str) -> str:
+        return _LAWS[name].description
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_LAWS)
+
+    def __len__(self) -> int:
+        return len(_LAWS)
+
+
+CONTROLLERS: Mapping[str, str] = _Descriptions()
+"""Name -> one-line description of every registered law (a live view of :data:`LAWS`)."""

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import InputError, NumericalError
+from ..errors import InputError
 from ..kinematics import kernels as K
 from ..robot import Robot
 from . import kernels as CK
-from .base import ControlInfo, Controller, Damping, Reference, gains6, positive_number
+from .base import ControlInfo, Controller, Damping, gains6, positive_number
 from .criteria import Criterion
 
 __all__ = ["JointSubset", "LinkPoint", "SecondaryTask", "TaskPriority"]
@@ -90,14 +90,9 @@ class JointSubset(SecondaryTask):
 
 
 def _pinv(A: np.ndarray, damping: Damping | None) -> np.ndarray:
-    if damping is None or A.shape[0] == 0:
-        return np.linalg.pinv(A, rcond=1e-12)
-    s = np.linalg.svd(A, compute_uv=False)
-    smin = float(s[-1]) if s.size else 0.0
-    lam2 = 0.0
-    if smin < damping.threshold:
-        lam2 = damping.max_damping**2 * (1 - (smin / damping.threshold) ** 2)
-    return A.T @ np.linalg.inv(A @ A.T + lam2 * np.eye(A.shape[0]))
+    from .priority import damped_pinv
+
+    return damped_pinv(A, damping, rcond=1e-12)
 
 
 class TaskPriority(Controller):
@@ -145,16 +140,18 @@ class TaskPriority(Controller):
         self._e6 = np.zeros(6)
         self._info = ControlInfo(0.0, 0.0, 0.0, 0.0)
 
-    def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
+    def step(
+        self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
+    ) -> np.ndarray:
         robot, c = self.robot, self.robot.chain
-        Q = robot.check_q(q, batch=False)
+        Q = q
         K.forward(Q, c.parents, c.axes, c.types, self._frames)
         K.jacobian(self._frames, c.axes, c.types, self._J)
         rows = list(robot.task.rows)
         J1 = self._J[rows]
-        v1 = np.asarray(reference.velocity, dtype=float)[rows].copy()
+        v1 = np.asarray(velocity, dtype=float)[rows].copy()
         if np.any(self._h1):
-            CK.task_error(self._frames, np.ascontiguousarray(reference.pose, float), self._e6)
+            CK.task_error(self._frames, np.ascontiguousarray(pose, float), self._e6)
             v1 -= self._h1[rows] * self._e6[rows]
         J1p = _pinv(J1, self.damping)
         N1 = np.eye(robot.n) - J1p @ J1
@@ -177,8 +174,6 @@ class TaskPriority(Controller):
             qdot = qdot + q0
             p = self.criterion.value(robot, Q)
             null = float(np.linalg.norm(q0))
-        if not np.all(np.isfinite(qdot)):
-            raise NumericalError(f"{self.name}: joint velocity is not finite at q = {Q.tolist()}")
         self._info = ControlInfo(w=w, p=p, k1=self.k1, null_speed=null)
         return qdot
 

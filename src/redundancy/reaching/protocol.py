@@ -17,23 +17,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control import (
-    Damping,
-    GradientProjection,
-    JointLimits,
-    Manipulability,
-    PseudoInverse,
-    RateLimit,
-)
-from ..control.laws import _FusedLaw
+from ..control.base import Controller
+from ..control.reach import ReachSettings, reach
+from ..control.reach_kernels import ARRIVED, FAILED, MISSED
+from ..control.registry import LAWS, law_names, make_controller
 from ..errors import InputError
 from ..kinematics import tool_pose
 from ..models import get_model
 from ..robot import Robot
 from ..transforms import rot_z
-from . import kernel as RK
 
-__all__ = ["LAWS", "PROTOCOL", "Protocol", "benchmark_robot", "make_law", "sample_trials"]
+__all__ = ["BEST", "LAWS", "PROTOCOL", "Protocol", "benchmark_robot", "make_law", "sample_trials"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +39,11 @@ class Protocol:
     threshold: float = 0.17
     dt: float = 0.05
     max_steps: int = 101
+
+    def settings(self) -> ReachSettings:
+        """The servo's numbers for :func:`~redundancy.control.reach.reach`."""
+        return ReachSettings(gain=self.gain, threshold=self.threshold, dt=self.dt,
+                             max_steps=self.max_steps)  # fmt: skip
 
 
 PROTOCOL = Protocol()
@@ -85,101 +84,39 @@ def sample_trials(
 
 
 # -- the laws ----------------------------------------------------------------
-LAMBDA_PARK = 0.01
-
-
-def _rrmc(robot: Robot) -> _FusedLaw:
-    return PseudoInverse(robot)
-
-
-def _park(robot: Robot) -> _FusedLaw:
-    return GradientProjection(robot, Manipulability(), k1=1.0 / LAMBDA_PARK)
-
-
-def _park_rate(robot: Robot) -> _FusedLaw:
-    return GradientProjection(
-        robot, Manipulability(), k1=1.0 / LAMBDA_PARK, rate_limit=RateLimit(k3=0.5)
-    )
-
-
-def _park_dls(robot: Robot) -> _FusedLaw:
-    return GradientProjection(robot, Manipulability(), k1=1.0 / LAMBDA_PARK, damping=Damping())
-
-
-def _w_limits(robot: Robot) -> _FusedLaw:
-    return GradientProjection(robot, Manipulability() + 0.05 * JointLimits(), k1=1.0 / LAMBDA_PARK)
-
-
-# The project's reaching law (see kernel.qp_velocity): lambda, k_w, rho_i, rho_s, xi_d, beta0.
-# Chosen on 600 trials of seed 1 (most arrivals with no failure, then the highest w),
-# checked on 2,000 trials of seed 2, then run on seed 0 for the README table.
-QP_PARAMS = (0.01, 5.0, 0.7, 0.01, 2.0, 5.0)
-
-
-def _qp_plan(robot: Robot) -> _FusedLaw:
-    # the plan computes J, w and dw/dq; the QP in kernel.qp_velocity makes the step
-    return GradientProjection(robot, Manipulability(), k1=1.0)
-
-
-@dataclass(frozen=True)
-class Law:
-    name: str
-    summary: str
-    build: Callable[[Robot], _FusedLaw]
-    ours: bool
-    qp: tuple[float, ...] | None = None
-
-
-LAWS: dict[str, Law] = {
-    law.name: law
-    for law in (
-        Law("rrmc", "resolved-rate motion control: q_dot = J+ nu", _rrmc, False),
-        Law("park", "Park's law: (4.8) with w and k1 = 1/lambda, lambda = 0.01", _park, False),
-        Law("park-rate-limit", "Park's law with the paper's k1 rate limit, k3 = 0.5", _park_rate, True),
-        Law("park-dls", "Park's law with damped least squares near singularities", _park_dls, True),
-        Law("w-joint-limits", "(4.8) with w + 0.05 x the joint-limit criterion, k1 = 100", _w_limits, True),
-        Law("qp-manipulability",
-            "box-constrained least squares: task weighted 5/|e|, w gradient k_w = 5, "
-            "damping 0.01, velocity dampers within 0.7 rad of a limit", _qp_plan, True, QP_PARAMS),
-    )
-}  # fmt: skip
+# The benchmark's laws are the registry's (redundancy.control.registry): rrmc and
+# park are its aliases of pseudoinverse and manipulability with the published gains.
 BEST = "qp-manipulability"
+DEFAULT_LAWS = ("rrmc", "park", BEST)
 
 
-def make_law(name: str, robot: Robot) -> _FusedLaw:
-    """A benchmark law by name (the message of an unknown one lists the known ones)."""
-    if name not in LAWS:
-        raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(LAWS)}")
-    return LAWS[name].build(robot)
+def make_law(name: str, robot: Robot) -> Controller:
+    """A registry law by name (the message of an unknown one lists the known ones)."""
+    return make_controller(name, robot)
 
 
 def run_trials(
-    law: _FusedLaw,
+    law: Controller,
     starts: np.ndarray,
     poses: np.ndarray,
     protocol: Protocol,
     progress: Callable[[int], None] | None = None,
-    qp: Sequence[float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(outcomes (N,), steps (N,), w series (N, max_steps + 2) with NaN after the end).
 
-    With ``qp`` the step is the box-constrained law of :func:`kernel.qp_velocity`.
+    Each trial is :func:`~redundancy.control.reach.reach` from a start to a goal pose.
     """
-    robot = law.robot
+    settings = protocol.settings()
     N = starts.shape[0]
-    vlim = np.ascontiguousarray(robot.velocity_limits)
-    params = np.asarray(qp if qp is not None else (), dtype=np.float64)
     outcome = np.empty(N, dtype=np.int64)
     steps = np.empty(N, dtype=np.int64)
     W = np.full((N, protocol.max_steps + 2), np.nan)
-    lo = np.ascontiguousarray(robot.lower)
-    hi = np.ascontiguousarray(robot.upper)
+    codes = {"arrived": ARRIVED, "failed": FAILED, "missed": MISSED}
     for i in range(N):
-        o, s = RK.run_trial(np.ascontiguousarray(starts[i]), poses[i], law._fb, law._ib, law._sc,
-                            lo, hi, vlim, params, protocol.dt, protocol.max_steps, protocol.gain,
-                            protocol.threshold, W[i])  # fmt: skip
-        outcome[i] = o
-        steps[i] = s
+        res = reach(law, starts[i], poses[i], settings)
+        outcome[i] = codes[res.outcome]
+        steps[i] = res.steps
+        W[i, : res.w.size] = res.w
         if progress is not None:
             progress(i)
     return outcome, steps, W
@@ -187,8 +124,10 @@ def run_trials(
 
 def names_or_default(names: Sequence[str] | None) -> list[str]:
     if not names:
-        return ["rrmc", "park", BEST]
+        return list(DEFAULT_LAWS)
     for n in names:
         if n not in LAWS:
-            raise InputError(f"unknown controller {n!r}; known controllers: {', '.join(LAWS)}")
+            raise InputError(
+                f"unknown controller {n!r}; known controllers: {', '.join(law_names())}"
+            )
     return list(names)

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .kernel import ARRIVED, FAILED, MISSED
+from ..control.reach_kernels import ARRIVED, FAILED, MISSED
 from .protocol import (
     BEST,
     LAWS,
@@ -124,7 +124,7 @@ def trials_chunk(
     k, gain, threshold, dt, max_steps = protocol
     proto = Protocol(k=k, gain=gain, threshold=threshold, dt=dt, max_steps=int(max_steps))
     r = benchmark_robot(robot)
-    o, s, w = run_trials(make_law(law, r), starts, poses, proto, None, LAWS[law].qp)
+    o, s, w = run_trials(make_law(law, r), starts, poses, proto, None)
     return np.column_stack([o.astype(float), s.astype(float), w])
 
 
@@ -166,7 +166,7 @@ def reaching_benchmark(
                 if progress is not None and i % 50 == 0:
                     progress((c * trials + i) / total)
 
-            o, s, w = run_trials(law, starts, poses, protocol, tick, LAWS[name].qp)
+            o, s, w = run_trials(law, starts, poses, protocol, tick)
         outcomes[name], steps[name], ws[name] = o, s, w
     if progress is not None:
         progress(1.0)
@@ -187,6 +187,6 @@ def reaching_benchmark(
             mean_steps=float(s[arrived].mean()) if arrived.any() else float("nan"),
             trials=trials,
         )
-    ours = [n for n in names if LAWS[n].ours]
+    ours = [n for n in names if not LAWS[n].published]
     best = BEST if BEST in names else (max(ours, key=lambda n: stats[n].mean_w) if ours else "")
     return ReachingResult(r.name, seed, stats, outcomes, steps, ws, all_arrived, best)

@@ -9,14 +9,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ..control.base import Controller, Reference
+from ..control.base import Controller
 from ..control.kernels import rotation_error
-from ..control.laws import _FusedLaw
+from ..control.plan import CompiledPlan
 from ..errors import InputError, NumericalError, SimulationError
 from ..geometry import kernels as GK
 from ..geometry.links import clearances
 from ..geometry.shapes import Obstacle
 from ..kinematics import kernels as K
+from ..robot import Robot
 from . import kernels as SK
 from .result import Result
 from .trajectory import Hold, Line, Trajectory
@@ -142,17 +143,17 @@ def simulate(
     pose[:3, :3] = R0
     vel6 = np.zeros(6)
     e6 = np.zeros(6)
-    fused = controller if isinstance(controller, _FusedLaw) else None
+    plan = controller.plan
     packed_obs = GK.pack_obstacles(obstacles) if obstacles else None
     geo, gframe = GK.pack_geometry(robot)
     base = np.ascontiguousarray(robot.base)
     D = np.empty((len(geo), len(obstacles)))
     PA = np.empty((len(geo), len(obstacles), 3))
     PB = np.empty((len(geo), len(obstacles), 3))
-    if (fused is not None and not fused.has_python_criteria and not obstacles
-            and not clamp_to_limits and isinstance(traj, Line | Hold)):  # fmt: skip
-        return _simulate_compiled(fused, traj, q, R0, dt, steps, method, max_tracking_error,
-                                  max_joint_speed, rec, info_meta, progress)  # fmt: skip
+    if (plan is not None and not obstacles and not clamp_to_limits
+            and isinstance(traj, Line | Hold)):  # fmt: skip
+        return _simulate_compiled(robot, plan, traj, q, R0, dt, steps, method,
+                                  max_tracking_error, max_joint_speed, rec, info_meta, progress)  # fmt: skip
 
     def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
         p, v = traj.at(t)
@@ -162,18 +163,11 @@ def simulate(
 
     def rate(qq: np.ndarray, t: float) -> np.ndarray:
         P, V = reference(t)
-        if fused is not None:
-            out = fused.step(qq, P, V).copy()
-        else:
-            out = controller.velocity(qq, Reference(P.copy(), V.copy()), t)
+        out = np.array(controller.step(qq, P, V, t), dtype=float)
         if not np.all(np.isfinite(out)):
-            raise NumericalError(f"joint velocity is not finite (w = {controller.info.w:.3g})")
-        speed = float(np.linalg.norm(out))
-        if speed > max_joint_speed:
-            raise NumericalError(
-                f"step diverged: |q_dot| = {speed:.3g} rad/s > {max_joint_speed:g} "
-                f"(w = {controller.info.w:.3g}, near a singularity)"
-            )
+            raise _StopError(SK.STOP_NONFINITE, controller.info.w)
+        if float(np.linalg.norm(out)) > max_joint_speed:
+            raise _StopError(SK.STOP_SPEED, controller.info.w)
         return out
 
     def record(t: float, qq: np.ndarray, qd: np.ndarray) -> float:
@@ -225,15 +219,14 @@ def simulate(
         t = k * dt
         try:
             k1 = rate(q, t)
+        except _StopError as stop:
+            raise fail(t, stop_message(stop.code, stop.w, max_joint_speed)) from None
         except NumericalError as exc:
             raise fail(t, str(exc)) from None
         err = record(t, q, k1)
         if err > max_tracking_error:
-            raise fail(
-                t,
-                f"tracking error {err:.4g} m exceeds {max_tracking_error:g} m: the desired "
-                "trajectory leaves what the arm can reach or follow",
-            )
+            raise fail(t, stop_message(SK.STOP_TRACKING, info_w(rec), max_joint_speed, err,
+                                       max_tracking_error))  # fmt: skip
         if k == steps:
             break
         try:
@@ -244,6 +237,8 @@ def simulate(
                 k3 = rate(q + 0.5 * dt * k2, t + 0.5 * dt)
                 k4 = rate(q + dt * k3, t + dt)
                 q = q + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        except _StopError as stop:
+            raise fail(t, stop_message(stop.code, stop.w, max_joint_speed)) from None
         except NumericalError as exc:
             raise fail(t, str(exc)) from None
         if clamp_to_limits:
@@ -255,8 +250,36 @@ def simulate(
     return rec.result(info_meta | {"completed": True})
 
 
+class _StopError(Exception):
+    """A stop condition of the Python loop: its code in the table of :func:`stop_message`."""
+
+    def __init__(self, code: int, w: float) -> None:
+        super().__init__(code)
+        self.code, self.w = code, w
+
+
+def info_w(rec: _Recorder) -> float:
+    """w at the last recorded instant (NaN before the first)."""
+    return float(rec.w[rec.k - 1]) if rec.k > 0 else math.nan
+
+
+def stop_message(
+    code: int, w: float, max_speed: float, err: float = math.nan, max_err: float = math.nan
+) -> str:
+    """Why a run stopped early: one table for the compiled and the Python loop."""
+    if code == SK.STOP_NONFINITE:
+        return f"joint velocity is not finite (w = {w:.3g})"
+    if code == SK.STOP_SPEED:
+        return f"step diverged: |q_dot| > {max_speed:g} rad/s (w = {w:.3g}, near a singularity)"
+    if code == SK.STOP_TRACKING:
+        return (f"tracking error {err:.4g} m exceeds {max_err:g} m: the desired trajectory "
+                "leaves what the arm can reach or follow")  # fmt: skip
+    raise ValueError(f"internal error: unknown stop code {code}")
+
+
 def _simulate_compiled(
-    law: _FusedLaw,
+    robot: Robot,
+    plan: CompiledPlan,
     traj: Line | Hold,
     q0: np.ndarray,
     R0: np.ndarray,
@@ -270,11 +293,10 @@ def _simulate_compiled(
     progress: Callable[[float], None] | None,
 ) -> Result:
     """The whole run in one compiled loop (see :mod:`redundancy.simulation.kernels`)."""
-    robot = law.robot
     start, vel = traj.at(0.0)
     k, code = SK.integrate_line(
         q0, np.ascontiguousarray(R0), start, vel, dt, steps, method == "rk4",
-        law._fb, law._ib, law._sc,
+        plan.floats, plan.ints, plan.scratch, plan.law,
         np.ascontiguousarray(robot.lower), np.ascontiguousarray(robot.upper),
         np.ascontiguousarray(robot.velocity_limits), max_err, max_speed,
         rec.q, rec.qdot, rec.r, rec.r_ref, rec.err, rec.w, rec.p, rec.null, rec.k1,
@@ -287,13 +309,8 @@ def _simulate_compiled(
     if code == SK.STOP_NONE:
         return rec.result(meta | {"completed": True})
     t_stop = (k - 1 if code == SK.STOP_TRACKING else k) * dt
-    w = float(rec.w[k - 1]) if k > 0 else float("nan")
-    message = {
-        SK.STOP_NONFINITE: f"joint velocity is not finite (w = {w:.3g})",
-        SK.STOP_SPEED: f"step diverged: |q_dot| > {max_speed:g} rad/s (w = {w:.3g}, near a singularity)",
-        SK.STOP_TRACKING: (f"tracking error {rec.err[k - 1]:.4g} m exceeds {max_err:g} m: the "
-                           "desired trajectory leaves what the arm can reach or follow"),
-    }[int(code)]  # fmt: skip
+    err = float(rec.err[k - 1]) if k > 0 else math.nan
+    message = stop_message(int(code), info_w(rec), max_speed, err, max_err)
     meta_f = meta | {"completed": False, "error": message, "t_stop": t_stop}
     raise SimulationError(
         f"simulation stopped at t = {t_stop:.4g} s: {message}", t=t_stop, result=rec.result(meta_f)

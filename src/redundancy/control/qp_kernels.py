@@ -1,0 +1,292 @@
+"""Compiled kernels of the weighted-task QP law (the fast path of :class:`~redundancy.control.qp.QPLaw`).
+
+When the task is weighted (not an equality) and the only constraints are bounds
+on each joint's velocity (velocity dampers at the position limits and the
+velocity limits), the QP of :mod:`redundancy.control.qp` is a box-constrained
+least-squares problem, solved here by a small primal active-set method.
+``tests/test_qp.py`` holds it against a QP library on random problems.
+
+The law's data sit in the plan's ``law`` vector, laid out by :data:`LAW_FIELDS`
+(the one place that spells the offsets; :func:`pack_law` writes it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..kinematics import kernels as K
+from . import kernels as CK
+
+_jit = nb.njit(cache=True, nogil=True)
+
+# the law vector of a box-QP plan: kind, then the scalars, then three (n,) arrays
+LAW_FIELDS = ("kind", "damping", "gradient_gain", "influence", "stop", "damper_gain", "task_weight")
+L_DAMPING = 1
+L_GRADIENT_GAIN = 2
+L_INFLUENCE = 3
+L_STOP = 4
+L_DAMPER_GAIN = 5
+L_TASK_WEIGHT = 6
+L_ARRAYS = len(LAW_FIELDS)  # then lower (n), upper (n), velocity limits (n)
+
+
+def pack_law(
+    kind: int,
+    scalars: tuple[float, float, float, float, float, float],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    vlim: np.ndarray,
+) -> np.ndarray:
+    """The law vector: [kind, damping, gradient_gain, influence, stop, damper_gain,
+    task_weight, lower (n), upper (n), velocity limits (n)]."""
+    return np.concatenate([[float(kind)], scalars, lower, upper, vlim]).astype(np.float64)
+
+
+@_jit
+def servo_error(Te, Tg, e):  # type: ignore[no-untyped-def]
+    """e = [t; rpy] of E = Te^-1 Tg, in the end-effector frame (ZYX roll-pitch-yaw).
+
+    The pose error of Haviland & Corke's servo (and of the reaching benchmark).
+    """
+    R = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            R[a, b] = Te[0, a] * Tg[0, b] + Te[1, a] * Tg[1, b] + Te[2, a] * Tg[2, b]
+    for a in range(3):
+        e[a] = (Te[0, a] * (Tg[0, 3] - Te[0, 3]) + Te[1, a] * (Tg[1, 3] - Te[1, 3])
+                + Te[2, a] * (Tg[2, 3] - Te[2, 3]))  # fmt: skip
+    # R = Rz(yaw) Ry(pitch) Rx(roll)
+    e[3] = math.atan2(R[2, 1], R[2, 2])
+    e[4] = math.atan2(-R[2, 0], math.sqrt(R[2, 1] ** 2 + R[2, 2] ** 2))
+    e[5] = math.atan2(R[1, 0], R[0, 0])
+
+
+@_jit
+def spd_factor(A, L):  # type: ignore[no-untyped-def]
+    """Cholesky factor of a symmetric positive definite A in the layout of
+    :func:`~redundancy.kinematics.kernels.cholesky` (1 / l_aa on the diagonal), with no
+    relative pivot test; False if a pivot is not positive."""
+    m = A.shape[0]
+    for a in range(m):
+        for b in range(a + 1):
+            s = A[a, b]
+            for k in range(b):
+                s -= L[a, k] * L[b, k]
+            if a == b:
+                if not s > 0.0:
+                    return False
+                L[a, a] = 1.0 / math.sqrt(s)
+            else:
+                L[a, b] = s * L[b, b]
+    return True
+
+
+@_jit
+def box_qp(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
+    """min 1/2 x'Hx + f'x subject to lo <= x <= hi (H positive definite), by active sets.
+
+    Returns the number of iterations used. n is small (the joints of an arm).
+    """
+    n = f.shape[0]
+    state = np.zeros(n, dtype=np.int64)  # 0 free, -1 at lo, +1 at hi
+    for it in range(4 * n + 10):
+        # solve for the free variables with the others at their bounds
+        free = np.empty(n, dtype=np.int64)
+        nf = 0
+        for i in range(n):
+            if state[i] == 0:
+                free[nf] = i
+                nf += 1
+            else:
+                x[i] = lo[i] if state[i] < 0 else hi[i]
+        if nf > 0:
+            A = np.empty((nf, nf))
+            L = np.zeros((nf, nf))
+            b = np.empty((nf, 1))
+            for a in range(nf):
+                ia = free[a]
+                s = -f[ia]
+                for j in range(n):
+                    if state[j] != 0:
+                        s -= H[ia, j] * x[j]
+                b[a, 0] = s
+                for c in range(nf):
+                    A[a, c] = H[ia, free[c]]
+            # H is positive definite (damping > 0) but may be ill-conditioned (a task
+            # weight of 5e6 against a damping of 0.01): past the kinematics' relative
+            # pivot test, factor it with positive pivots only
+            if K.cholesky(A, L) or spd_factor(A, L):
+                K.cho_solve_columns(L, b)
+            else:  # H not positive definite (not reached with damping > 0): stay finite
+                for a in range(nf):
+                    b[a, 0] /= max(A[a, a], 1e-300)
+            worst = -1
+            excess = 0.0
+            for a in range(nf):
+                i = free[a]
+                x[i] = b[a, 0]
+                over = max(lo[i] - x[i], x[i] - hi[i])
+                if over > excess:
+                    excess = over
+                    worst = i
+            if worst >= 0:
+                state[worst] = -1 if x[worst] < lo[worst] else 1
+                continue
+        # release a bound whose multiplier has the wrong sign
+        release = -1
+        best = 0.0
+        for i in range(n):
+            if state[i] == 0:
+                continue
+            g = f[i]
+            for j in range(n):
+                g += H[i, j] * x[j]
+            if state[i] < 0 and g < -best:
+                best = -g
+                release = i
+            elif state[i] > 0 and g > best:
+                best = g
+                release = i
+        if release < 0:
+            return it + 1
+        state[release] = 0
+    for i in range(n):
+        x[i] = min(max(x[i], lo[i]), hi[i])
+    return 4 * n + 10
+
+
+@_jit
+def joint_bounds(q, law, lo, hi):  # type: ignore[no-untyped-def]
+    """Velocity bounds lo <= q_dot <= hi: the velocity limits, and within ``influence``
+    of a position limit the damper xi_d (d - stop) / (influence - stop) (Faverjon &
+    Tournassoud 1987), d the distance to that limit [rad or m]."""
+    n = q.shape[0]
+    rho_i = law[L_INFLUENCE]
+    rho_s = law[L_STOP]
+    xid = law[L_DAMPER_GAIN]
+    o = L_ARRAYS
+    for i in range(n):
+        lower = law[o + i]
+        upper = law[o + n + i]
+        v = law[o + 2 * n + i]
+        vmax = v if math.isfinite(v) else 1e3
+        lo[i] = -vmax
+        hi[i] = vmax
+        d_lo = q[i] - lower
+        d_hi = upper - q[i]
+        if d_lo < rho_i:
+            lo[i] = max(lo[i], -xid * (d_lo - rho_s) / (rho_i - rho_s))
+        if d_hi < rho_i:
+            hi[i] = min(hi[i], xid * (d_hi - rho_s) / (rho_i - rho_s))
+        if lo[i] > hi[i]:
+            mid = 0.5 * (lo[i] + hi[i])
+            lo[i] = mid
+            hi[i] = mid
+
+
+@_jit
+def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped-def]
+    """The weighted-task QP with bounds: the step of :class:`~redundancy.control.qp.QPLaw`.
+
+    min 1/2 beta |J_t q_dot - nu_t|^2 + 1/2 lambda |q_dot|^2 - k_w xi_g' q_dot
+    subject to :func:`joint_bounds`. With task_weight beta0 > 0 the task is weighted
+    beta = beta0 / max(err, 1e-6) (err the pose error, as Haviland & Corke weight their
+    slack) and xi_g = xi, the whole criterion gradient: far from the goal the criterion
+    may pull the hand off its straight path, close to it the task dominates. With
+    beta0 = 0, beta = 1 and xi_g = (I - J+ J) xi (X = (J_t^+)^T), so that with no active
+    bound the step is J# nu + (k_w / lambda) xi_g.
+    """
+    n = q.shape[0]
+    m = rows.shape[0]
+    beta0 = law[L_TASK_WEIGHT]
+    full = beta0 > 0.0
+    beta = 1.0
+    if full:
+        beta = beta0 / max(err, 1e-6)
+    xin = np.empty(n)
+    for i in range(n):
+        xin[i] = xi[i]
+    if not full:
+        for a in range(m):
+            s = 0.0
+            for i in range(n):
+                s += J[rows[a], i] * xi[i]
+            for i in range(n):
+                xin[i] -= X[a, i] * s
+    lam = law[L_DAMPING]
+    kw = law[L_GRADIENT_GAIN]
+    H = np.empty((n, n))
+    f = np.empty(n)
+    lo = np.empty(n)
+    hi = np.empty(n)
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for a in range(m):
+                r = rows[a]
+                s += J[r, i] * J[r, j]
+            H[i, j] = beta * s + (lam if i == j else 0.0)
+        s = 0.0
+        for a in range(m):
+            r = rows[a]
+            s += J[r, i] * nu[r]
+        f[i] = -(beta * s + kw * xin[i])
+    joint_bounds(q, law, lo, hi)
+    box_qp(H, f, lo, hi, qd)
+
+
+@_jit
+def pose_error_sum(frames, T_ref, rows, e6):  # type: ignore[no-untyped-def]
+    """err of :func:`qp_velocity`: sum |e| of the servo error [t; rpy] for a 6-D task,
+    else sum over the task rows of |[p - p*; phi]| (base frame)."""
+    n = frames.shape[0] - 1
+    m = rows.shape[0]
+    s = 0.0
+    if m == 6:
+        e = np.empty(6)
+        servo_error(frames[n], T_ref, e)
+        for a in range(6):
+            s += abs(e[a])
+    else:
+        CK.task_error(frames, T_ref, e6)
+        for a in range(m):
+            s += abs(e6[rows[a]])
+    return s
+
+
+@_jit
+def box_qp_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-untyped-def]
+    """One step of the box-QP plan: the fused step gives J, J+ and xi at q (its own
+    q_dot is discarded), then :func:`qp_velocity` with nu = v_ref - H1 e (6.4)."""
+    n = ib[0]
+    m = ib[1]
+    CK.step_packed(q, T_ref, v_ref, fb, ib, sc, qdot)
+    frames, J, _, _, X, _, xi, e6, _, _, _, info = CK.unpack_scratch(sc, n, m)
+    rows = ib[2 + n : 2 + n + m]
+    h1 = fb[CK.h1_offset(n) : CK.h1_offset(n) + 6]
+    nu = np.empty(6)
+    for r in range(6):
+        nu[r] = v_ref[r]
+    for a in range(m):
+        r = rows[a]
+        if h1[r] != 0.0:
+            nu[r] -= h1[r] * e6[r]
+    err = 0.0
+    if law[L_TASK_WEIGHT] > 0.0:
+        err = pose_error_sum(frames, T_ref, rows, e6)
+    qp_velocity(q, nu, J, rows, xi, X, law, err, qdot)
+    # info: the null-space speed of this q_dot, and the gradient gain in place of k1
+    null2 = 0.0
+    for i in range(n):
+        s = qdot[i]
+        for a in range(m):
+            jq = 0.0
+            for j in range(n):
+                jq += J[rows[a], j] * qdot[j]
+            s -= X[a, i] * jq
+        null2 += s * s
+    info[CK.INFO_NULL] = math.sqrt(null2)
+    info[CK.INFO_K1] = law[L_GRADIENT_GAIN]

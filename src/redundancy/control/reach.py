@@ -1,0 +1,232 @@
+"""Servo the tool to a goal pose under any law: ``redundancy reach``, the reaching
+benchmark's trial and the viewer's drag-follow are this one function.
+
+The servo (Haviland & Corke 2020): at every step the pose error
+e = [t; rpy] of E = T_e^-1 T_goal (tool frame, ZYX roll-pitch-yaw) gives the
+command nu = gain [R t; R rpy] (base frame), the law turns nu into q_dot, and
+q advances by explicit Euler, clamped to the joint limits. The tool has
+arrived when sum |e| < threshold. A step that reaches or passes a checked
+joint's limit, or whose q_dot is not finite, ends the run as failed
+(``stop_at_limit=False`` clamps and goes on, as the viewer wants); no arrival
+after ``max_steps`` steps is a miss. For a task of fewer than six rows the error
+is the base-frame task error on those rows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError, NumericalError
+from ..kinematics import forward_kinematics
+from ..robot import Robot
+from ..transforms import from_rpy
+from . import reach_kernels as RK
+from .base import Controller
+
+__all__ = ["LIMIT_CHECKS", "ReachResult", "ReachSettings", "goal_pose", "reach"]
+
+LIMIT_CHECKS = ("all", "published")
+
+
+@dataclass(frozen=True)
+class ReachSettings:
+    """The servo's numbers (defaults: Haviland & Corke 2020's reaching protocol).
+
+    Attributes:
+        gain: servo gain on the pose error [1/s].
+        threshold: arrival when sum |e| falls below this [m + rad].
+        dt: Euler step [s].
+        max_steps: steps before the run counts as missed.
+        limit_check: ``"all"`` joints' limits count for failure, or ``"published"``:
+            joints 1 to n - 2 only, as the original benchmark code checks them.
+        stop_at_limit: end the run as failed when a checked joint reaches its limit
+            (else clamp and go on).
+    """
+
+    gain: float = 1.0
+    threshold: float = 0.17
+    dt: float = 0.05
+    max_steps: int = 101
+    limit_check: str = "all"
+    stop_at_limit: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("gain", "threshold", "dt"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise InputError(f"reach {name} must be a positive number, got {v!r}")
+        if not (isinstance(self.max_steps, int) and 0 <= self.max_steps <= 10_000_000):
+            raise InputError(
+                f"reach max_steps must be an integer in 0..1e7, got {self.max_steps!r}"
+            )
+        if self.limit_check not in LIMIT_CHECKS:
+            raise InputError(
+                f"limit check {self.limit_check!r} is not one of {', '.join(LIMIT_CHECKS)}"
+            )
+
+    def checked(self, n: int) -> np.ndarray:
+        """(n,) bool: the joints whose limits count."""
+        out = np.ones(n, dtype=np.bool_)
+        if self.limit_check == "published":
+            out[max(n - 2, 0) :] = False
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class ReachResult:
+    """How a reach ended.
+
+    Attributes:
+        outcome: ``"arrived"``, ``"failed"`` or ``"missed"``.
+        steps: steps taken.
+        position_error: |p_goal - p| at the end [m].
+        rotation_error: angle of R_goal R^T at the end [rad].
+        q_final: (n,) the last joint values.
+        within_limits: every joint strictly inside its limits at every configuration.
+        w_final: manipulability at the last configuration.
+        w: (steps + 1,) w at each configuration (NaN where a failed step ended).
+        path: (steps + 1, n) joint values at each configuration.
+    """
+
+    outcome: str
+    steps: int
+    position_error: float
+    rotation_error: float
+    q_final: np.ndarray
+    within_limits: bool
+    w_final: float
+    w: np.ndarray
+    path: np.ndarray
+
+    @property
+    def arrived(self) -> bool:
+        """Whether the tool arrived."""
+        return self.outcome == "arrived"
+
+    def as_dict(self) -> dict[str, object]:
+        """The JSON keys of ``redundancy reach``."""
+        return {
+            "arrived": self.arrived, "outcome": self.outcome, "steps": self.steps,
+            "position_error": self.position_error, "rotation_error": self.rotation_error,
+            "q_final": self.q_final.tolist(), "within_limits": self.within_limits,
+            "w_final": self.w_final,
+        }  # fmt: skip
+
+
+def goal_pose(
+    robot: Robot, q0: npt.ArrayLike, position: npt.ArrayLike, rpy: npt.ArrayLike | None = None
+) -> np.ndarray:
+    """(4, 4) goal: ``position`` (3,) [m] with roll-pitch-yaw ``rpy`` (3,) [rad] (ZYX, base
+    frame), or with the tool orientation at q0 when ``rpy`` is None."""
+    p = np.asarray(position, dtype=float).reshape(-1)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise InputError(f"goal position must be 3 finite numbers [m], got {p.tolist()}")
+    T = np.eye(4)
+    if rpy is None:
+        T[:3, :3] = forward_kinematics(robot, q0)[-1, :3, :3]
+    else:
+        a = np.asarray(rpy, dtype=float).reshape(-1)
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise InputError(
+                f"goal roll, pitch, yaw must be 3 finite numbers [rad], got {a.tolist()}"
+            )
+        T[:3, :3] = from_rpy(rpy=a)[:3, :3]
+    T[:3, 3] = p
+    return T
+
+
+def reach(
+    controller: Controller,
+    q0: npt.ArrayLike,
+    goal: npt.ArrayLike,
+    settings: ReachSettings | None = None,
+) -> ReachResult:
+    """Servo the tool of ``controller.robot`` from q0 to the goal pose under the law.
+
+    Args:
+        controller: any law (a compiled plan runs the whole loop compiled).
+        q0: (n,) start joint values [rad or m].
+        goal: (4, 4) goal tool pose (see :func:`goal_pose`).
+        settings: the servo's numbers (default: the reaching benchmark's).
+
+    Returns:
+        A :class:`ReachResult`; a goal beyond reach is ``"missed"`` (or ``"failed"``),
+        with the closest error reached, not an exception.
+    """
+    s = settings if settings is not None else ReachSettings()
+    robot = controller.robot
+    q = robot.check_q(q0, batch=False).copy()
+    Tg = np.ascontiguousarray(goal, dtype=float)
+    if Tg.shape != (4, 4) or not np.all(np.isfinite(Tg)):
+        raise InputError(f"goal must be a finite (4, 4) pose, got shape {Tg.shape}")
+    lo = np.ascontiguousarray(robot.lower, dtype=float)
+    hi = np.ascontiguousarray(robot.upper, dtype=float)
+    checked = s.checked(robot.n)
+    W = np.full(s.max_steps + 2, np.nan)
+    path = np.empty((s.max_steps + 2, robot.n))
+    plan = controller.plan
+    if plan is not None:
+        code, k = RK.reach_plan(q, Tg, plan.floats, plan.ints, plan.scratch, plan.law, lo, hi,
+                                checked, s.stop_at_limit, s.dt, s.max_steps, s.gain, s.threshold,
+                                W, path)  # fmt: skip
+    else:
+        code, k = _reach_python(controller, q, Tg, lo, hi, checked, s, W, path)
+    steps = int(k)
+    P = path[: steps + 1]
+    q_end = P[-1].copy()
+    frames = forward_kinematics(robot, q_end)
+    T = frames[-1]
+    R = Tg[:3, :3] @ T[:3, :3].T
+    angle = math.acos(max(-1.0, min(1.0, 0.5 * (float(np.trace(R)) - 1.0))))
+    w = W[: steps + 1].copy()
+    inside = bool(np.all((lo < P) & (hi > P)))
+    return ReachResult(
+        outcome=RK.OUTCOMES[int(code)], steps=steps,
+        position_error=float(np.linalg.norm(Tg[:3, 3] - T[:3, 3])), rotation_error=angle,
+        q_final=q_end, within_limits=inside, w_final=float(w[-1]) if w.size else math.nan,
+        w=w, path=P.copy(),
+    )  # fmt: skip
+
+
+def _reach_python(
+    controller: Controller,
+    q: np.ndarray,
+    Tg: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    checked: np.ndarray,
+    s: ReachSettings,
+    W: np.ndarray,
+    path: np.ndarray,
+) -> tuple[int, int]:
+    """The loop of :func:`RK.reach_plan` for a law without a compiled plan."""
+    from ..analysis import manipulability
+
+    robot = controller.robot
+    rows = np.asarray(robot.task.rows, dtype=np.int64)
+    nu = np.zeros(6)
+    for k in range(s.max_steps + 1):
+        frames = forward_kinematics(robot, q)
+        W[k] = float(manipulability(robot, q))
+        path[k] = q
+        err = RK.servo_command(frames, Tg, rows, s.gain, nu)
+        if err < s.threshold:
+            return RK.ARRIVED, k
+        if k == s.max_steps:
+            return RK.MISSED, k
+        try:
+            qd = np.ascontiguousarray(controller.step(q, Tg, nu.copy()), dtype=float)
+        except NumericalError:
+            return RK.FAILED, k
+        code = RK.advance(q, qd, s.dt, lo, hi, checked)
+        if code == RK.STEP_NONFINITE:
+            return RK.FAILED, k
+        if code == RK.STEP_AT_LIMIT and s.stop_at_limit:
+            W[k + 1] = math.nan
+            path[k + 1] = q
+            return RK.FAILED, k + 1
+    return RK.MISSED, s.max_steps
