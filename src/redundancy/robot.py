@@ -26,6 +26,7 @@ from .task import Task
 from .transforms import is_rigid
 
 if TYPE_CHECKING:
+    from .dynamics.inertia import Inertia
     from .geometry.links import LinkGeometry, VisualMesh
     from .kinematics.chain import Chain
 
@@ -60,6 +61,7 @@ class Joint:
         axis: (3,) unit axis in this joint's frame.
         lower, upper: position limits [rad or m]; infinite when unlimited.
         velocity_limit: rate limit [rad/s or m/s]; infinite when unknown.
+        effort_limit: torque or force limit [N m or N]; infinite when unknown.
     """
 
     name: str
@@ -69,6 +71,7 @@ class Joint:
     lower: float = -math.inf
     upper: float = math.inf
     velocity_limit: float = math.inf
+    effort_limit: float = math.inf
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "type", JointType(self.type))
@@ -89,6 +92,10 @@ class Joint:
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)
         object.__setattr__(self, "velocity_limit", vel)
+        effort = float(self.effort_limit)
+        if not effort > 0:
+            raise ModelError(f"joint {self.name!r} effort limit must be > 0, got {effort}")
+        object.__setattr__(self, "effort_limit", effort)
 
     @property
     def is_revolute(self) -> bool:
@@ -109,6 +116,8 @@ class Robot:
         planar: True for arms that move in the world x-y plane (drawn in 2-D).
         geometry: capsules fixed to the chain's frames, for clearances.
         visuals: visual meshes of a URDF fixed to the chain's frames (for viewers).
+        inertia: the bodies the joints move (one per joint), or None when the
+            model has no inertial data (then no dynamic quantity is defined).
     """
 
     name: str
@@ -120,6 +129,7 @@ class Robot:
     planar: bool = False
     geometry: tuple[LinkGeometry, ...] = ()
     visuals: tuple[VisualMesh, ...] = ()
+    inertia: Inertia | None = None
 
     def __post_init__(self) -> None:
         joints = tuple(self.joints)
@@ -141,6 +151,16 @@ class Robot:
                 raise ModelError(
                     f"robot {self.name!r}: link geometry {g.name!r} names frame {g.frame}, "
                     f"valid -1..{len(joints)}"
+                )
+        if self.inertia is not None:
+            from .dynamics.inertia import Inertia
+
+            if not isinstance(self.inertia, Inertia):
+                raise ModelError(f"robot {self.name!r}: inertia must be an Inertia or None")
+            if self.inertia.n != len(joints):
+                raise ModelError(
+                    f"robot {self.name!r} has {len(joints)} joints but its inertia model "
+                    f"has {self.inertia.n} bodies; give one body per joint"
                 )
         if self.task.m > len(joints):
             raise InputError(
@@ -184,6 +204,11 @@ class Robot:
         return _readonly(np.array([j.velocity_limit for j in self.joints]))
 
     @cached_property
+    def effort_limits(self) -> np.ndarray:
+        """(n,) joint torque or force limits [N m or N]; infinite when unknown."""
+        return _readonly(np.array([j.effort_limit for j in self.joints]))
+
+    @cached_property
     def revolute(self) -> np.ndarray:
         """(n,) boolean mask of revolute joints."""
         return _readonly(np.array([j.is_revolute for j in self.joints]))
@@ -207,6 +232,10 @@ class Robot:
     def with_tool(self, tool: npt.ArrayLike) -> Robot:
         """The same chain with another tool transform (4 x 4)."""
         return replace(self, tool=np.asarray(tool, dtype=float))
+
+    def with_inertia(self, inertia: Inertia | None) -> Robot:
+        """The same chain with another inertia model (None: none)."""
+        return replace(self, inertia=inertia)
 
     # -- validation at the boundary -----------------------------------------
     def check_q(self, q: npt.ArrayLike, *, batch: bool | None = None) -> np.ndarray:

@@ -1,10 +1,14 @@
-"""``redundancy analyze``: manipulability of one posture (section 2)."""
+"""``redundancy analyze``: manipulability of one posture (section 2), and its dynamic
+manipulability (Yoshikawa 1985) when the model carries inertia."""
 
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ..analysis import analyze
+from ..dynamics import analyze_dynamics, dynamic_manipulability, require_inertia
+from ..robot import Robot
 from .common import add_model_argument, fmt, joint_values, print_json, resolve_model
 
 
@@ -13,13 +17,42 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_model_argument(p)
     p.add_argument("--q", required=True, help="joint values, comma-separated [rad or m]")
     p.add_argument("--deg", action="store_true", help="revolute joint values are in degrees")
+    p.add_argument(
+        "--dynamic",
+        action="store_true",
+        help="also the dynamic manipulability ellipsoid, gravity offset and dw_d/dq "
+        "(needs a model with inertia, e.g. --urdf)",
+    )
+    p.add_argument(
+        "--torque-limits",
+        action="store_true",
+        help="with --dynamic: normalize joint torques by their effort limits",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 
 
+def _dynamic_fields(robot: Robot, q: Any, torque_limits: bool) -> dict[str, Any]:
+    require_inertia(robot)  # --dynamic on a model without inertia is an error
+    d = analyze_dynamics(robot, q, torque_limits=torque_limits)
+    return {
+        "dynamic_ellipsoid_axes": d.axes,
+        "dynamic_ellipsoid_radii": d.radii,
+        "dynamic_ellipsoid_volume": d.volume,
+        "dynamic_torque_limited": d.torque_limited,
+        "w_dynamic_scaled": d.w_dynamic,
+        "gravity_offset": d.gravity_offset,
+        "gravity_torque": d.gravity_torque,
+        "dynamic_gradient": d.gradient,
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     robot = resolve_model(args)
-    a = analyze(robot, joint_values(robot, args.q, args.deg))
+    q = joint_values(robot, args.q, args.deg)
+    a = analyze(robot, q)
+    w_dyn = None if robot.inertia is None else float(dynamic_manipulability(robot, q))
+    dyn = _dynamic_fields(robot, q, args.torque_limits) if args.dynamic else {}
     if args.json:
         print_json(
             {
@@ -34,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
                 "sigma_min": a.sigma_min,
                 "gradient": a.gradient,
                 "end_point": a.center,
+                "w_dynamic": w_dyn,
+                **dyn,
             }
         )
         return 0
@@ -46,4 +81,14 @@ def run(args: argparse.Namespace) -> int:
     for i, axis in enumerate(a.axes, start=1):
         print(f"axis {i:<6} {fmt(axis)}  (sigma_{i} u_{i})")
     print(f"dw/dq       {fmt(a.gradient)}")
+    print(f"w_dynamic   {'none (no inertia in the model)' if w_dyn is None else f'{w_dyn:.6g}'}")
+    if dyn:
+        unit = "per unit torque/limit" if args.torque_limits else "per N m"
+        if args.torque_limits:
+            print(f"w_d scaled  {dyn['w_dynamic_scaled']:.6g}  (torques / effort limits)")
+        print(f"dyn volume  {dyn['dynamic_ellipsoid_volume']:.6g}  (d_m w_d)")
+        for i, axis in enumerate(dyn["dynamic_ellipsoid_axes"], start=1):
+            print(f"dyn axis {i:<2} {fmt(axis)}  ({unit})")
+        print(f"gravity     {fmt(dyn['gravity_offset'])}  (-J M^-1 g, the centre)")
+        print(f"dw_d/dq     {fmt(dyn['dynamic_gradient'])}")
     return 0

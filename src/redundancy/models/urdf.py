@@ -5,6 +5,13 @@ single deepest leaf). Fixed joints are folded into the next joint's origin (or
 the tool transform); revolute, continuous and prismatic joints become the
 chain's joints with the file's limits. Collision geometry (boxes, cylinders,
 spheres; meshes by their bounding capsule) becomes the link capsules.
+
+The links' inertial elements become the chain's bodies (:class:`Inertia`): a
+link fixed to joint i's link is lumped into body i, and so are the links
+beyond the chain (past the tip, or on side branches) with their joints locked
+at zero, as Pinocchio's ``buildReducedModel`` does. Links fixed to the base do
+not move and are left out. A file without any inertial element gives a robot
+whose ``inertia`` is None.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
+from ..dynamics.inertia import Inertia, RigidBody
 from ..errors import ModelError
 from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
 from ..geometry.shapes import Capsule
@@ -121,6 +129,48 @@ def _visual_meshes(path: Path, link: Any, frame: int, frame_T: np.ndarray) -> li
     return out
 
 
+def _link_body(path: Path, link: Any) -> RigidBody | None:
+    """The link's inertial element in the link frame, or None when it has none."""
+    inertial = getattr(link, "inertial", None)
+    if inertial is None:
+        return None
+    T = _origin(inertial.origin)
+    mass = float(inertial.mass) if inertial.mass is not None else 0.0
+    inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)))
+    try:
+        body = RigidBody(mass, np.zeros(3), inertia)
+    except ModelError as exc:
+        raise _err(path, f"link {link.name!r} inertial: {exc}") from None
+    return body.transformed(T)
+
+
+def _lumped_inertia(
+    path: Path,
+    links: dict[str, Any],
+    children: dict[str, list[Any]],
+    placed: dict[str, tuple[int, np.ndarray]],
+    n: int,
+) -> Inertia | None:
+    """One body per joint: each chain link (``placed``: link -> (frame, frame-to-link
+    transform)) with every link below it that is off the chain, joints locked at zero."""
+    bodies = [RigidBody() for _ in range(n)]
+    found = False
+    stack = [(name, frame, T) for name, (frame, T) in placed.items()]
+    while stack:
+        name, frame, T = stack.pop()
+        body = _link_body(path, links[name])
+        if body is not None:
+            found = True
+            if frame >= 0:
+                bodies[frame] = bodies[frame] + body.transformed(T)
+        for j in children[name]:
+            if j.child not in placed:
+                stack.append((j.child, frame, T @ _origin(j.origin)))
+    if not found:
+        return None
+    return Inertia.from_bodies(bodies, source=f"URDF {path} inertial elements")
+
+
 def load_urdf(
     path: str | Path,
     *,
@@ -178,8 +228,10 @@ def load_urdf(
     if len(roots) != 1:
         raise _err(p, f"expected one root link, found {len(roots)}: {', '.join(roots)}")
     children: dict[str, list[str]] = {n: [] for n in links}
+    child_joints: dict[str, list[Any]] = {n: [] for n in links}
     for j in model.joints:
         children[j.parent].append(j.child)
+        child_joints[j.parent].append(j)
 
     def depth(name: str) -> int:
         d = 0
@@ -217,6 +269,7 @@ def load_urdf(
     visuals: list[VisualMesh] = []
     pending = np.eye(4)  # fixed transforms since the last moving joint
     frame = -1
+    placed: dict[str, tuple[int, np.ndarray]] = {base_link: (frame, pending)}
     if collision:
         for cap in _collision_capsules(p, links[base_link], pending):
             geometry.append(LinkGeometry(base_link, frame, cap))
@@ -229,17 +282,20 @@ def load_urdf(
             pending = pending @ _origin(j.origin)
         elif jtype in _MOVING:
             lim = j.limit
-            lower, upper, vel = -math.inf, math.inf, math.inf
+            lower, upper, vel, effort = -math.inf, math.inf, math.inf, math.inf
             if lim is not None and jtype != "continuous":
                 lower = lim.lower if lim.lower is not None else -math.inf
                 upper = lim.upper if lim.upper is not None else math.inf
             if lim is not None and lim.velocity is not None and lim.velocity > 0:
                 vel = float(lim.velocity)
+            if lim is not None and lim.effort is not None and lim.effort > 0:
+                effort = float(lim.effort)
             axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
             try:
                 joints.append(Joint(name=j.name, type=_MOVING[jtype],
                                     origin=pending @ _origin(j.origin), axis=axis,
-                                    lower=lower, upper=upper, velocity_limit=vel))  # fmt: skip
+                                    lower=lower, upper=upper, velocity_limit=vel,
+                                    effort_limit=effort))  # fmt: skip
             except ModelError as exc:
                 raise _err(p, f"joint {j.name!r}: {exc}") from None
             pending = np.eye(4)
@@ -250,12 +306,14 @@ def load_urdf(
                 f"joint {j.name!r} is {jtype}; only revolute, continuous, prismatic and "
                 "fixed joints are supported in a serial chain",
             )
+        placed[j.child] = (frame, pending)
         if collision:
             for cap in _collision_capsules(p, links[j.child], pending):
                 geometry.append(LinkGeometry(j.child, frame, cap))
         visuals += _visual_meshes(p, links[j.child], frame, pending)
     if not joints:
         raise _err(p, f"no moving joint between {base_link!r} and {tip!r}")
+    inertia = _lumped_inertia(p, links, child_joints, placed, len(joints))
     task_obj = Task.parse(task)
     if task_obj.m > len(joints):
         task_obj = Task.parse("position") if len(joints) >= 3 else Task(("x",))
@@ -267,4 +325,5 @@ def load_urdf(
         source=f"URDF {p} ({base_link} -> {tip})",
         geometry=tuple(geometry),
         visuals=tuple(visuals),
+        inertia=inertia,
     )

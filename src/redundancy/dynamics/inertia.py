@@ -1,0 +1,155 @@
+"""Rigid-body inertia of a serial chain: one lumped body per joint.
+
+Body i is everything that moves rigidly with joint i: the link that joint i
+drives, the links fixed to it through fixed joints, and the links beyond the
+chain (past the tip, or on side branches) with their joints locked at zero, as
+Pinocchio's ``buildReducedModel`` lumps them. Its mass, centre of mass and
+rotational inertia are expressed in joint i's frame after its motion (the
+frame ``forward_kinematics`` returns as entry i). Bodies fixed to the base do
+not move and carry no dynamics; they are not part of the model.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import ModelError
+
+__all__ = ["STANDARD_GRAVITY", "Inertia", "RigidBody"]
+
+#: Gravity in the world (base) frame [m/s^2]: -9.81 along z, as Pinocchio's default.
+STANDARD_GRAVITY = (0.0, 0.0, -9.81)
+
+
+def _readonly(a: npt.ArrayLike, shape: tuple[int, ...], what: str) -> np.ndarray:
+    arr = np.array(a, dtype=np.float64)
+    if arr.shape != shape:
+        raise ModelError(f"{what} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(f"{what} must be finite")
+    arr = np.ascontiguousarray(arr)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class RigidBody:
+    """A rigid body in some frame.
+
+    Attributes:
+        mass: [kg], >= 0.
+        com: (3,) centre of mass [m].
+        inertia: (3, 3) symmetric rotational inertia about the centre of mass
+            [kg m^2], positive semi-definite up to rounding.
+    """
+
+    mass: float = 0.0
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+
+    def __post_init__(self) -> None:
+        mass = float(self.mass)
+        if not (math.isfinite(mass) and mass >= 0):
+            raise ModelError(f"body mass must be finite and >= 0, got {self.mass}")
+        inertia = _readonly(self.inertia, (3, 3), "body inertia")
+        if not np.allclose(inertia, inertia.T, atol=1e-12 * (1 + np.abs(inertia).max())):
+            raise ModelError(f"body inertia must be symmetric, got {inertia.tolist()}")
+        object.__setattr__(self, "mass", mass)
+        object.__setattr__(self, "com", _readonly(self.com, (3,), "body centre of mass"))
+        object.__setattr__(self, "inertia", inertia)
+
+    def transformed(self, T: npt.ArrayLike) -> RigidBody:
+        """The same body expressed in the frame in which ``T`` (4, 4) places this one."""
+        T = np.asarray(T, dtype=float)
+        R = T[:3, :3]
+        return RigidBody(self.mass, R @ self.com + T[:3, 3], R @ self.inertia @ R.T)
+
+    def __add__(self, other: RigidBody) -> RigidBody:
+        """The two bodies fixed together (both in the same frame): masses add,
+        the centre of mass is the weighted mean, inertias add about it (parallel axes)."""
+        mass = self.mass + other.mass
+        if mass == 0.0:
+            return RigidBody(0.0, np.zeros(3), self.inertia + other.inertia)
+        com = (self.mass * self.com + other.mass * other.com) / mass
+        inertia = self.inertia + other.inertia
+        for b in (self, other):
+            d = b.com - com
+            inertia = inertia + b.mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
+        return RigidBody(mass, com, 0.5 * (inertia + inertia.T))
+
+
+@dataclass(frozen=True, eq=False)
+class Inertia:
+    """The lumped bodies of an n-joint chain, as the dynamics kernels read them.
+
+    Attributes:
+        mass: (n,) body masses [kg].
+        com: (n, 3) centres of mass in the joint frames [m].
+        inertia: (n, 3, 3) rotational inertias about the centres of mass, in the
+            joint frames [kg m^2].
+        gravity: (3,) gravity acceleration in the world frame [m/s^2].
+        source: where the numbers come from.
+    """
+
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray = field(default_factory=lambda: np.array(STANDARD_GRAVITY))
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        mass = np.array(self.mass, dtype=float).reshape(-1)
+        n = mass.shape[0]
+        if n == 0:
+            raise ModelError("an inertia model needs at least one body")
+        object.__setattr__(self, "mass", _readonly(mass, (n,), "body masses"))
+        if np.any(self.mass < 0):
+            raise ModelError(f"body masses must be >= 0, got {self.mass.tolist()}")
+        object.__setattr__(self, "com", _readonly(self.com, (n, 3), "centres of mass"))
+        inertia = _readonly(self.inertia, (n, 3, 3), "body inertias")
+        if not np.allclose(inertia, inertia.transpose(0, 2, 1), atol=1e-12):
+            raise ModelError("body inertias must be symmetric 3 x 3 matrices")
+        object.__setattr__(self, "inertia", inertia)
+        object.__setattr__(self, "gravity", _readonly(self.gravity, (3,), "gravity"))
+
+    @property
+    def n(self) -> int:
+        """Number of bodies (one per joint)."""
+        return int(self.mass.shape[0])
+
+    def body(self, i: int) -> RigidBody:
+        """Body i in joint i's frame."""
+        return RigidBody(float(self.mass[i]), self.com[i], self.inertia[i])
+
+    @property
+    def total_mass(self) -> float:
+        """Mass that the joints move [kg]."""
+        return float(self.mass.sum())
+
+    @classmethod
+    def from_bodies(
+        cls,
+        bodies: Sequence[RigidBody],
+        *,
+        gravity: npt.ArrayLike = STANDARD_GRAVITY,
+        source: str = "",
+    ) -> Inertia:
+        """One body per joint, each in its joint's frame."""
+        if not bodies:
+            raise ModelError("an inertia model needs at least one body")
+        return cls(
+            mass=np.array([b.mass for b in bodies]),
+            com=np.array([b.com for b in bodies]),
+            inertia=np.array([b.inertia for b in bodies]),
+            gravity=np.asarray(gravity, dtype=float),
+            source=source,
+        )
+
+    def with_gravity(self, gravity: npt.ArrayLike) -> Inertia:
+        """The same bodies under another gravity vector (world frame) [m/s^2]."""
+        return Inertia(self.mass, self.com, self.inertia, np.asarray(gravity, float), self.source)

@@ -1,0 +1,411 @@
+"""Compiled rigid-body dynamics kernels (numba) over the chain and body arrays.
+
+Everything is written in the world (base) frame with spatial vectors about the
+world origin (Featherstone 2008, ch. 2): a motion vector is (omega, v), v the
+velocity of the body point at the origin; a force vector is (n, f), n the
+moment about the origin. Joint i's motion subspace is
+
+    S_i = (z_i, o_i x z_i)   (revolute),      S_i = (0, z_i)   (prismatic),
+
+z_i the world axis and o_i the world origin of joint i. Body i's spatial
+inertia is held as its mass m, first moment h = m c (c the world centre of
+mass) and rotational inertia I_o about the origin; applied to a motion it gives
+
+    I (omega, v) = (I_o omega + h x v,  m v - h x omega).
+
+Composite rigid body algorithm (Walker & Orin 1982; Featherstone 2008 §6.2):
+with I^c_i = sum_{k >= i} I_k the composite inertia of bodies i..n-1 and
+F_i = I^c_i S_i, the joint-space inertia matrix is M_ij = S_j . F_i (j <= i).
+Gravity torque: the backward (force) pass of the recursive Newton-Euler
+algorithm at rest, g_i = -S_i . (h^c_i x a_g, m^c_i a_g), a_g the gravity
+acceleration; g(q) is the torque that holds the arm still (tau = M qdd + g at
+rest, Pinocchio's ``computeGeneralizedGravity``).
+
+Array conventions: ``mass`` (n,), ``com`` (n, 3) and ``inertia`` (n, 3, 3) in
+the joint frames; ``frames`` (n + 1, 4, 4) from :func:`redundancy.kinematics.kernels.forward`;
+``S`` (n, 6) world motion subspaces; ``Fc`` (n, 6) the F_i; ``comp`` (n, 13)
+composite inertias per joint (m, h (3), I_o (9)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..kinematics import kernels as KK
+
+PRISMATIC = 1
+
+_jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
+
+
+@_jit
+def motion_subspaces(frames, axes, types, S):  # type: ignore[no-untyped-def]
+    """World motion subspaces S (n, 6) of the joints, from the joint frames."""
+    n = axes.shape[0]
+    for i in range(n):
+        F = frames[i]
+        zx = F[0, 0] * axes[i, 0] + F[0, 1] * axes[i, 1] + F[0, 2] * axes[i, 2]
+        zy = F[1, 0] * axes[i, 0] + F[1, 1] * axes[i, 1] + F[1, 2] * axes[i, 2]
+        zz = F[2, 0] * axes[i, 0] + F[2, 1] * axes[i, 1] + F[2, 2] * axes[i, 2]
+        if types[i] == PRISMATIC:
+            S[i, 0] = 0.0
+            S[i, 1] = 0.0
+            S[i, 2] = 0.0
+            S[i, 3] = zx
+            S[i, 4] = zy
+            S[i, 5] = zz
+        else:
+            ox = F[0, 3]
+            oy = F[1, 3]
+            oz = F[2, 3]
+            S[i, 0] = zx
+            S[i, 1] = zy
+            S[i, 2] = zz
+            S[i, 3] = oy * zz - oz * zy
+            S[i, 4] = oz * zx - ox * zz
+            S[i, 5] = ox * zy - oy * zx
+
+
+@_jit
+def apply_inertia(C, s, out):  # type: ignore[no-untyped-def]
+    """out = I s for a spatial inertia C = (m, h, I_o) (13,) and a motion s (6,)."""
+    m = C[0]
+    hx = C[1]
+    hy = C[2]
+    hz = C[3]
+    wx = s[0]
+    wy = s[1]
+    wz = s[2]
+    vx = s[3]
+    vy = s[4]
+    vz = s[5]
+    out[0] = C[4] * wx + C[5] * wy + C[6] * wz + (hy * vz - hz * vy)
+    out[1] = C[7] * wx + C[8] * wy + C[9] * wz + (hz * vx - hx * vz)
+    out[2] = C[10] * wx + C[11] * wy + C[12] * wz + (hx * vy - hy * vx)
+    out[3] = m * vx - (hy * wz - hz * wy)
+    out[4] = m * vy - (hz * wx - hx * wz)
+    out[5] = m * vz - (hx * wy - hy * wx)
+
+
+@_jit
+def composite_inertias(frames, mass, com, inertia, comp):  # type: ignore[no-untyped-def]
+    """Composite inertias comp[i] = sum_{k >= i} of the bodies' (m, h, I_o) in the world."""
+    n = mass.shape[0]
+    m_acc = 0.0
+    h = np.zeros(3)
+    Io = np.zeros(9)
+    for i in range(n - 1, -1, -1):
+        F = frames[i]
+        m = mass[i]
+        # world centre of mass c = R com + o
+        cx = F[0, 0] * com[i, 0] + F[0, 1] * com[i, 1] + F[0, 2] * com[i, 2] + F[0, 3]
+        cy = F[1, 0] * com[i, 0] + F[1, 1] * com[i, 1] + F[1, 2] * com[i, 2] + F[1, 3]
+        cz = F[2, 0] * com[i, 0] + F[2, 1] * com[i, 1] + F[2, 2] * com[i, 2] + F[2, 3]
+        # R I R^T, then the parallel-axis term m (|c|^2 E - c c^T)
+        Ib = inertia[i]
+        cc = cx * cx + cy * cy + cz * cz
+        c3 = (cx, cy, cz)
+        for r in range(3):
+            for s in range(3):
+                acc = 0.0
+                for a in range(3):
+                    ra = F[r, a]
+                    if ra != 0.0:
+                        for b in range(3):
+                            acc += ra * Ib[a, b] * F[s, b]
+                acc -= m * c3[r] * c3[s]
+                if r == s:
+                    acc += m * cc
+                Io[3 * r + s] += acc
+        m_acc += m
+        h[0] += m * cx
+        h[1] += m * cy
+        h[2] += m * cz
+        C = comp[i]
+        C[0] = m_acc
+        C[1] = h[0]
+        C[2] = h[1]
+        C[3] = h[2]
+        for k in range(9):
+            C[4 + k] = Io[k]
+
+
+@_jit
+def crba(S, comp, Fc, M):  # type: ignore[no-untyped-def]
+    """Joint-space inertia matrix M (n, n) = [S_j . I^c_max(i,j) S_i], and Fc[i] = I^c_i S_i."""
+    n = S.shape[0]
+    for i in range(n):
+        apply_inertia(comp[i], S[i], Fc[i])
+        for j in range(i + 1):
+            acc = 0.0
+            for r in range(6):
+                acc += S[j, r] * Fc[i, r]
+            M[i, j] = acc
+            M[j, i] = acc
+
+
+@_jit
+def gravity_torque(S, comp, gravity, g):  # type: ignore[no-untyped-def]
+    """g_i = -S_i . (h^c_i x a_g, m^c_i a_g): the torque that holds the chain at rest."""
+    n = S.shape[0]
+    gx = gravity[0]
+    gy = gravity[1]
+    gz = gravity[2]
+    for i in range(n):
+        C = comp[i]
+        m = C[0]
+        hx = C[1]
+        hy = C[2]
+        hz = C[3]
+        nx = hy * gz - hz * gy
+        ny = hz * gx - hx * gz
+        nz = hx * gy - hy * gx
+        g[i] = -(
+            S[i, 0] * nx + S[i, 1] * ny + S[i, 2] * nz
+            + m * (S[i, 3] * gx + S[i, 4] * gy + S[i, 5] * gz)
+        )  # fmt: skip
+
+
+@_jit
+def mass_matrix_gravity(q, parents, axes, types, mass, com, inertia, gravity, frames, S, comp, Fc, M, g):  # type: ignore[no-untyped-def]
+    """M(q) into ``M`` (n, n) and g(q) into ``g`` (n,), with the work arrays given."""
+    KK.forward(q, parents, axes, types, frames)
+    motion_subspaces(frames, axes, types, S)
+    composite_inertias(frames, mass, com, inertia, comp)
+    crba(S, comp, Fc, M)
+    gravity_torque(S, comp, gravity, g)
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_mass_matrix(Q, parents, axes, types, mass, com, inertia, M_out, nthreads):  # type: ignore[no-untyped-def]
+    """M(q) (N, n, n) for every row of Q, one chunk of rows per thread."""
+    N, n = Q.shape
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        S = np.empty((n, 6))
+        comp = np.empty((n, 13))
+        Fc = np.empty((n, 6))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            KK.forward(Q[k], parents, axes, types, frames)
+            motion_subspaces(frames, axes, types, S)
+            composite_inertias(frames, mass, com, inertia, comp)
+            crba(S, comp, Fc, M_out[k])
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_gravity(Q, parents, axes, types, mass, com, inertia, gravity, g_out, nthreads):  # type: ignore[no-untyped-def]
+    """g(q) (N, n) for every row of Q."""
+    N, n = Q.shape
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        S = np.empty((n, 6))
+        comp = np.empty((n, 13))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            KK.forward(Q[k], parents, axes, types, frames)
+            motion_subspaces(frames, axes, types, S)
+            composite_inertias(frames, mass, com, inertia, comp)
+            gravity_torque(S, comp, gravity, g_out[k])
+
+
+# ---------------------------------------------------------------------------
+# dynamic manipulability
+
+
+@_jit
+def spd_inverse(M, L, Minv):  # type: ignore[no-untyped-def]
+    """M^-1 of a symmetric positive definite M into ``Minv``; False when M is not one."""
+    n = M.shape[0]
+    if not KK.cholesky(M, L):
+        return False
+    for a in range(n):
+        for b in range(n):
+            Minv[a, b] = 1.0 if a == b else 0.0
+    KK.cho_solve_columns(L, Minv)
+    return True
+
+
+@_jit
+def dynamic_jacobian(J, Minv, scale, B, A):  # type: ignore[no-untyped-def]
+    """B = J M^-1 (6, n) and A = B diag(scale): the tool acceleration per unit torque."""
+    n = J.shape[1]
+    for r in range(6):
+        for i in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += J[r, k] * Minv[k, i]
+            B[r, i] = acc
+            A[r, i] = acc * scale[i]
+
+
+@_jit
+def contract_mass_derivative(S, comp, Fc, W, grad):  # type: ignore[no-untyped-def]
+    """grad_k -= sum_ij W_ij dM_ij/dq_k, from the structure of the CRBA.
+
+    Joint k moves every spatial quantity attached beyond it with its twist S_k
+    (d/dq_k X = S_k x X for a motion, S_k x* f for a force), and the scalar
+    S_j . I S_i is invariant when all three move. Hence, with W symmetric:
+    dM_ij/dq_k = 0 for k <= min(i, j); (S_j x S_k) . F_i for j < k <= i; and
+    (S_i x S_k) . (I^c_k S_j) + (S_j x S_k) . (I^c_k S_i) for k > max(i, j).
+    """
+    n = S.shape[0]
+    C = np.empty((n, 6))  # S_j x S_k for j < k
+    V = np.empty((n, 6))  # I^c_k S_j for j < k
+    for k in range(1, n):
+        wk0 = S[k, 0]
+        wk1 = S[k, 1]
+        wk2 = S[k, 2]
+        vk0 = S[k, 3]
+        vk1 = S[k, 4]
+        vk2 = S[k, 5]
+        for j in range(k):
+            w0 = S[j, 0]
+            w1 = S[j, 1]
+            w2 = S[j, 2]
+            v0 = S[j, 3]
+            v1 = S[j, 4]
+            v2 = S[j, 5]
+            # (w, v) x (wk, vk) = (w x wk, w x vk + v x wk)
+            C[j, 0] = w1 * wk2 - w2 * wk1
+            C[j, 1] = w2 * wk0 - w0 * wk2
+            C[j, 2] = w0 * wk1 - w1 * wk0
+            C[j, 3] = (w1 * vk2 - w2 * vk1) + (v1 * wk2 - v2 * wk1)
+            C[j, 4] = (w2 * vk0 - w0 * vk2) + (v2 * wk0 - v0 * wk2)
+            C[j, 5] = (w0 * vk1 - w1 * vk0) + (v0 * wk1 - v1 * wk0)
+            apply_inertia(comp[k], S[j], V[j])
+        acc = 0.0
+        # j < k <= i, both (i, j) and (j, i)
+        for i in range(k, n):
+            for j in range(k):
+                d = 0.0
+                for r in range(6):
+                    d += C[j, r] * Fc[i, r]
+                acc += (W[i, j] + W[j, i]) * d
+        # i, j < k
+        for i in range(k):
+            for j in range(k):
+                d = 0.0
+                for r in range(6):
+                    d += C[i, r] * V[j, r]
+                acc += (W[i, j] + W[j, i]) * d
+        grad[k] -= acc
+
+
+@_jit
+def dynamic_w_gradient(q, parents, axes, types, rows, mass, com, inertia, scale, frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg, X, Y, Z, W, grad):  # type: ignore[no-untyped-def]
+    """Dynamic manipulability w_d = sqrt(det(A A^T)) and dw_d/dq into ``grad``.
+
+    A = J_t M^-1 diag(scale) over the task rows (scale = 1: Yoshikawa 1985's
+    sqrt(det(J (M^T M)^-1 J^T)); scale = torque limits: the limit-normalized
+    measure). With Y = w_d (A A^T)^-1 A (the SVD limit near a singularity),
+    Z = Y diag(scale) M^-1 and W = B^T Z (B = J M^-1):
+
+        dw_d/dq_k = sum Z . dJ/dq_k - sum W . dM/dq_k,
+
+    the first term contracted with the kinematic Hessian's structure, the
+    second with the CRBA's. Returns (w_d, ok): ok is False when M(q) is not
+    positive definite (a joint that moves no mass); then nothing else is valid.
+    """
+    n = q.shape[0]
+    KK.forward(q, parents, axes, types, frames)
+    KK.jacobian(frames, axes, types, J)
+    motion_subspaces(frames, axes, types, S)
+    composite_inertias(frames, mass, com, inertia, comp)
+    crba(S, comp, Fc, M)
+    if not spd_inverse(M, L, Minv):
+        return math.nan, False
+    dynamic_jacobian(J, Minv, scale, B, A)
+    w, _ = KK.weighted_inverse(A, rows, G, Lg, X, Y)
+    for r in range(6):
+        for i in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += Y[r, k] * scale[k] * Minv[k, i]
+            Z[r, i] = acc
+    for a in range(n):
+        for b in range(n):
+            acc = 0.0
+            for r in range(6):
+                acc += B[r, a] * Z[r, b]
+            W[a, b] = acc
+    KK.contract_hessian(J, types, Z, grad)
+    contract_mass_derivative(S, comp, Fc, W, grad)
+    return w, True
+
+
+@_jit
+def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inertia, scale, frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg):  # type: ignore[no-untyped-def]
+    """w_d alone (NaN when M(q) is not positive definite)."""
+    KK.forward(q, parents, axes, types, frames)
+    KK.jacobian(frames, axes, types, J)
+    motion_subspaces(frames, axes, types, S)
+    composite_inertias(frames, mass, com, inertia, comp)
+    crba(S, comp, Fc, M)
+    if not spd_inverse(M, L, Minv):
+        return math.nan
+    dynamic_jacobian(J, Minv, scale, B, A)
+    return KK.manipulability_only(A, rows, G, Lg)
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_dynamic_manipulability(Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, nthreads):  # type: ignore[no-untyped-def]
+    """w_d (N,) for every row of Q (NaN where M(q) is not positive definite)."""
+    N, n = Q.shape
+    m = rows.shape[0]
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        J = np.empty((6, n))
+        S = np.empty((n, 6))
+        comp = np.empty((n, 13))
+        Fc = np.empty((n, 6))
+        M = np.empty((n, n))
+        L = np.zeros((n, n))
+        Minv = np.empty((n, n))
+        B = np.empty((6, n))
+        A = np.empty((6, n))
+        G = np.empty((m, m))
+        Lg = np.zeros((m, m))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            w_out[k] = dynamic_manipulability_only(
+                Q[k], parents, axes, types, rows, mass, com, inertia, scale,
+                frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg,
+            )  # fmt: skip
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_dynamic_w_gradient(Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, grad_out, nthreads):  # type: ignore[no-untyped-def]
+    """w_d (N,) and dw_d/dq (N, n) for every row of Q."""
+    N, n = Q.shape
+    m = rows.shape[0]
+    chunk = (N + nthreads - 1) // nthreads
+    for t in nb.prange(nthreads):
+        frames = np.empty((n + 1, 4, 4))
+        J = np.empty((6, n))
+        S = np.empty((n, 6))
+        comp = np.empty((n, 13))
+        Fc = np.empty((n, 6))
+        M = np.empty((n, n))
+        L = np.zeros((n, n))
+        Minv = np.empty((n, n))
+        B = np.empty((6, n))
+        A = np.empty((6, n))
+        G = np.empty((m, m))
+        Lg = np.zeros((m, m))
+        X = np.empty((m, n))
+        Y = np.empty((6, n))
+        Z = np.empty((6, n))
+        W = np.empty((n, n))
+        for k in range(t * chunk, min(N, (t + 1) * chunk)):
+            w, ok = dynamic_w_gradient(
+                Q[k], parents, axes, types, rows, mass, com, inertia, scale,
+                frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg, X, Y, Z, W, grad_out[k],
+            )  # fmt: skip
+            w_out[k] = w
+            if not ok:
+                for i in range(n):
+                    grad_out[k, i] = math.nan

@@ -1,0 +1,376 @@
+"""Joint-space inertia, gravity torque and dynamic manipulability (Yoshikawa 1985).
+
+At rest (q_dot = 0) the equations of motion M(q) q_ddot + g(q) = tau give the
+tool acceleration
+
+    r_ddot = J M^-1 tau - J M^-1 g.
+
+The torques with ||tau|| <= 1 reach the *dynamic manipulability ellipsoid*: the
+image of the unit ball under A = J M^-1, centred at the gravity offset
+-J M^-1 g. Its volume is d_m w_d with
+
+    w_d = sqrt(det(J (M^T M)^-1 J^T)) = sqrt(det(A A^T)),
+
+(T. Yoshikawa, "Dynamic manipulability of robot manipulators", J. Robotic
+Systems 2(1), 1985), which is |det J| / |det M| when m = n. Normalizing each
+torque by its limit (||T^-1 tau|| <= 1, T = diag of the URDF ``effort``) gives
+the torque-limited ellipsoid, A = J M^-1 T. Asada's generalized inertia
+ellipsoid (1983) is x^T Lambda x = 1 with the task-space inertia
+Lambda = (J M^-1 J^T)^-1 (J^-T M J^-1 when m = n).
+
+Every function takes joint values q (n,) or, where said, a batch (N, n) [rad
+or m], and needs a robot with an inertia model (:class:`Inertia`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..analysis.manipulability import unit_ball_volume
+from ..errors import ModelError, NumericalError
+from ..kinematics import jacobian
+from ..kinematics import kernels as KK
+from ..robot import Robot
+from . import kernels as DK
+from .inertia import Inertia
+
+__all__ = [
+    "DynamicAnalysis",
+    "GeneralizedInertia",
+    "analyze_dynamics",
+    "dynamic_ellipsoid",
+    "dynamic_manipulability",
+    "dynamic_manipulability_and_gradient",
+    "dynamic_manipulability_gradient",
+    "generalized_inertia_ellipsoid",
+    "gravity_torque",
+    "mass_matrix",
+    "require_inertia",
+    "torque_scale",
+]
+
+
+def require_inertia(robot: Robot) -> Inertia:
+    """The robot's inertia model.
+
+    Raises:
+        ModelError: the model has no inertial data, naming where such data come from.
+    """
+    if robot.inertia is None:
+        raise ModelError(
+            f"robot {robot.name!r} has no inertial data, so its dynamics (M(q), g(q), "
+            "w_dynamic) are not defined; load a URDF with <inertial> elements "
+            "(--urdf PATH, or load_urdf) or give Robot(inertia=Inertia(...))"
+        )
+    return robot.inertia
+
+
+def torque_scale(robot: Robot, torque_limits: bool) -> np.ndarray:
+    """(n,) joint torque scale: the effort limits [N m or N] when ``torque_limits``, else ones.
+
+    Raises:
+        ModelError: a torque-limited quantity was asked and a joint has no effort limit.
+    """
+    if not torque_limits:
+        return np.ones(robot.n)
+    lim = robot.effort_limits
+    missing = [j.name for j, e in zip(robot.joints, lim, strict=True) if not math.isfinite(e)]
+    if missing:
+        raise ModelError(
+            f"robot {robot.name!r}: joints {', '.join(missing)} have no effort limit, so the "
+            "torque-limited ellipsoid is not defined (URDF <limit effort=...> gives them)"
+        )
+    return np.array(lim, dtype=float)
+
+
+class _Work:
+    """Work arrays of the single-configuration dynamics kernels for one chain."""
+
+    def __init__(self, n: int, m: int) -> None:
+        self.frames = np.empty((n + 1, 4, 4))
+        self.J = np.empty((6, n))
+        self.S = np.empty((n, 6))
+        self.comp = np.empty((n, 13))
+        self.Fc = np.empty((n, 6))
+        self.M = np.empty((n, n))
+        self.L = np.zeros((n, n))
+        self.Minv = np.empty((n, n))
+        self.B = np.empty((6, n))
+        self.A = np.empty((6, n))
+        self.G = np.empty((m, m))
+        self.Lg = np.zeros((m, m))
+        self.X = np.empty((m, n))
+        self.Y = np.empty((6, n))
+        self.Z = np.empty((6, n))
+        self.W = np.empty((n, n))
+        self.g = np.empty(n)
+
+
+def _work(robot: Robot) -> _Work:
+    c = robot.chain
+    w: _Work | None = getattr(c.scratch, "dynamics", None)
+    if w is None:
+        w = c.scratch.dynamics = _Work(c.n, c.m)
+    return w
+
+
+def _not_positive_definite(robot: Robot, q: np.ndarray) -> NumericalError:
+    return NumericalError(
+        f"robot {robot.name!r}: M(q) is not positive definite at q = {q.tolist()}; some joint "
+        "moves no mass or inertia (check the inertial data of the links beyond it)"
+    )
+
+
+def mass_matrix(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
+    """Joint-space inertia matrix M(q) [kg m^2, kg m, kg]: (n, n), or (N, n, n) for a batch.
+
+    Composite rigid body algorithm in a compiled kernel; a batch runs on all cores.
+    """
+    inertia = require_inertia(robot)
+    Q = robot.check_q(q)
+    c = robot.chain
+    if Q.ndim == 1:
+        w = _work(robot)
+        M = np.empty((c.n, c.n))
+        DK.mass_matrix_gravity(Q, c.parents, c.axes, c.types, inertia.mass, inertia.com,
+                               inertia.inertia, inertia.gravity, w.frames, w.S, w.comp, w.Fc,
+                               M, w.g)  # fmt: skip
+        return M
+    M = np.empty((Q.shape[0], c.n, c.n))
+    DK.batch_mass_matrix(Q, c.parents, c.axes, c.types, inertia.mass, inertia.com,
+                         inertia.inertia, M, KK.threads())  # fmt: skip
+    return M
+
+
+def gravity_torque(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
+    """Gravity torque g(q) [N m or N] that holds the arm at rest: (n,), or (N, n) for a batch.
+
+    The force pass of the recursive Newton-Euler algorithm at zero velocity,
+    gravity ``robot.inertia.gravity`` in the world frame.
+    """
+    inertia = require_inertia(robot)
+    Q = robot.check_q(q)
+    c = robot.chain
+    if Q.ndim == 1:
+        w = _work(robot)
+        g = np.empty(c.n)
+        DK.mass_matrix_gravity(Q, c.parents, c.axes, c.types, inertia.mass, inertia.com,
+                               inertia.inertia, inertia.gravity, w.frames, w.S, w.comp, w.Fc,
+                               w.M, g)  # fmt: skip
+        return g
+    g = np.empty((Q.shape[0], c.n))
+    DK.batch_gravity(Q, c.parents, c.axes, c.types, inertia.mass, inertia.com, inertia.inertia,
+                     inertia.gravity, g, KK.threads())  # fmt: skip
+    return g
+
+
+def dynamic_manipulability_and_gradient(
+    robot: Robot, q: npt.ArrayLike, *, torque_limits: bool = False
+) -> tuple[float | np.ndarray, np.ndarray]:
+    """w_d and its analytic gradient dw_d/dq: (float, (n,)) or ((N,), (N, n)).
+
+    With ``torque_limits`` each joint torque is normalized by its effort limit.
+
+    Raises:
+        ModelError: no inertia model (or, with ``torque_limits``, a missing effort limit).
+        NumericalError: M(q) is not positive definite (single configuration;
+            a batch gives NaN in that row).
+    """
+    inertia = require_inertia(robot)
+    scale = torque_scale(robot, torque_limits)
+    Q = robot.check_q(q)
+    c = robot.chain
+    if Q.ndim == 1:
+        k = _work(robot)
+        grad = np.empty(c.n)
+        wd, ok = DK.dynamic_w_gradient(
+            Q, c.parents, c.axes, c.types, c.rows, inertia.mass, inertia.com, inertia.inertia,
+            scale, k.frames, k.J, k.S, k.comp, k.Fc, k.M, k.L, k.Minv, k.B, k.A, k.G, k.Lg,
+            k.X, k.Y, k.Z, k.W, grad,
+        )  # fmt: skip
+        if not ok:
+            raise _not_positive_definite(robot, Q)
+        return float(wd), grad
+    W = np.empty(Q.shape[0])
+    grads = np.empty((Q.shape[0], c.n))
+    DK.batch_dynamic_w_gradient(Q, c.parents, c.axes, c.types, c.rows, inertia.mass,
+                                inertia.com, inertia.inertia, scale, W, grads,
+                                KK.threads())  # fmt: skip
+    return W, grads
+
+
+def dynamic_manipulability(
+    robot: Robot, q: npt.ArrayLike, *, torque_limits: bool = False
+) -> float | np.ndarray:
+    """w_d = sqrt(det(J (M^T M)^-1 J^T)): a float, or (N,) for a batch on all cores."""
+    inertia = require_inertia(robot)
+    Q = robot.check_q(q)
+    if Q.ndim == 1:
+        return dynamic_manipulability_and_gradient(robot, Q, torque_limits=torque_limits)[0]
+    scale = torque_scale(robot, torque_limits)
+    c = robot.chain
+    W = np.empty(Q.shape[0])
+    DK.batch_dynamic_manipulability(Q, c.parents, c.axes, c.types, c.rows, inertia.mass,
+                                    inertia.com, inertia.inertia, scale, W,
+                                    KK.threads())  # fmt: skip
+    return W
+
+
+def dynamic_manipulability_gradient(
+    robot: Robot, q: npt.ArrayLike, *, torque_limits: bool = False
+) -> np.ndarray:
+    """dw_d/dq: (n,) or (N, n)."""
+    return dynamic_manipulability_and_gradient(robot, q, torque_limits=torque_limits)[1]
+
+
+def _acceleration_map(
+    robot: Robot, q: np.ndarray, torque_limits: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A (m, n) = J_t M^-1 T, J_t M^-1 (m, n), M (n, n), g (n,)) at one configuration."""
+    M = mass_matrix(robot, q)
+    g = gravity_torque(robot, q)
+    J = jacobian(robot, q)
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise _not_positive_definite(robot, q) from None
+    JMinv = np.linalg.solve(M, J.T).T
+    return JMinv * torque_scale(robot, torque_limits), JMinv, M, g
+
+
+def dynamic_ellipsoid(
+    robot: Robot, q: npt.ArrayLike, *, torque_limits: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """The dynamic manipulability ellipsoid at rest: (axes (m, m), radii (m,)).
+
+    Column i of ``axes`` is the unit principal direction u_i, ``radii[i]`` its
+    semi-axis length [m/s^2 or rad/s^2 per N m], largest first: the tool
+    accelerations J M^-1 tau with ||tau|| <= 1 (or ||T^-1 tau|| <= 1 with
+    ``torque_limits``). The ellipsoid is centred at the gravity offset
+    (:attr:`DynamicAnalysis.gravity_offset`); for a viewer, its semi-axes are
+    ``axes * radii``.
+    """
+    Q = robot.check_q(q, batch=False)
+    A, _, _, _ = _acceleration_map(robot, Q, torque_limits)
+    U, s, _ = np.linalg.svd(A, full_matrices=False)
+    return U, np.abs(s)
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicAnalysis:
+    """The dynamic manipulability of one configuration (Yoshikawa 1985).
+
+    Attributes:
+        q: (n,) joint values [rad or m].
+        w_dynamic: w_d = sqrt(det(A A^T)), A = J M^-1 (times the torque limits
+            when ``torque_limited``).
+        radii: (m,) semi-axis lengths of the dynamic ellipsoid, largest first.
+        directions: (m, m) columns u_i, the principal directions.
+        volume: d_m w_d, the ellipsoid's volume.
+        gravity_offset: (m,) -J M^-1 g, the tool acceleration with zero torque
+            (the ellipsoid's centre) [m/s^2, rad/s^2].
+        gradient: (n,) dw_d/dq.
+        mass_matrix: (n, n) M(q).
+        gravity_torque: (n,) g(q) [N m or N].
+        torque_limited: whether torques were normalized by their effort limits.
+    """
+
+    robot_name: str
+    task: str
+    q: np.ndarray
+    w_dynamic: float
+    radii: np.ndarray
+    directions: np.ndarray
+    volume: float
+    gravity_offset: np.ndarray
+    gradient: np.ndarray
+    mass_matrix: np.ndarray
+    gravity_torque: np.ndarray
+    torque_limited: bool
+
+    @property
+    def axes(self) -> np.ndarray:
+        """(m, m): row i is the semi-axis radii_i u_i."""
+        return (self.directions * self.radii).T
+
+
+def analyze_dynamics(
+    robot: Robot, q: npt.ArrayLike, *, torque_limits: bool = False
+) -> DynamicAnalysis:
+    """w_d, the dynamic ellipsoid, the gravity offset and dw_d/dq at one configuration."""
+    Q = robot.check_q(q, batch=False)
+    A, JMinv, M, g = _acceleration_map(robot, Q, torque_limits)
+    U, s, _ = np.linalg.svd(A, full_matrices=False)
+    wd, grad = dynamic_manipulability_and_gradient(robot, Q, torque_limits=torque_limits)
+    return DynamicAnalysis(
+        robot_name=robot.name,
+        task=robot.task.name,
+        q=Q.copy(),
+        w_dynamic=float(wd),
+        radii=np.abs(s),
+        directions=U,
+        volume=unit_ball_volume(robot.m) * float(wd),
+        gravity_offset=-JMinv @ g,
+        gradient=grad,
+        mass_matrix=M,
+        gravity_torque=g,
+        torque_limited=torque_limits,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class GeneralizedInertia:
+    """Asada's generalized inertia ellipsoid x^T Lambda x = 1 (Asada 1983).
+
+    Attributes:
+        task_inertia: (m, m) Lambda = (J M^-1 J^T)^-1 [kg, kg m, kg m^2].
+        radii: (m,) semi-axes 1 / sqrt(lambda_i(Lambda)), largest first: the
+            directions in which the tool feels lightest have the longest axes.
+        directions: (m, m) columns, the principal directions.
+        isotropy: lambda_min / lambda_max of Lambda, in (0, 1] (1: the tool
+            feels the same inertia in every direction; roboticstoolbox's
+            "asada" measure when m = n).
+    """
+
+    task_inertia: np.ndarray
+    radii: np.ndarray
+    directions: np.ndarray
+    isotropy: float
+
+
+def generalized_inertia_ellipsoid(robot: Robot, q: npt.ArrayLike) -> GeneralizedInertia:
+    """Asada's generalized inertia ellipsoid at one configuration.
+
+    For a redundant arm Lambda is the task-space (operational-space) inertia
+    (J M^-1 J^T)^-1 (Khatib 1987), which reduces to Asada's J^-T M J^-1 when
+    m = n. (roboticstoolbox's "asada" measure uses J^+T M J^+ instead, which
+    differs from it when m < n.)
+
+    Raises:
+        NumericalError: J M^-1 J^T is singular (a kinematic singularity).
+    """
+    Q = robot.check_q(q, batch=False)
+    _, JMinv, _, _ = _acceleration_map(robot, Q, False)
+    J = jacobian(robot, Q)
+    Linv = JMinv @ J.T
+    Linv = 0.5 * (Linv + Linv.T)
+    ev, V = np.linalg.eigh(Linv)  # eigenvalues of Lambda^-1, ascending
+    if ev[0] <= 1e-12 * max(ev[-1], 1e-300):
+        raise NumericalError(
+            f"robot {robot.name!r}: J M^-1 J^T is singular at q = {Q.tolist()} (a kinematic "
+            "singularity): the task-space inertia is unbounded there"
+        )
+    order = np.argsort(-ev)
+    ev = ev[order]
+    V = V[:, order]
+    Lam = np.linalg.inv(Linv)
+    return GeneralizedInertia(
+        task_inertia=0.5 * (Lam + Lam.T),
+        radii=np.sqrt(ev),
+        directions=V,
+        isotropy=float(ev[-1] / ev[0]),
+    )
