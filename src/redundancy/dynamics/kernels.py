@@ -170,7 +170,9 @@ def gravity_torque(S, comp, gravity, g):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def mass_matrix_gravity(q, parents, axes, types, mass, com, inertia, gravity, frames, S, comp, Fc, M, g):  # type: ignore[no-untyped-def]
+def mass_matrix_gravity(
+    q, parents, axes, types, mass, com, inertia, gravity, frames, S, comp, Fc, M, g
+):  # type: ignore[no-untyped-def]
     """M(q) into ``M`` (n, n) and g(q) into ``g`` (n,), with the work arrays given."""
     KK.forward(q, parents, axes, types, frames)
     motion_subspaces(frames, axes, types, S)
@@ -296,7 +298,34 @@ def contract_mass_derivative(S, comp, Fc, W, grad):  # type: ignore[no-untyped-d
 
 
 @_jit
-def dynamic_w_gradient(q, parents, axes, types, rows, mass, com, inertia, scale, frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg, X, Y, Z, W, grad):  # type: ignore[no-untyped-def]
+def dynamic_w_gradient(
+    q,
+    parents,
+    axes,
+    types,
+    rows,
+    mass,
+    com,
+    inertia,
+    scale,
+    frames,
+    J,
+    S,
+    comp,
+    Fc,
+    M,
+    L,
+    Minv,
+    B,
+    A,
+    G,
+    Lg,
+    X,
+    Y,
+    Z,
+    W,
+    grad,
+):  # type: ignore[no-untyped-def]
     """Dynamic manipulability w_d = sqrt(det(A A^T)) and dw_d/dq into ``grad``.
 
     A = J_t M^-1 diag(scale) over the task rows (scale = 1: Yoshikawa 1985's
@@ -338,7 +367,29 @@ def dynamic_w_gradient(q, parents, axes, types, rows, mass, com, inertia, scale,
 
 
 @_jit
-def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inertia, scale, frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg):  # type: ignore[no-untyped-def]
+def dynamic_manipulability_only(
+    q,
+    parents,
+    axes,
+    types,
+    rows,
+    mass,
+    com,
+    inertia,
+    scale,
+    frames,
+    J,
+    S,
+    comp,
+    Fc,
+    M,
+    L,
+    Minv,
+    B,
+    A,
+    G,
+    Lg,
+):  # type: ignore[no-untyped-def]
     """w_d alone (NaN when M(q) is not positive definite)."""
     KK.forward(q, parents, axes, types, frames)
     KK.jacobian(frames, axes, types, J)
@@ -352,7 +403,9 @@ def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inerti
 
 
 @nb.njit(cache=True, parallel=True)
-def batch_dynamic_manipulability(Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, nthreads):  # type: ignore[no-untyped-def]
+def batch_dynamic_manipulability(
+    Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, nthreads
+):  # type: ignore[no-untyped-def]
     """w_d (N,) for every row of Q (NaN where M(q) is not positive definite)."""
     N, n = Q.shape
     m = rows.shape[0]
@@ -378,7 +431,9 @@ def batch_dynamic_manipulability(Q, parents, axes, types, rows, mass, com, inert
 
 
 @nb.njit(cache=True, parallel=True)
-def batch_dynamic_w_gradient(Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, grad_out, nthreads):  # type: ignore[no-untyped-def]
+def batch_dynamic_w_gradient(
+    Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, grad_out, nthreads
+):  # type: ignore[no-untyped-def]
     """w_d (N,) and dw_d/dq (N, n) for every row of Q."""
     N, n = Q.shape
     m = rows.shape[0]
