@@ -438,3 +438,82 @@ def test_urdf_without_inertial_elements(tmp_path) -> None:
     assert robot.inertia is None
     with pytest.raises(rd.ModelError, match="no inertial data"):
         gravity_torque(robot, np.zeros(3))
+
+
+# -- control -------------------------------------------------------------------
+
+
+def test_dynamic_criterion_value_and_gradient(panda: rd.Robot) -> None:
+    from redundancy.control import DynamicManipulability
+
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    wd, grad = dynamic_manipulability_and_gradient(panda, q)
+    plain = DynamicManipulability()
+    assert plain.value(panda, q) == wd
+    np.testing.assert_array_equal(plain.gradient(panda, q), grad)
+    logged = DynamicManipulability(log=True)
+    assert logged.value(panda, q) == pytest.approx(math.log(wd))
+    np.testing.assert_allclose(logged.gradient(panda, q), grad / wd)
+    limited = DynamicManipulability(torque_limits=True)
+    assert limited.value(panda, q) == dynamic_manipulability(panda, q, torque_limits=True)
+
+
+def test_gradient_projection_with_w_dynamic_raises_it(panda: rd.Robot) -> None:
+    from redundancy.control import DynamicManipulability, GradientProjection, PseudoInverse
+    from redundancy.simulation.trajectory import Line
+
+    q0 = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    line = Line(velocity=(0.0, 0.05, 0.0))
+    law = GradientProjection(panda, DynamicManipulability(log=True), 1.0, feedback=5.0)
+    ours = rd.simulate(law, line, q0, duration=4.0)
+    plain = rd.simulate(PseudoInverse(panda, feedback=5.0), line, q0, duration=4.0)
+    assert np.max(ours.tracking_error) < 1e-3
+    w_end = dynamic_manipulability(panda, ours.q[-1])
+    assert w_end > 2 * dynamic_manipulability(panda, plain.q[-1])
+    assert w_end > dynamic_manipulability(panda, q0)
+    # the criterion's value is what the controller reports as p
+    assert ours.criterion[-1] == pytest.approx(math.log(w_end), rel=1e-9)
+
+
+def test_dynamic_criterion_on_a_model_without_inertia() -> None:
+    from redundancy.control import DynamicManipulability, GradientProjection
+
+    robot = rd.get_model("panda")
+    with pytest.raises(rd.ModelError, match="no inertial data"):
+        DynamicManipulability().check(robot)
+    law = GradientProjection(robot, DynamicManipulability(), 1.0)
+    with pytest.raises(rd.ModelError, match="no inertial data"):
+        law.velocity(np.zeros(7), rd.Reference.hold(np.eye(4)))
+
+
+# -- workspace maps ------------------------------------------------------------
+
+
+def test_workspace_map_of_w_dynamic(panda: rd.Robot, tmp_path, capsys) -> None:
+    from redundancy.analysis.workspace import spatial_robot_chunk, workspace_map
+    from redundancy.cli.main import main
+
+    m = workspace_map(panda, 12, samples=4000, chunks=2, measure="w_dynamic")
+    assert m.measure == "w_dynamic" and m.kind == "spatial-sampled"
+    assert m.count.sum() == 4000
+    # the chunk's sum of w_d is that of the same random configurations
+    xs = m.xs
+    part = spatial_robot_chunk(panda, "w_dynamic", 0, 1, 2000, xs, xs)
+    lo = np.where(np.isfinite(panda.lower), panda.lower, -np.pi)
+    hi = np.where(np.isfinite(panda.upper), panda.upper, np.pi)
+    Q = np.random.default_rng([0, 1]).uniform(lo, hi, size=(2000, 7))
+    assert part[1].sum() == pytest.approx(np.sum(dynamic_manipulability(panda, Q)), rel=1e-12)
+    assert np.nanmax(m.values) <= np.max(dynamic_manipulability(panda, np.vstack([
+        np.random.default_rng([0, c]).uniform(lo, hi, size=(2000, 7)) for c in range(2)
+    ]))) * (1 + 1e-12)  # fmt: skip
+    with pytest.raises(rd.ModelError, match="no inertial data"):
+        workspace_map(rd.get_model("panda"), 10, samples=100, chunks=1, measure="w_dynamic")
+    with pytest.raises(rd.InputError, match="unknown measure"):
+        workspace_map(panda, 10, samples=100, chunks=1, measure="speed")
+    urdf = erd_urdf(ARMS["panda"][0])
+    code = main(["workspace", "--urdf", urdf, "--tip", "panda_link8", "--measure", "w_dynamic",
+                 "--resolution", "10", "--samples", "2000", "--chunks", "2", "--out",
+                 str(tmp_path), "--json"])  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["measure"] == "w_dynamic" and out["average_w_dynamic"] > 0
+    assert (tmp_path / "workspace.png").stat().st_size > 0

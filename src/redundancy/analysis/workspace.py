@@ -4,7 +4,8 @@ Planar 3R arms: at each point of a grid of end-point positions, the best w
 over the self-motion, from the closed-form inverse kinematics of every end
 angle phi (both elbow branches) — the paper's use of w for arm design.
 Spatial arms: w statistics of sampled configurations, binned by end-point
-position.
+position. The sampled map can show the dynamic manipulability w_d instead
+(``measure="w_dynamic"``, Yoshikawa 1985) on a robot with an inertia model.
 
 The work is split into chunks (rows of the grid, or batches of samples) that
 each run the compiled batch kernel; :mod:`redundancy.analysis.sweep` runs them
@@ -21,7 +22,17 @@ import numpy as np
 from ..errors import InputError
 from ..robot import Robot
 
-__all__ = ["PlanarArm3R", "WorkspaceMap", "planar_best_w_rows", "planar_grid", "workspace_map"]
+__all__ = [
+    "MEASURES",
+    "PlanarArm3R",
+    "WorkspaceMap",
+    "planar_best_w_rows",
+    "planar_grid",
+    "workspace_map",
+]
+
+#: What a map can show: the measure of manipulability w (eq. 2.5) or the dynamic one w_d.
+MEASURES = ("w", "w_dynamic")
 
 
 @dataclass(frozen=True)
@@ -132,6 +143,7 @@ class WorkspaceMap:
         values: (R, R) best w (planar) or max w (spatial); NaN where unreached.
         mean: (R, R) mean w of the samples (spatial only, else NaN).
         count: (R, R) samples per cell (spatial only, else 0).
+        measure: ``"w"`` or ``"w_dynamic"`` (then values and mean are of w_d).
     """
 
     robot: str
@@ -141,6 +153,7 @@ class WorkspaceMap:
     values: np.ndarray
     mean: np.ndarray
     count: np.ndarray
+    measure: str = "w"
 
     @property
     def reachable_fraction(self) -> float:
@@ -154,7 +167,8 @@ class WorkspaceMap:
 
     def save(self, path: str) -> None:
         np.savez_compressed(path, robot=self.robot, kind=self.kind, xs=self.xs, ys=self.ys,
-                            values=self.values, mean=self.mean, count=self.count)  # fmt: skip
+                            values=self.values, mean=self.mean, count=self.count,
+                            measure=self.measure)  # fmt: skip
 
 
 def spatial_chunk(
@@ -162,16 +176,39 @@ def spatial_chunk(
 ) -> np.ndarray:
     """(3, R, R): count, sum of w and max of w of ``samples`` random configurations,
     binned by tool (x, y). A top-level function, so that Dask can run it."""
-    from ..kinematics import tool_pose
     from ..models import get_model
+
+    return _binned_samples(get_model(robot_name, task=task), "w", seed, chunk, samples, xs, ys)
+
+
+def spatial_robot_chunk(
+    robot: Robot, measure: str, seed: int, chunk: int, samples: int, xs: np.ndarray,
+    ys: np.ndarray
+) -> np.ndarray:  # fmt: skip
+    """:func:`spatial_chunk` for a robot handed over whole (a URDF arm, a robot with
+    inertia) and either measure of :data:`MEASURES`."""
+    return _binned_samples(robot, measure, seed, chunk, samples, xs, ys)
+
+
+def _binned_samples(
+    robot: Robot, measure: str, seed: int, chunk: int, samples: int, xs: np.ndarray,
+    ys: np.ndarray
+) -> np.ndarray:  # fmt: skip
+    from ..kinematics import tool_pose
     from .manipulability import manipulability
 
-    robot = get_model(robot_name, task=task)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
     Q = np.random.default_rng([seed, chunk]).uniform(lo, hi, size=(samples, robot.n))
     p = tool_pose(robot, Q)[:, :3, 3]
-    w = np.asarray(manipulability(robot, Q))
+    if measure == "w_dynamic":
+        from ..dynamics import dynamic_manipulability
+
+        w = np.asarray(dynamic_manipulability(robot, Q))
+        keep = np.isfinite(w)  # NaN where M(q) is singular: not a sample
+        p, w = p[keep], w[keep]
+    else:
+        w = np.asarray(manipulability(robot, Q))
     R = xs.size
     dx = xs[1] - xs[0]
     ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
@@ -202,13 +239,27 @@ def workspace_map(
     out: str | None = None,
     scheduler: str | None = None,
     progress: Callable[[float], None] | None = None,
+    measure: str = "w",
 ) -> WorkspaceMap:
     """The manipulability map of ``robot`` (planar 3R: best w; else sampled statistics).
 
     The work runs in ``chunks`` pieces (locally, or on Dask with ``scheduler``);
     with ``out`` finished pieces are kept in ``out/chunks`` and reused by a rerun.
+    With ``measure="w_dynamic"`` the map is the sampled statistics of w_d (any
+    robot with an inertia model, planar ones included).
+
+    Raises:
+        InputError: bad sizes or an unknown measure.
+        ModelError: ``w_dynamic`` on a robot without inertia.
     """
     from .sweep import run_chunks, sweep_key
+
+    if measure not in MEASURES:
+        raise InputError(f"unknown measure {measure!r}; valid: {', '.join(MEASURES)}")
+    if measure == "w_dynamic":
+        from ..dynamics import require_inertia
+
+        require_inertia(robot)
 
     if chunks < 1:
         raise InputError(f"chunks must be >= 1, got {chunks}")
@@ -217,7 +268,7 @@ def workspace_map(
     if phis < 1:
         raise InputError(f"phis (end angles tried per point) must be >= 1, got {phis}")
     _check_resolution(resolution)
-    if robot.planar and robot.n == 3:
+    if robot.planar and robot.n == 3 and measure == "w":
         arm = PlanarArm3R.from_robot(robot)
         xs, ys = planar_grid(arm, resolution)
         parts = np.array_split(np.arange(resolution), min(chunks, resolution))
@@ -229,30 +280,46 @@ def workspace_map(
         values = np.vstack(rows)
         nan = np.full_like(values, np.nan)
         return WorkspaceMap(robot.name, "planar-best-w", xs, ys, values, nan, np.zeros_like(values))
-    if robot.name not in _catalog_names():
-        raise InputError(
-            "the sampled workspace map runs on catalog models (it rebuilds them by name)"
-        )
+    by_name = measure == "w" and robot.name in _catalog_names()
     reach = float(np.sum([np.linalg.norm(j.origin[:3, 3]) for j in robot.joints]) +
                   np.linalg.norm(np.asarray(robot.tool)[:3, 3]))  # fmt: skip
     xs = np.linspace(-reach, reach, resolution)
     ys = xs.copy()
     per = max(1, samples // chunks)
-    sargs: list[tuple[object, ...]] = [
-        (robot.name, robot.task.name, seed, c, per, xs, ys) for c in range(chunks)
-    ]
-    key = sweep_key({"kind": "spatial", "robot": robot.name, "task": robot.task.name,
-                     "resolution": resolution, "samples": per, "chunks": chunks, "seed": seed})  # fmt: skip
-    parts = run_chunks(
-        spatial_chunk, sargs, key=key, out=out, scheduler=scheduler, progress=progress
-    )
+    params = {"kind": "spatial", "robot": robot.name, "task": robot.task.name,
+              "resolution": resolution, "samples": per, "chunks": chunks, "seed": seed}  # fmt: skip
+    if by_name:
+        fn: Callable[..., np.ndarray] = spatial_chunk
+        sargs: list[tuple[object, ...]] = [
+            (robot.name, robot.task.name, seed, c, per, xs, ys) for c in range(chunks)
+        ]
+    else:
+        fn = spatial_robot_chunk
+        sargs = [(robot, measure, seed, c, per, xs, ys) for c in range(chunks)]
+        params.update(measure=measure, digest=_robot_digest(robot))
+    key = sweep_key(params)
+    parts = run_chunks(fn, sargs, key=key, out=out, scheduler=scheduler, progress=progress)
     count = np.sum([p[0] for p in parts], axis=0)
     total = np.sum([p[1] for p in parts], axis=0)
     mx = np.max([p[2] for p in parts], axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, total / count, np.nan)
     values = np.where(count > 0, mx, np.nan)
-    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count)
+    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count, measure)
+
+
+def _robot_digest(robot: Robot) -> str:
+    """A hash of the numbers that make the robot (chain, limits, inertia) for the sweep key."""
+    import hashlib
+
+    h = hashlib.sha256()
+    c = robot.chain
+    arrays = [c.parents, c.axes, c.types, c.rows, robot.lower, robot.upper]
+    if robot.inertia is not None:
+        arrays += [robot.inertia.mass, robot.inertia.com, robot.inertia.inertia]
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
 
 
 def _catalog_names() -> tuple[str, ...]:

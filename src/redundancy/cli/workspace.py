@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..analysis.design import compare_designs, parse_grid
-from ..analysis.workspace import PlanarArm3R, workspace_map
+from ..analysis.workspace import MEASURES, PlanarArm3R, workspace_map
 from ..errors import InputError
 from ..plotting.maps import plot_designs, plot_workspace
 from ..progress import ProgressBar
@@ -23,6 +23,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--chunks", type=int, default=16, help="pieces of work (default 16)")
     p.add_argument("--out", default="workspace", help="output folder (default ./workspace)")
     p.add_argument("--scheduler", help="address of a Dask distributed scheduler")
+    p.add_argument(
+        "--measure",
+        choices=MEASURES,
+        default="w",
+        help="w (default) or w_dynamic, the dynamic manipulability (needs inertia, e.g. --urdf)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(run=run_workspace)
     d = sub.add_parser(
@@ -42,16 +48,18 @@ def run_workspace(args: argparse.Namespace) -> int:
     out = Path(args.out)
     m = workspace_map(robot, args.resolution, samples=args.samples, chunks=args.chunks,
                       out=str(out), scheduler=args.scheduler,
-                      progress=ProgressBar(f"workspace {robot.name}"))  # fmt: skip
+                      progress=ProgressBar(f"workspace {robot.name}"),
+                      measure=args.measure)  # fmt: skip
     m.save(str(out / "workspace.npz"))
     plot_workspace(m, path=out / "workspace.png")
     summary = {"robot": robot.name, "kind": m.kind, "resolution": args.resolution,
-               "average_w": m.average, "reachable_fraction": m.reachable_fraction,
+               "measure": m.measure, f"average_{m.measure}": m.average,
+               "reachable_fraction": m.reachable_fraction,
                "files": [str(out / "workspace.npz"), str(out / "workspace.png")]}  # fmt: skip
     if args.json:
         print_json(summary)
     else:
-        print(f"{robot.name}: {m.kind}, workspace-averaged w {m.average:.4f}, "
+        print(f"{robot.name}: {m.kind}, workspace-averaged {m.measure} {m.average:.4g}, "
               f"{100 * m.reachable_fraction:.1f}% of the grid reached")  # fmt: skip
         print(f"wrote {out / 'workspace.npz'}, {out / 'workspace.png'}")
     return 0

@@ -26,6 +26,7 @@ __all__ = [
     "Combined",
     "Criterion",
     "CustomCriterion",
+    "DynamicManipulability",
     "FusedTerms",
     "JointLimitBarrier",
     "JointLimits",
@@ -88,6 +89,66 @@ class Manipulability(Criterion):
     def fuse(self, robot: Robot, terms: FusedTerms, weight: float) -> bool:
         terms.c_w += weight
         return True
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicManipulability(Criterion):
+    """p = w_d(q) = sqrt(det(J (M^T M)^-1 J^T)) (Yoshikawa 1985), or log w_d.
+
+    The dynamic counterpart of :class:`Manipulability`: keeps the arm where
+    unit joint torques accelerate the tool well. Its analytic gradient comes
+    from :func:`redundancy.dynamics.dynamic_manipulability_and_gradient`. It is
+    evaluated in Python (not fused into the control kernel), once per step
+    for value and gradient together.
+
+    Attributes:
+        torque_limits: normalize joint torques by their effort limits.
+        log: use p = log w_d, whose gradient (grad w_d) / w_d points the same
+            way but does not scale with the arm's masses (w_d of the Panda is
+            about 7e3, of a light wrist arm 1e11): a gain k1 then means the same
+            on every robot.
+
+    Raises:
+        ModelError: (when evaluated, or by :meth:`check`) the robot has no inertia
+            model, or a torque limit is missing.
+    """
+
+    torque_limits: bool = False
+    log: bool = False
+    name: str = field(default="dynamic-manipulability", init=False)
+    _memo: dict[str, Any] = field(default_factory=dict, init=False, repr=False)
+
+    def check(self, robot: Robot) -> None:
+        """Raise the ModelError now if ``robot`` cannot give this criterion."""
+        from ..dynamics import require_inertia, torque_scale
+
+        require_inertia(robot)
+        torque_scale(robot, self.torque_limits)
+
+    def _evaluate(self, robot: Robot, q: np.ndarray) -> tuple[float, np.ndarray]:
+        key = (id(robot), q.tobytes())
+        if self._memo.get("key") == key:
+            return self._memo["p"], self._memo["xi"]
+        from ..dynamics import dynamic_manipulability_and_gradient
+
+        wd, grad = dynamic_manipulability_and_gradient(robot, q, torque_limits=self.torque_limits)
+        wd = float(wd)
+        if self.log:
+            if not wd > 0:
+                raise NumericalError(
+                    f"log w_d is not defined at q = {q.tolist()}: w_d = {wd} (a singularity)"
+                )
+            p, xi = math.log(wd), grad / wd
+        else:
+            p, xi = wd, grad
+        self._memo.update(key=key, p=p, xi=xi)
+        return p, xi
+
+    def value(self, robot: Robot, q: np.ndarray) -> float:
+        return self._evaluate(robot, q)[0]
+
+    def gradient(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        return self._evaluate(robot, q)[1].copy()
 
 
 @dataclass(frozen=True, eq=False)

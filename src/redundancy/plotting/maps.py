@@ -14,17 +14,18 @@ __all__ = ["plot_designs", "plot_workspace"]
 
 
 def plot_workspace(m: WorkspaceMap, *, path: str | Path | None = None) -> Figure:
-    """The map as an image: best w (planar) or max and mean w of samples (spatial)."""
-    panels = [("best w over the self-motion" if m.kind == "planar-best-w" else "max w of samples",
-               m.values)]  # fmt: skip
+    """The map as an image: best w (planar) or max and mean w (or w_d) of samples (spatial)."""
+    label = "w_d" if m.measure == "w_dynamic" else "w"
+    panels = [(f"best {label} over the self-motion" if m.kind == "planar-best-w"
+               else f"max {label} of samples", m.values)]  # fmt: skip
     if m.kind == "spatial-sampled":
-        panels.append(("mean w of samples", m.mean))
+        panels.append((f"mean {label} of samples", m.mean))
     fig = Figure(figsize=(5.4 * len(panels), 4.8), layout="constrained")
     ext = (m.xs[0], m.xs[-1], m.ys[0], m.ys[-1])
     for k, (title, data) in enumerate(panels, start=1):
         ax = fig.add_subplot(1, len(panels), k)
         im = ax.imshow(np.ma.masked_invalid(data), origin="lower", extent=ext, cmap="viridis")
-        fig.colorbar(im, ax=ax, label="w")
+        fig.colorbar(im, ax=ax, label=label)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_title(f"{m.robot}: {title}", fontsize=10)
