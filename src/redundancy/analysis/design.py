@@ -135,14 +135,17 @@ def compare_designs(
     planar_grid(variants[0], resolution)  # checks the resolution
     require_memory(
         len(variants) * 400.0 + 8.0 * PLANAR_BLOCK_ELEMENTS * 12 + 24.0 * resolution**2,
-        f"{len(variants)} design variants", "use fewer variants or a smaller --resolution"
+        f"{len(variants)} design variants",
+        "use fewer variants or a smaller --resolution",
     )
     R = 1.02 * max(a.reach for a in variants)
     l0 = max(a.l0 for a in variants)
     xs = np.linspace(-R, R, resolution)
     ys = np.linspace(l0 - R, l0 + R, resolution)
     lengths = np.array([[a.l0, a.l1, a.l2, a.l3] for a in variants])
-    parts = [lengths[i : i + VARIANTS_PER_CHUNK] for i in range(0, len(lengths), VARIANTS_PER_CHUNK)]
+    parts = [
+        lengths[i : i + VARIANTS_PER_CHUNK] for i in range(0, len(lengths), VARIANTS_PER_CHUNK)
+    ]
     args = [(part, xs, ys, phis) for part in parts]
     key = sweep_key({"kind": "design-summary", "variants": lengths.tolist(),
                      "resolution": resolution, "phis": phis})  # fmt: skip

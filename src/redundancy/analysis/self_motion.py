@@ -164,6 +164,7 @@ def _trace(
 MIN_STEP = 1e-4  # [rad or m]; max_steps (200,000) samples then cover 20 rad
 MAX_STEP = 0.5  # [rad or m]; the tracer caps a single move at 0.5
 
+
 def self_motion(
     robot: Robot,
     position: npt.ArrayLike,

@@ -4,7 +4,8 @@ Planar 3R arms: at each point of a grid of end-point positions, the best w
 over the self-motion, from the closed-form inverse kinematics of every end
 angle phi (both elbow branches) — the paper's use of w for arm design.
 Spatial arms: w statistics of sampled configurations, binned by end-point
-position.
+position. The sampled map can show the dynamic manipulability w_d instead
+(``measure="w_dynamic"``, Yoshikawa 1985) on a robot with an inertia model.
 
 The work is split into chunks (rows of the grid, or batches of samples) that
 each run the compiled batch kernel; :mod:`redundancy.analysis.sweep` runs them
@@ -22,7 +23,17 @@ import numpy as np
 from ..errors import InputError
 from ..robot import Robot
 
-__all__ = ["PlanarArm3R", "WorkspaceMap", "planar_best_w_rows", "planar_grid", "workspace_map"]
+__all__ = [
+    "MEASURES",
+    "PlanarArm3R",
+    "WorkspaceMap",
+    "planar_best_w_rows",
+    "planar_grid",
+    "workspace_map",
+]
+
+#: What a map can show: the measure of manipulability w (eq. 2.5) or the dynamic one w_d.
+MEASURES = ("w", "w_dynamic")
 
 
 @dataclass(frozen=True)
@@ -39,7 +50,9 @@ class PlanarArm3R:
             try:
                 v = float(getattr(self, name))
             except (TypeError, ValueError):
-                raise InputError(f"{name} must be a number [m], got {getattr(self, name)!r}") from None
+                raise InputError(
+                    f"{name} must be a number [m], got {getattr(self, name)!r}"
+                ) from None
             low_ok = v >= 0 if name == "l0" else v > 0
             if not (math.isfinite(v) and low_ok and v <= MAX_LINK_LENGTH):
                 bound = ">= 0" if name == "l0" else "> 0"
@@ -115,12 +128,12 @@ def planar_best_w_rows(
 
 
 PLANAR_BLOCK_ELEMENTS = 2_000_000  # (rows x columns x end angles) per block
-MAX_RESOLUTION = 4000
 # the longest link of a planar design [m]: far beyond any arm, and small enough
 # that the squares and products of the closed form stay finite
 MAX_LINK_LENGTH = 1e6
 # configurations evaluated at once by a sampled-map chunk (about 110 MB for n = 7)
 SPATIAL_BATCH = 100_000
+MAX_RESOLUTION = 4000
 
 
 def _planar_best_w_block(arm: PlanarArm3R, xs: np.ndarray, ys: np.ndarray, phis: int) -> np.ndarray:
@@ -155,6 +168,7 @@ class WorkspaceMap:
         count: (R, R) samples per cell (spatial only, else 0).
         recomputed_chunks: chunks of a resumed sweep that were found damaged on
             disk and computed again (see :mod:`redundancy.analysis.sweep`).
+        measure: ``"w"`` or ``"w_dynamic"`` (then values and mean are of w_d).
     """
 
     robot: str
@@ -164,6 +178,7 @@ class WorkspaceMap:
     values: np.ndarray
     mean: np.ndarray
     count: np.ndarray
+    measure: str = "w"
     recomputed_chunks: tuple[int, ...] = ()
 
     @property
@@ -178,7 +193,8 @@ class WorkspaceMap:
 
     def save(self, path: str) -> None:
         np.savez_compressed(path, robot=self.robot, kind=self.kind, xs=self.xs, ys=self.ys,
-                            values=self.values, mean=self.mean, count=self.count)  # fmt: skip
+                            values=self.values, mean=self.mean, count=self.count,
+                            measure=self.measure)  # fmt: skip
 
 
 def spatial_chunk(
@@ -186,11 +202,27 @@ def spatial_chunk(
 ) -> np.ndarray:
     """(3, R, R): count, sum of w and max of w of ``samples`` random configurations,
     binned by tool (x, y). A top-level function, so that Dask can run it."""
-    from ..kinematics import tool_pose
     from ..models import get_model
+
+    return _binned_samples(get_model(robot_name, task=task), "w", seed, chunk, samples, xs, ys)
+
+
+def spatial_robot_chunk(
+    robot: Robot, measure: str, seed: int, chunk: int, samples: int, xs: np.ndarray,
+    ys: np.ndarray
+) -> np.ndarray:  # fmt: skip
+    """:func:`spatial_chunk` for a robot handed over whole (a URDF arm, a robot with
+    inertia) and either measure of :data:`MEASURES`."""
+    return _binned_samples(robot, measure, seed, chunk, samples, xs, ys)
+
+
+def _binned_samples(
+    robot: Robot, measure: str, seed: int, chunk: int, samples: int, xs: np.ndarray,
+    ys: np.ndarray
+) -> np.ndarray:  # fmt: skip
+    from ..kinematics import tool_pose
     from .manipulability import manipulability
 
-    robot = get_model(robot_name, task=task)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
     rng = np.random.default_rng([seed, chunk])
@@ -202,7 +234,14 @@ def spatial_chunk(
     for start in range(0, samples, SPATIAL_BATCH):
         Q = rng.uniform(lo, hi, size=(min(SPATIAL_BATCH, samples - start), robot.n))
         p = tool_pose(robot, Q)[:, :3, 3]
-        w = np.asarray(manipulability(robot, Q))
+        if measure == "w_dynamic":
+            from ..dynamics import dynamic_manipulability
+
+            w = np.asarray(dynamic_manipulability(robot, Q))
+            keep = np.isfinite(w)  # NaN where M(q) is singular: not a sample
+            p, w = p[keep], w[keep]
+        else:
+            w = np.asarray(manipulability(robot, Q))
         ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
         iy = np.clip(np.round((p[:, 1] - ys[0]) / dx).astype(int), 0, R - 1)
         np.add.at(out[0], (iy, ix), 1.0)
@@ -229,13 +268,27 @@ def workspace_map(
     out: str | None = None,
     scheduler: str | None = None,
     progress: Callable[[float], None] | None = None,
+    measure: str = "w",
 ) -> WorkspaceMap:
     """The manipulability map of ``robot`` (planar 3R: best w; else sampled statistics).
 
     The work runs in ``chunks`` pieces (locally, or on Dask with ``scheduler``);
     with ``out`` finished pieces are kept in ``out/chunks`` and reused by a rerun.
+    With ``measure="w_dynamic"`` the map is the sampled statistics of w_d (any
+    robot with an inertia model, planar ones included).
+
+    Raises:
+        InputError: bad sizes or an unknown measure.
+        ModelError: ``w_dynamic`` on a robot without inertia.
     """
     from .sweep import run_sweep, sweep_key
+
+    if measure not in MEASURES:
+        raise InputError(f"unknown measure {measure!r}; valid: {', '.join(MEASURES)}")
+    if measure == "w_dynamic":
+        from ..dynamics import require_inertia
+
+        require_inertia(robot)
 
     if chunks < 1:
         raise InputError(f"chunks must be >= 1, got {chunks}")
@@ -247,15 +300,15 @@ def workspace_map(
     from ..memory import require_memory
 
     cells = float(resolution) ** 2
-    if robot.planar and robot.n == 3:
+    if robot.planar and robot.n == 3 and measure == "w":
         require_memory(8.0 * cells * 3 + 8.0 * PLANAR_BLOCK_ELEMENTS * 12,
                        f"a {resolution} x {resolution} map", "use a smaller --resolution")  # fmt: skip
     else:
-        per_sample = 8.0 * (robot.n + 16 * (robot.n + 1) + 8)
+        per_sample = 8.0 * (robot.n + 16 * (robot.n + 1) + 8 + 3 * robot.n * robot.n)
         require_memory(8.0 * 3 * cells * (chunks + 2) + per_sample * min(samples, SPATIAL_BATCH),
                        f"{chunks} chunks of a {resolution} x {resolution} map",
                        "use fewer --chunks or a smaller --resolution")  # fmt: skip
-    if robot.planar and robot.n == 3:
+    if robot.planar and robot.n == 3 and measure == "w":
         arm = PlanarArm3R.from_robot(robot)
         xs, ys = planar_grid(arm, resolution)
         parts = np.array_split(np.arange(resolution), min(chunks, resolution))
@@ -267,24 +320,26 @@ def workspace_map(
         values = np.vstack(sweep.values)
         nan = np.full_like(values, np.nan)
         return WorkspaceMap(robot.name, "planar-best-w", xs, ys, values, nan,
-                            np.zeros_like(values), sweep.recomputed)  # fmt: skip
-    if robot.name not in _catalog_names():
-        raise InputError(
-            "the sampled workspace map runs on catalog models (it rebuilds them by name)"
-        )
+                            np.zeros_like(values), recomputed_chunks=sweep.recomputed)  # fmt: skip
+    by_name = measure == "w" and robot.name in _catalog_names()
     reach = float(np.sum([np.linalg.norm(j.origin[:3, 3]) for j in robot.joints]) +
                   np.linalg.norm(np.asarray(robot.tool)[:3, 3]))  # fmt: skip
     xs = np.linspace(-reach, reach, resolution)
     ys = xs.copy()
     per = max(1, samples // chunks)
-    sargs: list[tuple[object, ...]] = [
-        (robot.name, robot.task.name, seed, c, per, xs, ys) for c in range(chunks)
-    ]
-    key = sweep_key({"kind": "spatial", "robot": robot.name, "task": robot.task.name,
-                     "resolution": resolution, "samples": per, "chunks": chunks, "seed": seed})  # fmt: skip
-    sweep = run_sweep(
-        spatial_chunk, sargs, key=key, out=out, scheduler=scheduler, progress=progress
-    )
+    params = {"kind": "spatial", "robot": robot.name, "task": robot.task.name,
+              "resolution": resolution, "samples": per, "chunks": chunks, "seed": seed}  # fmt: skip
+    if by_name:
+        fn: Callable[..., np.ndarray] = spatial_chunk
+        sargs: list[tuple[object, ...]] = [
+            (robot.name, robot.task.name, seed, c, per, xs, ys) for c in range(chunks)
+        ]
+    else:
+        fn = spatial_robot_chunk
+        sargs = [(robot, measure, seed, c, per, xs, ys) for c in range(chunks)]
+        params.update(measure=measure, digest=_robot_digest(robot))
+    key = sweep_key(params)
+    sweep = run_sweep(fn, sargs, key=key, out=out, scheduler=scheduler, progress=progress)
     parts = sweep.values
     count = np.sum([p[0] for p in parts], axis=0)
     total = np.sum([p[1] for p in parts], axis=0)
@@ -292,8 +347,22 @@ def workspace_map(
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, total / count, np.nan)
     values = np.where(count > 0, mx, np.nan)
-    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count,
+    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count, measure,
                         sweep.recomputed)  # fmt: skip
+
+
+def _robot_digest(robot: Robot) -> str:
+    """A hash of the numbers that make the robot (chain, limits, inertia) for the sweep key."""
+    import hashlib
+
+    h = hashlib.sha256()
+    c = robot.chain
+    arrays = [c.parents, c.axes, c.types, c.rows, robot.lower, robot.upper]
+    if robot.inertia is not None:
+        arrays += [robot.inertia.mass, robot.inertia.com, robot.inertia.inertia]
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
 
 
 def _catalog_names() -> tuple[str, ...]:

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..control import Damping, RateLimit
-from ..errors import InputError, SimulationError
+from ..errors import SimulationError
 from ..plotting import plot_stroboscopic, plot_time_series
 from ..progress import ProgressBar
 from ..simulation import METHODS, Result, get_scenario
@@ -31,7 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="damped least squares below this smallest singular value",
     )
     p.add_argument("--k3", type=float, help="rate limit ||q_dot_0|| <= k3 q_dot_H (paper, sec. 4)")
-    p.add_argument("--out", type=output_folder, help="write result.npz, result.csv and plots to this folder")
+    p.add_argument(
+        "--out", type=output_folder, help="write result.npz, result.csv and plots to this folder"
+    )
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
         "--animate",

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..analysis.design import MAX_VARIANTS, compare_designs, parse_grid
-from ..analysis.workspace import PlanarArm3R, workspace_map
+from ..analysis.workspace import MEASURES, PlanarArm3R, workspace_map
 from ..errors import InputError
 from ..plotting.maps import plot_designs, plot_workspace
 from ..progress import ProgressBar
@@ -21,8 +21,16 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--resolution", type=int, default=80, help="grid cells per side (default 80)")
     p.add_argument("--samples", type=int, default=400_000, help="configurations for spatial arms")
     p.add_argument("--chunks", type=int, default=16, help="pieces of work (default 16)")
-    p.add_argument("--out", type=output_folder, default="workspace", help="output folder (default ./workspace)")
+    p.add_argument(
+        "--out", type=output_folder, default="workspace", help="output folder (default ./workspace)"
+    )
     p.add_argument("--scheduler", help="address of a Dask distributed scheduler")
+    p.add_argument(
+        "--measure",
+        choices=MEASURES,
+        default="w",
+        help="w (default) or w_dynamic, the dynamic manipulability (needs inertia, e.g. --urdf)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(run=run_workspace)
     d = sub.add_parser(
@@ -31,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     d.add_argument("--grid", help='variants, e.g. "l0=0.7;l1=0.4:0.8:3;l2=0.6:1.0:3;l3=0.2"')
     d.add_argument("--file", help="a CSV with columns l0,l1,l2,l3, one variant a row")
     d.add_argument("--resolution", type=int, default=50, help="grid cells per side (default 50)")
-    d.add_argument("--out", type=output_folder, default="design", help="output folder (default ./design)")
+    d.add_argument(
+        "--out", type=output_folder, default="design", help="output folder (default ./design)"
+    )
     d.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     d.add_argument("--json", action="store_true", help="print the ranking as JSON")
     d.set_defaults(run=run_design)
@@ -42,17 +52,19 @@ def run_workspace(args: argparse.Namespace) -> int:
     out = Path(args.out)
     m = workspace_map(robot, args.resolution, samples=args.samples, chunks=args.chunks,
                       out=str(out), scheduler=args.scheduler,
-                      progress=ProgressBar(f"workspace {robot.name}"))  # fmt: skip
+                      progress=ProgressBar(f"workspace {robot.name}"),
+                      measure=args.measure)  # fmt: skip
     m.save(str(out / "workspace.npz"))
     plot_workspace(m, path=out / "workspace.png")
     summary = {"robot": robot.name, "kind": m.kind, "resolution": args.resolution,
-               "average_w": m.average, "reachable_fraction": m.reachable_fraction,
+               "measure": m.measure, f"average_{m.measure}": m.average,
+               "reachable_fraction": m.reachable_fraction,
                "files": [str(out / "workspace.npz"), str(out / "workspace.png")],
                "recomputed_chunks": list(m.recomputed_chunks)}  # fmt: skip
     if args.json:
         print_json(summary)
     else:
-        print(f"{robot.name}: {m.kind}, workspace-averaged w {m.average:.4f}, "
+        print(f"{robot.name}: {m.kind}, workspace-averaged {m.measure} {m.average:.4g}, "
               f"{100 * m.reachable_fraction:.1f}% of the grid reached")  # fmt: skip
         _say_recomputed(m.recomputed_chunks, out)
         print(f"wrote {out / 'workspace.npz'}, {out / 'workspace.png'}")
@@ -81,7 +93,7 @@ def _variants(args: argparse.Namespace) -> list[PlanarArm3R]:
 
 
 def _read_variants(path: Path) -> list[PlanarArm3R]:
-    out = []
+    out: list[PlanarArm3R] = []
     with path.open(newline="") as fh:
         for k, row in enumerate(csv.DictReader(fh), start=2):
             if len(out) >= MAX_VARIANTS:
