@@ -5,6 +5,13 @@ single deepest leaf). Fixed joints are folded into the next joint's origin (or
 the tool transform); revolute, continuous and prismatic joints become the
 chain's joints with the file's limits. Collision geometry (boxes, cylinders,
 spheres; meshes by their bounding capsule) becomes the link capsules.
+
+The links' inertial elements become the chain's bodies (:class:`Inertia`): a
+link fixed to joint i's link is lumped into body i, and so are the links
+beyond the chain (past the tip, or on side branches) with their joints locked
+at zero, as Pinocchio's ``buildReducedModel`` does. Links fixed to the base do
+not move and are left out. A file without any inertial element gives a robot
+whose ``inertia`` is None.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
+from ..dynamics.inertia import Inertia, RigidBody
 from ..errors import ModelError
 from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
 from ..geometry.shapes import Capsule
@@ -81,18 +89,23 @@ def _collision_capsules(path: Path, link: Any, frame_T: np.ndarray) -> list[Caps
         elif g.box is not None:
             cap = bounding_capsule(_box_corners(np.asarray(g.box.size)))
         elif g.mesh is not None:
+            # one message whether the file is missing, unreadable or empty, so that
+            # an error never tells which paths exist on this machine
+            unreadable = _err(
+                path,
+                f"link {link.name!r}: cannot read collision mesh {g.mesh.filename!r} (a mesh "
+                "file that trimesh reads, with vertices, is needed; or pass collision=False)",
+            )
             fname = yourdfpy.filename_handler_magic(g.mesh.filename, dir=str(path.parent))
             if not Path(fname).is_file():
-                raise _err(path, f"link {link.name!r}: mesh file not found: {g.mesh.filename}")
+                raise unreadable
             try:
                 mesh = trimesh.load(fname, force="mesh")
-            except Exception as exc:  # trimesh raises many kinds
-                raise _err(
-                    path, f"link {link.name!r}: cannot read mesh {g.mesh.filename}: {exc}"
-                ) from None
-            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64)
-            if verts.size == 0:
-                raise _err(path, f"link {link.name!r}: mesh {g.mesh.filename} has no vertices")
+                verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64)
+            except Exception:  # trimesh raises many kinds
+                raise unreadable from None
+            if verts.size == 0 or not np.all(np.isfinite(verts)):
+                raise unreadable
             scale = np.asarray(g.mesh.scale if g.mesh.scale is not None else 1.0, dtype=float)
             cap = bounding_capsule(verts * scale)
         else:
@@ -121,48 +134,146 @@ def _visual_meshes(path: Path, link: Any, frame: int, frame_T: np.ndarray) -> li
     return out
 
 
+# a moving joint whose name holds one of these words opens or closes a gripper;
+# a default tip stops before it (see load_urdf)
+GRIPPER_WORDS = ("gripper", "finger", "jaw")
+
+
+def is_gripper_joint(name: str) -> bool:
+    """Whether a joint is a gripper's by its name (see :data:`GRIPPER_WORDS`)."""
+    low = name.lower()
+    return any(word in low for word in GRIPPER_WORDS)
+
+
+def _check_structure(p: Path, root: ElementTree.Element) -> None:
+    """What URDF requires of the elements, said in words (yourdfpy raises KeyError)."""
+    if root.tag != "robot":
+        raise _err(p, f"the root element is <{root.tag}>, a URDF's is <robot>")
+    missing = []
+    if not root.get("name"):
+        missing.append("the name attribute of <robot>")
+    if root.find("link") is None:
+        missing.append("any <link> element")
+    if missing:
+        raise _err(p, f"is not a usable URDF: it lacks {' and '.join(missing)}")
+    for k, link in enumerate(root.findall("link"), start=1):
+        if not link.get("name"):
+            raise _err(p, f"<link> number {k} has no name attribute")
+    for k, joint in enumerate(root.findall("joint"), start=1):
+        label = (
+            f"<joint name={joint.get('name')!r}>" if joint.get("name") else f"<joint> number {k}"
+        )
+        for attr in ("name", "type"):
+            if not joint.get(attr):
+                raise _err(p, f"{label} has no {attr} attribute")
+        for tag in ("parent", "child"):
+            el = joint.find(tag)
+            if el is None or not el.get("link"):
+                raise _err(p, f"{label} has no <{tag} link=...> element")
+
+
+def _link_body(path: Path, link: Any) -> RigidBody | None:
+    """The link's inertial element in the link frame, or None when it has none."""
+    inertial = getattr(link, "inertial", None)
+    if inertial is None:
+        return None
+    T = _origin(inertial.origin)
+    mass = float(inertial.mass) if inertial.mass is not None else 0.0
+    inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)))
+    try:
+        body = RigidBody(mass, np.zeros(3), inertia)
+    except ModelError as exc:
+        raise _err(path, f"link {link.name!r} inertial: {exc}") from None
+    return body.transformed(T)
+
+
+def _lumped_inertia(
+    path: Path,
+    links: dict[str, Any],
+    children: dict[str, list[Any]],
+    placed: dict[str, tuple[int, np.ndarray]],
+    n: int,
+) -> Inertia | None:
+    """One body per joint: each chain link (``placed``: link -> (frame, frame-to-link
+    transform)) with every link below it that is off the chain, joints locked at zero."""
+    bodies = [RigidBody() for _ in range(n)]
+    found = False
+    stack = [(name, frame, T) for name, (frame, T) in placed.items()]
+    while stack:
+        name, frame, T = stack.pop()
+        body = _link_body(path, links[name])
+        if body is not None:
+            found = True
+            if frame >= 0:
+                bodies[frame] = bodies[frame] + body.transformed(T)
+        for j in children[name]:
+            if j.child not in placed:
+                stack.append((j.child, frame, T @ _origin(j.origin)))
+    if not found:
+        return None
+    return Inertia.from_bodies(bodies, source=f"URDF {path} inertial elements")
+
+
 def load_urdf(
     path: str | Path,
     *,
     base: str | None = None,
     tip: str | None = None,
-    task: Task | str = "pose",
+    task: Task | str | None = None,
     collision: bool = True,
 ) -> Robot:
     """Load the serial chain from ``base`` to ``tip`` of a URDF file.
 
     Args:
         path: the URDF file.
-        base, tip: link names; defaults are the root link and the single deepest leaf.
-        task: the manipulation variables (default the 6-D pose of the tip).
+        base: the chain's first link; default the root link.
+        tip: the chain's last link. The default is the deepest leaf link of the
+            tree once every subtree below a gripper joint (a moving joint whose
+            name contains "gripper", "finger" or "jaw") is left out; when several
+            leaves are deepest, none is chosen and the message lists them. Name a
+            tip to include a gripper joint.
+        task: the manipulation variables. A task with more components than the
+            chain has joints is refused. The default is the 6-D pose of the tip,
+            or for a chain of fewer than 6 joints its position (3 to 5 joints) or
+            its x coordinate (1 or 2 joints).
         collision: read collision geometry into link capsules (meshes are read
             to bound them).
 
     Raises:
-        ModelError: the file does not parse, a link is unknown, the tip is
-            ambiguous, the chain has a mimic, floating or planar joint or is
-            closed, or a mesh is missing. The message names the file and the element.
+        ModelError: the file does not parse, lacks a required element or
+            attribute, a link is unknown, the tip is ambiguous, the chain has a
+            mimic, floating or planar joint or is closed, a collision mesh cannot
+            be read, or a requested task does not fit the chain. The message
+            names the file and the element.
     """
+    log = logging.getLogger("yourdfpy")
+    level = log.level
+    log.setLevel(logging.CRITICAL)  # its own log lines would break one-line messages
+    try:
+        return _load_urdf(Path(path), base, tip, task, collision)
+    finally:
+        log.setLevel(level)
+
+
+def _load_urdf(
+    p: Path, base: str | None, tip: str | None, task: Task | str | None, collision: bool
+) -> Robot:
     import yourdfpy
 
-    p = Path(path)
     if not p.is_file():
         raise ModelError(f"{p}: no such URDF file")
     try:
-        ElementTree.parse(p)  # well-formed XML first: yourdfpy would quietly "recover"
+        # well-formed XML first: yourdfpy would quietly "recover"
+        root = ElementTree.parse(p).getroot()
     except ElementTree.ParseError as exc:
         raise ModelError(f"{p}: does not parse as XML: {exc}") from None
-    log = logging.getLogger("yourdfpy")
-    level = log.level
-    log.setLevel(logging.CRITICAL)  # its own error log lines would break one-line messages
+    _check_structure(p, root)
     try:
         urdf = yourdfpy.URDF.load(
             str(p), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
         )
     except Exception as exc:  # lxml and yourdfpy raise many kinds
-        raise ModelError(f"{p}: does not parse as URDF: {exc}") from None
-    finally:
-        log.setLevel(level)
+        raise ModelError(f"{p}: does not parse as URDF ({type(exc).__name__}: {exc})") from None
     model = urdf.robot
     links = {lk.name: lk for lk in model.links}
     if not links:
@@ -178,8 +289,10 @@ def load_urdf(
     if len(roots) != 1:
         raise _err(p, f"expected one root link, found {len(roots)}: {', '.join(roots)}")
     children: dict[str, list[str]] = {n: [] for n in links}
+    child_joints: dict[str, list[Any]] = {n: [] for n in links}
     for j in model.joints:
         children[j.parent].append(j.child)
+        child_joints[j.parent].append(j)
 
     def depth(name: str) -> int:
         d = 0
@@ -188,11 +301,22 @@ def load_urdf(
             d += 1
         return d
 
-    base_link = base or roots[0]
+    base_link = roots[0] if base is None else base
     if base_link not in links:
         raise _err(p, f"base link {base_link!r} does not exist; links: {', '.join(links)}")
     if tip is None:
-        leaves = [n for n in links if not children[n]]
+        # the tree without what hangs below a gripper joint: its leaves are the
+        # parents of the gripper joints and the other leaves
+        kept = {n: [c for c in children[n] if not (child_of[c].type != "fixed"
+                                                   and is_gripper_joint(child_of[c].name))]
+                for n in links}  # fmt: skip
+        below: set[str] = set()
+        stack = [c for n in links for c in children[n] if c not in kept[n]]
+        while stack:
+            name = stack.pop()
+            below.add(name)
+            stack.extend(children[name])
+        leaves = [n for n in links if not kept[n] and n not in below]
         deepest = max(depth(n) for n in leaves)
         candidates = [n for n in leaves if depth(n) == deepest]
         if len(candidates) > 1:
@@ -217,6 +341,7 @@ def load_urdf(
     visuals: list[VisualMesh] = []
     pending = np.eye(4)  # fixed transforms since the last moving joint
     frame = -1
+    placed: dict[str, tuple[int, np.ndarray]] = {base_link: (frame, pending)}
     if collision:
         for cap in _collision_capsules(p, links[base_link], pending):
             geometry.append(LinkGeometry(base_link, frame, cap))
@@ -229,17 +354,20 @@ def load_urdf(
             pending = pending @ _origin(j.origin)
         elif jtype in _MOVING:
             lim = j.limit
-            lower, upper, vel = -math.inf, math.inf, math.inf
+            lower, upper, vel, effort = -math.inf, math.inf, math.inf, math.inf
             if lim is not None and jtype != "continuous":
                 lower = lim.lower if lim.lower is not None else -math.inf
                 upper = lim.upper if lim.upper is not None else math.inf
             if lim is not None and lim.velocity is not None and lim.velocity > 0:
                 vel = float(lim.velocity)
+            if lim is not None and lim.effort is not None and lim.effort > 0:
+                effort = float(lim.effort)
             axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
             try:
                 joints.append(Joint(name=j.name, type=_MOVING[jtype],
                                     origin=pending @ _origin(j.origin), axis=axis,
-                                    lower=lower, upper=upper, velocity_limit=vel))  # fmt: skip
+                                    lower=lower, upper=upper, velocity_limit=vel,
+                                    effort_limit=effort))  # fmt: skip
             except ModelError as exc:
                 raise _err(p, f"joint {j.name!r}: {exc}") from None
             pending = np.eye(4)
@@ -250,15 +378,26 @@ def load_urdf(
                 f"joint {j.name!r} is {jtype}; only revolute, continuous, prismatic and "
                 "fixed joints are supported in a serial chain",
             )
+        placed[j.child] = (frame, pending)
         if collision:
             for cap in _collision_capsules(p, links[j.child], pending):
                 geometry.append(LinkGeometry(j.child, frame, cap))
         visuals += _visual_meshes(p, links[j.child], frame, pending)
     if not joints:
         raise _err(p, f"no moving joint between {base_link!r} and {tip!r}")
-    task_obj = Task.parse(task)
-    if task_obj.m > len(joints):
-        task_obj = Task.parse("position") if len(joints) >= 3 else Task(("x",))
+    inertia = _lumped_inertia(p, links, child_joints, placed, len(joints))
+    n = len(joints)
+    if task is None:
+        task_obj = Task.parse("pose" if n >= 6 else "position" if n >= 3 else "x")
+    else:
+        task_obj = Task.parse(task)
+        if task_obj.m > n:
+            raise _err(
+                p,
+                f"task {task_obj.name!r} has {task_obj.m} components but the chain "
+                f"{base_link} -> {tip} has {n} joint{'s' if n != 1 else ''}; give a task "
+                f"of at most {n} components (e.g. {'position' if n >= 3 else 'x'}) or another tip",
+            )
     return Robot(
         name=p.stem,
         joints=joints_from_sequence(joints),
@@ -267,4 +406,5 @@ def load_urdf(
         source=f"URDF {p} ({base_link} -> {tip})",
         geometry=tuple(geometry),
         visuals=tuple(visuals),
+        inertia=inertia,
     )
