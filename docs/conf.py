@@ -12,14 +12,15 @@ matplotlib.use("agg")
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
 
-import redundancy  # noqa: E402
 import redundancy_docs  # noqa: E402
+
+import redundancy  # noqa: E402
 
 redundancy_docs.generate()  # API pages, the reproduction, the benchmark table
 
 project = "redundancy"
 author = "The redundancy developers"
-copyright = "2026, The redundancy developers"  # noqa: A001
+copyright = "2026, The redundancy developers"
 version = release = redundancy.__version__
 
 extensions = [

@@ -24,7 +24,9 @@ panda = rd.get_model("panda")  # 6-D task by default: n - m = 1
 q0 = np.array([0.3, -0.3, 0.4, -2.2, 0.2, 2.0, 0.8])
 law = rd.GradientProjection(panda, rd.Manipulability(), k1=20.0)
 run = rd.simulate(law, Hold(), q0, duration=5.0, dt=0.01)
-print(f"(4.8): w from {run.w[0]:.4f} to {run.w[-1]:.4f}; hand moved {run.tracking_error.max():.1e} m")
+print(
+    f"(4.8): w from {run.w[0]:.4f} to {run.w[-1]:.4f}; hand moved {run.tracking_error.max():.1e} m"
+)
 
 fig = Figure(figsize=(9.0, 3.6), layout="constrained")
 ax_w, ax_q = fig.subplots(1, 2)
@@ -71,8 +73,10 @@ for _ in range(2000):
     ws.append(float(rd.manipulability(panda, q)))
 Q = np.array(qs)
 hand = np.linalg.norm(rd.forward_kinematics(panda, Q)[:, -1, :3, 3] - target[:3, 3], axis=1)
-print(f"walked {len(Q)} steps of 0.01 rad; w from {min(ws):.4f} to {max(ws):.4f}; "
-      f"hand within {hand.max():.1e} m of its point")
+print(
+    f"walked {len(Q)} steps of 0.01 rad; w from {min(ws):.4f} to {max(ws):.4f}; "
+    f"hand within {hand.max():.1e} m of its point"
+)
 
 fig_walk = Figure(figsize=(9.0, 3.6), layout="constrained")
 ax_w, ax_q = fig_walk.subplots(1, 2)

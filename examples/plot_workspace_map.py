@@ -14,5 +14,7 @@ from redundancy.plotting.maps import plot_workspace
 
 arm = rd.get_model("yoshikawa-fig3")
 m = workspace_map(arm, resolution=60)
-print(f"reachable fraction of the grid: {m.reachable_fraction:.3f}, average best w: {m.average:.4f}")
+print(
+    f"reachable fraction of the grid: {m.reachable_fraction:.3f}, average best w: {m.average:.4f}"
+)
 fig = plot_workspace(m)

@@ -27,6 +27,16 @@ def test_models_lists_catalog(capsys: pytest.CaptureFixture[str]) -> None:
     assert {"panda", "iiwa14", "puma560", "ur5"} <= set(names)
 
 
+def test_scenarios_json_lists_scenarios_and_every_law(capsys: pytest.CaptureFixture[str]) -> None:
+    from redundancy.control import CONTROLLERS
+
+    assert main(["scenarios", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {s["name"] for s in out["scenarios"]} >= {"yoshikawa-fig3", "yoshikawa-fig8"}
+    assert out["controllers"] == dict(CONTROLLERS)
+    assert "qp-manipulability" in out["controllers"]
+
+
 def test_analyze_json(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run(
         capsys, "analyze", "yoshikawa-fig2", "--q", "-4.7,138.8,75.9", "--deg", "--json"

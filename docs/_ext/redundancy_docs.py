@@ -119,13 +119,17 @@ def _sections() -> list[str]:
         if m.name not in SKIP and not m.name.startswith("_")
     ]
     ordered = [s for s in ORDER if s in found] + sorted(s for s in found if s not in ORDER)
-    return [f"{PACKAGE}.{s}" for s in ordered if any(True for _ in _public_modules(f"{PACKAGE}.{s}"))]
+    return [
+        f"{PACKAGE}.{s}" for s in ordered if any(True for _ in _public_modules(f"{PACKAGE}.{s}"))
+    ]
 
 
 def _summary_line(obj: Any, kind: str) -> str:
     """The docstring's first sentence, escaped for a Markdown table cell."""
     if kind == "data":
-        return f"{type(obj).__name__} of {len(obj)}" if hasattr(obj, "__len__") else type(obj).__name__
+        return (
+            f"{type(obj).__name__} of {len(obj)}" if hasattr(obj, "__len__") else type(obj).__name__
+        )
     doc = inspect.getdoc(obj) or ""
     first = doc.strip().split("\n\n")[0].replace("\n", " ")
     for ch in "\\*_|$<>[]":
@@ -214,6 +218,11 @@ def write_api_pages() -> list[str]:
         for module, names in homes.items():
             if module != section:
                 lines += [f"## `{module}`", "", "```{eval-rst}", f".. automodule:: {module}"]
+                parent, _, last = module.rpartition(".")
+                shadow = getattr(importlib.import_module(parent), last, None)
+                if not isinstance(shadow, types.ModuleType):
+                    # a public name of the package hides the module (control.reach)
+                    lines.append("   :no-index:")
                 lines += ["```", ""]
             mod = importlib.import_module(module)
             entries = []
@@ -361,6 +370,16 @@ def reaching_table(report: dict[str, Any]) -> str:
 
 
 REACHING_ARGS = ("benchmark", "reaching", "--trials", "2000", "--seed", "0")
+# the laws of the guide's table, in this order (those that exist in the registry)
+REACHING_LAWS = (
+    "rrmc",
+    "park",
+    "park-rate-limit",
+    "park-dls",
+    "w-joint-limits",
+    "qp-manipulability",
+    "mmc",
+)
 
 
 def write_command_tables() -> None:
@@ -372,12 +391,11 @@ def write_command_tables() -> None:
     scenarios = run_json("scenarios")
     _write_if_changed(GENERATED / "controllers.md", controllers_table(scenarios))
     _write_if_changed(GENERATED / "scenarios.md", scenarios_table(scenarios))
-    args = (*REACHING_ARGS, "--controllers", ",".join(LAWS))
+    laws = [name for name in REACHING_LAWS if name in LAWS]
+    args = (*REACHING_ARGS, "--controllers", ",".join(laws))
     reaching = run_json(*args)
     command = "redundancy " + " ".join(args)
-    _write_if_changed(
-        GENERATED / "reaching.md", f"`{command}`:\n\n" + reaching_table(reaching)
-    )
+    _write_if_changed(GENERATED / "reaching.md", f"`{command}`:\n\n" + reaching_table(reaching))
 
 
 # --------------------------------------------------------------- benchmarks

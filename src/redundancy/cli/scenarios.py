@@ -22,7 +22,7 @@ def run(args: argparse.Namespace) -> int:
         for s in SCENARIOS.values()
     ]  # fmt: skip
     if args.json:
-        print_json({"scenarios": rows, "controllers": CONTROLLERS})
+        print_json({"scenarios": rows, "controllers": dict(CONTROLLERS)})
         return 0
     for r in rows:
         print(f"{r['name']}: {r['description']}")
