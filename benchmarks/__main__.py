@@ -16,6 +16,8 @@ import numpy as np
 
 import redundancy as rd
 
+from .dynamics import TARGETS as DYNAMICS_TARGETS
+from .dynamics import bench_dynamics
 from .peers import PinocchioArm, RtbArm
 from .timing import median_seconds
 
@@ -29,6 +31,7 @@ TARGETS: dict[str, tuple[float, str]] = {
     "figure3_sim_s": (0.1, "max"),
     "cold_start_s": (20.0, "max"),
     "warm_reproduce_s": (5.0, "max"),
+    **DYNAMICS_TARGETS,
 }
 
 
@@ -130,6 +133,8 @@ def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
     t_rtb = median_seconds(lambda: [rtb_arm.w_and_gradient(x) for x in sub_r], number=1, repeat=3)
     add("batch/panda", "rtb", t_rtb * N / len(sub_r), configs=N, extrapolated_from=len(sub_r))
 
+    dynamics = bench_dynamics(add, scale)  # M(q) against Pinocchio's crba (benchmarks/dynamics.py)
+
     # the Figure 3 run: 10 s at 1 kHz, RK4, law (4.8)
     sc = rd.get_scenario("yoshikawa-fig3")
     sc.run("manipulability", dt=0.001)
@@ -172,6 +177,7 @@ def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
         "batch_configs_per_s": ratios["batch_configs_per_s"],
         "batch_vs_pinocchio": ratios["batch_vs_pinocchio"],
         "figure3_sim_s": med("figure3_sim", "redundancy"),
+        **dynamics,
     }
     if not skip_cold:
         measured["cold_start_s"] = med("cold_start", "redundancy")

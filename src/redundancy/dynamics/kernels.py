@@ -91,46 +91,86 @@ def apply_inertia(C, s, out):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def composite_inertias(frames, mass, com, inertia, comp):  # type: ignore[no-untyped-def]
-    """Composite inertias comp[i] = sum_{k >= i} of the bodies' (m, h, I_o) in the world."""
+def composite_inertias(frames, mass, com, inertia, comp):
+    """Composite inertias comp[i] = sum_{k >= i} of the bodies' (m, h, I_o) in the world.
+
+    Written out with scalar accumulators: the rotated inertia R I R^T and the
+    parallel-axis term m (|c|^2 E - c c^T) of each body, six unique entries.
+    """
     n = mass.shape[0]
     m_acc = 0.0
-    h = np.zeros(3)
-    Io = np.zeros(9)
+    hx = 0.0
+    hy = 0.0
+    hz = 0.0
+    i00 = 0.0
+    i01 = 0.0
+    i02 = 0.0
+    i11 = 0.0
+    i12 = 0.0
+    i22 = 0.0
     for i in range(n - 1, -1, -1):
         F = frames[i]
         m = mass[i]
+        r00 = F[0, 0]
+        r01 = F[0, 1]
+        r02 = F[0, 2]
+        r10 = F[1, 0]
+        r11 = F[1, 1]
+        r12 = F[1, 2]
+        r20 = F[2, 0]
+        r21 = F[2, 1]
+        r22 = F[2, 2]
+        lx = com[i, 0]
+        ly = com[i, 1]
+        lz = com[i, 2]
         # world centre of mass c = R com + o
-        cx = F[0, 0] * com[i, 0] + F[0, 1] * com[i, 1] + F[0, 2] * com[i, 2] + F[0, 3]
-        cy = F[1, 0] * com[i, 0] + F[1, 1] * com[i, 1] + F[1, 2] * com[i, 2] + F[1, 3]
-        cz = F[2, 0] * com[i, 0] + F[2, 1] * com[i, 1] + F[2, 2] * com[i, 2] + F[2, 3]
-        # R I R^T, then the parallel-axis term m (|c|^2 E - c c^T)
+        cx = r00 * lx + r01 * ly + r02 * lz + F[0, 3]
+        cy = r10 * lx + r11 * ly + r12 * lz + F[1, 3]
+        cz = r20 * lx + r21 * ly + r22 * lz + F[2, 3]
         Ib = inertia[i]
-        cc = cx * cx + cy * cy + cz * cz
-        c3 = (cx, cy, cz)
-        for r in range(3):
-            for s in range(3):
-                acc = 0.0
-                for a in range(3):
-                    ra = F[r, a]
-                    if ra != 0.0:
-                        for b in range(3):
-                            acc += ra * Ib[a, b] * F[s, b]
-                acc -= m * c3[r] * c3[s]
-                if r == s:
-                    acc += m * cc
-                Io[3 * r + s] += acc
+        b00 = Ib[0, 0]
+        b01 = Ib[0, 1]
+        b02 = Ib[0, 2]
+        b11 = Ib[1, 1]
+        b12 = Ib[1, 2]
+        b22 = Ib[2, 2]
+        # P = R Ib (rows), then (R Ib R^T)_rs = P_r . R_s
+        p00 = r00 * b00 + r01 * b01 + r02 * b02
+        p01 = r00 * b01 + r01 * b11 + r02 * b12
+        p02 = r00 * b02 + r01 * b12 + r02 * b22
+        p10 = r10 * b00 + r11 * b01 + r12 * b02
+        p11 = r10 * b01 + r11 * b11 + r12 * b12
+        p12 = r10 * b02 + r11 * b12 + r12 * b22
+        p20 = r20 * b00 + r21 * b01 + r22 * b02
+        p21 = r20 * b01 + r21 * b11 + r22 * b12
+        p22 = r20 * b02 + r21 * b12 + r22 * b22
+        mx = m * cx
+        my = m * cy
+        mz = m * cz
+        i00 += p00 * r00 + p01 * r01 + p02 * r02 + my * cy + mz * cz
+        i11 += p10 * r10 + p11 * r11 + p12 * r12 + mx * cx + mz * cz
+        i22 += p20 * r20 + p21 * r21 + p22 * r22 + mx * cx + my * cy
+        i01 += p00 * r10 + p01 * r11 + p02 * r12 - mx * cy
+        i02 += p00 * r20 + p01 * r21 + p02 * r22 - mx * cz
+        i12 += p10 * r20 + p11 * r21 + p12 * r22 - my * cz
         m_acc += m
-        h[0] += m * cx
-        h[1] += m * cy
-        h[2] += m * cz
+        hx += mx
+        hy += my
+        hz += mz
         C = comp[i]
         C[0] = m_acc
-        C[1] = h[0]
-        C[2] = h[1]
-        C[3] = h[2]
-        for k in range(9):
-            C[4 + k] = Io[k]
+        C[1] = hx
+        C[2] = hy
+        C[3] = hz
+        C[4] = i00
+        C[5] = i01
+        C[6] = i02
+        C[7] = i01
+        C[8] = i11
+        C[9] = i12
+        C[10] = i02
+        C[11] = i12
+        C[12] = i22
 
 
 @_jit
