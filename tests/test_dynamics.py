@@ -517,3 +517,22 @@ def test_workspace_map_of_w_dynamic(panda: rd.Robot, tmp_path, capsys) -> None:
     out = json.loads(capsys.readouterr().out)
     assert code == 0 and out["measure"] == "w_dynamic" and out["average_w_dynamic"] > 0
     assert (tmp_path / "workspace.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("name", ["dynamic-manipulability", "qp-dynamic-manipulability"])
+def test_registry_laws_with_w_dynamic(name: str, panda: rd.Robot) -> None:
+    from redundancy.control.reach import reach
+    from redundancy.control.registry import CONTROLLERS, make_controller
+
+    assert "dynamic manipulability" in CONTROLLERS[name]
+    q0 = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    goal = rd.tool_pose(panda, q0).copy()
+    goal[:3, 3] = (0.45, 0.25, 0.45)
+    ctrl = make_controller(name, panda)
+    assert ctrl.name == name
+    res = reach(ctrl, q0, goal)
+    assert res.outcome == "arrived" and res.within_limits
+    plain = reach(make_controller(name.replace("dynamic-", ""), panda), q0, goal)
+    assert dynamic_manipulability(panda, res.q_final) > dynamic_manipulability(panda, plain.q_final)
+    with pytest.raises(rd.ModelError, match="no inertial data"):
+        make_controller(name, rd.get_model("panda"))

@@ -24,7 +24,14 @@ import numpy.typing as npt
 from ..errors import InputError
 from ..robot import Robot
 from .base import Controller, Damping, RateLimit
-from .criteria import Clearance, Criterion, JointLimits, Manipulability, ReferencePosture
+from .criteria import (
+    Clearance,
+    Criterion,
+    DynamicManipulability,
+    JointLimits,
+    Manipulability,
+    ReferencePosture,
+)
 from .laws import GradientProjection, PseudoInverse
 from .qp import QPLaw, QPParameters
 
@@ -179,6 +186,12 @@ def _clearance(robot: Robot, o: LawOptions) -> Criterion:
     return Clearance(o.obstacles, o.influence)
 
 
+def _dynamic(robot: Robot, o: LawOptions) -> Criterion:
+    crit = DynamicManipulability(log=True)
+    crit.check(robot)  # a model without inertia: the ModelError now, not at the first step
+    return crit
+
+
 def _qp(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
     def build(robot: Robot, o: LawOptions) -> Controller:
         return QPLaw(robot, criterion(robot, o), o.qp, feedback=o.feedback, obstacles=o.obstacles)
@@ -217,6 +230,22 @@ register(LawSpec(
     "qp-joint-limits",
     "QP of qp-manipulability with the joint-limit criterion in place of w",
     _qp(lambda r, o: JointLimits()),
+))  # fmt: skip
+
+register(LawSpec(
+    "dynamic-manipulability",
+    "gradient projection (4.8) with p = log w_d, w_d = sqrt(det(J (M'M)^-1 J')) the dynamic "
+    "manipulability (Yoshikawa 1985); needs a model with inertia",
+    _gradient(_dynamic),
+))  # fmt: skip
+register(LawSpec(
+    "qp-dynamic-manipulability",
+    "QP of qp-manipulability with log w_d, the dynamic manipulability, in place of w "
+    "(k_w = 0.1); needs a model with inertia",
+    _qp(_dynamic),
+    # log w_d's gradient is ~50x w's on the Panda: k_w = 0.1 arrives as often as
+    # qp-manipulability on random URDF-Panda reaches (40 of seed 1, checked on seed 2)
+    presets={"qp": QPParameters(gradient_gain=0.1)},
 ))  # fmt: skip
 
 # the reaching benchmark's laws (Haviland & Corke 2020), as published
