@@ -14,6 +14,7 @@ locally or on a Dask cluster and resumes from finished chunks.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -43,6 +44,23 @@ class PlanarArm3R:
     l1: float
     l2: float
     l3: float
+
+    def __post_init__(self) -> None:
+        for name in ("l0", "l1", "l2", "l3"):
+            try:
+                v = float(getattr(self, name))
+            except (TypeError, ValueError):
+                raise InputError(
+                    f"{name} must be a number [m], got {getattr(self, name)!r}"
+                ) from None
+            low_ok = v >= 0 if name == "l0" else v > 0
+            if not (math.isfinite(v) and low_ok and v <= MAX_LINK_LENGTH):
+                bound = ">= 0" if name == "l0" else "> 0"
+                raise InputError(
+                    f"link length {name} must be finite, {bound} and at most "
+                    f"{MAX_LINK_LENGTH:g} m, got {v:g}"
+                )
+            object.__setattr__(self, name, v)
 
     @classmethod
     def from_robot(cls, robot: Robot) -> PlanarArm3R:
@@ -110,6 +128,11 @@ def planar_best_w_rows(
 
 
 PLANAR_BLOCK_ELEMENTS = 2_000_000  # (rows x columns x end angles) per block
+# the longest link of a planar design [m]: far beyond any arm, and small enough
+# that the squares and products of the closed form stay finite
+MAX_LINK_LENGTH = 1e6
+# configurations evaluated at once by a sampled-map chunk (about 110 MB for n = 7)
+SPATIAL_BATCH = 100_000
 MAX_RESOLUTION = 4000
 
 
@@ -143,6 +166,8 @@ class WorkspaceMap:
         values: (R, R) best w (planar) or max w (spatial); NaN where unreached.
         mean: (R, R) mean w of the samples (spatial only, else NaN).
         count: (R, R) samples per cell (spatial only, else 0).
+        recomputed_chunks: chunks of a resumed sweep that were found damaged on
+            disk and computed again (see :mod:`redundancy.analysis.sweep`).
         measure: ``"w"`` or ``"w_dynamic"`` (then values and mean are of w_d).
     """
 
@@ -154,6 +179,7 @@ class WorkspaceMap:
     mean: np.ndarray
     count: np.ndarray
     measure: str = "w"
+    recomputed_chunks: tuple[int, ...] = ()
 
     @property
     def reachable_fraction(self) -> float:
@@ -199,25 +225,28 @@ def _binned_samples(
 
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-    Q = np.random.default_rng([seed, chunk]).uniform(lo, hi, size=(samples, robot.n))
-    p = tool_pose(robot, Q)[:, :3, 3]
-    if measure == "w_dynamic":
-        from ..dynamics import dynamic_manipulability
-
-        w = np.asarray(dynamic_manipulability(robot, Q))
-        keep = np.isfinite(w)  # NaN where M(q) is singular: not a sample
-        p, w = p[keep], w[keep]
-    else:
-        w = np.asarray(manipulability(robot, Q))
+    rng = np.random.default_rng([seed, chunk])
     R = xs.size
     dx = xs[1] - xs[0]
-    ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
-    iy = np.clip(np.round((p[:, 1] - ys[0]) / dx).astype(int), 0, R - 1)
     out = np.zeros((3, R, R))
-    np.add.at(out[0], (iy, ix), 1.0)
-    np.add.at(out[1], (iy, ix), w)
     out[2] = -np.inf
-    np.maximum.at(out[2], (iy, ix), w)
+    # a batch at a time (the draws are the same as in one call), so memory is bounded
+    for start in range(0, samples, SPATIAL_BATCH):
+        Q = rng.uniform(lo, hi, size=(min(SPATIAL_BATCH, samples - start), robot.n))
+        p = tool_pose(robot, Q)[:, :3, 3]
+        if measure == "w_dynamic":
+            from ..dynamics import dynamic_manipulability
+
+            w = np.asarray(dynamic_manipulability(robot, Q))
+            keep = np.isfinite(w)  # NaN where M(q) is singular: not a sample
+            p, w = p[keep], w[keep]
+        else:
+            w = np.asarray(manipulability(robot, Q))
+        ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
+        iy = np.clip(np.round((p[:, 1] - ys[0]) / dx).astype(int), 0, R - 1)
+        np.add.at(out[0], (iy, ix), 1.0)
+        np.add.at(out[1], (iy, ix), w)
+        np.maximum.at(out[2], (iy, ix), w)
     return out
 
 
@@ -252,7 +281,7 @@ def workspace_map(
         InputError: bad sizes or an unknown measure.
         ModelError: ``w_dynamic`` on a robot without inertia.
     """
-    from .sweep import run_chunks, sweep_key
+    from .sweep import run_sweep, sweep_key
 
     if measure not in MEASURES:
         raise InputError(f"unknown measure {measure!r}; valid: {', '.join(MEASURES)}")
@@ -268,6 +297,17 @@ def workspace_map(
     if phis < 1:
         raise InputError(f"phis (end angles tried per point) must be >= 1, got {phis}")
     _check_resolution(resolution)
+    from ..memory import require_memory
+
+    cells = float(resolution) ** 2
+    if robot.planar and robot.n == 3 and measure == "w":
+        require_memory(8.0 * cells * 3 + 8.0 * PLANAR_BLOCK_ELEMENTS * 12,
+                       f"a {resolution} x {resolution} map", "use a smaller --resolution")  # fmt: skip
+    else:
+        per_sample = 8.0 * (robot.n + 16 * (robot.n + 1) + 8 + 3 * robot.n * robot.n)
+        require_memory(8.0 * 3 * cells * (chunks + 2) + per_sample * min(samples, SPATIAL_BATCH),
+                       f"{chunks} chunks of a {resolution} x {resolution} map",
+                       "use fewer --chunks or a smaller --resolution")  # fmt: skip
     if robot.planar and robot.n == 3 and measure == "w":
         arm = PlanarArm3R.from_robot(robot)
         xs, ys = planar_grid(arm, resolution)
@@ -275,11 +315,12 @@ def workspace_map(
         args = [(arm.l0, arm.l1, arm.l2, arm.l3, xs, ys[idx], phis) for idx in parts]
         key = sweep_key({"kind": "planar", "arm": [arm.l0, arm.l1, arm.l2, arm.l3],
                          "resolution": resolution, "phis": phis})  # fmt: skip
-        rows = run_chunks(planar_chunk, args, key=key, out=out, scheduler=scheduler,
+        sweep = run_sweep(planar_chunk, args, key=key, out=out, scheduler=scheduler,
                           progress=progress)  # fmt: skip
-        values = np.vstack(rows)
+        values = np.vstack(sweep.values)
         nan = np.full_like(values, np.nan)
-        return WorkspaceMap(robot.name, "planar-best-w", xs, ys, values, nan, np.zeros_like(values))
+        return WorkspaceMap(robot.name, "planar-best-w", xs, ys, values, nan,
+                            np.zeros_like(values), recomputed_chunks=sweep.recomputed)  # fmt: skip
     by_name = measure == "w" and robot.name in _catalog_names()
     reach = float(np.sum([np.linalg.norm(j.origin[:3, 3]) for j in robot.joints]) +
                   np.linalg.norm(np.asarray(robot.tool)[:3, 3]))  # fmt: skip
@@ -298,14 +339,16 @@ def workspace_map(
         sargs = [(robot, measure, seed, c, per, xs, ys) for c in range(chunks)]
         params.update(measure=measure, digest=_robot_digest(robot))
     key = sweep_key(params)
-    parts = run_chunks(fn, sargs, key=key, out=out, scheduler=scheduler, progress=progress)
+    sweep = run_sweep(fn, sargs, key=key, out=out, scheduler=scheduler, progress=progress)
+    parts = sweep.values
     count = np.sum([p[0] for p in parts], axis=0)
     total = np.sum([p[1] for p in parts], axis=0)
     mx = np.max([p[2] for p in parts], axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, total / count, np.nan)
     values = np.where(count > 0, mx, np.nan)
-    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count, measure)
+    return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count, measure,
+                        sweep.recomputed)  # fmt: skip
 
 
 def _robot_digest(robot: Robot) -> str:

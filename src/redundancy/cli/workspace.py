@@ -7,12 +7,12 @@ import csv
 import sys
 from pathlib import Path
 
-from ..analysis.design import compare_designs, parse_grid
+from ..analysis.design import MAX_VARIANTS, compare_designs, parse_grid
 from ..analysis.workspace import MEASURES, PlanarArm3R, workspace_map
 from ..errors import InputError
 from ..plotting.maps import plot_designs, plot_workspace
 from ..progress import ProgressBar
-from .common import add_model_argument, print_json, resolve_model
+from .common import add_model_argument, output_folder, print_json, resolve_model
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -21,7 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--resolution", type=int, default=80, help="grid cells per side (default 80)")
     p.add_argument("--samples", type=int, default=400_000, help="configurations for spatial arms")
     p.add_argument("--chunks", type=int, default=16, help="pieces of work (default 16)")
-    p.add_argument("--out", default="workspace", help="output folder (default ./workspace)")
+    p.add_argument(
+        "--out", type=output_folder, default="workspace", help="output folder (default ./workspace)"
+    )
     p.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     p.add_argument(
         "--measure",
@@ -37,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     d.add_argument("--grid", help='variants, e.g. "l0=0.7;l1=0.4:0.8:3;l2=0.6:1.0:3;l3=0.2"')
     d.add_argument("--file", help="a CSV with columns l0,l1,l2,l3, one variant a row")
     d.add_argument("--resolution", type=int, default=50, help="grid cells per side (default 50)")
-    d.add_argument("--out", default="design", help="output folder (default ./design)")
+    d.add_argument(
+        "--out", type=output_folder, default="design", help="output folder (default ./design)"
+    )
     d.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     d.add_argument("--json", action="store_true", help="print the ranking as JSON")
     d.set_defaults(run=run_design)
@@ -55,14 +59,23 @@ def run_workspace(args: argparse.Namespace) -> int:
     summary = {"robot": robot.name, "kind": m.kind, "resolution": args.resolution,
                "measure": m.measure, f"average_{m.measure}": m.average,
                "reachable_fraction": m.reachable_fraction,
-               "files": [str(out / "workspace.npz"), str(out / "workspace.png")]}  # fmt: skip
+               "files": [str(out / "workspace.npz"), str(out / "workspace.png")],
+               "recomputed_chunks": list(m.recomputed_chunks)}  # fmt: skip
     if args.json:
         print_json(summary)
     else:
         print(f"{robot.name}: {m.kind}, workspace-averaged {m.measure} {m.average:.4g}, "
               f"{100 * m.reachable_fraction:.1f}% of the grid reached")  # fmt: skip
+        _say_recomputed(m.recomputed_chunks, out)
         print(f"wrote {out / 'workspace.npz'}, {out / 'workspace.png'}")
     return 0
+
+
+def _say_recomputed(chunks: tuple[int, ...], out: Path) -> None:
+    if chunks:
+        print(f"recomputed {len(chunks)} damaged chunk{'s' if len(chunks) > 1 else ''} "
+              f"in {out / 'chunks'} (content hash did not match): "
+              f"{', '.join(str(i) for i in chunks)}")  # fmt: skip
 
 
 def _variants(args: argparse.Namespace) -> list[PlanarArm3R]:
@@ -73,13 +86,26 @@ def _variants(args: argparse.Namespace) -> list[PlanarArm3R]:
     path = Path(args.file)
     if not path.is_file():
         raise InputError(f"no such design file: {path}")
-    out = []
-    with path.open() as fh:
+    try:
+        return _read_variants(path)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{path}: not a CSV text file ({exc})") from None
+
+
+def _read_variants(path: Path) -> list[PlanarArm3R]:
+    out: list[PlanarArm3R] = []
+    with path.open(newline="") as fh:
         for k, row in enumerate(csv.DictReader(fh), start=2):
+            if len(out) >= MAX_VARIANTS:
+                raise InputError(f"{path}: more than {MAX_VARIANTS} variants")
             try:
-                out.append(PlanarArm3R(*(float(row[c]) for c in ("l0", "l1", "l2", "l3"))))
+                values = [float(row[c]) for c in ("l0", "l1", "l2", "l3")]
             except (KeyError, TypeError, ValueError):
                 raise InputError(f"{path}:{k}: need numbers in columns l0,l1,l2,l3") from None
+            try:
+                out.append(PlanarArm3R(*values))
+            except InputError as exc:
+                raise InputError(f"{path}:{k}: {exc}") from None
     return out
 
 
@@ -100,9 +126,11 @@ def run_design(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"ranking": [{"l0": d.variants[i].l0, "l1": d.variants[i].l1,
                                  "l2": d.variants[i].l2, "l3": d.variants[i].l3,
-                                 "average_w": d.average_w[i]} for i in d.ranking]})  # fmt: skip
+                                 "average_w": d.average_w[i]} for i in d.ranking],
+                    "recomputed_chunks": list(d.recomputed_chunks)})  # fmt: skip
     else:
         print(d.table())
+        _say_recomputed(d.recomputed_chunks, out)
         print(f"wrote {out / 'ranking.md'}, {out / 'ranking.csv'}, {out / 'ranking.png'}",
               file=sys.stdout)  # fmt: skip
     return 0
