@@ -39,7 +39,8 @@ ARMS = {
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
     "xarm7": ("xarm_description/urdf/xarm7.urdf", None),
     "z1": ("z1_description/urdf/z1.urdf", None),
-    "so100": ("so_arm_description/urdf/so100.urdf", None),
+    # the jaw as tip: Pinocchio cannot lock the "gripper" joint (a link has its name too)
+    "so100": ("so_arm_description/urdf/so100.urdf", "jaw"),
     "tiago": ("tiago_description/robots/tiago_no_hand.urdf", "arm_tool_link"),
 }
 
