@@ -12,6 +12,7 @@ from . import (
     analyze,
     benchmark,
     models,
+    reach,
     reproduce,
     scenarios,
     self_motion,
@@ -26,6 +27,7 @@ COMMANDS = (
     self_motion,
     scenarios,
     simulate,
+    reach,
     reproduce,
     benchmark,
     workspace,
@@ -34,7 +36,7 @@ COMMANDS = (
 
 # Options whose values are number lists that may start with a minus sign
 # ("--q -0.5,1.2"), which argparse would otherwise take for an option.
-VALUE_LIST_OPTIONS = ("--q", "--position")
+VALUE_LIST_OPTIONS = ("--q", "--position", "--q0", "--goal", "--velocity")
 
 
 def _glue_negative_values(argv: Sequence[str]) -> list[str]:

@@ -1,4 +1,4 @@
-"""``redundancy simulate``: run a scenario with a control law."""
+"""``redundancy simulate``: run a scenario, or any robot along a line or waypoints, with a law."""
 
 from __future__ import annotations
 
@@ -7,18 +7,56 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..control import Damping, RateLimit
+import numpy as np
+
+from ..control import CONTROLLERS, Controller, Damping, RateLimit, make_controller
 from ..errors import InputError, SimulationError
+from ..kinematics import tool_pose
+from ..models import model_names
 from ..plotting import plot_stroboscopic, plot_time_series
 from ..progress import ProgressBar
-from ..simulation import METHODS, Result, get_scenario
-from .common import parse_floats, print_json
+from ..robot import Robot
+from ..simulation import (
+    METHODS,
+    Result,
+    get_scenario,
+    read_waypoints,
+    scenario_names,
+    simulate,
+    task_line,
+)
+from ..simulation.scenarios import Scenario
+from ..simulation.trajectory import Trajectory
+from .common import parse_floats, print_json, resolve_model
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("simulate", help="simulate a named scenario (see `redundancy scenarios`)")
-    p.add_argument("scenario", metavar="SCENARIO")
-    p.add_argument("--controller", help="control law (default: the scenario's)")
+    p = sub.add_parser(
+        "simulate",
+        help="simulate a named scenario, or any robot (MODEL or --urdf) along a line or waypoints",
+        description="Simulate a scenario (see `redundancy scenarios`), or a catalog MODEL or "
+        "--urdf arm whose tool follows r*(t) = r(0) + v t (--velocity, one value per task "
+        "row) or the waypoints of a CSV file (--waypoints). A name that is both a scenario "
+        "and a model means the scenario unless --velocity or --waypoints is given.",
+    )
+    p.add_argument("target", metavar="SCENARIO|MODEL", nargs="?")
+    p.add_argument("--urdf", metavar="PATH", help="simulate the arm of this URDF file")
+    p.add_argument("--base", metavar="LINK", help="with --urdf: the chain's base link")
+    p.add_argument("--tip", metavar="LINK", help="with --urdf: the chain's tip link")
+    p.add_argument("--task", help="with a robot: planar, position, pose or a list like x,y,rz")
+    p.add_argument("--q0", help="with a robot: initial joint values, comma-separated [rad or m]")
+    p.add_argument(
+        "--velocity", help="with a robot: tool velocity, one value per task row [m/s; rad/s = 0]"
+    )
+    p.add_argument(
+        "--waypoints",
+        metavar="CSV",
+        help="with a robot: waypoints file with columns t and the task's rows",
+    )
+    p.add_argument(
+        "--controller",
+        help=f"control law (default: the scenario's, or manipulability); one of {', '.join(CONTROLLERS)}",
+    )
     p.add_argument("--k1", type=float, help="gain of the null-space term (default: the scenario's)")
     p.add_argument("--dt", type=float, help="integration step [s] (default: the scenario's)")
     p.add_argument("--method", choices=METHODS, default="rk4", help="integrator (default rk4)")
@@ -47,47 +85,116 @@ def _series(result: Result) -> dict[str, Any]:
             "tracking_error": s.tracking_error, "criterion": s.criterion, "clearance": s.clearance}  # fmt: skip
 
 
-def _write(result: Result, out: Path, robot_label: str) -> list[Path]:
+def _write(result: Result, out: Path, robot: Robot, title: str, robot_label: str) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
-    sc = get_scenario(result.meta["scenario"])
     files = [result.save_npz(out / "result.npz"), result.save_csv(out / "result.csv")]
     label = str(result.meta.get("controller"))
     plot_stroboscopic(
-        sc.robot(), [(label, result)], path=out / "arm.png", suptitle=f"{sc.name}: {robot_label}"
+        robot, [(label, result)], path=out / "arm.png", suptitle=f"{title}: {robot_label}"
     )
-    plot_time_series([(label, result)], path=out / "w.png", title=f"{sc.name}: manipulability")
+    plot_time_series([(label, result)], path=out / "w.png", title=f"{title}: manipulability")
     return [*files, out / "arm.png", out / "w.png"]
 
 
+def _robot_mode(args: argparse.Namespace) -> bool:
+    """Whether the command names a robot (MODEL or --urdf) rather than a scenario."""
+    if args.urdf or args.velocity is not None or args.waypoints is not None:
+        return True
+    if args.target is None:
+        raise InputError(
+            f"give a SCENARIO ({', '.join(scenario_names())}), or a MODEL "
+            f"({', '.join(model_names())}) or --urdf PATH with --velocity or --waypoints"
+        )
+    if args.target.strip().lower() in scenario_names():
+        return False
+    if args.target.strip().lower() in model_names():
+        raise InputError(
+            f"{args.target!r} is a model: give --velocity (one value per task row) or "
+            "--waypoints FILE.csv, and --q0"
+        )
+    raise InputError(
+        f"unknown scenario {args.target!r}; known scenarios: {', '.join(scenario_names())} "
+        f"(or a model: {', '.join(model_names())}, with --velocity or --waypoints)"
+    )
+
+
+def _robot_setup(
+    args: argparse.Namespace,
+    feedback: np.ndarray | None,
+    damping: Damping | None,
+    rate: RateLimit | None,
+) -> tuple[Robot, Controller, Trajectory, np.ndarray]:
+    """A robot along --velocity or --waypoints: (robot, controller, trajectory, q0)."""
+    args.model = None if args.urdf else args.target
+    robot = resolve_model(args)
+    if args.q0 is None:
+        raise InputError(
+            f"give the initial joint values --q0 ({robot.n} values for {robot.name!r})"
+        )
+    q0 = robot.check_q(parse_floats(args.q0, "--q0"), batch=False)
+    if (args.velocity is None) == (args.waypoints is None):
+        raise InputError("give either --velocity or --waypoints, not both")
+    trajectory: Trajectory
+    if args.velocity is not None:
+        if args.duration is None:
+            raise InputError("--velocity needs --duration [s]")
+        trajectory = task_line(robot.task, parse_floats(args.velocity, "--velocity"), args.duration)
+    else:
+        trajectory = read_waypoints(args.waypoints, robot.task, tool_pose(robot, q0)[:3, 3])
+    ctrl = make_controller(args.controller or "manipulability", robot, k1=args.k1,
+                           feedback=feedback, damping=damping, rate_limit=rate, q_ref=q0)  # fmt: skip
+    return robot, ctrl, trajectory, q0
+
+
 def run(args: argparse.Namespace) -> int:
-    sc = get_scenario(args.scenario)
     if args.animate and Path(args.animate).suffix not in (".gif", ".mp4"):
         raise InputError(f"animation files end in .gif or .mp4, got {Path(args.animate).name!r}")
     feedback = parse_floats(args.feedback, "--feedback") if args.feedback else None
     damping = Damping(threshold=args.damping) if args.damping is not None else None
     rate = RateLimit(k3=args.k3) if args.k3 is not None else None
-    bar = ProgressBar(f"simulate {sc.name}")
+    sc: Scenario | None = None
+    if _robot_mode(args):
+        robot, ctrl, trajectory, q0 = _robot_setup(args, feedback, damping, rate)
+        title = robot.name
+    else:
+        for flag in ("urdf", "base", "tip", "task", "q0"):
+            if getattr(args, flag) is not None:
+                raise InputError(f"--{flag} goes with a MODEL or --urdf, not with a scenario")
+        sc = get_scenario(args.target)
+        robot, title = sc.robot(), sc.name
+    bar = ProgressBar(f"simulate {title}")
     try:
-        result = sc.run(args.controller, k1=args.k1, feedback=feedback, damping=damping,
-                        rate_limit=rate, dt=args.dt, method=args.method, duration=args.duration,
-                        progress=bar)  # fmt: skip
+        if sc is None:
+            result = simulate(ctrl, trajectory, q0, duration=args.duration,
+                              dt=0.01 if args.dt is None else args.dt, method=args.method,
+                              progress=bar, meta={"model": robot.name})  # fmt: skip
+        else:
+            result = sc.run(args.controller, k1=args.k1, feedback=feedback, damping=damping,
+                            rate_limit=rate, dt=args.dt, method=args.method,
+                            duration=args.duration, progress=bar)  # fmt: skip
     except SimulationError as exc:
-        if args.out:
-            files = _write(exc.result, Path(args.out), "stopped early")
+        if args.out and exc.result is not None:
+            files = _write(exc.result, Path(args.out), robot, title, "stopped early")
             print(f"redundancy: error: {exc} (the run so far is in {files[0]})", file=sys.stderr)
         else:
             print(f"redundancy: error: {exc}", file=sys.stderr)
         return 2
-    files = _write(result, Path(args.out), str(result.meta.get("controller"))) if args.out else []
+    label = str(result.meta.get("controller"))
+    files = _write(result, Path(args.out), robot, title, label) if args.out else []
     if args.animate:
         from ..plotting.animation import animate
 
-        files.append(animate(sc.robot(), result, args.animate, obstacles=sc.obstacles))
+        obstacles = sc.obstacles if sc is not None else ()
+        files.append(animate(robot, result, args.animate, obstacles=obstacles))
+    head = {"scenario": sc.name} if sc is not None else {"model": robot.name}
     if args.json:
-        print_json({"scenario": sc.name, "summary": result.summary(), "series": _series(result)})
+        print_json({**head, "summary": result.summary(), "series": _series(result)})
         return 0
     s = result.summary()
-    print(f"scenario      {sc.name} ({sc.description})")
+    if sc is not None:
+        print(f"scenario      {sc.name} ({sc.description})")
+    else:
+        print(f"model         {robot.name} ({robot.n} joints, task {robot.task.name})")
     print(f"controller    {s['controller']}, {result.meta['method']}, dt = {result.meta['dt']:g} s")
     print(f"w             {s['w_initial']:.4g} -> {s['w_final']:.4g} (min {s['w_min']:.4g}, "
           f"max {s['w_max']:.4g})")  # fmt: skip

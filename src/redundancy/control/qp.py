@@ -13,7 +13,8 @@ gradient (dw/dq (5.2) for ``qp-manipulability``) and the velocity dampers
     lo_i = max(-qdot_max_i, -xi_d (q_i - lower_i - rho_s) / (rho_i - rho_s))  within rho_i of lower_i,
     hi_i = min(+qdot_max_i, +xi_d (upper_i - q_i - rho_s) / (rho_i - rho_s))  within rho_i of upper_i,
 
-so a joint slows down as it nears a limit and stops ``rho_s`` short of it.
+so a joint slows down as it nears a limit and stops ``rho_s`` short of it
+(qdot_max_i is the joint's velocity limit, ``free_speed`` where it has none).
 
 The task weight: with ``task_weight`` beta0 > 0, beta = beta0 / sum|e| (e the pose
 error against the reference pose, [t; rpy] in the tool frame for a 6-D task), and
@@ -75,6 +76,7 @@ class QPParameters:
         obstacle_influence: d_i, clearance where an obstacle constraint starts [m].
         obstacle_stop: d_s, the clearance kept from every obstacle [m].
         obstacle_gain: xi_o, the approach speed scale [m/s].
+        free_speed: the velocity bound of a joint that has no velocity limit [rad/s or m/s].
     """
 
     damping: float = 0.01
@@ -87,6 +89,7 @@ class QPParameters:
     obstacle_influence: float = 0.2
     obstacle_stop: float = 0.02
     obstacle_gain: float = 0.5
+    free_speed: float = 2.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -103,6 +106,8 @@ class QPParameters:
             raise InputError(
                 f"QP damping must be > 0 (it keeps the QP strictly convex), got {self.damping}"
             )
+        if not self.free_speed > 0:
+            raise InputError(f"QP free_speed must be > 0, got {self.free_speed}")
         if not (self.stop < self.influence and self.damper_gain > 0):
             raise InputError(
                 f"QP dampers need stop < influence and damper_gain > 0, got stop {self.stop}, "
@@ -114,10 +119,10 @@ class QPParameters:
                 f"{self.obstacle_influence}"
             )
 
-    def scalars(self) -> tuple[float, float, float, float, float, float]:
+    def scalars(self) -> tuple[float, float, float, float, float, float, float]:
         """The law vector's scalars, in the order of :data:`qp_kernels.LAW_FIELDS`."""
         return (self.damping, self.gradient_gain, self.influence, self.stop, self.damper_gain,
-                self.task_weight)  # fmt: skip
+                self.task_weight, self.free_speed)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,25 +23,27 @@ from . import kernels as CK
 _jit = nb.njit(cache=True, nogil=True)
 
 # the law vector of a box-QP plan: kind, then the scalars, then three (n,) arrays
-LAW_FIELDS = ("kind", "damping", "gradient_gain", "influence", "stop", "damper_gain", "task_weight")
+LAW_FIELDS = ("kind", "damping", "gradient_gain", "influence", "stop", "damper_gain", "task_weight",
+              "free_speed")  # fmt: skip
 L_DAMPING = 1
 L_GRADIENT_GAIN = 2
 L_INFLUENCE = 3
 L_STOP = 4
 L_DAMPER_GAIN = 5
 L_TASK_WEIGHT = 6
+L_FREE_SPEED = 7
 L_ARRAYS = len(LAW_FIELDS)  # then lower (n), upper (n), velocity limits (n)
 
 
 def pack_law(
     kind: int,
-    scalars: tuple[float, float, float, float, float, float],
+    scalars: tuple[float, float, float, float, float, float, float],
     lower: np.ndarray,
     upper: np.ndarray,
     vlim: np.ndarray,
 ) -> np.ndarray:
     """The law vector: [kind, damping, gradient_gain, influence, stop, damper_gain,
-    task_weight, lower (n), upper (n), velocity limits (n)]."""
+    task_weight, free_speed, lower (n), upper (n), velocity limits (n)]."""
     return np.concatenate([[float(kind)], scalars, lower, upper, vlim]).astype(np.float64)
 
 
@@ -160,7 +162,8 @@ def box_qp(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
 
 @_jit
 def joint_bounds(q, law, lo, hi):  # type: ignore[no-untyped-def]
-    """Velocity bounds lo <= q_dot <= hi: the velocity limits, and within ``influence``
+    """Velocity bounds lo <= q_dot <= hi: the velocity limits (``free_speed`` for a joint
+    without one), and within ``influence``
     of a position limit the damper xi_d (d - stop) / (influence - stop) (Faverjon &
     Tournassoud 1987), d the distance to that limit [rad or m]."""
     n = q.shape[0]
@@ -172,7 +175,7 @@ def joint_bounds(q, law, lo, hi):  # type: ignore[no-untyped-def]
         lower = law[o + i]
         upper = law[o + n + i]
         v = law[o + 2 * n + i]
-        vmax = v if math.isfinite(v) else 1e3
+        vmax = v if math.isfinite(v) else law[L_FREE_SPEED]
         lo[i] = -vmax
         hi[i] = vmax
         d_lo = q[i] - lower

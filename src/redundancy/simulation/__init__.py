@@ -3,7 +3,17 @@
 from .result import Result
 from .scenarios import SCENARIOS, Scenario, get_scenario, scenario_names
 from .simulator import METHODS, simulate
-from .trajectory import Circle, FunctionTrajectory, Hold, Line, Trajectory, Waypoints
+from .trajectory import (
+    Circle,
+    FunctionTrajectory,
+    Hold,
+    Line,
+    Trajectory,
+    Waypoints,
+    read_waypoints,
+    task_line,
+    task_waypoints,
+)
 
 __all__ = [
     "METHODS",
@@ -17,6 +27,9 @@ __all__ = [
     "Trajectory",
     "Waypoints",
     "get_scenario",
+    "read_waypoints",
     "scenario_names",
     "simulate",
+    "task_line",
+    "task_waypoints",
 ]

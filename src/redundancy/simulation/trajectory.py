@@ -7,17 +7,30 @@ initial one. Positions are 3-D; planar arms move in the x-y plane (z = 0).
 
 from __future__ import annotations
 
+import csv
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError
+from ..task import Task
 
-__all__ = ["Circle", "FunctionTrajectory", "Hold", "Line", "Trajectory", "Waypoints"]
+__all__ = [
+    "Circle",
+    "FunctionTrajectory",
+    "Hold",
+    "Line",
+    "Trajectory",
+    "Waypoints",
+    "read_waypoints",
+    "task_line",
+    "task_waypoints",
+]
 
 
 def _vec3(v: npt.ArrayLike, what: str) -> np.ndarray:
@@ -181,3 +194,71 @@ class FunctionTrajectory(Trajectory):
             h = self.step
             v = (self._position(t + h)[0] - self._position(t - h)[0]) / (2 * h)
         return p, v
+
+
+def _task_vector(
+    task: Task, values: npt.ArrayLike, what: str, start: np.ndarray | None
+) -> np.ndarray:
+    """A 3-vector from the task's m row values: positional rows set x, y, z (the rest from
+    ``start``, or 0); rotational rows must be 0 (the orientation is held)."""
+    rows = task.rows
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.shape != (len(rows),) or not np.all(np.isfinite(v)):
+        raise InputError(
+            f"{what} needs {len(rows)} finite numbers, one per task row ({task.name}: "
+            f"{', '.join(task.components)}), got {np.asarray(values).reshape(-1).tolist()}"
+        )
+    out = np.zeros(3) if start is None else np.array(start, dtype=float)
+    for value, row in zip(v, rows, strict=True):
+        if row < 3:
+            out[row] = value
+        elif value != 0.0:
+            raise InputError(
+                f"{what}: the rotational rows must be 0, since the desired orientation is "
+                f"held at the start one (got {value:g} for {task.components[rows.index(row)]})"
+            )
+    return out
+
+
+def task_line(task: Task, velocity: npt.ArrayLike, duration: float | None = None) -> Line:
+    """r*(t) = r(0) + v t from one velocity per task row (m values) [m/s; rad/s = 0]."""
+    return Line(_task_vector(task, velocity, "velocity", None), duration=duration)
+
+
+def task_waypoints(
+    task: Task, start: npt.ArrayLike, times: npt.ArrayLike, values: npt.ArrayLike
+) -> Waypoints:
+    """A piecewise-linear r*(t) through ``values`` (K, m) at ``times`` (K,) [s]; positional
+    components outside the task stay at ``start`` (3,), the initial tool point [m]."""
+    s = _vec3(start, "start point")
+    V = np.asarray(values, dtype=float)
+    if V.ndim != 2:
+        raise InputError(f"waypoint values must be a table (K, m), got shape {V.shape}")
+    points = [_task_vector(task, row, f"waypoint {k + 1}", s) for k, row in enumerate(V)]
+    return Waypoints(points=np.array(points), times=np.asarray(times, dtype=float))
+
+
+def read_waypoints(path: str | Path, task: Task, start: npt.ArrayLike) -> Waypoints:
+    """Waypoints from a CSV file with a header ``t`` and the task's components
+    (e.g. ``t,x,y`` for the planar task), one row per waypoint."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read waypoints file {str(p)!r}: {exc}") from None
+    rows = list(csv.reader(text.splitlines()))
+    want = ["t", *task.components]
+    if not rows or [h.strip() for h in rows[0]] != want:
+        got = ",".join(rows[0]) if rows else "an empty file"
+        raise InputError(
+            f"waypoints file {p.name!r} needs the header {','.join(want)}, got {got!r}"
+        )
+    try:
+        table = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
+    except ValueError as exc:
+        raise InputError(f"waypoints file {p.name!r}: {exc}") from None
+    if table.ndim != 2 or table.shape[0] < 2 or table.shape[1] != len(want):
+        raise InputError(
+            f"waypoints file {p.name!r} needs at least 2 rows of {len(want)} numbers ({','.join(want)})"
+        )
+    return task_waypoints(task, start, table[:, 0], table[:, 1:])
