@@ -27,7 +27,7 @@ from ..simulation import (
 )
 from ..simulation.scenarios import Scenario
 from ..simulation.trajectory import Trajectory
-from .common import parse_floats, print_json, resolve_model
+from .common import animation_file, output_folder, parse_floats, print_json, resolve_model
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -69,11 +69,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="damped least squares below this smallest singular value",
     )
     p.add_argument("--k3", type=float, help="rate limit ||q_dot_0|| <= k3 q_dot_H (paper, sec. 4)")
-    p.add_argument("--out", help="write result.npz, result.csv and plots to this folder")
+    p.add_argument(
+        "--out", type=output_folder, help="write result.npz, result.csv and plots to this folder"
+    )
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
         "--animate",
         metavar="FILE",
+        type=animation_file,
         help="write an animation of the run (.gif, or .mp4 with ffmpeg)",
     )
     p.set_defaults(run=run)
@@ -147,8 +150,6 @@ def _robot_setup(
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.animate and Path(args.animate).suffix not in (".gif", ".mp4"):
-        raise InputError(f"animation files end in .gif or .mp4, got {Path(args.animate).name!r}")
     feedback = parse_floats(args.feedback, "--feedback") if args.feedback else None
     damping = Damping(threshold=args.damping) if args.damping is not None else None
     rate = RateLimit(k3=args.k3) if args.k3 is not None else None
