@@ -49,7 +49,16 @@ def _options(robot: rd.Robot, q: np.ndarray) -> dict[str, object]:
 def test_every_registry_law_builds_and_steps(model: str, name: str) -> None:
     robot = rd.get_model(model)
     q = Q_PANDA[: robot.n] if model == "panda" else np.array([0.3, 0.6, 0.9])
-    ctrl = make_controller(name, robot, **_options(robot, q))  # type: ignore[arg-type]
+    try:
+        ctrl = make_controller(name, robot, **_options(robot, q))  # type: ignore[arg-type]
+    except rd.ModelError as exc:  # a dynamic law on a catalog model without inertia
+        assert "no inertial data" in str(exc)
+        if model != "panda":
+            return
+        robot = rd.models.load_urdf(
+            erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8"
+        )
+        ctrl = make_controller(name, robot, **_options(robot, q))  # type: ignore[arg-type]
     assert ctrl.name == name
     assert LAWS[name].description
     pose = rd.tool_pose(robot, q)
