@@ -23,6 +23,7 @@ from . import (
     analyze,
     benchmark,
     models,
+    reach,
     reproduce,
     scenarios,
     self_motion,
@@ -38,6 +39,7 @@ COMMANDS = (
     self_motion,
     scenarios,
     simulate,
+    reach,
     reproduce,
     benchmark,
     workspace,
@@ -46,7 +48,7 @@ COMMANDS = (
 
 # Options whose values are number lists that may start with a minus sign
 # ("--q -0.5,1.2"), which argparse would otherwise take for an option.
-VALUE_LIST_OPTIONS = ("--q", "--position")
+VALUE_LIST_OPTIONS = ("--q", "--position", "--q0", "--goal", "--velocity")
 
 EXIT_ERROR = 2  # bad input: the promised one-line error
 EXIT_BUG = 1  # an exception nobody meant to raise
