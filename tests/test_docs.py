@@ -28,11 +28,6 @@ def _blocks(path: Path, lang: str = "python") -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", path.read_text(), flags=re.S)
 
 
-def _run(code: str, name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(tmp_path)  # examples may write files
-    exec(compile(code, name, "exec"), {"__name__": "__main__"})
-
-
 def test_readme_is_a_short_landing_page() -> None:
     lines = README.read_text().splitlines()
     assert len(lines) < 150
@@ -60,23 +55,16 @@ def test_readme_models_table_is_the_catalog() -> None:
         assert (robot.n, robot.task.name) == (int(joints), task)
 
 
-@pytest.mark.parametrize("index", range(len(_blocks(README))))
-def test_readme_python_blocks_run(
-    index: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    _run(_blocks(README)[index], f"README.md[{index}]", tmp_path, monkeypatch)
+PAGES = [README, *GUIDE]
 
 
-GUIDE_BLOCKS = [(p, i) for p in GUIDE for i in range(len(_blocks(p)))]
-
-
-@pytest.mark.parametrize(
-    ("page", "index"), GUIDE_BLOCKS, ids=[f"{p.stem}[{i}]" for p, i in GUIDE_BLOCKS]
-)
-def test_guide_python_blocks_run(
-    page: Path, index: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    _run(_blocks(page)[index], f"{page.name}[{index}]", tmp_path, monkeypatch)
+@pytest.mark.parametrize("page", PAGES, ids=[p.stem for p in PAGES])
+def test_python_blocks_run(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A page's Python blocks run in order in one namespace, as a reader would run them."""
+    monkeypatch.chdir(tmp_path)  # examples may write files
+    namespace: dict[str, object] = {"__name__": "__main__"}
+    for index, code in enumerate(_blocks(page)):
+        exec(compile(code, f"{page.name}[{index}]", "exec"), namespace)
 
 
 def test_gallery_has_its_examples() -> None:
