@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from .checks import all_finite
 from .errors import InputError, ModelError
 from .task import Task
 from .transforms import is_rigid
@@ -231,7 +232,14 @@ class Robot:
         """The compact array form used by the compiled kernels."""
         from .kinematics.chain import Chain
 
-        return Chain.from_robot(self)
+        n = self.n
+        parents = np.empty((n + 1, 4, 4))
+        for i, joint in enumerate(self.joints):
+            parents[i] = joint.origin
+        parents[0] = self.base @ parents[0]
+        parents[n] = self.tool
+        return Chain.from_arrays(parents, [j.axis for j in self.joints],
+                                 [j.is_revolute for j in self.joints], self.task.rows)  # fmt: skip
 
     # -- variants ------------------------------------------------------------
     def with_task(self, task: Task | str | tuple[str, ...]) -> Robot:
@@ -312,7 +320,3 @@ def joints_from_sequence(joints: Sequence[Joint]) -> tuple[Joint, ...]:
     if dupes:
         raise ModelError(f"joint names repeat: {', '.join(dupes)}")
     return tuple(joints)
-
-
-# Imported last: the kinematics package imports this module.
-from .kinematics.kernels import all_finite  # noqa: E402

@@ -375,7 +375,7 @@ class Clearance(Criterion):
         return p, xi
 
     def _python(self, robot: Robot, frames: np.ndarray, J: np.ndarray) -> tuple[float, np.ndarray]:
-        from ..geometry.links import clearances
+        from ..geometry.clearance import clearances
 
         xi = np.zeros(robot.n)
         p = 0.0

@@ -276,7 +276,7 @@ class QPLaw(Controller):
     ) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self.obstacles:
             return None, None
-        from ..geometry.links import clearances
+        from ..geometry.clearance import clearances
 
         pr = self.params
         rows, rhs = [], []

@@ -24,6 +24,7 @@ from ..robot import Robot
 from . import kernels as CK
 from .base import ControlInfo, Controller, Damping, gains6, positive_number
 from .criteria import Criterion
+from .projection import damped_pinv
 
 __all__ = ["JointSubset", "LinkPoint", "SecondaryTask", "TaskPriority"]
 
@@ -90,8 +91,6 @@ class JointSubset(SecondaryTask):
 
 
 def _pinv(A: np.ndarray, damping: Damping | None) -> np.ndarray:
-    from .priority import damped_pinv
-
     return damped_pinv(A, damping, rcond=1e-12)
 
 

@@ -1,27 +1,15 @@
-"""Link geometry: capsules fixed to the robot's frames, and clearances to obstacles."""
+"""Link geometry: capsules and visual meshes fixed to the robot's frames (clearances to
+obstacles: :mod:`redundancy.geometry.clearance`)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .distance import separating_normal, signed_distance
-from .shapes import Capsule, Obstacle
+from .shapes import Capsule
 
-if TYPE_CHECKING:
-    from ..robot import Robot
-
-__all__ = [
-    "Clearance",
-    "LinkGeometry",
-    "VisualMesh",
-    "bounding_capsule",
-    "clearances",
-    "link_capsules",
-]
+__all__ = ["LinkGeometry", "VisualMesh", "bounding_capsule"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,46 +45,6 @@ class LinkGeometry:
     name: str
     frame: int
     capsule: Capsule
-
-
-@dataclass(frozen=True, eq=False)
-class Clearance:
-    """Signed distance between one link and one obstacle, with witness points [m]."""
-
-    distance: float
-    link: str
-    link_index: int
-    obstacle: str
-    obstacle_index: int
-    point_link: np.ndarray
-    point_obstacle: np.ndarray
-    frame: int
-
-    @property
-    def normal(self) -> np.ndarray:
-        """Unit vector along which moving the link point raises the distance."""
-        return separating_normal(self.point_link, self.point_obstacle, self.distance)
-
-
-def frame_pose(robot: Robot, frames: np.ndarray, frame: int) -> np.ndarray:
-    """World pose of a geometry frame (-1 = base) from the kinematics frames."""
-    return np.asarray(robot.base) if frame < 0 else frames[frame]
-
-
-def link_capsules(robot: Robot, frames: np.ndarray) -> list[Capsule]:
-    """World capsules of every link from the frames (n + 1, 4, 4) of forward kinematics."""
-    return [g.capsule.transformed(frame_pose(robot, frames, g.frame)) for g in robot.geometry]
-
-
-def clearances(robot: Robot, frames: np.ndarray, obstacles: Sequence[Obstacle]) -> list[Clearance]:
-    """Every link-obstacle pair's signed distance."""
-    out = []
-    for li, (g, cap) in enumerate(zip(robot.geometry, link_capsules(robot, frames), strict=True)):
-        for oi, ob in enumerate(obstacles):
-            prox = signed_distance(cap, ob.shape)
-            out.append(Clearance(prox.distance, g.name, li, ob.name, oi, prox.point_a, prox.point_b,
-                                 g.frame))  # fmt: skip
-    return out
 
 
 def bounding_capsule(points: np.ndarray) -> Capsule:

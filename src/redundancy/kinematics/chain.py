@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from ..robot import Robot
+import numpy.typing as npt
 
 __all__ = ["PRISMATIC", "REVOLUTE", "Chain"]
 
@@ -52,16 +49,19 @@ class Chain:
         return int(self.rows.shape[0])
 
     @classmethod
-    def from_robot(cls, robot: Robot) -> Chain:
-        n = robot.n
-        parents = np.empty((n + 1, 4, 4))
-        for i, joint in enumerate(robot.joints):
-            parents[i] = joint.origin
-        parents[0] = robot.base @ parents[0]
-        parents[n] = robot.tool
-        axes = np.ascontiguousarray([j.axis for j in robot.joints], dtype=float)
-        types = np.array([REVOLUTE if j.is_revolute else PRISMATIC for j in robot.joints])
-        rows = np.array(robot.task.rows, dtype=np.int64)
-        for a in (parents, axes, types, rows):
+    def from_arrays(
+        cls,
+        parents: npt.ArrayLike,
+        axes: npt.ArrayLike,
+        revolute: npt.ArrayLike,
+        rows: npt.ArrayLike,
+    ) -> Chain:
+        """A chain of read-only copies: ``parents`` (n + 1, 4, 4) with the base folded into
+        joint 0 and the tool last, ``axes`` (n, 3), ``revolute`` (n,) bool, task ``rows`` (m,)."""
+        P = np.array(parents, dtype=float)
+        A = np.ascontiguousarray(axes, dtype=float)
+        types = np.where(np.asarray(revolute, dtype=bool), REVOLUTE, PRISMATIC).astype(np.int64)
+        R = np.array(rows, dtype=np.int64)
+        for a in (P, A, types, R):
             a.setflags(write=False)
-        return cls(parents=parents, axes=axes, types=types.astype(np.int64), rows=rows)
+        return cls(parents=P, axes=A, types=types, rows=R)

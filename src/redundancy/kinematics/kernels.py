@@ -558,15 +558,6 @@ def threads() -> int:
     return int(nb.get_num_threads())
 
 
-@_jit
-def all_finite(x):  # type: ignore[no-untyped-def]
-    """Whether every element of a 1-D array is finite (cheaper than numpy for small arrays)."""
-    for i in range(x.shape[0]):  # noqa: SIM110 (numba has no generator all())
-        if not math.isfinite(x[i]):
-            return False
-    return True
-
-
 def pack_chain(
     parents: np.ndarray, axes: np.ndarray, types: np.ndarray, rows: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -10,7 +10,7 @@ from ..analysis import manipulability, self_motion
 from ..kinematics import manipulation_vector
 from ..models import get_model
 from ..plotting import plot_postures
-from .report import Comparison
+from .comparison import Comparison
 
 # Postures and values as printed in the paper's Figure 2 caption [deg].
 POSTURES = {

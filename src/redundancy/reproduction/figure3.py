@@ -10,7 +10,7 @@ from ..analysis.workspace import PlanarArm3R, planar_best_w_rows
 from ..kinematics import manipulation_vector
 from ..plotting import plot_stroboscopic, plot_time_series
 from ..simulation import Result, get_scenario
-from .report import Comparison
+from .comparison import Comparison
 
 PAPER_R0 = (0.45, 0.84)  # as printed in section 5
 PAPER_SETTLING_TIME = 4.0  # "in about 4 sec the state is around the maximum manipulability state"

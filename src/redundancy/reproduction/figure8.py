@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..plotting import plot_stroboscopic, plot_time_series
 from ..simulation import get_scenario
-from .report import Comparison
+from .comparison import Comparison
 
 LAWS = (
     ("pseudoinverse", "(5.3)+(6.4): pseudo-inverse"),

@@ -14,7 +14,7 @@ from ..control.kernels import rotation_error
 from ..control.plan import CompiledPlan
 from ..errors import InputError, NumericalError, SimulationError
 from ..geometry import kernels as GK
-from ..geometry.links import clearances
+from ..geometry.clearance import clearances
 from ..geometry.shapes import Obstacle
 from ..kinematics import kernels as K
 from ..robot import Robot

@@ -33,7 +33,7 @@ from ..control import (
 )
 from ..control.projection import null_space_projector
 from ..errors import InputError
-from ..geometry.links import clearances, link_capsules
+from ..geometry.clearance import clearances, link_capsules
 from ..geometry.shapes import Box, Capsule, Obstacle, Sphere
 from ..kinematics import forward_kinematics, jacobian
 from ..robot import Robot
