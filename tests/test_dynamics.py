@@ -165,6 +165,25 @@ def test_catalog_model_without_inertia(capsys: pytest.CaptureFixture[str]) -> No
     assert len(err) == 1 and err[0].startswith("redundancy: error: robot 'panda' has no inertial")
 
 
+def test_cli_dynamic_errors(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    from redundancy.cli.main import main
+
+    path = tmp_path / "lump.urdf"
+    path.write_text(LUMP_URDF.replace(' effort="30"', ""))  # j2 without an effort limit
+    args = ["analyze", "--urdf", str(path), "--tip", "tip", "--q", "0.1,0.2,0.05", "--dynamic"]
+    assert main(args) == 0
+    capsys.readouterr()
+    for extra, message in (
+        (["--torque-limits"], "joints j2 have no effort limit"),
+    ):
+        assert main(args + extra) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    assert main(["analyze", "--urdf", str(path), "--tip", "tip", "--q", "0,0,0",
+                 "--torque-limits"]) == 2  # fmt: skip
+    assert "--torque-limits goes with --dynamic" in capsys.readouterr().err
+
+
 # -- closed form ---------------------------------------------------------------
 
 

@@ -8,6 +8,7 @@ from typing import Any
 
 from ..analysis import analyze
 from ..dynamics import analyze_dynamics, dynamic_manipulability, require_inertia
+from ..errors import InputError
 from ..robot import Robot
 from .common import add_model_argument, fmt, joint_values, print_json, resolve_model
 
@@ -48,6 +49,8 @@ def _dynamic_fields(robot: Robot, q: Any, torque_limits: bool) -> dict[str, Any]
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.torque_limits and not args.dynamic:
+        raise InputError("--torque-limits goes with --dynamic")
     robot = resolve_model(args)
     q = joint_values(robot, args.q, args.deg)
     a = analyze(robot, q)
