@@ -173,9 +173,7 @@ def test_cli_dynamic_errors(tmp_path, capsys: pytest.CaptureFixture[str]) -> Non
     args = ["analyze", "--urdf", str(path), "--tip", "tip", "--q", "0.1,0.2,0.05", "--dynamic"]
     assert main(args) == 0
     capsys.readouterr()
-    for extra, message in (
-        (["--torque-limits"], "joints j2 have no effort limit"),
-    ):
+    for extra, message in ((["--torque-limits"], "joints j2 have no effort limit"),):
         assert main(args + extra) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0], err
