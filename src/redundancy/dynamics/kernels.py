@@ -210,13 +210,19 @@ def gravity_torque(S, comp, gravity, g):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp):
+    """Joint frames, world motion subspaces S and composite inertias ``comp`` at q."""
+    KK.forward(q, parents, axes, types, frames)
+    motion_subspaces(frames, axes, types, S)
+    composite_inertias(frames, mass, com, inertia, comp)
+
+
+@_jit
 def mass_matrix_gravity(
     q, parents, axes, types, mass, com, inertia, gravity, frames, S, comp, Fc, M, g
 ):  # type: ignore[no-untyped-def]
     """M(q) into ``M`` (n, n) and g(q) into ``g`` (n,), with the work arrays given."""
-    KK.forward(q, parents, axes, types, frames)
-    motion_subspaces(frames, axes, types, S)
-    composite_inertias(frames, mass, com, inertia, comp)
+    bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp)
     crba(S, comp, Fc, M)
     gravity_torque(S, comp, gravity, g)
 
@@ -227,14 +233,9 @@ def batch_mass_matrix(Q, parents, axes, types, mass, com, inertia, M_out, nthrea
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
-        Fc = np.empty((n, 6))
+        frames, _, S, comp, Fc = work_arrays(n, 1)[:5]
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
-            KK.forward(Q[k], parents, axes, types, frames)
-            motion_subspaces(frames, axes, types, S)
-            composite_inertias(frames, mass, com, inertia, comp)
+            bodies_in_world(Q[k], parents, axes, types, mass, com, inertia, frames, S, comp)
             crba(S, comp, Fc, M_out[k])
 
 
@@ -244,13 +245,9 @@ def batch_gravity(Q, parents, axes, types, mass, com, inertia, gravity, g_out, n
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
+        frames, _, S, comp = work_arrays(n, 1)[:4]
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
-            KK.forward(Q[k], parents, axes, types, frames)
-            motion_subspaces(frames, axes, types, S)
-            composite_inertias(frames, mass, com, inertia, comp)
+            bodies_in_world(Q[k], parents, axes, types, mass, com, inertia, frames, S, comp)
             gravity_torque(S, comp, gravity, g_out[k])
 
 
@@ -338,34 +335,34 @@ def contract_mass_derivative(S, comp, Fc, W, grad):  # type: ignore[no-untyped-d
 
 
 @_jit
-def dynamic_w_gradient(
-    q,
-    parents,
-    axes,
-    types,
-    rows,
-    mass,
-    com,
-    inertia,
-    scale,
-    frames,
-    J,
-    S,
-    comp,
-    Fc,
-    M,
-    L,
-    Minv,
-    B,
-    A,
-    G,
-    Lg,
-    X,
-    Y,
-    Z,
-    W,
-    grad,
-):  # type: ignore[no-untyped-def]
+def work_arrays(n, m):
+    """The work arrays of the w_d kernels for n joints and m task rows, as one tuple:
+    frames (n+1, 4, 4), J (6, n), S (n, 6), comp (n, 13), Fc (n, 6), M, L, Minv (n, n),
+    B, A (6, n), G, Lg (m, m), X (m, n), Y, Z (6, n), W (n, n)."""
+    return (
+        np.empty((n + 1, 4, 4)), np.empty((6, n)), np.empty((n, 6)), np.empty((n, 13)),
+        np.empty((n, 6)), np.empty((n, n)), np.zeros((n, n)), np.empty((n, n)),
+        np.empty((6, n)), np.empty((6, n)), np.empty((m, m)), np.zeros((m, m)),
+        np.empty((m, n)), np.empty((6, n)), np.empty((6, n)), np.empty((n, n)),
+    )  # fmt: skip
+
+
+@_jit
+def acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
+    """J, M(q), M^-1, B = J M^-1 and A = B diag(scale) into ``work``; False when M(q) is
+    not positive definite (a joint that moves no mass), and then nothing else is valid."""
+    frames, J, S, comp, Fc, M, L, Minv, B, A = work[:10]
+    bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp)
+    KK.jacobian(frames, axes, types, J)
+    crba(S, comp, Fc, M)
+    if not spd_inverse(M, L, Minv):
+        return False
+    dynamic_jacobian(J, Minv, scale, B, A)
+    return True
+
+
+@_jit
+def dynamic_w_gradient(q, parents, axes, types, rows, mass, com, inertia, scale, work, grad):
     """Dynamic manipulability w_d = sqrt(det(A A^T)) and dw_d/dq into ``grad``.
 
     A = J_t M^-1 diag(scale) over the task rows (scale = 1: Yoshikawa 1985's
@@ -376,18 +373,13 @@ def dynamic_w_gradient(
         dw_d/dq_k = sum Z . dJ/dq_k - sum W . dM/dq_k,
 
     the first term contracted with the kinematic Hessian's structure, the
-    second with the CRBA's. Returns (w_d, ok): ok is False when M(q) is not
-    positive definite (a joint that moves no mass); then nothing else is valid.
+    second with the CRBA's. ``work`` from :func:`work_arrays`. Returns (w_d, ok):
+    ok is False when M(q) is not positive definite; then nothing else is valid.
     """
     n = q.shape[0]
-    KK.forward(q, parents, axes, types, frames)
-    KK.jacobian(frames, axes, types, J)
-    motion_subspaces(frames, axes, types, S)
-    composite_inertias(frames, mass, com, inertia, comp)
-    crba(S, comp, Fc, M)
-    if not spd_inverse(M, L, Minv):
+    if not acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
         return math.nan, False
-    dynamic_jacobian(J, Minv, scale, B, A)
+    _, J, S, comp, Fc, _, _, Minv, B, A, G, Lg, X, Y, Z, W = work
     w, _ = KK.weighted_inverse(A, rows, G, Lg, X, Y)
     for r in range(6):
         for i in range(n):
@@ -407,39 +399,11 @@ def dynamic_w_gradient(
 
 
 @_jit
-def dynamic_manipulability_only(
-    q,
-    parents,
-    axes,
-    types,
-    rows,
-    mass,
-    com,
-    inertia,
-    scale,
-    frames,
-    J,
-    S,
-    comp,
-    Fc,
-    M,
-    L,
-    Minv,
-    B,
-    A,
-    G,
-    Lg,
-):  # type: ignore[no-untyped-def]
+def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inertia, scale, work):
     """w_d alone (NaN when M(q) is not positive definite)."""
-    KK.forward(q, parents, axes, types, frames)
-    KK.jacobian(frames, axes, types, J)
-    motion_subspaces(frames, axes, types, S)
-    composite_inertias(frames, mass, com, inertia, comp)
-    crba(S, comp, Fc, M)
-    if not spd_inverse(M, L, Minv):
+    if not acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
         return math.nan
-    dynamic_jacobian(J, Minv, scale, B, A)
-    return KK.manipulability_only(A, rows, G, Lg)
+    return KK.manipulability_only(work[9], rows, work[10], work[11])
 
 
 @nb.njit(cache=True, parallel=True)
@@ -448,26 +412,13 @@ def batch_dynamic_manipulability(
 ):  # type: ignore[no-untyped-def]
     """w_d (N,) for every row of Q (NaN where M(q) is not positive definite)."""
     N, n = Q.shape
-    m = rows.shape[0]
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        J = np.empty((6, n))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
-        Fc = np.empty((n, 6))
-        M = np.empty((n, n))
-        L = np.zeros((n, n))
-        Minv = np.empty((n, n))
-        B = np.empty((6, n))
-        A = np.empty((6, n))
-        G = np.empty((m, m))
-        Lg = np.zeros((m, m))
+        work = work_arrays(n, rows.shape[0])
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
             w_out[k] = dynamic_manipulability_only(
-                Q[k], parents, axes, types, rows, mass, com, inertia, scale,
-                frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg,
-            )  # fmt: skip
+                Q[k], parents, axes, types, rows, mass, com, inertia, scale, work
+            )
 
 
 @nb.njit(cache=True, parallel=True)
@@ -476,30 +427,13 @@ def batch_dynamic_w_gradient(
 ):  # type: ignore[no-untyped-def]
     """w_d (N,) and dw_d/dq (N, n) for every row of Q."""
     N, n = Q.shape
-    m = rows.shape[0]
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        J = np.empty((6, n))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
-        Fc = np.empty((n, 6))
-        M = np.empty((n, n))
-        L = np.zeros((n, n))
-        Minv = np.empty((n, n))
-        B = np.empty((6, n))
-        A = np.empty((6, n))
-        G = np.empty((m, m))
-        Lg = np.zeros((m, m))
-        X = np.empty((m, n))
-        Y = np.empty((6, n))
-        Z = np.empty((6, n))
-        W = np.empty((n, n))
+        work = work_arrays(n, rows.shape[0])
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
             w, ok = dynamic_w_gradient(
-                Q[k], parents, axes, types, rows, mass, com, inertia, scale,
-                frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg, X, Y, Z, W, grad_out[k],
-            )  # fmt: skip
+                Q[k], parents, axes, types, rows, mass, com, inertia, scale, work, grad_out[k]
+            )
             w_out[k] = w
             if not ok:
                 for i in range(n):

@@ -91,22 +91,8 @@ class _Work:
     """Work arrays of the single-configuration dynamics kernels for one chain."""
 
     def __init__(self, n: int, m: int) -> None:
-        self.frames = np.empty((n + 1, 4, 4))
-        self.J = np.empty((6, n))
-        self.S = np.empty((n, 6))
-        self.comp = np.empty((n, 13))
-        self.Fc = np.empty((n, 6))
-        self.M = np.empty((n, n))
-        self.L = np.zeros((n, n))
-        self.Minv = np.empty((n, n))
-        self.B = np.empty((6, n))
-        self.A = np.empty((6, n))
-        self.G = np.empty((m, m))
-        self.Lg = np.zeros((m, m))
-        self.X = np.empty((m, n))
-        self.Y = np.empty((6, n))
-        self.Z = np.empty((6, n))
-        self.W = np.empty((n, n))
+        self.arrays = DK.work_arrays(n, m)
+        self.frames, _, self.S, self.comp, self.Fc, self.M = self.arrays[:6]
         self.g = np.empty(n)
 
 
@@ -187,11 +173,9 @@ def dynamic_manipulability_and_gradient(
     if Q.ndim == 1:
         k = _work(robot)
         grad = np.empty(c.n)
-        wd, ok = DK.dynamic_w_gradient(
-            Q, c.parents, c.axes, c.types, c.rows, inertia.mass, inertia.com, inertia.inertia,
-            scale, k.frames, k.J, k.S, k.comp, k.Fc, k.M, k.L, k.Minv, k.B, k.A, k.G, k.Lg,
-            k.X, k.Y, k.Z, k.W, grad,
-        )  # fmt: skip
+        wd, ok = DK.dynamic_w_gradient(Q, c.parents, c.axes, c.types, c.rows, inertia.mass,
+                                       inertia.com, inertia.inertia, scale, k.arrays,
+                                       grad)  # fmt: skip
         if not ok:
             raise _not_positive_definite(robot, Q)
         return float(wd), grad
