@@ -75,7 +75,9 @@ def _finite(robot: Robot, Q: np.ndarray, *values: float | np.ndarray) -> None:
 
 
 def manipulability(robot: Robot, q: npt.ArrayLike) -> float | np.ndarray:
-    """w(q) for one configuration (a float) or a batch (N,) (eq. 2.5).
+    r"""w(q) for one configuration (a float) or a batch (N,) (eq. 2.5).
+
+    .. math:: w = \sqrt{\det J(q) J^T(q)} \quad (2.5), \qquad w = \sigma_1 \sigma_2 \cdots \sigma_m
 
     Raises:
         InputError: q of the wrong shape or not finite.

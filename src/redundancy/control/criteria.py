@@ -76,7 +76,14 @@ class Criterion(ABC):
 
 
 class Manipulability(Criterion):
-    """p = w(q) = sqrt(det(J J^T)) with the analytic gradient (5.2): singularity avoidance."""
+    r"""p = w(q) = sqrt(det(J J^T)) with the analytic gradient (5.2): singularity avoidance.
+
+    .. math::
+
+        p = w(q) = \sqrt{\det J(q) J^T(q)}, \qquad
+        \frac{\partial w}{\partial q_l} = w\, \mathrm{tr}\!\left(
+        (J J^T)^{-1} J \left(\frac{\partial J}{\partial q_l}\right)^T \right) \qquad (5.2)
+    """
 
     name = "manipulability"
 
@@ -153,7 +160,9 @@ class DynamicManipulability(Criterion):
 
 @dataclass(frozen=True, eq=False)
 class ReferencePosture(Criterion):
-    """p = -1/2 (q - q_r)^T H2 (q - q_r), H2 = diag(h2) > 0 (eqs. 6.1-6.3).
+    r"""p = -1/2 (q - q_r)^T H2 (q - q_r), H2 = diag(h2) > 0 (eqs. 6.1-6.3).
+
+    .. math:: p = -\tfrac12 (q - q_r)^T H_2 (q - q_r), \qquad \xi = -H_2 (q - q_r)
 
     Keeps the arm close to a taught posture q_r; xi = -H2 (q - q_r).
     """

@@ -146,9 +146,13 @@ class _FusedLaw(Controller):
 
 
 class PseudoInverse(_FusedLaw):
-    """q_dot = J^+ r_dot* (eq. 5.3), with optional feedback (6.4) and damping.
+    r"""q_dot = J^+ r_dot* (eq. 5.3), with optional feedback (6.4) and damping.
 
-    With feedback, r_dot* is replaced by r_dot*_M = r_dot* - H1 (r - r*) (6.4).
+    .. math:: \dot q = J^+(q)\, \dot r^* \qquad (5.3)
+
+    With feedback, r_dot* is replaced by r_dot*_M = r_dot* - H1 (r - r*) (6.4):
+
+    .. math:: \dot r^*_M = \dot r^* - H_1 (r - r^*) \qquad (6.4)
     """
 
     name = "pseudoinverse"
@@ -166,10 +170,19 @@ class PseudoInverse(_FusedLaw):
 
 
 class GradientProjection(_FusedLaw):
-    """q_dot = J^+ r_dot* + k1 (I - J^+ J) xi (eq. 4.8), xi = dp/dq of a criterion.
+    r"""q_dot = J^+ r_dot* + k1 (I - J^+ J) xi (eq. 4.8), xi = dp/dq of a criterion.
+
+    .. math::
+
+        \dot q = J^+ \dot r^* + k_1 (I - J^+ J)\, \xi, \qquad
+        \xi = \left(\frac{\partial p}{\partial q}\right)^T \qquad (4.8)
 
     The null-space term raises p: p_dot gains k1 xi^T (I - J^+ J) xi >= 0
-    (eq. 4.9). With ``rate_limit`` k1 is lowered, step by step, to keep
+    (eq. 4.9),
+
+    .. math:: \dot p = \xi^T J^+ \dot r^* + k_1\, \xi^T (I - J^+ J)\, \xi \qquad (4.9)
+
+    With ``rate_limit`` k1 is lowered, step by step, to keep
     ||q_dot_0|| <= k3 q_dot_H. With ``feedback`` r_dot* becomes r_dot*_M (6.4);
     with the reference-posture criterion this is the law (6.3)+(6.4).
     """
