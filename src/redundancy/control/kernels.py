@@ -15,6 +15,7 @@ import numba as nb
 import numpy as np
 
 from ..kinematics.kernels import (
+    chain_views,
     cho_solve_columns,
     cholesky,
     contract_hessian,
@@ -22,21 +23,20 @@ from ..kinematics.kernels import (
     jacobian,
     svd_rows,
     w_scratch,
-    w_scratch_size,
     weighted_inverse,
 )
-from ..kinematics.views import view2, view2_readonly, view3_readonly
+from ..kinematics.layout import INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, carve
 
 _jit = nb.njit(cache=True, nogil=True)
 
-# indices into the float64 ``info`` vector the step fills
-INFO_W = 0  # manipulability w of the task Jacobian
-INFO_P = 1  # value of the built-in criteria
-INFO_K1 = 2  # k1 actually used (after the rate limit)
-INFO_NULL = 3  # ||q_dot_0||, the null-space joint speed
-INFO_SIGMA_MIN = 4  # smallest singular value (only when damping is on, else -1)
-INFO_DAMPING = 5  # lambda^2 used (0 when undamped)
-INFO_SIZE = 6
+# indices into the float64 ``info`` vector the step fills (see layout.INFO)
+INFO_W = INFO["w"].index()  # manipulability w of the task Jacobian
+INFO_P = INFO["p"].index()  # value of the built-in criteria
+INFO_K1 = INFO["k1"].index()  # k1 actually used (after the rate limit)
+INFO_NULL = INFO["null"].index()  # ||q_dot_0||, the null-space joint speed
+INFO_SIGMA_MIN = INFO["sigma_min"].index()  # smallest singular value (damping on, else -1)
+INFO_DAMPING = INFO["damping"].index()  # lambda^2 used (0 when undamped)
+INFO_SIZE = INFO.size(0, 0)
 
 
 @_jit
@@ -121,35 +121,49 @@ def damped_inverse(J, rows, G, L, X, B, U, S, damp_eps, damp_lmax2, info):  # ty
 
 # -- the packed entry point -------------------------------------------------
 # A Python call into numba costs about 0.1 us per array argument, so the fused
-# step takes its fixed data in two flat buffers laid out by ``pack_plan``.
+# step takes its fixed data in two flat buffers laid out by ``PLAN_FLOATS`` and
+# ``PLAN_INTS`` and its scratch in ``STEP_SCRATCH`` (kinematics.layout).
 
-N_SCALARS = 7  # k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2, c_b
+# the fields the compiled side carves (names, not offsets)
+_H1 = PLAN_FLOATS["h1"].key
+_H2 = PLAN_FLOATS["h2"].key
+_Q_R = PLAN_FLOATS["q_r"].key
+_MID = PLAN_FLOATS["mid"].key
+_INV_RANGE2 = PLAN_FLOATS["inv_range2"].key
+_XI_EXTRA = PLAN_FLOATS["xi_extra"].key
+_K1 = PLAN_FLOATS["k1"].key
+_C_W = PLAN_FLOATS["c_w"].key
+_C_L = PLAN_FLOATS["c_l"].key
+_RATE_CAP = PLAN_FLOATS["rate_cap"].key
+_DAMP_EPS = PLAN_FLOATS["damp_eps"].key
+_DAMP_LMAX2 = PLAN_FLOATS["damp_lmax2"].key
+_C_B = PLAN_FLOATS["c_b"].key
+_XI = STEP_SCRATCH["xi"].key
+_E6 = STEP_SCRATCH["e6"].key
+_B = STEP_SCRATCH["B"].key
+_U = STEP_SCRATCH["U"].key
+_S = STEP_SCRATCH["S"].key
+_INFO = STEP_SCRATCH["info"].key
 
 
 def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
     """Lengths of the float, int and scratch buffers for n joints and m task rows."""
-    nf = 16 * (n + 1) + 3 * n + 6 + 5 * n + N_SCALARS
-    ni = 2 + n + m
-    ns = int(w_scratch_size(n, m)) + n + 6 + m * n + m * m + m + INFO_SIZE
-    return nf, ni, ns
+    return PLAN_FLOATS.size(n, m), PLAN_INTS.size(n, m), STEP_SCRATCH.size(n, m)
 
 
 @_jit
 def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
+    """The ``STEP_SCRATCH`` views: frames, J, G, L, X, Y, xi, e6, B, U, S, info."""
     frames, J, G, L, X, Y = w_scratch(sc, n, m)
-    s = w_scratch_size(n, m)
-    xi = sc[s : s + n]
-    s += n
-    e6 = sc[s : s + 6]
-    s += 6
-    B = view2(sc, s, (m, n))
-    s += m * n
-    U = view2(sc, s, (m, m))
-    s += m * m
-    S = sc[s : s + m]
-    s += m
-    info = sc[s : s + INFO_SIZE]
-    return frames, J, G, L, X, Y, xi, e6, B, U, S, info
+    return (
+        frames, J, G, L, X, Y,
+        carve(sc, _XI, n, m),
+        carve(sc, _E6, n, m),
+        carve(sc, _B, n, m),
+        carve(sc, _U, n, m),
+        carve(sc, _S, n, m),
+        carve(sc, _INFO, n, m),
+    )  # fmt: skip
 
 
 @_jit
@@ -183,30 +197,20 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
         info: (INFO_SIZE,) receives w, p, k1 used, ||q_dot_0||, sigma_min, lambda^2.
         qdot: (n,) output joint velocity.
     """
-    n = ib[0]
-    m = ib[1]
-    o = 0
-    parents = view3_readonly(fb, o, (n + 1, 4, 4))
-    o += 16 * (n + 1)
-    axes = view2_readonly(fb, o, (n, 3))
-    o += 3 * n
-    h1 = fb[o : o + 6]
-    o += 6
-    h2 = fb[o : o + n]
-    q_r = fb[o + n : o + 2 * n]
-    mid = fb[o + 2 * n : o + 3 * n]
-    inv_range2 = fb[o + 3 * n : o + 4 * n]
-    xi_extra = fb[o + 4 * n : o + 5 * n]
-    o += 5 * n
-    k1 = fb[o]
-    c_w = fb[o + 1]
-    c_l = fb[o + 2]
-    rate_cap = fb[o + 3]
-    damp_eps = fb[o + 4]
-    damp_lmax2 = fb[o + 5]
-    c_b = fb[o + 6]
-    types = ib[2 : 2 + n]
-    rows = ib[2 + n : 2 + n + m]
+    n, m, parents, axes, types, rows = chain_views(fb, ib)
+    h1 = carve(fb, _H1, n, m)
+    h2 = carve(fb, _H2, n, m)
+    q_r = carve(fb, _Q_R, n, m)
+    mid = carve(fb, _MID, n, m)
+    inv_range2 = carve(fb, _INV_RANGE2, n, m)
+    xi_extra = carve(fb, _XI_EXTRA, n, m)
+    k1 = carve(fb, _K1, n, m)
+    c_w = carve(fb, _C_W, n, m)
+    c_l = carve(fb, _C_L, n, m)
+    rate_cap = carve(fb, _RATE_CAP, n, m)
+    damp_eps = carve(fb, _DAMP_EPS, n, m)
+    damp_lmax2 = carve(fb, _DAMP_LMAX2, n, m)
+    c_b = carve(fb, _C_B, n, m)
     frames, J, G, L, X, Y, xi, e6, B, U, S, info = unpack_scratch(sc, n, m)
     forward(q, parents, axes, types, frames)
     jacobian(frames, axes, types, J)
@@ -310,40 +314,35 @@ def pack_plan(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(float buffer, int buffer, scratch) for :func:`step_packed`.
 
-    The float buffer's ``xi_extra`` slot (n values after the joint-limit data)
-    is where criteria computed in Python add their gradient.
+    The float buffer's ``xi_extra`` field is where criteria computed in Python
+    add their gradient (:func:`xi_extra_slice`).
     """
     n = axes.shape[0]
     m = rows.shape[0]
-    nf, ni, ns = plan_sizes(n, m)
-    fb = np.concatenate([
-        parents.ravel(), axes.ravel(), h1, h2, q_r, mid, inv_range2, np.zeros(n),
-        [k1, c_w, c_l, rate_cap, damp_eps, damp_lmax2, c_b],
-    ]).astype(np.float64)  # fmt: skip
-    ib = np.concatenate([[n, m], types, rows]).astype(np.int64)
-    if fb.shape != (nf,) or ib.shape != (ni,):
-        raise RuntimeError("internal error: control plan layout mismatch")
-    return fb, ib, np.zeros(ns)
+    fb = PLAN_FLOATS.pack(
+        n, m, parents=parents, axes=axes, h1=h1, h2=h2, q_r=q_r, mid=mid,
+        inv_range2=inv_range2, k1=k1, c_w=c_w, c_l=c_l, rate_cap=rate_cap,
+        damp_eps=damp_eps, damp_lmax2=damp_lmax2, c_b=c_b,
+    )  # fmt: skip
+    ib = PLAN_INTS.pack(n, m, n=n, m=m, types=types, rows=rows)
+    return fb, ib, np.zeros(STEP_SCRATCH.size(n, m))
 
 
 def xi_extra_slice(n: int) -> slice:
     """Where ``xi_extra`` sits in the float buffer."""
-    o = 16 * (n + 1) + 3 * n + 6 + 4 * n
-    return slice(o, o + n)
+    return PLAN_FLOATS["xi_extra"].slice(n, 0)
 
 
 def info_slice(n: int, m: int) -> slice:
     """Where ``info`` sits in the scratch buffer."""
-    ns = plan_sizes(n, m)[2]
-    return slice(ns - INFO_SIZE, ns)
+    return STEP_SCRATCH["info"].slice(n, m)
 
 
 def frames_slice(n: int) -> slice:
     """Where the frames (n + 1, 4, 4) sit in the scratch buffer."""
-    return slice(0, 16 * (n + 1))
+    return STEP_SCRATCH["frames"].slice(n, 0)
 
 
 def e6_slice(n: int, m: int) -> slice:
     """Where the task error (6,) sits in the scratch buffer."""
-    o = int(w_scratch_size(n, m)) + n
-    return slice(o, o + 6)
+    return STEP_SCRATCH["e6"].slice(n, m)

@@ -21,7 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .views import view2, view2_readonly, view3, view3_readonly
+from .layout import CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, carve, carve_readonly
 
 PRISMATIC = 1
 
@@ -556,51 +556,63 @@ def all_finite(x):  # type: ignore[no-untyped-def]
 def pack_chain(
     parents: np.ndarray, axes: np.ndarray, types: np.ndarray, rows: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(float buffer, int buffer, scratch) for :func:`w_gradient_flat`: fewer arguments
-    per call, since each array argument costs about 0.1 us in a call from Python."""
+    """(float buffer, int buffer, scratch) for :func:`w_gradient_flat`, laid out by
+    ``CHAIN_FLOATS``, ``CHAIN_INTS`` and ``W_SCRATCH`` (:mod:`.layout`): fewer
+    arguments per call, since each array argument costs about 0.1 us in a call from Python."""
     n = axes.shape[0]
     m = rows.shape[0]
-    fb = np.concatenate([parents.ravel(), axes.ravel()]).astype(np.float64)
-    ib = np.concatenate([[n, m], types, rows]).astype(np.int64)
-    sc = np.zeros(int(w_scratch_size(n, m)) + m * n)
-    return fb, ib, sc
+    fb = CHAIN_FLOATS.pack(n, m, parents=parents, axes=axes)
+    ib = CHAIN_INTS.pack(n, m, n=n, m=m, types=types, rows=rows)
+    return fb, ib, np.zeros(W_SCRATCH.size(n, m))
+
+
+# the fields the compiled side carves (names, not offsets: see .layout)
+_N = CHAIN_INTS["n"].key
+_M = CHAIN_INTS["m"].key
+_TYPES = CHAIN_INTS["types"].key
+_ROWS = CHAIN_INTS["rows"].key
+_PARENTS = CHAIN_FLOATS["parents"].key
+_AXES = CHAIN_FLOATS["axes"].key
+_FRAMES = W_SCRATCH["frames"].key
+_J = W_SCRATCH["J"].key
+_G = W_SCRATCH["G"].key
+_L = W_SCRATCH["L"].key
+_X = W_SCRATCH["X"].key
+_Y = W_SCRATCH["Y"].key
 
 
 @_jit
-def w_scratch_size(n, m):  # type: ignore[no-untyped-def]
-    """Length of the scratch :func:`w_scratch` carves, for n joints and m task rows."""
-    return 16 * (n + 1) + 6 * n + 2 * m * m + m * n + 6 * n
+def chain_views(fb, ib):  # type: ignore[no-untyped-def]
+    """n, m and the chain's parents, axes, types, rows from buffers that begin with
+    ``CHAIN_FLOATS`` and ``CHAIN_INTS`` (the control plan's do)."""
+    n = carve(ib, _N, 0, 0)
+    m = carve(ib, _M, 0, 0)
+    parents = carve_readonly(fb, _PARENTS, n, m)
+    axes = carve_readonly(fb, _AXES, n, m)
+    types = carve(ib, _TYPES, n, m)
+    rows = carve(ib, _ROWS, n, m)
+    return n, m, parents, axes, types, rows
 
 
 @_jit
 def w_scratch(sc, n, m):  # type: ignore[no-untyped-def]
-    """Views of the w and dw/dq scratch at the start of ``sc``: frames (n+1, 4, 4),
+    """Views of the ``W_SCRATCH`` fields at the start of ``sc``: frames (n+1, 4, 4),
     J (6, n), G (m, m), L (m, m), X (m, n), Y (6, n). Other scratch layouts (the
     control step's) begin with this one."""
-    s = 0
-    frames = view3(sc, s, (n + 1, 4, 4))
-    s += 16 * (n + 1)
-    J = view2(sc, s, (6, n))
-    s += 6 * n
-    G = view2(sc, s, (m, m))
-    s += m * m
-    L = view2(sc, s, (m, m))
-    s += m * m
-    X = view2(sc, s, (m, n))
-    s += m * n
-    Y = view2(sc, s, (6, n))
-    return frames, J, G, L, X, Y
+    return (
+        carve(sc, _FRAMES, n, m),
+        carve(sc, _J, n, m),
+        carve(sc, _G, n, m),
+        carve(sc, _L, n, m),
+        carve(sc, _X, n, m),
+        carve(sc, _Y, n, m),
+    )
 
 
 @_jit
 def w_gradient_flat(q, fb, ib, sc, grad):  # type: ignore[no-untyped-def]
     """:func:`w_gradient` with the chain and scratch in the buffers of :func:`pack_chain`."""
-    n = ib[0]
-    m = ib[1]
-    parents = view3_readonly(fb, 0, (n + 1, 4, 4))
-    axes = view2_readonly(fb, 16 * (n + 1), (n, 3))
-    types = ib[2 : 2 + n]
-    rows = ib[2 + n : 2 + n + m]
+    n, m, parents, axes, types, rows = chain_views(fb, ib)
     frames, J, G, L, X, Y = w_scratch(sc, n, m)
     # callers that want w alone pass a scratch grad: the gradient costs ~0.2 us,
     # a second (w-only) path seconds of compilation

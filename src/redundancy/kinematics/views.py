@@ -1,35 +1,54 @@
 """Array views into the packed buffers of the compiled kernels, at no cost.
 
-The fused kernels take their fixed data and scratch in a few flat float64
-buffers (fewer arguments make a call from Python cheaper) and carve typed
-views out of them. ``buf[s:e].reshape(shape)`` does that in numba, but runs a
-shape normalizer and a C helper for every view, about 20 ns each: a
-noticeable part of a 2.5 us control step that carves twenty of them. These
-intrinsics build the C-contiguous view directly.
+The fused kernels take their fixed data and scratch in a few flat buffers
+(fewer arguments make a call from Python cheaper) and carve typed views out
+of them (see :mod:`redundancy.kinematics.layout`, which says where).
+``buf[s:e].reshape(shape)`` does that in numba, but runs a shape normalizer
+and a C helper for every view, about 20 ns each: a noticeable part of a
+control step that carves twenty of them. The intrinsics here build the
+C-contiguous view directly.
 
-They do not check bounds: callers carve only buffers laid out by the
-``pack_*`` functions, whose sizes are checked when the buffers are made.
+They do not check bounds: callers carve only buffers laid out by the layout
+spec, whose sizes are checked when the buffers are made.
+
+With ``NUMBA_DISABLE_JIT=1`` (numba's pure-Python mode, for a debugger or
+coverage) the same names are plain NumPy functions that give the same views.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
-from numba import types
-from numba.extending import intrinsic
-from numba.np.arrayobj import make_array, populate_array
+import numpy as np
+from numba.core import config
 
-__all__ = ["view2", "view2_readonly", "view3", "view3_readonly"]
+__all__ = ["view", "view2", "view2_readonly", "view3", "view3_readonly", "view_readonly"]
 
 
-def _view_intrinsic(ndim: int, readonly: bool = False) -> Any:
+def _view_py(buf: np.ndarray, offset: int, shape: tuple[int, ...]) -> np.ndarray:
+    return buf[offset : offset + math.prod(shape)].reshape(shape)
+
+
+def _view_readonly_py(buf: np.ndarray, offset: int, shape: tuple[int, ...]) -> np.ndarray:
+    out = _view_py(buf, offset, shape).view()
+    out.flags.writeable = False
+    return out
+
+
+def _view_intrinsic(readonly: bool) -> Any:
+    from numba import types
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import make_array, populate_array
+
     def typer(typingctx: Any, buf: Any, offset: Any, shape: Any) -> Any:
         if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"):
             return None
         if not (isinstance(offset, types.Integer) and isinstance(shape, types.UniTuple)):
             return None
-        if shape.count != ndim or not isinstance(shape.dtype, types.Integer):
+        if not isinstance(shape.dtype, types.Integer):
             return None
+        ndim = shape.count
         view_type = types.Array(buf.dtype, ndim, "C", readonly=readonly or not buf.mutable)
 
         def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
@@ -64,17 +83,21 @@ def _view_intrinsic(ndim: int, readonly: bool = False) -> Any:
 
         return view_type(buf, offset, shape), codegen
 
-    typer.__name__ = f"view{ndim}" + ("_readonly" if readonly else "")
+    typer.__name__ = "view_readonly" if readonly else "view"
     return intrinsic(typer)
 
 
-#: ``view2(buf, offset, (rows, cols))``: the C-ordered 2-D view of
-#: ``buf[offset : offset + rows * cols]``.
-view2 = _view_intrinsic(2)
-#: ``view3(buf, offset, (a, b, c))``: the C-ordered 3-D view of
-#: ``buf[offset : offset + a * b * c]``.
-view3 = _view_intrinsic(3)
-#: The same views typed read-only: for the chain's data, so that a kernel called on them
-#: has the signature it has on the (read-only) arrays of a :class:`Chain` and is compiled once.
-view2_readonly = _view_intrinsic(2, readonly=True)
-view3_readonly = _view_intrinsic(3, readonly=True)
+if config.DISABLE_JIT:  # type: ignore[attr-defined]
+    view: Any = _view_py
+    view_readonly: Any = _view_readonly_py
+else:
+    #: ``view(buf, offset, shape)``: the C-ordered view of ``buf[offset : offset + prod(shape)]``
+    #: with ``len(shape)`` dimensions.
+    view = _view_intrinsic(readonly=False)
+    #: The same view typed read-only: for the chain's data, so that a kernel called on them
+    #: has the signature it has on the (read-only) arrays of a :class:`Chain` and is compiled once.
+    view_readonly = _view_intrinsic(readonly=True)
+
+# the names by dimension, as older callers spell them
+view2 = view3 = view
+view2_readonly = view3_readonly = view_readonly

@@ -180,8 +180,7 @@ def run_trial(  # type: ignore[no-untyped-def]
     The law is the fused plan's (fb, ib, sc) when ``params`` is empty, else
     :func:`qp_velocity` with those parameters (the plan then gives J and dw/dq).
     """
-    n = q0.shape[0]
-    m = ib[1]
+    n, m, _, _, _, _ = K.chain_views(fb, ib)
     q = q0.copy()
     qd = np.empty(n)
     tmp = np.empty(n)

@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 
 from ..control import kernels as CK
-from ..kinematics.views import view3
+from ..kinematics.kernels import chain_views
 
 STOP_NONE = 0
 STOP_NONFINITE = 1
@@ -78,11 +78,8 @@ def integrate_line(  # type: ignore[no-untyped-def]
     VEL,
 ):
     """Integrate; returns (rows recorded, stop code). Arrays have steps + 1 rows."""
-    n = q0.shape[0]
-    m = ib[1]
-    rows = ib[2 + n : 2 + n + m]
-    info = sc[sc.shape[0] - CK.INFO_SIZE :]
-    frames = view3(sc, 0, (n + 1, 4, 4))
+    n, m, _, _, _, rows = chain_views(fb, ib)
+    frames, _, _, _, _, _, _, _, _, _, _, info = CK.unpack_scratch(sc, n, m)
     pose = np.eye(4)
     v6 = np.zeros(6)
     for a in range(3):

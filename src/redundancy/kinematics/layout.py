@@ -1,0 +1,409 @@
+"""The one layout spec of the packed kernel buffers.
+
+A call from Python into numba costs about 0.1 us per array argument, so the
+compiled kernels take their fixed data and scratch in a few flat buffers.
+Every such buffer is declared here once, as an ordered list of named fields
+with shapes written in the chain's size ``n`` (joints) and the task's size
+``m`` (rows). From that declaration come
+
+* the offsets and sizes (``Layout.size``, ``Field.offset``, ``Field.slice``);
+* the compiled kernels' views: ``carve(buf, FIELD, n, m)`` inside numba code,
+  where ``FIELD`` is a field's ``key`` bound to a module-level name, gives the
+  C-contiguous view (or, for a field of shape ``()``, the scalar) at no cost;
+* the Python side's views and packers (``Layout.view``, ``Layout.pack``).
+
+Nobody outside this module spells an offset. Layouts that begin with another
+one (the control step's scratch begins with the w scratch, the control plan's
+buffers with the chain's) are declared with :meth:`Layout.extend`, so a
+kernel that takes the shorter layout accepts the longer buffer.
+
+Note: numba caches a compiled kernel against its own source file only. After
+an edit of this spec, clear the ``__pycache__`` ``*.nbi``/``*.nbc`` files of
+the kernel modules (a fresh install or CI always starts clean).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+import numpy as np
+import numpy.typing as npt
+from numba.core import types as nbt
+from numba.extending import overload
+
+from ..errors import InputError
+from .views import view, view_readonly
+
+__all__ = [
+    "CHAIN_FLOATS",
+    "CHAIN_INTS",
+    "INFO",
+    "PLAN_FLOATS",
+    "PLAN_INTS",
+    "STEP_SCRATCH",
+    "W_SCRATCH",
+    "Field",
+    "Layout",
+    "Size",
+    "at",
+    "carve",
+    "carve_readonly",
+    "m",
+    "n",
+]
+
+# ---------------------------------------------------------------------------
+# sizes: polynomials of degree <= 2 in n and m
+
+_MONOMIALS = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))  # powers of (n, m)
+_DEGREE = 2
+
+
+@dataclass(frozen=True)
+class Size:
+    """A size written in n and m: sum of ``coeffs[k] * n^a m^b`` over ``_MONOMIALS``."""
+
+    coeffs: tuple[int, int, int, int, int, int]
+
+    @staticmethod
+    def of(x: SizeLike) -> Size:
+        if isinstance(x, Size):
+            return x
+        if isinstance(x, int | np.integer) and not isinstance(x, bool):
+            return Size((int(x), 0, 0, 0, 0, 0))
+        raise TypeError(f"a layout size is an int or an expression in n and m, got {x!r}")
+
+    def __add__(self, other: SizeLike) -> Size:
+        o = Size.of(other)
+        return Size(tuple(a + b for a, b in zip(self.coeffs, o.coeffs, strict=True)))  # type: ignore[arg-type]
+
+    __radd__ = __add__
+
+    def __mul__(self, other: SizeLike) -> Size:
+        o = Size.of(other)
+        out = [0] * len(_MONOMIALS)
+        for i, (a1, b1) in enumerate(_MONOMIALS):
+            for j, (a2, b2) in enumerate(_MONOMIALS):
+                c = self.coeffs[i] * o.coeffs[j]
+                if c == 0:
+                    continue
+                powers = (a1 + a2, b1 + b2)
+                if sum(powers) > _DEGREE:
+                    raise ValueError("layout sizes are limited to degree 2 in n and m")
+                out[_MONOMIALS.index(powers)] += c
+        return Size(tuple(out))  # type: ignore[arg-type]
+
+    __rmul__ = __mul__
+
+    def __call__(self, n: int, m: int) -> int:
+        """The size for n joints and m task rows."""
+        return sum(c * n**a * m**b for c, (a, b) in zip(self.coeffs, _MONOMIALS, strict=True))
+
+    def __str__(self) -> str:
+        names = ("", "n", "m", "n^2", "n m", "m^2")
+        terms = []
+        for c, s in zip(self.coeffs, names, strict=True):
+            if c:
+                terms.append(str(c) if not s else s if c == 1 else f"{c} {s}")
+        return " + ".join(terms) or "0"
+
+
+SizeLike = Size | int
+
+#: the symbols the shapes are written in
+n = Size((0, 1, 0, 0, 0, 0))
+m = Size((0, 0, 1, 0, 0, 0))
+
+
+def _product(dims: tuple[Size, ...]) -> Size:
+    out = Size.of(1)
+    for d in dims:
+        out = out * d
+    return out
+
+
+@dataclass(frozen=True)
+class Field:
+    """One named array (or scalar, shape ``()``) inside a packed buffer."""
+
+    name: str
+    shape: tuple[Size, ...]
+    offset: Size
+    readonly: bool = False
+
+    @property
+    def size(self) -> Size:
+        return _product(self.shape)
+
+    @property
+    def key(self) -> tuple[tuple[int, ...], tuple[tuple[int, ...], ...]]:
+        """The field as the compiled side takes it: (offset coefficients, shape coefficients)."""
+        return self.offset.coeffs, tuple(d.coeffs for d in self.shape)
+
+    def shape_at(self, n: int, m: int) -> tuple[int, ...]:
+        return tuple(d(n, m) for d in self.shape)
+
+    def slice(self, n: int, m: int) -> slice:
+        """Where the field sits in its buffer, for n joints and m task rows."""
+        o = self.offset(n, m)
+        return slice(o, o + self.size(n, m))
+
+    def index(self, n: int = 0, m: int = 0) -> int:
+        """The position of a scalar field."""
+        if self.shape:
+            raise InputError(f"field {self.name!r} has shape {self.shape_at(n, m)}, not a scalar")
+        return self.offset(n, m)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """An ordered list of fields packed one after the other into a flat buffer."""
+
+    name: str
+    dtype: type
+    fields: tuple[Field, ...]
+
+    @staticmethod
+    def of(
+        name: str,
+        dtype: type,
+        spec: Mapping[str, tuple[SizeLike, ...]],
+        *,
+        readonly: tuple[str, ...] = (),
+    ) -> Layout:
+        """A layout from ``{field name: shape}`` in order; fields named in ``readonly`` are
+        carved read-only (the chain's data: one compiled signature with a :class:`Chain`'s)."""
+        return Layout(name, dtype, ()).extend(name, spec, readonly=readonly)
+
+    def extend(
+        self, name: str, spec: Mapping[str, tuple[SizeLike, ...]], *, readonly: tuple[str, ...] = ()
+    ) -> Layout:
+        """This layout followed by the fields of ``spec``."""
+        fields = list(self.fields)
+        o = self.total
+        for fname, shape in spec.items():
+            if any(f.name == fname for f in fields):
+                raise ValueError(f"layout {name!r}: field {fname!r} declared twice")
+            dims = tuple(Size.of(d) for d in shape)
+            fields.append(Field(fname, dims, o, fname in readonly))
+            o = o + _product(dims)
+        return Layout(name, self.dtype, tuple(fields))
+
+    @property
+    def total(self) -> Size:
+        """The buffer's length as an expression in n and m."""
+        out = Size.of(0)
+        for f in self.fields:
+            out = out + f.size
+        return out
+
+    def size(self, n: int, m: int) -> int:
+        return self.total(n, m)
+
+    def __getitem__(self, name: str) -> Field:
+        for f in self.fields:
+            if f.name == name:
+                return f
+        raise KeyError(f"layout {self.name!r} has no field {name!r}")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.fields)
+
+    def view(self, buf: np.ndarray, name: str, n: int, m: int) -> Any:
+        """The field ``name`` of ``buf`` as a writeable view (a field of shape () gives a
+        (1,) view, so that it can be written in place)."""
+        f = self[name]
+        part = buf[f.slice(n, m)]
+        return part.reshape(f.shape_at(n, m)) if f.shape else part
+
+    def views(self, buf: np.ndarray, n: int, m: int) -> dict[str, Any]:
+        return {f.name: self.view(buf, f.name, n, m) for f in self.fields}
+
+    def pack(self, n: int, m: int, /, **values: npt.ArrayLike) -> np.ndarray:
+        """A new buffer with each named field set (the others zero).
+
+        Raises InputError for an unknown field or a value of the wrong shape.
+        """
+        buf: np.ndarray = np.zeros(self.size(n, m), dtype=self.dtype)
+        for key, value in values.items():
+            try:
+                f = self[key]
+            except KeyError:
+                raise InputError(
+                    f"layout {self.name!r} has no field {key!r}; fields: {', '.join(self.names)}"
+                ) from None
+            a = np.asarray(value)
+            want = f.shape_at(n, m)
+            if a.shape != want and not (want == () and a.size == 1):
+                raise InputError(f"{self.name} field {key!r}: shape {a.shape}, expected {want}")
+            buf[f.slice(n, m)] = a.ravel()
+        return buf
+
+    def describe(self) -> str:
+        """One line per field: name, shape and offset in n and m."""
+        lines = [f"{self.name} ({np.dtype(self.dtype).name}, length {self.total}):"]
+        for f in self.fields:
+            shape = ", ".join(str(d) for d in f.shape)
+            lines.append(f"  {f.name:<12} ({shape}) at {f.offset}")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------
+# the compiled side
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def at(c, n, m):  # type: ignore[no-untyped-def]
+    """A :class:`Size`'s value from its coefficients ``c`` (numba and Python)."""
+    return c[0] + c[1] * n + c[2] * m + c[3] * n * n + c[4] * n * m + c[5] * m * m
+
+
+def _carve_py(buf: np.ndarray, key: Any, n: int, m: int, readonly: bool) -> Any:
+    o = at(key[0], n, m)
+    shape = tuple(at(d, n, m) for d in key[1])
+    if not shape:
+        return buf[o]
+    out = buf[o : o + math.prod(shape)].reshape(shape)
+    if readonly:
+        out = out.view()
+        out.flags.writeable = False
+    return out
+
+
+def carve(buf: np.ndarray, key: Any, n: int, m: int) -> Any:
+    """The field ``key`` (a :attr:`Field.key`) of ``buf``: a C-contiguous view, or the
+    value of a scalar field. In compiled code the view costs nothing; no bounds check
+    (buffers are made by :meth:`Layout.pack` or at :meth:`Layout.size`)."""
+    return _carve_py(buf, key, n, m, False)
+
+
+def carve_readonly(buf: np.ndarray, key: Any, n: int, m: int) -> Any:
+    """:func:`carve` typed read-only."""
+    return _carve_py(buf, key, n, m, True)
+
+
+def _carve_overload(readonly: bool) -> Any:
+    make = view_readonly if readonly else view
+
+    def typer(buf, key, n, m):  # type: ignore[no-untyped-def]
+        k: Any = key  # numba's type objects carry no type hints of use here
+        if not (isinstance(key, nbt.BaseTuple) and len(k) == 2):
+            return None
+        ndim = len(k[1])
+        if ndim == 0:
+
+            def scalar(buf, key, n, m):  # type: ignore[no-untyped-def]
+                return buf[at(key[0], n, m)]
+
+            return scalar
+        if ndim == 1:
+
+            def v1(buf, key, n, m):  # type: ignore[no-untyped-def]
+                return make(buf, at(key[0], n, m), (at(key[1][0], n, m),))
+
+            return v1
+        if ndim == 2:
+
+            def v2(buf, key, n, m):  # type: ignore[no-untyped-def]
+                d = key[1]
+                return make(buf, at(key[0], n, m), (at(d[0], n, m), at(d[1], n, m)))
+
+            return v2
+        if ndim == 3:
+
+            def v3(buf, key, n, m):  # type: ignore[no-untyped-def]
+                d = key[1]
+                return make(buf, at(key[0], n, m), (at(d[0], n, m), at(d[1], n, m), at(d[2], n, m)))
+
+            return v3
+        return None
+
+    return typer
+
+
+# not inline="always": numba's IR-level dead-code pass does not see that the view aliases
+# ``buf`` and drops a write into a view that is not read again
+overload(carve)(_carve_overload(False))
+overload(carve_readonly)(_carve_overload(True))
+
+
+# ---------------------------------------------------------------------------
+# the buffers
+
+#: the chain's floats (kinematics.kernels.w_gradient_flat)
+CHAIN_FLOATS = Layout.of(
+    "chain floats",
+    np.float64,
+    {"parents": (n + 1, 4, 4), "axes": (n, 3)},
+    readonly=("parents", "axes"),
+)
+#: the chain's integers: sizes, joint types, task rows
+CHAIN_INTS = Layout.of("chain ints", np.int64, {"n": (), "m": (), "types": (n,), "rows": (m,)})
+#: scratch of w and dw/dq (kinematics.kernels.w_scratch)
+W_SCRATCH = Layout.of(
+    "w scratch",
+    np.float64,
+    {
+        "frames": (n + 1, 4, 4),
+        "J": (6, n),
+        "G": (m, m),
+        "L": (m, m),
+        "X": (m, n),
+        "Y": (6, n),
+    },
+)
+
+#: what the control step reports (indices into the ``info`` field of STEP_SCRATCH)
+INFO = Layout.of(
+    "step info",
+    np.float64,
+    {
+        "w": (),  # manipulability w of the task Jacobian
+        "p": (),  # value of the built-in criteria
+        "k1": (),  # k1 actually used (after the rate limit)
+        "null": (),  # ||q_dot_0||, the null-space joint speed
+        "sigma_min": (),  # smallest singular value (only when damping is on, else -1)
+        "damping": (),  # lambda^2 used (0 when undamped)
+    },
+)
+
+#: the control plan's floats (control.kernels.step_packed): the chain, gains, scalars
+PLAN_FLOATS = CHAIN_FLOATS.extend(
+    "plan floats",
+    {
+        "h1": (6,),  # feedback gains of (6.4)
+        "h2": (n,),  # posture weights of (6.1)
+        "q_r": (n,),  # taught posture of (6.1)
+        "mid": (n,),  # joint-limit mid-points
+        "inv_range2": (n,),  # 1 / range^2 (0 for an unlimited joint)
+        "xi_extra": (n,),  # gradient of criteria computed outside (written in place)
+        "k1": (),
+        "c_w": (),
+        "c_l": (),
+        "rate_cap": (),
+        "damp_eps": (),
+        "damp_lmax2": (),
+        "c_b": (),
+    },
+)
+#: the control plan's integers
+PLAN_INTS = CHAIN_INTS.extend("plan ints", {})
+#: the control step's scratch: the w scratch, then the step's own
+STEP_SCRATCH = W_SCRATCH.extend(
+    "step scratch",
+    {
+        "xi": (n,),
+        "e6": (6,),
+        "B": (m, n),
+        "U": (m, m),
+        "S": (m,),
+        "info": (INFO.total,),
+    },
+)
+
+LAYOUTS = (CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH)

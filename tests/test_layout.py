@@ -1,0 +1,175 @@
+"""The layout spec of the packed kernel buffers, and the pure-Python path (NUMBA_DISABLE_JIT)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numba as nb
+import numpy as np
+import pytest
+
+import redundancy as rd
+from redundancy.control import kernels as CK
+from redundancy.errors import InputError
+from redundancy.kinematics import kernels as K
+from redundancy.kinematics import layout as LY
+
+
+@pytest.mark.parametrize("layout", LY.LAYOUTS, ids=lambda x: x.name)
+@pytest.mark.parametrize(("n", "m"), [(1, 1), (3, 2), (7, 6), (50, 6)])
+def test_fields_tile_the_buffer(layout: LY.Layout, n: int, m: int) -> None:
+    """Fields follow one another without gap or overlap, and end at the buffer's size."""
+    o = 0
+    for f in layout.fields:
+        s = f.slice(n, m)
+        assert s.start == o
+        assert s.stop - s.start == int(np.prod(f.shape_at(n, m)))
+        o = s.stop
+    assert o == layout.size(n, m)
+
+
+def test_extended_layouts_begin_with_their_base() -> None:
+    for base, ext in (
+        (LY.CHAIN_FLOATS, LY.PLAN_FLOATS),
+        (LY.CHAIN_INTS, LY.PLAN_INTS),
+        (LY.W_SCRATCH, LY.STEP_SCRATCH),
+    ):
+        assert ext.fields[: len(base.fields)] == base.fields
+
+
+def test_sizes_are_polynomials_in_n_and_m() -> None:
+    s = (LY.n + 1) * 4 * 4 + 2 * LY.m * LY.n + LY.m * LY.m
+    assert s(7, 6) == 16 * 8 + 2 * 42 + 36
+    assert str(LY.n + 1) == "1 + n"
+    with pytest.raises(ValueError, match="degree 2"):
+        _ = LY.n * LY.n * LY.m
+
+
+def test_pack_checks_names_and_shapes() -> None:
+    with pytest.raises(InputError, match="no field 'nope'"):
+        LY.CHAIN_FLOATS.pack(2, 1, nope=1.0)
+    with pytest.raises(InputError, match=r"expected \(2, 3\)"):
+        LY.CHAIN_FLOATS.pack(2, 1, axes=np.zeros((3, 2)))
+    with pytest.raises(InputError, match="not a scalar"):
+        LY.CHAIN_FLOATS["axes"].index(2, 1)
+
+
+_F_AXES = LY.PLAN_FLOATS["axes"].key
+_F_PARENTS = LY.PLAN_FLOATS["parents"].key
+_F_K1 = LY.PLAN_FLOATS["k1"].key
+_F_XI_EXTRA = LY.PLAN_FLOATS["xi_extra"].key
+_F_X = LY.STEP_SCRATCH["X"].key
+
+
+@nb.njit(cache=False)
+def _carved(fb, sc, n, m):  # type: ignore[no-untyped-def]
+    x = LY.carve(sc, _F_X, n, m)
+    # writes through to sc although x is not read again (an IR-inlined carve lost this write)
+    x[m - 1, n - 1] = -1.0
+    return (
+        LY.carve_readonly(fb, _F_PARENTS, n, m).copy(),
+        LY.carve(fb, _F_AXES, n, m).copy(),
+        LY.carve(fb, _F_XI_EXTRA, n, m).copy(),
+        LY.carve(fb, _F_K1, n, m),
+    )
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 2), (7, 6)])
+def test_compiled_views_are_the_python_views(n: int, m: int) -> None:
+    rng = np.random.default_rng(n)
+    fb = rng.standard_normal(LY.PLAN_FLOATS.size(n, m))
+    sc = np.zeros(LY.STEP_SCRATCH.size(n, m))
+    parents, axes, xi_extra, k1 = _carved(fb, sc, n, m)
+    py = LY.PLAN_FLOATS.views(fb, n, m)
+    np.testing.assert_array_equal(parents, py["parents"])
+    np.testing.assert_array_equal(axes, py["axes"])
+    np.testing.assert_array_equal(xi_extra, py["xi_extra"])
+    assert k1 == py["k1"][0] == fb[LY.PLAN_FLOATS["k1"].index(n, m)]
+    assert LY.STEP_SCRATCH.view(sc, "X", n, m)[m - 1, n - 1] == -1.0
+    assert np.count_nonzero(sc) == 1
+
+
+def test_pack_plan_puts_each_value_in_its_field() -> None:
+    robot = rd.get_model("panda")
+    c = robot.chain
+    n, m = c.n, c.m
+    vals = {k: np.arange(n) + i for i, k in enumerate(("h2", "q_r", "mid", "inv_range2"))}
+    fb, ib, sc = CK.pack_plan(
+        c.parents, c.axes, c.types, c.rows, np.arange(6.0), vals["h2"], vals["q_r"],
+        vals["mid"], vals["inv_range2"], 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5,
+    )  # fmt: skip
+    f = LY.PLAN_FLOATS.views(fb, n, m)
+    np.testing.assert_array_equal(f["parents"], c.parents)
+    np.testing.assert_array_equal(f["axes"], c.axes)
+    np.testing.assert_array_equal(f["h1"], np.arange(6.0))
+    for k, v in vals.items():
+        np.testing.assert_array_equal(f[k], v)
+    for i, k in enumerate(("k1", "c_w", "c_l", "rate_cap", "damp_eps", "damp_lmax2", "c_b")):
+        assert f[k][0] == 1.5 + i
+    i = LY.PLAN_INTS.views(ib, n, m)
+    assert (i["n"][0], i["m"][0]) == (n, m)
+    np.testing.assert_array_equal(i["types"], c.types)
+    np.testing.assert_array_equal(i["rows"], c.rows)
+    assert sc.shape == (LY.STEP_SCRATCH.size(n, m),)
+    assert fb[CK.xi_extra_slice(n)].shape == (n,)
+    assert sc[CK.info_slice(n, m)].shape == (CK.INFO_SIZE,)
+
+
+# -- the pure-Python path ---------------------------------------------------
+
+_SCRIPT = textwrap.dedent(
+    """
+    import json
+    import numpy as np
+    import redundancy as rd
+
+    def run():
+        out = {}
+        panda = rd.get_model("panda")
+        q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+        v6 = np.array([0.05, 0.0, 0.01, 0.0, 0.0, 0.0])
+        pose = rd.tool_pose(panda, q).copy()
+        pose[0, 3] += 0.01
+        law = rd.GradientProjection(panda, rd.Manipulability(), k1=1.0, feedback=2.0,
+                                    damping=rd.Damping(threshold=0.5, max_damping=0.1))
+        out["step"] = law.step(q, pose, v6).tolist()
+        out["info"] = [law.info.w, law.info.p, law.info.k1, law.info.null_speed]
+        w, g = rd.manipulability_and_gradient(panda, q)
+        out["w"] = [float(w), *g.tolist()]
+        Q = np.random.default_rng(0).uniform(panda.lower, panda.upper, size=(8, 7))
+        W, G = rd.manipulability_and_gradient(panda, Q)
+        out["batch"] = [*W.tolist(), *G.ravel().tolist()]
+        out["sv"] = rd.singular_values(panda, Q).ravel().tolist()
+        res = rd.get_scenario("yoshikawa-fig3").run("manipulability", dt=0.01, duration=0.3)
+        out["sim"] = [*res.q[-1].tolist(), *res.w.tolist()]
+        return out
+
+    if __name__ == "__main__":
+        print(json.dumps(run()))
+    """
+)
+
+
+@pytest.mark.slow
+def test_pure_python_path_gives_the_compiled_numbers(tmp_path: object) -> None:
+    """With NUMBA_DISABLE_JIT=1 the package runs (the views are plain NumPy) and the
+    step, w and its gradient, the batch kernels and a simulation give the compiled numbers."""
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    proc = subprocess.run(
+        [sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    plain = json.loads(proc.stdout)
+    scope: dict[str, object] = {}
+    exec(_SCRIPT, scope)  # the same calls, compiled, in this process
+    compiled = scope["run"]()  # type: ignore[operator]
+    assert plain.keys() == compiled.keys()
+    # equal to rounding: the compiled kinematics reassociate sums (fastmath)
+    for key in plain:
+        np.testing.assert_allclose(plain[key], compiled[key], rtol=1e-10, atol=1e-12, err_msg=key)
+    # the kernels ran compiled here and as plain Python there
+    assert K.w_gradient_flat.nopython_signatures
