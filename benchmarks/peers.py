@@ -1,10 +1,21 @@
-"""The same work written the natural way with each peer library.
+"""The same work written with each peer library the fastest natural way a careful user would.
 
-Pinocchio: computeJointJacobians and computeJointKinematicHessians, NumPy for
-the rest. roboticstoolbox-python: jacob0, jacobm, numpy.linalg.pinv.
-The Panda is measured at joint 7's frame (Pinocchio's kinematic Hessian is
-a joint quantity); the planar arm at its tool point (a dummy fourth joint
-carries the tool point in Pinocchio, its column dropped).
+Both peers compute the step q_dot = J+ v + k1 (I - J+ J) xi of (4.8) with
+xi = dw/dq (5.2) as follows, which is what a user who knows NumPy writes:
+
+* one kinematics pass: the Jacobian J and the kinematic Hessian H from one
+  forward pass (Pinocchio: ``computeJointJacobians`` then
+  ``computeJointKinematicHessians`` on the stored joint Jacobians;
+  roboticstoolbox: the compiled ``ETS.jacob0`` then ``ETS.hessian0`` from that J);
+* no ``pinv``: J+ = J^T (J J^T)^-1 from one ``numpy.linalg.solve`` of
+  G = J J^T against J (X = G^-1 J, so J+ = X^T), and w = sqrt(det G);
+* the gradient as one matrix product: dw/dq_l = w sum_{r,i} X[r, i] H[r, i, l],
+  over H's own memory (no copy, no einsum).
+
+The Panda is measured at joint 7's frame (Pinocchio's kinematic Hessian is a
+joint quantity); the planar arm at its tool point (a dummy fourth joint carries
+the tool point in Pinocchio, its column dropped). ``benchmarks/__main__`` checks
+every peer's numbers against ours (1e-9) before timing it.
 """
 
 from __future__ import annotations
@@ -59,30 +70,37 @@ class PinocchioArm:
         return np.concatenate([q, np.zeros(self.model.nq - self.n)])
 
     def _j_h(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """J (m, n) and H[r, i, l] = dJ[r, i]/dq_l at the measured frame."""
+        """J (m, n) and H as an (n, m n) matrix, H[l, i m + r] = dJ[r, i]/dq_l, at the frame."""
         pin = self.pin
-        qq = self._q(q)
-        pin.computeJointJacobians(self.model, self.data, qq)
-        pin.computeJointKinematicHessians(self.model, self.data, qq)
-        J = pin.getJointJacobian(self.model, self.data, self.joint, self.frame)[self.rows, : self.n]
+        pin.computeJointJacobians(self.model, self.data, self._q(q))
+        pin.computeJointKinematicHessians(self.model, self.data)  # from the stored data.J
+        J = pin.getJointJacobian(self.model, self.data, self.joint, self.frame)
         raw = pin.getJointKinematicHessian(self.model, self.data, self.joint, self.frame)
-        # Pinocchio 4.1 hands back column-major data flagged C-contiguous (checked in the tests)
-        H = np.reshape(raw.ravel(order="K"), raw.shape, order="F")[self.rows, : self.n, : self.n]
-        return J, H
+        # Pinocchio 4.1 hands back column-major (6, nv, nv) data flagged C-contiguous (checked
+        # in the tests): read as C-ordered (nv, nv, 6) it is H[l, i, r], no copy
+        nv = self.model.nv
+        H = raw.ravel(order="K").reshape(nv, nv, 6)
+        if self.n == nv and self.rows == slice(0, 6):
+            return J, H.reshape(nv, nv * 6)
+        return (
+            J[self.rows, : self.n],
+            np.ascontiguousarray(H[: self.n, : self.n, self.rows]).reshape(self.n, -1),
+        )
 
-    def w_and_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray]:
+    def _w_x_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         J, H = self._j_h(q)
         G = J @ J.T
+        X = np.linalg.solve(G, J)  # G^-1 J = (J+)^T
         w = float(np.sqrt(np.linalg.det(G)))
-        return w, w * np.einsum("ri,ril->l", np.linalg.solve(G, J), H)
+        return w, J, X, w * (H @ X.T.ravel())
+
+    def w_and_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray]:
+        w, _, _, g = self._w_x_gradient(q)
+        return w, g
 
     def step(self, q: np.ndarray, v: np.ndarray, k1: float) -> np.ndarray:
-        _, xi = self.w_and_gradient(q)
-        J = self.pin.getJointJacobian(self.model, self.data, self.joint, self.frame)[
-            self.rows, : self.n
-        ]
-        Jp = np.linalg.pinv(J)
-        return Jp @ v + k1 * (xi - Jp @ (J @ xi))
+        _, J, X, xi = self._w_x_gradient(q)
+        return X.T @ (v - k1 * (J @ xi)) + k1 * xi
 
 
 class RtbArm:
@@ -92,38 +110,30 @@ class RtbArm:
         import roboticstoolbox as rtb
 
         if which == "panda":
-            self.robot = rtb.models.Panda()
-            self.end = "panda_link7"
-            self.axes: str | list[bool] = "all"
+            self.ets = rtb.models.Panda().ets(end="panda_link7")
             self.rows = slice(0, 6)
         else:
             ET = rtb.ET
             ets = (ET.ty(0.7) * ET.Rz(flip=True) * ET.ty(0.6) * ET.Rz(flip=True) * ET.ty(0.85)
                    * ET.Rz(flip=True) * ET.ty(0.2))  # fmt: skip
-            self.robot = rtb.Robot(ets, name="yoshikawa-fig3")
-            self.end = None
-            self.axes = [True, True, False, False, False, False]
+            self.ets = ets
             self.rows = slice(0, 2)
 
-    def _jacob0(self, q: np.ndarray) -> np.ndarray:
-        if self.end is None:
-            return self.robot.jacob0(q)
-        return self.robot.jacob0(q, end=self.end)
+    def _w_x_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        J = self.ets.jacob0(q)
+        H = self.ets.hessian0(q, J0=J)  # (n, 6, n): H[l, r, i] = dJ[r, i]/dq_l
+        if self.rows != slice(0, 6):
+            J = J[self.rows]
+            H = np.ascontiguousarray(H[:, self.rows, :])
+        G = J @ J.T
+        X = np.linalg.solve(G, J)  # G^-1 J = (J+)^T
+        w = float(np.sqrt(np.linalg.det(G)))
+        return w, J, X, w * (H.reshape(H.shape[0], -1) @ X.ravel())
 
     def w_and_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray]:
-        J = self._jacob0(q)[self.rows]
-        w = float(np.sqrt(np.linalg.det(J @ J.T)))
-        if self.end is None:
-            g = self.robot.jacobm(q, axes=self.axes)
-        else:
-            g = self.robot.jacobm(q, end=self.end, axes=self.axes)
-        return w, np.asarray(g).reshape(-1)
+        w, _, _, g = self._w_x_gradient(q)
+        return w, g
 
     def step(self, q: np.ndarray, v: np.ndarray, k1: float) -> np.ndarray:
-        J = self._jacob0(q)[self.rows]
-        if self.end is None:
-            xi = np.asarray(self.robot.jacobm(q, axes=self.axes)).reshape(-1)
-        else:
-            xi = np.asarray(self.robot.jacobm(q, end=self.end, axes=self.axes)).reshape(-1)
-        Jp = np.linalg.pinv(J)
-        return Jp @ v + k1 * (np.eye(J.shape[1]) - Jp @ J) @ xi
+        _, J, X, xi = self._w_x_gradient(q)
+        return X.T @ (v - k1 * (J @ xi)) + k1 * xi

@@ -178,6 +178,7 @@ def _carve_readonly(buf):  # type: ignore[no-untyped-def]
     return view2_readonly(buf, 2, (3, 4)).sum(), view3_readonly(buf, 1, (2, 2, 2))[1, 0, 1]
 
 
+@pytest.mark.skipif(bool(nb.config.DISABLE_JIT), reason="checks the compiled views")
 def test_readonly_views_read_the_same_values() -> None:
     buf = np.arange(30.0)
     total, x = _carve_readonly(buf)
