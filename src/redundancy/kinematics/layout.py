@@ -39,9 +39,12 @@ from ..errors import InputError
 from .views import view, view_readonly
 
 __all__ = [
+    "BOX_QP_LAW",
     "CHAIN_FLOATS",
     "CHAIN_INTS",
     "INFO",
+    "LAW",
+    "LAYOUTS",
     "PLAN_FLOATS",
     "PLAN_INTS",
     "STEP_SCRATCH",
@@ -406,4 +409,25 @@ STEP_SCRATCH = W_SCRATCH.extend(
     },
 )
 
-LAYOUTS = (CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH)
+#: a plan's ``law`` vector begins with the law's kind (control.plan.KINDS)
+LAW = Layout.of("law", np.float64, {"kind": ()})
+#: the box-QP law's vector (control.qp_kernels): the gains of QPParameters, then the limits
+BOX_QP_LAW = LAW.extend(
+    "box-QP law",
+    {
+        "damping": (),
+        "gradient_gain": (),
+        "influence": (),
+        "stop": (),
+        "damper_gain": (),
+        "task_weight": (),
+        "lower": (n,),  # joint position limits
+        "upper": (n,),
+        "vlim": (n,),  # joint velocity limits
+    },
+)
+
+LAYOUTS = (
+    CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, LAW,
+    BOX_QP_LAW,
+)  # fmt: skip
