@@ -31,6 +31,7 @@ L_INFLUENCE = BOX_QP_LAW["influence"].index()
 L_STOP = BOX_QP_LAW["stop"].index()
 L_DAMPER_GAIN = BOX_QP_LAW["damper_gain"].index()
 L_TASK_WEIGHT = BOX_QP_LAW["task_weight"].index()
+L_FREE_SPEED = BOX_QP_LAW["free_speed"].index()
 _LOWER = BOX_QP_LAW["lower"].key
 _UPPER = BOX_QP_LAW["upper"].key
 _VLIM = BOX_QP_LAW["vlim"].key
@@ -39,14 +40,14 @@ _H1 = PLAN_FLOATS["h1"].key
 
 def pack_law(
     kind: int,
-    scalars: tuple[float, float, float, float, float, float],
+    scalars: tuple[float, float, float, float, float, float, float],
     lower: np.ndarray,
     upper: np.ndarray,
     vlim: np.ndarray,
 ) -> np.ndarray:
     """The law vector (``BOX_QP_LAW``): kind, damping, gradient_gain, influence, stop,
-    damper_gain, task_weight, lower (n), upper (n), velocity limits (n)."""
-    names = ("damping", "gradient_gain", "influence", "stop", "damper_gain", "task_weight")
+    damper_gain, task_weight, free_speed, lower (n), upper (n), velocity limits (n)."""
+    names = BOX_QP_LAW.names[1:8]
     n = np.asarray(lower).shape[0]
     return BOX_QP_LAW.pack(
         n, 0, kind=float(kind), lower=lower, upper=upper, vlim=vlim,
@@ -169,7 +170,8 @@ def box_qp(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
 
 @_jit
 def joint_bounds(q, law, lo, hi):  # type: ignore[no-untyped-def]
-    """Velocity bounds lo <= q_dot <= hi: the velocity limits, and within ``influence``
+    """Velocity bounds lo <= q_dot <= hi: the velocity limits (``free_speed`` for a joint
+    without one), and within ``influence``
     of a position limit the damper xi_d (d - stop) / (influence - stop) (Faverjon &
     Tournassoud 1987), d the distance to that limit [rad or m]."""
     n = q.shape[0]
@@ -183,7 +185,7 @@ def joint_bounds(q, law, lo, hi):  # type: ignore[no-untyped-def]
         lower = lower_all[i]
         upper = upper_all[i]
         v = vlim[i]
-        vmax = v if math.isfinite(v) else 1e3
+        vmax = v if math.isfinite(v) else law[L_FREE_SPEED]
         lo[i] = -vmax
         hi[i] = vmax
         d_lo = q[i] - lower

@@ -421,6 +421,7 @@ BOX_QP_LAW = LAW.extend(
         "stop": (),
         "damper_gain": (),
         "task_weight": (),
+        "free_speed": (),  # speed bound of a joint without a velocity limit
         "lower": (n,),  # joint position limits
         "upper": (n,),
         "vlim": (n,),  # joint velocity limits
