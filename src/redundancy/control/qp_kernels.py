@@ -6,8 +6,8 @@ velocity limits), the QP of :mod:`redundancy.control.qp` is a box-constrained
 least-squares problem, solved here by a small primal active-set method.
 ``tests/test_qp.py`` holds it against a QP library on random problems.
 
-The law's data sit in the plan's ``law`` vector, laid out by :data:`LAW_FIELDS`
-(the one place that spells the offsets; :func:`pack_law` writes it).
+The law's data sit in the plan's ``law`` vector, laid out by
+:data:`redundancy.kinematics.layout.BOX_QP_LAW` (:func:`pack_law` writes it).
 """
 
 from __future__ import annotations
@@ -18,21 +18,24 @@ import numba as nb
 import numpy as np
 
 from ..kinematics import kernels as K
+from ..kinematics.layout import BOX_QP_LAW, PLAN_FLOATS, carve
 from . import kernels as CK
 
 _jit = nb.njit(cache=True, nogil=True)
 
-# the law vector of a box-QP plan: kind, then the scalars, then three (n,) arrays
-LAW_FIELDS = ("kind", "damping", "gradient_gain", "influence", "stop", "damper_gain", "task_weight",
-              "free_speed")  # fmt: skip
-L_DAMPING = 1
-L_GRADIENT_GAIN = 2
-L_INFLUENCE = 3
-L_STOP = 4
-L_DAMPER_GAIN = 5
-L_TASK_WEIGHT = 6
-L_FREE_SPEED = 7
-L_ARRAYS = len(LAW_FIELDS)  # then lower (n), upper (n), velocity limits (n)
+# the law vector of a box-QP plan: laid out by kinematics.layout.BOX_QP_LAW
+LAW_FIELDS = BOX_QP_LAW.names
+L_DAMPING = BOX_QP_LAW["damping"].index()
+L_GRADIENT_GAIN = BOX_QP_LAW["gradient_gain"].index()
+L_INFLUENCE = BOX_QP_LAW["influence"].index()
+L_STOP = BOX_QP_LAW["stop"].index()
+L_DAMPER_GAIN = BOX_QP_LAW["damper_gain"].index()
+L_TASK_WEIGHT = BOX_QP_LAW["task_weight"].index()
+L_FREE_SPEED = BOX_QP_LAW["free_speed"].index()
+_LOWER = BOX_QP_LAW["lower"].key
+_UPPER = BOX_QP_LAW["upper"].key
+_VLIM = BOX_QP_LAW["vlim"].key
+_H1 = PLAN_FLOATS["h1"].key
 
 
 def pack_law(
@@ -42,9 +45,14 @@ def pack_law(
     upper: np.ndarray,
     vlim: np.ndarray,
 ) -> np.ndarray:
-    """The law vector: [kind, damping, gradient_gain, influence, stop, damper_gain,
-    task_weight, free_speed, lower (n), upper (n), velocity limits (n)]."""
-    return np.concatenate([[float(kind)], scalars, lower, upper, vlim]).astype(np.float64)
+    """The law vector (``BOX_QP_LAW``): kind, damping, gradient_gain, influence, stop,
+    damper_gain, task_weight, free_speed, lower (n), upper (n), velocity limits (n)."""
+    names = BOX_QP_LAW.names[1:8]
+    n = np.asarray(lower).shape[0]
+    return BOX_QP_LAW.pack(
+        n, 0, kind=float(kind), lower=lower, upper=upper, vlim=vlim,
+        **dict(zip(names, scalars, strict=True)),
+    )  # fmt: skip
 
 
 @_jit
@@ -170,11 +178,13 @@ def joint_bounds(q, law, lo, hi):  # type: ignore[no-untyped-def]
     rho_i = law[L_INFLUENCE]
     rho_s = law[L_STOP]
     xid = law[L_DAMPER_GAIN]
-    o = L_ARRAYS
+    lower_all = carve(law, _LOWER, n, 0)
+    upper_all = carve(law, _UPPER, n, 0)
+    vlim = carve(law, _VLIM, n, 0)
     for i in range(n):
-        lower = law[o + i]
-        upper = law[o + n + i]
-        v = law[o + 2 * n + i]
+        lower = lower_all[i]
+        upper = upper_all[i]
+        v = vlim[i]
         vmax = v if math.isfinite(v) else law[L_FREE_SPEED]
         lo[i] = -vmax
         hi[i] = vmax
@@ -264,12 +274,10 @@ def pose_error_sum(frames, T_ref, rows, e6):  # type: ignore[no-untyped-def]
 def box_qp_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-untyped-def]
     """One step of the box-QP plan: the fused step gives J, J+ and xi at q (its own
     q_dot is discarded), then :func:`qp_velocity` with nu = v_ref - H1 e (6.4)."""
-    n = ib[0]
-    m = ib[1]
+    n, m, _, _, _, rows = K.chain_views(fb, ib)
     CK.step_packed(q, T_ref, v_ref, fb, ib, sc, qdot)
     frames, J, _, _, X, _, xi, e6, _, _, _, info = CK.unpack_scratch(sc, n, m)
-    rows = ib[2 + n : 2 + n + m]
-    h1 = fb[CK.h1_offset(n) : CK.h1_offset(n) + 6]
+    h1 = carve(fb, _H1, n, m)
     nu = np.empty(6)
     for r in range(6):
         nu[r] = v_ref[r]
