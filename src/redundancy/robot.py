@@ -23,11 +23,11 @@ import numpy.typing as npt
 
 from .checks import all_finite
 from .errors import InputError, ModelError
+from .inertia import Inertia
 from .task import Task
 from .transforms import is_rigid
 
 if TYPE_CHECKING:
-    from .dynamics.inertia import Inertia
     from .geometry.links import LinkGeometry, VisualMesh
     from .kinematics.chain import Chain
 
@@ -167,8 +167,6 @@ class Robot:
                     f"valid -1..{len(joints)}"
                 )
         if self.inertia is not None:
-            from .dynamics.inertia import Inertia
-
             if not isinstance(self.inertia, Inertia):
                 raise ModelError(f"robot {self.name!r}: inertia must be an Inertia or None")
             if self.inertia.n != len(joints):

@@ -8,7 +8,7 @@ gravity torque g(q) (recursive Newton-Euler at rest), on which Yoshikawa's
 (1983) generalized inertia ellipsoid are built.
 """
 
-from .inertia import STANDARD_GRAVITY, Inertia, RigidBody
+from ..inertia import STANDARD_GRAVITY, Inertia, RigidBody
 from .measures import (
     DynamicAnalysis,
     GeneralizedInertia,

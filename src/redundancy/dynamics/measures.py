@@ -32,11 +32,11 @@ import numpy.typing as npt
 
 from ..analysis.manipulability import unit_ball_volume
 from ..errors import ModelError, NumericalError
+from ..inertia import Inertia
 from ..kinematics import jacobian
 from ..kinematics import kernels as KK
 from ..robot import Robot
 from . import kernels as DK
-from .inertia import Inertia
 
 __all__ = [
     "DynamicAnalysis",

@@ -24,10 +24,10 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from ..dynamics.inertia import Inertia, RigidBody
 from ..errors import ModelError
 from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
 from ..geometry.shapes import Capsule
+from ..inertia import Inertia, RigidBody
 from ..robot import Joint, JointType, Robot, joints_from_sequence
 from ..task import Task
 

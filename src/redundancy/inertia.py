@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import ModelError
+from .errors import ModelError
 
 __all__ = ["STANDARD_GRAVITY", "Inertia", "RigidBody"]
 
