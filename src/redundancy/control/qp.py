@@ -42,6 +42,7 @@ import numpy.typing as npt
 
 from ..errors import InputError, NumericalError
 from ..geometry.shapes import Obstacle
+from ..kinematics.layout import PLAN_FLOATS
 from ..robot import Robot
 from . import kernels as CK
 from . import qp_kernels as QK
@@ -249,7 +250,7 @@ class QPLaw(Controller):
         m = rows.shape[0]
         sc, fb = kin._sc, kin._fb
         frames, J, _, _, X, _, xi, e6, _, _, _, _ = CK.unpack_scratch(sc, n, m)
-        h1 = fb[CK.h1_offset(n) : CK.h1_offset(n) + 6]
+        h1 = PLAN_FLOATS.view(fb, "h1", n, m)
         nu = np.array(velocity, dtype=float)
         nu[rows] -= h1[rows] * e6[rows]
         Jt = J[rows]
