@@ -26,6 +26,7 @@ from ..robot import Robot
 from .base import Controller, Damping, RateLimit
 from .criteria import Clearance, Criterion, JointLimits, Manipulability, ReferencePosture
 from .laws import GradientProjection, PseudoInverse
+from .mmc import MMC
 from .qp import QPLaw, QPParameters
 
 __all__ = [
@@ -225,6 +226,12 @@ alias("rrmc", "pseudoinverse", "resolved-rate motion control: q_dot = J+ nu", pu
 alias("park", "manipulability",
       "Park's law: (4.8) with w and k1 = 1/lambda, lambda = 0.01", published=True,
       k1=1.0 / LAMBDA_PARK)  # fmt: skip
+register(LawSpec(
+    "mmc",
+    "Haviland & Corke's MMC: QP in [q_dot; slack], weights 0.01 I and I/sum|e|, -dw/dq, "
+    "J q_dot + slack = nu, dampers within 0.9 rad of a limit (control.mmc, qpsolvers)",
+    lambda robot, o: MMC(robot), published=True,
+))  # fmt: skip
 
 
 def _park_rate(robot: Robot, o: LawOptions) -> Controller:
