@@ -15,6 +15,7 @@ from ..robot import Robot
 
 if TYPE_CHECKING:
     from .plan import CompiledPlan
+    from .reach import ReachSettings
 
 __all__ = ["ControlInfo", "Controller", "Damping", "RateLimit", "Reference"]
 
@@ -171,6 +172,13 @@ class Controller(ABC):
     def plan(self) -> CompiledPlan | None:
         """The compiled form of this law, or None when it has none."""
         return None
+
+    def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: ReachSettings) -> None:
+        """Called by :func:`~redundancy.control.reach.reach` before its loop with the start
+        q0 (n,), the goal pose (4, 4) and the servo's settings: a law that plans ahead
+        (``qp-lookahead``) plans here, and reach reports the time it took. The default
+        plans nothing: each step of a reactive law sees only the state and the goal.
+        """
 
     def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
         """Joint velocity q_dot (n,) [rad/s or m/s] for joint values q at time t [s].

@@ -31,6 +31,7 @@ L_STOP = 4
 L_DAMPER_GAIN = 5
 L_TASK_WEIGHT = 6
 L_ARRAYS = len(LAW_FIELDS)  # then lower (n), upper (n), velocity limits (n)
+# optionally then a posture term: gain k_p, goal posture q_g (n) (see qp_velocity)
 
 
 def pack_law(
@@ -43,6 +44,12 @@ def pack_law(
     """The law vector: [kind, damping, gradient_gain, influence, stop, damper_gain,
     task_weight, lower (n), upper (n), velocity limits (n)]."""
     return np.concatenate([[float(kind)], scalars, lower, upper, vlim]).astype(np.float64)
+
+
+def with_posture(law: np.ndarray, gain: float, q_goal: np.ndarray) -> np.ndarray:
+    """``law`` extended by the posture term 1/2 k_p |q_dot - (q_g - q)|^2 of
+    :func:`qp_velocity`: [..., k_p, q_g (n)]."""
+    return np.concatenate([law, [float(gain)], q_goal]).astype(np.float64)
 
 
 @_jit
@@ -198,6 +205,9 @@ def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped
     may pull the hand off its straight path, close to it the task dominates. With
     beta0 = 0, beta = 1 and xi_g = (I - J+ J) xi (X = (J_t^+)^T), so that with no active
     bound the step is J# nu + (k_w / lambda) xi_g.
+
+    A law vector extended by :func:`with_posture` adds 1/2 k_p |q_dot - (q_g - q)|^2:
+    the joints are also drawn towards a goal posture q_g at the rate k_p [1/s].
     """
     n = q.shape[0]
     m = rows.shape[0]
@@ -234,6 +244,12 @@ def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped
             r = rows[a]
             s += J[r, i] * nu[r]
         f[i] = -(beta * s + kw * xin[i])
+    o = L_ARRAYS + 3 * n
+    if law.shape[0] > o:
+        kp = law[o]
+        for i in range(n):
+            H[i, i] += kp
+            f[i] -= kp * (law[o + 1 + i] - q[i])
     joint_bounds(q, law, lo, hi)
     box_qp(H, f, lo, hi, qd)
 

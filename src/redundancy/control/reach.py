@@ -15,6 +15,7 @@ is the base-frame task error on those rows.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,6 +91,8 @@ class ReachResult:
         w_final: manipulability at the last configuration.
         w: (steps + 1,) w at each configuration (NaN where a failed step ended).
         path: (steps + 1, n) joint values at each configuration.
+        plan_time: wall time the law spent planning before the first step [s]
+            (:meth:`~redundancy.control.base.Controller.prepare`; 0 for a reactive law).
     """
 
     outcome: str
@@ -101,6 +104,7 @@ class ReachResult:
     w_final: float
     w: np.ndarray
     path: np.ndarray
+    plan_time: float = 0.0
 
     @property
     def arrived(self) -> bool:
@@ -113,7 +117,7 @@ class ReachResult:
             "arrived": self.arrived, "outcome": self.outcome, "steps": self.steps,
             "position_error": self.position_error, "rotation_error": self.rotation_error,
             "q_final": self.q_final.tolist(), "within_limits": self.within_limits,
-            "w_final": self.w_final,
+            "w_final": self.w_final, "plan_time": self.plan_time,
         }  # fmt: skip
 
 
@@ -168,6 +172,9 @@ def reach(
     checked = s.checked(robot.n)
     W = np.full(s.max_steps + 2, np.nan)
     path = np.empty((s.max_steps + 2, robot.n))
+    t0 = time.perf_counter()
+    controller.prepare(q.copy(), Tg, s)
+    plan_time = time.perf_counter() - t0
     plan = controller.plan
     if plan is not None:
         code, k = RK.reach_plan(q, Tg, plan.floats, plan.ints, plan.scratch, plan.law, lo, hi,
@@ -188,7 +195,7 @@ def reach(
         outcome=RK.OUTCOMES[int(code)], steps=steps,
         position_error=float(np.linalg.norm(Tg[:3, 3] - T[:3, 3])), rotation_error=angle,
         q_final=q_end, within_limits=inside, w_final=float(w[-1]) if w.size else math.nan,
-        w=w, path=P.copy(),
+        w=w, path=P.copy(), plan_time=plan_time,
     )  # fmt: skip
 
 

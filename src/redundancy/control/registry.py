@@ -26,6 +26,7 @@ from ..robot import Robot
 from .base import Controller, Damping, RateLimit
 from .criteria import Clearance, Criterion, JointLimits, Manipulability, ReferencePosture
 from .laws import GradientProjection, PseudoInverse
+from .lookahead import LookaheadQP
 from .mmc import MMC
 from .qp import QPLaw, QPParameters
 
@@ -231,6 +232,13 @@ register(LawSpec(
     "Haviland & Corke's MMC: QP in [q_dot; slack], weights 0.01 I and I/sum|e|, -dw/dq, "
     "J q_dot + slack = nu, dampers within 0.9 rad of a limit (control.mmc, qpsolvers)",
     lambda robot, o: MMC(robot), published=True,
+))  # fmt: skip
+register(LawSpec(
+    "qp-lookahead",
+    "plans ahead once per goal: looks ahead with a QP law (qp-manipulability, k_w = 10) over "
+    "the whole reach; if it would not arrive, plans a goal posture (multi-start IK) and "
+    "follows it with a QP (control.lookahead)",
+    lambda robot, o: LookaheadQP(robot),
 ))  # fmt: skip
 
 
