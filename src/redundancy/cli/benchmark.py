@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..progress import ProgressBar
-from ..reaching import LAWS, reaching_benchmark
+from ..reaching import LAWS, Protocol, reaching_benchmark
 from .common import print_json
 
 
@@ -17,6 +17,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     r.add_argument("--trials", type=int, default=2000, help="number of trials (default 2000)")
     r.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
     r.add_argument("--controllers", help=f"comma list from: {', '.join(LAWS)}")
+    r.add_argument(
+        "--limit-check", choices=("all", "published"), default="all",
+        help="joints whose limits count for 'failed': all (default) or published "
+        "(joints 1 to n-2, as the original code checks them)",
+    )  # fmt: skip
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.add_argument("--out", help="write trials.csv and w.png to this folder")
     r.add_argument(
@@ -30,16 +35,20 @@ def run(args: argparse.Namespace) -> int:
         [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
     )
     bar = ProgressBar(f"reaching x {args.trials}")
-    result = reaching_benchmark(args.robot, args.trials, args.seed, names, progress=bar,
+    protocol = Protocol(limit_check=args.limit_check)
+    result = reaching_benchmark(args.robot, args.trials, args.seed, names, protocol, progress=bar,
                                 scheduler=args.scheduler)  # fmt: skip
     files = result.write(args.out) if args.out else []
     if args.json:
         print_json(result.as_json())
         return 0
-    print(f"robot {result.robot}, {args.trials} trials, seed {args.seed}; mean and final w over "
-          f"the {int(result.all_arrived.sum())} trials every controller arrived in")  # fmt: skip
+    print(f"robot {result.robot}, {args.trials} trials of seed {args.seed}, limit check "
+          f"{args.limit_check}; mean and final w over the {int(result.all_arrived.sum())} trials "
+          f"every controller arrived in")  # fmt: skip
     print(result.table())
-    print(f"best of this project's laws: {result.best}")
+    print(f"best of this project's laws: {result.best or 'none in this run'}")
+    if result.paired is not None:
+        print(result.paired_line())
     if files:
         print("wrote " + ", ".join(str(f) for f in files))
     return 0

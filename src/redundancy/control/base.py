@@ -155,6 +155,8 @@ class Controller(ABC):
 
     name: str = "controller"
     robot: Robot
+    plans_ahead: bool = False
+    """True for a law that plans once per goal in :meth:`prepare` (its name says so)."""
 
     @abstractmethod
     def step(
@@ -176,9 +178,11 @@ class Controller(ABC):
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: ReachSettings) -> None:
         """Called by :func:`~redundancy.control.reach.reach` before its loop with the start
         q0 (n,), the goal pose (4, 4) and the servo's settings: a law that plans ahead
-        (``qp-lookahead``) plans here, and reach reports the time it took. The default
-        plans nothing: each step of a reactive law sees only the state and the goal.
+        (``qp-lookahead``, with :attr:`plans_ahead` True) plans here, and reach reports
+        the time it took. The default plans nothing: each step of a reactive law sees
+        only the state and the goal.
         """
+        return None
 
     def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
         """Joint velocity q_dot (n,) [rad/s or m/s] for joint values q at time t [s].

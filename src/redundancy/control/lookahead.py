@@ -131,6 +131,7 @@ class LookaheadQP(Controller):
     """
 
     name = "qp-lookahead"
+    plans_ahead = True
 
     def __init__(self, robot: Robot, params: LookaheadParameters | None = None) -> None:
         lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)

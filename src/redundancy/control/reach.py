@@ -172,9 +172,11 @@ def reach(
     checked = s.checked(robot.n)
     W = np.full(s.max_steps + 2, np.nan)
     path = np.empty((s.max_steps + 2, robot.n))
-    t0 = time.perf_counter()
-    controller.prepare(q.copy(), Tg, s)
-    plan_time = time.perf_counter() - t0
+    plan_time = 0.0
+    if controller.plans_ahead:
+        t0 = time.perf_counter()
+        controller.prepare(q.copy(), Tg, s)
+        plan_time = time.perf_counter() - t0
     plan = controller.plan
     if plan is not None:
         code, k = RK.reach_plan(q, Tg, plan.floats, plan.ints, plan.scratch, plan.law, lo, hi,

@@ -7,11 +7,17 @@ E = T_e^-1 T_goal (end-effector frame, ZYX roll-pitch-yaw); arrival when the
 sum of |e| is below 0.17; explicit Euler, dt = 0.05 s, q clamped to the limits
 after every step, at most 101 steps. Failed: a joint reached or passed its
 limit, or the step was not finite; missed: neither by the last step.
+
+Which joints count for "failed" is ``Protocol.limit_check``: ``"all"`` (the
+default, the stricter rule) or ``"published"``, the original code's rule,
+which checks joints 1 to n - 2 only (``range(n - 2)``: joints 1 to 5 of the
+Panda); q is clamped to every joint's limits under both.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -27,7 +33,18 @@ from ..models import get_model
 from ..robot import Robot
 from ..transforms import rot_z
 
-__all__ = ["BEST", "LAWS", "PROTOCOL", "Protocol", "benchmark_robot", "make_law", "sample_trials"]
+__all__ = [
+    "BEST",
+    "LAWS",
+    "PROTOCOL",
+    "REFERENCE",
+    "Protocol",
+    "TrialRecords",
+    "benchmark_robot",
+    "make_law",
+    "sample_trials",
+    "trial_records",
+]
 
 
 @dataclass(frozen=True)
@@ -39,11 +56,15 @@ class Protocol:
     threshold: float = 0.17
     dt: float = 0.05
     max_steps: int = 101
+    limit_check: str = "all"
+
+    def __post_init__(self) -> None:
+        self.settings()  # the servo's numbers are checked where they are made
 
     def settings(self) -> ReachSettings:
         """The servo's numbers for :func:`~redundancy.control.reach.reach`."""
         return ReachSettings(gain=self.gain, threshold=self.threshold, dt=self.dt,
-                             max_steps=self.max_steps)  # fmt: skip
+                             max_steps=self.max_steps, limit_check=self.limit_check)  # fmt: skip
 
 
 PROTOCOL = Protocol()
@@ -86,13 +107,68 @@ def sample_trials(
 # -- the laws ----------------------------------------------------------------
 # The benchmark's laws are the registry's (redundancy.control.registry): rrmc and
 # park are its aliases of pseudoinverse and manipulability with the published gains.
-BEST = "qp-manipulability"
-DEFAULT_LAWS = ("rrmc", "park", BEST)
+BEST = "qp-lookahead"
+REFERENCE = "mmc"  # the published law the best one is compared with, trial by trial
+DEFAULT_LAWS = ("rrmc", "park", REFERENCE, "qp-manipulability", BEST)
 
 
 def make_law(name: str, robot: Robot) -> Controller:
     """A registry law by name (the message of an unknown one lists the known ones)."""
     return make_controller(name, robot)
+
+
+@dataclass(frozen=True, eq=False)
+class TrialRecords:
+    """What one law did on N trials.
+
+    Attributes:
+        outcome: (N,) ARRIVED, FAILED or MISSED.
+        steps: (N,) steps taken.
+        w: (N, max_steps + 2) w at each configuration, NaN after the end.
+        seconds: (N,) wall time of each trial, planning included [s].
+        plan_seconds: (N,) wall time the law spent planning before the first step [s].
+    """
+
+    outcome: np.ndarray
+    steps: np.ndarray
+    w: np.ndarray
+    seconds: np.ndarray
+    plan_seconds: np.ndarray
+
+    @property
+    def step_seconds(self) -> np.ndarray:
+        """(N,) wall time per step of each trial, planning excluded [s]."""
+        return (self.seconds - self.plan_seconds) / np.maximum(self.steps + 1, 1)
+
+
+def trial_records(
+    law: Controller,
+    starts: np.ndarray,
+    poses: np.ndarray,
+    protocol: Protocol,
+    progress: Callable[[int], None] | None = None,
+) -> TrialRecords:
+    """Each trial is :func:`~redundancy.control.reach.reach` from a start (N, n) to a
+    goal pose (N, 4, 4), timed."""
+    settings = protocol.settings()
+    N = starts.shape[0]
+    outcome = np.empty(N, dtype=np.int64)
+    steps = np.empty(N, dtype=np.int64)
+    W = np.full((N, protocol.max_steps + 2), np.nan)
+    seconds = np.empty(N)
+    plan_seconds = np.empty(N)
+    codes = {"arrived": ARRIVED, "failed": FAILED, "missed": MISSED}
+    for i in range(N):
+        t0 = time.perf_counter()
+        res = reach(law, starts[i], poses[i], settings)
+        seconds[i] = time.perf_counter() - t0
+        plan_seconds[i] = res.plan_time
+        outcome[i] = codes[res.outcome]
+        steps[i] = res.steps
+        W[i, : res.w.size] = res.w
+        if progress is not None:
+            progress(i)
+    return TrialRecords(outcome, steps, W, seconds, plan_seconds)
 
 
 def run_trials(
@@ -102,24 +178,10 @@ def run_trials(
     protocol: Protocol,
     progress: Callable[[int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(outcomes (N,), steps (N,), w series (N, max_steps + 2) with NaN after the end).
-
-    Each trial is :func:`~redundancy.control.reach.reach` from a start to a goal pose.
-    """
-    settings = protocol.settings()
-    N = starts.shape[0]
-    outcome = np.empty(N, dtype=np.int64)
-    steps = np.empty(N, dtype=np.int64)
-    W = np.full((N, protocol.max_steps + 2), np.nan)
-    codes = {"arrived": ARRIVED, "failed": FAILED, "missed": MISSED}
-    for i in range(N):
-        res = reach(law, starts[i], poses[i], settings)
-        outcome[i] = codes[res.outcome]
-        steps[i] = res.steps
-        W[i, : res.w.size] = res.w
-        if progress is not None:
-            progress(i)
-    return outcome, steps, W
+    """(outcomes (N,), steps (N,), w series (N, max_steps + 2) with NaN after the end)
+    of :func:`trial_records`."""
+    r = trial_records(law, starts, poses, protocol, progress)
+    return r.outcome, r.steps, r.w
 
 
 def names_or_default(names: Sequence[str] | None) -> list[str]:

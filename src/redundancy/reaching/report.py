@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,25 +13,38 @@ import numpy as np
 
 from ..control.reach_kernels import ARRIVED, FAILED, MISSED
 from .protocol import (
-    BEST,
     LAWS,
     PROTOCOL,
+    REFERENCE,
     Protocol,
+    TrialRecords,
     benchmark_robot,
     make_law,
     names_or_default,
-    run_trials,
     sample_trials,
+    trial_records,
 )
 
-__all__ = ["ControllerStats", "ReachingResult", "reaching_benchmark"]
+__all__ = ["ControllerStats", "PairedStats", "ReachingResult", "paired_stats", "reaching_benchmark"]
 
 OUTCOMES = {ARRIVED: "arrived", FAILED: "failed", MISSED: "missed"}
 
 
 @dataclass(frozen=True)
 class ControllerStats:
-    """Fractions of outcomes, and w averaged over the trials in which every controller arrived."""
+    """Fractions of outcomes, w averaged over the trials in which every controller
+    arrived, and the law's time.
+
+    Attributes:
+        arrived, failed, missed: fractions of the trials; not_arrived = failed + missed.
+        mean_w: mean over the all-arrived trials of each trial's time-mean w.
+        final_w: mean over the all-arrived trials of w at arrival.
+        mean_steps: mean steps of the trials this law arrived in.
+        trials: number of trials.
+        step_time: median over the trials of the wall time per step [s] (planning excluded).
+        plan_time: median over the trials of the planning time [s] (0 for a reactive law).
+        plan_time_mean: its mean [s].
+    """
 
     arrived: float
     failed: float
@@ -39,11 +53,77 @@ class ControllerStats:
     final_w: float
     mean_steps: float
     trials: int
+    step_time: float = math.nan
+    plan_time: float = 0.0
+    plan_time_mean: float = 0.0
+
+    @property
+    def not_arrived(self) -> float:
+        """failed + missed."""
+        return self.failed + self.missed
 
     def as_dict(self) -> dict[str, Any]:
         return {"arrived": self.arrived, "failed": self.failed, "missed": self.missed,
-                "mean_w": self.mean_w, "final_w": self.final_w, "mean_steps": self.mean_steps,
-                "trials": self.trials}  # fmt: skip
+                "not_arrived": self.not_arrived, "mean_w": self.mean_w,
+                "final_w": self.final_w, "mean_steps": self.mean_steps, "trials": self.trials,
+                "step_time": self.step_time, "plan_time": self.plan_time,
+                "plan_time_mean": self.plan_time_mean}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class PairedStats:
+    """The best law against the reference, trial by trial.
+
+    Attributes:
+        best, reference: the two laws.
+        trials_both_arrived: trials in which both arrived (the pairs).
+        mean_w_difference: mean over the pairs of (best's time-mean w - reference's).
+        standard_error: its standard error, sd / sqrt(pairs) (sample sd, ddof 1).
+        only_best_arrived, only_reference_arrived: trials that only one of them reached.
+    """
+
+    best: str
+    reference: str
+    trials_both_arrived: int
+    mean_w_difference: float
+    standard_error: float
+    only_best_arrived: int
+    only_reference_arrived: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"best": self.best, "reference": self.reference,
+                "trials_both_arrived": self.trials_both_arrived,
+                "mean_w_difference": self.mean_w_difference,
+                "standard_error": self.standard_error,
+                "only_best_arrived": self.only_best_arrived,
+                "only_reference_arrived": self.only_reference_arrived}  # fmt: skip
+
+
+def paired_stats(
+    best: str,
+    reference: str,
+    mean_w_best: np.ndarray,
+    mean_w_reference: np.ndarray,
+    arrived_best: np.ndarray,
+    arrived_reference: np.ndarray,
+) -> PairedStats:
+    """The paired comparison of two laws from per-trial time-mean w (N,) and arrivals (N,)."""
+    both = arrived_best & arrived_reference
+    d = mean_w_best[both] - mean_w_reference[both]
+    k = int(both.sum())
+    return PairedStats(
+        best=best, reference=reference, trials_both_arrived=k,
+        mean_w_difference=float(d.mean()) if k else math.nan,
+        standard_error=float(d.std(ddof=1) / math.sqrt(k)) if k > 1 else math.nan,
+        only_best_arrived=int((arrived_best & ~arrived_reference).sum()),
+        only_reference_arrived=int((arrived_reference & ~arrived_best).sum()),
+    )  # fmt: skip
+
+
+def time_means(records: TrialRecords) -> np.ndarray:
+    """(N,) each trial's mean of w over its configurations."""
+    w, s = records.w, records.steps
+    return np.array([np.nanmean(w[i, : s[i] + 1]) for i in range(s.shape[0])])
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,30 +133,62 @@ class ReachingResult:
     robot: str
     seed: int
     controllers: dict[str, ControllerStats]
-    outcomes: dict[str, np.ndarray]
-    steps: dict[str, np.ndarray]
-    w: dict[str, np.ndarray]
+    records: dict[str, TrialRecords]
     all_arrived: np.ndarray
     best: str
+    paired: PairedStats | None
+    limit_check: str = "all"
+
+    @property
+    def outcomes(self) -> dict[str, np.ndarray]:
+        """Law -> (N,) outcome codes."""
+        return {k: r.outcome for k, r in self.records.items()}
+
+    @property
+    def steps(self) -> dict[str, np.ndarray]:
+        """Law -> (N,) steps taken."""
+        return {k: r.steps for k, r in self.records.items()}
+
+    @property
+    def w(self) -> dict[str, np.ndarray]:
+        """Law -> (N, max_steps + 2) w series."""
+        return {k: r.w for k, r in self.records.items()}
 
     def as_json(self) -> dict[str, Any]:
         return {
             "robot": self.robot,
             "seed": self.seed,
+            "seeds": [self.seed],
             "trials": int(self.all_arrived.shape[0]),
+            "limit_check": self.limit_check,
             "all_arrived_trials": int(self.all_arrived.sum()),
             "controllers": {k: v.as_dict() for k, v in self.controllers.items()},
             "best": self.best,
+            "paired": self.paired.as_dict() if self.paired is not None else None,
         }
 
     def table(self) -> str:
-        rows = ["| controller | arrived | failed | missed | mean w | final w | mean steps |",
-                "|---|---|---|---|---|---|---|"]  # fmt: skip
+        rows = ["| controller | arrived | failed | missed | not arrived | mean w | final w | "
+                "mean steps | time per step | planning per trial |",
+                "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for name, s in self.controllers.items():
+            plan = (f"{1e3 * s.plan_time:.2f} ms (mean {1e3 * s.plan_time_mean:.2f} ms)"
+                    if s.plan_time_mean > 0 else "none")  # fmt: skip
             rows.append(f"| {name} | {100 * s.arrived:.1f}% | {100 * s.failed:.1f}% | "
-                        f"{100 * s.missed:.1f}% | {s.mean_w:.4f} | {s.final_w:.4f} | "
-                        f"{s.mean_steps:.1f} |")  # fmt: skip
+                        f"{100 * s.missed:.1f}% | {100 * s.not_arrived:.1f}% | {s.mean_w:.4f} | "
+                        f"{s.final_w:.4f} | {s.mean_steps:.1f} | {1e6 * s.step_time:.0f} us | "
+                        f"{plan} |")  # fmt: skip
         return "\n".join(rows)
+
+    def paired_line(self) -> str:
+        """One sentence: the best law against the reference, paired (empty without both)."""
+        p = self.paired
+        if p is None:
+            return ""
+        return (f"{p.best} against {p.reference}, paired over the {p.trials_both_arrived} trials "
+                f"both arrived in: mean w difference {p.mean_w_difference:+.4f} (standard error "
+                f"{p.standard_error:.4f}); only {p.best} arrived in {p.only_best_arrived}, "
+                f"only {p.reference} in {p.only_reference_arrived}")  # fmt: skip
 
     def write(self, out: str | Path, plot_trials: int = 4) -> list[Path]:
         """trials.csv (one row per controller and trial) and w.png (w against time)."""
@@ -87,18 +199,20 @@ class ReachingResult:
         csv_path = d / "trials.csv"
         with csv_path.open("w", newline="") as fh:
             wr = csv.writer(fh)
-            wr.writerow(["controller", "trial", "outcome", "steps", "mean_w", "final_w"])
-            for name in self.controllers:
-                for i, o in enumerate(self.outcomes[name]):
-                    series = self.w[name][i, : self.steps[name][i] + 1]
-                    wr.writerow([name, i, OUTCOMES[int(o)], int(self.steps[name][i]),
-                                 float(np.nanmean(series)), float(series[-1])])  # fmt: skip
+            wr.writerow(["controller", "seed", "trial", "outcome", "steps", "mean_w", "final_w",
+                         "seconds", "plan_seconds"])  # fmt: skip
+            for name, r in self.records.items():
+                means = time_means(r)
+                for i, o in enumerate(r.outcome):
+                    wr.writerow([name, self.seed, i, OUTCOMES[int(o)], int(r.steps[i]),
+                                 float(means[i]), float(r.w[i, r.steps[i]]), float(r.seconds[i]),
+                                 float(r.plan_seconds[i])])  # fmt: skip
         fig = Figure(figsize=(6.4 * 0.75 * plot_trials, 3.6), layout="constrained")
         picks = np.flatnonzero(self.all_arrived)[:plot_trials]
         for k, i in enumerate(picks, start=1):
             ax = fig.add_subplot(1, len(picks), k)
-            for name in self.controllers:
-                series = self.w[name][i, : self.steps[name][i] + 1]
+            for name, r in self.records.items():
+                series = r.w[i, : r.steps[i] + 1]
                 ax.plot(np.arange(series.size) * PROTOCOL.dt, series, label=name)
             ax.set_title(f"trial {i}", fontsize=9)
             ax.set_xlabel("t [s]")
@@ -115,17 +229,28 @@ def trials_chunk(
     law: str,
     starts: np.ndarray,
     poses: np.ndarray,
-    protocol: tuple[float, float, float, float, int],
+    protocol: tuple[float, float, float, float, int, str],
 ) -> np.ndarray:
-    """One piece of a distributed run: (N, 2 + steps) rows [outcome, steps, w...].
+    """One piece of a distributed run: (N, 4 + steps) rows [outcome, steps, seconds,
+    plan seconds, w...].
 
     A top-level function of plain values, so that Dask ships it by reference.
     """
-    k, gain, threshold, dt, max_steps = protocol
-    proto = Protocol(k=k, gain=gain, threshold=threshold, dt=dt, max_steps=int(max_steps))
-    r = benchmark_robot(robot)
-    o, s, w = run_trials(make_law(law, r), starts, poses, proto, None)
-    return np.column_stack([o.astype(float), s.astype(float), w])
+    k, gain, threshold, dt, max_steps, limit_check = protocol
+    proto = Protocol(k=k, gain=gain, threshold=threshold, dt=dt, max_steps=int(max_steps),
+                     limit_check=limit_check)  # fmt: skip
+    r = trial_records(make_law(law, benchmark_robot(robot)), starts, poses, proto)
+    return np.column_stack([r.outcome.astype(float), r.steps.astype(float), r.seconds,
+                            r.plan_seconds, r.w])  # fmt: skip
+
+
+def best_law(names: Sequence[str], stats: dict[str, ControllerStats]) -> str:
+    """The project's law (not published) with the fewest failures, then the most
+    arrivals, then the highest mean w; "" when the run has none."""
+    ours = [n for n in names if not LAWS[n].published]
+    if not ours:
+        return ""
+    return min(ours, key=lambda n: (stats[n].failed, -stats[n].arrived, -stats[n].mean_w))
 
 
 def reaching_benchmark(
@@ -141,24 +266,26 @@ def reaching_benchmark(
     """Run every controller on the same seeded trials (Haviland & Corke's protocol).
 
     With ``scheduler`` (a Dask distributed scheduler's address) the trials run
-    in ``chunks`` pieces on the cluster; the result is the same as here.
+    in ``chunks`` pieces on the cluster; the result is the same as here (but the
+    wall times). The best of the project's laws (:func:`best_law`) is compared
+    with ``mmc``, trial by trial, when both ran.
     """
     names = names_or_default(controllers)
     r = benchmark_robot(robot)
     starts, _, poses = sample_trials(r, trials, seed, protocol.k)
-    outcomes: dict[str, np.ndarray] = {}
-    steps: dict[str, np.ndarray] = {}
-    ws: dict[str, np.ndarray] = {}
+    records: dict[str, TrialRecords] = {}
     total = len(names) * trials
     for c, name in enumerate(names):
         if scheduler:
             from ..analysis.sweep import run_chunks
 
             parts = np.array_split(np.arange(trials), max(1, min(chunks, trials)))
-            proto = (protocol.k, protocol.gain, protocol.threshold, protocol.dt, protocol.max_steps)
+            proto = (protocol.k, protocol.gain, protocol.threshold, protocol.dt, protocol.max_steps,
+                     protocol.limit_check)  # fmt: skip
             args = [(robot, name, starts[idx], poses[idx], proto) for idx in parts]
             rows = np.vstack(run_chunks(trials_chunk, args, key="reaching", scheduler=scheduler))
-            o, s, w = rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64), rows[:, 2:]
+            records[name] = TrialRecords(rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64),
+                                         rows[:, 4:], rows[:, 2], rows[:, 3])  # fmt: skip
         else:
             law = make_law(name, r)
 
@@ -166,15 +293,16 @@ def reaching_benchmark(
                 if progress is not None and i % 50 == 0:
                     progress((c * trials + i) / total)
 
-            o, s, w = run_trials(law, starts, poses, protocol, tick)
-        outcomes[name], steps[name], ws[name] = o, s, w
+            records[name] = trial_records(law, starts, poses, protocol, tick)
     if progress is not None:
         progress(1.0)
-    all_arrived = np.all([outcomes[n] == ARRIVED for n in names], axis=0)
+    all_arrived = np.all([records[n].outcome == ARRIVED for n in names], axis=0)
     stats = {}
+    means = {}
     for name in names:
-        o, s, w = outcomes[name], steps[name], ws[name]
-        means = np.array([np.nanmean(w[i, : s[i] + 1]) for i in range(trials)])
+        rec = records[name]
+        o, s, w = rec.outcome, rec.steps, rec.w
+        means[name] = time_means(rec)
         finals = np.array([w[i, s[i]] for i in range(trials)])
         arrived = o == ARRIVED
         sel = all_arrived
@@ -182,11 +310,19 @@ def reaching_benchmark(
             arrived=float(arrived.mean()),
             failed=float((o == FAILED).mean()),
             missed=float((o == MISSED).mean()),
-            mean_w=float(means[sel].mean()) if sel.any() else float("nan"),
-            final_w=float(finals[sel].mean()) if sel.any() else float("nan"),
-            mean_steps=float(s[arrived].mean()) if arrived.any() else float("nan"),
+            mean_w=float(means[name][sel].mean()) if sel.any() else math.nan,
+            final_w=float(finals[sel].mean()) if sel.any() else math.nan,
+            mean_steps=float(s[arrived].mean()) if arrived.any() else math.nan,
             trials=trials,
+            step_time=float(np.median(rec.step_seconds)),
+            plan_time=float(np.median(rec.plan_seconds)),
+            plan_time_mean=float(np.mean(rec.plan_seconds)),
         )
-    ours = [n for n in names if not LAWS[n].published]
-    best = BEST if BEST in names else (max(ours, key=lambda n: stats[n].mean_w) if ours else "")
-    return ReachingResult(r.name, seed, stats, outcomes, steps, ws, all_arrived, best)
+    best = best_law(names, stats)
+    paired = None
+    if best and REFERENCE in names:
+        paired = paired_stats(best, REFERENCE, means[best], means[REFERENCE],
+                              records[best].outcome == ARRIVED,
+                              records[REFERENCE].outcome == ARRIVED)  # fmt: skip
+    return ReachingResult(r.name, seed, stats, records, all_arrived, best, paired,
+                          protocol.limit_check)  # fmt: skip
