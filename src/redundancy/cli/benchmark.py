@@ -6,7 +6,7 @@ import argparse
 
 from ..progress import ProgressBar
 from ..reaching import LAWS, Protocol, reaching_benchmark
-from .common import print_json
+from .common import output_folder, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "(joints 1 to n-2, as the original code checks them)",
     )  # fmt: skip
     r.add_argument("--json", action="store_true", help="print one JSON object")
-    r.add_argument("--out", help="write trials.csv and w.png to this folder")
+    r.add_argument("--out", type=output_folder, help="write trials.csv and w.png to this folder")
     r.add_argument(
         "--scheduler", help="address of a Dask distributed scheduler to run the trials on"
     )

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..control.reach_kernels import ARRIVED, FAILED, MISSED
+from ..errors import InputError
 from .protocol import (
     LAWS,
     PROTOCOL,
@@ -271,6 +272,13 @@ def reaching_benchmark(
     with ``mmc``, trial by trial, when both ran.
     """
     names = names_or_default(controllers)
+    if trials < 1:
+        raise InputError(f"the benchmark needs at least one trial, got {trials}")
+    from ..memory import require_memory
+
+    # the w series of every trial and controller, with the starts and goal poses
+    require_memory(8.0 * trials * (len(names) * (protocol.max_steps + 6) + 40),
+                   f"{trials} trials of {len(names)} controllers", "use fewer --trials")  # fmt: skip
     r = benchmark_robot(robot)
     starts, _, poses = sample_trials(r, trials, seed, protocol.k)
     records: dict[str, TrialRecords] = {}
