@@ -124,8 +124,14 @@ def test_controller_step_is_the_qp_of_its_state() -> None:
     np.testing.assert_allclose(J @ x[:7] + x[7:], nu, atol=1e-9)
     assert ctrl.slack == pytest.approx(np.linalg.norm(x[7:]))
     assert ctrl.info.w == pytest.approx(rd.manipulability(panda, q))
-    with pytest.raises(InputError, match="6-D"):
-        MMC(rd.get_model("panda", task="position"))
+    # the position task: a 3-row slack, the dampers unchanged
+    arm = rd.get_model("panda", task="position")
+    pos = MMC(arm)
+    qd = pos.step(q, goal, nu).copy()
+    x = pos.problem(q, goal, nu).solve()
+    assert x is not None and x.shape == (10,)
+    np.testing.assert_allclose(qd, x[:7], atol=1e-12)
+    np.testing.assert_allclose(rd.jacobian(arm, q) @ x[:7] + x[7:], nu[:3], atol=1e-9)
 
 
 @pytest.mark.slow

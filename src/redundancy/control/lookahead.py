@@ -123,7 +123,8 @@ class LookaheadQP(Controller):
     """The planning QP law of the module docstring (registry name ``qp-lookahead``).
 
     Args:
-        robot: an arm with finite joint limits.
+        robot: the arm and its task (the IK starts of a joint without limits are drawn
+            from [-pi, pi]).
         params: the gains (:class:`LookaheadParameters`).
 
     :func:`~redundancy.control.reach.reach` calls :meth:`prepare` with the start,
@@ -135,10 +136,6 @@ class LookaheadQP(Controller):
 
     def __init__(self, robot: Robot, params: LookaheadParameters | None = None) -> None:
         lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-            raise InputError(
-                f"qp-lookahead needs finite joint limits; robot {robot.name!r} lacks some"
-            )
         self.robot = robot
         self.params = p = params if params is not None else LookaheadParameters()
         self._reactive = QPLaw(robot, Manipulability(), p.reactive)
@@ -155,7 +152,8 @@ class LookaheadQP(Controller):
             raise InputError("qp-lookahead needs the fused kinematics")
         self._kin = kin
         rng = np.random.default_rng(p.ik_seed)
-        self._starts = rng.uniform(lo, hi, size=(p.ik_starts, robot.n))
+        span = (np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
+        self._starts = rng.uniform(*span, size=(p.ik_starts, robot.n))
         self._plan = reactive
         self._goal: np.ndarray | None = None
         self._kind = REACTIVE

@@ -74,21 +74,34 @@ def mmc_problem(
     upper: np.ndarray,
     error: float,
     params: MMCParameters,
+    out: QPProblem | None = None,
 ) -> QPProblem:
-    """The QP of the module docstring in x = [q_dot; delta] (n + 6,).
+    """The QP of the module docstring in x = [q_dot; delta] (n + m,).
 
     Args:
-        J: (6, n) Jacobian (base frame). nu: (6,) commanded tool velocity [m/s, rad/s].
+        J: (m, n) task Jacobian (base frame; m = 6 for the published pose task).
+        nu: (m,) commanded task velocity [m/s, rad/s].
         grad_w: (n,) dw/dq. q, lower, upper: (n,) joint values and limits [rad].
         error: e = sum |error| of the servo's pose error (> 0).
+        out: a problem of the same size to fill in place (its arrays are rewritten).
     """
-    n = J.shape[1]
-    P = np.zeros((n + 6, n + 6))
+    m, n = J.shape
+    k = n + m
+    if out is None:
+        out = QPProblem(P=np.zeros((k, k)), c=np.zeros(k), G=None, h=None, A=np.zeros((m, k)),
+                        b=np.zeros(m), lb=np.empty(k), ub=np.empty(k))  # fmt: skip
+    P, c, A, b, lb, ub = out.P, out.c, out.A, out.b, out.lb, out.ub
+    if A is None or b is None or P.shape != (k, k):
+        raise InputError("mmc_problem: out must be an (n + m)-variable problem with [J I] x = nu")
     P[:n, :n] = params.damping * np.eye(n)
-    P[n:, n:] = np.eye(6) / max(float(error), 1e-12)
-    c = np.concatenate([-np.asarray(grad_w, dtype=float), np.zeros(6)])
-    lb = np.full(n + 6, -np.inf)
-    ub = np.full(n + 6, np.inf)
+    P[n:, n:] = np.eye(m) / max(float(error), 1e-12)
+    c[:n] = -grad_w
+    c[n:] = 0.0
+    A[:, :n] = J
+    A[:, n:] = np.eye(m)
+    b[:] = nu
+    lb[:] = -np.inf
+    ub[:] = np.inf
     span = params.influence - params.stop
     d_hi = upper - q
     d_lo = q - lower
@@ -96,19 +109,20 @@ def mmc_problem(
     near_lo = d_lo < params.influence
     ub[:n][near_hi] = (d_hi[near_hi] - params.stop) / span
     lb[:n][near_lo] = -(d_lo[near_lo] - params.stop) / span
-    A = np.hstack([J, np.eye(6)])
-    return QPProblem(P=P, c=c, G=None, h=None, A=A, b=np.array(nu, dtype=float), lb=lb, ub=ub)
+    return out
 
 
 class MMC(Controller):
-    """Haviland & Corke's MMC (the QP of :mod:`redundancy.control.mmc`), a 6-D pose task.
+    """Haviland & Corke's MMC (the QP of :mod:`redundancy.control.mmc`).
 
     ``step(q, pose, nu)``: e = sum |error| is the servo's error of the tool against
     ``pose`` (the goal, or the reference pose r*(t)); ``nu`` is the commanded tool
-    velocity (6,) [m/s, rad/s], base frame.
+    velocity (6,) [m/s, rad/s], base frame. Published for the 6-D pose task; for a
+    task of m < 6 rows the slack has m rows and e sums the task rows' errors.
+    A joint without limits has no damper.
 
     Args:
-        robot: an arm with finite joint limits and the 6-D pose task.
+        robot: the arm and its task.
         params: the gains (default: the published ones).
         solver: the qpsolvers back end (``"daqp"``, ``"quadprog"``, ...).
     """
@@ -118,33 +132,33 @@ class MMC(Controller):
     def __init__(
         self, robot: Robot, params: MMCParameters | None = None, solver: str = "daqp"
     ) -> None:
-        if robot.m != 6:
-            raise InputError(
-                f"mmc needs the 6-D pose task; robot {robot.name!r} has a {robot.m}-row task"
-            )
-        if not (np.all(np.isfinite(robot.lower)) and np.all(np.isfinite(robot.upper))):
-            raise InputError(f"mmc needs finite joint limits; robot {robot.name!r} lacks some")
         self.robot = robot
         self.params = params if params is not None else MMCParameters()
         self.solver = solver
         self._kin = GradientProjection(robot, Manipulability(), 1.0)  # J, w and dw/dq at q
-        n = robot.n
-        self._frames, self._J, *_ = CK.unpack_scratch(self._kin._sc, n, 6)
-        self._grad = CK.unpack_scratch(self._kin._sc, n, 6)[6]
+        n, m = robot.n, robot.m
+        views = CK.unpack_scratch(self._kin._sc, n, m)
+        self._frames, self._J6, self._grad = views[0], views[1], views[6]
         self._rows = np.asarray(robot.task.rows, dtype=np.int64)
+        self._J = np.empty((m, n))
         self._e6 = np.zeros(6)
         self._zero = np.zeros(6)
         self._lower = np.asarray(robot.lower, dtype=float)
         self._upper = np.asarray(robot.upper, dtype=float)
         self._qdot = np.empty(n)
         self._slack = math.nan
+        # the step's buffers, refilled by every step
+        self._problem = mmc_problem(self._J, self._zero[:m], self._grad, np.zeros(n), self._lower,
+                                    self._upper, 1.0, self.params)  # fmt: skip
 
     def problem(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> QPProblem:
-        """The QP of one step at q (unchecked inputs, as :meth:`step`)."""
+        """The QP of one step at q (unchecked inputs, as :meth:`step`); its arrays are the
+        controller's buffers, rewritten by the next step."""
         self._kin.step(q, pose, self._zero)
         e = float(QK.pose_error_sum(self._frames, pose, self._rows, self._e6))
-        return mmc_problem(self._J, velocity, self._grad, q, self._lower, self._upper, e,
-                           self.params)  # fmt: skip
+        self._J[:] = self._J6[self._rows]
+        return mmc_problem(self._J, velocity[self._rows], self._grad, q, self._lower,
+                           self._upper, e, self.params, self._problem)  # fmt: skip
 
     def step(
         self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0

@@ -149,7 +149,7 @@ def trial_records(
     progress: Callable[[int], None] | None = None,
 ) -> TrialRecords:
     """Each trial is :func:`~redundancy.control.reach.reach` from a start (N, n) to a
-    goal pose (N, 4, 4), timed."""
+    goal pose (N, 4, 4), timed (after one untimed reach that compiles what it needs)."""
     settings = protocol.settings()
     N = starts.shape[0]
     outcome = np.empty(N, dtype=np.int64)
@@ -158,6 +158,8 @@ def trial_records(
     seconds = np.empty(N)
     plan_seconds = np.empty(N)
     codes = {"arrived": ARRIVED, "failed": FAILED, "missed": MISSED}
+    if N:  # one untimed reach first: the times leave out the kernels' first-call compilation
+        reach(law, starts[0], poses[0], settings)
     for i in range(N):
         t0 = time.perf_counter()
         res = reach(law, starts[i], poses[i], settings)

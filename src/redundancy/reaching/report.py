@@ -277,7 +277,7 @@ def reaching_benchmark(
     from ..memory import require_memory
 
     # the w series of every trial and controller, with the starts and goal poses
-    require_memory(8.0 * trials * (len(names) * (protocol.max_steps + 6) + 40),
+    require_memory(8.0 * trials * (len(names) * (protocol.max_steps + 8) + 40),
                    f"{trials} trials of {len(names)} controllers", "use fewer --trials")  # fmt: skip
     r = benchmark_robot(robot)
     starts, _, poses = sample_trials(r, trials, seed, protocol.k)
