@@ -10,7 +10,7 @@ from redundancy.control import lookahead_kernels as LK
 from redundancy.control import qp_kernels as QK
 from redundancy.control.lookahead import LookaheadParameters, LookaheadQP
 from redundancy.control.plan import BOX_QP
-from redundancy.control.qp import QPLaw, QPProblem
+from redundancy.control.qp import QPLaw, QPParameters, QPProblem
 from redundancy.control.reach import ReachSettings, reach
 from redundancy.control.registry import CONTROLLERS, make_controller
 from redundancy.errors import InputError
@@ -34,7 +34,8 @@ def test_posture_term_is_the_stated_objective(panda: rd.Robot) -> None:
     lo, hi = np.asarray(panda.lower, float), np.asarray(panda.upper, float)
     vlim = np.asarray(panda.velocity_limits, float)
     beta0, kw, kp, lam, err = 1.0, 8.0, 4.0, 0.01, 0.7
-    base = QK.pack_law(BOX_QP, (lam, kw, 0.7, 0.01, 2.0, beta0), lo, hi, vlim)
+    gains = QPParameters(damping=lam, gradient_gain=kw, task_weight=beta0)
+    base = QK.pack_law(BOX_QP, gains.scalars(), lo, hi, vlim)
     law = QK.with_posture(base, kp, q_goal)
     qd = np.empty(n)
     rows = np.arange(6, dtype=np.int64)

@@ -40,6 +40,10 @@ from .qp import QPProblem
 
 __all__ = ["MMC", "MMCParameters", "mmc_problem"]
 
+# at a pose error e at or below this the slack's weight 1/e is taken as infinite: the
+# step is the QP with delta = 0, the limit of the published law (J q_dot = nu exactly)
+ZERO_ERROR = 1e-12
+
 
 @dataclass(frozen=True)
 class MMCParameters:
@@ -82,7 +86,8 @@ def mmc_problem(
         J: (m, n) task Jacobian (base frame; m = 6 for the published pose task).
         nu: (m,) commanded task velocity [m/s, rad/s].
         grad_w: (n,) dw/dq. q, lower, upper: (n,) joint values and limits [rad].
-        error: e = sum |error| of the servo's pose error (> 0).
+        error: e = sum |error| of the servo's pose error (at most ``ZERO_ERROR``:
+            delta = 0).
         out: a problem of the same size to fill in place (its arrays are rewritten).
     """
     m, n = J.shape
@@ -94,7 +99,8 @@ def mmc_problem(
     if A is None or b is None or P.shape != (k, k):
         raise InputError("mmc_problem: out must be an (n + m)-variable problem with [J I] x = nu")
     P[:n, :n] = params.damping * np.eye(n)
-    P[n:, n:] = np.eye(m) / max(float(error), 1e-12)
+    exact = not float(error) > ZERO_ERROR  # the slack's weight 1/e is infinite: delta = 0
+    P[n:, n:] = np.eye(m) * (1.0 if exact else 1.0 / float(error))
     c[:n] = -grad_w
     c[n:] = 0.0
     A[:, :n] = J
@@ -109,6 +115,9 @@ def mmc_problem(
     near_lo = d_lo < params.influence
     ub[:n][near_hi] = (d_hi[near_hi] - params.stop) / span
     lb[:n][near_lo] = -(d_lo[near_lo] - params.stop) / span
+    if exact:
+        lb[n:] = 0.0
+        ub[n:] = 0.0
     return out
 
 

@@ -29,7 +29,7 @@ from . import qp_kernels as QK
 __all__ = ["BOX_QP", "FUSED", "KINDS", "CompiledPlan", "plan_step"]
 
 FUSED = 0  # gradient projection (4.8) / pseudo-inverse (5.3) with feedback (6.4): step_packed
-BOX_QP = 1  # the weighted-task QP with bounds only: qp_kernels.box_qp_step
+BOX_QP = 1  # the weighted-task QP with bounds only (and maybe a posture term): box_qp_step
 KINDS = {FUSED: "fused gradient projection", BOX_QP: "box-constrained QP"}
 
 

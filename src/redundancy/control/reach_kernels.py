@@ -2,7 +2,8 @@
 
 The compiled loop (:func:`reach_plan`) and reach's Python loop (for laws
 without a compiled plan) share :func:`servo_command` and :func:`advance`, so
-the servo and the rule for "failed" are written once.
+the servo and the rule for "failed" are written once. ``qp-lookahead`` looks
+ahead by running :func:`reach_plan` on the model before the reach.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A compiled integration loop for the fused laws along a straight line.
+"""A compiled integration loop for the compiled laws (fused or box QP) along a straight line.
 
 Used by :func:`~redundancy.simulation.simulate` when the controller has a
 compiled plan (:class:`~redundancy.control.plan.CompiledPlan`), the trajectory is a :class:`Line` or a
