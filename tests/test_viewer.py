@@ -1,4 +1,9 @@
-"""The web viewer in a real headless Chromium (system package) driven by Playwright."""
+"""The web viewer in a real headless Chromium (system package) driven by Playwright.
+
+The browser tests drive the page as a person would: the mouse drags the target
+gizmo (its pixel position projected with the camera the page reports), the
+keyboard moves sliders, screenshots are read pixel by pixel.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,9 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -26,62 +33,356 @@ if CHROMIUM is None:
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync",
         "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]  # fmt: skip
+VIEWPORT = {"width": 1280, "height": 800}
+PANDA_Q0 = [0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4]
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def _wait(cond, timeout: float = 30.0) -> None:  # type: ignore[no-untyped-def]
+def _wait(cond: Callable[[], Any], timeout: float = 60.0, what: str = "condition") -> None:
     t0 = time.monotonic()
     while not cond():
         if time.monotonic() - t0 > timeout:
-            raise TimeoutError("condition not met in time")
-        time.sleep(0.1)
+            raise TimeoutError(f"{what} not met in {timeout} s")
+        time.sleep(0.05)
 
 
-def test_viewer_page_self_motion_and_screenshot(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+def _open(browser: Any, viewer: Any) -> Any:
+    """A page on the viewer, once the panel shows and the camera has been reported."""
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(viewer.url)
+    page.get_by_text("condition number").first.wait_for(timeout=60_000)
+    _wait(lambda: len(viewer.server.get_clients()) > 0, what="client connected")
+    client = next(iter(viewer.server.get_clients().values()))
+    _wait(lambda: client.camera.update_timestamp > 0, what="camera reported")
+    viewer.wait_ready()
+    # the scene fades in: wait until two screenshots a moment apart agree
+    last = b""
+    for _ in range(40):
+        page.wait_for_timeout(300)
+        now = page.screenshot()
+        if now == last:
+            break
+        last = now
+    return page
+
+
+def _camera(viewer: Any) -> Any:
+    return next(iter(viewer.server.get_clients().values())).camera
+
+
+def _project(viewer: Any, p: Any) -> np.ndarray:
+    """Pixel (x, y) of world point p in the page's canvas (OpenCV camera frame of viser)."""
+    from viser import transforms as tf
+
+    cam = _camera(viewer)
+    R = tf.SO3(np.asarray(cam.wxyz)).as_matrix()
+    pc = R.T @ (np.asarray(p, float) - np.asarray(cam.position))
+    H, W = cam.image_height, cam.image_width
+    f = 0.5 * H / np.tan(0.5 * cam.fov)
+    return np.array([W / 2 + f * pc[0] / pc[2], H / 2 + f * pc[1] / pc[2]])
+
+
+def _drag(page: Any, start: np.ndarray, end: np.ndarray, steps: int = 25) -> None:
+    page.mouse.move(float(start[0]), float(start[1]))
+    page.mouse.down()
+    for k in range(1, steps + 1):
+        p = start + (end - start) * k / steps
+        page.mouse.move(float(p[0]), float(p[1]))
+        page.wait_for_timeout(40)
+    page.mouse.up()
+
+
+def _drag_gizmo(page: Any, viewer: Any, axis: int, pixels: float) -> np.ndarray:
+    """Drag the gizmo's arrow along world axis ``axis`` by ``pixels`` on the screen (towards
+    the arrow's tip); the target's new position."""
+    before = np.asarray(viewer.target.position, float).copy()
+    e = np.eye(3)[axis]
+    grab = _project(viewer, before + 0.6 * viewer.target.scale * e)
+    tip = _project(viewer, before + 0.9 * viewer.target.scale * e)
+    d = (tip - grab) / np.linalg.norm(tip - grab)
+    _drag(page, grab, grab + pixels * d)
+    _wait(lambda: np.linalg.norm(np.asarray(viewer.target.position) - before) > 1e-3,
+          what="the gizmo moved")  # fmt: skip
+    return np.asarray(viewer.target.position, float).copy()
+
+
+def _room(viewer: Any, axis: int) -> float:
+    """Pixels from the gizmo's arrow to the window's edge along the arrow's direction."""
+    p = np.asarray(viewer.target.position, float)
+    e = np.eye(3)[axis]
+    grab = _project(viewer, p + 0.6 * viewer.target.scale * e)
+    tip = _project(viewer, p + 0.9 * viewer.target.scale * e)
+    d = (tip - grab) / np.linalg.norm(tip - grab)
+    size = np.array([VIEWPORT["width"] - 340, VIEWPORT["height"]])  # left of the panel
+    t = [((size[i] - 10 - grab[i]) if d[i] > 0 else (grab[i] - 10)) / abs(d[i])
+         for i in range(2) if abs(d[i]) > 1e-9]  # fmt: skip
+    return float(min(t))
+
+
+def _within_limits(robot: Any, trace: Any) -> bool:
+    Q = np.array(list(trace))
+    return bool(np.all(robot.lower <= Q) and np.all(robot.upper >= Q))
+
+
+def _image_of(page: Any, alt_text: str) -> np.ndarray:
+    """The pixels of the panel image whose row label is ``alt_text``."""
+    from io import BytesIO
+
+    from PIL import Image
+
+    img = page.locator(f"xpath=//*[normalize-space(text())='{alt_text}']/following::img[1]")
+    return np.asarray(Image.open(BytesIO(img.screenshot())).convert("RGB"), dtype=np.int16)
+
+
+def _shot(page: Any, path: Path) -> np.ndarray:
+    from PIL import Image
+
+    page.screenshot(path=str(path))
+    return np.asarray(Image.open(path).convert("RGB"), dtype=np.int16)
+
+
+# -- drag-follow ------------------------------------------------------------------
+@pytest.mark.slow
+def test_drag_follows_within_limits(browser: Any, tmp_path: Path) -> None:
+    """A mouse drag of the Panda's gizmo: the tool reaches the target to 1 mm, joints
+    inside their limits at every step; the README's picture is this page."""
     from redundancy.viewer import RobotViewer, free_port
 
     panda = rd.get_model("panda")
-    viewer = RobotViewer(panda, port=free_port(), q0=[0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
     try:
-        with sync_api.sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
-            page.goto(viewer.url)
-            _wait(lambda: len(viewer.server.get_clients()) > 0)
-            page.get_by_text("self-motion").first.wait_for(timeout=30_000)
-            # the scene holds the robot and the ellipsoid (nodes the page was sent)
-            names = set(viewer.server.scene._handle_from_node_name)
-            assert any(n.startswith("/robot/link") for n in names) and "/ellipsoid" in names
-            q_before = viewer.q.copy()
-            tool_before = viewer.tool_position
-            # move the self-motion slider with the keyboard, as a person would
-            sliders = page.get_by_role("slider")
-            labels = [
-                page.get_by_role("slider").nth(i).get_attribute("aria-label")
-                for i in range(sliders.count())
-            ]
-            del labels
-            thumb = page.locator("div", has_text="self-motion").get_by_role("slider").first
-            thumb.focus()
-            for _ in range(8):
-                page.keyboard.press("ArrowRight")
-                time.sleep(0.05)
-            _wait(lambda: np.abs(viewer.q - q_before).max() > 1e-3)
-            time.sleep(0.5)
-            assert np.abs(viewer.q - q_before).max() > 1e-3  # the joints moved
-            assert np.linalg.norm(viewer.tool_position - tool_before) < 1e-4  # the tool stayed
-            shot = tmp_path / "viewer.png"
-            page.wait_for_timeout(1500)
-            page.screenshot(path=str(shot))
-            browser.close()
-        from PIL import Image
-
-        img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
-        assert img.std() > 10.0  # not blank
-        assert shot.stat().st_size > 20_000
+        page = _open(browser, viewer)
+        start = viewer.tool_position
+        target = _drag_gizmo(page, viewer, 2, 70)  # up
+        assert 0.03 < np.linalg.norm(target - start) < 0.3  # a real move, a reachable one
+        _wait(lambda: viewer.follow_status is not None
+              and viewer.follow_status.state != "moving", what="the follow ended")  # fmt: skip
+        status = viewer.follow_status
+        assert status is not None and status.state == "arrived", status
+        assert np.linalg.norm(viewer.tool_position - target) < 1e-3
+        assert len(viewer.follow_trace) > 5 and _within_limits(panda, viewer.follow_trace)
+        page.get_by_text("target reached").first.wait_for(timeout=10_000)
+        # the gizmo is where the tool is, the read-outs are the new posture's
+        page.wait_for_timeout(800)
+        w = rd.manipulability(panda, viewer.q)
+        page.get_by_text(f"w = {w:.4g}").first.wait_for(timeout=10_000)
+        shot = _shot(page, tmp_path / "viewer.png")
+        assert shot.std() > 10.0
+        if os.environ.get("REDUNDANCY_README_SHOT"):
+            (ROOT / "docs" / "images").mkdir(parents=True, exist_ok=True)
+            shutil.copy(tmp_path / "viewer.png", ROOT / "docs" / "images" / "viewer.png")
+        page.close()
     finally:
         viewer.close()
 
 
+@pytest.mark.slow
+def test_drag_beyond_reach_stops_at_the_closest_point_within_limits(
+    browser: Any,
+) -> None:
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        page = _open(browser, viewer)
+        tool = viewer.tool_position
+        shoulder = rd.forward_kinematics(panda, viewer.q)[1, :3, 3]
+        # away from the base along y to the window's edge, then up to the top edge
+        _drag_gizmo(page, viewer, 1, _room(viewer, 1))
+        target = _drag_gizmo(page, viewer, 2, _room(viewer, 2))
+        # beyond reach: the tool is at most 0.86 m from the shoulder (200,000 random postures)
+        assert np.linalg.norm(target - shoulder) > 0.92
+        _wait(lambda: viewer.follow_status is not None
+              and viewer.follow_status.state != "moving", timeout=90,
+              what="the follow ended")  # fmt: skip
+        status = viewer.follow_status
+        assert status is not None and status.state == "out of reach", status
+        assert _within_limits(panda, viewer.follow_trace)
+        page.get_by_text("target out of reach").first.wait_for(timeout=10_000)
+        # the tool got as close as it could: much closer than where it started
+        assert status.position_error < np.linalg.norm(target - tool) - 0.2
+        page.close()
+    finally:
+        viewer.close()
+
+
+# -- the planar ellipse, the plots ------------------------------------------------
+@pytest.mark.slow
+def test_planar_ellipse_colour_is_around_the_tool(browser: Any, tmp_path: Path) -> None:
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.ellipsoids import KINDS
+
+    robot = rd.get_model("yoshikawa-fig3")
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        page = _open(browser, viewer)
+        img = _shot(page, tmp_path / "fig3.png")
+        x, y = _project(viewer, viewer.tool_position).round().astype(int)
+        box = img[max(y - 60, 0) : y + 60, max(x - 60, 0) : x + 60].reshape(-1, 3)
+        r, g, _ = KINDS["velocity"].color
+        # the fill over the white plane: its hue, lit and blended (orange: R > G > B)
+        near = ((np.abs(box[:, 0] - r) < 45) & (np.abs(box[:, 1] - g) < 60)
+                & (box[:, 2] < 110))  # fmt: skip
+        assert near.sum() > 60, f"{near.sum()} ellipse-coloured pixels near the tool"
+        # and not everywhere: the far corner of the plane has none
+        corner = img[700:790, 120:300].reshape(-1, 3)
+        assert ((np.abs(corner[:, 0] - r) < 45) & (np.abs(corner[:, 1] - g) < 60)
+                & (corner[:, 2] < 110)).sum() == 0  # fmt: skip
+        page.close()
+    finally:
+        viewer.close()
+
+
+@pytest.mark.slow
+def test_self_motion_plot_marker_moves_with_the_slider(browser: Any) -> None:
+    from redundancy.viewer import RobotViewer, free_port
+
+    robot = rd.get_model("yoshikawa-fig3")
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        page = _open(browser, viewer)
+        _wait(lambda: viewer.self_motion_plot is not None, what="self-motion plot")
+        page.wait_for_timeout(500)
+        before = _image_of(page, "w along the self-motion")
+        q0, tool = viewer.q.copy(), viewer.tool_position
+        thumb = page.get_by_role("slider", name="self-motion")
+        thumb.focus()
+        for _ in range(10):
+            page.keyboard.press("ArrowRight")
+            page.wait_for_timeout(40)
+        _wait(lambda: abs(viewer.null_slider.value - 0.2) < 1e-9, what="slider at 0.2")
+        page.wait_for_timeout(800)
+        after = _image_of(page, "w along the self-motion")
+        assert np.abs(viewer.q - q0).max() > 0.1  # the arm moved
+        np.testing.assert_allclose(viewer.tool_position, tool, atol=1e-5)  # the tool stayed
+        assert before.shape == after.shape and np.abs(after - before).max() > 100
+        # the marker is a red column at slider value 0.2 of the plot's x axis
+        plot = viewer.self_motion_plot
+        col = plot.column(0.2)
+        served = plot.with_cursor(0.2)
+        assert np.all(served[plot.rows[0] + 2, col] == [214, 39, 40])
+        page.close()
+    finally:
+        viewer.close()
+
+
+@pytest.mark.slow
+def test_replay_plots_change_and_the_panel_fits(browser: Any) -> None:
+    """During a replay the run's w against time and the self-motion plot are redrawn,
+    and the whole panel fits a 1280 x 800 window."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    sc = rd.get_scenario("yoshikawa-fig3")
+    run = sc.run("manipulability", duration=4.0)
+    viewer = RobotViewer(sc.robot(), port=free_port(), q0=sc.q0)
+    try:
+        viewer.replay(run)
+        page = _open(browser, viewer)
+        _wait(lambda: viewer.self_motion_plot is not None, what="self-motion plot")
+        page.wait_for_timeout(500)
+        time_before = _image_of(page, "w against time")
+        motion_before = _image_of(page, "w along the self-motion")
+        page.get_by_role("button", name="play").click()
+        page.wait_for_timeout(2500)
+        page.get_by_role("button", name="pause").click()
+        _wait(lambda: viewer.self_motion_plot is not None, what="self-motion plot")
+        page.wait_for_timeout(800)
+        assert viewer.replay_slider.value > 0.5
+        assert np.abs(_image_of(page, "w against time") - time_before).max() > 100
+        assert np.abs(_image_of(page, "w along the self-motion") - motion_before).max() > 100
+        # the self-motion curve is the replayed posture's, not the start's
+        k = int(np.searchsorted(run.t, viewer.replay_slider.value))
+        np.testing.assert_allclose(viewer.q, run.q[min(k, len(run.t) - 1)])
+        plot = viewer.self_motion_plot
+        assert plot is not None
+        assert plot.y[len(plot.y) // 2] == pytest.approx(rd.manipulability(sc.robot(), viewer.q))
+        # the panel fits the window: its last element ends above the bottom edge
+        bottom = page.locator("img").last.bounding_box()
+        assert bottom is not None and bottom["y"] + bottom["height"] <= VIEWPORT["height"]
+        page.close()
+    finally:
+        viewer.close()
+
+
+# -- labels, keys, boxes ----------------------------------------------------------------
+@pytest.mark.slow
+def test_sliders_have_names_keys_move_only_the_slider_boxes_fit(browser: Any) -> None:
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        page = _open(browser, viewer)
+        sliders = page.get_by_role("slider")
+        names = [sliders.nth(i).get_attribute("aria-label") for i in range(sliders.count())]
+        assert names == ["self-motion"] + [j.name for j in panda.joints]
+        cam = _camera(viewer)
+        before = np.asarray(cam.position).copy()
+        q0 = viewer.q.copy()
+        page.get_by_role("slider", name="panda_joint1").focus()
+        for _ in range(5):
+            page.keyboard.press("ArrowRight")
+            page.wait_for_timeout(60)
+        _wait(lambda: abs(viewer.q[0] - q0[0] - 0.005) < 1e-6, what="joint 1 moved by 5 steps")
+        page.wait_for_timeout(800)
+        np.testing.assert_allclose(np.asarray(_camera(viewer).position), before, atol=1e-9)
+        # values such as 2.55395 fit their boxes
+        q = viewer.q.copy()
+        q[2], q[5] = -2.55395, 2.55395
+        viewer.set_q(q)
+        boxes = "() => [...document.querySelectorAll('input')].map(e => [e.value, e.scrollWidth, e.clientWidth])"
+        _wait(lambda: any(v[0].startswith("2.55") for v in page.evaluate(boxes)), what="shown")
+        shown = page.evaluate(boxes)
+        values = [v[0] for v in shown]
+        assert any(v.startswith("-2.55") for v in values) and any(
+            v.startswith("2.55") for v in values
+        )
+        assert all(v[1] <= v[2] for v in shown), shown
+        page.close()
+    finally:
+        viewer.close()
+
+
+@pytest.mark.slow
+def test_first_render_time_from_the_command(browser: Any) -> None:
+    """Command start to a usable page (the panel's read-out in the browser), printed."""
+    from redundancy.viewer import free_port
+
+    port = free_port()
+    page = browser.new_page(viewport=VIEWPORT)
+    t0 = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "panda", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT / "src")})  # fmt: skip
+    try:
+        line = ""
+        while "viewer for" not in line:
+            line = proc.stdout.readline() if proc.stdout else ""
+            assert line or proc.poll() is None, "the viewer command ended"
+        t_line = time.monotonic() - t0
+        page.goto(f"http://127.0.0.1:{port}")
+        page.get_by_text("condition number").first.wait_for(timeout=60_000)
+        t_panel = time.monotonic() - t0
+        ready = proc.stdout.readline().strip() if proc.stdout else ""
+        print(f"\nviewer start: address line {t_line:.2f} s, panel shown {t_panel:.2f} s after "
+              f"the command started; the command said: {ready!r}")  # fmt: skip
+        assert "page ready" in ready
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+        page.close()
+
+
+# -- without a browser ------------------------------------------------------------------
 def test_viewer_command_fails_like_the_others_for_a_bad_model() -> None:
     proc = subprocess.run([sys.executable, "-m", "redundancy", "view", "nope"], capture_output=True,
                           text=True, timeout=60, check=False)  # fmt: skip
@@ -116,11 +417,13 @@ def test_urdf_visual_meshes_follow_their_frames() -> None:
     assert {v.name for v in robot.visuals} >= {f"panda_link{i}" for i in range(8)}
     viewer = RobotViewer(robot, port=free_port())
     try:
-        assert len(viewer._visual_handles) == len(robot.visuals)
+        viewer.wait_ready()
+        handles = viewer.scene.visual_handles
+        assert len(handles) == len(robot.visuals)
         q = np.array([0.3, -0.4, 0.2, -1.8, 0.1, 1.5, 0.2])
         viewer.set_q(q)
         frames = rd.forward_kinematics(robot, q)
-        for vm, handle in viewer._visual_handles:
+        for vm, handle in handles:
             F = np.asarray(robot.base) if vm.frame < 0 else frames[vm.frame]
             np.testing.assert_allclose(handle.position, F[:3, 3], atol=1e-6)
     finally:
@@ -139,8 +442,82 @@ def test_replay_follows_the_time_slider() -> None:
         viewer.show_time(1.5)
         np.testing.assert_allclose(viewer.q, run.q[150])
         assert viewer.replay_slider.max == pytest.approx(2.0)
+        # the gizmo is at the replayed tool, the run's own w curve is plotted
+        np.testing.assert_allclose(viewer.target.position, viewer.tool_position, atol=1e-6)
+        np.testing.assert_allclose(viewer.replay_plot.y, run.w)
     finally:
         viewer.close()
+
+
+def test_every_posture_change_moves_the_gizmo_and_redraws() -> None:
+    from redundancy.viewer import RobotViewer, free_port
+
+    robot = rd.get_model("yoshikawa-fig3")
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        viewer.joint_sliders[1].value = 0.9  # what the page sends when the slider moves
+        viewer._on_joint(1, 0.9)
+        assert viewer.q[1] == pytest.approx(0.9)
+        np.testing.assert_allclose(viewer.target.position, viewer.tool_position, atol=1e-6)
+        w = rd.manipulability(robot, viewer.q)
+        assert f"w = {w:.4g}" in viewer.readout.content
+        _wait(lambda: viewer.self_motion_plot is not None, what="self-motion plot")
+        plot = viewer.self_motion_plot
+        assert plot.y[len(plot.y) // 2] == pytest.approx(w)  # the curve through this posture
+        viewer.null_slider.value = 0.1
+        viewer._on_null(0.1)
+        np.testing.assert_allclose(viewer.target.position, viewer.tool_position, atol=1e-6)
+        assert viewer.self_motion_plot is plot  # same self-motion, same curve; marker moved
+    finally:
+        viewer.close()
+
+
+def test_legend_names_each_ellipsoid_in_its_colour() -> None:
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.ellipsoids import KINDS
+
+    viewer = RobotViewer(rd.get_model("panda"), port=free_port(), q0=PANDA_Q0)
+    try:
+        colours = set()
+        for kind, unit in (("velocity", "m per m/s"), ("force", "m per N"),
+                           ("rotational", "m per rad/s")):  # fmt: skip
+            viewer.ellipsoid.value = kind
+            viewer._redraw(None)
+            text = viewer.legend.content
+            assert KINDS[kind].label in text and unit in text
+            assert "per unit of velocity" not in text
+            r, g, b = KINDS[kind].color
+            assert f"rgb({r},{g},{b})" in text
+            assert viewer.scene.ellipsoid_color == KINDS[kind].color
+            colours.add(KINDS[kind].color)
+        assert len(colours) == 3
+    finally:
+        viewer.close()
+
+
+def test_follow_law_steps_stay_within_limits_without_a_browser() -> None:
+    """The follower alone: a reachable goal is reached to 1 mm; one beyond reach ends
+    "out of reach" with every step inside the limits."""
+    from redundancy.viewer.follow import Follower
+
+    panda = rd.get_model("panda")
+    q = np.array(PANDA_Q0)
+    T = rd.tool_pose(panda, q)
+    for dz, expect in ((0.08, "arrived"), (1.2, "out of reach")):
+        f = Follower(panda)
+        goal = T.copy()
+        goal[2, 3] += dz
+        f.set_goal(goal)
+        x, trace, state = q.copy(), [], "moving"
+        for _ in range(2000):
+            x, status = f.advance(x, trace=trace)
+            state = status.state
+            if state != "moving":
+                break
+        assert state == expect
+        assert np.all(np.array(trace) >= panda.lower) and np.all(np.array(trace) <= panda.upper)
+        if expect == "arrived":
+            assert np.linalg.norm(rd.tool_pose(panda, x)[:3, 3] - goal[:3, 3]) < 1e-3
 
 
 def test_self_motion_with_several_redundant_degrees_follows_w() -> None:
@@ -163,4 +540,4 @@ def test_self_motion_with_several_redundant_degrees_follows_w() -> None:
         np.testing.assert_allclose(viewer.tool_position, tool, atol=1e-6)
         assert rd.manipulability(robot, viewer.q) > rd.manipulability(robot, np.array(q0))
     finally:
-        viewer.server.stop()
+        viewer.close()

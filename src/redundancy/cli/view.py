@@ -10,6 +10,7 @@ from typing import Any
 from ..errors import InputError
 from ..models import get_model
 from ..simulation import Result, get_scenario
+from ..viewer.follow import FOLLOW_LAWS
 from .common import add_model_argument, resolve_model
 
 
@@ -32,12 +33,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--host", default="127.0.0.1", help="address to listen on (default: loopback only)"
     )
     p.add_argument("--port", type=_port, default=8080, help="port, 0 to 65535 (default 8080)")
+    p.add_argument(
+        "--controller",
+        choices=FOLLOW_LAWS,
+        default=FOLLOW_LAWS[0],
+        help="the law the arm follows a dragged target with (default: %(default)s, the "
+        "constrained QP law with joint limits); the panel can change it",
+    )
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..viewer import RobotViewer
-
+    t0 = time.perf_counter()
     result = Result.load(args.result) if args.result else None
     obstacles: tuple[Any, ...] = ()
     q0 = None
@@ -55,14 +62,22 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"{args.result} holds a run of {result.q.shape[1]} joints, {robot.name} has {robot.n}"
         )
-    viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles)
-    if result is not None:
-        viewer.replay(result)
     where = (
         "loopback only" if args.host in ("127.0.0.1", "localhost", "::1") else f"host {args.host}"
     )
-    print(f"viewer for {robot.name} at {viewer.url} (listening on {where}; --host changes it). "
-          "Ctrl-C stops it.", flush=True)  # fmt: skip
+
+    def listening(url: str) -> None:
+        print(f"viewer for {robot.name} at {url} (listening on {where}; --host changes it). "
+              "Ctrl-C stops it.", flush=True)  # fmt: skip
+
+    from ..viewer import RobotViewer
+
+    viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles,
+                         law=args.controller, on_listening=listening)  # fmt: skip
+    if result is not None:
+        viewer.replay(result)
+    print(f"page ready: panel and scene sent {time.perf_counter() - t0:.2f} s after the "
+          "arguments were read", flush=True)  # fmt: skip
     try:
         while True:
             time.sleep(1.0)

@@ -1,48 +1,53 @@
 """A viser page for one robot: links, the manipulability ellipsoid, sliders, the self-motion.
 
-The scene shows the robot's link capsules (planar arms in their plane), the
-manipulability ellipsoid at the tool point (translational part; a toggle
-shows the rotational one for 6-D tasks, another the force ellipsoid, whose
-axes are 1/sigma_i along the same directions), a slider per joint, and a
-self-motion slider that moves the arm through its null space while the tool
-stays where it is, with the live w, the condition number and a plot of w
-along the self-motion. A draggable target makes the arm follow with the
-gradient-projection law (criterion selectable). Obstacles are coloured by
-clearance. :meth:`RobotViewer.replay` plays a saved run.
+The scene shows the robot (link capsules or a URDF's meshes, the fixed base
+as a grey pedestal), and at the tool an ellipsoid of the kind chosen in the
+panel (velocity, force, rotational for 6-D tasks; see :mod:`.ellipsoids`),
+each in its own colour with a legend and a scale line. The panel has a slider
+per joint, a self-motion slider that moves the arm through its null space
+while the tool stays where it is, with w along that motion plotted and a
+marker at the slider, and a draggable target the arm follows with the
+constrained QP law or another law chosen in the panel (:mod:`.follow`).
+:meth:`RobotViewer.replay` plays a saved run with its w against time.
+
+Every change of posture (joint slider, self-motion, drag, replay frame) goes
+through one method, :meth:`RobotViewer.show`, that redraws the scene, the
+read-outs, the self-motion plot and its marker, and moves the target gizmo
+to the tool (except while the arm follows the gizmo).
+
+The server starts first; the slow parts (matplotlib, the self-motion curve,
+mesh files, the follow law's kernels) are prepared in a background thread
+while the browser loads the page.
 """
 
 from __future__ import annotations
 
-import io
 import socket
 import threading
 import time
-from collections.abc import Sequence
+from collections import deque
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from ..control import (
-    GradientProjection,
-    JointLimits,
-    Manipulability,
-    PseudoInverse,
-    Reference,
-    ReferencePosture,
-)
+from ..control import PseudoInverse, Reference
 from ..control.projection import null_space_projector
 from ..errors import InputError
-from ..geometry.links import clearances, link_capsules
-from ..geometry.shapes import Box, Capsule, Obstacle, Sphere
+from ..geometry.shapes import Obstacle
 from ..kinematics import forward_kinematics, jacobian
 from ..robot import Robot
 from ..simulation.result import Result
+from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
+from .follow import FOLLOW_LAWS, Follower, FollowStatus
+from .page import PAGE_HTML
+from .plots import CurvePlot, curve_plot
+from .scene import RobotScene
 
 __all__ = ["RobotViewer", "free_port"]
 
-CRITERIA = ("manipulability", "reference-posture", "joint-limits")
-ELLIPSOID_SCALE = 0.2  # metres drawn per m/s (or rad/s) of the ellipsoid's semi-axes
+ELLIPSOID_SIZE = 0.12  # the largest semi-axis at the start posture, as a fraction of the reach
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -52,44 +57,52 @@ def free_port(host: str = "127.0.0.1") -> int:
         return int(s.getsockname()[1])
 
 
-def _midpoint(verts: list[np.ndarray], cache: dict[tuple[int, int], int], a: int, b: int) -> int:
-    key = (min(a, b), max(a, b))
-    if key not in cache:
-        m = verts[a] + verts[b]
-        verts.append(m / np.linalg.norm(m))
-        cache[key] = len(verts) - 1
-    return cache[key]
+class _Latest:
+    """One worker thread that runs the most recently submitted job (older ones are dropped)."""
+
+    def __init__(self, name: str) -> None:
+        self._job: Callable[[], None] | None = None
+        self._cv = threading.Condition()
+        self._busy = False
+        self._closed = False
+        threading.Thread(target=self._run, name=name, daemon=True).start()
+
+    def submit(self, job: Callable[[], None]) -> None:
+        with self._cv:
+            self._job = job
+            self._cv.notify()
+
+    def idle(self) -> bool:
+        with self._cv:
+            return self._job is None and not self._busy
+
+    def close(self) -> None:
+        with self._cv:
+            self._closed = True
+            self._cv.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while self._job is None and not self._closed:
+                    self._cv.wait()
+                if self._closed:
+                    return
+                job, self._job = self._job, None
+                self._busy = True
+            try:
+                if job is not None:
+                    job()
+            finally:
+                with self._cv:
+                    self._busy = False
 
 
-def _icosphere() -> tuple[np.ndarray, np.ndarray]:
-    """Unit sphere vertices (V, 3) and faces (F, 3) by subdividing an icosahedron twice."""
-    t = (1 + 5**0.5) / 2
-    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t),
-         (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]  # fmt: skip
-    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-         (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
-         (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]  # fmt: skip
-    verts = [np.array(p, float) / np.linalg.norm(p) for p in v]
-    faces = f
-    for _ in range(2):
-        cache: dict[tuple[int, int], int] = {}
-        new = []
-        for a, b, c in faces:
-            ab, bc, ca = (_midpoint(verts, cache, x, y) for x, y in ((a, b), (b, c), (c, a)))
-            new += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
-        faces = new
-    return np.array(verts), np.array(faces, dtype=np.uint32)
-
-
-_SPHERE_V, _SPHERE_F = _icosphere()
-
-
-def _clearance_color(d: float) -> tuple[int, int, int]:
-    if d <= 0:
-        return (220, 40, 40)
-    if d < 0.05:
-        return (240, 160, 40)
-    return (60, 170, 90)
+def _swatch(color: tuple[int, int, int]) -> str:
+    r, g, b = color
+    return (f'<span style="display:inline-block;width:0.9em;height:0.9em;border-radius:50%;'
+            f'vertical-align:-0.1em;background:rgb({r},{g},{b});'
+            f'border:1.5px solid rgb({int(r * .6)},{int(g * .6)},{int(b * .6)})"></span>')  # fmt: skip
 
 
 class RobotViewer:
@@ -97,6 +110,10 @@ class RobotViewer:
 
     Attributes:
         q: (n,) the joint values shown [rad or m].
+        robot: the robot shown.
+        started: seconds from the constructor's start to a page that can be used
+            (server listening, panel and scene sent).
+        follow_trace: every posture the drag-follow stepped through (for checks).
     """
 
     def __init__(
@@ -107,13 +124,25 @@ class RobotViewer:
         port: int = 8080,
         q0: npt.ArrayLike | None = None,
         obstacles: Sequence[Obstacle] = (),
+        law: str = FOLLOW_LAWS[0],
+        on_listening: Callable[[str], None] | None = None,
     ) -> None:
+        """Start the server and send the page.
+
+        ``on_listening(url)`` is called as soon as the server accepts
+        connections, before the panel and scene are built (the command line
+        prints the address there, so that the browser loads viser's page while
+        the rest is prepared).
+        """
+        t0 = time.perf_counter()
         try:
             import viser
         except ImportError:
             raise InputError("the viewer needs viser: pip install 'redundancy[view]'") from None
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise InputError(f"port must be a whole number from 0 to 65535, got {port!r}")
+        if law not in FOLLOW_LAWS:
+            raise InputError(f"unknown follow law {law!r}; known: {', '.join(FOLLOW_LAWS)}")
         self.robot = robot
         self.obstacles = tuple(obstacles)
         if q0 is None:
@@ -121,15 +150,35 @@ class RobotViewer:
             hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
             q0 = np.clip(0.5 * (lo + hi) + 0.3, lo, hi)
         self.q = robot.check_q(q0, batch=False).copy()
-        self._null_dir: np.ndarray | None = None  # see _slider_direction
         self.host, self.port = host, port
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        if on_listening is not None:
+            on_listening(self.url)
         self._lock = threading.RLock()
         self._updating = False
+        self._null_dir: np.ndarray | None = None  # see _slider_direction
+        self._null_value = 0.0
+        self._curve: CurvePlot | None = None
+        self._curve_q: np.ndarray | None = None
+        self._curves = _Latest("self-motion curve")
+        self._follower = Follower(robot, law)
+        self._follow_wake = threading.Event()
+        self._closed = False
+        self._status: FollowStatus | None = None
+        self.follow_trace: deque[np.ndarray] = deque(maxlen=100_000)
+        self._kinds = self._ellipsoid_kinds()
+        self._scales = self._ellipsoid_scales()
         self._frame_camera()
-        self._visual_handles = self._load_visuals()
+        self.scene = RobotScene(self.server, robot, self.obstacles)
+        self.scene.build_links(with_capsules=not robot.visuals)
+        self.scene.build_ellipsoid(KINDS[self._kinds[0]].color)
+        self.scene.build_obstacles()
         self._build_gui()
-        self._draw()
+        self.show(self.q, source="start")
+        self.started = time.perf_counter() - t0
+        self._ready = threading.Event()
+        threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True).start()
+        threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True).start()
 
     # -- state ---------------------------------------------------------------
     @property
@@ -140,44 +189,109 @@ class RobotViewer:
     def tool_position(self) -> np.ndarray:
         return forward_kinematics(self.robot, self.q)[-1, :3, 3].copy()
 
+    @property
+    def follow_status(self) -> FollowStatus | None:
+        """The last drag-follow's status (None before the first drag)."""
+        return self._status
+
+    def wait_ready(self, timeout: float = 60.0) -> bool:
+        """Wait until the background preparation (plots, meshes, kernels) is done."""
+        return self._ready.wait(timeout)
+
     def set_q(self, q: npt.ArrayLike) -> None:
-        """Show joint values q (updates sliders, scene and readouts)."""
+        """Show joint values q (updates sliders, scene and read-outs)."""
+        self.show(q, source="set")
+
+    def show(self, q: npt.ArrayLike, *, source: str) -> None:
+        """The one way the shown posture changes: q (n,) from ``source``.
+
+        ``source`` is "joint", "self-motion", "drag", "replay", "set" or "start".
+        Redraws the scene and read-outs, moves the self-motion marker (along the
+        self-motion) or recomputes the self-motion curve (any other change), and
+        puts the target gizmo at the tool unless the arm is following it.
+        """
         with self._lock:
             self.q = self.robot.check_q(q, batch=False).copy()
-            self._null_dir = None
+            if source != "drag":
+                self._follower_stop()
+                T = forward_kinematics(self.robot, self.q)[-1]
+                self._hold = T.copy()
+                self.target.position = T[:3, 3].copy()
+            if source != "self-motion":
+                self._null_dir = None
+                self._null_value = 0.0
+                self._set_quietly(self.null_slider, 0.0)
+                self._request_curve()
             self._sync_sliders()
             self._draw()
+            self._draw_marker()
 
     # -- GUI -------------------------------------------------------------------
+    def _ellipsoid_kinds(self) -> list[str]:
+        kinds = ["velocity", "force"]
+        if self.robot.m == 6:
+            kinds.append("rotational")
+        return kinds
+
+    def _jacobian_block(self, J6: np.ndarray, kind: str) -> np.ndarray:
+        if kind == "rotational":
+            return J6[3:]
+        rows = [k for k in self.robot.task.rows if k < 3] or [0, 1, 2]
+        return J6[rows]
+
+    def _reach(self) -> float:
+        r = self.robot
+        return float(sum(np.linalg.norm(j.origin[:3, 3]) for j in r.joints)
+                     + np.linalg.norm(np.asarray(r.tool)[:3, 3]))  # fmt: skip
+
+    def _ellipsoid_scales(self) -> dict[str, float]:
+        """A round scale per kind that draws the start posture's largest semi-axis at
+        about ELLIPSOID_SIZE of the reach (fixed afterwards, so sizes compare)."""
+        J6 = jacobian(self.robot, self.q, full=True)
+        out = {}
+        for kind in self._kinds:
+            shape = ellipsoid_shape(self._jacobian_block(J6, kind), kind)
+            out[kind] = nice_scale(ELLIPSOID_SIZE * self._reach(), float(shape.semi_axes.max()))
+        return out
+
     def _build_gui(self) -> None:
         gui = self.server.gui
         r = self.robot
         self.readout = gui.add_markdown("")
-        self.show_rot = gui.add_checkbox("rotational ellipsoid", False, visible=r.m == 6)
-        self.show_force = gui.add_checkbox("force ellipsoid", False)
+        self.legend = gui.add_html("")
+        self.ellipsoid = gui.add_dropdown("ellipsoid", tuple(self._kinds),
+                                          initial_value=self._kinds[0])  # fmt: skip
+        self.ellipsoid.on_update(self._redraw)
         self.null_slider = gui.add_slider("self-motion", -1.0, 1.0, 0.02, 0.0,
                                           disabled=r.redundancy < 1)  # fmt: skip
-        self._null_value = 0.0
-        self._w_plot = gui.add_image(
-            np.zeros((10, 10, 3), dtype=np.uint8), label="w along the self-motion"
-        )
-        self.joint_sliders = []
-        for i, j in enumerate(r.joints):
-            lo = float(j.lower) if np.isfinite(j.lower) else -np.pi
-            hi = float(j.upper) if np.isfinite(j.upper) else np.pi
-            s = gui.add_slider(j.name, lo, hi, 0.001, float(np.clip(self.q[i], lo, hi)))
-            s.on_update(self._joint_callback(i, s))
-            self.joint_sliders.append(s)
-        self.follow = gui.add_checkbox("follow the target", True)
-        self.criterion = gui.add_dropdown("criterion", CRITERIA, initial_value="manipulability")
         self.null_slider.on_update(lambda _e: self._on_null(self.null_slider.value))
-        self.show_rot.on_update(self._redraw)
-        self.show_force.on_update(self._redraw)
+        self._w_plot = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8),
+                                     label="w along the self-motion",
+                                     visible=r.redundancy >= 1)  # fmt: skip
+        self.joints_folder = gui.add_folder("joints [rad]")
+        self.joint_sliders = []
+        with self.joints_folder:
+            for i, j in enumerate(r.joints):
+                lo = float(j.lower) if np.isfinite(j.lower) else -np.pi
+                hi = float(j.upper) if np.isfinite(j.upper) else np.pi
+                s = gui.add_slider(j.name, lo, hi, 0.001, float(np.clip(self.q[i], lo, hi)))
+                s.on_update(self._joint_callback(i, s))
+                self.joint_sliders.append(s)
+        with gui.add_folder("drag the target"):
+            self.follow = gui.add_checkbox("follow the target", True,
+                                           hint="the arm servoes its tool to the gizmo")  # fmt: skip
+            self.law = gui.add_dropdown("law", FOLLOW_LAWS, initial_value=self._follower.law,
+                                        hint="the control law the arm follows with")  # fmt: skip
+            self.law.on_update(lambda _e: self._follower.set_law(str(self.law.value)))
+            self.follow_text = gui.add_markdown("drag the gizmo at the tool")
+        self.page = gui.add_html(PAGE_HTML)
         T = forward_kinematics(r, self.q)[-1]
-        self.target = self.server.scene.add_transform_controls("/target", scale=0.15,
-                                                               position=T[:3, 3], disable_rotations=True)  # fmt: skip
+        self._hold = T.copy()
+        self.target = self.server.scene.add_transform_controls(
+            "/target", scale=0.09 * max(self._reach(), 0.5), position=T[:3, 3],
+            disable_rotations=True,
+        )  # fmt: skip
         self.target.on_update(lambda _e: self._on_target())
-        self._plot_self_motion()
 
     def _joint_callback(self, i: int, slider: Any) -> Any:
         def callback(_event: object) -> None:
@@ -189,11 +303,18 @@ class RobotViewer:
         with self._lock:
             self._draw()
 
+    def _set_quietly(self, handle: Any, value: float) -> None:
+        self._updating = True
+        try:
+            handle.value = value
+        finally:
+            self._updating = False
+
     def _sync_sliders(self) -> None:
         self._updating = True
         try:
             for s, v in zip(self.joint_sliders, self.q, strict=True):
-                s.value = float(np.clip(v, s.min, s.max))  # type: ignore[misc]
+                s.value = round(float(np.clip(v, s.min, s.max)), 4)  # type: ignore[misc]
         finally:
             self._updating = False
 
@@ -201,16 +322,22 @@ class RobotViewer:
         if self._updating:
             return
         with self._lock:
-            self.q[i] = value
-            self._null_dir = None
-            self._draw()
-            self._plot_self_motion()
+            q = self.q.copy()
+            q[i] = value
+            self.show(q, source="joint")
 
+    # -- self-motion -------------------------------------------------------------
     def _self_motion_step(
-        self, q: np.ndarray, ds: float, hold: Reference, ctrl: PseudoInverse, direction: np.ndarray
+        self,
+        q: np.ndarray,
+        ds: float,
+        hold: Reference,
+        ctrl: PseudoInverse,
+        direction: np.ndarray,
+        h_max: float = 0.01,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Move along the null space by about ds [rad], holding the tool pose."""
-        steps = max(1, int(np.ceil(abs(ds) / 0.01)))
+        steps = max(1, int(np.ceil(abs(ds) / h_max)))
         h = ds / steps
         for _ in range(steps):
             N = null_space_projector(self.robot, q)
@@ -255,92 +382,112 @@ class RobotViewer:
             return
         with self._lock:
             ds = (value - self._null_value) * np.pi
-            self._null_value = value
+            self._null_value = float(value)
             hold = Reference.hold(forward_kinematics(self.robot, self.q)[-1].copy())
             ctrl = PseudoInverse(self.robot, feedback=1.0)
-            self.q, self._null_dir = self._self_motion_step(
+            q, self._null_dir = self._self_motion_step(
                 self.q, ds, hold, ctrl, self._slider_direction()
             )
-            self._sync_sliders()
-            self._draw()
+            self.show(q, source="self-motion")
 
     def self_motion_curve(
-        self, samples: int = 60, span: float = np.pi
+        self, samples: int = 41, span: float = np.pi, q: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(s, w): w along the self-motion through the current posture, s in [-1, 1]."""
+        """(s, w): w along the self-motion through q (default: the shown posture), s in [-1, 1]
+        in slider units (one unit is ``span`` [rad] along the self-motion)."""
         from ..analysis import manipulability
 
-        hold = Reference.hold(forward_kinematics(self.robot, self.q)[-1].copy())
+        q = self.q.copy() if q is None else np.asarray(q, dtype=float)
+        hold = Reference.hold(forward_kinematics(self.robot, q)[-1].copy())
         ctrl = PseudoInverse(self.robot, feedback=1.0)
         s = np.linspace(-1.0, 1.0, samples)
         w = np.full(samples, np.nan)
         mid = samples // 2
-        w[mid] = float(manipulability(self.robot, self.q))
-        start = self._slider_direction()
+        w[mid] = float(manipulability(self.robot, q))
+        start = self._null_dir if self._null_dir is not None else self._null_direction(q)
         for sign in (1, -1):
-            q = self.q.copy()
+            x = q.copy()
             d = sign * start
             for k in range(1, mid + 1):
                 idx = mid + sign * k
                 if not 0 <= idx < samples:
                     break
-                q, d = self._self_motion_step(q, span / mid, hold, ctrl, d)
-                w[idx] = float(manipulability(self.robot, q))
+                x, d = self._self_motion_step(x, span / mid, hold, ctrl, d, h_max=0.04)
+                w[idx] = float(manipulability(self.robot, x))
         return s, w
 
-    def _plot_self_motion(self) -> None:
+    def _request_curve(self) -> None:
+        """Recompute the self-motion plot for the shown posture, in the background."""
         if self.robot.redundancy < 1:
             return
-        from matplotlib.figure import Figure
+        q = self.q.copy()
+        self._curve = None
+        self._curve_q = q
 
-        s, w = self.self_motion_curve()
-        fig = Figure(figsize=(3.2, 1.8), dpi=90, layout="constrained")
-        ax = fig.add_subplot()
-        ax.plot(s, w)
-        ax.axvline(0.0, color="0.6", lw=0.8)
-        ax.set_xlabel("self-motion (slider units)", fontsize=7)
-        ax.set_ylabel("w", fontsize=7)
-        ax.tick_params(labelsize=6)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png")
-        import matplotlib.image
+        def job() -> None:
+            if self._closed:
+                return
+            s, w = self.self_motion_curve(q=q)
+            plot = curve_plot(s, w, "self-motion (slider units)")
+            with self._lock:
+                if self._curve_q is q:  # not superseded meanwhile
+                    self._curve = plot
+                    self._draw_marker()
 
-        img = (matplotlib.image.imread(io.BytesIO(buf.getvalue()))[:, :, :3] * 255).astype(np.uint8)
-        self._w_plot.image = img
+        self._curves.submit(job)
 
+    def _draw_marker(self) -> None:
+        if self._curve is not None and not self._closed:
+            self._w_plot.image = self._curve.with_cursor(self._null_value)
+
+    @property
+    def self_motion_plot(self) -> CurvePlot | None:
+        """The self-motion plot shown (None while it is being computed)."""
+        return self._curve
+
+    # -- drag-follow ---------------------------------------------------------------
     def _on_target(self) -> None:
         if not self.follow.value:
             return
         with self._lock:
-            goal = np.asarray(self.target.position, dtype=float)
-            name = self.criterion.value
-            crit = {"manipulability": Manipulability(), "joint-limits": JointLimits(),
-                    "reference-posture": ReferencePosture(self.q.copy(), 0.3)}[name]  # fmt: skip
-            law = GradientProjection(self.robot, crit, k1=1.0, feedback=5.0)
-            T = forward_kinematics(self.robot, self.q)[-1].copy()
-            T[:3, 3] = goal
-            ref = Reference.hold(T)
-            q = self.q.copy()
-            for _ in range(60):
-                q = q + 0.05 * law.velocity(q, ref)
-            self.q = np.clip(q, self.robot.lower, self.robot.upper)
-            self._null_dir = None
-            self._sync_sliders()
-            self._draw()
+            goal = self._hold.copy()
+            goal[:3, 3] = np.asarray(self.target.position, dtype=float)
+            self._follower.set_goal(goal)
+            self._status = FollowStatus("moving", np.nan, np.nan, 0)
+            self._follow_wake.set()
+
+    def _follower_stop(self) -> None:
+        self._follower.clear()
+
+    def _follow_loop(self) -> None:
+        while not self._closed:
+            self._follow_wake.wait(0.5)
+            self._follow_wake.clear()
+            while not self._closed:
+                with self._lock:
+                    if self._follower.goal is None:
+                        break
+                    q, status = self._follower.advance(self.q, trace=self.follow_trace)
+                    self._status = status
+                    self.show(q, source="drag")
+                    self.follow_text.content = status.describe()
+                    if status.state != "moving":
+                        self._follower.clear()
+                        break
+                time.sleep(0.02)
 
     # -- scene -----------------------------------------------------------------
     def _frame_camera(self) -> None:
         """Start the camera where the whole reach of the arm is in view."""
         r = self.robot
-        reach = float(sum(np.linalg.norm(j.origin[:3, 3]) for j in r.joints)
-                      + np.linalg.norm(np.asarray(r.tool)[:3, 3]))  # fmt: skip
+        reach = self._reach()
         center = forward_kinematics(r, self.q)[:, :3, 3].mean(axis=0)
         cam = self.server.initial_camera
         if r.planar:  # look at the plane from +z
-            cam.position = (float(center[0]), float(center[1]), 1.6 * reach)
+            cam.position = (float(center[0]), float(center[1]), 1.4 * reach)
             cam.up = (0.0, 1.0, 0.0)
         else:
-            cam.position = center + reach * np.array([0.75, 0.75, 0.45])
+            cam.position = center + reach * np.array([0.55, 0.55, 0.35])
             cam.up = (0.0, 0.0, 1.0)
         cam.look_at = center
         # a floor (or, for a planar arm, its plane) in 10 cm cells, 1 m sections
@@ -348,160 +495,96 @@ class RobotViewer:
         self.server.scene.add_grid("/grid", width=size, height=size, plane="xy",
                                    cell_size=0.1, section_size=1.0)  # fmt: skip
 
-    def _load_visuals(self) -> list[tuple[Any, Any]]:
-        """Add the URDF's visual meshes once; :meth:`_draw` moves them with their frames."""
-        import trimesh
-
-        out = []
-        for k, vm in enumerate(self.robot.visuals):
-            try:
-                mesh = trimesh.load(vm.path, force="mesh")
-            except Exception:  # an unreadable visual mesh: the capsules still show the link
-                continue
-            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64) * np.asarray(
-                vm.scale
-            )
-            verts = verts @ vm.origin[:3, :3].T + vm.origin[:3, 3]
-            handle = self.server.scene.add_mesh_simple(
-                f"/visual/{k}_{vm.name}", verts.astype(np.float32),
-                np.asarray(getattr(mesh, "faces", ()), dtype=np.uint32), color=(210, 210, 215),
-            )  # fmt: skip
-            out.append((vm, handle))
-        return out
-
-    @staticmethod
-    def _wxyz(R: np.ndarray) -> np.ndarray:
-        w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2.0
-        if w > 1e-6:
-            return np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),
-                             (R[1, 0] - R[0, 1]) / (4 * w)])  # fmt: skip
-        k = int(np.argmax(np.diag(R)))
-        i, j = (k + 1) % 3, (k + 2) % 3
-        v = np.sqrt(max(0.0, 1.0 + R[k, k] - R[i, i] - R[j, j])) / 2.0
-        q = np.zeros(4)
-        q[1 + k] = v
-        q[0] = (R[j, i] - R[i, j]) / (4 * v)
-        q[1 + i] = (R[i, k] + R[k, i]) / (4 * v)
-        q[1 + j] = (R[j, k] + R[k, j]) / (4 * v)
-        return q
-
-    def _ellipsoid(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        U, S, _ = np.linalg.svd(J, full_matrices=False)
-        if self.show_force.value:
-            S = np.where(S > 1e-9, 1.0 / np.maximum(S, 1e-9), 0.0)
-            S = S / max(S.max(), 1e-9) * 0.3
-        axes = np.zeros((3, 3))
-        k = min(U.shape[0], 3)
-        axes[: U.shape[0], :k] = U[:, :k] * S[:k]
-        if U.shape[0] < 3:  # planar: flatten into the plane
-            axes[2, 2] = 1e-3
-        return axes, S
-
     def _draw(self) -> None:
         r = self.robot
         frames = forward_kinematics(r, self.q)
-        scene = self.server.scene
-        for vm, handle in self._visual_handles:
-            F = np.asarray(r.base) if vm.frame < 0 else frames[vm.frame]
-            handle.position = F[:3, 3]
-            handle.wxyz = self._wxyz(F[:3, :3])
-        caps = link_capsules(r, frames) if (r.geometry and not self._visual_handles) else []
-        for i, cap in enumerate(caps):
-            a, b = np.asarray(cap.a), np.asarray(cap.b)
-            scene.add_line_segments(f"/robot/link{i}", np.stack([a, b])[None], (90, 140, 220),
-                                    thickness=2 * cap.radius)  # fmt: skip
-            scene.add_icosphere(f"/robot/joint{i}", radius=cap.radius, color=(70, 110, 190),
-                                position=a)  # fmt: skip
-        pts = np.vstack([frames[:, :3, 3]])
-        scene.add_line_segments("/robot/skeleton", np.stack([pts[:-1], pts[1:]], axis=1),
-                                (30, 30, 30), thickness=0.008)  # fmt: skip
-        J = jacobian(r, self.q, full=True)
-        rows = [k for k in r.task.rows if k < 3] or [0, 1, 2]
-        Jsel = J[3:] if (self.show_rot.value and r.m == 6) else J[rows]
-        axes, _ = self._ellipsoid(Jsel)
-        verts = ELLIPSOID_SCALE * (_SPHERE_V @ axes.T) + frames[-1, :3, 3]
-        scene.add_mesh_simple("/ellipsoid", verts, _SPHERE_F, color=(240, 150, 40), opacity=0.55)
-        for k, ob in enumerate(self.obstacles):
-            d = min((c.distance for c in clearances(r, frames, [ob])), default=np.inf)
-            col = _clearance_color(float(d))
-            sh = ob.shape
-            if isinstance(sh, Sphere):
-                scene.add_icosphere(f"/obstacles/{k}", radius=sh.radius, color=col,
-                                    position=np.asarray(sh.center))  # fmt: skip
-            elif isinstance(sh, Capsule):
-                scene.add_line_segments(f"/obstacles/{k}", np.stack([sh.a, sh.b])[None], col,
-                                        thickness=2 * sh.radius)  # fmt: skip
-            elif isinstance(sh, Box):
-                scene.add_box(f"/obstacles/{k}", color=col, dimensions=2 * np.asarray(sh.half_extents),
-                              position=np.asarray(sh.center))  # fmt: skip
-        from ..analysis import analyze
-
-        an = analyze(r, self.q)
-        cond = "inf" if not np.isfinite(an.condition_number) else f"{an.condition_number:.3g}"
+        kind = str(self.ellipsoid.value)
+        info = KINDS[kind]
+        J6 = jacobian(r, self.q, full=True)
+        block = self._jacobian_block(J6, kind)
+        cap = 3.0 * ELLIPSOID_SIZE * self._reach() / self._scales[kind]
+        shape = ellipsoid_shape(block, kind, cap=cap)
+        with self.server.atomic():
+            self.scene.update(frames, shape, self._scales[kind], info.color)
+        J = J6[list(r.task.rows)]
+        S = np.abs(np.linalg.svd(J, compute_uv=False))
+        w = float(np.prod(S)) if S.size == r.m else 0.0
+        cond = "inf" if S[-1] <= 1e-12 * max(S[0], 1e-300) else f"{S[0] / S[-1]:.3g}"
+        semi = ", ".join(f"{v:.3g}" for v in shape.semi_axes[: block.shape[0]])
         self.readout.content = (f"**{r.name}** (n = {r.n}, task {r.task.name})  \n"
-                                f"w = {an.w:.4g}, condition number {cond}  \n"
-                                f"ellipsoid drawn at {ELLIPSOID_SCALE:g} m per unit of velocity")  # fmt: skip
+                                f"w = {w:.4g}, condition number {cond}")  # fmt: skip
+        self.legend.content = (
+            f'<div style="font-size:0.8em;line-height:1.35;padding:0 0.75em">'
+            f"{_swatch(info.color)} <b>{info.label}</b>: semi-axes {semi} {info.unit} "
+            f"{info.per}; {scale_line(info, self._scales[kind])}</div>"
+        )
+
+    # -- background preparation ------------------------------------------------------
+    def _prepare(self) -> None:
+        """What the page can do without at first: meshes, the plot, the follow law."""
+        try:
+            if self.robot.visuals:
+                n = self.scene.build_visuals()
+                if n:
+                    with self._lock:
+                        self._draw()
+            with self._lock:
+                q = self.q.copy()
+            self._follower.warm(q)
+        finally:
+            self._ready.set()
 
     # -- replay ----------------------------------------------------------------
     def replay(self, result: Result) -> None:
-        """Add play, pause and a time slider that show a saved run, w following the time."""
+        """Add play, pause and a time slider that show a saved run, with the run's own
+        w against time and a cursor at the frame shown."""
         gui = self.server.gui
         T = result.t
-        slider = gui.add_slider("time [s]", float(T[0]), float(T[-1]), float(max(T[1] - T[0], 1e-3))
-                                if len(T) > 1 else 0.01, float(T[0]))  # fmt: skip
-        play = gui.add_button("play")
-        pause = gui.add_button("pause")
-        info = gui.add_markdown("")
-        curve = gui.add_image(self._curve_image(T, result.w, float(T[0])), label="w against time")
-        state: dict[str, Any] = {"playing": False, "drawn": 0.0}
+        self.joints_folder.expand_by_default = False
+        with gui.add_folder("replay"):
+            step = float(max(T[1] - T[0], 1e-3)) if len(T) > 1 else 0.01
+            slider = gui.add_slider("time [s]", float(T[0]), float(T[-1]), step, float(T[0]))
+            buttons = gui.add_button_group("", ("play", "pause"))
+            info = gui.add_markdown("")
+            plot = curve_plot(T, result.w, "t [s]")
+            curve = gui.add_image(plot.with_cursor(float(T[0])), label="w against time")
+        state: dict[str, Any] = {"playing": False}
 
         def show(t: float) -> None:
             k = int(np.clip(np.searchsorted(T, t), 0, len(T) - 1))
-            self.set_q(result.q[k])
-            info.content = f"t = {T[k]:.2f} s, w = {result.w[k]:.4g}"
-            now = time.monotonic()
-            if now - state["drawn"] > 0.25 or not state["playing"]:  # the curve at about 4 Hz
-                curve.image = self._curve_image(T, result.w, float(T[k]))
-                state["drawn"] = now
+            with self._lock:
+                self.show(result.q[k], source="replay")
+                info.content = f"t = {T[k]:.2f} s, w = {result.w[k]:.4g} (run)"
+                curve.image = plot.with_cursor(float(T[k]))
 
-        slider.on_update(lambda _e: show(slider.value))
-        play.on_click(lambda _e: state.update(playing=True))
-        pause.on_click(lambda _e: state.update(playing=False))
+        def clicked(_e: object) -> None:
+            state["playing"] = buttons.value == "play"
+
+        slider.on_update(lambda _e: show(float(slider.value)))
+        buttons.on_click(clicked)
 
         def loop() -> None:
             while not state.get("closed"):
                 if state["playing"]:
                     nxt = slider.value + 0.05
                     slider.value = float(T[0]) if nxt > T[-1] else nxt  # type: ignore[misc]
-                    show(slider.value)
+                    show(float(slider.value))
                 time.sleep(0.05)
 
         threading.Thread(target=loop, daemon=True).start()
         self._replay_state = state
         self.replay_slider = slider
+        self.replay_plot = plot
+        self.replay_image = curve
         self.show_time = show
+        self.play = lambda: state.update(playing=True)
+        self.pause = lambda: state.update(playing=False)
         show(float(T[0]))
 
-    @staticmethod
-    def _curve_image(t: np.ndarray, w: np.ndarray, now: float) -> np.ndarray:
-        """A small PNG-like RGB image of w against t with a cursor at ``now``."""
-        import matplotlib.image
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(3.2, 1.8), dpi=90, layout="constrained")
-        ax = fig.add_subplot()
-        ax.plot(t, w)
-        ax.axvline(now, color="tab:red", lw=1)
-        ax.set_xlabel("t [s]", fontsize=7)
-        ax.set_ylabel("w", fontsize=7)
-        ax.tick_params(labelsize=6)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png")
-        return (matplotlib.image.imread(io.BytesIO(buf.getvalue()))[:, :, :3] * 255).astype(
-            np.uint8
-        )
-
     def close(self) -> None:
+        self._closed = True
+        self._follow_wake.set()
+        self._curves.close()
         if hasattr(self, "_replay_state"):
             self._replay_state["closed"] = True
         self.server.stop()

@@ -1,0 +1,269 @@
+"""The 3-D scene of the viewer: nodes made once, then moved with the posture.
+
+Links are capsules (thick lines with a sphere at each joint) fixed to their
+frames; the fixed base geometry is drawn as a grey pedestal on a base plate;
+a URDF's visual meshes follow their frames; the ellipsoid at the tool is a
+unit sphere (or, for a planar arm, a unit disc in the plane with an outline)
+whose scale and rotation are its principal axes. Moving the arm updates only
+node poses and scales, so a drag sends a few numbers per node, not meshes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..geometry.links import clearances
+from ..geometry.shapes import Capsule, Obstacle, Sphere
+from ..robot import Robot
+from .ellipsoids import EllipsoidShape
+
+__all__ = ["LINK_COLOR", "PEDESTAL_COLOR", "RobotScene", "wxyz"]
+
+LINK_COLOR = (90, 140, 220)
+JOINT_COLOR = (70, 110, 190)
+PEDESTAL_COLOR = (110, 110, 118)
+PLATE_COLOR = (80, 80, 86)
+ELLIPSOID_OPACITY = 0.3  # the wrist stays visible through a 3-D ellipsoid
+ELLIPSE_OPACITY = 0.75  # a planar ellipse lies over the links' plane
+
+
+def wxyz(R: np.ndarray) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) of a rotation matrix (3, 3)."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0.0:
+        s = 2.0 * math.sqrt(1.0 + t)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        k = int(np.argmax(np.diag(R)))
+        i, j = (k + 1) % 3, (k + 2) % 3
+        s = 2.0 * math.sqrt(max(1.0 + R[k, k] - R[i, i] - R[j, j], 1e-300))
+        q = [0.0, 0.0, 0.0, 0.0]
+        q[0] = (R[j, i] - R[i, j]) / s
+        q[1 + k] = 0.25 * s
+        q[1 + i] = (R[i, k] + R[k, i]) / s
+        q[1 + j] = (R[j, k] + R[k, j]) / s
+    out = np.array(q)
+    return out / np.linalg.norm(out)
+
+
+def _unit_sphere(subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Unit sphere vertices (V, 3) and faces (F, 3): a subdivided icosahedron."""
+    t = (1 + 5**0.5) / 2
+    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t),
+         (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]  # fmt: skip
+    faces = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+             (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+             (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]  # fmt: skip
+    verts = [np.array(p, float) / np.linalg.norm(p) for p in v]
+    for _ in range(subdivisions):
+        cache: dict[tuple[int, int], int] = {}
+
+        def mid(a: int, b: int, cache: dict[tuple[int, int], int] = cache) -> int:
+            key = (min(a, b), max(a, b))
+            if key not in cache:
+                m = verts[a] + verts[b]
+                verts.append(m / np.linalg.norm(m))
+                cache[key] = len(verts) - 1
+            return cache[key]
+
+        new = []
+        for a, b, c in faces:
+            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            new += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        faces = new
+    return np.array(verts, dtype=np.float32), np.array(faces, dtype=np.uint32)
+
+
+def _unit_circle(k: int = 64) -> np.ndarray:
+    a = np.linspace(0.0, 2 * np.pi, k + 1)
+    return np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
+
+
+def _unit_disc(k: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    ring = _unit_circle(k)[:-1]
+    verts = np.vstack([np.zeros((1, 3)), ring]).astype(np.float32)
+    faces = np.array([(0, 1 + i, 1 + (i + 1) % k) for i in range(k)], dtype=np.uint32)
+    return verts, faces
+
+
+def _segments(path: np.ndarray) -> np.ndarray:
+    return np.stack([path[:-1], path[1:]], axis=1).astype(np.float32)
+
+
+def _darker(color: tuple[int, int, int], f: float = 0.6) -> tuple[int, int, int]:
+    return (int(color[0] * f), int(color[1] * f), int(color[2] * f))
+
+
+def _clearance_color(d: float) -> tuple[int, int, int]:
+    if d <= 0:
+        return (220, 40, 40)
+    if d < 0.05:
+        return (240, 160, 40)
+    return (60, 170, 90)
+
+
+def _box_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """(centre (3,), rotation (3, 3), length) of a box whose local z runs from a to b."""
+    d = b - a
+    L = float(np.linalg.norm(d))
+    z = d / L if L > 1e-12 else np.array([0.0, 0.0, 1.0])
+    x = np.cross([0.0, 0.0, 1.0] if abs(z[2]) < 0.9 else [1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    R = np.stack([x, np.cross(z, x), z], axis=1)
+    return 0.5 * (a + b), R, L
+
+
+class RobotScene:
+    """The scene nodes of one robot in a viser server."""
+
+    def __init__(self, server: Any, robot: Robot, obstacles: Sequence[Obstacle] = ()) -> None:
+        self.server = server
+        self.robot = robot
+        self.obstacles = tuple(obstacles)
+        self.scene = server.scene
+        self._links: list[tuple[int, Any, Any]] = []
+        self._visuals: list[tuple[Any, Any]] = []
+        self._obstacles: list[Any] = []
+        self._ellipsoid: Any = None
+        self._outline: Any = None
+        self._axes_lines: Any = None
+        self._color: tuple[int, int, int] = (0, 0, 0)
+
+    @property
+    def visual_handles(self) -> list[tuple[Any, Any]]:
+        """(visual mesh, scene handle) of every visual mesh read."""
+        return list(self._visuals)
+
+    @property
+    def ellipsoid_color(self) -> tuple[int, int, int]:
+        """The colour the ellipsoid is drawn in now."""
+        return self._color
+
+    # -- made once ---------------------------------------------------------------
+    def build_links(self, with_capsules: bool) -> None:
+        """The pedestal (fixed base geometry) and, if asked, the moving link capsules."""
+        sc = self.scene
+        for i, g in enumerate(self.robot.geometry):
+            a, b = np.asarray(g.capsule.a, float), np.asarray(g.capsule.b, float)
+            r = float(g.capsule.radius)
+            if g.frame < 0:  # fixed to the base: a pedestal on a plate, not a link
+                c, R, length = _box_frame(a, b)
+                B = np.asarray(self.robot.base)
+                quat = wxyz(B[:3, :3] @ R)
+                sc.add_box(f"/base/pedestal{i}", color=PEDESTAL_COLOR,
+                           dimensions=(2.4 * r, 2.4 * r, max(length, 1e-3)),
+                           position=B[:3, :3] @ c + B[:3, 3], wxyz=quat)  # fmt: skip
+                foot = a - 0.75 * r * R[:, 2]  # the plate under the pedestal's foot
+                sc.add_box(f"/base/plate{i}", color=PLATE_COLOR,
+                           dimensions=(4.5 * r, 4.5 * r, 1.5 * r),
+                           position=B[:3, :3] @ foot + B[:3, 3], wxyz=quat)  # fmt: skip
+                continue
+            if not with_capsules:
+                continue
+            link = sc.add_line_segments(f"/robot/link{i}", np.stack([a, b])[None].astype(np.float32),
+                                        LINK_COLOR, thickness=2 * r)  # fmt: skip
+            joint = sc.add_icosphere(f"/robot/joint{i}", radius=r, color=JOINT_COLOR)
+            self._links.append((g.frame, link, (joint, a)))
+
+    def build_visuals(self) -> int:
+        """Add the URDF's visual meshes; the number that could be read."""
+        if not self.robot.visuals:
+            return 0
+        import trimesh
+
+        for k, vm in enumerate(self.robot.visuals):
+            try:
+                mesh = trimesh.load(vm.path, force="mesh")
+            except Exception:  # an unreadable visual mesh: the capsules still show the link
+                continue
+            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64) * np.asarray(
+                vm.scale
+            )
+            verts = verts @ vm.origin[:3, :3].T + vm.origin[:3, 3]
+            handle = self.scene.add_mesh_simple(
+                f"/visual/{k}_{vm.name}", verts.astype(np.float32),
+                np.asarray(getattr(mesh, "faces", ()), dtype=np.uint32), color=(210, 210, 215),
+            )  # fmt: skip
+            self._visuals.append((vm, handle))
+        return len(self._visuals)
+
+    def build_ellipsoid(self, color: tuple[int, int, int]) -> None:
+        """The ellipsoid nodes: a unit sphere (3-D) or a unit disc with its outline (planar)."""
+        sc = self.scene
+        self._color = color
+        if self.robot.planar:
+            v, f = _unit_disc()
+            self._ellipsoid = sc.add_mesh_simple("/ellipsoid", v, f, color=color,
+                                                 opacity=ELLIPSE_OPACITY,
+                                                 side="double", cast_shadow=False)  # fmt: skip
+            self._outline = sc.add_line_segments("/ellipsoid_outline", _segments(_unit_circle()),
+                                                 _darker(color), thickness=3.0,
+                                                 thickness_units="screen")  # fmt: skip
+        else:
+            v, f = _unit_sphere()
+            self._ellipsoid = sc.add_mesh_simple("/ellipsoid", v, f, color=color,
+                                                 opacity=ELLIPSOID_OPACITY, side="double",
+                                                 cast_shadow=False)  # fmt: skip
+            rings = [_unit_circle()[:, perm] for perm in ([0, 1, 2], [0, 2, 1], [2, 0, 1])]
+            self._outline = sc.add_line_segments("/ellipsoid_outline",
+                                                 np.concatenate([_segments(r) for r in rings]),
+                                                 _darker(color), thickness=1.5,
+                                                 thickness_units="screen")  # fmt: skip
+        axes = np.array([[[-1, 0, 0], [1, 0, 0]], [[0, -1, 0], [0, 1, 0]], [[0, 0, -1], [0, 0, 1]]])
+        self._axes_lines = sc.add_line_segments("/ellipsoid_axes", axes.astype(np.float32),
+                                                _darker(color, 0.45), thickness=1.5,
+                                                thickness_units="screen")  # fmt: skip
+
+    def build_obstacles(self) -> None:
+        sc = self.scene
+        for k, ob in enumerate(self.obstacles):
+            sh = ob.shape
+            col = (60, 170, 90)
+            if isinstance(sh, Sphere):
+                h = sc.add_icosphere(f"/obstacles/{k}", radius=sh.radius, color=col,
+                                     position=np.asarray(sh.center))  # fmt: skip
+            elif isinstance(sh, Capsule):
+                h = sc.add_line_segments(f"/obstacles/{k}", np.stack([sh.a, sh.b])[None], col,
+                                         thickness=2 * sh.radius)  # fmt: skip
+            else:
+                h = sc.add_box(f"/obstacles/{k}", color=col, dimensions=2 * np.asarray(sh.half_extents),
+                               position=np.asarray(sh.center))  # fmt: skip
+            self._obstacles.append((ob, h))
+
+    # -- moved with the posture ------------------------------------------------------
+    def update(self, frames: np.ndarray, shape: EllipsoidShape, scale: float,
+               color: tuple[int, int, int]) -> None:  # fmt: skip
+        """Move every node to the frames (n + 1, 4, 4) and reshape the ellipsoid."""
+        r = self.robot
+        base = np.asarray(r.base)
+        for frame, link, (joint, a) in self._links:
+            F = base if frame < 0 else frames[frame]
+            q = wxyz(F[:3, :3])
+            link.position, link.wxyz = F[:3, 3], q
+            joint.position = F[:3, :3] @ a + F[:3, 3]
+        for vm, handle in self._visuals:
+            F = base if vm.frame < 0 else frames[vm.frame]
+            handle.position = F[:3, 3]
+            handle.wxyz = wxyz(F[:3, :3])
+        tool = frames[-1, :3, 3]
+        axes = np.maximum(scale * shape.semi_axes, 1e-5)
+        # a planar ellipse just over the links' plane, towards the camera
+        lift = np.array([0.0, 0.0, 0.003]) if shape.flat else np.zeros(3)
+        quat = wxyz(shape.R)
+        for node in (self._ellipsoid, self._outline, self._axes_lines):
+            node.position = tool + lift
+            node.wxyz = quat
+            node.scale = (float(axes[0]), float(axes[1]), float(axes[2]))
+        if color != self._color:
+            self._color = color
+            self._ellipsoid.color = color
+            for node, f in ((self._outline, 0.6), (self._axes_lines, 0.45)):
+                node.colors = np.broadcast_to(np.array(_darker(color, f), dtype=np.uint8),
+                                              np.shape(node.points)).copy()  # fmt: skip
+        for ob, h in self._obstacles:
+            d = min((c.distance for c in clearances(r, frames, [ob])), default=np.inf)
+            h.color = _clearance_color(float(d))
