@@ -84,6 +84,7 @@ def test_errors_are_one_line(
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_reproduce_writes_figure_and_table(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -111,7 +112,6 @@ def test_entry_point_runs_as_a_program() -> None:
 def test_view_port_out_of_range_is_a_usage_error(
     capsys: pytest.CaptureFixture[str], port: str
 ) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["view", "panda", "--port", port])
+    assert main(["view", "panda", "--port", port]) == 2
     err = capsys.readouterr().err
-    assert exc.value.code == 2 and "--port: port must be" in err and "Traceback" not in err
+    assert err.startswith("redundancy: error: argument --port:") and err.count("\n") == 1

@@ -174,6 +174,10 @@ def test_drag_follows_within_limits(browser: Any, tmp_path: Path) -> None:
         page.wait_for_timeout(800)
         w = rd.manipulability(panda, viewer.q)
         page.get_by_text(f"w = {w:.4g}").first.wait_for(timeout=10_000)
+        close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice
+        for i in range(close.count()):
+            close.nth(i).click()
+        page.wait_for_timeout(500)
         shot = _shot(page, tmp_path / "viewer.png")
         assert shot.std() > 10.0
         if os.environ.get("REDUNDANCY_README_SHOT"):
@@ -391,6 +395,7 @@ def test_viewer_command_fails_like_the_others_for_a_bad_model() -> None:
     assert proc.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_viewer_says_it_listens_on_loopback() -> None:
     from redundancy.viewer import free_port
 

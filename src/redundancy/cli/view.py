@@ -10,7 +10,7 @@ from typing import Any
 from ..errors import InputError
 from ..models import get_model
 from ..simulation import Result, get_scenario
-from ..viewer.follow import FOLLOW_LAWS
+from ..viewer.follow import DEFAULT_LAW
 from .common import add_model_argument, resolve_model
 
 
@@ -24,6 +24,18 @@ def _port(text: str) -> int:
     return port
 
 
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine's loopback interface only."""
+    import ipaddress
+
+    if host.strip().lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip().strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("view", help="an interactive web viewer (viser)")
     add_model_argument(p)
@@ -35,10 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--port", type=_port, default=8080, help="port, 0 to 65535 (default 8080)")
     p.add_argument(
         "--controller",
-        choices=FOLLOW_LAWS,
-        default=FOLLOW_LAWS[0],
-        help="the law the arm follows a dragged target with (default: %(default)s, the "
-        "constrained QP law with joint limits); the panel can change it",
+        default=DEFAULT_LAW,
+        metavar="LAW",
+        help="the registry's law the arm follows a dragged target with (default: %(default)s, "
+        "the constrained QP law with joint limits); the panel can change it",
     )
     p.set_defaults(run=run)
 
@@ -62,9 +74,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"{args.result} holds a run of {result.q.shape[1]} joints, {robot.name} has {robot.n}"
         )
-    where = (
-        "loopback only" if args.host in ("127.0.0.1", "localhost", "::1") else f"host {args.host}"
-    )
+    loopback = is_loopback(args.host)
+    if not loopback:
+        print(f"redundancy: warning: the viewer has no authentication; on --host {args.host} "
+              "anyone who can reach this machine on the network can use it", file=sys.stderr)  # fmt: skip
+    where = "loopback only" if loopback else f"host {args.host}"
 
     def listening(url: str) -> None:
         print(f"viewer for {robot.name} at {url} (listening on {where}; --host changes it). "

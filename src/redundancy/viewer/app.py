@@ -40,7 +40,7 @@ from ..kinematics import forward_kinematics, jacobian
 from ..robot import Robot
 from ..simulation.result import Result
 from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
-from .follow import FOLLOW_LAWS, Follower, FollowStatus
+from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
 from .page import PAGE_HTML
 from .plots import CurvePlot, curve_plot
 from .scene import RobotScene
@@ -124,7 +124,7 @@ class RobotViewer:
         port: int = 8080,
         q0: npt.ArrayLike | None = None,
         obstacles: Sequence[Obstacle] = (),
-        law: str = FOLLOW_LAWS[0],
+        law: str = DEFAULT_LAW,
         on_listening: Callable[[str], None] | None = None,
     ) -> None:
         """Start the server and send the page.
@@ -141,8 +141,6 @@ class RobotViewer:
             raise InputError("the viewer needs viser: pip install 'redundancy[view]'") from None
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise InputError(f"port must be a whole number from 0 to 65535, got {port!r}")
-        if law not in FOLLOW_LAWS:
-            raise InputError(f"unknown follow law {law!r}; known: {', '.join(FOLLOW_LAWS)}")
         self.robot = robot
         self.obstacles = tuple(obstacles)
         if q0 is None:
@@ -150,6 +148,7 @@ class RobotViewer:
             hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
             q0 = np.clip(0.5 * (lo + hi) + 0.3, lo, hi)
         self.q = robot.check_q(q0, batch=False).copy()
+        self._follower = Follower(robot, law, q_ref=self.q.copy(), obstacles=self.obstacles)
         self.host, self.port = host, port
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         if on_listening is not None:
@@ -161,7 +160,6 @@ class RobotViewer:
         self._curve: CurvePlot | None = None
         self._curve_q: np.ndarray | None = None
         self._curves = _Latest("self-motion curve")
-        self._follower = Follower(robot, law)
         self._follow_wake = threading.Event()
         self._closed = False
         self._status: FollowStatus | None = None
@@ -231,12 +229,21 @@ class RobotViewer:
         kinds = ["velocity", "force"]
         if self.robot.m == 6:
             kinds.append("rotational")
+        if self.robot.inertia is not None:
+            kinds.append("dynamic")
         return kinds
 
     def _jacobian_block(self, J6: np.ndarray, kind: str) -> np.ndarray:
+        """The rows (k, n) whose ellipsoid the kind draws: rotational rows, or the task's
+        translational rows (times M(q)^-1 for the dynamic kind, Yoshikawa 1985)."""
         if kind == "rotational":
             return J6[3:]
         rows = [k for k in self.robot.task.rows if k < 3] or [0, 1, 2]
+        if kind == "dynamic":
+            from ..dynamics import mass_matrix
+
+            M = mass_matrix(self.robot, self.q)
+            return np.asarray(np.linalg.solve(M, J6[rows].T).T)
         return J6[rows]
 
     def _reach(self) -> float:
@@ -280,7 +287,10 @@ class RobotViewer:
         with gui.add_folder("drag the target"):
             self.follow = gui.add_checkbox("follow the target", True,
                                            hint="the arm servoes its tool to the gizmo")  # fmt: skip
-            self.law = gui.add_dropdown("law", FOLLOW_LAWS, initial_value=self._follower.law,
+            laws = follow_laws(r, self.q, self.obstacles)
+            if self._follower.law not in laws:
+                laws.insert(0, self._follower.law)
+            self.law = gui.add_dropdown("law", tuple(laws), initial_value=self._follower.law,
                                         hint="the control law the arm follows with")  # fmt: skip
             self.law.on_update(lambda _e: self._follower.set_law(str(self.law.value)))
             self.follow_text = gui.add_markdown("drag the gizmo at the tool")
