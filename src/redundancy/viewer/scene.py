@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry.links import clearances
+from ..geometry.clearance import clearances
 from ..geometry.shapes import Capsule, Obstacle, Sphere
 from ..robot import Robot
 from .ellipsoids import EllipsoidShape
