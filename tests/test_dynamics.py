@@ -554,3 +554,21 @@ def test_registry_laws_with_w_dynamic(name: str, panda: rd.Robot) -> None:
     assert dynamic_manipulability(panda, res.q_final) > dynamic_manipulability(panda, plain.q_final)
     with pytest.raises(rd.ModelError, match="no inertial data"):
         make_controller(name, rd.get_model("panda"))
+
+
+def test_cli_simulate_with_w_dynamic(panda: rd.Robot, capsys: pytest.CaptureFixture[str]) -> None:
+    from redundancy.cli.main import main
+
+    urdf = erd_urdf(ARMS["panda"][0])
+    q0 = "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4"
+    args = ["simulate", "--controller", "dynamic-manipulability", "--q0", q0,
+            "--velocity", "0,0.05,0,0,0,0", "--duration", "2"]  # fmt: skip
+    assert main([*args, "--urdf", urdf, "--tip", "panda_link8", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["summary"]
+    assert out["completed"] and out["max_tracking_error"] < 1e-6
+    q_end = np.array(out["q_final"])
+    assert dynamic_manipulability(panda, q_end) > 1.5 * dynamic_manipulability(panda, np.array(
+        [0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4]))  # fmt: skip
+    assert main([*args[:1], "panda", *args[1:]]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no inertial data" in err[0]
