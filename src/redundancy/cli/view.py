@@ -10,6 +10,7 @@ from typing import Any
 from ..errors import InputError
 from ..models import get_model
 from ..simulation import Result, get_scenario
+from ..viewer.follow import DEFAULT_LAW
 from .common import add_model_argument, resolve_model
 
 
@@ -44,12 +45,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--host", default="127.0.0.1", help="address to listen on (default: loopback only)"
     )
     p.add_argument("--port", type=_port, default=8080, help="port, 0 to 65535 (default 8080)")
+    p.add_argument(
+        "--controller",
+        default=DEFAULT_LAW,
+        metavar="LAW",
+        help="the registry's law the arm follows a dragged target with (default: %(default)s, "
+        "the constrained QP law with joint limits); the panel can change it",
+    )
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..viewer import RobotViewer
-
+    t0 = time.perf_counter()
     result = Result.load(args.result) if args.result else None
     obstacles: tuple[Any, ...] = ()
     q0 = None
@@ -71,12 +78,20 @@ def run(args: argparse.Namespace) -> int:
     if not loopback:
         print(f"redundancy: warning: the viewer has no authentication; on --host {args.host} "
               "anyone who can reach this machine on the network can use it", file=sys.stderr)  # fmt: skip
-    viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles)
+    where = "loopback only" if loopback else f"host {args.host}"
+
+    def listening(url: str) -> None:
+        print(f"viewer for {robot.name} at {url} (listening on {where}; --host changes it). "
+              "Ctrl-C stops it.", flush=True)  # fmt: skip
+
+    from ..viewer import RobotViewer
+
+    viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles,
+                         law=args.controller, on_listening=listening)  # fmt: skip
     if result is not None:
         viewer.replay(result)
-    where = "loopback only" if loopback else f"host {args.host}"
-    print(f"viewer for {robot.name} at {viewer.url} (listening on {where}; --host changes it). "
-          "Ctrl-C stops it.", flush=True)  # fmt: skip
+    print(f"page ready: panel and scene sent {time.perf_counter() - t0:.2f} s after the "
+          "arguments were read", flush=True)  # fmt: skip
     try:
         while True:
             time.sleep(1.0)
