@@ -124,23 +124,38 @@ def _sections() -> list[str]:
     ]
 
 
+_ROLE = re.compile(r":(?:py:)?\w+:`~?([^`<]+?)(?:\s*<[^>]+>)?`")
+_CODE = re.compile(r"(``.+?``|`[^`]+`)")
+
+
+def _markdown(text: str) -> str:
+    """rST prose as Markdown table-cell text: roles become code, the rest is escaped."""
+    text = _ROLE.sub(lambda m: f"`{m.group(1).rsplit('.', 1)[-1]}`", text)
+    parts = _CODE.split(text)
+    out = []
+    for part in parts:
+        if part.startswith("`"):
+            out.append(part.replace("|", "\\|"))
+            continue
+        for ch in "\\*_|$<>[]":
+            part = part.replace(ch, "\\" + ch)
+        out.append(part)
+    return "".join(out)
+
+
 def _summary_line(obj: Any, kind: str) -> str:
-    """The docstring's first sentence, escaped for a Markdown table cell."""
+    """The docstring's first paragraph, as Markdown for a table cell."""
     if kind == "data":
         return (
             f"{type(obj).__name__} of {len(obj)}" if hasattr(obj, "__len__") else type(obj).__name__
         )
     doc = inspect.getdoc(obj) or ""
-    first = doc.strip().split("\n\n")[0].replace("\n", " ")
-    for ch in "\\*_|$<>[]":
-        first = first.replace(ch, "\\" + ch)
-    return first.replace("\\\\", "\\")
+    return _markdown(doc.strip().split("\n\n")[0].replace("\n", " "))
 
 
 def _first_line(module: types.ModuleType) -> str:
     doc = inspect.getdoc(module) or ""
-    first = doc.strip().splitlines()[0] if doc.strip() else ""
-    return first.replace("|", "\\|")
+    return _markdown(doc.strip().splitlines()[0]) if doc.strip() else ""
 
 
 def _stub(full: str, kind: str) -> str:
@@ -343,17 +358,31 @@ def scenarios_table(report: dict[str, Any]) -> str:
 
 
 def reaching_table(report: dict[str, Any]) -> str:
-    """The benchmark's JSON as a table: shares in %, w to 4 digits, the best law in bold."""
+    """The benchmark's JSON as a table: shares in %, times in s, the best law in bold.
+
+    A column that is zero for every controller (a time the run did not measure) is left out.
+    """
     rows = report["controllers"]
-    keys = [k for k in next(iter(rows.values())) if k != "trials"]
+    first = next(iter(rows.values()))
+    keys = [
+        k
+        for k, v in first.items()
+        if k != "trials"
+        and isinstance(v, int | float)
+        and any(stats.get(k) for stats in rows.values())
+    ]
     lines = ["| controller | " + " | ".join(k.replace("_", " ") for k in keys) + " |"]
     lines.append("|---|" + "---|" * len(keys))
     for name, stats in rows.items():
         cells = []
         for k in keys:
-            v = stats[k]
-            if k in ("arrived", "failed", "missed"):
+            v = stats.get(k)
+            if v is None:
+                cells.append("")
+            elif k in ("arrived", "failed", "missed", "not_arrived"):
                 cells.append(f"{100 * v:.1f}%")
+            elif "time" in k:
+                cells.append(_seconds(float(v)))
             elif isinstance(v, float):
                 cells.append(f"{v:.4g}")
             else:
