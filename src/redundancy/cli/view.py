@@ -35,6 +35,31 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+def exposure_warning(host: str) -> str | None:
+    """The warning printed before serving on ``host``: None on loopback."""
+    if is_loopback(host):
+        return None
+    return (f"redundancy: warning: the viewer has no authentication; on --host {host} "
+            "anyone who can reach this machine on the network can use it")  # fmt: skip
+
+
+def check_listen_address(host: str) -> None:
+    """Refuse a ``--host`` this machine cannot listen on, before the server starts
+    (the server would otherwise keep trying further ports)."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host.strip().strip("[]"), 0, type=socket.SOCK_STREAM)
+        family, kind, proto, _, address = infos[0]
+        with socket.socket(family, kind, proto) as s:
+            s.bind(address)
+    except OSError as exc:
+        raise InputError(
+            f"cannot listen on --host {host}: {exc.strerror or exc}; give an address of "
+            "this machine (default 127.0.0.1)"
+        ) from None
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("view", help="an interactive web viewer (viser)")
     add_model_argument(p)
@@ -67,10 +92,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"{args.result} holds a run of {result.q.shape[1]} joints, {robot.name} has {robot.n}"
         )
+    check_listen_address(args.host)
     loopback = is_loopback(args.host)
-    if not loopback:
-        print(f"redundancy: warning: the viewer has no authentication; on --host {args.host} "
-              "anyone who can reach this machine on the network can use it", file=sys.stderr)  # fmt: skip
+    warning = exposure_warning(args.host)
+    if warning:
+        print(warning, file=sys.stderr)
     viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles)
     if result is not None:
         viewer.replay(result)

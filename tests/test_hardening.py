@@ -1,0 +1,412 @@
+"""Hostile input at every boundary (issue 13): one-line errors, no silent wrong answer,
+no lost or poisoned work. Each test stands for a class of defects, not one case."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import redundancy as rd
+from redundancy.analysis.design import parse_grid
+from redundancy.analysis.workspace import PlanarArm3R, workspace_map
+from redundancy.cli.main import main
+from redundancy.cli.view import exposure_warning, is_loopback
+from redundancy.control.registry import make_controller
+from redundancy.errors import InputError, ModelError, NumericalError, SimulationError
+from redundancy.models import load_urdf
+from redundancy.simulation import Result, get_scenario, simulate
+from redundancy.simulation.trajectory import Trajectory
+from robot_data import erd_urdf
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
+    code = main(argv)
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("redundancy: error: "), err
+    return lines[0]
+
+
+# -- result files ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    folder = tmp_path_factory.mktemp("run")
+    result = get_scenario("yoshikawa-fig3").run(duration=0.5)
+    return result.save_npz(folder / "run.npz"), result.save_csv(folder / "run.csv")
+
+
+def _npz_variant(src: Path, dst: Path, **changes: object) -> Path:
+    with np.load(src) as data:
+        arrays = {k: data[k] for k in data.files}
+    for k, v in changes.items():
+        if v is None:
+            del arrays[k]
+        else:
+            arrays[k] = np.asarray(v)
+    np.savez(dst, **arrays)  # type: ignore[arg-type]
+    return dst
+
+
+def test_bad_result_files_are_refused_in_one_line(
+    saved_run: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    npz, csv = saved_run
+    raw = npz.read_bytes()
+    text = csv.read_text().splitlines()
+    with np.load(npz) as data:
+        q = data["q"]
+    files = {
+        "truncated.npz": raw[: len(raw) // 2],
+        "text.npz": b"not an archive\n",
+        "empty.npz": b"",
+        "truncated.csv": "\n".join(text[:1]),
+        "badmeta.csv": "\n".join(["# {not json", *text[1:]]),
+        "ragged.csv": "\n".join([*text[:4], "1,2,3"]),
+        "words.csv": "\n".join([*text[:4], text[4].replace("0", "x", 1)]),
+        "binary.csv": b"# {}\n\xff\xfe\x00\x00",
+    }
+    paths = []
+    for name, content in files.items():
+        p = tmp_path / name
+        p.write_bytes(content if isinstance(content, bytes) else content.encode())
+        paths.append(p)
+    paths += [
+        _npz_variant(npz, tmp_path / "nokeys.npz", q=None, w=None),
+        _npz_variant(npz, tmp_path / "nometa.npz", meta=None),
+        _npz_variant(npz, tmp_path / "badmeta.npz", meta="{oops"),
+        _npz_variant(npz, tmp_path / "listmeta.npz", meta="[1, 2]"),
+        _npz_variant(npz, tmp_path / "typemeta.npz", meta='{"robot": 3}'),
+        _npz_variant(npz, tmp_path / "shapes.npz", q=q[:3]),
+        _npz_variant(npz, tmp_path / "nan.npz", q=q * np.nan),
+        _npz_variant(npz, tmp_path / "objects.npz", w=np.array([{}, None], dtype=object)),
+    ]
+    for p in paths:
+        with pytest.raises(InputError) as exc:
+            Result.load(p)
+        assert str(p) in str(exc.value) and "\n" not in str(exc.value)
+        # the viewer refuses it before starting its server
+        line = _one_line_error(capsys, ["view", "--result", str(p), "--port", "0"])
+        assert str(p) in line
+    assert Result.load(npz).equals(Result.load(csv), tol=1e-12)
+
+
+# -- output paths, numbers on the command line ----------------------------------------
+
+
+def test_output_paths_are_checked_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    a_file = tmp_path / "x.npz"
+    a_file.write_text("")
+    for argv in (
+        ["simulate", "yoshikawa-fig3", "--out", "/dev/null"],
+        ["workspace", "yoshikawa-fig3", "--out", str(a_file)],
+        ["workspace", "yoshikawa-fig3", "--out", str(a_file / "below")],
+        ["benchmark", "reaching", "--out", str(a_file), "--trials", "1"],
+        ["design", "--grid", "l0=0.7;l1=0.6;l2=0.85;l3=0.2", "--out", str(a_file)],
+        ["reproduce", "--out", str(a_file)],
+        ["simulate", "yoshikawa-fig3", "--animate", str(tmp_path / "missing" / "a.gif")],
+    ):
+        line = _one_line_error(capsys, argv)
+        assert "--out" in line or "--animate" in line
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["benchmark", "reaching", "--seed", "-1"],
+        ["benchmark", "reaching", "--trials", "1e3"],
+        ["benchmark", "reaching", "--trials", "0"],
+        ["benchmark", "reaching", "--trials", "100000000000"],
+        ["simulate", "yoshikawa-fig3", "--dt", "nan"],
+        ["simulate", "yoshikawa-fig3", "--k1", "inf"],
+        ["simulate", "yoshikawa-fig3", "--duration", "1e999"],
+        ["workspace", "panda", "--resolution", "99999999999999999999999"],
+        ["workspace", "panda", "--chunks", "9223372036854775807"],
+        ["analyze", "yoshikawa-fig3", "--q", "0,nan,0"],
+        ["self-motion", "yoshikawa-fig3", "--position", "0.5,0.5", "--step", "1e-300"],
+    ],
+)
+def test_bad_numbers_are_one_line_errors(
+    capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    _one_line_error(capsys, argv)
+
+
+def test_debug_shows_the_traceback() -> None:
+    with pytest.raises(ModelError):
+        main(["--debug", "analyze", "no-such-model", "--q", "0"])
+
+
+# -- design grids ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "grid, message",
+    [
+        ("l0=0.7;l1=1e300;l2=0.85;l3=0.2", "at most"),
+        ("l0=0.7;l1=nan;l2=0.85;l3=0.2", "finite"),
+        ("l0=0.7;l1=inf;l2=0.85;l3=0.2", "finite"),
+        ("l0=0.7;l1=0.5:0.7:1e9;l2=0.85;l3=0.2", "variants"),
+        ("l0=0.7;l1=0.5:0.7:1001;l2=0.5:0.9:1000;l3=0.2", "variants"),
+        ("l0=0.7;l1=0.5;l1=0.6;l2=0.85;l3=0.2", "twice"),
+        ("l0=0.7;l1=0;l2=0.85;l3=0.2", "> 0"),
+    ],
+)
+def test_design_grids_refuse_what_they_cannot_rank(grid: str, message: str) -> None:
+    with pytest.raises(InputError, match=message):
+        parse_grid(grid)
+
+
+def test_design_files_refuse_non_finite_lengths(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    f = tmp_path / "d.csv"
+    f.write_text("l0,l1,l2,l3\n0.7,0.6,0.85,0.2\n0.7,nan,0.85,0.2\n")
+    assert f"{f}:3:" in _one_line_error(capsys, ["design", "--file", str(f)])
+    with pytest.raises(InputError):
+        PlanarArm3R(0.7, float("inf"), 0.85, 0.2)
+
+
+# -- times ----------------------------------------------------------------------------
+
+
+def test_a_zero_duration_is_not_the_default(capsys: pytest.CaptureFixture[str]) -> None:
+    sc = get_scenario("yoshikawa-fig3")
+    with pytest.raises(InputError, match="duration"):
+        sc.run(duration=0.0)
+    _one_line_error(capsys, ["simulate", "yoshikawa-fig3", "--duration", "0"])
+    assert "longer than the duration" in _one_line_error(
+        capsys, ["simulate", "yoshikawa-fig3", "--dt", "20"]
+    )
+    assert len(sc.run(duration=0.05)) == 6  # dt = 0.01: t = 0 ... 0.05
+
+
+class _TurnsNaN(Trajectory):
+    """A line that becomes NaN after t = 0.3 s (a user's trajectory gone wrong)."""
+
+    duration = 1.0
+
+    def __init__(self, start: np.ndarray | None = None) -> None:
+        self.start = np.zeros(3) if start is None else start
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        p = self.start + np.array([0.0, -0.01 * t, 0.0])
+        return (p * np.nan if t > 0.3 else p), np.array([0.0, -0.01, 0.0])
+
+    def anchored(self, start: np.ndarray) -> Trajectory:
+        return _TurnsNaN(start)
+
+
+def test_a_trajectory_that_turns_nan_keeps_the_run_so_far() -> None:
+    arm = rd.get_model("yoshikawa-fig3")
+    ctrl = make_controller("manipulability", arm, k1=1.0)
+    with pytest.raises(SimulationError, match="not finite") as exc:
+        simulate(ctrl, _TurnsNaN(), np.radians([-90.0, 175.0, 0.0]))
+    partial = exc.value.result
+    assert isinstance(partial, Result) and not partial.completed
+    assert 25 <= len(partial) <= 31 and np.all(np.isfinite(partial.q))
+
+
+# -- huge numbers, gradients at the singularity -------------------------------------------
+
+
+def _urdf(tmp: Path, origin: str, lim: str = "1") -> Path:
+    p = tmp / "huge.urdf"
+    p.write_text(
+        '<robot name="huge"><link name="a"/><link name="b"/><link name="c"/>'
+        '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/>'
+        f'<origin xyz="{origin}"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        '<joint name="j2" type="prismatic"><parent link="b"/><child link="c"/>'
+        f'<axis xyz="1 0 0"/><limit lower="-{lim}" upper="{lim}" effort="1" velocity="1"/>'
+        "</joint></robot>"
+    )
+    return p
+
+
+def test_huge_numbers_give_an_error_or_a_number(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    huge = _urdf(tmp_path, "1e308 0 0")
+    with pytest.raises(ModelError, match="1e\\+06 m"):
+        load_urdf(huge)
+    assert "1e+06 m" in _one_line_error(capsys, ["analyze", "--urdf", str(huge), "--q", "0,0"])
+    arm = load_urdf(_urdf(tmp_path, "1 0 0", lim="1e308"), task="x,y")
+    assert rd.manipulability(arm, [0.3, 2.0]) == pytest.approx(2.0, rel=1e-12)  # w = |q2|
+    for q in ([0.3, 1e300], [[0.3, 1.0], [0.3, 1e300]]):
+        with pytest.raises(NumericalError, match="overflowed"):
+            rd.manipulability(arm, q)
+        with pytest.raises(NumericalError):
+            rd.manipulability_and_gradient(arm, q)
+    with pytest.raises(NumericalError):
+        rd.analyze(arm, [0.3, 1e300])
+
+
+def _fig3_gradient_limit() -> np.ndarray:
+    """d w / d q approached along q = (0, s, s), s -> 0+, from the closed form of w
+    (an independent formula: planar 3R, the 2 x 2 Gram determinant), by central
+    differences at s = 1e-5 (the gradient is smooth there; its change is O(s))."""
+    a = PlanarArm3R.from_robot(rd.get_model("yoshikawa-fig3"))
+
+    def w(q: np.ndarray) -> float:
+        t1, t2, t3 = q
+        c = [np.cos(t1), np.cos(t1 + t2), np.cos(t1 + t2 + t3)]
+        s = [np.sin(t1), np.sin(t1 + t2), np.sin(t1 + t2 + t3)]
+        lengths = [a.l1, a.l2, a.l3]
+        # J columns: d(x, y)/d theta_i for the arm pointing along +y at theta = 0
+        cols = []
+        for i in range(3):
+            cols.append(
+                [
+                    -sum(lengths[k] * c[k] for k in range(i, 3)),
+                    -sum(lengths[k] * s[k] for k in range(i, 3)),
+                ]
+            )
+        J = np.array(cols).T
+        return float(np.sqrt(np.linalg.det(J @ J.T)))
+
+    q = np.array([0.0, 1e-5, 1e-5])
+    h = 1e-8
+    return np.array([(w(q + h * e) - w(q - h * e)) / (2 * h) for e in np.eye(3)])
+
+
+def test_gradient_is_continuous_into_the_singularity() -> None:
+    arm = rd.get_model("yoshikawa-fig3")
+    limit = _fig3_gradient_limit()
+    np.testing.assert_allclose(limit, [0.0, 0.599, 0.273], atol=2e-3)  # the issue's numbers
+    _, g = rd.manipulability_and_gradient(arm, [0.0, 1e-12, 1e-12])
+    np.testing.assert_allclose(g, limit, atol=1e-4)
+    grads = [rd.manipulability_gradient(arm, [0.0, s, s]) for s in np.logspace(-13, -4, 37)]
+    steps = np.abs(np.diff(grads, axis=0)).max()
+    assert steps < 1e-4  # no jump anywhere on the way in
+    np.testing.assert_allclose(grads[0], limit, atol=1e-4)
+    # exactly at the singularity: finite (an element of the generalized gradient)
+    assert np.all(np.isfinite(rd.manipulability_gradient(arm, [0.0, 0.0, 0.0])))
+
+
+# -- URDF chains, tips, tasks -----------------------------------------------------------
+
+
+def test_a_task_the_chain_cannot_carry_is_refused() -> None:
+    pendulum = erd_urdf("double_pendulum.urdf")
+    with pytest.raises(ModelError, match="task 'pose' has 6 components .* has 2 joints"):
+        load_urdf(pendulum, base="base_link", tip="link2", task="pose")
+    assert load_urdf(pendulum, base="base_link", tip="link2").task.name == "x"
+    so100 = erd_urdf("so_arm_description/urdf/so100.urdf")
+    with pytest.raises(ModelError, match="5 joints"):
+        load_urdf(so100, task="pose", collision=False)
+    assert load_urdf(so100, collision=False).task.name == "position"
+
+
+@pytest.mark.parametrize(
+    "suffix, n, tip",
+    [
+        ("z1_description/urdf/z1.urdf", 6, "gripperStator"),
+        ("b1_description/urdf/b1-z1.urdf", 6, "gripperStator"),
+        ("so_arm_description/urdf/so100.urdf", 5, "gripper"),
+    ],
+)
+def test_default_tips_leave_the_gripper_out(suffix: str, n: int, tip: str) -> None:
+    robot = load_urdf(erd_urdf(suffix), collision=False)
+    assert robot.n == n and robot.source.endswith(f"-> {tip})")
+    assert not any("gripper" in j.lower() or "jaw" in j.lower() for j in robot.joint_names)
+
+
+def test_an_explicit_tip_may_take_the_gripper() -> None:
+    robot = load_urdf(erd_urdf("so_arm_description/urdf/so100.urdf"), tip="jaw", collision=False)
+    assert robot.n == 6 and robot.joint_names[-1] == "gripper"
+
+
+def test_empty_robot_says_what_is_missing() -> None:
+    with pytest.raises(ModelError, match="lacks the name attribute of <robot> and any <link>"):
+        load_urdf(erd_urdf("ur_description/urdf/ur3.urdf"))
+
+
+def test_mesh_errors_do_not_tell_which_paths_exist(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
+) -> None:
+    existing = tmp_path / "notes.txt"
+    existing.write_text("not a mesh")
+    messages = []
+    for name in (str(existing), str(tmp_path / "missing.stl"), "package://nowhere/m.stl"):
+        p = tmp_path / "r.urdf"
+        p.write_text(
+            '<robot name="r"><link name="a"/><link name="b"><collision><geometry>'
+            f'<mesh filename="{name}"/></geometry></collision></link>'
+            '<joint name="j" type="revolute"><parent link="a"/><child link="b"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+            "</robot>"
+        )
+        with caplog.at_level(logging.DEBUG), pytest.raises(ModelError) as exc:
+            load_urdf(p)
+        messages.append(str(exc.value).replace(name, "NAME"))
+    assert len(set(messages)) == 1, messages
+    out, err = capfd.readouterr()
+    assert "Unable to resolve" not in out + err + caplog.text
+
+
+def test_a_non_loopback_host_is_warned_about(capsys: pytest.CaptureFixture[str]) -> None:
+    assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
+    assert not is_loopback("0.0.0.0") and not is_loopback("192.0.2.1")
+    assert exposure_warning("127.0.0.1") is None
+    warning = exposure_warning("0.0.0.0")
+    assert warning is not None and "no authentication" in warning and "\n" not in warning
+    # 192.0.2.1 (TEST-NET-1) is no address of this machine: refused before serving
+    # (the server would otherwise go on trying port after port)
+    assert "cannot listen on --host 192.0.2.1" in _one_line_error(
+        capsys, ["view", "yoshikawa-fig3", "--host", "192.0.2.1", "--port", "0"]
+    )
+
+
+# -- sweeps: damaged chunks ---------------------------------------------------------------
+
+
+def _chunk_files(out: Path) -> list[Path]:
+    return sorted((out / "chunks").glob("*.npy"))
+
+
+def test_damaged_sweep_chunks_are_recomputed_to_the_same_map(tmp_path: Path) -> None:
+    arm = rd.get_model("yoshikawa-fig3")
+    clean = workspace_map(arm, 24, phis=90, chunks=6, out=str(tmp_path / "clean"))
+    out = tmp_path / "run"
+    first = workspace_map(arm, 24, phis=90, chunks=6, out=str(out))
+    assert first.recomputed_chunks == ()
+    files = _chunk_files(out)
+    assert len(files) == 6
+    shape = np.load(files[2]).shape
+    raw = files[1].read_bytes()
+    files[1].write_bytes(raw[: len(raw) // 2])  # truncated
+    np.save(files[2], np.zeros(shape))  # zeros of the right shape
+    np.save(files[3], np.full(shape, np.nan))  # NaN of the right shape
+    files[4].write_bytes(b"")  # emptied
+    files[5].with_suffix(".json").unlink()  # no record (an older sweep's chunk)
+    again = workspace_map(arm, 24, phis=90, chunks=6, out=str(out))
+    assert again.recomputed_chunks == (1, 2, 3, 4, 5)
+    np.testing.assert_array_equal(again.values, clean.values)
+    assert again.average == clean.average
+    # and the repaired chunks are trusted again
+    assert workspace_map(arm, 24, phis=90, chunks=6, out=str(out)).recomputed_chunks == ()
+
+
+def test_design_output_says_which_chunks_were_recomputed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["design", "--grid", "l0=0.7;l1=0.4:0.8:20;l2=0.85;l3=0.2", "--resolution", "8",
+            "--out", str(tmp_path), "--json"]  # fmt: skip
+    assert main(argv) == 0
+    clean = json.loads(capsys.readouterr().out)
+    assert clean["recomputed_chunks"] == []
+    chunk = _chunk_files(tmp_path)[1]
+    np.save(chunk, np.zeros(np.load(chunk).shape))
+    assert main(argv) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["recomputed_chunks"] == [1] and again["ranking"] == clean["ranking"]
+    assert main(argv[:-1]) == 0
+    assert "recomputed" not in capsys.readouterr().out  # nothing damaged this time
