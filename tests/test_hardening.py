@@ -296,7 +296,7 @@ def test_gradient_is_continuous_into_the_singularity() -> None:
 
 def test_a_task_the_chain_cannot_carry_is_refused() -> None:
     pendulum = erd_urdf("double_pendulum.urdf")
-    with pytest.raises(ModelError, match="task 'pose' has 6 components .* has 2 joints"):
+    with pytest.raises(ModelError, match=r"task 'pose' has 6 components .* has 2 joints"):
         load_urdf(pendulum, base="base_link", tip="link2", task="pose")
     assert load_urdf(pendulum, base="base_link", tip="link2").task.name == "x"
     so100 = erd_urdf("so_arm_description/urdf/so100.urdf")
