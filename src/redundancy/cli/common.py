@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -158,8 +159,8 @@ def joint_values(robot: Robot, text: str, degrees: bool) -> np.ndarray:
 
 def jsonable(value: Any) -> Any:
     """numpy and non-finite floats to plain JSON (inf and NaN become null)."""
-    if isinstance(value, dict):
-        return {k: jsonable(v) for k, v in value.items()}
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):

@@ -1,0 +1,246 @@
+"""A fuzz test over the command-line grammar of every command (hypothesis).
+
+The grammar is read from the parser itself (``build_parser()``: every command and
+subcommand, their options, choices, value types and positionals), so a command or
+flag added later is fuzzed without a change here. Each invocation mixes valid and
+hostile tokens: numbers of every kind (negative, huge, NaN, inf, not numbers),
+paths that are files where folders are wanted, folders where files are wanted,
+missing paths, truncated or foreign result files, URDFs that are empty or huge.
+
+The contract: an invocation either succeeds (exit 0), or prints exactly one line
+``redundancy: error: ...`` on stderr and exits 2. No traceback, no exit 1 for bad
+input, no "internal error". Most run in-process (``main(argv)``, fast); the viewer,
+which serves until stopped when it succeeds, runs as a subprocess.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from redundancy.cli.common import finite_number, whole_number
+from redundancy.cli.main import build_parser, main
+from redundancy.models import model_names
+from redundancy.simulation import get_scenario, scenario_names
+from robot_data import erd_urdf
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Option values that bound the work of a successful run (used only when the
+# option exists on the command, and only as a default: a drawn value comes after
+# it and wins). Not a list of the grammar: commands and flags come from the parser.
+CHEAP = {"--trials": "2", "--samples": "64", "--resolution": "6", "--chunks": "2",
+         "--duration": "0.2"}  # fmt: skip
+# Commands that serve until stopped when they succeed: fuzzed in a subprocess.
+SERVERS = {("view",)}
+
+INTS = ["0", "1", "2", "3", "-1", "1.5", "1e3", "x", "", "9223372036854775807",
+        "9223372036854775808", "99999999999999999999999"]  # fmt: skip
+FLOATS = ["0", "0.05", "1", "-1", "-0", "2.5", "20", "1e-300", "1e308", "1e999", "nan",
+          "inf", "-inf", "x", "", "0x10"]  # fmt: skip
+
+
+def _leaves(
+    parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()
+) -> Iterator[tuple[tuple[str, ...], argparse.ArgumentParser]]:
+    """(command path, parser) of every runnable command, read from the parser."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _leaves(sub, (*prefix, name))
+            return
+    yield prefix, parser
+
+
+GRAMMAR = dict(_leaves(build_parser()))
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
+    """Paths of every kind, made once: good and bad inputs, files and folders."""
+    d = tmp_path_factory.mktemp("fuzz-files")
+    (d / "a-folder").mkdir()
+    (d / "text.txt").write_text("hello\n")
+    (d / "empty.npz").write_bytes(b"")
+    (d / "text.npz").write_text("not a zip\n")
+    run = get_scenario("yoshikawa-fig3").run(duration=0.2)
+    good_npz = run.save_npz(d / "run.npz")
+    run.save_csv(d / "run.csv")
+    raw = good_npz.read_bytes()
+    (d / "truncated.npz").write_bytes(raw[: len(raw) // 3])
+    (d / "design.csv").write_text("l0,l1,l2,l3\n0.7,0.6,0.85,0.2\n")
+    (d / "design-nan.csv").write_text("l0,l1,l2,l3\n0.7,nan,0.85,0.2\n")
+    (d / "empty.urdf").write_text('<?xml version="1.0"?><robot/>')
+    (d / "huge.urdf").write_text(
+        '<robot name="h"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
+        '<parent link="a"/><child link="b"/><origin xyz="1e308 0 0"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    np.save(d / "array.npy", np.zeros(3))
+    out = [str(p) for p in sorted(d.iterdir())]
+    out += ["/dev/null", "/", str(d / "missing" / "deeper"), str(d / "new-folder"), "x.gif",
+            "movie.mp4", "x.png"]  # fmt: skip
+    out += [erd_urdf("double_pendulum.urdf"), erd_urdf("so_arm_description/urdf/so100.urdf")]
+    return out
+
+
+def _words() -> list[str]:
+    """Strings a user might type where a name or a list is wanted."""
+    from redundancy.control.registry import CONTROLLERS
+
+    return ["", " ", "x", "-", "--", "0", "-1", "nan", "1e308", "0,0,0", "0,nan,0",
+            "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4", "-0.5,1.2,0.3", "1,2", "0.5,0.5", "5,5",
+            "0.5;0.5", "l0=0.7;l1=0.5:0.7:2;l2=0.85;l3=0.2", "l0=0.7;l1=1e300;l2=0.85;l3=0.2",
+            "l0=0.7;l0=0.7;l1=0.6;l2=0.85;l3=0.2", "l1=0.5", "x,y", "x,x", "pose",
+            "position", "planar", "orientation", "base_link", "link2", "rrmc,park",
+            "rrmc,,", *model_names(), *scenario_names(), *CONTROLLERS]  # fmt: skip
+
+
+def _value(action: argparse.Action, words: list[str], files: list[str]) -> st.SearchStrategy[str]:
+    if action.choices is not None:
+        return st.sampled_from([*map(str, action.choices), "bogus", ""])
+    if action.type in (int, whole_number):
+        return st.sampled_from(INTS)
+    if action.type in (float, finite_number):
+        return st.sampled_from(FLOATS)
+    return st.sampled_from(words + files)
+
+
+@st.composite
+def invocation(draw: st.DrawFn, command: tuple[str, ...], files: list[str]) -> list[str]:
+    parser = GRAMMAR[command]
+    words = _words()
+    options = [a for a in parser._actions if a.option_strings and a.dest != "help"]
+    positionals = [a for a in parser._actions if not a.option_strings]
+    argv = list(command)
+    flags = {s for a in options for s in a.option_strings}
+    for flag, value in CHEAP.items():
+        if flag in flags:
+            argv += [flag, value]
+    for a in positionals:
+        if a.nargs == "?" and draw(st.booleans()):
+            continue
+        argv.append(draw(_value(a, words, files)))
+    chosen = draw(st.lists(st.sampled_from(options), max_size=5)) if options else []
+    for a in chosen:
+        argv.append(draw(st.sampled_from(a.option_strings)))
+        if a.nargs != 0:
+            argv.append(draw(_value(a, words, files)))
+    if draw(st.integers(0, 9)) == 0:  # now and then a stray token
+        argv.insert(draw(st.integers(1, len(argv))), draw(st.sampled_from(["--nope", "-z", "7"])))
+    return argv
+
+
+def _check(argv: list[str], code: int, out: str, err: str) -> None:
+    lines = err.splitlines()
+    assert "Traceback" not in err and "internal error" not in err, (argv, err)
+    if code == 0:
+        assert not any(line.startswith("redundancy: error") for line in lines), (argv, err)
+        return
+    assert code == 2, (argv, code, err)
+    errors = [line for line in lines if line.startswith("redundancy:")]
+    assert len(errors) == 1 and errors[0].startswith("redundancy: error: "), (argv, err)
+    # nothing but that line (a command's own progress lines aside)
+    assert [line for line in lines if not line.startswith("reproducing ")] == errors, (argv, err)
+
+
+IN_PROCESS = sorted(c for c in GRAMMAR if c not in SERVERS)
+
+
+def _fuzz_in_process(
+    command: tuple[str, ...], files: list[str], capsys: pytest.CaptureFixture[str], examples: int
+) -> None:
+    @settings(max_examples=examples, deadline=None, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])  # fmt: skip
+    @given(data=st.data())
+    def run(data: st.DataObject) -> None:
+        argv = data.draw(invocation(command, files))
+        capsys.readouterr()
+        code = main(argv)
+        out, err = capsys.readouterr()
+        _check(argv, code, out, err)
+
+    run()
+
+
+@pytest.mark.parametrize("command", IN_PROCESS, ids=" ".join)
+def test_every_command_fails_in_one_line_or_succeeds_quick(
+    command: tuple[str, ...], files: list[str], tmp_path: Path,
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    monkeypatch.chdir(tmp_path)  # outputs with relative names land here
+    _fuzz_in_process(command, files, capsys, examples=6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", IN_PROCESS, ids=" ".join)
+def test_every_command_fails_in_one_line_or_succeeds(
+    command: tuple[str, ...], files: list[str], tmp_path: Path,
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    heavy = command == ("reproduce",)  # every success recomputes the paper's figures
+    _fuzz_in_process(command, files, capsys, examples=8 if heavy else 60)
+
+
+def _run_subprocess(argv: list[str], cwd: Path, serve_seconds: float) -> tuple[int, str, str]:
+    """Run the command; one still serving after ``serve_seconds`` counts as success."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "redundancy", *argv], cwd=cwd, env=env, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        out, err = proc.communicate(timeout=serve_seconds)
+        return proc.returncode, out, err
+    except subprocess.TimeoutExpired:
+        proc.terminate()
+        out, err = proc.communicate(timeout=30)
+        assert "viewer for" in out, (argv, out, err)
+        return 0, out, err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", sorted(SERVERS), ids=" ".join)
+def test_servers_fail_in_one_line_or_serve(
+    command: tuple[str, ...], files: list[str], tmp_path: Path
+) -> None:
+    @settings(max_examples=10, deadline=None, database=None,
+              suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+    @given(data=st.data())
+    def run(data: st.DataObject) -> None:
+        argv = data.draw(invocation(command, files))
+        # on loopback whatever else was drawn (a drawn --host is tested in-process)
+        argv += ["--host", "127.0.0.1"]
+        t0 = time.monotonic()
+        code, out, err = _run_subprocess(argv, tmp_path, serve_seconds=25.0)
+        assert time.monotonic() - t0 < 90
+        _check(argv, code, out, err)
+
+    run()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["analyze", "panda", "--q", "0,nan"],
+        ["simulate", "yoshikawa-fig3", "--duration", "0"],
+        ["design", "--grid", "l0=0.7;l1=1e300;l2=0.85;l3=0.2"],
+        ["view", "--result", "/dev/null"],
+        ["nope"],
+    ],
+)
+def test_one_line_errors_as_a_user_sees_them(argv: list[str], tmp_path: Path) -> None:
+    """The same contract through the real entry point (a new interpreter, warnings on)."""
+    code, _, err = _run_subprocess(argv, tmp_path, serve_seconds=120.0)
+    assert code == 2 and len(err.splitlines()) == 1 and err.startswith("redundancy: error: ")
