@@ -13,7 +13,8 @@ gradient (dw/dq (5.2) for ``qp-manipulability``) and the velocity dampers
     lo_i = max(-qdot_max_i, -xi_d (q_i - lower_i - rho_s) / (rho_i - rho_s))  within rho_i of lower_i,
     hi_i = min(+qdot_max_i, +xi_d (upper_i - q_i - rho_s) / (rho_i - rho_s))  within rho_i of upper_i,
 
-so a joint slows down as it nears a limit and stops ``rho_s`` short of it.
+so a joint slows down as it nears a limit and stops ``rho_s`` short of it
+(qdot_max_i is the joint's velocity limit, ``free_speed`` where it has none).
 
 The task weight: with ``task_weight`` beta0 > 0, beta = beta0 / sum|e| (e the pose
 error against the reference pose, [t; rpy] in the tool frame for a 6-D task), and
@@ -41,6 +42,7 @@ import numpy.typing as npt
 
 from ..errors import InputError, NumericalError
 from ..geometry.shapes import Obstacle
+from ..kinematics.layout import PLAN_FLOATS
 from ..robot import Robot
 from . import kernels as CK
 from . import qp_kernels as QK
@@ -75,6 +77,7 @@ class QPParameters:
         obstacle_influence: d_i, clearance where an obstacle constraint starts [m].
         obstacle_stop: d_s, the clearance kept from every obstacle [m].
         obstacle_gain: xi_o, the approach speed scale [m/s].
+        free_speed: the velocity bound of a joint that has no velocity limit [rad/s or m/s].
     """
 
     damping: float = 0.01
@@ -87,6 +90,7 @@ class QPParameters:
     obstacle_influence: float = 0.2
     obstacle_stop: float = 0.02
     obstacle_gain: float = 0.5
+    free_speed: float = 2.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -103,6 +107,8 @@ class QPParameters:
             raise InputError(
                 f"QP damping must be > 0 (it keeps the QP strictly convex), got {self.damping}"
             )
+        if not self.free_speed > 0:
+            raise InputError(f"QP free_speed must be > 0, got {self.free_speed}")
         if not (self.stop < self.influence and self.damper_gain > 0):
             raise InputError(
                 f"QP dampers need stop < influence and damper_gain > 0, got stop {self.stop}, "
@@ -114,10 +120,10 @@ class QPParameters:
                 f"{self.obstacle_influence}"
             )
 
-    def scalars(self) -> tuple[float, float, float, float, float, float]:
+    def scalars(self) -> tuple[float, float, float, float, float, float, float]:
         """The law vector's scalars, in the order of :data:`qp_kernels.LAW_FIELDS`."""
         return (self.damping, self.gradient_gain, self.influence, self.stop, self.damper_gain,
-                self.task_weight)  # fmt: skip
+                self.task_weight, self.free_speed)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,7 +250,7 @@ class QPLaw(Controller):
         m = rows.shape[0]
         sc, fb = kin._sc, kin._fb
         frames, J, _, _, X, _, xi, e6, _, _, _, _ = CK.unpack_scratch(sc, n, m)
-        h1 = fb[CK.h1_offset(n) : CK.h1_offset(n) + 6]
+        h1 = PLAN_FLOATS.view(fb, "h1", n, m)
         nu = np.array(velocity, dtype=float)
         nu[rows] -= h1[rows] * e6[rows]
         Jt = J[rows]
@@ -271,7 +277,7 @@ class QPLaw(Controller):
     ) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self.obstacles:
             return None, None
-        from ..geometry.links import clearances
+        from ..geometry.clearance import clearances
 
         pr = self.params
         rows, rhs = [], []

@@ -12,6 +12,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..kinematics import kernels as K
 from . import kernels as CK
 from .plan import plan_step
 from .qp_kernels import servo_error
@@ -99,9 +100,7 @@ def reach_plan(  # type: ignore[no-untyped-def]
 ):
     """The servo loop on a compiled plan; returns (outcome, steps taken). q is advanced in
     place; w_out[k] and q_out[k] receive w and q at the k-th configuration."""
-    n = q.shape[0]
-    m = ib[1]
-    rows = ib[2 + n : 2 + n + m]
+    n, m, _, _, _, rows = K.chain_views(fb, ib)
     qd = np.empty(n)
     tmp = np.empty(n)
     nu = np.zeros(6)

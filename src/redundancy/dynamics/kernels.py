@@ -91,46 +91,86 @@ def apply_inertia(C, s, out):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def composite_inertias(frames, mass, com, inertia, comp):  # type: ignore[no-untyped-def]
-    """Composite inertias comp[i] = sum_{k >= i} of the bodies' (m, h, I_o) in the world."""
+def composite_inertias(frames, mass, com, inertia, comp):
+    """Composite inertias comp[i] = sum_{k >= i} of the bodies' (m, h, I_o) in the world.
+
+    Written out with scalar accumulators: the rotated inertia R I R^T and the
+    parallel-axis term m (|c|^2 E - c c^T) of each body, six unique entries.
+    """
     n = mass.shape[0]
     m_acc = 0.0
-    h = np.zeros(3)
-    Io = np.zeros(9)
+    hx = 0.0
+    hy = 0.0
+    hz = 0.0
+    i00 = 0.0
+    i01 = 0.0
+    i02 = 0.0
+    i11 = 0.0
+    i12 = 0.0
+    i22 = 0.0
     for i in range(n - 1, -1, -1):
         F = frames[i]
         m = mass[i]
+        r00 = F[0, 0]
+        r01 = F[0, 1]
+        r02 = F[0, 2]
+        r10 = F[1, 0]
+        r11 = F[1, 1]
+        r12 = F[1, 2]
+        r20 = F[2, 0]
+        r21 = F[2, 1]
+        r22 = F[2, 2]
+        lx = com[i, 0]
+        ly = com[i, 1]
+        lz = com[i, 2]
         # world centre of mass c = R com + o
-        cx = F[0, 0] * com[i, 0] + F[0, 1] * com[i, 1] + F[0, 2] * com[i, 2] + F[0, 3]
-        cy = F[1, 0] * com[i, 0] + F[1, 1] * com[i, 1] + F[1, 2] * com[i, 2] + F[1, 3]
-        cz = F[2, 0] * com[i, 0] + F[2, 1] * com[i, 1] + F[2, 2] * com[i, 2] + F[2, 3]
-        # R I R^T, then the parallel-axis term m (|c|^2 E - c c^T)
+        cx = r00 * lx + r01 * ly + r02 * lz + F[0, 3]
+        cy = r10 * lx + r11 * ly + r12 * lz + F[1, 3]
+        cz = r20 * lx + r21 * ly + r22 * lz + F[2, 3]
         Ib = inertia[i]
-        cc = cx * cx + cy * cy + cz * cz
-        c3 = (cx, cy, cz)
-        for r in range(3):
-            for s in range(3):
-                acc = 0.0
-                for a in range(3):
-                    ra = F[r, a]
-                    if ra != 0.0:
-                        for b in range(3):
-                            acc += ra * Ib[a, b] * F[s, b]
-                acc -= m * c3[r] * c3[s]
-                if r == s:
-                    acc += m * cc
-                Io[3 * r + s] += acc
+        b00 = Ib[0, 0]
+        b01 = Ib[0, 1]
+        b02 = Ib[0, 2]
+        b11 = Ib[1, 1]
+        b12 = Ib[1, 2]
+        b22 = Ib[2, 2]
+        # P = R Ib (rows), then (R Ib R^T)_rs = P_r . R_s
+        p00 = r00 * b00 + r01 * b01 + r02 * b02
+        p01 = r00 * b01 + r01 * b11 + r02 * b12
+        p02 = r00 * b02 + r01 * b12 + r02 * b22
+        p10 = r10 * b00 + r11 * b01 + r12 * b02
+        p11 = r10 * b01 + r11 * b11 + r12 * b12
+        p12 = r10 * b02 + r11 * b12 + r12 * b22
+        p20 = r20 * b00 + r21 * b01 + r22 * b02
+        p21 = r20 * b01 + r21 * b11 + r22 * b12
+        p22 = r20 * b02 + r21 * b12 + r22 * b22
+        mx = m * cx
+        my = m * cy
+        mz = m * cz
+        i00 += p00 * r00 + p01 * r01 + p02 * r02 + my * cy + mz * cz
+        i11 += p10 * r10 + p11 * r11 + p12 * r12 + mx * cx + mz * cz
+        i22 += p20 * r20 + p21 * r21 + p22 * r22 + mx * cx + my * cy
+        i01 += p00 * r10 + p01 * r11 + p02 * r12 - mx * cy
+        i02 += p00 * r20 + p01 * r21 + p02 * r22 - mx * cz
+        i12 += p10 * r20 + p11 * r21 + p12 * r22 - my * cz
         m_acc += m
-        h[0] += m * cx
-        h[1] += m * cy
-        h[2] += m * cz
+        hx += mx
+        hy += my
+        hz += mz
         C = comp[i]
         C[0] = m_acc
-        C[1] = h[0]
-        C[2] = h[1]
-        C[3] = h[2]
-        for k in range(9):
-            C[4 + k] = Io[k]
+        C[1] = hx
+        C[2] = hy
+        C[3] = hz
+        C[4] = i00
+        C[5] = i01
+        C[6] = i02
+        C[7] = i01
+        C[8] = i11
+        C[9] = i12
+        C[10] = i02
+        C[11] = i12
+        C[12] = i22
 
 
 @_jit
@@ -170,13 +210,19 @@ def gravity_torque(S, comp, gravity, g):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp):
+    """Joint frames, world motion subspaces S and composite inertias ``comp`` at q."""
+    KK.forward(q, parents, axes, types, frames)
+    motion_subspaces(frames, axes, types, S)
+    composite_inertias(frames, mass, com, inertia, comp)
+
+
+@_jit
 def mass_matrix_gravity(
     q, parents, axes, types, mass, com, inertia, gravity, frames, S, comp, Fc, M, g
 ):  # type: ignore[no-untyped-def]
     """M(q) into ``M`` (n, n) and g(q) into ``g`` (n,), with the work arrays given."""
-    KK.forward(q, parents, axes, types, frames)
-    motion_subspaces(frames, axes, types, S)
-    composite_inertias(frames, mass, com, inertia, comp)
+    bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp)
     crba(S, comp, Fc, M)
     gravity_torque(S, comp, gravity, g)
 
@@ -187,14 +233,9 @@ def batch_mass_matrix(Q, parents, axes, types, mass, com, inertia, M_out, nthrea
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
-        Fc = np.empty((n, 6))
+        frames, _, S, comp, Fc = work_arrays(n, 1)[:5]
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
-            KK.forward(Q[k], parents, axes, types, frames)
-            motion_subspaces(frames, axes, types, S)
-            composite_inertias(frames, mass, com, inertia, comp)
+            bodies_in_world(Q[k], parents, axes, types, mass, com, inertia, frames, S, comp)
             crba(S, comp, Fc, M_out[k])
 
 
@@ -204,13 +245,9 @@ def batch_gravity(Q, parents, axes, types, mass, com, inertia, gravity, g_out, n
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
+        frames, _, S, comp = work_arrays(n, 1)[:4]
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
-            KK.forward(Q[k], parents, axes, types, frames)
-            motion_subspaces(frames, axes, types, S)
-            composite_inertias(frames, mass, com, inertia, comp)
+            bodies_in_world(Q[k], parents, axes, types, mass, com, inertia, frames, S, comp)
             gravity_torque(S, comp, gravity, g_out[k])
 
 
@@ -298,34 +335,34 @@ def contract_mass_derivative(S, comp, Fc, W, grad):  # type: ignore[no-untyped-d
 
 
 @_jit
-def dynamic_w_gradient(
-    q,
-    parents,
-    axes,
-    types,
-    rows,
-    mass,
-    com,
-    inertia,
-    scale,
-    frames,
-    J,
-    S,
-    comp,
-    Fc,
-    M,
-    L,
-    Minv,
-    B,
-    A,
-    G,
-    Lg,
-    X,
-    Y,
-    Z,
-    W,
-    grad,
-):  # type: ignore[no-untyped-def]
+def work_arrays(n, m):
+    """The work arrays of the w_d kernels for n joints and m task rows, as one tuple:
+    frames (n+1, 4, 4), J (6, n), S (n, 6), comp (n, 13), Fc (n, 6), M, L, Minv (n, n),
+    B, A (6, n), G, Lg (m, m), X (m, n), Y, Z (6, n), W (n, n)."""
+    return (
+        np.empty((n + 1, 4, 4)), np.empty((6, n)), np.empty((n, 6)), np.empty((n, 13)),
+        np.empty((n, 6)), np.empty((n, n)), np.zeros((n, n)), np.empty((n, n)),
+        np.empty((6, n)), np.empty((6, n)), np.empty((m, m)), np.zeros((m, m)),
+        np.empty((m, n)), np.empty((6, n)), np.empty((6, n)), np.empty((n, n)),
+    )  # fmt: skip
+
+
+@_jit
+def acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
+    """J, M(q), M^-1, B = J M^-1 and A = B diag(scale) into ``work``; False when M(q) is
+    not positive definite (a joint that moves no mass), and then nothing else is valid."""
+    frames, J, S, comp, Fc, M, L, Minv, B, A = work[:10]
+    bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp)
+    KK.jacobian(frames, axes, types, J)
+    crba(S, comp, Fc, M)
+    if not spd_inverse(M, L, Minv):
+        return False
+    dynamic_jacobian(J, Minv, scale, B, A)
+    return True
+
+
+@_jit
+def dynamic_w_gradient(q, parents, axes, types, rows, mass, com, inertia, scale, work, grad):
     """Dynamic manipulability w_d = sqrt(det(A A^T)) and dw_d/dq into ``grad``.
 
     A = J_t M^-1 diag(scale) over the task rows (scale = 1: Yoshikawa 1985's
@@ -336,18 +373,13 @@ def dynamic_w_gradient(
         dw_d/dq_k = sum Z . dJ/dq_k - sum W . dM/dq_k,
 
     the first term contracted with the kinematic Hessian's structure, the
-    second with the CRBA's. Returns (w_d, ok): ok is False when M(q) is not
-    positive definite (a joint that moves no mass); then nothing else is valid.
+    second with the CRBA's. ``work`` from :func:`work_arrays`. Returns (w_d, ok):
+    ok is False when M(q) is not positive definite; then nothing else is valid.
     """
     n = q.shape[0]
-    KK.forward(q, parents, axes, types, frames)
-    KK.jacobian(frames, axes, types, J)
-    motion_subspaces(frames, axes, types, S)
-    composite_inertias(frames, mass, com, inertia, comp)
-    crba(S, comp, Fc, M)
-    if not spd_inverse(M, L, Minv):
+    if not acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
         return math.nan, False
-    dynamic_jacobian(J, Minv, scale, B, A)
+    _, J, S, comp, Fc, _, _, Minv, B, A, G, Lg, X, Y, Z, W = work
     w, _ = KK.weighted_inverse(A, rows, G, Lg, X, Y)
     for r in range(6):
         for i in range(n):
@@ -367,39 +399,11 @@ def dynamic_w_gradient(
 
 
 @_jit
-def dynamic_manipulability_only(
-    q,
-    parents,
-    axes,
-    types,
-    rows,
-    mass,
-    com,
-    inertia,
-    scale,
-    frames,
-    J,
-    S,
-    comp,
-    Fc,
-    M,
-    L,
-    Minv,
-    B,
-    A,
-    G,
-    Lg,
-):  # type: ignore[no-untyped-def]
+def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inertia, scale, work):
     """w_d alone (NaN when M(q) is not positive definite)."""
-    KK.forward(q, parents, axes, types, frames)
-    KK.jacobian(frames, axes, types, J)
-    motion_subspaces(frames, axes, types, S)
-    composite_inertias(frames, mass, com, inertia, comp)
-    crba(S, comp, Fc, M)
-    if not spd_inverse(M, L, Minv):
+    if not acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
         return math.nan
-    dynamic_jacobian(J, Minv, scale, B, A)
-    return KK.manipulability_only(A, rows, G, Lg)
+    return KK.manipulability_only(work[9], rows, work[10], work[11])
 
 
 @nb.njit(cache=True, parallel=True)
@@ -408,26 +412,13 @@ def batch_dynamic_manipulability(
 ):  # type: ignore[no-untyped-def]
     """w_d (N,) for every row of Q (NaN where M(q) is not positive definite)."""
     N, n = Q.shape
-    m = rows.shape[0]
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        J = np.empty((6, n))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
-        Fc = np.empty((n, 6))
-        M = np.empty((n, n))
-        L = np.zeros((n, n))
-        Minv = np.empty((n, n))
-        B = np.empty((6, n))
-        A = np.empty((6, n))
-        G = np.empty((m, m))
-        Lg = np.zeros((m, m))
+        work = work_arrays(n, rows.shape[0])
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
             w_out[k] = dynamic_manipulability_only(
-                Q[k], parents, axes, types, rows, mass, com, inertia, scale,
-                frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg,
-            )  # fmt: skip
+                Q[k], parents, axes, types, rows, mass, com, inertia, scale, work
+            )
 
 
 @nb.njit(cache=True, parallel=True)
@@ -436,30 +427,13 @@ def batch_dynamic_w_gradient(
 ):  # type: ignore[no-untyped-def]
     """w_d (N,) and dw_d/dq (N, n) for every row of Q."""
     N, n = Q.shape
-    m = rows.shape[0]
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames = np.empty((n + 1, 4, 4))
-        J = np.empty((6, n))
-        S = np.empty((n, 6))
-        comp = np.empty((n, 13))
-        Fc = np.empty((n, 6))
-        M = np.empty((n, n))
-        L = np.zeros((n, n))
-        Minv = np.empty((n, n))
-        B = np.empty((6, n))
-        A = np.empty((6, n))
-        G = np.empty((m, m))
-        Lg = np.zeros((m, m))
-        X = np.empty((m, n))
-        Y = np.empty((6, n))
-        Z = np.empty((6, n))
-        W = np.empty((n, n))
+        work = work_arrays(n, rows.shape[0])
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
             w, ok = dynamic_w_gradient(
-                Q[k], parents, axes, types, rows, mass, com, inertia, scale,
-                frames, J, S, comp, Fc, M, L, Minv, B, A, G, Lg, X, Y, Z, W, grad_out[k],
-            )  # fmt: skip
+                Q[k], parents, axes, types, rows, mass, com, inertia, scale, work, grad_out[k]
+            )
             w_out[k] = w
             if not ok:
                 for i in range(n):
