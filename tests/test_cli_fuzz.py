@@ -155,6 +155,8 @@ def _check(argv: list[str], code: int, out: str, err: str) -> None:
 
 
 IN_PROCESS = sorted(c for c in GRAMMAR if c not in SERVERS)
+# every success recomputes the paper's figures: fuzzed in the slow run only
+HEAVY = {("reproduce",)}
 
 
 def _fuzz_in_process(
@@ -173,7 +175,7 @@ def _fuzz_in_process(
     run()
 
 
-@pytest.mark.parametrize("command", IN_PROCESS, ids=" ".join)
+@pytest.mark.parametrize("command", [c for c in IN_PROCESS if c not in HEAVY], ids=" ".join)
 def test_every_command_fails_in_one_line_or_succeeds_quick(
     command: tuple[str, ...], files: list[str], tmp_path: Path,
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
@@ -189,8 +191,7 @@ def test_every_command_fails_in_one_line_or_succeeds(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
 ) -> None:  # fmt: skip
     monkeypatch.chdir(tmp_path)
-    heavy = command == ("reproduce",)  # every success recomputes the paper's figures
-    _fuzz_in_process(command, files, capsys, examples=8 if heavy else 60)
+    _fuzz_in_process(command, files, capsys, examples=8 if command in HEAVY else 60)
 
 
 def _run_subprocess(argv: list[str], cwd: Path, serve_seconds: float) -> tuple[int, str, str]:
