@@ -5,15 +5,19 @@ zero and lumped into link 7, as Pinocchio's buildReducedModel does). Ours: one
 call of :func:`redundancy.dynamics.mass_matrix` on a (N, 7) batch, on all
 cores; Pinocchio: ``pin.crba`` called from Python once per configuration,
 timed on a subset and extrapolated to N. Same numbers are checked first.
+Also the CPU time per configuration of each on one thread (``mass_matrix_cpu_1thread``),
+which a loaded machine changes less than the wall time.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
 
-from redundancy.dynamics import mass_matrix
+from redundancy.dynamics import kernels as DK
+from redundancy.dynamics import mass_matrix, require_inertia
 from redundancy.kinematics import kernels
 from redundancy.models import example_urdf, load_urdf
 
@@ -56,4 +60,17 @@ def bench_dynamics(add: Any, scale: float) -> dict[str, float]:
     t_pin = median_seconds(lambda: [pin.crba(model, data, x) for x in sub], number=1, repeat=3)
     add("mass_matrix_batch/panda", "pinocchio", t_pin * N / len(sub), configs=N,
         extrapolated_from=len(sub))  # fmt: skip
+    # CPU time per configuration on one thread, each side: what the two cost whatever
+    # else the machine runs (wall times on a shared machine depend on the load)
+    c, b = robot.chain, require_inertia(robot)
+    out = np.empty((N, 7, 7))
+    t0 = time.process_time()
+    DK.batch_mass_matrix(Q, c.parents, c.axes, c.types, b.mass, b.com, b.inertia, out, 1)
+    cpu_ours = (time.process_time() - t0) / N
+    t0 = time.process_time()
+    for x in sub:
+        pin.crba(model, data, x)
+    cpu_pin = (time.process_time() - t0) / len(sub)
+    add("mass_matrix_cpu_1thread/panda", "redundancy", cpu_ours, per="configuration")
+    add("mass_matrix_cpu_1thread/panda", "pinocchio", cpu_pin, per="call")
     return {"mass_matrix_batch_vs_pinocchio": t_pin * N / len(sub) / t_ours}
