@@ -47,6 +47,7 @@ __all__ = [
     "LAYOUTS",
     "PLAN_FLOATS",
     "PLAN_INTS",
+    "POSTURE_QP_LAW",
     "STEP_SCRATCH",
     "W_SCRATCH",
     "Field",
@@ -428,7 +429,16 @@ BOX_QP_LAW = LAW.extend(
     },
 )
 
+#: a box-QP law with a posture term 1/2 k_p |q_dot - (q_g - q)|^2 (control.lookahead)
+POSTURE_QP_LAW = BOX_QP_LAW.extend(
+    "posture QP law",
+    {
+        "posture_gain": (),  # k_p [1/s]
+        "q_goal": (n,),  # the goal posture q_g
+    },
+)
+
 LAYOUTS = (
     CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, LAW,
-    BOX_QP_LAW,
+    BOX_QP_LAW, POSTURE_QP_LAW,
 )  # fmt: skip
