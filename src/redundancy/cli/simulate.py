@@ -13,7 +13,6 @@ from ..control import CONTROLLERS, Controller, Damping, RateLimit, make_controll
 from ..errors import InputError, SimulationError
 from ..kinematics import tool_pose
 from ..models import model_names
-from ..plotting import plot_stroboscopic, plot_time_series
 from ..progress import ProgressBar
 from ..robot import Robot
 from ..simulation import (
@@ -89,6 +88,8 @@ def _series(result: Result) -> dict[str, Any]:
 
 
 def _write(result: Result, out: Path, robot: Robot, title: str, robot_label: str) -> list[Path]:
+    from ..plotting import plot_stroboscopic, plot_time_series  # matplotlib: only when plotting
+
     out.mkdir(parents=True, exist_ok=True)
     files = [result.save_npz(out / "result.npz"), result.save_csv(out / "result.csv")]
     label = str(result.meta.get("controller"))

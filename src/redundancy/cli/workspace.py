@@ -10,7 +10,6 @@ from pathlib import Path
 from ..analysis.design import MAX_VARIANTS, compare_designs, parse_grid
 from ..analysis.workspace import MEASURES, PlanarArm3R, workspace_map
 from ..errors import InputError
-from ..plotting.maps import plot_designs, plot_workspace
 from ..progress import ProgressBar
 from .common import add_model_argument, output_folder, print_json, resolve_model
 
@@ -55,6 +54,8 @@ def run_workspace(args: argparse.Namespace) -> int:
                       progress=ProgressBar(f"workspace {robot.name}"),
                       measure=args.measure)  # fmt: skip
     m.save(str(out / "workspace.npz"))
+    from ..plotting.maps import plot_workspace  # matplotlib: only when plotting
+
     plot_workspace(m, path=out / "workspace.png")
     summary = {"robot": robot.name, "kind": m.kind, "resolution": args.resolution,
                "measure": m.measure, f"average_{m.measure}": m.average,
@@ -122,6 +123,8 @@ def run_design(args: argparse.Namespace) -> int:
         for r, i in enumerate(d.ranking, start=1):
             a = d.variants[i]
             wr.writerow([r, a.l0, a.l1, a.l2, a.l3, d.average_w[i], int(d.coverage[i])])
+    from ..plotting.maps import plot_designs
+
     plot_designs(d, path=out / "ranking.png")
     if args.json:
         print_json({"ranking": [{"l0": d.variants[i].l0, "l1": d.variants[i].l1,
