@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from ..kinematics import kernels as K
-from ..kinematics.layout import BOX_QP_LAW, PLAN_FLOATS, carve
+from ..kinematics.layout import BOX_QP_LAW, PLAN_FLOATS, POSTURE_QP_LAW, at, carve
 from . import kernels as CK
 
 _jit = nb.njit(cache=True, nogil=True)
@@ -36,6 +36,10 @@ _LOWER = BOX_QP_LAW["lower"].key
 _UPPER = BOX_QP_LAW["upper"].key
 _VLIM = BOX_QP_LAW["vlim"].key
 _H1 = PLAN_FLOATS["h1"].key
+# a law with the posture term of qp_velocity: BOX_QP_LAW, then posture_gain and q_goal (n,)
+_POSTURE_GAIN = POSTURE_QP_LAW["posture_gain"].key
+_Q_GOAL = POSTURE_QP_LAW["q_goal"].key
+_POSTURE_SIZE = POSTURE_QP_LAW.total.coeffs
 
 
 def pack_law(
@@ -53,6 +57,14 @@ def pack_law(
         n, 0, kind=float(kind), lower=lower, upper=upper, vlim=vlim,
         **dict(zip(names, scalars, strict=True)),
     )  # fmt: skip
+
+
+def with_posture(law: np.ndarray, gain: float, q_goal: np.ndarray) -> np.ndarray:
+    """The box-QP ``law`` extended by the posture term 1/2 k_p |q_dot - (q_g - q)|^2 of
+    :func:`qp_velocity` (``POSTURE_QP_LAW``): k_p = ``gain`` [1/s], q_g = ``q_goal`` (n,)."""
+    n = np.asarray(q_goal).shape[0]
+    return POSTURE_QP_LAW.pack(n, 0, **BOX_QP_LAW.views(law, n, 0), posture_gain=float(gain),
+                               q_goal=q_goal)  # fmt: skip
 
 
 @_jit
@@ -211,6 +223,9 @@ def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped
     may pull the hand off its straight path, close to it the task dominates. With
     beta0 = 0, beta = 1 and xi_g = (I - J+ J) xi (X = (J_t^+)^T), so that with no active
     bound the step is J# nu + (k_w / lambda) xi_g.
+
+    A law vector extended by :func:`with_posture` adds 1/2 k_p |q_dot - (q_g - q)|^2:
+    the joints are also drawn towards a goal posture q_g at the rate k_p [1/s].
     """
     n = q.shape[0]
     m = rows.shape[0]
@@ -247,6 +262,12 @@ def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped
             r = rows[a]
             s += J[r, i] * nu[r]
         f[i] = -(beta * s + kw * xin[i])
+    if law.shape[0] >= at(_POSTURE_SIZE, n, 0):
+        kp = carve(law, _POSTURE_GAIN, n, 0)
+        q_goal = carve(law, _Q_GOAL, n, 0)
+        for i in range(n):
+            H[i, i] += kp
+            f[i] -= kp * (q_goal[i] - q[i])
     joint_bounds(q, law, lo, hi)
     box_qp(H, f, lo, hi, qd)
 
