@@ -47,6 +47,7 @@ def test_self_motion_range_of_figure2() -> None:
     assert rd.manipulability(arm, sm.q_best) == pytest.approx(sm.w_max, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_self_motion_agrees_with_closed_form_planar_parametrization() -> None:
     """Independent check: end angle phi sweeps the circle, 2R inverse kinematics for the wrist."""
     arm = rd.get_model("yoshikawa-fig2")

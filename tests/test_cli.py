@@ -107,6 +107,7 @@ def test_reproduce_writes_figure_and_table(
     assert rows["min w over self-motion"]["computed"] == pytest.approx(0.0509, abs=1e-4)
 
 
+@pytest.mark.slow
 def test_entry_point_runs_as_a_program() -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "redundancy", "analyze", "nope", "--q", "1"],

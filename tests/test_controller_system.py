@@ -151,6 +151,7 @@ def test_qp_equality_task_is_exact_and_the_dampers_hold() -> None:
     assert qd[3] <= p.damper_gain * (0.05 - p.stop) / (p.influence - p.stop) + 1e-12
 
 
+@pytest.mark.slow
 def test_qp_law_keeps_the_obstacle_clearance_in_figure_8() -> None:
     sc = rd.simulation.get_scenario("yoshikawa-fig8")
     result = sc.run("qp-manipulability")

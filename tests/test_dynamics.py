@@ -99,6 +99,7 @@ def pin_w_dynamic(model: object, data: object, frame: int, q: np.ndarray) -> flo
     return float(math.sqrt(np.linalg.det(J @ np.linalg.inv(M.T @ M) @ J.T)))
 
 
+@pytest.mark.slow
 def test_panda_w_dynamic_agrees_with_pinocchio(panda: rd.Robot) -> None:
     model = pin_model(erd_urdf(ARMS["panda"][0]), panda)
     data = model.createData()
@@ -214,6 +215,7 @@ def test_two_link_point_masses_closed_form() -> None:
         np.testing.assert_allclose(gravity_torque(arm, q), tau, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_two_link_best_posture() -> None:
     """w is best at sin t2 = 1; w_d at sin t2 = sqrt(m1 / m2) when m1 < m2."""
     arm = two_link(0.7, 0.4, 1.0, 2.0)
@@ -282,6 +284,7 @@ def test_gradient_with_prismatic_joints_mid_chain(seed: int) -> None:
         assert abs(g[1]) > 1e-6 * np.abs(g).max()  # the prismatic joints move w_d
 
 
+@pytest.mark.slow
 def test_gradient_on_tiago_with_prismatic_joint() -> None:
     urdf, tip = ARMS["tiago"]
     robot = load_urdf(erd_urdf(urdf), tip=tip)

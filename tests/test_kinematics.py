@@ -108,6 +108,7 @@ def test_prismatic_only_chain_has_constant_jacobian() -> None:
     np.testing.assert_allclose(rd.manipulability_gradient(robot, q), 0.0)
 
 
+@pytest.mark.slow
 def test_frames_are_rigid_and_batch_matches_single(rng: np.random.Generator) -> None:
     robot = rd.get_model("panda")
     Q = rng.uniform(robot.lower, robot.upper, size=(37, robot.n))

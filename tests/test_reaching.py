@@ -89,6 +89,7 @@ def test_averages_are_over_trials_every_controller_arrived() -> None:
         assert c.arrived + c.failed + c.missed == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_a_seed_gives_the_same_table_twice() -> None:
     a = without_times(reaching_benchmark("panda", trials=30, seed=11).as_json())
     b = without_times(reaching_benchmark("panda", trials=30, seed=11).as_json())

@@ -210,6 +210,7 @@ def test_compiled_loop_equals_the_python_loop() -> None:
     assert exc.value.result.equals(exc2.value.result, tol=1e-9)
 
 
+@pytest.mark.slow
 def test_animation_gif(tmp_path: Path) -> None:
     from PIL import Image
 

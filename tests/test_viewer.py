@@ -387,6 +387,7 @@ def test_first_render_time_from_the_command(browser: Any) -> None:
 
 
 # -- without a browser ------------------------------------------------------------------
+@pytest.mark.slow
 def test_viewer_command_fails_like_the_others_for_a_bad_model() -> None:
     proc = subprocess.run([sys.executable, "-m", "redundancy", "view", "nope"], capture_output=True,
                           text=True, timeout=60, check=False)  # fmt: skip
@@ -413,6 +414,7 @@ def test_viewer_says_it_listens_on_loopback() -> None:
         proc.wait(timeout=20)
 
 
+@pytest.mark.slow
 def test_urdf_visual_meshes_follow_their_frames() -> None:
     from redundancy.models import load_urdf
     from redundancy.viewer import RobotViewer, free_port
