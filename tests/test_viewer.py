@@ -500,6 +500,33 @@ def test_legend_names_each_ellipsoid_in_its_colour() -> None:
         viewer.close()
 
 
+def test_dynamic_ellipsoid_only_for_a_model_with_inertia() -> None:
+    from redundancy.dynamics import mass_matrix
+    from redundancy.models import load_urdf
+    from redundancy.viewer import RobotViewer, free_port
+    from robot_data import erd_urdf
+
+    catalog = RobotViewer(rd.get_model("panda"), port=free_port(), q0=PANDA_Q0)
+    try:
+        assert "dynamic" not in catalog.ellipsoid.options
+    finally:
+        catalog.close()
+    robot = load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8")
+    viewer = RobotViewer(robot, port=free_port(), q0=PANDA_Q0)
+    try:
+        assert "dynamic" in viewer.ellipsoid.options
+        viewer.ellipsoid.value = "dynamic"
+        viewer._redraw(None)
+        assert "m per m/s²" in viewer.legend.content
+        # the semi-axes drawn are the singular values of J_t M^-1 (Yoshikawa 1985)
+        J = rd.jacobian(robot, viewer.q, full=True)[:3]
+        A = J @ np.linalg.inv(mass_matrix(robot, viewer.q))
+        s = np.linalg.svd(A, compute_uv=False)
+        assert ", ".join(f"{v:.3g}" for v in s) in viewer.legend.content
+    finally:
+        viewer.close()
+
+
 def test_follow_law_steps_stay_within_limits_without_a_browser() -> None:
     """The follower alone: a reachable goal is reached to 1 mm; one beyond reach ends
     "out of reach" with every step inside the limits."""

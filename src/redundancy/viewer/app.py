@@ -175,8 +175,12 @@ class RobotViewer:
         self.show(self.q, source="start")
         self.started = time.perf_counter() - t0
         self._ready = threading.Event()
-        threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True).start()
-        threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True).start()
+        self._threads = [
+            threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True),
+            threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True),
+        ]
+        for th in self._threads:
+            th.start()
 
     # -- state ---------------------------------------------------------------
     @property
@@ -435,7 +439,8 @@ class RobotViewer:
         self._curve_q = q
 
         def job() -> None:
-            if self._closed:
+            time.sleep(0.15)  # a drag or a replay asks again at once: compute the latest only
+            if self._closed or self._curve_q is not q:
                 return
             s, w = self.self_motion_curve(q=q)
             plot = curve_plot(s, w, "self-motion (slider units)")
@@ -533,14 +538,15 @@ class RobotViewer:
     def _prepare(self) -> None:
         """What the page can do without at first: meshes, the plot, the follow law."""
         try:
-            if self.robot.visuals:
+            if self.robot.visuals and not self._closed:
                 n = self.scene.build_visuals()
-                if n:
+                if n and not self._closed:
                     with self._lock:
                         self._draw()
             with self._lock:
                 q = self.q.copy()
-            self._follower.warm(q)
+            if not self._closed:
+                self._follower.warm(q)
         finally:
             self._ready.set()
 
@@ -592,9 +598,12 @@ class RobotViewer:
         show(float(T[0]))
 
     def close(self) -> None:
+        """Stop the server (after the background threads have finished their step)."""
         self._closed = True
         self._follow_wake.set()
         self._curves.close()
+        for th in self._threads:
+            th.join(timeout=30.0)
         if hasattr(self, "_replay_state"):
             self._replay_state["closed"] = True
         self.server.stop()
