@@ -352,8 +352,12 @@ def reaching_table(report: dict[str, Any]) -> str:
         cells = []
         for k in keys:
             v = stats[k]
-            if k in ("arrived", "failed", "missed"):
+            if k in ("arrived", "failed", "missed", "not_arrived"):
                 cells.append(f"{100 * v:.1f}%")
+            elif k == "step_time":
+                cells.append(f"{1e6 * v:.0f} us")
+            elif k in ("plan_time", "plan_time_mean"):
+                cells.append(f"{1e3 * v:.2f} ms" if v > 0 else "none")
             elif isinstance(v, float):
                 cells.append(f"{v:.4g}")
             else:
@@ -366,6 +370,16 @@ def reaching_table(report: dict[str, Any]) -> str:
         f"every controller arrived in {report['all_arrived_trials']:,} of them (mean and final w "
         f"average over those). Best by the benchmark's rule: `{report.get('best')}`.",
     ]
+    p = report.get("paired")
+    if p:
+        lines += [
+            "",
+            f"`{p['best']}` against `{p['reference']}`, paired over the "
+            f"{p['trials_both_arrived']:,} trials both arrived in: mean w difference "
+            f"{p['mean_w_difference']:+.4f} (standard error {p['standard_error']:.4f}); only "
+            f"`{p['best']}` arrived in {p['only_best_arrived']}, only `{p['reference']}` in "
+            f"{p['only_reference_arrived']}.",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -377,8 +391,9 @@ REACHING_LAWS = (
     "park-rate-limit",
     "park-dls",
     "w-joint-limits",
-    "qp-manipulability",
     "mmc",
+    "qp-manipulability",
+    "qp-lookahead",
 )
 
 

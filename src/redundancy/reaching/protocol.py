@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -149,7 +149,7 @@ def trial_records(
     progress: Callable[[int], None] | None = None,
 ) -> TrialRecords:
     """Each trial is :func:`~redundancy.control.reach.reach` from a start (N, n) to a
-    goal pose (N, 4, 4), timed (after one untimed reach that compiles what it needs)."""
+    goal pose (N, 4, 4), timed (after untimed reaches that compile what they need)."""
     settings = protocol.settings()
     N = starts.shape[0]
     outcome = np.empty(N, dtype=np.int64)
@@ -158,8 +158,10 @@ def trial_records(
     seconds = np.empty(N)
     plan_seconds = np.empty(N)
     codes = {"arrived": ARRIVED, "failed": FAILED, "missed": MISSED}
-    if N:  # one untimed reach first: the times leave out the kernels' first-call compilation
+    if N:  # untimed first: a reach, and one of no steps (a law that plans ahead then plans
+        # its fallback), so that the times leave out the kernels' first-call compilation
         reach(law, starts[0], poses[0], settings)
+        reach(law, starts[0], poses[0], replace(settings, max_steps=0))
     for i in range(N):
         t0 = time.perf_counter()
         res = reach(law, starts[i], poses[i], settings)
