@@ -238,6 +238,7 @@ def test_servers_fail_in_one_line_or_serve(
         ["simulate", "yoshikawa-fig3", "--duration", "0"],
         ["design", "--grid", "l0=0.7;l1=1e300;l2=0.85;l3=0.2"],
         ["view", "--result", "/dev/null"],
+        ["self-motion", "yoshikawa-fig3", "--position", "1e308,0"],  # overflows on the way
         ["nope"],
     ],
 )

@@ -8,13 +8,15 @@ raises ends here as exactly one line on stderr.
 * a bug (any other exception): ``redundancy: internal error: <Type>: ...`` with a
   hint that ``--debug`` shows the traceback, exit status 1.
 
-``--debug`` (anywhere on the line) lets every exception through with its traceback.
+``--debug`` (anywhere on the line) lets every exception through with its traceback,
+and shows NumPy's floating-point warnings, which are otherwise silenced here.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 from .. import __version__
@@ -105,8 +107,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in tokens
     tokens = [t for t in tokens if t != "--debug"]
     try:
-        args = build_parser().parse_args(_glue_negative_values(tokens))
-        return int(args.run(args))
+        with warnings.catch_warnings():
+            if not debug:
+                # floating-point warnings of intermediate steps (an overflow while a
+                # solver explores a far-away point) are not results: every result that
+                # matters is checked for being finite where it is made
+                warnings.simplefilter("ignore", RuntimeWarning)
+            args = build_parser().parse_args(_glue_negative_values(tokens))
+            return int(args.run(args))
     except SystemExit as exc:  # --help and --version; argparse's own errors are ours below
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else EXIT_ERROR)
