@@ -3,7 +3,8 @@
 Both on example-robot-data's Panda URDF, tip panda_link8 (fingers locked at
 zero and lumped into link 7, as Pinocchio's buildReducedModel does). Ours: one
 call of :func:`redundancy.dynamics.mass_matrix` on a (N, 7) batch, on all
-cores; Pinocchio: ``pin.crba`` called from Python once per configuration,
+cores, into one output array reused from call to call; Pinocchio: ``pin.crba``
+(which writes its data.M) called from Python once per configuration,
 timed on a subset and extrapolated to N. Same numbers are checked first.
 Also the CPU time per configuration of each on one thread (``mass_matrix_cpu_1thread``),
 which a loaded machine changes less than the wall time.
@@ -54,7 +55,8 @@ def bench_dynamics(add: Any, scale: float) -> dict[str, float]:
                                                           number=n_fast))  # fmt: skip
     add("mass_matrix/panda", "pinocchio",
         median_seconds(lambda: pin.crba(model, data, q), number=n_slow))  # fmt: skip
-    t_ours = median_seconds(lambda: mass_matrix(robot, Q), number=1, repeat=5)
+    out = np.empty((N, 7, 7))  # one output reused, as Pinocchio reuses data.M
+    t_ours = median_seconds(lambda: mass_matrix(robot, Q, out=out), number=1, repeat=5)
     add("mass_matrix_batch/panda", "redundancy", t_ours, configs=N, threads=kernels.threads())
     sub = Q[: max(1000, int(20_000 * scale))]
     t_pin = median_seconds(lambda: [pin.crba(model, data, x) for x in sub], number=1, repeat=3)
@@ -63,7 +65,6 @@ def bench_dynamics(add: Any, scale: float) -> dict[str, float]:
     # CPU time per configuration on one thread, each side: what the two cost whatever
     # else the machine runs (wall times on a shared machine depend on the load)
     c, b = robot.chain, require_inertia(robot)
-    out = np.empty((N, 7, 7))
     t0 = time.process_time()
     DK.batch_mass_matrix(Q, c.parents, c.axes, c.types, b.mass, b.com, b.inertia, out, 1)
     cpu_ours = (time.process_time() - t0) / N

@@ -572,3 +572,16 @@ def test_cli_simulate_with_w_dynamic(panda: rd.Robot, capsys: pytest.CaptureFixt
     assert main([*args[:1], "panda", *args[1:]]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no inertial data" in err[0]
+
+
+def test_mass_matrix_into_an_output(panda: rd.Robot) -> None:
+    Q = configurations(panda, 6)
+    out = np.full((6, 7, 7), np.nan)
+    assert mass_matrix(panda, Q, out=out) is out
+    np.testing.assert_array_equal(out, mass_matrix(panda, Q))
+    for bad in (np.empty((5, 7, 7)), np.empty((6, 7, 7), dtype=np.float32),
+                np.empty((6, 7, 7, 2))[..., 0]):  # fmt: skip
+        with pytest.raises(rd.InputError, match="out must be"):
+            mass_matrix(panda, Q, out=bad)
+    with pytest.raises(rd.InputError, match="batch"):
+        mass_matrix(panda, Q[0], out=out)

@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..analysis.manipulability import unit_ball_volume
-from ..errors import ModelError, NumericalError
+from ..errors import InputError, ModelError, NumericalError
 from ..inertia import Inertia
 from ..kinematics import jacobian
 from ..kinematics import kernels as KK
@@ -111,25 +111,40 @@ def _not_positive_definite(robot: Robot, q: np.ndarray) -> NumericalError:
     )
 
 
-def mass_matrix(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
+def mass_matrix(robot: Robot, q: npt.ArrayLike, *, out: np.ndarray | None = None) -> np.ndarray:
     """Joint-space inertia matrix M(q) [kg m^2, kg m, kg]: (n, n), or (N, n, n) for a batch.
 
     Composite rigid body algorithm in a compiled kernel; a batch runs on all cores.
+    ``out``, for a batch: a float64 C-contiguous (N, n, n) array to write into and
+    return (reusing one saves the allocation, a fifth of the time at N = 1e5).
+
+    Raises:
+        ModelError: the robot has no inertia model.
+        InputError: bad joint values, or an ``out`` of the wrong kind.
     """
     inertia = require_inertia(robot)
     Q = robot.check_q(q)
     c = robot.chain
     if Q.ndim == 1:
+        if out is not None:
+            raise InputError("out= is for a batch of configurations (N, n)")
         w = _work(robot)
         M = np.empty((c.n, c.n))
         DK.mass_matrix_gravity(Q, c.parents, c.axes, c.types, inertia.mass, inertia.com,
                                inertia.inertia, inertia.gravity, w.frames, w.S, w.comp, w.Fc,
                                M, w.g)  # fmt: skip
         return M
-    M = np.empty((Q.shape[0], c.n, c.n))
+    shape = (Q.shape[0], c.n, c.n)
+    if out is None:
+        out = np.empty(shape)
+    elif not (
+        isinstance(out, np.ndarray) and out.shape == shape and out.dtype == np.float64
+        and out.flags.c_contiguous and out.flags.writeable
+    ):  # fmt: skip
+        raise InputError(f"out must be a writeable float64 C-contiguous array of shape {shape}")
     DK.batch_mass_matrix(Q, c.parents, c.axes, c.types, inertia.mass, inertia.com,
-                         inertia.inertia, M, KK.threads())  # fmt: skip
-    return M
+                         inertia.inertia, out, KK.threads())  # fmt: skip
+    return out
 
 
 def gravity_torque(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
