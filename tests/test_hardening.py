@@ -410,3 +410,21 @@ def test_design_output_says_which_chunks_were_recomputed(
     assert again["recomputed_chunks"] == [1] and again["ranking"] == clean["ranking"]
     assert main(argv[:-1]) == 0
     assert "recomputed" not in capsys.readouterr().out  # nothing damaged this time
+
+
+# -- seeds through the Python API --------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "0", True, None])
+def test_bad_seeds_are_input_errors_everywhere(seed: object) -> None:
+    from redundancy.reaching import reaching_benchmark
+
+    arm = rd.get_model("yoshikawa-fig3")
+    calls = [
+        lambda: rd.self_motion(arm, [0.5, 0.5], seed=seed),  # type: ignore[arg-type]
+        lambda: workspace_map(rd.get_model("panda"), 4, samples=32, chunks=2, seed=seed),  # type: ignore[arg-type]
+        lambda: reaching_benchmark("panda", 2, seed),  # type: ignore[arg-type]
+    ]
+    for call in calls:
+        with pytest.raises(InputError, match="seed must be a whole number >= 0"):
+            call()

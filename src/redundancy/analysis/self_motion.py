@@ -19,6 +19,7 @@ import numpy.typing as npt
 from ..errors import InputError, WorkspaceError
 from ..kinematics import kernels
 from ..robot import Robot
+from ..seeding import generator
 
 __all__ = ["SelfMotion", "SelfMotionBranch", "self_motion"]
 
@@ -215,7 +216,9 @@ def self_motion(
     circular = robot.revolute & ((robot.upper - robot.lower) >= 2 * math.pi)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise InputError(f"seeds (starting postures) must be a whole number >= 1, got {seeds!r}")
     branches: list[SelfMotionBranch] = []
     cloud = np.empty((0, robot.n))
     for q_seed in rng.uniform(lo, hi, size=(seeds, robot.n)):

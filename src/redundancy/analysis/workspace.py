@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..robot import Robot
+from ..seeding import check_seed, generator
 
 __all__ = [
     "MEASURES",
@@ -225,7 +226,7 @@ def _binned_samples(
 
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-    rng = np.random.default_rng([seed, chunk])
+    rng = generator(seed, chunk)
     R = xs.size
     dx = xs[1] - xs[0]
     out = np.zeros((3, R, R))
@@ -297,6 +298,7 @@ def workspace_map(
     if phis < 1:
         raise InputError(f"phis (end angles tried per point) must be >= 1, got {phis}")
     _check_resolution(resolution)
+    check_seed(seed)
     from ..memory import require_memory
 
     cells = float(resolution) ** 2

@@ -31,6 +31,7 @@ from ..errors import InputError
 from ..kinematics import tool_pose
 from ..models import get_model
 from ..robot import Robot
+from ..seeding import generator
 from ..transforms import rot_z
 
 __all__ = [
@@ -97,7 +98,7 @@ def sample_trials(
     if trials < 1:
         raise InputError(f"need at least one trial, got {trials}")
     a, b = sampling_bounds(robot, k)
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     starts = rng.uniform(a, b, size=(trials, robot.n))
     goals = rng.uniform(a, b, size=(trials, robot.n))
     poses = np.ascontiguousarray(tool_pose(robot, goals))
