@@ -78,6 +78,7 @@ def test_a_million_compiled_steps_keep_memory_flat() -> None:
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(plan.info))
     # the null-space motion held the tool (a real run, not a no-op)
     assert np.linalg.norm(rd.tool_pose(panda, q)[:3, 3] - pose[:3, 3]) < 1e-3
+    print(f"10^6 steps: RSS {base / 2**20:.1f} MiB before, {max(samples) / 2**20:.1f} MiB at most")
     assert max(samples) <= 1.05 * base, (base, samples)
 
 
@@ -107,6 +108,8 @@ def test_a_long_recorded_simulation_keeps_memory_flat() -> None:
             resident.append(rss())
     finally:
         tracemalloc.stop()
+    print(f"10^5-step runs: tracemalloc peaks {[p // 2**10 for p in peaks]} KiB, "
+          f"RSS {[r // 2**20 for r in resident]} MiB")  # fmt: skip
     # every round allocates the same (the recorded series) and keeps nothing
     assert max(peaks) <= 1.05 * peaks[0], peaks
     assert max(current) <= current[0] + 0.05 * peaks[0], current
