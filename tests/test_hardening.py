@@ -428,3 +428,18 @@ def test_bad_seeds_are_input_errors_everywhere(seed: object) -> None:
     for call in calls:
         with pytest.raises(InputError, match="seed must be a whole number >= 0"):
             call()
+
+
+def test_huge_masses_are_refused_where_they_are_read(tmp_path: Path) -> None:
+    body = (
+        '<robot name="m"><link name="a"/><link name="b"><inertial><mass value="{m}"/>'
+        '<inertia ixx="{i}" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    p = tmp_path / "m.urdf"
+    for m, i, what in (("1e308", "1", "mass"), ("1", "1e308", "inertia")):
+        p.write_text(body.format(m=m, i=i))
+        # before: "M(q) is not positive definite ... some joint moves no mass"
+        with pytest.raises(ModelError, match=f"link 'b' inertial: body {what} must be"):
+            load_urdf(p)

@@ -25,6 +25,12 @@ __all__ = ["STANDARD_GRAVITY", "Inertia", "RigidBody"]
 #: Gravity in the world (base) frame [m/s^2]: -9.81 along z, as Pinocchio's default.
 STANDARD_GRAVITY = (0.0, 0.0, -9.81)
 
+# the largest mass [kg] and rotational inertia [kg m^2] of one body: far beyond any
+# robot link, and small enough that M(q) and its determinant stay finite (larger
+# numbers overflowed into a "not positive definite" M(q))
+MAX_MASS = 1e6
+MAX_INERTIA = 1e6
+
 
 def _readonly(a: npt.ArrayLike, shape: tuple[int, ...], what: str) -> np.ndarray:
     arr = np.array(a, dtype=np.float64)
@@ -54,9 +60,16 @@ class RigidBody:
 
     def __post_init__(self) -> None:
         mass = float(self.mass)
-        if not (math.isfinite(mass) and mass >= 0):
-            raise ModelError(f"body mass must be finite and >= 0, got {self.mass}")
+        if not (math.isfinite(mass) and 0 <= mass <= MAX_MASS):
+            raise ModelError(
+                f"body mass must be finite, >= 0 and at most {MAX_MASS:g} kg, got {self.mass}"
+            )
         inertia = _readonly(self.inertia, (3, 3), "body inertia")
+        if np.abs(inertia).max() > MAX_INERTIA:
+            raise ModelError(
+                f"body inertia must be at most {MAX_INERTIA:g} kg m^2 in magnitude, "
+                f"got {np.abs(inertia).max():g}"
+            )
         if not np.allclose(inertia, inertia.T, atol=1e-12 * (1 + np.abs(inertia).max())):
             raise ModelError(f"body inertia must be symmetric, got {inertia.tolist()}")
         object.__setattr__(self, "mass", mass)
