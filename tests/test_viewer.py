@@ -62,7 +62,8 @@ def _open(browser: Any, viewer: Any) -> Any:
     _wait(lambda: len(viewer.server.get_clients()) > 0, what="client connected")
     client = next(iter(viewer.server.get_clients().values()))
     _wait(lambda: client.camera.update_timestamp > 0, what="camera reported")
-    viewer.wait_ready()
+    # meshes, plots and the follow law's kernels (compiled on a cold numba cache)
+    assert viewer.wait_ready(timeout=600), "the viewer's background preparation did not end"
     # the scene fades in: wait until two screenshots a moment apart agree
     last = b""
     for _ in range(40):
