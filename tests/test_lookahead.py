@@ -108,6 +108,9 @@ def test_without_a_plan_for_the_pose_a_step_is_the_reactive_law(panda: rd.Robot)
     for i in (5, 7):  # trials whose plan is a goal posture
         ctrl.prepare(starts[i], poses[i], ReachSettings())
         assert ctrl.planned == "posture"
+        plan = ctrl.plan
+        ctrl.prepare(starts[i] + 0.1, poses[i], ReachSettings())  # the same goal: kept
+        assert ctrl.plan is plan
         planned = ctrl.step(starts[i], poses[i], nu).copy()
         other_pose = poses[i].copy()
         other_pose[0, 3] += 0.01

@@ -156,6 +156,7 @@ class LookaheadQP(Controller):
         self._starts = rng.uniform(*span, size=(p.ik_starts, robot.n))
         self._plan = reactive
         self._goal: np.ndarray | None = None
+        self._settings: ReachSettings | None = None
         self._kind = REACTIVE
         self._q_goal: np.ndarray | None = None
         self._qdot = np.empty(robot.n)
@@ -163,10 +164,16 @@ class LookaheadQP(Controller):
     # -- the plan -----------------------------------------------------------
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: ReachSettings) -> None:
         """Plan the reach from q0 (n,) to the goal pose (4, 4) under ``settings``: look
-        ahead with the reactive law, and if it would not arrive, plan a goal posture."""
+        ahead with the reactive law, and if it would not arrive, plan a goal posture.
+
+        The plan is kept while the goal and the settings stay the same (a reach that goes
+        on from where the last one stopped, as the viewer's drag-follow does)."""
         s = settings
         rp = self._reactive_plan
         Tg = np.ascontiguousarray(goal, dtype=float)
+        if self._goal is not None and np.array_equal(Tg, self._goal) and s == self._settings:
+            return  # one plan per goal: the viewer's follow calls reach every few steps
+        self._settings = s
         W = np.empty(s.max_steps + 2)
         path = np.empty((s.max_steps + 2, self.robot.n))
         code, _ = RK.reach_plan(np.array(q0, dtype=float), Tg, rp.floats, rp.ints, rp.scratch,
