@@ -485,7 +485,10 @@ def benchmark_table(report: dict[str, Any]) -> str:
     if targets:
         lines += ["", "| target | wanted | measured | met |", "|---|---|---|---|"]
         for key, t in targets.items():
-            sense = "≤" if key.endswith("_s") else "≥"
+            upper = t.get("kind", t.get("sense")) in ("max", "<=")
+            if "kind" not in t and "sense" not in t:  # seconds are upper bounds, rates lower
+                upper = key.endswith("_s") and not key.endswith("_per_s")
+            sense = "≤" if upper else "≥"
             met = "yes" if t["met"] else "**no**"
             lines.append(f"| `{key}` | {sense} {t['target']:g} | {t['measured']:.3g} | {met} |")
     m = report.get("machine") or {}
