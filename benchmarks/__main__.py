@@ -1,4 +1,8 @@
-"""python -m benchmarks [--json] [--quick] [--skip-cold]: the side-by-side benchmark table."""
+"""python -m benchmarks [--json] [--quick] [--skip-cold] [--cpp]: the side-by-side benchmark table.
+
+``--cpp`` adds the C++ anchor (benchmarks/cpp/anchor.cpp: Pinocchio header-only, fixed-size
+Eigen), skipped with one line where no compiler or headers are found.
+"""
 
 from __future__ import annotations
 
@@ -12,10 +16,14 @@ import tempfile
 import time
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 import redundancy as rd
+from redundancy.models.dh import DHRow, from_dh
 
+from . import cpp
+from .compiled import step_loop
 from .dynamics import TARGETS as DYNAMICS_TARGETS
 from .dynamics import bench_dynamics
 from .peers import PinocchioArm, RtbArm
@@ -24,13 +32,17 @@ from .timing import median_seconds
 # (target, "max" when the measured value must stay below it, "min" when above)
 TARGETS: dict[str, tuple[float, str]] = {
     "step_s": (3e-6, "max"),
-    "step_vs_pinocchio": (10.0, "min"),
+    "step_vs_pinocchio": (15.0, "min"),
     "step_vs_rtb": (50.0, "min"),
     "batch_configs_per_s": (1e6, "min"),
     "batch_vs_pinocchio": (15.0, "min"),
     "figure3_sim_s": (0.1, "max"),
     "cold_start_s": (20.0, "max"),
     "warm_reproduce_s": (5.0, "max"),
+    # with --cpp (issue 15)
+    "compiled_step_vs_cpp": (1.0, "min"),
+    "step_vs_pinocchio_cpp": (1.0, "min"),
+    "batch_per_core_vs_cpp": (1.2, "min"),
     **DYNAMICS_TARGETS,
 }
 
@@ -81,6 +93,14 @@ def _bench_arm(which: str, add: Any, scale: float) -> None:
         "redundancy",
         median_seconds(lambda: law.step(q, pose, v6), number=n_fast),
     )
+    plan = law.plan
+    if plan is not None:
+        _check(step_loop(plan, q, pose, v6, 1), qd, f"compiled loop ({which})")
+        add(
+            f"step/{which}",
+            "redundancy-compiled",
+            median_seconds(lambda: step_loop(plan, q, pose, v6, n_fast), number=1) / n_fast,
+        )
     add(
         f"step/{which}",
         "pinocchio",
@@ -104,7 +124,67 @@ def _bench_arm(which: str, add: Any, scale: float) -> None:
     )
 
 
-def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
+def chain(n: int) -> rd.Robot:
+    """An n-joint spatial chain (standard DH, alternating twists of +-90 deg), 6-D task."""
+    rows = [DHRow(a=0.3 / n**0.5, alpha=(1 if i % 2 else -1) * np.pi / 2, d=0.05) for i in range(n)]
+    return from_dh(f"chain-{n}", rows)
+
+
+def _bench_chains(add: Any, scale: float) -> None:
+    """The step on 50- and 200-joint chains, to compare its growth with n against the Panda."""
+    for n in (50, 200):
+        robot = chain(n)
+        q = np.random.default_rng(n).uniform(-1.0, 1.0, n)
+        pose = rd.tool_pose(robot, q).copy()
+        v6 = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
+        law = rd.GradientProjection(robot, rd.Manipulability(), k1=1.0)
+        plan = law.plan
+        number = max(200, int(20_000 * scale * 7 / n))
+        step = law.step
+        add(
+            f"step/chain-{n}",
+            "redundancy",
+            median_seconds(lambda s=step, a=(q, pose, v6): s(*a), number=number),
+            n=n,
+        )
+        if plan is not None:
+            t = median_seconds(
+                lambda p=plan, a=(q, pose, v6, number): step_loop(p, *a),
+                number=1,
+            )
+            add(f"step/chain-{n}", "redundancy-compiled", t / number, n=n)
+
+
+def _bench_cpp(add: Any, scale: float, Q: np.ndarray) -> bool:
+    """The C++ anchor's step (both paths) and batch, after checking its numbers against ours."""
+    robot = _ours("panda")
+    q = _config("panda")
+    v6 = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
+    pose = rd.tool_pose(robot, q).copy()
+    law = rd.GradientProjection(robot, rd.Manipulability(), k1=1.0)
+    pin_arm = PinocchioArm("panda")
+    try:
+        out = cpp.run(pin_arm.model, pin_arm.pin, q, v6, 1.0, Q, number=int(200_000 * scale))
+    except cpp.UnavailableError as exc:
+        print(f"benchmarks: C++ anchor skipped: {exc}", file=sys.stderr)
+        return False
+    qd = law.step(q, pose, v6).copy()
+    _check(qd, np.array(out["qdot_hessian"]), "step (pinocchio-cpp)")
+    _check(qd, np.array(out["qdot_linear"]), "step (pinocchio-cpp-linear)")
+    k = len(out["batch_w_hessian"])
+    W, G = rd.manipulability_and_gradient(robot, Q[:k])
+    for path in ("hessian", "linear"):
+        _check(W, np.array(out[f"batch_w_{path}"]), f"batch w (pinocchio-cpp, {path})")
+        _check(G.ravel(), np.array(out[f"batch_grad_{path}"]), f"batch dw/dq (cpp, {path})")
+    N = int(out["batch_configs"])
+    add("step/panda", "pinocchio-cpp", out["step_hessian_s"], pinocchio=out["pinocchio"])
+    add("step/panda", "pinocchio-cpp-linear", out["step_linear_s"], pinocchio=out["pinocchio"])
+    add("batch/panda", "pinocchio-cpp", out["batch_hessian_s"], configs=N, threads=1)
+    add("batch/panda", "pinocchio-cpp-linear", out["batch_linear_s"], configs=N, threads=1)
+    return True
+
+
+def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     results: list[dict[str, Any]] = []
     scale = 0.2 if quick else 1.0
 
@@ -119,8 +199,25 @@ def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
     panda = _ours("panda")
     N = 100_000
     Q = np.random.default_rng(0).uniform(panda.lower, panda.upper, size=(N, 7))
-    t_batch = median_seconds(lambda: rd.manipulability_and_gradient(panda, Q), number=1, repeat=5)
-    add("batch/panda", "redundancy", t_batch, configs=N, threads=rd.kinematics.kernels.threads())
+    threads = rd.kinematics.kernels.threads()
+    t_batch = median_seconds(
+        lambda: rd.manipulability_and_gradient(panda, Q), number=1, repeat=5,
+        clock=time.perf_counter,
+    )  # fmt: skip
+    cpu_batch = median_seconds(
+        lambda: rd.manipulability_and_gradient(panda, Q), number=1, repeat=5,
+        clock=time.process_time,
+    )  # fmt: skip
+    add("batch/panda", "redundancy", t_batch, configs=N, threads=threads, cpu_s=cpu_batch)
+    nb.set_num_threads(1)
+    try:
+        t_one = median_seconds(
+            lambda: rd.manipulability_and_gradient(panda, Q), number=1, repeat=5,
+            clock=time.process_time,
+        )  # fmt: skip
+    finally:
+        nb.set_num_threads(threads)
+    add("batch/panda", "redundancy-1-thread", t_one, configs=N, threads=1)
     pin_arm = PinocchioArm("panda")
     rtb_arm = RtbArm("panda")
     sub = Q[: int(2000 * scale)]
@@ -134,6 +231,9 @@ def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
     add("batch/panda", "rtb", t_rtb * N / len(sub_r), configs=N, extrapolated_from=len(sub_r))
 
     dynamics = bench_dynamics(add, scale)  # M(q) against Pinocchio's crba (benchmarks/dynamics.py)
+
+    _bench_chains(add, scale)
+    has_cpp = with_cpp and _bench_cpp(add, scale, Q)
 
     # the Figure 3 run: 10 s at 1 kHz, RK4, law (4.8)
     sc = rd.get_scenario("yoshikawa-fig3")
@@ -169,7 +269,27 @@ def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
         / med("step/yoshikawa-fig3", "redundancy"),
         "planar_step_vs_rtb": med("step/yoshikawa-fig3", "rtb")
         / med("step/yoshikawa-fig3", "redundancy"),
+        "dispatch_s": med("step/panda", "redundancy") - med("step/panda", "redundancy-compiled"),
+        "batch_threads_speedup": med("batch/panda", "redundancy-1-thread")
+        / med("batch/panda", "redundancy"),
+        # cost per joint of the compiled step against the Panda's (1 = linear in n)
+        "chain50_per_joint_vs_panda": med("step/chain-50", "redundancy-compiled")
+        / 50
+        / (med("step/panda", "redundancy-compiled") / 7),
+        "chain200_per_joint_vs_panda": med("step/chain-200", "redundancy-compiled")
+        / 200
+        / (med("step/panda", "redundancy-compiled") / 7),
     }
+    if has_cpp:
+        ratios["compiled_step_vs_cpp"] = med("step/panda", "pinocchio-cpp-linear") / med(
+            "step/panda", "redundancy-compiled"
+        )
+        ratios["step_vs_pinocchio_cpp"] = med("step/panda", "pinocchio-cpp") / med(
+            "step/panda", "redundancy"
+        )
+        ratios["batch_per_core_vs_cpp"] = med("batch/panda", "pinocchio-cpp-linear") / med(
+            "batch/panda", "redundancy-1-thread"
+        )
     measured = {
         "step_s": med("step/panda", "redundancy"),
         "step_vs_pinocchio": ratios["step_vs_pinocchio"],
@@ -179,6 +299,9 @@ def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
         "figure3_sim_s": med("figure3_sim", "redundancy"),
         **dynamics,
     }
+    if has_cpp:
+        for key in ("compiled_step_vs_cpp", "step_vs_pinocchio_cpp", "batch_per_core_vs_cpp"):
+            measured[key] = ratios[key]
     if not skip_cold:
         measured["cold_start_s"] = med("cold_start", "redundancy")
         measured["warm_reproduce_s"] = med("warm_reproduce", "redundancy")
@@ -199,6 +322,9 @@ def run(quick: bool, skip_cold: bool) -> dict[str, Any]:
             "python": platform.python_version(),
             "versions": versions,
             "quick": quick,
+            "clock": "thread CPU time (single-threaded work, C++ included); wall time for "
+            "the threaded batch (its CPU time in cpu_s); process CPU time for the 1-thread batch",
+            "load_average": list(os.getloadavg()),
         },
         "results": results,
         "ratios": ratios,
@@ -226,23 +352,23 @@ def _cpu() -> str:
 
 
 def table(report: dict[str, Any]) -> str:
-    rows = [
-        "| work | redundancy | pinocchio | rtb | pinocchio / ours | rtb / ours |",
-        "|---|---|---|---|---|---|",
-    ]
+    """Markdown: one row per work, one column per implementation; then ratios and targets."""
     works: list[str] = []
+    impls: list[str] = []
     for r in report["results"]:
         if r["work"] not in works:
             works.append(r["work"])
+        if r["impl"] not in impls:
+            impls.append(r["impl"])
+    rows = ["| work | " + " | ".join(impls) + " |", "|---" * (len(impls) + 1) + "|"]
     for w in works:
         by = {r["impl"]: r["median_s"] for r in report["results"] if r["work"] == w}
-        ours = by.get("redundancy")
-        cells = [f"{by[i]:.3g} s" if i in by else "-" for i in ("redundancy", "pinocchio", "rtb")]
-        ratios = [f"{by[i] / ours:.0f}x" if i in by and ours else "-" for i in ("pinocchio", "rtb")]
-        rows.append("| " + " | ".join([w, *cells, *ratios]) + " |")
-    rows.append("")
-    rows.append("| target | wanted | measured | met |")
-    rows.append("|---|---|---|---|")
+        rows.append(
+            "| " + " | ".join([w, *(f"{by[i]:.3g} s" if i in by else "" for i in impls)]) + " |"
+        )
+    rows += ["", "| ratio | value |", "|---|---|"]
+    rows += [f"| {k} | {v:.3g} |" for k, v in report["ratios"].items()]
+    rows += ["", "| target | wanted | measured | met |", "|---|---|---|---|"]
     for k, t in report["targets"].items():
         rows.append(
             f"| {k} | {t['target']:g} | {t['measured']:.3g} | {'yes' if t['met'] else 'NO'} |"
@@ -255,8 +381,9 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
     parser.add_argument("--skip-cold", action="store_true", help="skip the cold-start runs")
+    parser.add_argument("--cpp", action="store_true", help="add the C++ Pinocchio anchor")
     args = parser.parse_args()
-    report = run(args.quick, args.skip_cold)
+    report = run(args.quick, args.skip_cold, args.cpp)
     if args.json:
         json.dump(report, sys.stdout, indent=2)
         sys.stdout.write("\n")
