@@ -15,7 +15,6 @@ import numba as nb
 import numpy as np
 
 from ..kinematics.kernels import (
-    chain_views,
     cho_solve_columns,
     cholesky,
     contract_hessian,
@@ -25,7 +24,7 @@ from ..kinematics.kernels import (
     w_scratch,
     weighted_inverse,
 )
-from ..kinematics.layout import INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, carve
+from ..kinematics.layout import INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, carve, carve_readonly
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -125,6 +124,18 @@ def damped_inverse(J, rows, G, L, X, B, U, S, damp_eps, damp_lmax2, info):  # ty
 # ``PLAN_INTS`` and its scratch in ``STEP_SCRATCH`` (kinematics.layout).
 
 # the fields the compiled side carves (names, not offsets)
+_N = PLAN_INTS["n"].key
+_M = PLAN_INTS["m"].key
+_TYPES = PLAN_INTS["types"].key
+_ROWS = PLAN_INTS["rows"].key
+_PARENTS = PLAN_FLOATS["parents"].key
+_AXES = PLAN_FLOATS["axes"].key
+_FRAMES = STEP_SCRATCH["frames"].key
+_J = STEP_SCRATCH["J"].key
+_G = STEP_SCRATCH["G"].key
+_L = STEP_SCRATCH["L"].key
+_X = STEP_SCRATCH["X"].key
+_Y = STEP_SCRATCH["Y"].key
 _H1 = PLAN_FLOATS["h1"].key
 _H2 = PLAN_FLOATS["h2"].key
 _Q_R = PLAN_FLOATS["q_r"].key
@@ -197,7 +208,14 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
         info: (INFO_SIZE,) receives w, p, k1 used, ||q_dot_0||, sigma_min, lambda^2.
         qdot: (n,) output joint velocity.
     """
-    n, m, parents, axes, types, rows = chain_views(fb, ib)
+    # every view carved here, not through a helper returning a tuple of views: a returned
+    # tuple's reference counting cost 0.22 us a step, direct views cost nothing
+    n = carve(ib, _N, 0, 0)
+    m = carve(ib, _M, 0, 0)
+    parents = carve_readonly(fb, _PARENTS, n, m)
+    axes = carve_readonly(fb, _AXES, n, m)
+    types = carve(ib, _TYPES, n, m)
+    rows = carve(ib, _ROWS, n, m)
     h1 = carve(fb, _H1, n, m)
     h2 = carve(fb, _H2, n, m)
     q_r = carve(fb, _Q_R, n, m)
@@ -211,7 +229,18 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
     damp_eps = carve(fb, _DAMP_EPS, n, m)
     damp_lmax2 = carve(fb, _DAMP_LMAX2, n, m)
     c_b = carve(fb, _C_B, n, m)
-    frames, J, G, L, X, Y, xi, e6, B, U, S, info = unpack_scratch(sc, n, m)
+    frames = carve(sc, _FRAMES, n, m)
+    J = carve(sc, _J, n, m)
+    G = carve(sc, _G, n, m)
+    L = carve(sc, _L, n, m)
+    X = carve(sc, _X, n, m)
+    Y = carve(sc, _Y, n, m)
+    xi = carve(sc, _XI, n, m)
+    e6 = carve(sc, _E6, n, m)
+    B = carve(sc, _B, n, m)
+    U = carve(sc, _U, n, m)
+    S = carve(sc, _S, n, m)
+    info = carve(sc, _INFO, n, m)
     forward(q, parents, axes, types, frames)
     jacobian(frames, axes, types, J)
     # w, Y = w G^-1 J_t (for the gradient), X = G^-1 J_t (= J_t^+ transposed)

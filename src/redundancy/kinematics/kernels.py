@@ -70,6 +70,16 @@ def forward(q, parents, axes, types, frames):  # type: ignore[no-untyped-def]
             d = q[i]
             for r in range(3):
                 F[r, 3] += d * (F[r, 0] * kx + F[r, 1] * ky + F[r, 2] * kz)
+        elif kx == 0.0 and ky == 0.0 and kz * kz == 1.0:
+            # about the frame's own z axis (every joint of a URDF arm like the Panda):
+            # two columns turn, the third stays (0.03 us of 0.19 on the Panda)
+            c = math.cos(q[i])
+            s = kz * math.sin(q[i])
+            for r in range(3):
+                a0 = F[r, 0]
+                a1 = F[r, 1]
+                F[r, 0] = a0 * c + a1 * s
+                F[r, 1] = a1 * c - a0 * s
         else:
             s = math.sin(q[i])
             c1 = 1.0 - math.cos(q[i])
@@ -377,6 +387,66 @@ def weighted_inverse_svd(J, rows, X, Y):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def weighted_inverse6(J, G, L, X, Y):  # type: ignore[no-untyped-def]
+    """:func:`weighted_inverse` for the full 6-row task (rows 0..5 in order), with the
+    six written as a constant so that the compiler unrolls the small loops (0.08 us of
+    0.41 on the Panda). Returns w, or -1 when the Cholesky factor is not safe (the
+    caller then takes the SVD path). Same operations, same order as the general path."""
+    n = J.shape[1]
+    for a in range(6):
+        for i in range(n):
+            X[a, i] = J[a, i]
+    dmax = 0.0
+    for a in range(6):
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(n):
+                s += X[a, i] * X[b, i]
+            G[a, b] = s
+            G[b, a] = s
+        dmax = max(dmax, G[a, a])
+    if dmax <= 0.0:
+        return -1.0
+    tol = CHOLESKY_REL_TOL * dmax
+    for a in range(6):
+        for b in range(a + 1):
+            s = G[a, b]
+            for k in range(b):
+                s -= L[a, k] * L[b, k]
+            if a == b:
+                if s <= tol:
+                    return -1.0
+                L[a, a] = 1.0 / math.sqrt(s)
+            else:
+                L[a, b] = s * L[b, b]
+    p = 1.0
+    for a in range(6):
+        p *= L[a, a]
+    w = 1.0 / p
+    # (L L^T) X = J_t, forward then backward, row-oriented
+    for a in range(6):
+        for b in range(a):
+            lab = L[a, b]
+            for c in range(n):
+                X[a, c] -= lab * X[b, c]
+        d = L[a, a]
+        for c in range(n):
+            X[a, c] *= d
+    for a in range(5, -1, -1):
+        for b in range(a + 1, 6):
+            lba = L[b, a]
+            for c in range(n):
+                X[a, c] -= lba * X[b, c]
+        d = L[a, a]
+        for c in range(n):
+            X[a, c] *= d
+    for a in range(6):
+        for i in range(n):
+            Y[a, i] = w * X[a, i]
+    return w
+
+
+@_jit
 def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
     """w = sqrt(det(J_t J_t^T)) and Y = w (J_t J_t^T)^-1 J_t scattered into 6 rows.
 
@@ -395,20 +465,49 @@ def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
     """
     m = rows.shape[0]
     n = J.shape[1]
-    gram(J, rows, G)
+    if (
+        m == 6
+        and rows[0] == 0
+        and rows[1] == 1
+        and rows[2] == 2
+        and rows[3] == 3
+        and rows[4] == 4
+        and rows[5] == 5
+    ):
+        w6 = weighted_inverse6(J, G, L, X, Y)
+        if w6 > 0.0:
+            return w6, True
+        for r in range(6):
+            for i in range(n):
+                Y[r, i] = 0.0
+        return weighted_inverse_svd(J, rows, X, Y), False
+    # J_t into X first: the Gram matrix and the solve then run on contiguous rows
+    for a in range(m):
+        r = rows[a]
+        for i in range(n):
+            X[a, i] = J[r, i]
+    for a in range(m):
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(n):
+                s += X[a, i] * X[b, i]
+            G[a, b] = s
+            G[b, a] = s
+    if cholesky(G, L):
+        w = cholesky_det_sqrt(L)
+        cho_solve_columns(L, X)
+        if m < 6:
+            for r in range(6):
+                for i in range(n):
+                    Y[r, i] = 0.0
+        for a in range(m):
+            r = rows[a]
+            for i in range(n):
+                Y[r, i] = w * X[a, i]
+        return w, True
     for r in range(6):
         for i in range(n):
             Y[r, i] = 0.0
-    if cholesky(G, L):
-        w = cholesky_det_sqrt(L)
-        for a in range(m):
-            for i in range(n):
-                X[a, i] = J[rows[a], i]
-        cho_solve_columns(L, X)
-        for a in range(m):
-            for i in range(n):
-                Y[rows[a], i] = w * X[a, i]
-        return w, True
     return weighted_inverse_svd(J, rows, X, Y), False
 
 
