@@ -73,13 +73,13 @@ def forward(q, parents, axes, types, frames):  # type: ignore[no-untyped-def]
         elif kx == 0.0 and ky == 0.0 and kz * kz == 1.0:
             # about the frame's own z axis (every joint of a URDF arm like the Panda):
             # two columns turn, the third stays (0.03 us of 0.19 on the Panda)
-            c = math.cos(q[i])
-            s = kz * math.sin(q[i])
+            cq = math.cos(q[i])
+            sq = kz * math.sin(q[i])
             for r in range(3):
                 a0 = F[r, 0]
                 a1 = F[r, 1]
-                F[r, 0] = a0 * c + a1 * s
-                F[r, 1] = a1 * c - a0 * s
+                F[r, 0] = a0 * cq + a1 * sq
+                F[r, 1] = a1 * cq - a0 * sq
         else:
             s = math.sin(q[i])
             c1 = 1.0 - math.cos(q[i])
