@@ -10,6 +10,7 @@ from typing import Any
 from ..errors import InputError
 from ..models import get_model
 from ..simulation import Result, get_scenario
+from ..viewer.follow import DEFAULT_LAW
 from .common import add_model_argument, resolve_model
 
 
@@ -35,6 +36,31 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+def exposure_warning(host: str) -> str | None:
+    """The warning printed before serving on ``host``: None on loopback."""
+    if is_loopback(host):
+        return None
+    return (f"redundancy: warning: the viewer has no authentication; on --host {host} "
+            "anyone who can reach this machine on the network can use it")  # fmt: skip
+
+
+def check_listen_address(host: str) -> None:
+    """Refuse a ``--host`` this machine cannot listen on, before the server starts
+    (the server would otherwise keep trying further ports)."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host.strip().strip("[]"), 0, type=socket.SOCK_STREAM)
+        family, kind, proto, _, address = infos[0]
+        with socket.socket(family, kind, proto) as s:
+            s.bind(address)
+    except OSError as exc:
+        raise InputError(
+            f"cannot listen on --host {host}: {exc.strerror or exc}; give an address of "
+            "this machine (default 127.0.0.1)"
+        ) from None
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("view", help="an interactive web viewer (viser)")
     add_model_argument(p)
@@ -44,12 +70,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--host", default="127.0.0.1", help="address to listen on (default: loopback only)"
     )
     p.add_argument("--port", type=_port, default=8080, help="port, 0 to 65535 (default 8080)")
+    p.add_argument(
+        "--controller",
+        default=DEFAULT_LAW,
+        metavar="LAW",
+        help="the registry's law the arm follows a dragged target with (default: %(default)s, "
+        "the constrained QP law with joint limits); the panel can change it",
+    )
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..viewer import RobotViewer
-
+    t0 = time.perf_counter()
     result = Result.load(args.result) if args.result else None
     obstacles: tuple[Any, ...] = ()
     q0 = None
@@ -67,16 +99,25 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"{args.result} holds a run of {result.q.shape[1]} joints, {robot.name} has {robot.n}"
         )
+    check_listen_address(args.host)
     loopback = is_loopback(args.host)
-    if not loopback:
-        print(f"redundancy: warning: the viewer has no authentication; on --host {args.host} "
-              "anyone who can reach this machine on the network can use it", file=sys.stderr)  # fmt: skip
-    viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles)
+    warning = exposure_warning(args.host)
+    if warning:
+        print(warning, file=sys.stderr)
+    where = "loopback only" if loopback else f"host {args.host}"
+
+    def listening(url: str) -> None:
+        print(f"viewer for {robot.name} at {url} (listening on {where}; --host changes it). "
+              "Ctrl-C stops it.", flush=True)  # fmt: skip
+
+    from ..viewer import RobotViewer
+
+    viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles,
+                         law=args.controller, on_listening=listening)  # fmt: skip
     if result is not None:
         viewer.replay(result)
-    where = "loopback only" if loopback else f"host {args.host}"
-    print(f"viewer for {robot.name} at {viewer.url} (listening on {where}; --host changes it). "
-          "Ctrl-C stops it.", flush=True)  # fmt: skip
+    print(f"page ready: panel and scene sent {time.perf_counter() - t0:.2f} s after the "
+          "arguments were read", flush=True)  # fmt: skip
     try:
         while True:
             time.sleep(1.0)

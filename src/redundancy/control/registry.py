@@ -33,6 +33,8 @@ from .criteria import (
     ReferencePosture,
 )
 from .laws import GradientProjection, PseudoInverse
+from .lookahead import LookaheadQP
+from .mmc import MMC
 from .qp import QPLaw, QPParameters
 
 __all__ = [
@@ -254,6 +256,19 @@ alias("rrmc", "pseudoinverse", "resolved-rate motion control: q_dot = J+ nu", pu
 alias("park", "manipulability",
       "Park's law: (4.8) with w and k1 = 1/lambda, lambda = 0.01", published=True,
       k1=1.0 / LAMBDA_PARK)  # fmt: skip
+register(LawSpec(
+    "mmc",
+    "Haviland & Corke's MMC: QP in [q_dot; slack], weights 0.01 I and I/sum|e|, -dw/dq, "
+    "J q_dot + slack = nu, dampers within 0.9 rad of a limit (control.mmc, qpsolvers)",
+    lambda robot, o: MMC(robot), published=True,
+))  # fmt: skip
+register(LawSpec(
+    "qp-lookahead",
+    "plans ahead once per goal: looks ahead with a QP law (qp-manipulability, k_w = 10) over "
+    "the whole reach; if it would not arrive, plans a goal posture (multi-start IK) and "
+    "follows it with a QP (control.lookahead)",
+    lambda robot, o: LookaheadQP(robot),
+))  # fmt: skip
 
 
 def _park_rate(robot: Robot, o: LawOptions) -> Controller:
