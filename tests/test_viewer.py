@@ -62,7 +62,8 @@ def _open(browser: Any, viewer: Any) -> Any:
     _wait(lambda: len(viewer.server.get_clients()) > 0, what="client connected")
     client = next(iter(viewer.server.get_clients().values()))
     _wait(lambda: client.camera.update_timestamp > 0, what="camera reported")
-    viewer.wait_ready()
+    # meshes, plots and the follow law's kernels (compiled on a cold numba cache)
+    assert viewer.wait_ready(timeout=600), "the viewer's background preparation did not end"
     # the scene fades in: wait until two screenshots a moment apart agree
     last = b""
     for _ in range(40):
@@ -387,6 +388,7 @@ def test_first_render_time_from_the_command(browser: Any) -> None:
 
 
 # -- without a browser ------------------------------------------------------------------
+@pytest.mark.slow
 def test_viewer_command_fails_like_the_others_for_a_bad_model() -> None:
     proc = subprocess.run([sys.executable, "-m", "redundancy", "view", "nope"], capture_output=True,
                           text=True, timeout=60, check=False)  # fmt: skip
@@ -413,6 +415,7 @@ def test_viewer_says_it_listens_on_loopback() -> None:
         proc.wait(timeout=20)
 
 
+@pytest.mark.slow
 def test_urdf_visual_meshes_follow_their_frames() -> None:
     from redundancy.models import load_urdf
     from redundancy.viewer import RobotViewer, free_port
