@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import RedundancyError
+from ..kernel_cache import process_cache
 from . import (
     analyze,
     benchmark,
@@ -114,7 +115,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 # matters is checked for being finite where it is made
                 warnings.simplefilter("ignore", RuntimeWarning)
             args = build_parser().parse_args(_glue_negative_values(tokens))
-            return int(args.run(args))
+            # this process's own numba cache, merged back into the shared one at the end:
+            # several commands may compile at once (kernel_cache)
+            with process_cache():
+                return int(args.run(args))
     except SystemExit as exc:  # --help and --version; argparse's own errors are ours below
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else EXIT_ERROR)
