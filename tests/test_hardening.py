@@ -443,3 +443,18 @@ def test_huge_masses_are_refused_where_they_are_read(tmp_path: Path) -> None:
         # before: "M(q) is not positive definite ... some joint moves no mass"
         with pytest.raises(ModelError, match=f"link 'b' inertial: body {what} must be"):
             load_urdf(p)
+
+
+def test_huge_counts_from_floats_are_estimated_not_overflowed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # a waypoint at t = 1e308 s: the step count is inf, which round() used to raise on
+    f = tmp_path / "w.csv"
+    f.write_text("t,x,y\n0,0,0\n1e308,0,0\n")
+    line = _one_line_error(
+        capsys, ["simulate", "yoshikawa-fig3", "--q0", "-1.5708,3.05,0", "--waypoints", str(f)]
+    )
+    assert "would need inf GiB" in line
+    run = get_scenario("yoshikawa-fig3").run(duration=0.2)
+    with pytest.raises(InputError, match="GiB"):
+        run.sample(1e300)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -85,8 +86,12 @@ class Result:
         """The rows nearest to a grid of ``rate`` [Hz] from the first to the last time."""
         if len(self) == 0:
             return self
-        if not rate > 0:
-            raise InputError(f"sampling rate must be > 0, got {rate}")
+        if not (rate > 0 and math.isfinite(rate)):
+            raise InputError(f"sampling rate must be a finite number > 0, got {rate}")
+        from ..memory import require_memory
+
+        points = (float(self.t[-1]) - float(self.t[0])) * rate + 1.0
+        require_memory(24.0 * points, f"sampling at {rate:g} Hz", "use a lower rate")
         grid = np.arange(self.t[0], self.t[-1] + 0.5 / rate, 1.0 / rate)
         idx = np.unique(np.clip(np.searchsorted(self.t, grid - 1e-9), 0, len(self) - 1))
         return replace(self, **{k: getattr(self, k)[idx] for k in _SERIES})

@@ -120,14 +120,15 @@ def simulate(
         raise InputError(
             f"time step dt = {dt:g} s is longer than the duration {T_end:g} s; give dt <= duration"
         )
-    steps = round(T_end / dt)  # >= 1 since dt <= T_end; the run ends within dt / 2 of T_end
-    need = (steps + 1) * _Recorder.bytes_per_row(robot.n, robot.m)
-    if need > MAX_RECORD_BYTES:
+    ratio = T_end / dt  # a float: 1e308 s / 0.01 s is inf, which round() would refuse
+    need = (ratio + 1.0) * _Recorder.bytes_per_row(robot.n, robot.m)
+    if not need <= MAX_RECORD_BYTES:
         raise InputError(
-            f"{steps} steps (duration {T_end:g} s / dt {dt:g} s) would need {need / 2**30:.1f} GiB "
-            f"for the time series, more than {MAX_RECORD_BYTES / 2**30:.0f} GiB; "
-            "use a larger dt or a shorter duration"
+            f"{ratio:.4g} steps (duration {T_end:g} s / dt {dt:g} s) would need "
+            f"{need / 2**30:.4g} GiB for the time series, more than "
+            f"{MAX_RECORD_BYTES / 2**30:.0f} GiB; use a larger dt or a shorter duration"
         )
+    steps = round(ratio)  # >= 1 since dt <= T_end; the run ends within dt / 2 of T_end
     c = robot.chain
     rows = list(robot.task.rows)
     frames = np.empty((c.n + 1, 4, 4))
