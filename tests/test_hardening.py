@@ -458,3 +458,17 @@ def test_huge_counts_from_floats_are_estimated_not_overflowed(
     run = get_scenario("yoshikawa-fig3").run(duration=0.2)
     with pytest.raises(InputError, match="GiB"):
         run.sample(1e300)
+
+
+def test_huge_text_tables_are_refused_before_reading(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # sparse files: 600 MB on paper, nothing on disk; parsing would need about 4.8 GB
+    for name, argv in (
+        ("w.csv", ["simulate", "yoshikawa-fig3", "--q0", "-1.5708,3.05,0", "--waypoints"]),
+        ("r.csv", ["view", "--port", "0", "--result"]),
+    ):
+        f = tmp_path / name
+        with f.open("wb") as fh:
+            fh.truncate(600 * 2**20)
+        assert "GiB" in _one_line_error(capsys, [*argv, str(f)])

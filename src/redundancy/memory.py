@@ -9,9 +9,15 @@ operating system halfway through.
 
 from __future__ import annotations
 
+import os
+
 from .errors import InputError
 
-__all__ = ["MEMORY_LIMIT", "require_memory"]
+__all__ = ["MEMORY_LIMIT", "TEXT_BYTES_FACTOR", "require_memory", "require_text_memory"]
+
+# bytes in memory per byte of a CSV of numbers once read and parsed (the text,
+# its lines, Python floats and lists): an upper estimate
+TEXT_BYTES_FACTOR = 8
 
 # the most one request may allocate for its results [bytes]; the machines this
 # project runs on have 24 GiB shared by several processes
@@ -34,3 +40,10 @@ def require_memory(nbytes: float, what: str, advice: str) -> None:
             f"{what} would need {nbytes / 2**30:.3g} GiB, more than the limit of "
             f"{MEMORY_LIMIT / 2**30:.0f} GiB; {advice}"
         )
+
+
+def require_text_memory(path: str | os.PathLike[str], what: str) -> None:
+    """Refuse a text table whose parsing would exceed :data:`MEMORY_LIMIT`, by its size."""
+    size = os.path.getsize(path)
+    require_memory(TEXT_BYTES_FACTOR * float(size), f"reading {what} ({size} bytes)",
+                   "give a smaller file")  # fmt: skip

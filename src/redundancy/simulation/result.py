@@ -258,6 +258,9 @@ def _read_npz(p: Path) -> tuple[dict[str, np.ndarray], Any]:
 
 
 def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
+    from ..memory import require_text_memory
+
+    require_text_memory(p, f"the result file {p}")
     try:
         with p.open(newline="") as fh:
             first = fh.readline()

@@ -241,12 +241,15 @@ def task_waypoints(
 def read_waypoints(path: str | Path, task: Task, start: npt.ArrayLike) -> Waypoints:
     """Waypoints from a CSV file with a header ``t`` and the task's components
     (e.g. ``t,x,y`` for the planar task), one row per waypoint."""
+    from ..memory import require_text_memory
+
     p = Path(path)
     try:
+        require_text_memory(p, f"waypoints file {str(p)!r}")
         text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+        rows = list(csv.reader(text.splitlines()))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"cannot read waypoints file {str(p)!r}: {exc}") from None
-    rows = list(csv.reader(text.splitlines()))
     want = ["t", *task.components]
     if not rows or [h.strip() for h in rows[0]] != want:
         got = ",".join(rows[0]) if rows else "an empty file"
