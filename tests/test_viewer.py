@@ -414,6 +414,26 @@ def test_viewer_says_it_listens_on_loopback() -> None:
         proc.wait(timeout=20)
 
 
+def test_a_port_in_use_gives_the_address_really_served() -> None:
+    import socket
+    import urllib.request
+
+    from redundancy.viewer import RobotViewer
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        taken = busy.getsockname()[1]
+        said: list[str] = []
+        viewer = RobotViewer(rd.get_model("yoshikawa-fig3"), port=taken, on_listening=said.append)
+        try:
+            assert viewer.port != taken and said == [viewer.url]
+            with urllib.request.urlopen(viewer.url, timeout=10) as page:
+                assert page.status == 200 and b"<html" in page.read(2000).lower()
+        finally:
+            viewer.close()
+
+
 def test_urdf_visual_meshes_follow_their_frames() -> None:
     from redundancy.models import load_urdf
     from redundancy.viewer import RobotViewer, free_port

@@ -151,8 +151,26 @@ class RobotViewer:
         self._follower = Follower(robot, law, q_ref=self.q.copy(), obstacles=self.obstacles)
         self.host, self.port = host, port
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        if on_listening is not None:
-            on_listening(self.url)
+        # viser takes the next free port when the one asked for is in use (and any for 0)
+        self.port = int(self.server.get_port())
+        try:
+            if on_listening is not None:
+                on_listening(self.url)
+            self._build(robot)
+        except BaseException:
+            self.server.stop()
+            raise
+        self.started = time.perf_counter() - t0
+        self._ready = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True),
+            threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True),
+        ]
+        for th in self._threads:
+            th.start()
+
+    def _build(self, robot: Robot) -> None:
+        """The panel and the scene, at the start posture."""
         self._lock = threading.RLock()
         self._updating = False
         self._null_dir: np.ndarray | None = None  # see _slider_direction
@@ -173,14 +191,6 @@ class RobotViewer:
         self.scene.build_obstacles()
         self._build_gui()
         self.show(self.q, source="start")
-        self.started = time.perf_counter() - t0
-        self._ready = threading.Event()
-        self._threads = [
-            threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True),
-            threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True),
-        ]
-        for th in self._threads:
-            th.start()
 
     # -- state ---------------------------------------------------------------
     @property
