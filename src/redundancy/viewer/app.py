@@ -590,11 +590,15 @@ class RobotViewer:
         buttons.on_click(clicked)
 
         def loop() -> None:
+            """Play at the run's own speed: a slow frame skips time, it does not slow the run."""
+            last = time.monotonic()
             while not state.get("closed"):
+                now = time.monotonic()
                 if state["playing"]:
-                    nxt = slider.value + 0.05
+                    nxt = slider.value + (now - last)
                     slider.value = float(T[0]) if nxt > T[-1] else nxt  # type: ignore[misc]
                     show(float(slider.value))
+                last = now
                 time.sleep(0.05)
 
         threading.Thread(target=loop, daemon=True).start()
