@@ -119,6 +119,38 @@ def test_box_qp_matches_the_qp_library(seed: int, n: int) -> None:
     assert prob.objective(x) == pytest.approx(prob.objective(ref), abs=1e-8)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([(7, 3), (9, 3), (7, 6), (3, 2)]))
+def test_box_qp_matches_the_library_on_the_qp_laws_ill_conditioned_problems(
+    seed: int, shape: tuple[int, int]
+) -> None:
+    # the QP law's H = beta J'J + lambda I: rank m < n plus a small damping, condition up to
+    # 1e5; the add-one/release-one loop alone cycles on ~7% of these for n = 7, m = 3
+    n, m = shape
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(m, n))
+    H = 10 ** rng.uniform(-1, 3) * J.T @ J + 0.01 * np.eye(n)
+    f = rng.normal(size=n) * 10 ** rng.uniform(-1, 2)
+    b = rng.uniform(0.1, 2.0, n)
+    x = solve_box_qp(H, f, -b, b)
+    prob = QPProblem(P=H, c=f, G=None, h=None, A=None, b=None, lb=-b, ub=b)
+    ref = prob.solve("daqp")
+    assert ref is not None
+    assert np.allclose(x, ref, atol=1e-8)
+    assert prob.objective(x) == pytest.approx(prob.objective(ref), abs=1e-8)
+
+
+def test_box_qp_a_problem_where_active_sets_cycle() -> None:
+    # from QPLaw(yoshikawa-fig3, JointLimits(), feedback=1.0): the fast path returned
+    # [2, -2, 2] (objective -2.434) where the optimum is [2, -2, -0.807] (-2.983)
+    H = np.array([[8.514268205922699, 5.450100386017841, 1.0483063641759434],
+                  [5.450100386017841, 3.5712382248624883, 0.6760064567416073],
+                  [1.0483063641759434, 0.6760064567416073, 0.13947840652772295]])  # fmt: skip
+    f = np.array([-5.4693411708452935, -2.815172447088537, -0.6320439763108731])
+    x = solve_box_qp(H, f, -2 * np.ones(3), 2 * np.ones(3))
+    assert np.allclose(x, [2.0, -2.0, -0.8069768027886716], atol=1e-9)
+
+
 def test_qp_law_fast_path_matches_the_library_on_the_panda() -> None:
     robot = rd.get_model("panda")
     rng = np.random.default_rng(3)

@@ -107,49 +107,149 @@ def spd_factor(A, L):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def solve_free(H, f, state, x):  # type: ignore[no-untyped-def]
+    """x_F = -H_FF^-1 (f_F + H_FB x_B) on the free variables F (state 0), the others at x.
+
+    Returns False when H_FF is not positive definite (x_F then from the diagonal only).
+    """
+    n = f.shape[0]
+    free = np.empty(n, dtype=np.int64)
+    nf = 0
+    for i in range(n):
+        if state[i] == 0:
+            free[nf] = i
+            nf += 1
+    if nf == 0:
+        return True
+    A = np.empty((nf, nf))
+    L = np.zeros((nf, nf))
+    b = np.empty((nf, 1))
+    for a in range(nf):
+        ia = free[a]
+        s = -f[ia]
+        for j in range(n):
+            if state[j] != 0:
+                s -= H[ia, j] * x[j]
+        b[a, 0] = s
+        for c in range(nf):
+            A[a, c] = H[ia, free[c]]
+    # H is positive definite (damping > 0) but may be ill-conditioned (a task weight of
+    # 5e6 against a damping of 0.01): past the kinematics' relative pivot test, factor
+    # it with positive pivots only
+    ok = K.cholesky(A, L) or spd_factor(A, L)
+    if ok:
+        K.cho_solve_columns(L, b)
+    else:  # H not positive definite (not reached with damping > 0): stay finite
+        for a in range(nf):
+            b[a, 0] /= max(A[a, a], 1e-300)
+    for a in range(nf):
+        x[free[a]] = b[a, 0]
+    return ok
+
+
+@_jit
+def box_qp_feasible(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
+    """The box QP of :func:`box_qp` by the primal active-set method with feasible iterates
+    (Nocedal & Wright 2006, Algorithm 16.3): from x clipped into the box, step towards the
+    minimiser on the current face as far as the bounds allow, fix the blocking bound, and
+    free the bound whose multiplier is most negative once a face's minimiser is reached.
+    The objective falls at every step, so no working set comes back and the method ends
+    (at most 2^n faces; a few n in practice). Returns the iterations used.
+    """
+    n = f.shape[0]
+    state = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        if x[i] <= lo[i]:
+            x[i] = lo[i]
+            state[i] = -1
+        elif x[i] >= hi[i]:
+            x[i] = hi[i]
+            state[i] = 1
+    xn = np.empty(n)
+    g = np.empty(n)
+    cap = 50 * n + 50
+    for it in range(cap):
+        for i in range(n):
+            xn[i] = x[i]
+        solve_free(H, f, state, xn)
+        alpha = 1.0
+        block = -1
+        for i in range(n):
+            if state[i] != 0:
+                continue
+            p = xn[i] - x[i]
+            if p < 0.0 and xn[i] < lo[i]:
+                a = (lo[i] - x[i]) / p
+                if a < alpha:
+                    alpha, block = a, i
+            elif p > 0.0 and xn[i] > hi[i]:
+                a = (hi[i] - x[i]) / p
+                if a < alpha:
+                    alpha, block = a, i
+        for i in range(n):
+            if state[i] == 0:
+                x[i] += alpha * (xn[i] - x[i])
+        if block >= 0:
+            if xn[block] < lo[block]:
+                x[block] = lo[block]
+                state[block] = -1
+            else:
+                x[block] = hi[block]
+                state[block] = 1
+            continue
+        # x minimises on this face: free the bound with the most negative multiplier
+        scale = 0.0
+        for i in range(n):
+            s = f[i]
+            for j in range(n):
+                s += H[i, j] * x[j]
+            g[i] = s
+            scale = max(scale, abs(f[i]), abs(s - f[i]))
+        tol = 1e-13 * max(scale, 1.0)
+        release = -1
+        best = tol
+        for i in range(n):
+            if state[i] < 0 and -g[i] > best:
+                best = -g[i]
+                release = i
+            elif state[i] > 0 and g[i] > best:
+                best = g[i]
+                release = i
+        if release < 0:
+            return it + 1
+        state[release] = 0
+    for i in range(n):
+        x[i] = min(max(x[i], lo[i]), hi[i])
+    return cap
+
+
+@_jit
 def box_qp(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     """min 1/2 x'Hx + f'x subject to lo <= x <= hi (H positive definite), by active sets.
 
+    Adds the worst-violated bound or frees one with a wrong-signed multiplier, one at a
+    time, solving on the free variables; on the QP law's ill-conditioned H this can cycle,
+    and when it has not ended after 4 n + 10 iterations :func:`box_qp_feasible` solves the
+    problem from its last point instead (so a result is always the minimiser).
     Returns the number of iterations used. n is small (the joints of an arm).
     """
     n = f.shape[0]
     state = np.zeros(n, dtype=np.int64)  # 0 free, -1 at lo, +1 at hi
     for it in range(4 * n + 10):
         # solve for the free variables with the others at their bounds
-        free = np.empty(n, dtype=np.int64)
         nf = 0
         for i in range(n):
             if state[i] == 0:
-                free[nf] = i
                 nf += 1
             else:
                 x[i] = lo[i] if state[i] < 0 else hi[i]
         if nf > 0:
-            A = np.empty((nf, nf))
-            L = np.zeros((nf, nf))
-            b = np.empty((nf, 1))
-            for a in range(nf):
-                ia = free[a]
-                s = -f[ia]
-                for j in range(n):
-                    if state[j] != 0:
-                        s -= H[ia, j] * x[j]
-                b[a, 0] = s
-                for c in range(nf):
-                    A[a, c] = H[ia, free[c]]
-            # H is positive definite (damping > 0) but may be ill-conditioned (a task
-            # weight of 5e6 against a damping of 0.01): past the kinematics' relative
-            # pivot test, factor it with positive pivots only
-            if K.cholesky(A, L) or spd_factor(A, L):
-                K.cho_solve_columns(L, b)
-            else:  # H not positive definite (not reached with damping > 0): stay finite
-                for a in range(nf):
-                    b[a, 0] /= max(A[a, a], 1e-300)
+            solve_free(H, f, state, x)
             worst = -1
             excess = 0.0
-            for a in range(nf):
-                i = free[a]
-                x[i] = b[a, 0]
+            for i in range(n):
+                if state[i] != 0:
+                    continue
                 over = max(lo[i] - x[i], x[i] - hi[i])
                 if over > excess:
                     excess = over
@@ -175,9 +275,7 @@ def box_qp(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
         if release < 0:
             return it + 1
         state[release] = 0
-    for i in range(n):
-        x[i] = min(max(x[i], lo[i]), hi[i])
-    return 4 * n + 10
+    return 4 * n + 10 + box_qp_feasible(H, f, lo, hi, x)
 
 
 @_jit
