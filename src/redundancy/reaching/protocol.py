@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from ..errors import InputError
 from ..kinematics import tool_pose
 from ..models import get_model
 from ..robot import Robot
+from ..seeding import generator
 from ..transforms import rot_z
 
 __all__ = [
@@ -97,7 +98,7 @@ def sample_trials(
     if trials < 1:
         raise InputError(f"need at least one trial, got {trials}")
     a, b = sampling_bounds(robot, k)
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     starts = rng.uniform(a, b, size=(trials, robot.n))
     goals = rng.uniform(a, b, size=(trials, robot.n))
     poses = np.ascontiguousarray(tool_pose(robot, goals))
@@ -149,7 +150,7 @@ def trial_records(
     progress: Callable[[int], None] | None = None,
 ) -> TrialRecords:
     """Each trial is :func:`~redundancy.control.reach.reach` from a start (N, n) to a
-    goal pose (N, 4, 4), timed (after one untimed reach that compiles what it needs)."""
+    goal pose (N, 4, 4), timed (after untimed reaches that compile what they need)."""
     settings = protocol.settings()
     N = starts.shape[0]
     outcome = np.empty(N, dtype=np.int64)
@@ -158,8 +159,10 @@ def trial_records(
     seconds = np.empty(N)
     plan_seconds = np.empty(N)
     codes = {"arrived": ARRIVED, "failed": FAILED, "missed": MISSED}
-    if N:  # one untimed reach first: the times leave out the kernels' first-call compilation
+    if N:  # untimed first: a reach, and one of no steps (a law that plans ahead then plans
+        # its fallback), so that the times leave out the kernels' first-call compilation
         reach(law, starts[0], poses[0], settings)
+        reach(law, starts[0], poses[0], replace(settings, max_steps=0))
     for i in range(N):
         t0 = time.perf_counter()
         res = reach(law, starts[i], poses[i], settings)
