@@ -4,7 +4,7 @@ When the task is weighted (not an equality) and the only constraints are bounds
 on each joint's velocity (velocity dampers at the position limits and the
 velocity limits), the QP of :mod:`redundancy.control.qp` is a box-constrained
 least-squares problem, solved here by a small primal active-set method.
-``tests/test_qp.py`` holds it against a QP library on random problems.
+``tests/test_controller_system.py`` holds it against a QP library on random problems.
 
 The law's data sit in the plan's ``law`` vector, laid out by
 :data:`redundancy.kinematics.layout.BOX_QP_LAW` (:func:`pack_law` writes it).
