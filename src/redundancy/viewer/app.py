@@ -151,8 +151,26 @@ class RobotViewer:
         self._follower = Follower(robot, law, q_ref=self.q.copy(), obstacles=self.obstacles)
         self.host, self.port = host, port
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        if on_listening is not None:
-            on_listening(self.url)
+        # viser takes the next free port when the one asked for is in use (and any for 0)
+        self.port = int(self.server.get_port())
+        try:
+            if on_listening is not None:
+                on_listening(self.url)
+            self._build(robot)
+        except BaseException:
+            self.server.stop()
+            raise
+        self.started = time.perf_counter() - t0
+        self._ready = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True),
+            threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True),
+        ]
+        for th in self._threads:
+            th.start()
+
+    def _build(self, robot: Robot) -> None:
+        """The panel and the scene, at the start posture."""
         self._lock = threading.RLock()
         self._updating = False
         self._null_dir: np.ndarray | None = None  # see _slider_direction
@@ -173,14 +191,6 @@ class RobotViewer:
         self.scene.build_obstacles()
         self._build_gui()
         self.show(self.q, source="start")
-        self.started = time.perf_counter() - t0
-        self._ready = threading.Event()
-        self._threads = [
-            threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True),
-            threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True),
-        ]
-        for th in self._threads:
-            th.start()
 
     # -- state ---------------------------------------------------------------
     @property
@@ -580,11 +590,15 @@ class RobotViewer:
         buttons.on_click(clicked)
 
         def loop() -> None:
+            """Play at the run's own speed: a slow frame skips time, it does not slow the run."""
+            last = time.monotonic()
             while not state.get("closed"):
+                now = time.monotonic()
                 if state["playing"]:
-                    nxt = slider.value + 0.05
+                    nxt = slider.value + (now - last)
                     slider.value = float(T[0]) if nxt > T[-1] else nxt  # type: ignore[misc]
                     show(float(slider.value))
+                last = now
                 time.sleep(0.05)
 
         threading.Thread(target=loop, daemon=True).start()
