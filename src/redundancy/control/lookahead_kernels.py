@@ -13,6 +13,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..kinematics import kernels as K
 from . import kernels as CK
 from .qp_kernels import box_qp
 from .reach_kernels import servo_command
@@ -31,9 +32,7 @@ def posture_ik(q_start, Tg, fb, ib, sc, lower, upper, margin, gradient_gain, ite
     along its self-motion towards higher w (k = ``gradient_gain``). Returns
     (sum |e| at the last q, w there); q_out (n,) receives the last q.
     """
-    n = q_start.shape[0]
-    m = ib[1]
-    rows = ib[2 + n : 2 + n + m]
+    n, m, _, _, _, rows = K.chain_views(fb, ib)
     q = q_start.copy()
     tmp = np.empty(n)
     nu = np.zeros(6)
@@ -82,8 +81,7 @@ def path_w(q0, qg, Tg, fb, ib, sc, points, rate):  # type: ignore[no-untyped-def
     """Mean w over ``points`` configurations q0 + a_k (qg - q0), a_k = (1 - exp(-rate t_k)) /
     (1 - exp(-rate)) for t_k evenly in [0, 1] (rate 0: evenly spaced): the path of a
     posture servo that slows down as it arrives."""
-    n = q0.shape[0]
-    m = ib[1]
+    n, m, _, _, _, _ = K.chain_views(fb, ib)
     tmp = np.empty(n)
     nu = np.zeros(6)
     q = np.empty(n)
