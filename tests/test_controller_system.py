@@ -281,6 +281,17 @@ def test_reach_beyond_the_workspace_misses_without_an_exception() -> None:
     assert 0.5 < res.position_error < 1.0  # the closest it got, 1.5 m is 0.64 m past its reach
 
 
+def test_reach_that_fails_at_a_limit_reports_w_at_its_last_configuration() -> None:
+    # the UR5 under (4.8) drives joint 4 to its limit 2 pi in 13 steps: the run fails, and
+    # w_final is still w at q_final (the w series keeps NaN for the step that failed)
+    robot = rd.get_model("ur5")
+    q0 = np.array([0.1, 0.5, -0.8, 0.2, 0.6, 0.3])
+    res = reach(make_controller("manipulability", robot), q0, goal_pose(robot, q0, [0.3, 0.2, 0.4]))
+    assert res.outcome == "failed" and not res.within_limits and np.isnan(res.w[-1])
+    assert res.w_final == pytest.approx(rd.manipulability(robot, res.q_final), abs=1e-12)
+    assert res.w_final > 0
+
+
 def test_reach_limit_rules() -> None:
     s_all, s_pub = ReachSettings(), ReachSettings(limit_check="published")
     assert s_all.checked(7).all() and s_pub.checked(7).tolist() == [True] * 5 + [False] * 2
@@ -328,6 +339,10 @@ def test_reach_a_urdf_arm(capsys: pytest.CaptureFixture[str], panda_urdf: str) -
     far = _json(capsys, ["reach", "panda", "--q0", "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4", "--goal",
                          "1.5,0.25,0.45", "--json"])  # fmt: skip
     assert far["arrived"] is False and far["position_error"] > 0.5
+    # the reference-posture law takes the start as its taught posture, as in simulate
+    held = _json(capsys, ["reach", "panda", "--q0", "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4", "--goal",
+                          "0.45,0.25,0.45", "--controller", "reference-posture", "--json"])  # fmt: skip
+    assert held["controller"] == "reference-posture" and held["arrived"]
 
 
 def test_a_name_that_is_both_a_scenario_and_a_model(capsys: pytest.CaptureFixture[str]) -> None:
@@ -338,6 +353,10 @@ def test_a_name_that_is_both_a_scenario_and_a_model(capsys: pytest.CaptureFixtur
     assert model["model"] == "yoshikawa-fig3" and "q" in model["series"]
     assert main(["simulate", "panda", "--duration", "1"]) == 2
     assert "is a model" in capsys.readouterr().err
+    # the model's options without its line: the message says how to get the model
+    assert main(["simulate", "yoshikawa-fig3", "--q0", "0.3,0.6,0.9", "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "also a model: give --velocity or --waypoints" in err
 
 
 def test_simulate_waypoints_file(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

@@ -54,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     goal = goal_pose(robot, q0, g[:3], g[3:] if g.size == 6 else None)
     settings = ReachSettings(gain=args.gain, threshold=args.threshold, dt=args.dt,
                              max_steps=args.max_steps, limit_check=args.limit_check)  # fmt: skip
-    ctrl = make_controller(args.controller, robot)
+    # as in `simulate`: the reference-posture law holds the start posture
+    ctrl = make_controller(args.controller, robot, q_ref=q0)
     res = reach(ctrl, q0, goal, settings)
     if args.json:
         print_json({"model": robot.name, "controller": ctrl.name, **res.as_dict()})

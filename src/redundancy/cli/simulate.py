@@ -161,7 +161,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         for flag in ("urdf", "base", "tip", "task", "q0"):
             if getattr(args, flag) is not None:
-                raise InputError(f"--{flag} goes with a MODEL or --urdf, not with a scenario")
+                also = args.target.strip().lower() in model_names()
+                raise InputError(
+                    f"--{flag} goes with a MODEL or --urdf, not with a scenario"
+                    + (f" ({args.target!r} is also a model: give --velocity or --waypoints "
+                       "to simulate it as one)" if also else "")
+                )  # fmt: skip
         sc = get_scenario(args.target)
         robot, title = sc.robot(), sc.name
     bar = ProgressBar(f"simulate {title}")

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from ..analysis import manipulability
 from ..errors import InputError, NumericalError
 from ..kinematics import forward_kinematics
 from ..robot import Robot
@@ -88,7 +89,8 @@ class ReachResult:
         rotation_error: angle of R_goal R^T at the end [rad].
         q_final: (n,) the last joint values.
         within_limits: every joint strictly inside its limits at every configuration.
-        w_final: manipulability at the last configuration.
+        w_final: manipulability at the last configuration, q_final (also after a failed
+            step, whose entry in ``w`` is NaN).
         w: (steps + 1,) w at each configuration (NaN where a failed step ended).
         path: (steps + 1, n) joint values at each configuration.
         plan_time: wall time the law spent planning before the first step [s]
@@ -192,11 +194,13 @@ def reach(
     R = Tg[:3, :3] @ T[:3, :3].T
     angle = math.acos(max(-1.0, min(1.0, 0.5 * (float(np.trace(R)) - 1.0))))
     w = W[: steps + 1].copy()
+    # a failed step leaves NaN in the series; w_final is w at q_final all the same
+    w_end = float(w[-1]) if math.isfinite(w[-1]) else float(manipulability(robot, q_end))
     inside = bool(np.all((lo < P) & (hi > P)))
     return ReachResult(
         outcome=RK.OUTCOMES[int(code)], steps=steps,
         position_error=float(np.linalg.norm(Tg[:3, 3] - T[:3, 3])), rotation_error=angle,
-        q_final=q_end, within_limits=inside, w_final=float(w[-1]) if w.size else math.nan,
+        q_final=q_end, within_limits=inside, w_final=w_end,
         w=w, path=P.copy(), plan_time=plan_time,
     )  # fmt: skip
 
@@ -213,8 +217,6 @@ def _reach_python(
     path: np.ndarray,
 ) -> tuple[int, int]:
     """The loop of :func:`RK.reach_plan` for a law without a compiled plan."""
-    from ..analysis import manipulability
-
     robot = controller.robot
     rows = np.asarray(robot.task.rows, dtype=np.int64)
     nu = np.zeros(6)
