@@ -163,7 +163,10 @@ def test_qp_law_fast_path_matches_the_library_on_the_panda() -> None:
         nu = rng.normal(size=6) * 0.2
         a = fast.velocity(q, rd.Reference(goal, nu))
         b = lib.velocity(q, rd.Reference(goal, nu))
-        assert np.allclose(a, b, atol=1e-7), (a, b)
+        assert np.allclose(a, b, atol=1e-8), (a, b)  # measured: 4e-14
+        prob = lib.problem(q, goal, nu)
+        assert prob.objective(a) == pytest.approx(prob.objective(b), abs=1e-8)
+        assert fast.info.null_speed == pytest.approx(lib.info.null_speed, abs=1e-8)
 
 
 def test_qp_equality_task_is_exact_and_the_dampers_hold() -> None:

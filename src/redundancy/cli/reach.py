@@ -31,7 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--gain", type=float, default=defaults.gain, help="servo gain [1/s]")
     p.add_argument(
-        "--threshold", type=float, default=defaults.threshold, help="arrival: sum |e| below this"
+        "--threshold",
+        type=float,
+        default=defaults.threshold,
+        help=f"arrival: sum |e| [m + rad] below this (default {defaults.threshold:g}, the "
+        "benchmark's, so an arrived tool may be ~0.1 m off; for a close reach give a small "
+        "threshold and more --max-steps)",
     )
     p.add_argument("--dt", type=float, default=defaults.dt, help="Euler step [s]")
     p.add_argument("--max-steps", type=int, default=defaults.max_steps, help="steps before a miss")
