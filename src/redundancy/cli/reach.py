@@ -31,7 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--gain", type=float, default=defaults.gain, help="servo gain [1/s]")
     p.add_argument(
-        "--threshold", type=float, default=defaults.threshold, help="arrival: sum |e| below this"
+        "--threshold",
+        type=float,
+        default=defaults.threshold,
+        help=f"arrival: sum |e| [m + rad] below this (default {defaults.threshold:g}, the "
+        "benchmark's, so an arrived tool may be ~0.1 m off; for a close reach give a small "
+        "threshold and more --max-steps)",
     )
     p.add_argument("--dt", type=float, default=defaults.dt, help="Euler step [s]")
     p.add_argument("--max-steps", type=int, default=defaults.max_steps, help="steps before a miss")
@@ -54,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     goal = goal_pose(robot, q0, g[:3], g[3:] if g.size == 6 else None)
     settings = ReachSettings(gain=args.gain, threshold=args.threshold, dt=args.dt,
                              max_steps=args.max_steps, limit_check=args.limit_check)  # fmt: skip
-    ctrl = make_controller(args.controller, robot)
+    # as in `simulate`: the reference-posture law holds the start posture
+    ctrl = make_controller(args.controller, robot, q_ref=q0)
     res = reach(ctrl, q0, goal, settings)
     if args.json:
         print_json({"model": robot.name, "controller": ctrl.name, **res.as_dict()})
