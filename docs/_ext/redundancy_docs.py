@@ -454,7 +454,11 @@ def _seconds(s: float) -> str:
 
 
 def benchmark_table(report: dict[str, Any]) -> str:
-    """Markdown of one ``python -m benchmarks --json`` report."""
+    """Markdown of one ``python -m benchmarks --json`` report.
+
+    One column per implementation; a peer's cell carries, in brackets, its time over this
+    library's (above 1: the peer is slower).
+    """
     impls: list[str] = []
     works: list[str] = []
     for r in report["results"]:
@@ -463,24 +467,27 @@ def benchmark_table(report: dict[str, Any]) -> str:
         if r["work"] not in works:
             works.append(r["work"])
     ours = impls[0]
-    peers = impls[1:]
-    head = ["work", *impls, *[f"{p} / {ours}" for p in peers]]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = ["| work | " + " | ".join(impls) + " |", "|---|" + "---|" * len(impls)]
     for work in works:
         by = {r["impl"]: r for r in report["results"] if r["work"] == work}
+        base = by.get(ours)
         cells = [work]
         for impl in impls:
             r = by.get(impl)
             if r is None:
                 cells.append("")
                 continue
-            note = f" (from {r['extrapolated_from']:,})" if "extrapolated_from" in r else ""
-            cells.append(_seconds(r["median_s"]) + note)
-        base = by.get(ours)
-        for p in peers:
-            ok = p in by and base is not None and base["median_s"] > 0
-            cells.append(f"{by[p]['median_s'] / base['median_s']:.3g}x" if ok else "")
+            cell = _seconds(r["median_s"])
+            if "extrapolated_from" in r:
+                cell += f" (from {r['extrapolated_from']:,})"
+            if impl != ours and base is not None and base["median_s"] > 0:
+                cell += f" [{r['median_s'] / base['median_s']:.3g}x]"
+            cells.append(cell)
         lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"In brackets: that implementation's time over `{ours}`'s (above 1: slower than `{ours}`).",
+    ]
     targets = report.get("targets") or {}
     if targets:
         lines += ["", "| target | wanted | measured | met |", "|---|---|---|---|"]
