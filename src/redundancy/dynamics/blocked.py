@@ -1,0 +1,393 @@
+"""Batch joint-space inertia M(q) computed on blocks of configurations at once (numba).
+
+The composite rigid body algorithm of :mod:`.kernels` (world-frame spatial
+vectors, M_ij = S_j . I^c_i S_i for j <= i), rearranged so that the compiler
+turns it into SIMD code: ``LANES`` configurations are processed side by side,
+every quantity held as a row of ``LANES`` numbers in one work buffer, every
+inner loop running over the lanes with the same arithmetic in each. Loops
+that compute read and write rows at fixed offsets of the buffer; the
+per-joint rows are copied in and out by plain copy loops. Sine and cosine
+are evaluated by a branch-free polynomial (:func:`sin_cos`) that vectorizes.
+
+Two preparations, done once per model by :func:`pack_bodies`, keep the
+kernel short:
+
+* each joint's frame is turned about a constant rotation T_i (T_i e_z =
+  axis_i) so that every joint moves along or about its local z axis; the
+  fixed transforms become T_{i-1}^T P_i T_i, and the bodies T_i^T c and
+  T_i^T I T_i (the world frames of the joints change, their origins, axes
+  and bodies in the world do not, so M(q) is the same up to rounding);
+* the fixed transforms and bodies are packed in one float array per joint.
+
+The result equals :func:`.kernels.crba` to rounding (about 1e-16 relative;
+tests assert 1e-12 absolute on example-robot-data arms and random chains).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+#: configurations processed side by side (a multiple of the SIMD width)
+LANES = 16
+
+# per-joint packed data (pack_bodies): fixed rotation (9, row-major), fixed
+# translation (3), revolute flag (1 or 0), mass, centre of mass (3), inertia
+# about the centre of mass (6: xx, xy, xz, yy, yz, zz)
+PACK = 23
+
+# rows of the work buffer (each LANES long): fixed ones first
+_R = 0  # joint rotation, row-major (9)
+_O = 9  # joint origin (3)
+_F = 12  # I^c_i S_i (6)
+_ACC = 18  # composite first moment h (3) and inertia about the origin (6)
+_CUR = 27  # this joint's S (6), body h (3), body inertia about the origin (6)
+_X = 42  # joint value
+_PRE = 43  # cos, sin of joint values beyond BIG_ANGLE (math.cos, math.sin)
+_FIXED = 45
+_REC = 15  # per joint: S (6), the body's h (3) and inertia about the origin (6), as _CUR
+
+#: |q| above which sin_cos's argument reduction is not exact enough; such
+#: joint values go to math.sin / math.cos
+BIG_ANGLE = 1.0e5
+
+_PIO2_HI = 1.57079632673412561417e00  # pi/2, first 33 bits (fdlibm pio2_1)
+_PIO2_LO = 6.07710050650619224932e-11  # pi/2 - _PIO2_HI (fdlibm pio2_1t)
+_S1 = -1.66666666666666324348e-01  # fdlibm __kernel_sin
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02  # fdlibm __kernel_cos
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
+
+
+@nb.njit(cache=True, nogil=True, fastmath={"contract"}, inline="always")
+def sin_cos(x):  # type: ignore[no-untyped-def]
+    """(sin x, cos x) without branches, within 2 ulp of math.sin / math.cos for
+    |x| <= ``BIG_ANGLE`` (Cody-Waite reduction to [-pi/4, pi/4], fdlibm's
+    polynomials). Compiled without reassociation, which would undo the reduction."""
+    k = np.floor(x * 0.63661977236758134308 + 0.5)  # nearest multiple of pi/2 (a float)
+    y = (x - k * _PIO2_HI) - k * _PIO2_LO
+    z = y * y
+    s = y + y * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    r = z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + r)
+    # quadrant k mod 4: sin x = s, c, -s, -c and cos x = c, -s, -c, s; one comparison
+    # per choice (no branches, so that loops over x vectorize)
+    quadrant = k - 4.0 * np.floor(k * 0.25)  # 0, 1, 2, 3
+    odd = quadrant - 2.0 * np.floor(quadrant * 0.5) == 1.0
+    sa = c if odd else s
+    ca = s if odd else c
+    sn = -sa if quadrant >= 2.0 else sa
+    cs = -ca if abs(quadrant - 1.5) < 1.0 else ca
+    return sn, cs
+
+
+def pack_bodies(
+    parents: np.ndarray,
+    axes: np.ndarray,
+    types: np.ndarray,
+    mass: np.ndarray,
+    com: np.ndarray,
+    inertia: np.ndarray,
+) -> np.ndarray:
+    """(n, PACK) per-joint data of :func:`batch_mass_matrix_blocked`, joint frames turned
+    so that every axis is local z. Arrays as :mod:`.kernels` takes them."""
+    n = axes.shape[0]
+    packed = np.empty((n, PACK))
+    T_prev = np.eye(3)
+    for i in range(n):
+        k = axes[i] / np.linalg.norm(axes[i])
+        T = _frame_with_z(k)
+        P = np.asarray(parents[i], dtype=float)
+        Ib = np.asarray(inertia[i], dtype=float)
+        Ib = np.triu(Ib) + np.triu(Ib, 1).T  # the upper triangle, as kernels.composite_inertias
+        Ib = T.T @ Ib @ T
+        packed[i, 0:9] = (T_prev.T @ P[:3, :3] @ T).ravel()
+        packed[i, 9:12] = T_prev.T @ P[:3, 3]
+        packed[i, 12] = 0.0 if types[i] == 1 else 1.0
+        packed[i, 13] = mass[i]
+        packed[i, 14:17] = T.T @ com[i]
+        packed[i, 17:23] = Ib[0, 0], Ib[0, 1], Ib[0, 2], Ib[1, 1], Ib[1, 2], Ib[2, 2]
+        T_prev = T
+    return packed
+
+
+def _frame_with_z(k: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose third column is the unit vector k: the identity for
+    k = e_z, a signed permutation for the other coordinate axes."""
+    if k[2] == 1.0:
+        return np.eye(3)
+    # u: the coordinate axis least aligned with k, made orthogonal to it
+    e = np.zeros(3)
+    e[int(np.argmin(np.abs(k)))] = 1.0
+    u = e - (e @ k) * k
+    u /= np.linalg.norm(u)
+    return np.column_stack([u, np.cross(k, u), k])
+
+
+@nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
+def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
+    """M(q) of the configurations Q[k0 : k0 + count] (count <= LANES) into ``out``
+    (count, n * n), the rows of M_out that hold them.
+
+    Rows of W sit at offsets fixed at compile time (multiples of LANES), so the
+    compiler sees that the lane loops do not overlap; the lane loops run to
+    ``lanes``, a number it does not know, so that it vectorizes them instead of
+    unrolling them (unused lanes hold q = 0 and are not written out)."""
+    n = packed.shape[0]
+    L = LANES
+    lanes = max(count, 1) if Q.shape[0] < L else L  # = L but for tiny batches
+    MB = (_FIXED + n * _REC) * L  # M (n * n rows)
+    for l in range(L):
+        W[_R * L + l] = 1.0
+        W[(_R + 1) * L + l] = 0.0
+        W[(_R + 2) * L + l] = 0.0
+        W[(_R + 3) * L + l] = 0.0
+        W[(_R + 4) * L + l] = 1.0
+        W[(_R + 5) * L + l] = 0.0
+        W[(_R + 6) * L + l] = 0.0
+        W[(_R + 7) * L + l] = 0.0
+        W[(_R + 8) * L + l] = 1.0
+        W[_O * L + l] = 0.0
+        W[(_O + 1) * L + l] = 0.0
+        W[(_O + 2) * L + l] = 0.0
+    # forward: joint frames, motion subspaces, bodies in the world
+    for i in range(n):
+        P = packed[i]
+        p00 = P[0]
+        p01 = P[1]
+        p02 = P[2]
+        p10 = P[3]
+        p11 = P[4]
+        p12 = P[5]
+        p20 = P[6]
+        p21 = P[7]
+        p22 = P[8]
+        t0 = P[9]
+        t1 = P[10]
+        t2 = P[11]
+        a = P[12]
+        b = 1.0 - a
+        m = P[13]
+        l0 = P[14]
+        l1 = P[15]
+        l2 = P[16]
+        b00 = P[17]
+        b01 = P[18]
+        b02 = P[19]
+        b11 = P[20]
+        b12 = P[21]
+        b22 = P[22]
+        big = False
+        for l in range(L):
+            x = Q[k0 + l, i] if l < count else 0.0
+            W[_X * L + l] = x
+            big = big or abs(x) > BIG_ANGLE
+        if big:  # rare: exact sin and cos for the lanes sin_cos cannot take
+            for l in range(L):
+                x = W[_X * L + l]
+                W[_PRE * L + l] = math.cos(x)
+                W[(_PRE + 1) * L + l] = math.sin(x)
+        for l in range(lanes):
+            x = W[_X * L + l]
+            s, c = sin_cos(x)
+            big_c = W[_PRE * L + l]
+            big_s = W[(_PRE + 1) * L + l]
+            if abs(x) > BIG_ANGLE:
+                c = big_c
+                s = big_s
+            # revolute (a = 1): rotation c, s about z; prismatic (a = 0): displacement d
+            c = a * c + b
+            s = a * s
+            d = b * x
+            r00 = W[_R * L + l]
+            r01 = W[(_R + 1) * L + l]
+            r02 = W[(_R + 2) * L + l]
+            r10 = W[(_R + 3) * L + l]
+            r11 = W[(_R + 4) * L + l]
+            r12 = W[(_R + 5) * L + l]
+            r20 = W[(_R + 6) * L + l]
+            r21 = W[(_R + 7) * L + l]
+            r22 = W[(_R + 8) * L + l]
+            # A = R P (before the joint's motion); then R <- A Rz(q), o <- R t + o + d z
+            a00 = r00 * p00 + r01 * p10 + r02 * p20
+            a01 = r00 * p01 + r01 * p11 + r02 * p21
+            z0 = r00 * p02 + r01 * p12 + r02 * p22
+            a10 = r10 * p00 + r11 * p10 + r12 * p20
+            a11 = r10 * p01 + r11 * p11 + r12 * p21
+            z1 = r10 * p02 + r11 * p12 + r12 * p22
+            a20 = r20 * p00 + r21 * p10 + r22 * p20
+            a21 = r20 * p01 + r21 * p11 + r22 * p21
+            z2 = r20 * p02 + r21 * p12 + r22 * p22
+            o0 = r00 * t0 + r01 * t1 + r02 * t2 + W[_O * L + l] + d * z0
+            o1 = r10 * t0 + r11 * t1 + r12 * t2 + W[(_O + 1) * L + l] + d * z1
+            o2 = r20 * t0 + r21 * t1 + r22 * t2 + W[(_O + 2) * L + l] + d * z2
+            x0 = c * a00 + s * a01
+            y0 = c * a01 - s * a00
+            x1 = c * a10 + s * a11
+            y1 = c * a11 - s * a10
+            x2 = c * a20 + s * a21
+            y2 = c * a21 - s * a20
+            W[_R * L + l] = x0
+            W[(_R + 1) * L + l] = y0
+            W[(_R + 2) * L + l] = z0
+            W[(_R + 3) * L + l] = x1
+            W[(_R + 4) * L + l] = y1
+            W[(_R + 5) * L + l] = z1
+            W[(_R + 6) * L + l] = x2
+            W[(_R + 7) * L + l] = y2
+            W[(_R + 8) * L + l] = z2
+            W[_O * L + l] = o0
+            W[(_O + 1) * L + l] = o1
+            W[(_O + 2) * L + l] = o2
+            # S = (z, o x z) revolute, (0, z) prismatic
+            W[_CUR * L + l] = a * z0
+            W[(_CUR + 1) * L + l] = a * z1
+            W[(_CUR + 2) * L + l] = a * z2
+            W[(_CUR + 3) * L + l] = a * (o1 * z2 - o2 * z1) + b * z0
+            W[(_CUR + 4) * L + l] = a * (o2 * z0 - o0 * z2) + b * z1
+            W[(_CUR + 5) * L + l] = a * (o0 * z1 - o1 * z0) + b * z2
+            # body: world centre of mass c, h = m c, I_o = R Ib R^T + m (|c|^2 E - c c^T)
+            cx = x0 * l0 + y0 * l1 + z0 * l2 + o0
+            cy = x1 * l0 + y1 * l1 + z1 * l2 + o1
+            cz = x2 * l0 + y2 * l1 + z2 * l2 + o2
+            q00 = x0 * b00 + y0 * b01 + z0 * b02
+            q01 = x0 * b01 + y0 * b11 + z0 * b12
+            q02 = x0 * b02 + y0 * b12 + z0 * b22
+            q10 = x1 * b00 + y1 * b01 + z1 * b02
+            q11 = x1 * b01 + y1 * b11 + z1 * b12
+            q12 = x1 * b02 + y1 * b12 + z1 * b22
+            q20 = x2 * b00 + y2 * b01 + z2 * b02
+            q21 = x2 * b01 + y2 * b11 + z2 * b12
+            q22 = x2 * b02 + y2 * b12 + z2 * b22
+            mx = m * cx
+            my = m * cy
+            mz = m * cz
+            W[(_CUR + 6) * L + l] = mx
+            W[(_CUR + 7) * L + l] = my
+            W[(_CUR + 8) * L + l] = mz
+            W[(_CUR + 9) * L + l] = q00 * x0 + q01 * y0 + q02 * z0 + my * cy + mz * cz
+            W[(_CUR + 10) * L + l] = q00 * x1 + q01 * y1 + q02 * z1 - mx * cy
+            W[(_CUR + 11) * L + l] = q00 * x2 + q01 * y2 + q02 * z2 - mx * cz
+            W[(_CUR + 12) * L + l] = q10 * x1 + q11 * y1 + q12 * z1 + mx * cx + mz * cz
+            W[(_CUR + 13) * L + l] = q10 * x2 + q11 * y2 + q12 * z2 - my * cz
+            W[(_CUR + 14) * L + l] = q20 * x2 + q21 * y2 + q22 * z2 + mx * cx + my * cy
+        rec = W[(_FIXED + i * _REC) * L : (_FIXED + (i + 1) * _REC) * L]
+        for e in range(_REC * L):
+            rec[e] = W[_CUR * L + e]
+    # backward: composite inertias, F_i = I^c_i S_i, M_ij = S_j . F_i
+    for e in range(9 * L):
+        W[_ACC * L + e] = 0.0
+    mc = 0.0
+    for i in range(n - 1, -1, -1):
+        mc += packed[i, 13]
+        rec = W[(_FIXED + i * _REC) * L : (_FIXED + (i + 1) * _REC) * L]
+        for e in range(_REC * L):
+            W[_CUR * L + e] = rec[e]
+        for l in range(lanes):
+            hx = W[_ACC * L + l] + W[(_CUR + 6) * L + l]
+            hy = W[(_ACC + 1) * L + l] + W[(_CUR + 7) * L + l]
+            hz = W[(_ACC + 2) * L + l] + W[(_CUR + 8) * L + l]
+            i00 = W[(_ACC + 3) * L + l] + W[(_CUR + 9) * L + l]
+            i01 = W[(_ACC + 4) * L + l] + W[(_CUR + 10) * L + l]
+            i02 = W[(_ACC + 5) * L + l] + W[(_CUR + 11) * L + l]
+            i11 = W[(_ACC + 6) * L + l] + W[(_CUR + 12) * L + l]
+            i12 = W[(_ACC + 7) * L + l] + W[(_CUR + 13) * L + l]
+            i22 = W[(_ACC + 8) * L + l] + W[(_CUR + 14) * L + l]
+            W[_ACC * L + l] = hx
+            W[(_ACC + 1) * L + l] = hy
+            W[(_ACC + 2) * L + l] = hz
+            W[(_ACC + 3) * L + l] = i00
+            W[(_ACC + 4) * L + l] = i01
+            W[(_ACC + 5) * L + l] = i02
+            W[(_ACC + 6) * L + l] = i11
+            W[(_ACC + 7) * L + l] = i12
+            W[(_ACC + 8) * L + l] = i22
+            w0 = W[_CUR * L + l]
+            w1 = W[(_CUR + 1) * L + l]
+            w2 = W[(_CUR + 2) * L + l]
+            v0 = W[(_CUR + 3) * L + l]
+            v1 = W[(_CUR + 4) * L + l]
+            v2 = W[(_CUR + 5) * L + l]
+            W[_F * L + l] = i00 * w0 + i01 * w1 + i02 * w2 + (hy * v2 - hz * v1)
+            W[(_F + 1) * L + l] = i01 * w0 + i11 * w1 + i12 * w2 + (hz * v0 - hx * v2)
+            W[(_F + 2) * L + l] = i02 * w0 + i12 * w1 + i22 * w2 + (hx * v1 - hy * v0)
+            W[(_F + 3) * L + l] = mc * v0 - (hy * w2 - hz * w1)
+            W[(_F + 4) * L + l] = mc * v1 - (hz * w0 - hx * w2)
+            W[(_F + 5) * L + l] = mc * v2 - (hx * w1 - hy * w0)
+        for j in range(i + 1):
+            sj = W[(_FIXED + j * _REC) * L : (_FIXED + j * _REC + 6) * L]
+            mij = W[MB + (i * n + j) * L : MB + (i * n + j + 1) * L]
+            mji = W[MB + (j * n + i) * L : MB + (j * n + i + 1) * L]
+            for l in range(lanes):
+                v = (
+                    sj[l] * W[_F * L + l]
+                    + sj[L + l] * W[(_F + 1) * L + l]
+                    + sj[2 * L + l] * W[(_F + 2) * L + l]
+                    + sj[3 * L + l] * W[(_F + 3) * L + l]
+                    + sj[4 * L + l] * W[(_F + 4) * L + l]
+                    + sj[5 * L + l] * W[(_F + 5) * L + l]
+                )
+                mij[l] = v
+                mji[l] = v
+    # out[l, e] = M of lane l, entry e: a transpose, the lanes of an entry side by side
+    mb = W[MB : MB + n * n * L]
+    for l in range(count):
+        for e in range(n * n):
+            out[l, e] = mb[e * L + l]
+
+
+@nb.njit(cache=True, nogil=True)
+def work_size(n):  # type: ignore[no-untyped-def]
+    """Length of the work buffer of the kernels for n joints."""
+    return (_FIXED + n * _REC + n * n) * LANES
+
+
+@nb.njit(cache=True, nogil=True)
+def mass_matrix_blocks(Q, start, stop, packed, W, flat):  # type: ignore[no-untyped-def]
+    """M(q) of Q[start:stop] into ``flat`` (N, n * n), block by block; ``start`` a
+    multiple of ``LANES``, ``W`` a work buffer of :func:`work_size` (n)."""
+    for k0 in range(start, stop, LANES):
+        count = min(LANES, stop - k0)
+        _block(Q, k0, count, packed, W, flat[k0 : k0 + count])
+
+
+@nb.njit(cache=True, nogil=True)
+def batch_mass_matrix_serial(Q, packed, M_out):  # type: ignore[no-untyped-def]
+    """M(q) (N, n, n) for every row of Q (N, n) in the calling thread."""
+    N, n = Q.shape
+    mass_matrix_blocks(Q, 0, N, packed, np.empty(work_size(n)), M_out.reshape((N, n * n)))
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_mass_matrix_parallel(Q, packed, M_out, nthreads):  # type: ignore[no-untyped-def]
+    """M(q) (N, n, n) for every row of Q (N, n), one contiguous run of blocks per thread."""
+    N, n = Q.shape
+    blocks = (N + LANES - 1) // LANES
+    per = ((blocks + nthreads - 1) // nthreads) * LANES
+    flat = M_out.reshape((N, n * n))
+    for t in nb.prange(nthreads):
+        mass_matrix_blocks(Q, t * per, min(N, (t + 1) * per), packed, np.empty(work_size(n)), flat)
+
+
+def batch_mass_matrix_blocked(
+    Q: np.ndarray, packed: np.ndarray, M_out: np.ndarray, nthreads: int
+) -> None:
+    """M(q) (N, n, n) into M_out for every row of Q (N, n), ``packed`` from
+    :func:`pack_bodies`, on ``nthreads`` threads (1: no thread pool at all, which on
+    a busy machine saves waiting for a second core)."""
+    if nthreads <= 1 or Q.shape[0] <= LANES:
+        batch_mass_matrix_serial(Q, packed, M_out)
+    else:
+        batch_mass_matrix_parallel(Q, packed, M_out, nthreads)
