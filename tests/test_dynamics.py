@@ -585,3 +585,73 @@ def test_mass_matrix_into_an_output(panda: rd.Robot) -> None:
             mass_matrix(panda, Q, out=bad)
     with pytest.raises(rd.InputError, match="batch"):
         mass_matrix(panda, Q[0], out=out)
+
+
+# --- the blocked batch kernel (dynamics.blocked) against the single-configuration one
+
+
+def single_mass_matrices(robot: rd.Robot, Q: np.ndarray) -> np.ndarray:
+    """M(q) row by row through the single-configuration kernel (kernels.crba)."""
+    return np.stack([mass_matrix(robot, q) for q in Q])
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_blocked_batch_equals_the_single_kernel_and_pinocchio(name: str) -> None:
+    urdf, tip = ARMS[name]
+    robot = load_urdf(erd_urdf(urdf), tip=tip)
+    model = pin_model(erd_urdf(urdf), robot)
+    data = model.createData()
+    Q = configurations(robot, 45, seed=5)  # two full blocks of 16 and a partial one
+    ref = single_mass_matrices(robot, Q)
+    for threads in (1, 2):
+        M = mass_matrix(robot, Q, threads=threads)
+        np.testing.assert_allclose(M, ref, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(M, np.swapaxes(M, 1, 2))
+    for k in range(0, 45, 4):
+        np.testing.assert_allclose(M[k], pin_crba(model, data, Q[k]), rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_blocked_batch_on_random_chains(seed: int) -> None:
+    """Any axis direction (the kernel turns each joint frame to make it z), prismatic
+    joints, base and tool transforms, batch sizes around the block size."""
+    rng = np.random.default_rng(300 + seed)
+    robot = random_robot(700 + seed, prismatic=True)
+    robot = robot.with_inertia(random_inertia(robot.n, rng))
+    for count in (1, 15, 16, 17, 40):
+        Q = rng.uniform(-3, 3, size=(count, robot.n))
+        ref = single_mass_matrices(robot, Q)
+        np.testing.assert_allclose(mass_matrix(robot, Q), ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(mass_matrix(robot, Q, threads=1), ref, rtol=0, atol=1e-12)
+
+
+def test_blocked_batch_with_large_joint_values(panda: rd.Robot) -> None:
+    """Angles beyond the polynomial sine's range go to math.sin / math.cos, lane by lane."""
+    robot = replace(panda, joints=tuple(replace(j, lower=-1e9, upper=1e9) for j in panda.joints))
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-2, 2, size=(20, 7))
+    Q[3, 2] = 4.0e5
+    Q[3, 5] = -1.0e8
+    Q[17, 0] = 123456.789
+    Q[9, 1] = 99999.5  # just below the switch
+    ref = single_mass_matrices(robot, Q)
+    np.testing.assert_allclose(mass_matrix(robot, Q), ref, rtol=0, atol=1e-12)
+
+
+def test_blocked_sine_and_cosine() -> None:
+    from redundancy.dynamics.blocked import BIG_ANGLE, sin_cos
+
+    x = np.concatenate([
+        np.linspace(-10, 10, 20001), np.random.default_rng(0).uniform(-BIG_ANGLE, BIG_ANGLE, 5000),
+        np.arange(-40, 41) * (np.pi / 4), [0.0, -0.0, 1e-300, BIG_ANGLE, -BIG_ANGLE],
+    ])  # fmt: skip
+    sc = np.array([sin_cos(float(v)) for v in x])
+    np.testing.assert_allclose(sc[:, 0], np.sin(x), rtol=0, atol=2.3e-16)
+    np.testing.assert_allclose(sc[:, 1], np.cos(x), rtol=0, atol=2.3e-16)
+
+
+def test_mass_matrix_threads_argument(panda: rd.Robot) -> None:
+    Q = configurations(panda, 3)
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(rd.InputError, match="threads must be a positive integer"):
+            mass_matrix(panda, Q, threads=bad)  # type: ignore[arg-type]

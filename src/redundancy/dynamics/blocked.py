@@ -149,19 +149,19 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
     L = LANES
     lanes = max(count, 1) if Q.shape[0] < L else L  # = L but for tiny batches
     MB = (_FIXED + n * _REC) * L  # M (n * n rows)
-    for l in range(L):
-        W[_R * L + l] = 1.0
-        W[(_R + 1) * L + l] = 0.0
-        W[(_R + 2) * L + l] = 0.0
-        W[(_R + 3) * L + l] = 0.0
-        W[(_R + 4) * L + l] = 1.0
-        W[(_R + 5) * L + l] = 0.0
-        W[(_R + 6) * L + l] = 0.0
-        W[(_R + 7) * L + l] = 0.0
-        W[(_R + 8) * L + l] = 1.0
-        W[_O * L + l] = 0.0
-        W[(_O + 1) * L + l] = 0.0
-        W[(_O + 2) * L + l] = 0.0
+    for ln in range(L):
+        W[_R * L + ln] = 1.0
+        W[(_R + 1) * L + ln] = 0.0
+        W[(_R + 2) * L + ln] = 0.0
+        W[(_R + 3) * L + ln] = 0.0
+        W[(_R + 4) * L + ln] = 1.0
+        W[(_R + 5) * L + ln] = 0.0
+        W[(_R + 6) * L + ln] = 0.0
+        W[(_R + 7) * L + ln] = 0.0
+        W[(_R + 8) * L + ln] = 1.0
+        W[_O * L + ln] = 0.0
+        W[(_O + 1) * L + ln] = 0.0
+        W[(_O + 2) * L + ln] = 0.0
     # forward: joint frames, motion subspaces, bodies in the world
     for i in range(n):
         P = packed[i]
@@ -190,20 +190,20 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
         b12 = P[21]
         b22 = P[22]
         big = False
-        for l in range(L):
-            x = Q[k0 + l, i] if l < count else 0.0
-            W[_X * L + l] = x
+        for ln in range(L):
+            x = Q[k0 + ln, i] if ln < count else 0.0
+            W[_X * L + ln] = x
             big = big or abs(x) > BIG_ANGLE
         if big:  # rare: exact sin and cos for the lanes sin_cos cannot take
-            for l in range(L):
-                x = W[_X * L + l]
-                W[_PRE * L + l] = math.cos(x)
-                W[(_PRE + 1) * L + l] = math.sin(x)
-        for l in range(lanes):
-            x = W[_X * L + l]
+            for ln in range(L):
+                x = W[_X * L + ln]
+                W[_PRE * L + ln] = math.cos(x)
+                W[(_PRE + 1) * L + ln] = math.sin(x)
+        for ln in range(lanes):
+            x = W[_X * L + ln]
             s, c = sin_cos(x)
-            big_c = W[_PRE * L + l]
-            big_s = W[(_PRE + 1) * L + l]
+            big_c = W[_PRE * L + ln]
+            big_s = W[(_PRE + 1) * L + ln]
             if abs(x) > BIG_ANGLE:
                 c = big_c
                 s = big_s
@@ -211,15 +211,15 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             c = a * c + b
             s = a * s
             d = b * x
-            r00 = W[_R * L + l]
-            r01 = W[(_R + 1) * L + l]
-            r02 = W[(_R + 2) * L + l]
-            r10 = W[(_R + 3) * L + l]
-            r11 = W[(_R + 4) * L + l]
-            r12 = W[(_R + 5) * L + l]
-            r20 = W[(_R + 6) * L + l]
-            r21 = W[(_R + 7) * L + l]
-            r22 = W[(_R + 8) * L + l]
+            r00 = W[_R * L + ln]
+            r01 = W[(_R + 1) * L + ln]
+            r02 = W[(_R + 2) * L + ln]
+            r10 = W[(_R + 3) * L + ln]
+            r11 = W[(_R + 4) * L + ln]
+            r12 = W[(_R + 5) * L + ln]
+            r20 = W[(_R + 6) * L + ln]
+            r21 = W[(_R + 7) * L + ln]
+            r22 = W[(_R + 8) * L + ln]
             # A = R P (before the joint's motion); then R <- A Rz(q), o <- R t + o + d z
             a00 = r00 * p00 + r01 * p10 + r02 * p20
             a01 = r00 * p01 + r01 * p11 + r02 * p21
@@ -230,34 +230,34 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             a20 = r20 * p00 + r21 * p10 + r22 * p20
             a21 = r20 * p01 + r21 * p11 + r22 * p21
             z2 = r20 * p02 + r21 * p12 + r22 * p22
-            o0 = r00 * t0 + r01 * t1 + r02 * t2 + W[_O * L + l] + d * z0
-            o1 = r10 * t0 + r11 * t1 + r12 * t2 + W[(_O + 1) * L + l] + d * z1
-            o2 = r20 * t0 + r21 * t1 + r22 * t2 + W[(_O + 2) * L + l] + d * z2
+            o0 = r00 * t0 + r01 * t1 + r02 * t2 + W[_O * L + ln] + d * z0
+            o1 = r10 * t0 + r11 * t1 + r12 * t2 + W[(_O + 1) * L + ln] + d * z1
+            o2 = r20 * t0 + r21 * t1 + r22 * t2 + W[(_O + 2) * L + ln] + d * z2
             x0 = c * a00 + s * a01
             y0 = c * a01 - s * a00
             x1 = c * a10 + s * a11
             y1 = c * a11 - s * a10
             x2 = c * a20 + s * a21
             y2 = c * a21 - s * a20
-            W[_R * L + l] = x0
-            W[(_R + 1) * L + l] = y0
-            W[(_R + 2) * L + l] = z0
-            W[(_R + 3) * L + l] = x1
-            W[(_R + 4) * L + l] = y1
-            W[(_R + 5) * L + l] = z1
-            W[(_R + 6) * L + l] = x2
-            W[(_R + 7) * L + l] = y2
-            W[(_R + 8) * L + l] = z2
-            W[_O * L + l] = o0
-            W[(_O + 1) * L + l] = o1
-            W[(_O + 2) * L + l] = o2
+            W[_R * L + ln] = x0
+            W[(_R + 1) * L + ln] = y0
+            W[(_R + 2) * L + ln] = z0
+            W[(_R + 3) * L + ln] = x1
+            W[(_R + 4) * L + ln] = y1
+            W[(_R + 5) * L + ln] = z1
+            W[(_R + 6) * L + ln] = x2
+            W[(_R + 7) * L + ln] = y2
+            W[(_R + 8) * L + ln] = z2
+            W[_O * L + ln] = o0
+            W[(_O + 1) * L + ln] = o1
+            W[(_O + 2) * L + ln] = o2
             # S = (z, o x z) revolute, (0, z) prismatic
-            W[_CUR * L + l] = a * z0
-            W[(_CUR + 1) * L + l] = a * z1
-            W[(_CUR + 2) * L + l] = a * z2
-            W[(_CUR + 3) * L + l] = a * (o1 * z2 - o2 * z1) + b * z0
-            W[(_CUR + 4) * L + l] = a * (o2 * z0 - o0 * z2) + b * z1
-            W[(_CUR + 5) * L + l] = a * (o0 * z1 - o1 * z0) + b * z2
+            W[_CUR * L + ln] = a * z0
+            W[(_CUR + 1) * L + ln] = a * z1
+            W[(_CUR + 2) * L + ln] = a * z2
+            W[(_CUR + 3) * L + ln] = a * (o1 * z2 - o2 * z1) + b * z0
+            W[(_CUR + 4) * L + ln] = a * (o2 * z0 - o0 * z2) + b * z1
+            W[(_CUR + 5) * L + ln] = a * (o0 * z1 - o1 * z0) + b * z2
             # body: world centre of mass c, h = m c, I_o = R Ib R^T + m (|c|^2 E - c c^T)
             cx = x0 * l0 + y0 * l1 + z0 * l2 + o0
             cy = x1 * l0 + y1 * l1 + z1 * l2 + o1
@@ -274,15 +274,15 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             mx = m * cx
             my = m * cy
             mz = m * cz
-            W[(_CUR + 6) * L + l] = mx
-            W[(_CUR + 7) * L + l] = my
-            W[(_CUR + 8) * L + l] = mz
-            W[(_CUR + 9) * L + l] = q00 * x0 + q01 * y0 + q02 * z0 + my * cy + mz * cz
-            W[(_CUR + 10) * L + l] = q00 * x1 + q01 * y1 + q02 * z1 - mx * cy
-            W[(_CUR + 11) * L + l] = q00 * x2 + q01 * y2 + q02 * z2 - mx * cz
-            W[(_CUR + 12) * L + l] = q10 * x1 + q11 * y1 + q12 * z1 + mx * cx + mz * cz
-            W[(_CUR + 13) * L + l] = q10 * x2 + q11 * y2 + q12 * z2 - my * cz
-            W[(_CUR + 14) * L + l] = q20 * x2 + q21 * y2 + q22 * z2 + mx * cx + my * cy
+            W[(_CUR + 6) * L + ln] = mx
+            W[(_CUR + 7) * L + ln] = my
+            W[(_CUR + 8) * L + ln] = mz
+            W[(_CUR + 9) * L + ln] = q00 * x0 + q01 * y0 + q02 * z0 + my * cy + mz * cz
+            W[(_CUR + 10) * L + ln] = q00 * x1 + q01 * y1 + q02 * z1 - mx * cy
+            W[(_CUR + 11) * L + ln] = q00 * x2 + q01 * y2 + q02 * z2 - mx * cz
+            W[(_CUR + 12) * L + ln] = q10 * x1 + q11 * y1 + q12 * z1 + mx * cx + mz * cz
+            W[(_CUR + 13) * L + ln] = q10 * x2 + q11 * y2 + q12 * z2 - my * cz
+            W[(_CUR + 14) * L + ln] = q20 * x2 + q21 * y2 + q22 * z2 + mx * cx + my * cy
         rec = W[(_FIXED + i * _REC) * L : (_FIXED + (i + 1) * _REC) * L]
         for e in range(_REC * L):
             rec[e] = W[_CUR * L + e]
@@ -295,57 +295,57 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
         rec = W[(_FIXED + i * _REC) * L : (_FIXED + (i + 1) * _REC) * L]
         for e in range(_REC * L):
             W[_CUR * L + e] = rec[e]
-        for l in range(lanes):
-            hx = W[_ACC * L + l] + W[(_CUR + 6) * L + l]
-            hy = W[(_ACC + 1) * L + l] + W[(_CUR + 7) * L + l]
-            hz = W[(_ACC + 2) * L + l] + W[(_CUR + 8) * L + l]
-            i00 = W[(_ACC + 3) * L + l] + W[(_CUR + 9) * L + l]
-            i01 = W[(_ACC + 4) * L + l] + W[(_CUR + 10) * L + l]
-            i02 = W[(_ACC + 5) * L + l] + W[(_CUR + 11) * L + l]
-            i11 = W[(_ACC + 6) * L + l] + W[(_CUR + 12) * L + l]
-            i12 = W[(_ACC + 7) * L + l] + W[(_CUR + 13) * L + l]
-            i22 = W[(_ACC + 8) * L + l] + W[(_CUR + 14) * L + l]
-            W[_ACC * L + l] = hx
-            W[(_ACC + 1) * L + l] = hy
-            W[(_ACC + 2) * L + l] = hz
-            W[(_ACC + 3) * L + l] = i00
-            W[(_ACC + 4) * L + l] = i01
-            W[(_ACC + 5) * L + l] = i02
-            W[(_ACC + 6) * L + l] = i11
-            W[(_ACC + 7) * L + l] = i12
-            W[(_ACC + 8) * L + l] = i22
-            w0 = W[_CUR * L + l]
-            w1 = W[(_CUR + 1) * L + l]
-            w2 = W[(_CUR + 2) * L + l]
-            v0 = W[(_CUR + 3) * L + l]
-            v1 = W[(_CUR + 4) * L + l]
-            v2 = W[(_CUR + 5) * L + l]
-            W[_F * L + l] = i00 * w0 + i01 * w1 + i02 * w2 + (hy * v2 - hz * v1)
-            W[(_F + 1) * L + l] = i01 * w0 + i11 * w1 + i12 * w2 + (hz * v0 - hx * v2)
-            W[(_F + 2) * L + l] = i02 * w0 + i12 * w1 + i22 * w2 + (hx * v1 - hy * v0)
-            W[(_F + 3) * L + l] = mc * v0 - (hy * w2 - hz * w1)
-            W[(_F + 4) * L + l] = mc * v1 - (hz * w0 - hx * w2)
-            W[(_F + 5) * L + l] = mc * v2 - (hx * w1 - hy * w0)
+        for ln in range(lanes):
+            hx = W[_ACC * L + ln] + W[(_CUR + 6) * L + ln]
+            hy = W[(_ACC + 1) * L + ln] + W[(_CUR + 7) * L + ln]
+            hz = W[(_ACC + 2) * L + ln] + W[(_CUR + 8) * L + ln]
+            i00 = W[(_ACC + 3) * L + ln] + W[(_CUR + 9) * L + ln]
+            i01 = W[(_ACC + 4) * L + ln] + W[(_CUR + 10) * L + ln]
+            i02 = W[(_ACC + 5) * L + ln] + W[(_CUR + 11) * L + ln]
+            i11 = W[(_ACC + 6) * L + ln] + W[(_CUR + 12) * L + ln]
+            i12 = W[(_ACC + 7) * L + ln] + W[(_CUR + 13) * L + ln]
+            i22 = W[(_ACC + 8) * L + ln] + W[(_CUR + 14) * L + ln]
+            W[_ACC * L + ln] = hx
+            W[(_ACC + 1) * L + ln] = hy
+            W[(_ACC + 2) * L + ln] = hz
+            W[(_ACC + 3) * L + ln] = i00
+            W[(_ACC + 4) * L + ln] = i01
+            W[(_ACC + 5) * L + ln] = i02
+            W[(_ACC + 6) * L + ln] = i11
+            W[(_ACC + 7) * L + ln] = i12
+            W[(_ACC + 8) * L + ln] = i22
+            w0 = W[_CUR * L + ln]
+            w1 = W[(_CUR + 1) * L + ln]
+            w2 = W[(_CUR + 2) * L + ln]
+            v0 = W[(_CUR + 3) * L + ln]
+            v1 = W[(_CUR + 4) * L + ln]
+            v2 = W[(_CUR + 5) * L + ln]
+            W[_F * L + ln] = i00 * w0 + i01 * w1 + i02 * w2 + (hy * v2 - hz * v1)
+            W[(_F + 1) * L + ln] = i01 * w0 + i11 * w1 + i12 * w2 + (hz * v0 - hx * v2)
+            W[(_F + 2) * L + ln] = i02 * w0 + i12 * w1 + i22 * w2 + (hx * v1 - hy * v0)
+            W[(_F + 3) * L + ln] = mc * v0 - (hy * w2 - hz * w1)
+            W[(_F + 4) * L + ln] = mc * v1 - (hz * w0 - hx * w2)
+            W[(_F + 5) * L + ln] = mc * v2 - (hx * w1 - hy * w0)
         for j in range(i + 1):
             sj = W[(_FIXED + j * _REC) * L : (_FIXED + j * _REC + 6) * L]
             mij = W[MB + (i * n + j) * L : MB + (i * n + j + 1) * L]
             mji = W[MB + (j * n + i) * L : MB + (j * n + i + 1) * L]
-            for l in range(lanes):
+            for ln in range(lanes):
                 v = (
-                    sj[l] * W[_F * L + l]
-                    + sj[L + l] * W[(_F + 1) * L + l]
-                    + sj[2 * L + l] * W[(_F + 2) * L + l]
-                    + sj[3 * L + l] * W[(_F + 3) * L + l]
-                    + sj[4 * L + l] * W[(_F + 4) * L + l]
-                    + sj[5 * L + l] * W[(_F + 5) * L + l]
+                    sj[ln] * W[_F * L + ln]
+                    + sj[L + ln] * W[(_F + 1) * L + ln]
+                    + sj[2 * L + ln] * W[(_F + 2) * L + ln]
+                    + sj[3 * L + ln] * W[(_F + 3) * L + ln]
+                    + sj[4 * L + ln] * W[(_F + 4) * L + ln]
+                    + sj[5 * L + ln] * W[(_F + 5) * L + ln]
                 )
-                mij[l] = v
-                mji[l] = v
-    # out[l, e] = M of lane l, entry e: a transpose, the lanes of an entry side by side
+                mij[ln] = v
+                mji[ln] = v
+    # out[ln, e] = M of lane ln, entry e: a transpose, the lanes of an entry side by side
     mb = W[MB : MB + n * n * L]
-    for l in range(count):
+    for ln in range(count):
         for e in range(n * n):
-            out[l, e] = mb[e * L + l]
+            out[ln, e] = mb[e * L + ln]
 
 
 @nb.njit(cache=True, nogil=True)

@@ -228,18 +228,6 @@ def mass_matrix_gravity(
 
 
 @nb.njit(cache=True, parallel=True)
-def batch_mass_matrix(Q, parents, axes, types, mass, com, inertia, M_out, nthreads):  # type: ignore[no-untyped-def]
-    """M(q) (N, n, n) for every row of Q, one chunk of rows per thread."""
-    N, n = Q.shape
-    chunk = (N + nthreads - 1) // nthreads
-    for t in nb.prange(nthreads):
-        frames, _, S, comp, Fc = work_arrays(n, 1)[:5]
-        for k in range(t * chunk, min(N, (t + 1) * chunk)):
-            bodies_in_world(Q[k], parents, axes, types, mass, com, inertia, frames, S, comp)
-            crba(S, comp, Fc, M_out[k])
-
-
-@nb.njit(cache=True, parallel=True)
 def batch_gravity(Q, parents, axes, types, mass, com, inertia, gravity, g_out, nthreads):  # type: ignore[no-untyped-def]
     """g(q) (N, n) for every row of Q."""
     N, n = Q.shape

@@ -36,6 +36,7 @@ from ..inertia import Inertia
 from ..kinematics import jacobian
 from ..kinematics import kernels as KK
 from ..robot import Robot
+from . import blocked as BL
 from . import kernels as DK
 
 __all__ = [
@@ -104,6 +105,17 @@ def _work(robot: Robot) -> _Work:
     return w
 
 
+def _packed(robot: Robot, inertia: Inertia) -> np.ndarray:
+    """The chain and bodies packed for the blocked batch kernel, kept per thread."""
+    c = robot.chain
+    cached: tuple[Inertia, np.ndarray] | None = getattr(c.scratch, "blocked", None)
+    if cached is None or cached[0] is not inertia:
+        packed = BL.pack_bodies(c.parents, c.axes, c.types, inertia.mass, inertia.com,
+                                inertia.inertia)  # fmt: skip
+        cached = c.scratch.blocked = (inertia, packed)
+    return cached[1]
+
+
 def _not_positive_definite(robot: Robot, q: np.ndarray) -> NumericalError:
     return NumericalError(
         f"robot {robot.name!r}: M(q) is not positive definite at q = {q.tolist()}; some joint "
@@ -111,16 +123,22 @@ def _not_positive_definite(robot: Robot, q: np.ndarray) -> NumericalError:
     )
 
 
-def mass_matrix(robot: Robot, q: npt.ArrayLike, *, out: np.ndarray | None = None) -> np.ndarray:
+def mass_matrix(
+    robot: Robot, q: npt.ArrayLike, *, out: np.ndarray | None = None, threads: int | None = None
+) -> np.ndarray:
     """Joint-space inertia matrix M(q) [kg m^2, kg m, kg]: (n, n), or (N, n, n) for a batch.
 
-    Composite rigid body algorithm in a compiled kernel; a batch runs on all cores.
+    Composite rigid body algorithm in a compiled kernel; a batch is computed
+    ``LANES`` configurations at a time in SIMD registers (:mod:`.blocked`), on
+    ``threads`` threads (default: all of numba's; 1 runs in the calling thread
+    without a thread pool, which is faster on a machine whose cores are busy).
     ``out``, for a batch: a float64 C-contiguous (N, n, n) array to write into and
-    return (reusing one saves the allocation, a fifth of the time at N = 1e5).
+    return (reusing one saves the allocation).
 
     Raises:
         ModelError: the robot has no inertia model.
-        InputError: bad joint values, or an ``out`` of the wrong kind.
+        InputError: bad joint values, an ``out`` of the wrong kind, or ``threads``
+            not a positive integer.
     """
     inertia = require_inertia(robot)
     Q = robot.check_q(q)
@@ -142,8 +160,11 @@ def mass_matrix(robot: Robot, q: npt.ArrayLike, *, out: np.ndarray | None = None
         and out.flags.c_contiguous and out.flags.writeable
     ):  # fmt: skip
         raise InputError(f"out must be a writeable float64 C-contiguous array of shape {shape}")
-    DK.batch_mass_matrix(Q, c.parents, c.axes, c.types, inertia.mass, inertia.com,
-                         inertia.inertia, out, KK.threads())  # fmt: skip
+    if threads is None:
+        threads = KK.threads()
+    elif isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise InputError(f"threads must be a positive integer, got {threads!r}")
+    BL.batch_mass_matrix_blocked(Q, _packed(robot, inertia), out, threads)
     return out
 
 
