@@ -295,6 +295,22 @@ def test_reach_that_fails_at_a_limit_reports_w_at_its_last_configuration() -> No
     assert res.w_final > 0
 
 
+def test_simulate_after_a_planned_reach_runs_the_reactive_law() -> None:
+    # qp-lookahead's plan is for the goal of its last reach; a simulation along a line
+    # must not run that plan (it drew the arm to the old goal's posture: 5.5 cm off the line)
+    from redundancy.reaching.protocol import PROTOCOL, benchmark_robot, sample_trials
+
+    robot = benchmark_robot("panda")
+    starts, _, poses = sample_trials(robot, 2, 0)
+    used = make_controller("qp-lookahead", robot)
+    reach(used, starts[1], poses[1], PROTOCOL.settings())
+    assert used.planned == "posture"  # type: ignore[attr-defined]
+    line = rd.simulation.task_line(robot.task, [0, 0.05, 0, 0, 0, 0], 1.0)
+    a = rd.simulate(used, line, Q_PANDA)
+    b = rd.simulate(make_controller("qp-lookahead", robot), line, Q_PANDA)
+    assert np.array_equal(a.q, b.q) and a.summary()["max_tracking_error"] < 1e-3
+
+
 def test_reach_limit_rules() -> None:
     s_all, s_pub = ReachSettings(), ReachSettings(limit_check="published")
     assert s_all.checked(7).all() and s_pub.checked(7).tolist() == [True] * 5 + [False] * 2

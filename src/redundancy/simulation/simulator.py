@@ -148,7 +148,9 @@ def simulate(
     pose[:3, :3] = R0
     vel6 = np.zeros(6)
     e6 = np.zeros(6)
-    plan = controller.plan
+    # a law that plans per goal (qp-lookahead) hands out the plan of its last goal, which a
+    # moving reference is not: its step() then runs its reactive law, so the run goes there
+    plan = None if controller.plans_ahead else controller.plan
     packed_obs = GK.pack_obstacles(obstacles) if obstacles else None
     geo, gframe = GK.pack_geometry(robot)
     base = np.ascontiguousarray(robot.base)
