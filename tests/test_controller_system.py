@@ -119,6 +119,38 @@ def test_box_qp_matches_the_qp_library(seed: int, n: int) -> None:
     assert prob.objective(x) == pytest.approx(prob.objective(ref), abs=1e-8)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([(7, 3), (9, 3), (7, 6), (3, 2)]))
+def test_box_qp_matches_the_library_on_the_qp_laws_ill_conditioned_problems(
+    seed: int, shape: tuple[int, int]
+) -> None:
+    # the QP law's H = beta J'J + lambda I: rank m < n plus a small damping, condition up to
+    # 1e5; the add-one/release-one loop alone cycles on ~7% of these for n = 7, m = 3
+    n, m = shape
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(m, n))
+    H = 10 ** rng.uniform(-1, 3) * J.T @ J + 0.01 * np.eye(n)
+    f = rng.normal(size=n) * 10 ** rng.uniform(-1, 2)
+    b = rng.uniform(0.1, 2.0, n)
+    x = solve_box_qp(H, f, -b, b)
+    prob = QPProblem(P=H, c=f, G=None, h=None, A=None, b=None, lb=-b, ub=b)
+    ref = prob.solve("daqp")
+    assert ref is not None
+    assert np.allclose(x, ref, atol=1e-8)
+    assert prob.objective(x) == pytest.approx(prob.objective(ref), abs=1e-8)
+
+
+def test_box_qp_a_problem_where_active_sets_cycle() -> None:
+    # from QPLaw(yoshikawa-fig3, JointLimits(), feedback=1.0): the fast path returned
+    # [2, -2, 2] (objective -2.434) where the optimum is [2, -2, -0.807] (-2.983)
+    H = np.array([[8.514268205922699, 5.450100386017841, 1.0483063641759434],
+                  [5.450100386017841, 3.5712382248624883, 0.6760064567416073],
+                  [1.0483063641759434, 0.6760064567416073, 0.13947840652772295]])  # fmt: skip
+    f = np.array([-5.4693411708452935, -2.815172447088537, -0.6320439763108731])
+    x = solve_box_qp(H, f, -2 * np.ones(3), 2 * np.ones(3))
+    assert np.allclose(x, [2.0, -2.0, -0.8069768027886716], atol=1e-9)
+
+
 def test_qp_law_fast_path_matches_the_library_on_the_panda() -> None:
     robot = rd.get_model("panda")
     rng = np.random.default_rng(3)
@@ -131,7 +163,10 @@ def test_qp_law_fast_path_matches_the_library_on_the_panda() -> None:
         nu = rng.normal(size=6) * 0.2
         a = fast.velocity(q, rd.Reference(goal, nu))
         b = lib.velocity(q, rd.Reference(goal, nu))
-        assert np.allclose(a, b, atol=1e-7), (a, b)
+        assert np.allclose(a, b, atol=1e-8), (a, b)  # measured: 4e-14
+        prob = lib.problem(q, goal, nu)
+        assert prob.objective(a) == pytest.approx(prob.objective(b), abs=1e-8)
+        assert fast.info.null_speed == pytest.approx(lib.info.null_speed, abs=1e-8)
 
 
 def test_qp_equality_task_is_exact_and_the_dampers_hold() -> None:
@@ -151,6 +186,7 @@ def test_qp_equality_task_is_exact_and_the_dampers_hold() -> None:
     assert qd[3] <= p.damper_gain * (0.05 - p.stop) / (p.influence - p.stop) + 1e-12
 
 
+@pytest.mark.slow
 def test_qp_law_keeps_the_obstacle_clearance_in_figure_8() -> None:
     sc = rd.simulation.get_scenario("yoshikawa-fig8")
     result = sc.run("qp-manipulability")
@@ -248,6 +284,33 @@ def test_reach_beyond_the_workspace_misses_without_an_exception() -> None:
     assert 0.5 < res.position_error < 1.0  # the closest it got, 1.5 m is 0.64 m past its reach
 
 
+def test_reach_that_fails_at_a_limit_reports_w_at_its_last_configuration() -> None:
+    # the UR5 under (4.8) drives joint 4 to its limit 2 pi in 13 steps: the run fails, and
+    # w_final is still w at q_final (the w series keeps NaN for the step that failed)
+    robot = rd.get_model("ur5")
+    q0 = np.array([0.1, 0.5, -0.8, 0.2, 0.6, 0.3])
+    res = reach(make_controller("manipulability", robot), q0, goal_pose(robot, q0, [0.3, 0.2, 0.4]))
+    assert res.outcome == "failed" and not res.within_limits and np.isnan(res.w[-1])
+    assert res.w_final == pytest.approx(rd.manipulability(robot, res.q_final), abs=1e-12)
+    assert res.w_final > 0
+
+
+def test_simulate_after_a_planned_reach_runs_the_reactive_law() -> None:
+    # qp-lookahead's plan is for the goal of its last reach; a simulation along a line
+    # must not run that plan (it drew the arm to the old goal's posture: 5.5 cm off the line)
+    from redundancy.reaching.protocol import PROTOCOL, benchmark_robot, sample_trials
+
+    robot = benchmark_robot("panda")
+    starts, _, poses = sample_trials(robot, 2, 0)
+    used = make_controller("qp-lookahead", robot)
+    reach(used, starts[1], poses[1], PROTOCOL.settings())
+    assert used.planned == "posture"  # type: ignore[attr-defined]
+    line = rd.simulation.task_line(robot.task, [0, 0.05, 0, 0, 0, 0], 1.0)
+    a = rd.simulate(used, line, Q_PANDA)
+    b = rd.simulate(make_controller("qp-lookahead", robot), line, Q_PANDA)
+    assert np.array_equal(a.q, b.q) and a.summary()["max_tracking_error"] < 1e-3
+
+
 def test_reach_limit_rules() -> None:
     s_all, s_pub = ReachSettings(), ReachSettings(limit_check="published")
     assert s_all.checked(7).all() and s_pub.checked(7).tolist() == [True] * 5 + [False] * 2
@@ -295,6 +358,10 @@ def test_reach_a_urdf_arm(capsys: pytest.CaptureFixture[str], panda_urdf: str) -
     far = _json(capsys, ["reach", "panda", "--q0", "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4", "--goal",
                          "1.5,0.25,0.45", "--json"])  # fmt: skip
     assert far["arrived"] is False and far["position_error"] > 0.5
+    # the reference-posture law takes the start as its taught posture, as in simulate
+    held = _json(capsys, ["reach", "panda", "--q0", "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4", "--goal",
+                          "0.45,0.25,0.45", "--controller", "reference-posture", "--json"])  # fmt: skip
+    assert held["controller"] == "reference-posture" and held["arrived"]
 
 
 def test_a_name_that_is_both_a_scenario_and_a_model(capsys: pytest.CaptureFixture[str]) -> None:
@@ -305,6 +372,10 @@ def test_a_name_that_is_both_a_scenario_and_a_model(capsys: pytest.CaptureFixtur
     assert model["model"] == "yoshikawa-fig3" and "q" in model["series"]
     assert main(["simulate", "panda", "--duration", "1"]) == 2
     assert "is a model" in capsys.readouterr().err
+    # the model's options without its line: the message says how to get the model
+    assert main(["simulate", "yoshikawa-fig3", "--q0", "0.3,0.6,0.9", "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "also a model: give --velocity or --waypoints" in err
 
 
 def test_simulate_waypoints_file(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
