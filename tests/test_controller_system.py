@@ -87,6 +87,22 @@ def test_aliases_are_the_registry_entries_with_presets() -> None:
         make_controller("nope", rd.get_model("panda"))
 
 
+def test_bad_options_of_the_python_api_are_input_errors() -> None:
+    panda = rd.get_model("panda")
+    with pytest.raises(rd.InputError, match="feedback gains H1 must be numbers"):
+        make_controller("manipulability", panda, feedback="abc")  # type: ignore[arg-type]
+    with pytest.raises(rd.InputError, match=r"components must be indices 0 \(x\)"):
+        LinkPoint(frame=3, components=(5,))
+    with pytest.raises(rd.InputError, match="link frame must be a joint index"):
+        LinkPoint(frame=-1)
+    with pytest.raises(rd.InputError, match="QP solver 'nope' is not installed; installed: "):
+        QPLaw(panda, solver="nope", compiled=False)
+    assert ReachSettings(max_steps=np.int64(5)).max_steps == 5  # a count from an array
+    assert type(ReachSettings(max_steps=np.int64(5)).max_steps) is int
+    with pytest.raises(rd.InputError, match="max_steps must be an integer"):
+        ReachSettings(max_steps=True)
+
+
 def test_no_private_name_of_control_is_used_outside_it() -> None:
     offenders = []
     for path in SRC.rglob("*.py"):

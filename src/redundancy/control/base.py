@@ -211,7 +211,10 @@ def gains6(robot: Robot, h1: float | npt.ArrayLike | None) -> np.ndarray:
     out = np.zeros(6)
     if h1 is None:
         return out
-    g = np.asarray(h1, dtype=float).reshape(-1)
+    try:
+        g = np.asarray(h1, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"feedback gains H1 must be numbers, got {h1!r}") from None
     if g.size == 1:
         g = np.full(robot.m, g[0])
     if g.shape != (robot.m,):

@@ -219,6 +219,14 @@ class QPLaw(Controller):
         self._compiled: CompiledPlan | None = None
         if compiled and fused is not None and not self.obstacles and self.params.task == "weighted":
             self._compiled = CompiledPlan(fused.floats, fused.ints, fused.scratch, law, c.n, c.m)
+        if self._compiled is None:  # the QP goes to the library: its solver must be there
+            import qpsolvers
+
+            if solver not in qpsolvers.available_solvers:
+                raise InputError(
+                    f"QP solver {solver!r} is not installed; installed: "
+                    f"{', '.join(qpsolvers.available_solvers)}"
+                )
         self._rows = np.asarray(robot.task.rows, dtype=np.int64)
         self._qdot = np.empty(c.n)
         self._lo = np.empty(c.n)

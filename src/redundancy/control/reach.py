@@ -61,7 +61,12 @@ class ReachSettings:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise InputError(f"reach {name} must be a positive number, got {v!r}")
-        if not (isinstance(self.max_steps, int) and 0 <= self.max_steps <= 10_000_000):
+        steps = self.max_steps
+        if isinstance(steps, np.integer):  # a count read from an array is a count too
+            object.__setattr__(self, "max_steps", int(steps))
+        elif isinstance(steps, bool) or not isinstance(steps, int):
+            steps = -1
+        if not 0 <= steps <= 10_000_000:
             raise InputError(
                 f"reach max_steps must be an integer in 0..1e7, got {self.max_steps!r}"
             )

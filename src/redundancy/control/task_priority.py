@@ -55,6 +55,17 @@ class LinkPoint(SecondaryTask):
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     components: tuple[int, ...] = (0, 1, 2)
 
+    def __post_init__(self) -> None:
+        comps = tuple(self.components)
+        if not comps or any(not isinstance(c, int | np.integer) or not 0 <= c <= 2 for c in comps):
+            raise InputError(
+                f"link point components must be indices 0 (x), 1 (y) or 2 (z), got {comps!r}"
+            )
+        if not isinstance(self.frame, int | np.integer) or self.frame < 0:
+            raise InputError(f"link frame must be a joint index >= 0, got {self.frame!r}")
+        if np.asarray(self.offset, dtype=float).shape != (3,):
+            raise InputError(f"link point offset must be 3 numbers [m], got {self.offset!r}")
+
     def _point(self, frames: np.ndarray) -> np.ndarray:
         F = frames[self.frame]
         return F[:3, :3] @ np.asarray(self.offset, dtype=float) + F[:3, 3]
