@@ -61,10 +61,11 @@ class ReachSettings:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise InputError(f"reach {name} must be a positive number, got {v!r}")
-        steps = self.max_steps
+        steps: object = self.max_steps
         if isinstance(steps, np.integer):  # a count read from an array is a count too
-            object.__setattr__(self, "max_steps", int(steps))
-        elif isinstance(steps, bool) or not isinstance(steps, int):
+            steps = int(steps)
+            object.__setattr__(self, "max_steps", steps)
+        if isinstance(steps, bool) or not isinstance(steps, int):
             steps = -1
         if not 0 <= steps <= 10_000_000:
             raise InputError(
