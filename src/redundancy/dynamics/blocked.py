@@ -30,6 +30,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .kernels import body_in_world, inertia_times_motion
+
 #: configurations processed side by side (a multiple of the SIMD width)
 LANES = 16
 
@@ -258,31 +260,20 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             W[(_CUR + 3) * L + ln] = a * (o1 * z2 - o2 * z1) + b * z0
             W[(_CUR + 4) * L + ln] = a * (o2 * z0 - o0 * z2) + b * z1
             W[(_CUR + 5) * L + ln] = a * (o0 * z1 - o1 * z0) + b * z2
-            # body: world centre of mass c, h = m c, I_o = R Ib R^T + m (|c|^2 E - c c^T)
-            cx = x0 * l0 + y0 * l1 + z0 * l2 + o0
-            cy = x1 * l0 + y1 * l1 + z1 * l2 + o1
-            cz = x2 * l0 + y2 * l1 + z2 * l2 + o2
-            q00 = x0 * b00 + y0 * b01 + z0 * b02
-            q01 = x0 * b01 + y0 * b11 + z0 * b12
-            q02 = x0 * b02 + y0 * b12 + z0 * b22
-            q10 = x1 * b00 + y1 * b01 + z1 * b02
-            q11 = x1 * b01 + y1 * b11 + z1 * b12
-            q12 = x1 * b02 + y1 * b12 + z1 * b22
-            q20 = x2 * b00 + y2 * b01 + z2 * b02
-            q21 = x2 * b01 + y2 * b11 + z2 * b12
-            q22 = x2 * b02 + y2 * b12 + z2 * b22
-            mx = m * cx
-            my = m * cy
-            mz = m * cz
-            W[(_CUR + 6) * L + ln] = mx
-            W[(_CUR + 7) * L + ln] = my
-            W[(_CUR + 8) * L + ln] = mz
-            W[(_CUR + 9) * L + ln] = q00 * x0 + q01 * y0 + q02 * z0 + my * cy + mz * cz
-            W[(_CUR + 10) * L + ln] = q00 * x1 + q01 * y1 + q02 * z1 - mx * cy
-            W[(_CUR + 11) * L + ln] = q00 * x2 + q01 * y2 + q02 * z2 - mx * cz
-            W[(_CUR + 12) * L + ln] = q10 * x1 + q11 * y1 + q12 * z1 + mx * cx + mz * cz
-            W[(_CUR + 13) * L + ln] = q10 * x2 + q11 * y2 + q12 * z2 - my * cz
-            W[(_CUR + 14) * L + ln] = q20 * x2 + q21 * y2 + q22 * z2 + mx * cx + my * cy
+            # the body: h = m c and its inertia about the world origin
+            hx, hy, hz, i00, i01, i02, i11, i12, i22 = body_in_world(
+                x0, y0, z0, x1, y1, z1, x2, y2, z2, o0, o1, o2,
+                m, l0, l1, l2, b00, b01, b02, b11, b12, b22,
+            )  # fmt: skip
+            W[(_CUR + 6) * L + ln] = hx
+            W[(_CUR + 7) * L + ln] = hy
+            W[(_CUR + 8) * L + ln] = hz
+            W[(_CUR + 9) * L + ln] = i00
+            W[(_CUR + 10) * L + ln] = i01
+            W[(_CUR + 11) * L + ln] = i02
+            W[(_CUR + 12) * L + ln] = i11
+            W[(_CUR + 13) * L + ln] = i12
+            W[(_CUR + 14) * L + ln] = i22
         rec = W[(_FIXED + i * _REC) * L : (_FIXED + (i + 1) * _REC) * L]
         for e in range(_REC * L):
             rec[e] = W[_CUR * L + e]
@@ -314,18 +305,17 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             W[(_ACC + 6) * L + ln] = i11
             W[(_ACC + 7) * L + ln] = i12
             W[(_ACC + 8) * L + ln] = i22
-            w0 = W[_CUR * L + ln]
-            w1 = W[(_CUR + 1) * L + ln]
-            w2 = W[(_CUR + 2) * L + ln]
-            v0 = W[(_CUR + 3) * L + ln]
-            v1 = W[(_CUR + 4) * L + ln]
-            v2 = W[(_CUR + 5) * L + ln]
-            W[_F * L + ln] = i00 * w0 + i01 * w1 + i02 * w2 + (hy * v2 - hz * v1)
-            W[(_F + 1) * L + ln] = i01 * w0 + i11 * w1 + i12 * w2 + (hz * v0 - hx * v2)
-            W[(_F + 2) * L + ln] = i02 * w0 + i12 * w1 + i22 * w2 + (hx * v1 - hy * v0)
-            W[(_F + 3) * L + ln] = mc * v0 - (hy * w2 - hz * w1)
-            W[(_F + 4) * L + ln] = mc * v1 - (hz * w0 - hx * w2)
-            W[(_F + 5) * L + ln] = mc * v2 - (hx * w1 - hy * w0)
+            f0, f1, f2, f3, f4, f5 = inertia_times_motion(
+                mc, hx, hy, hz, i00, i01, i02, i11, i12, i22,
+                W[_CUR * L + ln], W[(_CUR + 1) * L + ln], W[(_CUR + 2) * L + ln],
+                W[(_CUR + 3) * L + ln], W[(_CUR + 4) * L + ln], W[(_CUR + 5) * L + ln],
+            )  # fmt: skip
+            W[_F * L + ln] = f0
+            W[(_F + 1) * L + ln] = f1
+            W[(_F + 2) * L + ln] = f2
+            W[(_F + 3) * L + ln] = f3
+            W[(_F + 4) * L + ln] = f4
+            W[(_F + 5) * L + ln] = f5
         for j in range(i + 1):
             sj = W[(_FIXED + j * _REC) * L : (_FIXED + j * _REC + 6) * L]
             mij = W[MB + (i * n + j) * L : MB + (i * n + j + 1) * L]

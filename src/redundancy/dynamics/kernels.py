@@ -69,25 +69,71 @@ def motion_subspaces(frames, axes, types, S):  # type: ignore[no-untyped-def]
             S[i, 5] = ox * zy - oy * zx
 
 
+@nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"}, inline="always")
+def inertia_times_motion(  # type: ignore[no-untyped-def]
+    m, hx, hy, hz, i00, i01, i02, i11, i12, i22, wx, wy, wz, vx, vy, vz
+):
+    """I (omega, v) = (I_o omega + h x v, m v - h x omega) for a spatial inertia (m, h,
+    I_o upper triangle) and a motion (omega, v): a 6-tuple."""
+    return (
+        i00 * wx + i01 * wy + i02 * wz + (hy * vz - hz * vy),
+        i01 * wx + i11 * wy + i12 * wz + (hz * vx - hx * vz),
+        i02 * wx + i12 * wy + i22 * wz + (hx * vy - hy * vx),
+        m * vx - (hy * wz - hz * wy),
+        m * vy - (hz * wx - hx * wz),
+        m * vz - (hx * wy - hy * wx),
+    )
+
+
 @_jit
 def apply_inertia(C, s, out):  # type: ignore[no-untyped-def]
     """out = I s for a spatial inertia C = (m, h, I_o) (13,) and a motion s (6,)."""
-    m = C[0]
-    hx = C[1]
-    hy = C[2]
-    hz = C[3]
-    wx = s[0]
-    wy = s[1]
-    wz = s[2]
-    vx = s[3]
-    vy = s[4]
-    vz = s[5]
-    out[0] = C[4] * wx + C[5] * wy + C[6] * wz + (hy * vz - hz * vy)
-    out[1] = C[7] * wx + C[8] * wy + C[9] * wz + (hz * vx - hx * vz)
-    out[2] = C[10] * wx + C[11] * wy + C[12] * wz + (hx * vy - hy * vx)
-    out[3] = m * vx - (hy * wz - hz * wy)
-    out[4] = m * vy - (hz * wx - hx * wz)
-    out[5] = m * vz - (hx * wy - hy * wx)
+    f0, f1, f2, f3, f4, f5 = inertia_times_motion(
+        C[0], C[1], C[2], C[3], C[4], C[5], C[6], C[8], C[9], C[12],
+        s[0], s[1], s[2], s[3], s[4], s[5],
+    )  # fmt: skip
+    out[0] = f0
+    out[1] = f1
+    out[2] = f2
+    out[3] = f3
+    out[4] = f4
+    out[5] = f5
+
+
+@nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"}, inline="always")
+def body_in_world(  # type: ignore[no-untyped-def]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz, m, lx, ly, lz,
+    b00, b01, b02, b11, b12, b22,
+):  # fmt: skip
+    """A body of mass m, centre of mass l and inertia Ib about it (upper triangle b..) in a
+    frame at world rotation R (rows r..) and origin o: its first moment h = m c and its
+    inertia about the world origin I_o = R Ib R^T + m (|c|^2 E - c c^T), c = R l + o.
+    Returns (hx, hy, hz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz)."""
+    cx = r00 * lx + r01 * ly + r02 * lz + ox
+    cy = r10 * lx + r11 * ly + r12 * lz + oy
+    cz = r20 * lx + r21 * ly + r22 * lz + oz
+    # P = R Ib (rows), then (R Ib R^T)_rs = P_r . R_s
+    p00 = r00 * b00 + r01 * b01 + r02 * b02
+    p01 = r00 * b01 + r01 * b11 + r02 * b12
+    p02 = r00 * b02 + r01 * b12 + r02 * b22
+    p10 = r10 * b00 + r11 * b01 + r12 * b02
+    p11 = r10 * b01 + r11 * b11 + r12 * b12
+    p12 = r10 * b02 + r11 * b12 + r12 * b22
+    p20 = r20 * b00 + r21 * b01 + r22 * b02
+    p21 = r20 * b01 + r21 * b11 + r22 * b12
+    p22 = r20 * b02 + r21 * b12 + r22 * b22
+    mx = m * cx
+    my = m * cy
+    mz = m * cz
+    return (
+        mx, my, mz,
+        p00 * r00 + p01 * r01 + p02 * r02 + my * cy + mz * cz,
+        p00 * r10 + p01 * r11 + p02 * r12 - mx * cy,
+        p00 * r20 + p01 * r21 + p02 * r22 - mx * cz,
+        p10 * r10 + p11 * r11 + p12 * r12 + mx * cx + mz * cz,
+        p10 * r20 + p11 * r21 + p12 * r22 - my * cz,
+        p20 * r20 + p21 * r21 + p22 * r22 + mx * cx + my * cy,
+    )  # fmt: skip
 
 
 @_jit
@@ -120,39 +166,18 @@ def composite_inertias(frames, mass, com, inertia, comp):
         r20 = F[2, 0]
         r21 = F[2, 1]
         r22 = F[2, 2]
-        lx = com[i, 0]
-        ly = com[i, 1]
-        lz = com[i, 2]
-        # world centre of mass c = R com + o
-        cx = r00 * lx + r01 * ly + r02 * lz + F[0, 3]
-        cy = r10 * lx + r11 * ly + r12 * lz + F[1, 3]
-        cz = r20 * lx + r21 * ly + r22 * lz + F[2, 3]
         Ib = inertia[i]
-        b00 = Ib[0, 0]
-        b01 = Ib[0, 1]
-        b02 = Ib[0, 2]
-        b11 = Ib[1, 1]
-        b12 = Ib[1, 2]
-        b22 = Ib[2, 2]
-        # P = R Ib (rows), then (R Ib R^T)_rs = P_r . R_s
-        p00 = r00 * b00 + r01 * b01 + r02 * b02
-        p01 = r00 * b01 + r01 * b11 + r02 * b12
-        p02 = r00 * b02 + r01 * b12 + r02 * b22
-        p10 = r10 * b00 + r11 * b01 + r12 * b02
-        p11 = r10 * b01 + r11 * b11 + r12 * b12
-        p12 = r10 * b02 + r11 * b12 + r12 * b22
-        p20 = r20 * b00 + r21 * b01 + r22 * b02
-        p21 = r20 * b01 + r21 * b11 + r22 * b12
-        p22 = r20 * b02 + r21 * b12 + r22 * b22
-        mx = m * cx
-        my = m * cy
-        mz = m * cz
-        i00 += p00 * r00 + p01 * r01 + p02 * r02 + my * cy + mz * cz
-        i11 += p10 * r10 + p11 * r11 + p12 * r12 + mx * cx + mz * cz
-        i22 += p20 * r20 + p21 * r21 + p22 * r22 + mx * cx + my * cy
-        i01 += p00 * r10 + p01 * r11 + p02 * r12 - mx * cy
-        i02 += p00 * r20 + p01 * r21 + p02 * r22 - mx * cz
-        i12 += p10 * r20 + p11 * r21 + p12 * r22 - my * cz
+        mx, my, mz, t00, t01, t02, t11, t12, t22 = body_in_world(
+            r00, r01, r02, r10, r11, r12, r20, r21, r22, F[0, 3], F[1, 3], F[2, 3],
+            m, com[i, 0], com[i, 1], com[i, 2],
+            Ib[0, 0], Ib[0, 1], Ib[0, 2], Ib[1, 1], Ib[1, 2], Ib[2, 2],
+        )  # fmt: skip
+        i00 += t00
+        i01 += t01
+        i02 += t02
+        i11 += t11
+        i12 += t12
+        i22 += t22
         m_acc += m
         hx += mx
         hy += my
