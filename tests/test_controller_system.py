@@ -408,3 +408,17 @@ def test_simulate_waypoints_file(capsys: pytest.CaptureFixture[str], tmp_path: P
     f.write_text("t,x,z\n0,0,0\n1,0,0\n")
     assert main(["simulate", "yoshikawa-fig3", "--q0", "0.3,0.6,0.9", "--waypoints", str(f)]) == 2
     assert "needs the header t,x,y" in capsys.readouterr().err
+
+
+def test_an_option_a_law_does_not_read_is_refused() -> None:
+    panda = rd.get_model("panda")
+    with pytest.raises(rd.InputError, match=r"'qp-manipulability' does not take k1"):
+        make_controller("qp-manipulability", panda, k1=3.0)
+    with pytest.raises(rd.InputError, match=r"'mmc' does not take damping"):
+        make_controller("mmc", panda, damping=rd.Damping())
+    # the situation (a taught posture, obstacles) may go to any law
+    make_controller("qp-manipulability", panda, q_ref=Q_PANDA, obstacles=())
+    assert LAWS["park"].takes("k1") and not LAWS["rrmc"].takes("k1")
+    # a scenario's own defaults go only to the laws that read them
+    sc = rd.simulation.get_scenario("yoshikawa-fig3")
+    assert sc.controller("qp-manipulability").name == "qp-manipulability"

@@ -67,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"model           {robot.name} ({robot.n} joints, task {robot.task.name})")
     print(f"controller      {ctrl.name}")
-    print(f"outcome         {res.outcome} after {res.steps} steps ({res.steps * settings.dt:g} s)")
+    print(f"outcome         {res.outcome} after {res.steps} steps ({res.steps * settings.dt:g} s; "
+          f"arrival: sum |e| < {settings.threshold:g}, see --threshold)")  # fmt: skip
     print(f"position error  {res.position_error:.4g} m")
     print(f"rotation error  {res.rotation_error:.4g} rad")
     print(f"w               {res.w[0]:.4g} -> {res.w_final:.4g}")

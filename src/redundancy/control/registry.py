@@ -76,6 +76,22 @@ class LawOptions:
 
 Builder = Callable[[Robot, LawOptions], Controller]
 
+TUNING = frozenset({"k1", "feedback", "damping", "rate_limit", "influence", "qp"})
+"""The options that tune a law (the others, the taught posture q_ref with its weights h2 and
+the obstacles, describe the situation)."""
+_DEFAULTS = LawOptions()
+
+
+def _is_set(opts: LawOptions, name: str) -> bool:
+    """Whether the option differs from its default."""
+    value, default = getattr(opts, name), getattr(_DEFAULTS, name)
+    if default is None:
+        return value is not None
+    try:
+        return bool(np.any(np.asarray(value, dtype=float) != default))
+    except (TypeError, ValueError):
+        return True
+
 
 @dataclass(frozen=True)
 class LawSpec:
@@ -88,6 +104,8 @@ class LawSpec:
         published: True for a published law run as published (not tuned here).
         presets: options the entry fixes (an alias's k1, say), applied before the caller's.
         alias_of: for an alias, the name of the entry it presets.
+        options: the tuning options of :data:`TUNING` the law reads (None: all of them);
+            the situation's ``q_ref``, ``h2`` and ``obstacles`` may always be given.
     """
 
     name: str
@@ -96,10 +114,27 @@ class LawSpec:
     published: bool = False
     presets: Mapping[str, Any] = field(default_factory=dict)
     alias_of: str | None = None
+    options: frozenset[str] | None = None
+
+    def takes(self, option: str) -> bool:
+        """Whether the law reads ``option`` (a :class:`LawOptions` field)."""
+        return option not in TUNING or self.options is None or option in self.options
 
     def make(self, robot: Robot, options: LawOptions | None = None) -> Controller:
-        """The controller for ``robot``; the entry's presets fill options left unset."""
+        """The controller for ``robot``; the entry's presets fill options left unset.
+
+        Raises:
+            InputError: a tuning option is set that the law does not read (it would be
+                ignored without a word).
+        """
         opts = options if options is not None else LawOptions()
+        ignored = [k for k in sorted(TUNING) if not self.takes(k) and _is_set(opts, k)]
+        if ignored:
+            valid = ", ".join(sorted(self.options or ())) or "none"
+            raise InputError(
+                f"law {self.name!r} does not take {', '.join(ignored)} (its tuning options: "
+                f"{valid})"
+            )
         unset = {k: v for k, v in self.presets.items() if getattr(opts, k) is None}
         ctrl = self.build(robot, replace(opts, **unset))
         ctrl.name = self.name
@@ -125,7 +160,7 @@ def alias(
     """Register ``name`` as ``target``'s builder with ``presets``."""
     spec = _LAWS[target]
     return register(LawSpec(name, description, spec.build, published,
-                            {**spec.presets, **presets}, alias_of=target))  # fmt: skip
+                            {**spec.presets, **presets}, alias_of=target, options=spec.options))  # fmt: skip
 
 
 def law_names() -> list[str]:
@@ -201,37 +236,47 @@ def _qp(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
     return build
 
 
-register(LawSpec("pseudoinverse", "q_dot = J+ r_dot* (5.3)", _pseudoinverse))
+_GP = frozenset({"k1", "feedback", "damping", "rate_limit"})  # gradient projection's options
+_QP = frozenset({"feedback", "qp"})  # the QP laws' options
+
+register(LawSpec("pseudoinverse", "q_dot = J+ r_dot* (5.3)", _pseudoinverse,
+                 options=frozenset({"feedback", "damping"})))  # fmt: skip
 register(LawSpec(
     "manipulability",
     "gradient projection (4.8) with p = w, the measure of manipulability (5.2)",
     _gradient(lambda r, o: Manipulability()),
+    options=_GP,
 ))  # fmt: skip
 register(LawSpec(
     "reference-posture",
     "gradient projection with p = -1/2 (q - q_r)' H2 (q - q_r) (6.1-6.3)",
     _gradient(_posture),
+    options=_GP,
 ))  # fmt: skip
 register(LawSpec(
     "joint-limits",
     "gradient projection with the distance from the joint limits (Liegeois 1977)",
     _gradient(lambda r, o: JointLimits()),
+    options=_GP,
 ))  # fmt: skip
 register(LawSpec(
     "clearance",
     "gradient projection with the clearance from obstacles (Maciejewski & Klein 1985)",
     _gradient(_clearance),
+    options=_GP | {"influence"},
 ))  # fmt: skip
 register(LawSpec(
     "qp-manipulability",
     "QP: task weighted 5/sum|e|, w gradient k_w = 5, damping 0.01, joint velocity dampers "
     "within 0.7 rad of a limit, velocity limits, obstacle clearance (control.qp)",
     _qp(lambda r, o: Manipulability()),
+    options=_QP,
 ))  # fmt: skip
 register(LawSpec(
     "qp-joint-limits",
     "QP of qp-manipulability with the joint-limit criterion in place of w",
     _qp(lambda r, o: JointLimits()),
+    options=_QP,
 ))  # fmt: skip
 
 register(LawSpec(
@@ -239,6 +284,7 @@ register(LawSpec(
     "gradient projection (4.8) with p = log w_d, w_d = sqrt(det(J (M'M)^-1 J')) the dynamic "
     "manipulability (Yoshikawa 1985); needs a model with inertia",
     _gradient(_dynamic),
+    options=_GP,
 ))  # fmt: skip
 register(LawSpec(
     "qp-dynamic-manipulability",
@@ -248,6 +294,7 @@ register(LawSpec(
     # log w_d's gradient is ~50x w's on the Panda: k_w = 0.1 arrives as often as
     # qp-manipulability on random URDF-Panda reaches (40 of seed 1, checked on seed 2)
     presets={"qp": QPParameters(gradient_gain=0.1)},
+    options=_QP,
 ))  # fmt: skip
 
 # the reaching benchmark's laws (Haviland & Corke 2020), as published
@@ -260,14 +307,14 @@ register(LawSpec(
     "mmc",
     "Haviland & Corke's MMC: QP in [q_dot; slack], weights 0.01 I and I/sum|e|, -dw/dq, "
     "J q_dot + slack = nu, dampers within 0.9 rad of a limit (control.mmc, qpsolvers)",
-    lambda robot, o: MMC(robot), published=True,
+    lambda robot, o: MMC(robot), published=True, options=frozenset(),
 ))  # fmt: skip
 register(LawSpec(
     "qp-lookahead",
     "plans ahead once per goal: looks ahead with a QP law (qp-manipulability, k_w = 10) over "
     "the whole reach; if it would not arrive, plans a goal posture (multi-start IK) and "
     "follows it with a QP (control.lookahead)",
-    lambda robot, o: LookaheadQP(robot),
+    lambda robot, o: LookaheadQP(robot), options=frozenset(),
 ))  # fmt: skip
 
 
@@ -284,6 +331,7 @@ register(LawSpec(
     "Park's law with the paper's k1 rate limit, k3 = 0.5 (q_dot_H the smallest joint "
     "velocity limit, 1 rad/s without limits)",
     _park_rate,
+    options=_GP,
 ))  # fmt: skip
 alias("park-dls", "manipulability", "Park's law with damped least squares near singularities",
       k1=1.0 / LAMBDA_PARK, damping=Damping())  # fmt: skip
@@ -291,6 +339,7 @@ register(LawSpec(
     "w-joint-limits", "(4.8) with w + 0.05 x the joint-limit criterion, k1 = 100",
     _gradient(lambda r, o: Manipulability() + 0.05 * JointLimits()),
     presets={"k1": 1.0 / LAMBDA_PARK},
+    options=_GP,
 ))  # fmt: skip
 
 

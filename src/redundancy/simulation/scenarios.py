@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from ..control import Controller, Damping, RateLimit, make_controller
+from ..control import LAWS, Controller, Damping, RateLimit, make_controller
 from ..errors import InputError
 from ..geometry.shapes import Obstacle, Sphere
 from ..models import get_model
@@ -71,13 +72,22 @@ class Scenario:
         damping: Damping | None = None,
         rate_limit: RateLimit | None = None,
     ) -> Controller:
-        """The named controller with this scenario's defaults for what is not given."""
-        key = self.default_controller if name is None else name
+        """The named controller with this scenario's defaults for what is not given.
+
+        The scenario's own defaults (k1, feedback) go only to a law that reads them;
+        what the caller gives goes as given (a law that does not read it refuses it).
+        """
+        key = (self.default_controller if name is None else name).strip().lower()
+        spec = LAWS.get(key)
+
+        def default(option: str, value: Any) -> Any:
+            return value if spec is None or spec.takes(option) else None
+
         return make_controller(
             key,
             self.robot(),
-            k1=self.default_k1(key) if k1 is None else k1,
-            feedback=self.feedback if feedback is None else feedback,
+            k1=default("k1", self.default_k1(key)) if k1 is None else k1,
+            feedback=default("feedback", self.feedback) if feedback is None else feedback,
             damping=damping,
             rate_limit=rate_limit,
             q_ref=self.q_ref if self.q_ref is not None else self.q0,
