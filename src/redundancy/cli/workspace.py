@@ -75,7 +75,7 @@ def run_workspace(args: argparse.Namespace) -> int:
 def _say_recomputed(chunks: tuple[int, ...], out: Path) -> None:
     if chunks:
         print(f"recomputed {len(chunks)} damaged chunk{'s' if len(chunks) > 1 else ''} "
-              f"in {out / 'chunks'} (content hash did not match): "
+              f"in {out / 'chunks'} (no record, or the content hash did not match): "
               f"{', '.join(str(i) for i in chunks)}")  # fmt: skip
 
 
