@@ -87,6 +87,22 @@ def test_aliases_are_the_registry_entries_with_presets() -> None:
         make_controller("nope", rd.get_model("panda"))
 
 
+def test_bad_options_of_the_python_api_are_input_errors() -> None:
+    panda = rd.get_model("panda")
+    with pytest.raises(rd.InputError, match="feedback gains H1 must be numbers"):
+        make_controller("manipulability", panda, feedback="abc")  # type: ignore[arg-type]
+    with pytest.raises(rd.InputError, match=r"components must be indices 0 \(x\)"):
+        LinkPoint(frame=3, components=(5,))
+    with pytest.raises(rd.InputError, match="link frame must be a joint index"):
+        LinkPoint(frame=-1)
+    with pytest.raises(rd.InputError, match="QP solver 'nope' is not installed; installed: "):
+        QPLaw(panda, solver="nope", compiled=False)
+    assert ReachSettings(max_steps=np.int64(5)).max_steps == 5  # a count from an array
+    assert type(ReachSettings(max_steps=np.int64(5)).max_steps) is int
+    with pytest.raises(rd.InputError, match="max_steps must be an integer"):
+        ReachSettings(max_steps=True)
+
+
 def test_no_private_name_of_control_is_used_outside_it() -> None:
     offenders = []
     for path in SRC.rglob("*.py"):
@@ -295,6 +311,22 @@ def test_reach_that_fails_at_a_limit_reports_w_at_its_last_configuration() -> No
     assert res.w_final > 0
 
 
+def test_simulate_after_a_planned_reach_runs_the_reactive_law() -> None:
+    # qp-lookahead's plan is for the goal of its last reach; a simulation along a line
+    # must not run that plan (it drew the arm to the old goal's posture: 5.5 cm off the line)
+    from redundancy.reaching.protocol import PROTOCOL, benchmark_robot, sample_trials
+
+    robot = benchmark_robot("panda")
+    starts, _, poses = sample_trials(robot, 2, 0)
+    used = make_controller("qp-lookahead", robot)
+    reach(used, starts[1], poses[1], PROTOCOL.settings())
+    assert used.planned == "posture"  # type: ignore[attr-defined]
+    line = rd.simulation.task_line(robot.task, [0, 0.05, 0, 0, 0, 0], 1.0)
+    a = rd.simulate(used, line, Q_PANDA)
+    b = rd.simulate(make_controller("qp-lookahead", robot), line, Q_PANDA)
+    assert np.array_equal(a.q, b.q) and a.summary()["max_tracking_error"] < 1e-3
+
+
 def test_reach_limit_rules() -> None:
     s_all, s_pub = ReachSettings(), ReachSettings(limit_check="published")
     assert s_all.checked(7).all() and s_pub.checked(7).tolist() == [True] * 5 + [False] * 2
@@ -376,3 +408,17 @@ def test_simulate_waypoints_file(capsys: pytest.CaptureFixture[str], tmp_path: P
     f.write_text("t,x,z\n0,0,0\n1,0,0\n")
     assert main(["simulate", "yoshikawa-fig3", "--q0", "0.3,0.6,0.9", "--waypoints", str(f)]) == 2
     assert "needs the header t,x,y" in capsys.readouterr().err
+
+
+def test_an_option_a_law_does_not_read_is_refused() -> None:
+    panda = rd.get_model("panda")
+    with pytest.raises(rd.InputError, match=r"'qp-manipulability' does not take k1"):
+        make_controller("qp-manipulability", panda, k1=3.0)
+    with pytest.raises(rd.InputError, match=r"'mmc' does not take damping"):
+        make_controller("mmc", panda, damping=rd.Damping())
+    # the situation (a taught posture, obstacles) may go to any law
+    make_controller("qp-manipulability", panda, q_ref=Q_PANDA, obstacles=())
+    assert LAWS["park"].takes("k1") and not LAWS["rrmc"].takes("k1")
+    # a scenario's own defaults go only to the laws that read them
+    sc = rd.simulation.get_scenario("yoshikawa-fig3")
+    assert sc.controller("qp-manipulability").name == "qp-manipulability"
