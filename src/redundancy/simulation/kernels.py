@@ -1,9 +1,13 @@
-"""A compiled integration loop for the compiled laws (fused or box QP) along a straight line.
+"""A compiled integration loop for the fused laws along a straight line.
 
-Used by :func:`~redundancy.simulation.simulate` when the controller has a
-compiled plan (:class:`~redundancy.control.plan.CompiledPlan`), the trajectory is a :class:`Line` or a
-:class:`Hold`, and there are no obstacles: the common case of the paper's
-runs. It records exactly what the Python loop records.
+Used by :func:`~redundancy.simulation.simulate` when the controller's compiled plan
+(:class:`~redundancy.control.plan.CompiledPlan`) is a fused one (gradient projection
+(4.8) or the pseudo-inverse (5.3)), the trajectory is a :class:`Line` or a
+:class:`Hold`, and there are no obstacles: the common case of the paper's runs. It
+records exactly what the Python loop records. It calls the fused step itself rather
+than :func:`~redundancy.control.plan.plan_step`, so that the paper's runs do not
+compile the QP law's kernels (a cold start of ``redundancy reproduce`` took 36 s with
+them, 17 s without); other plans step from the Python loop, still compiled per step.
 """
 
 from __future__ import annotations
@@ -14,7 +18,6 @@ import numba as nb
 import numpy as np
 
 from ..control import kernels as CK
-from ..control.plan import plan_step
 from ..kinematics.kernels import chain_views
 
 # stop codes of both integration loops (messages: simulation.simulator.STOP_MESSAGES)
@@ -37,9 +40,9 @@ def _reference(pose, R0, start, vel, t):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, nogil=True)
-def _rate(q, t, pose, v6, R0, start, vel, fb, ib, sc, law, out, max_speed):  # type: ignore[no-untyped-def]
+def _rate(q, t, pose, v6, R0, start, vel, fb, ib, sc, out, max_speed):  # type: ignore[no-untyped-def]
     _reference(pose, R0, start, vel, t)
-    plan_step(q, pose, v6, fb, ib, sc, law, out)
+    CK.step_packed(q, pose, v6, fb, ib, sc, out)
     s = 0.0
     for i in range(q.shape[0]):
         if not math.isfinite(out[i]):
@@ -62,7 +65,6 @@ def integrate_line(  # type: ignore[no-untyped-def]
     fb,
     ib,
     sc,
-    law,
     lower,
     upper,
     vlim,
@@ -96,7 +98,7 @@ def integrate_line(  # type: ignore[no-untyped-def]
     e6 = np.empty(6)
     for k in range(steps + 1):
         t = k * dt
-        code = _rate(q, t, pose, v6, R0, start, vel, fb, ib, sc, law, k1v, max_speed)
+        code = _rate(q, t, pose, v6, R0, start, vel, fb, ib, sc, k1v, max_speed)
         if code != STOP_NONE:
             return k, code
         # record from the frames of this evaluation
@@ -138,21 +140,17 @@ def integrate_line(  # type: ignore[no-untyped-def]
         if rk4:
             for i in range(n):
                 tmp[i] = q[i] + 0.5 * dt * k1v[i]
-            code = _rate(
-                tmp, t + 0.5 * dt, pose, v6, R0, start, vel, fb, ib, sc, law, k2, max_speed
-            )
+            code = _rate(tmp, t + 0.5 * dt, pose, v6, R0, start, vel, fb, ib, sc, k2, max_speed)
             if code != STOP_NONE:
                 return k + 1, code
             for i in range(n):
                 tmp[i] = q[i] + 0.5 * dt * k2[i]
-            code = _rate(
-                tmp, t + 0.5 * dt, pose, v6, R0, start, vel, fb, ib, sc, law, k3, max_speed
-            )
+            code = _rate(tmp, t + 0.5 * dt, pose, v6, R0, start, vel, fb, ib, sc, k3, max_speed)
             if code != STOP_NONE:
                 return k + 1, code
             for i in range(n):
                 tmp[i] = q[i] + dt * k3[i]
-            code = _rate(tmp, t + dt, pose, v6, R0, start, vel, fb, ib, sc, law, k4, max_speed)
+            code = _rate(tmp, t + dt, pose, v6, R0, start, vel, fb, ib, sc, k4, max_speed)
             if code != STOP_NONE:
                 return k + 1, code
             for i in range(n):

@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from ..control.base import Controller
 from ..control.kernels import rotation_error
-from ..control.plan import CompiledPlan
+from ..control.plan import FUSED, CompiledPlan
 from ..errors import InputError, NumericalError, SimulationError
 from ..geometry import kernels as GK
 from ..geometry.clearance import clearances
@@ -157,7 +157,7 @@ def simulate(
     D = np.empty((len(geo), len(obstacles)))
     PA = np.empty((len(geo), len(obstacles), 3))
     PB = np.empty((len(geo), len(obstacles), 3))
-    if (plan is not None and not obstacles and not clamp_to_limits
+    if (plan is not None and plan.kind == FUSED and not obstacles and not clamp_to_limits
             and isinstance(traj, Line | Hold)):  # fmt: skip
         return _simulate_compiled(robot, plan, traj, q, R0, dt, steps, method,
                                   max_tracking_error, max_joint_speed, rec, info_meta, progress)  # fmt: skip
@@ -305,7 +305,7 @@ def _simulate_compiled(
     start, vel = traj.at(0.0)
     k, code = SK.integrate_line(
         q0, np.ascontiguousarray(R0), start, vel, dt, steps, method == "rk4",
-        plan.floats, plan.ints, plan.scratch, plan.law,
+        plan.floats, plan.ints, plan.scratch,
         np.ascontiguousarray(robot.lower), np.ascontiguousarray(robot.upper),
         np.ascontiguousarray(robot.velocity_limits), max_err, max_speed,
         rec.q, rec.qdot, rec.r, rec.r_ref, rec.err, rec.w, rec.p, rec.null, rec.k1,
