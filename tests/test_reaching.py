@@ -237,6 +237,22 @@ def without_times(data: dict) -> dict:  # type: ignore[type-arg]
 
 
 @pytest.mark.slow
+def assert_same_numbers(a: object, b: object, path: str = "") -> None:
+    """Equal structure and values, floats to 1e-12 relative."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            assert_same_numbers(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same_numbers(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) or isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-12, abs=1e-15), path
+    else:
+        assert a == b, path
+
+
 def test_dask_cluster_gives_the_same_table() -> None:
     distributed = pytest.importorskip("dask.distributed")
     local = reaching_benchmark("panda", trials=60, seed=9)
@@ -244,8 +260,10 @@ def test_dask_cluster_gives_the_same_table() -> None:
                                   dashboard_address=None) as cluster:  # fmt: skip
         remote = reaching_benchmark("panda", trials=60, seed=9, scheduler=cluster.scheduler_address,
                                     chunks=4)  # fmt: skip
-    assert without_times(remote.as_json()) == without_times(local.as_json())
+    # the same table to rounding: float sums may run in another order in a worker process
+    # (a fresh-clone CI run differed in the 16th digit of a paired mean)
+    assert_same_numbers(without_times(remote.as_json()), without_times(local.as_json()))
     for name in local.outcomes:
         np.testing.assert_array_equal(remote.outcomes[name], local.outcomes[name])
-        np.testing.assert_array_equal(remote.w[name], local.w[name])
+        np.testing.assert_allclose(remote.w[name], local.w[name], rtol=1e-12, atol=1e-15)
         assert np.all(remote.records[name].seconds > 0)
