@@ -75,26 +75,17 @@ class _FusedLaw(Controller):
             self.k1, terms.c_w, terms.c_l, self._rate_cap, damp_eps, damp_l2, terms.c_b,
         )  # fmt: skip
         self._fb, self._ib, self._sc = fb, ib, sc
-        self._compiled = CompiledPlan(fb, ib, sc, self._law_vector(), n, m)
+        self._compiled = CompiledPlan(fb, ib, sc, np.array([float(FUSED)]), n, m)
         self._xi_extra = self._compiled.xi_extra  # a view: written in place
         self._info = self._compiled.info
         self._frames = self._compiled.frames
         self._e6 = self._compiled.task_error
         self._qdot = np.empty(n)
 
-    def _law_vector(self) -> np.ndarray:
-        """The plan's ``law`` vector (see :mod:`redundancy.control.plan`)."""
-        return np.array([float(FUSED)])
-
     @property
     def plan(self) -> CompiledPlan | None:
         """The compiled plan, or None when some criterion is evaluated in Python."""
         return None if self._python_terms else self._compiled
-
-    @property
-    def has_python_criteria(self) -> bool:
-        """Whether some criterion is evaluated in Python (not in the fused kernel)."""
-        return bool(self._python_terms)
 
     def _extra(self, q: np.ndarray) -> float:
         p = 0.0
