@@ -358,17 +358,16 @@ def test_sliders_have_names_keys_move_only_the_slider_boxes_fit(browser: Any) ->
         viewer.close()
 
 
-@pytest.mark.slow
-def test_first_render_time_from_the_command(browser: Any) -> None:
-    """Command start to a usable page (the panel's read-out in the browser), printed."""
+def _time_view_command(browser: Any, env: dict[str, str]) -> tuple[float, float, str]:
+    """(address line, panel shown) [s] from the spawn of ``view panda`` with ``env``, and the
+    command's "page ready" line; the command is then stopped with SIGTERM, as a clean stop."""
     from redundancy.viewer import free_port
 
     port = free_port()
     page = browser.new_page(viewport=VIEWPORT)
     t0 = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "panda", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONPATH": str(ROOT / "src")})  # fmt: skip
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
     try:
         line = ""
         while "viewer for" not in line:
@@ -379,13 +378,27 @@ def test_first_render_time_from_the_command(browser: Any) -> None:
         page.get_by_text("condition number").first.wait_for(timeout=60_000)
         t_panel = time.monotonic() - t0
         ready = proc.stdout.readline().strip() if proc.stdout else ""
-        print(f"\nviewer start: address line {t_line:.2f} s, panel shown {t_panel:.2f} s after "
-              f"the command started; the command said: {ready!r}")  # fmt: skip
-        assert "page ready" in ready
     finally:
         proc.terminate()
-        proc.wait(timeout=20)
+        _, err = proc.communicate(timeout=30)
         page.close()
+    assert proc.returncode == 0 and "viewer stopped" in err, err
+    return t_line, t_panel, ready
+
+
+@pytest.mark.slow
+def test_first_render_time_from_the_command(browser: Any, tmp_path: Path) -> None:
+    """Command start to a usable page (the panel's read-out in the browser), printed, on
+    an empty numba cache (the kernels the panel needs are compiled) and then on the cache
+    that first run filled (what every later start sees)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "REDUNDANCY_CACHE_DIR": str(tmp_path)}
+    runs = [_time_view_command(browser, env) for _ in ("cold", "warm")]
+    for (t_line, t_panel, ready), kind in zip(
+        runs, ("empty numba cache", "cache filled"), strict=True
+    ):
+        print(f"\nviewer start ({kind}): address line {t_line:.2f} s, panel shown {t_panel:.2f} s "
+              f"after the command started; the command said: {ready!r}")  # fmt: skip
+        assert "page ready" in ready
 
 
 # -- without a browser ------------------------------------------------------------------

@@ -9,12 +9,15 @@ raises ends here as exactly one line on stderr.
   hint that ``--debug`` shows the traceback, exit status 1.
 
 ``--debug`` (anywhere on the line) lets every exception through with its traceback,
-and shows NumPy's floating-point warnings, which are otherwise silenced here.
+shows NumPy's floating-point warnings, which are otherwise silenced here, and prints
+the package's debug log on stderr with wall-clock times (for example the viewer's
+start-up stages).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import warnings
 from collections.abc import Sequence
@@ -103,10 +106,25 @@ def _os_error(exc: OSError) -> str:
     return f"{where}{what}"
 
 
+def debug_log() -> None:
+    """The package's debug log on stderr, each line with its wall-clock time (to the ms)."""
+    logger = logging.getLogger("redundancy")
+    if any(h.get_name() == "redundancy --debug" for h in logger.handlers):
+        return  # main() called again in this process
+    handler = logging.StreamHandler(sys.stderr)
+    handler.set_name("redundancy --debug")
+    handler.setFormatter(logging.Formatter(
+        "redundancy: debug: %(asctime)s.%(msecs)03d %(name)s: %(message)s", "%H:%M:%S"))  # fmt: skip
+    logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     tokens = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in tokens
     tokens = [t for t in tokens if t != "--debug"]
+    if debug:
+        debug_log()
     try:
         with warnings.catch_warnings():
             if not debug:

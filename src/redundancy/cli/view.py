@@ -3,8 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
+import logging
+import os
+import signal
 import sys
 import time
+from collections.abc import Iterator
+from types import FrameType
 from typing import Any
 
 from ..errors import InputError
@@ -12,6 +19,8 @@ from ..models import get_model
 from ..simulation import Result, get_scenario
 from ..viewer.follow import DEFAULT_LAW
 from .common import add_model_argument, resolve_model
+
+log = logging.getLogger(__name__)
 
 
 def _port(text: str) -> int:
@@ -61,6 +70,37 @@ def check_listen_address(host: str) -> None:
         ) from None
 
 
+def _interrupt(signum: int, _frame: FrameType | None) -> None:
+    signal.signal(signum, signal.SIG_DFL)  # a second one ends the process at once
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _end_process_now(code: int) -> None:
+    """The last step of the exit (an ``atexit`` hook), without the interpreter's teardown.
+
+    Used when a viewer thread is still compiling a kernel as the command stops: a
+    compilation cannot be interrupted, and tearing the interpreter down under it
+    aborts inside LLVM. By the time ``atexit`` runs, the command has returned and its
+    kernels are merged into the shared cache (``kernel_cache``), so nothing is lost.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+@contextlib.contextmanager
+def stop_signals_interrupt() -> Iterator[None]:
+    """SIGTERM and SIGHUP stop the viewer as Ctrl-C does (so that it closes cleanly and the
+    kernels it compiled are kept in the shared numba cache, see ``kernel_cache``)."""
+    kinds = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+    old = {k: signal.signal(k, _interrupt) for k in kinds}
+    try:
+        yield
+    finally:
+        for k, handler in old.items():
+            signal.signal(k, handler)
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("view", help="an interactive web viewer (viser)")
     add_model_argument(p)
@@ -81,7 +121,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
+    with stop_signals_interrupt():
+        return _serve(args)
+
+
+def _serve(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
+    log.debug("arguments read")
     result = Result.load(args.result) if args.result else None
     obstacles: tuple[Any, ...] = ()
     q0 = None
@@ -112,16 +158,19 @@ def run(args: argparse.Namespace) -> int:
 
     from ..viewer import RobotViewer
 
+    log.debug("model ready; starting the viewer")
+
     viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles,
                          law=args.controller, on_listening=listening)  # fmt: skip
     if result is not None:
         viewer.replay(result)
-    print(f"page ready: panel and scene sent {time.perf_counter() - t0:.2f} s after the "
-          "arguments were read", flush=True)  # fmt: skip
+    print(f"page ready: panel sent {time.perf_counter() - t0:.2f} s after the arguments were "
+          "read (the 3-D scene follows when a browser connects)", flush=True)  # fmt: skip
     try:
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:
-        viewer.close()
+        if not viewer.close(wait=1.0):  # a kernel still compiling (see _end_process_now)
+            atexit.register(_end_process_now, 0)
         print("viewer stopped", file=sys.stderr)
     return 0

@@ -15,13 +15,22 @@ through one method, :meth:`RobotViewer.show`, that redraws the scene, the
 read-outs, the self-motion plot and its marker, and moves the target gizmo
 to the tool (except while the arm follows the gizmo).
 
-The server starts first; the slow parts (matplotlib, the self-motion curve,
-mesh files, the follow law's kernels) are prepared in a background thread
-while the browser loads the page.
+Start-up is ordered for the first browser: the server starts and the
+address is reported first; the panel (read-outs, sliders, the target gizmo)
+is queued next, so that a browser connecting now receives it in its first
+message; the robot's scene nodes (links, ellipsoid, obstacles, a URDF's
+meshes) are added when that browser connects, so that viser's client draws
+the panel before it builds the 3-D scene. Only then (after
+:data:`BUSY_AFTER_CONNECT`) does the background thread start the CPU-heavy
+parts the page can do without at first: the self-motion curve (matplotlib),
+the list of usable laws and the follow law's kernels (compiled on a cold
+numba cache). Without a browser, all of this starts after
+:data:`SCENE_WAIT`. ``redundancy --debug view`` logs each stage's time.
 """
 
 from __future__ import annotations
 
+import logging
 import socket
 import threading
 import time
@@ -48,6 +57,13 @@ from .scene import RobotScene
 __all__ = ["RobotViewer", "free_port"]
 
 ELLIPSOID_SIZE = 0.12  # the largest semi-axis at the start posture, as a fraction of the reach
+#: seconds the scene waits for a first browser before it is added anyway [s]
+SCENE_WAIT = 5.0
+#: seconds after the first browser's connection before the heavy background work starts
+#: (viser's client draws the panel, then the scene, in about this time here) [s]
+BUSY_AFTER_CONNECT = 1.0
+
+log = logging.getLogger(__name__)
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -65,7 +81,8 @@ class _Latest:
         self._cv = threading.Condition()
         self._busy = False
         self._closed = False
-        threading.Thread(target=self._run, name=name, daemon=True).start()
+        self.thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.thread.start()
 
     def submit(self, job: Callable[[], None]) -> None:
         with self._cv:
@@ -111,8 +128,8 @@ class RobotViewer:
     Attributes:
         q: (n,) the joint values shown [rad or m].
         robot: the robot shown.
-        started: seconds from the constructor's start to a page that can be used
-            (server listening, panel and scene sent).
+        started: seconds from the constructor's start to the panel queued for the
+            browser (the scene follows at the first connection).
         follow_trace: every posture the drag-follow stepped through (for checks).
     """
 
@@ -127,12 +144,13 @@ class RobotViewer:
         law: str = DEFAULT_LAW,
         on_listening: Callable[[str], None] | None = None,
     ) -> None:
-        """Start the server and send the page.
+        """Start the server and queue the panel.
 
         ``on_listening(url)`` is called as soon as the server accepts
-        connections, before the panel and scene are built (the command line
-        prints the address there, so that the browser loads viser's page while
-        the rest is prepared).
+        connections, before the first compiled kernel runs (numba's start-up and
+        cache load take about 0.3 s) and before the panel is built: the command
+        line prints the address there, so that the browser loads viser's page
+        while the rest is prepared.
         """
         t0 = time.perf_counter()
         try:
@@ -147,21 +165,31 @@ class RobotViewer:
             lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
             hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
             q0 = np.clip(0.5 * (lo + hi) + 0.3, lo, hi)
-        self.q = robot.check_q(q0, batch=False).copy()
-        self._follower = Follower(robot, law, q_ref=self.q.copy(), obstacles=self.obstacles)
+        try:  # q0 is checked in full (check_q) once the server listens
+            q_ref = np.array(q0, dtype=float)
+        except (TypeError, ValueError):
+            q_ref = robot.check_q(q0, batch=False)  # raises the error that says what is wrong
+        # the law is checked before the server starts (a wrong name prints no address)
+        self._follower = Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
+        self._ready = threading.Event()
+        self._connected = threading.Event()  # a first browser has connected
+        self._page_started = threading.Event()  # the scene is sent, heavy work may start
         self.host, self.port = host, port
+        log.debug("starting the server")
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         # viser takes the next free port when the one asked for is in use (and any for 0)
         self.port = int(self.server.get_port())
+        log.debug("listening at %s", self.url)
         try:
             if on_listening is not None:
                 on_listening(self.url)
+            self.q = robot.check_q(q0, batch=False).copy()
             self._build(robot)
         except BaseException:
             self.server.stop()
             raise
         self.started = time.perf_counter() - t0
-        self._ready = threading.Event()
+        log.debug("panel queued (%.2f s in the constructor)", self.started)
         self._threads = [
             threading.Thread(target=self._prepare, name="viewer warm-up", daemon=True),
             threading.Thread(target=self._follow_loop, name="drag-follow", daemon=True),
@@ -185,12 +213,28 @@ class RobotViewer:
         self._kinds = self._ellipsoid_kinds()
         self._scales = self._ellipsoid_scales()
         self._frame_camera()
+        # the scene's nodes are made when the first browser connects (see _send_scene)
         self.scene = RobotScene(self.server, robot, self.obstacles)
-        self.scene.build_links(with_capsules=not robot.visuals)
-        self.scene.build_ellipsoid(KINDS[self._kinds[0]].color)
-        self.scene.build_obstacles()
         self._build_gui()
         self.show(self.q, source="start")
+        self.server.on_client_connect(self._on_connect)
+
+    def _on_connect(self, _client: object) -> None:
+        """viser's connection callback: the first browser has its panel; send the scene."""
+        if not self._connected.is_set():
+            log.debug("first browser connected")
+            self._connected.set()
+        self._send_scene()
+
+    def _send_scene(self) -> None:
+        """Make the scene's nodes (once), at the posture shown."""
+        with self._lock:
+            if self.scene.built or self._closed:
+                return
+            self.scene.build(KINDS[str(self.ellipsoid.value)].color,
+                             with_capsules=not self.robot.visuals)  # fmt: skip
+            self._draw()
+        log.debug("scene sent")
 
     # -- state ---------------------------------------------------------------
     @property
@@ -207,7 +251,9 @@ class RobotViewer:
         return self._status
 
     def wait_ready(self, timeout: float = 60.0) -> bool:
-        """Wait until the background preparation (plots, meshes, kernels) is done."""
+        """Wait until the background preparation is done: scene nodes and meshes sent,
+        the list of laws, the follow law's kernels (this takes :data:`SCENE_WAIT` s more
+        when no browser connects)."""
         return self._ready.wait(timeout)
 
     def set_q(self, q: npt.ArrayLike) -> None:
@@ -301,10 +347,9 @@ class RobotViewer:
         with gui.add_folder("drag the target"):
             self.follow = gui.add_checkbox("follow the target", True,
                                            hint="the arm servoes its tool to the gizmo")  # fmt: skip
-            laws = follow_laws(r, self.q, self.obstacles)
-            if self._follower.law not in laws:
-                laws.insert(0, self._follower.law)
-            self.law = gui.add_dropdown("law", tuple(laws), initial_value=self._follower.law,
+            # the other usable laws are listed by the background preparation
+            self.law = gui.add_dropdown("law", (self._follower.law,),
+                                        initial_value=self._follower.law,
                                         hint="the control law the arm follows with")  # fmt: skip
             self.law.on_update(lambda _e: self._follower.set_law(str(self.law.value)))
             self.follow_text = gui.add_markdown("drag the gizmo at the tool")
@@ -449,6 +494,7 @@ class RobotViewer:
         self._curve_q = q
 
         def job() -> None:
+            self._page_started.wait(SCENE_WAIT + BUSY_AFTER_CONNECT)  # no-op after start-up
             time.sleep(0.15)  # a drag or a replay asks again at once: compute the latest only
             if self._closed or self._curve_q is not q:
                 return
@@ -458,6 +504,7 @@ class RobotViewer:
                 if self._curve_q is q:  # not superseded meanwhile
                     self._curve = plot
                     self._draw_marker()
+            log.debug("self-motion plot sent")
 
         self._curves.submit(job)
 
@@ -546,19 +593,38 @@ class RobotViewer:
 
     # -- background preparation ------------------------------------------------------
     def _prepare(self) -> None:
-        """What the page can do without at first: meshes, the plot, the follow law."""
+        """The scene once the first browser is there (or after SCENE_WAIT s), then what
+        the page can do without at first: meshes, the list of laws, the follow law."""
         try:
+            if self._connected.wait(SCENE_WAIT) and not self._closed:
+                # the client draws the panel, then the scene: leave it the CPU meanwhile
+                time.sleep(BUSY_AFTER_CONNECT)
+            self._send_scene()
+            self._page_started.set()
+            log.debug("background preparation starts")
             if self.robot.visuals and not self._closed:
                 n = self.scene.build_visuals()
                 if n and not self._closed:
                     with self._lock:
                         self._draw()
+                log.debug("%d visual meshes sent", n)
             with self._lock:
                 q = self.q.copy()
             if not self._closed:
+                self._list_laws(q)
+            if not self._closed:
                 self._follower.warm(q)
+                log.debug("follow law %s ready", self._follower.law)
         finally:
+            self._page_started.set()
             self._ready.set()
+
+    def _list_laws(self, q: np.ndarray) -> None:
+        """Offer every registry law that can be built for the robot in the law menu."""
+        laws = follow_laws(self.robot, q, self.obstacles)
+        if self._follower.law not in laws:
+            laws.insert(0, self._follower.law)
+        self.law.options = tuple(laws)
 
     # -- replay ----------------------------------------------------------------
     def replay(self, result: Result) -> None:
@@ -611,13 +677,21 @@ class RobotViewer:
         self.pause = lambda: state.update(playing=False)
         show(float(T[0]))
 
-    def close(self) -> None:
-        """Stop the server (after the background threads have finished their step)."""
+    def close(self, wait: float = 30.0) -> bool:
+        """Stop the server after the background threads have finished their step, or after
+        ``wait`` seconds [s]; whether they all ended. (A kernel being compiled cannot be
+        stopped: its thread then runs on; see ``redundancy.cli.view`` for how the command
+        ends the process then.)"""
         self._closed = True
         self._follow_wake.set()
         self._curves.close()
-        for th in self._threads:
-            th.join(timeout=30.0)
+        self._connected.set()  # the preparation stops waiting for a browser
+        self._page_started.set()  # and the self-motion curve for the page
         if hasattr(self, "_replay_state"):
             self._replay_state["closed"] = True
+        deadline = time.monotonic() + wait
+        threads = [*self._threads, self._curves.thread]
+        for th in threads:
+            th.join(timeout=max(0.0, deadline - time.monotonic()))
         self.server.stop()
+        return not any(th.is_alive() for th in threads)

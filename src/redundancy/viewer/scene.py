@@ -6,6 +6,10 @@ a URDF's visual meshes follow their frames; the ellipsoid at the tool is a
 unit sphere (or, for a planar arm, a unit disc in the plane with an outline)
 whose scale and rotation are its principal axes. Moving the arm updates only
 node poses and scales, so a drag sends a few numbers per node, not meshes.
+
+The nodes are made by :meth:`RobotScene.build`, which the viewer calls when
+the first browser connects (its panel first); :meth:`RobotScene.update`
+before that only records the posture, which ``build`` then draws.
 """
 
 from __future__ import annotations
@@ -132,6 +136,8 @@ class RobotScene:
         self._outline: Any = None
         self._axes_lines: Any = None
         self._color: tuple[int, int, int] = (0, 0, 0)
+        self._built = False
+        self._last: tuple[np.ndarray, EllipsoidShape, float, tuple[int, int, int]] | None = None
 
     @property
     def visual_handles(self) -> list[tuple[Any, Any]]:
@@ -140,10 +146,27 @@ class RobotScene:
 
     @property
     def ellipsoid_color(self) -> tuple[int, int, int]:
-        """The colour the ellipsoid is drawn in now."""
+        """The colour the ellipsoid is drawn in now (or will be, before :meth:`build`)."""
         return self._color
 
+    @property
+    def built(self) -> bool:
+        """Whether the nodes have been made (:meth:`build`)."""
+        return self._built
+
     # -- made once ---------------------------------------------------------------
+    def build(self, color: tuple[int, int, int], with_capsules: bool) -> None:
+        """Make the pedestal, the link capsules (if asked), the ellipsoid in ``color`` and
+        the obstacles, at the posture of the last :meth:`update` (once; again a no-op)."""
+        if self._built:
+            return
+        self.build_links(with_capsules=with_capsules)
+        self.build_ellipsoid(color)
+        self.build_obstacles()
+        self._built = True
+        if self._last is not None:
+            self.update(*self._last)
+
     def build_links(self, with_capsules: bool) -> None:
         """The pedestal (fixed base geometry) and, if asked, the moving link capsules."""
         sc = self.scene
@@ -237,8 +260,13 @@ class RobotScene:
     # -- moved with the posture ------------------------------------------------------
     def update(self, frames: np.ndarray, shape: EllipsoidShape, scale: float,
                color: tuple[int, int, int]) -> None:  # fmt: skip
-        """Move every node to the frames (n + 1, 4, 4) and reshape the ellipsoid."""
+        """Move every node to the frames (n + 1, 4, 4) and reshape the ellipsoid (before
+        :meth:`build`, only remember them)."""
         r = self.robot
+        self._last = (frames, shape, scale, color)
+        if not self._built:
+            self._color = color
+            return
         base = np.asarray(r.base)
         for frame, link, (joint, a) in self._links:
             F = base if frame < 0 else frames[frame]
