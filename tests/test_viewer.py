@@ -360,13 +360,14 @@ def test_sliders_have_names_keys_move_only_the_slider_boxes_fit(browser: Any) ->
 
 def _time_view_command(browser: Any, env: dict[str, str]) -> tuple[float, float, str]:
     """(address line, panel shown) [s] from the spawn of ``view panda`` with ``env``, and the
-    command's "page ready" line; the command is then stopped with SIGTERM, as a clean stop."""
+    command's "page ready" line; the command is then stopped with SIGTERM, as a clean stop.
+    Its debug log shows the start-up in its order: panel, the page's report, scene."""
     from redundancy.viewer import free_port
 
     port = free_port()
     page = browser.new_page(viewport=VIEWPORT)
     t0 = time.monotonic()
-    proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "panda", "--port", str(port)],
+    proc = subprocess.Popen([sys.executable, "-m", "redundancy", "--debug", "view", "panda", "--port", str(port)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
     try:
         line = ""
@@ -378,11 +379,18 @@ def _time_view_command(browser: Any, env: dict[str, str]) -> tuple[float, float,
         page.get_by_text("condition number").first.wait_for(timeout=60_000)
         t_panel = time.monotonic() - t0
         ready = proc.stdout.readline().strip() if proc.stdout else ""
+        log = []  # until the scene is sent (at the page's report, else DRAWN_WAIT s later)
+        while not log or ("scene sent" not in log[-1] and log[-1]):
+            log.append(proc.stderr.readline() if proc.stderr else "")
     finally:
         proc.terminate()
         _, err = proc.communicate(timeout=30)
         page.close()
     assert proc.returncode == 0 and "viewer stopped" in err, err
+    stages = ["listening at", "panel queued", "a browser has painted the panel", "scene sent"]
+    lines = log
+    at = [next((i for i, line in enumerate(lines) if stage in line), -1) for stage in stages]
+    assert -1 not in at and at == sorted(at), "".join(log)
     return t_line, t_panel, ready
 
 
@@ -402,6 +410,28 @@ def test_first_render_time_from_the_command(browser: Any, tmp_path: Path) -> Non
 
 
 # -- without a browser ------------------------------------------------------------------
+@pytest.mark.slow
+def test_view_command_stopped_by_sigterm_keeps_its_compiled_kernels(tmp_path: Path) -> None:
+    """SIGTERM stops the viewer as Ctrl-C does: exit 0, and the kernels it compiled are in
+    the shared numba cache for the next start (they were lost when SIGTERM killed it)."""
+    from redundancy.viewer import free_port
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "REDUNDANCY_CACHE_DIR": str(tmp_path)}
+    proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "yoshikawa-fig3", "--port",
+                             str(free_port())], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)  # fmt: skip
+    try:
+        line = ""
+        while "page ready" not in line:
+            line = proc.stdout.readline() if proc.stdout else ""
+            assert line or proc.poll() is None, "the viewer command ended"
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and err.strip().endswith("viewer stopped"), err
+    assert list(tmp_path.glob("*/shared/**/*.nbi")), "no kernel kept in the shared cache"
+
+
 @pytest.mark.slow
 def test_viewer_command_fails_like_the_others_for_a_bad_model() -> None:
     proc = subprocess.run([sys.executable, "-m", "redundancy", "view", "nope"], capture_output=True,

@@ -164,8 +164,8 @@ def _serve(args: argparse.Namespace) -> int:
                          law=args.controller, on_listening=listening)  # fmt: skip
     if result is not None:
         viewer.replay(result)
-    print(f"page ready: panel sent {time.perf_counter() - t0:.2f} s after the arguments were "
-          "read (the 3-D scene follows when a browser connects)", flush=True)  # fmt: skip
+    print(f"page ready: panel queued {time.perf_counter() - t0:.2f} s after the arguments were "
+          "read (the 3-D scene is sent once a browser has drawn the panel)", flush=True)  # fmt: skip
     try:
         while True:
             time.sleep(1.0)

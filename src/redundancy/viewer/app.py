@@ -19,13 +19,17 @@ Start-up is ordered for the first browser: the server starts and the
 address is reported first; the panel (read-outs, sliders, the target gizmo)
 is queued next, so that a browser connecting now receives it in its first
 message; the robot's scene nodes (links, ellipsoid, obstacles, a URDF's
-meshes) are added when that browser connects, so that viser's client draws
-the panel before it builds the 3-D scene. Only then (after
-:data:`BUSY_AFTER_CONNECT`) does the background thread start the CPU-heavy
-parts the page can do without at first: the self-motion curve (matplotlib),
-the list of usable laws and the follow law's kernels (compiled on a cold
-numba cache). Without a browser, all of this starts after
-:data:`SCENE_WAIT`. ``redundancy --debug view`` logs each stage's time.
+meshes) are added once that browser reports that it has painted the panel
+(see :mod:`.page`), because viser's client builds the 3-D scene in one long
+task that would otherwise hold back the panel's first paint. Only when the
+page reports that it has built the scene too does the background thread start
+the CPU-heavy parts the page can do without at first: the self-motion curve
+(matplotlib), the list of usable laws and the follow law's kernels (compiled
+on a cold numba cache), which would otherwise slow the browser down. Without a
+browser, all of this starts after :data:`SCENE_WAIT`; without the page's
+reports, :data:`DRAWN_WAIT` after the connection and :data:`SCENE_DRAWN_WAIT`
+after the scene was sent.
+``redundancy --debug view`` logs each stage's time.
 """
 
 from __future__ import annotations
@@ -50,7 +54,7 @@ from ..robot import Robot
 from ..simulation.result import Result
 from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
 from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
-from .page import PAGE_HTML
+from .page import DRAWN_LABEL, PAGE_HTML
 from .plots import CurvePlot, curve_plot
 from .scene import RobotScene
 
@@ -59,9 +63,11 @@ __all__ = ["RobotViewer", "free_port"]
 ELLIPSOID_SIZE = 0.12  # the largest semi-axis at the start posture, as a fraction of the reach
 #: seconds the scene waits for a first browser before it is added anyway [s]
 SCENE_WAIT = 5.0
-#: seconds after the first browser's connection before the heavy background work starts
-#: (viser's client draws the panel, then the scene, in about this time here) [s]
-BUSY_AFTER_CONNECT = 1.0
+#: seconds the scene waits after the first connection for the page's "panel drawn" [s]
+DRAWN_WAIT = 5.0
+#: seconds the heavy background work waits after the scene was sent for the page's
+#: "scene drawn" (viser's client builds the scene in 1-7 s here, software WebGL) [s]
+SCENE_DRAWN_WAIT = 12.0
 
 log = logging.getLogger(__name__)
 
@@ -129,7 +135,7 @@ class RobotViewer:
         q: (n,) the joint values shown [rad or m].
         robot: the robot shown.
         started: seconds from the constructor's start to the panel queued for the
-            browser (the scene follows at the first connection).
+            browser (the scene is sent once a browser has drawn the panel).
         follow_trace: every posture the drag-follow stepped through (for checks).
     """
 
@@ -173,6 +179,8 @@ class RobotViewer:
         self._follower = Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
         self._ready = threading.Event()
         self._connected = threading.Event()  # a first browser has connected
+        self._drawn = threading.Event()  # a browser has painted the panel
+        self._scene_drawn = threading.Event()  # and then built the scene
         self._page_started = threading.Event()  # the scene is sent, heavy work may start
         self.host, self.port = host, port
         log.debug("starting the server")
@@ -220,11 +228,21 @@ class RobotViewer:
         self.server.on_client_connect(self._on_connect)
 
     def _on_connect(self, _client: object) -> None:
-        """viser's connection callback: the first browser has its panel; send the scene."""
+        """viser's connection callback (a browser's first camera message)."""
         if not self._connected.is_set():
             log.debug("first browser connected")
             self._connected.set()
-        self._send_scene()
+
+    def _on_drawn(self, _event: object) -> None:
+        """The page's reports (see :mod:`.page`): first that it has painted the panel,
+        then that it has built the scene."""
+        if not self._drawn.is_set():
+            log.debug("a browser has painted the panel")
+            self._drawn.set()
+            self._send_scene()
+        elif self.scene.built and not self._scene_drawn.is_set():
+            log.debug("a browser has built the scene")
+            self._scene_drawn.set()
 
     def _send_scene(self) -> None:
         """Make the scene's nodes (once), at the posture shown."""
@@ -354,6 +372,8 @@ class RobotViewer:
             self.law.on_update(lambda _e: self._follower.set_law(str(self.law.value)))
             self.follow_text = gui.add_markdown("drag the gizmo at the tool")
         self.page = gui.add_html(PAGE_HTML)
+        self._drawn_button = gui.add_button(DRAWN_LABEL)  # hidden; clicked by the page
+        self._drawn_button.on_click(self._on_drawn)
         T = forward_kinematics(r, self.q)[-1]
         self._hold = T.copy()
         self.target = self.server.scene.add_transform_controls(
@@ -494,7 +514,7 @@ class RobotViewer:
         self._curve_q = q
 
         def job() -> None:
-            self._page_started.wait(SCENE_WAIT + BUSY_AFTER_CONNECT)  # no-op after start-up
+            self._page_started.wait(SCENE_WAIT + DRAWN_WAIT + SCENE_DRAWN_WAIT)  # at start-up
             time.sleep(0.15)  # a drag or a replay asks again at once: compute the latest only
             if self._closed or self._curve_q is not q:
                 return
@@ -562,6 +582,13 @@ class RobotViewer:
             cam.position = center + reach * np.array([0.55, 0.55, 0.35])
             cam.up = (0.0, 0.0, 1.0)
         cam.look_at = center
+        # lighting: viser's default image-based lighting (an HDR environment map) costs the
+        # browser about 4 s of blocked page to filter in software WebGL (measured here);
+        # a hemisphere light over viser's default lights looks the same on these scenes
+        sc = self.server.scene
+        sc.configure_environment_map(None)
+        sc.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255),
+                                ground_color=(200, 200, 210), intensity=3.0)  # fmt: skip
         # a floor (or, for a planar arm, its plane) in 10 cm cells, 1 m sections
         size = float(2.0 * max(np.ceil(reach), 1.0))
         self.server.scene.add_grid("/grid", width=size, height=size, plane="xy",
@@ -596,10 +623,12 @@ class RobotViewer:
         """The scene once the first browser is there (or after SCENE_WAIT s), then what
         the page can do without at first: meshes, the list of laws, the follow law."""
         try:
-            if self._connected.wait(SCENE_WAIT) and not self._closed:
-                # the client draws the panel, then the scene: leave it the CPU meanwhile
-                time.sleep(BUSY_AFTER_CONNECT)
+            browser = self._connected.wait(SCENE_WAIT)
+            if browser and not self._closed:
+                self._drawn.wait(DRAWN_WAIT)
             self._send_scene()
+            if browser and not self._closed:
+                self._scene_drawn.wait(SCENE_DRAWN_WAIT)  # leave the browser the CPU meanwhile
             self._page_started.set()
             log.debug("background preparation starts")
             if self.robot.visuals and not self._closed:
@@ -686,6 +715,8 @@ class RobotViewer:
         self._follow_wake.set()
         self._curves.close()
         self._connected.set()  # the preparation stops waiting for a browser
+        self._drawn.set()
+        self._scene_drawn.set()
         self._page_started.set()  # and the self-motion curve for the page
         if hasattr(self, "_replay_state"):
             self._replay_state["closed"] = True

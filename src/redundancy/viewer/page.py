@@ -1,8 +1,9 @@
-"""What the viewer adds to viser's page: slider names for screen readers, keys, widths.
+"""What the viewer adds to viser's page: slider names for screen readers, keys, widths,
+and a report that the panel has been drawn.
 
-viser 1.1 has no option for three things the viewer needs, so the panel
+viser 1.1 has no option for four things the viewer needs, so the panel
 carries one small HTML element (:data:`PAGE_HTML`, added with
-``gui.add_html``) with a style sheet and a script that runs once per page:
+``gui.add_html``) with a style sheet and a script. Once per page:
 
 - every slider thumb (``role="slider"``) gets an ``aria-label``: its row's label
   (viser leaves it empty, so a screen reader announces only "slider");
@@ -11,14 +12,36 @@ carries one small HTML element (:data:`PAGE_HTML`, added with
   document, which would also orbit the camera;
 - the number box beside each slider is wide enough for a value such as
   -2.55395 (viser fixes it at 3 rem, which clips it).
+
+Each time the panel is built (a first load, a reconnection), once the browser
+has painted it (two animation frames later), the script clicks the panel's one
+button with an empty label, which the style sheet hides: the viewer's
+"panel drawn" signal (:data:`DRAWN_LABEL`). The viewer sends the 3-D scene then,
+so that viser's client, which builds the scene in one long task, paints the
+panel first. The script clicks a second time once frames run again after that
+long task (a gap of over 150 ms between animation frames, then three frames;
+or 10 s after the first click): "scene drawn", after which the viewer starts
+its CPU-heavy background work.
 """
 
 from __future__ import annotations
 
-__all__ = ["PAGE_HTML"]
+__all__ = ["DRAWN_LABEL", "PAGE_HTML"]
+
+#: the label of the hidden button the page clicks once it has drawn the panel
+DRAWN_LABEL = ""
 
 _SCRIPT = (
-    "(function(){if(window.__redundancyPage)return;window.__redundancyPage=1;"
+    "(function(){function drawn(k){var b=null;"
+    "document.querySelectorAll('button .mantine-Button-label:empty').forEach(function(l){"
+    "b=l.closest('button');});"
+    "if(b)requestAnimationFrame(function(){requestAnimationFrame(function(){b.click();"
+    "var t0=performance.now(),last=t0,gap=false,after=0;function watch(){var t=performance.now();"
+    "if(t-last>150)gap=true;else if(gap)after++;last=t;"
+    "if((gap&&after>=3)||t-t0>10000)b.click();else requestAnimationFrame(watch);}"
+    "requestAnimationFrame(watch);});});"
+    "else if(k<300)requestAnimationFrame(function(){drawn(k+1);});}drawn(0);"
+    "if(window.__redundancyPage)return;window.__redundancyPage=1;"
     "function name(){document.querySelectorAll('[role=slider]').forEach(function(t){"
     "if(t.getAttribute('aria-label'))return;var e=t,l=null;"
     "while(e&&!l){e=e.parentElement;if(e&&e.id){l=document.querySelector("
@@ -36,7 +59,8 @@ _PIXEL = "data:image/gif;base64,R0lGODlhAQABAIAAAAAAAP///yH5BAEAAAAALAAAAAABAAEA
 
 PAGE_HTML = (
     "<style>.mantine-NumberInput-root{width:4.4rem!important}"
-    ".mantine-NumberInput-input{font-size:0.72rem!important}</style>"
+    ".mantine-NumberInput-input{font-size:0.72rem!important}"
+    "div:has(> button .mantine-Button-label:empty){display:none!important}</style>"
     f'<img alt="" width="1" height="1" style="position:absolute" src="{_PIXEL}" '
     f'onload="{_SCRIPT}">'
 )
