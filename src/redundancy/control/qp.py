@@ -42,7 +42,7 @@ import numpy.typing as npt
 
 from ..errors import InputError, NumericalError
 from ..geometry.shapes import Obstacle
-from ..kinematics.layout import PLAN_FLOATS
+from ..kinematics.layout import PLAN_FLOATS, STEP_SCRATCH
 from ..robot import Robot
 from . import kernels as CK
 from . import qp_kernels as QK
@@ -257,7 +257,12 @@ class QPLaw(Controller):
         rows = self._rows
         m = rows.shape[0]
         sc, fb = kin._sc, kin._fb
-        frames, J, _, _, X, _, xi, e6, _, _, _, _ = CK.unpack_scratch(sc, n, m)
+        # Python-side views (the compiled carve gives borrowed views, for kernels only)
+        frames = STEP_SCRATCH.view(sc, "frames", n, m)
+        J = STEP_SCRATCH.view(sc, "J", n, m)
+        X = STEP_SCRATCH.view(sc, "X", n, m)
+        xi = STEP_SCRATCH.view(sc, "xi", n, m)
+        e6 = STEP_SCRATCH.view(sc, "e6", n, m)
         h1 = PLAN_FLOATS.view(fb, "h1", n, m)
         nu = np.array(velocity, dtype=float)
         nu[rows] -= h1[rows] * e6[rows]

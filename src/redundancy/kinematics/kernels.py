@@ -387,62 +387,119 @@ def weighted_inverse_svd(J, rows, X, Y):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def weighted_inverse6(J, G, L, X, Y):  # type: ignore[no-untyped-def]
-    """:func:`weighted_inverse` for the full 6-row task (rows 0..5 in order), with the
-    six written as a constant so that the compiler unrolls the small loops (0.08 us of
-    0.41 on the Panda). Returns w, or -1 when the Cholesky factor is not safe (the
-    caller then takes the SVD path). Same operations, same order as the general path."""
+def weighted_inverse6(J, X, Y):  # type: ignore[no-untyped-def]
+    """:func:`weighted_inverse` for the full 6-row task (rows 0..5 in order), written out
+    in scalars: the Gram matrix in one pass over the columns of J, the 6 x 6 Cholesky
+    factor in 21 locals (reciprocal diagonal), and both triangular solves column by
+    column, so nothing but X and Y touches memory (0.30 -> 0.15 us on the Panda).
+    Returns w, or -1 when the Cholesky factor is not safe (pivot below
+    ``CHOLESKY_REL_TOL`` of the largest diagonal element; the caller then takes the
+    SVD path)."""
     n = J.shape[1]
-    for a in range(6):
-        for i in range(n):
-            X[a, i] = J[a, i]
-    dmax = 0.0
-    for a in range(6):
-        for b in range(a + 1):
-            s = 0.0
-            for i in range(n):
-                s += X[a, i] * X[b, i]
-            G[a, b] = s
-            G[b, a] = s
-        dmax = max(dmax, G[a, a])
+    g00 = g10 = g11 = g20 = g21 = g22 = 0.0
+    g30 = g31 = g32 = g33 = 0.0
+    g40 = g41 = g42 = g43 = g44 = 0.0
+    g50 = g51 = g52 = g53 = g54 = g55 = 0.0
+    for i in range(n):
+        j0 = J[0, i]
+        j1 = J[1, i]
+        j2 = J[2, i]
+        j3 = J[3, i]
+        j4 = J[4, i]
+        j5 = J[5, i]
+        g00 += j0 * j0
+        g10 += j1 * j0
+        g11 += j1 * j1
+        g20 += j2 * j0
+        g21 += j2 * j1
+        g22 += j2 * j2
+        g30 += j3 * j0
+        g31 += j3 * j1
+        g32 += j3 * j2
+        g33 += j3 * j3
+        g40 += j4 * j0
+        g41 += j4 * j1
+        g42 += j4 * j2
+        g43 += j4 * j3
+        g44 += j4 * j4
+        g50 += j5 * j0
+        g51 += j5 * j1
+        g52 += j5 * j2
+        g53 += j5 * j3
+        g54 += j5 * j4
+        g55 += j5 * j5
+    dmax = max(g00, g11, g22, g33, g44, g55)
     if dmax <= 0.0:
         return -1.0
     tol = CHOLESKY_REL_TOL * dmax
-    for a in range(6):
-        for b in range(a + 1):
-            s = G[a, b]
-            for k in range(b):
-                s -= L[a, k] * L[b, k]
-            if a == b:
-                if s <= tol:
-                    return -1.0
-                L[a, a] = 1.0 / math.sqrt(s)
-            else:
-                L[a, b] = s * L[b, b]
-    p = 1.0
-    for a in range(6):
-        p *= L[a, a]
-    w = 1.0 / p
-    # (L L^T) X = J_t, forward then backward, row-oriented
-    for a in range(6):
-        for b in range(a):
-            lab = L[a, b]
-            for c in range(n):
-                X[a, c] -= lab * X[b, c]
-        d = L[a, a]
-        for c in range(n):
-            X[a, c] *= d
-    for a in range(5, -1, -1):
-        for b in range(a + 1, 6):
-            lba = L[b, a]
-            for c in range(n):
-                X[a, c] -= lba * X[b, c]
-        d = L[a, a]
-        for c in range(n):
-            X[a, c] *= d
-    for a in range(6):
-        for i in range(n):
-            Y[a, i] = w * X[a, i]
+    # Cholesky, reciprocal diagonal d_a = 1 / l_aa
+    s = g00
+    if s <= tol:
+        return -1.0
+    d0 = 1.0 / math.sqrt(s)
+    l10 = g10 * d0
+    l20 = g20 * d0
+    l30 = g30 * d0
+    l40 = g40 * d0
+    l50 = g50 * d0
+    s = g11 - l10 * l10
+    if s <= tol:
+        return -1.0
+    d1 = 1.0 / math.sqrt(s)
+    l21 = (g21 - l20 * l10) * d1
+    l31 = (g31 - l30 * l10) * d1
+    l41 = (g41 - l40 * l10) * d1
+    l51 = (g51 - l50 * l10) * d1
+    s = g22 - l20 * l20 - l21 * l21
+    if s <= tol:
+        return -1.0
+    d2 = 1.0 / math.sqrt(s)
+    l32 = (g32 - l30 * l20 - l31 * l21) * d2
+    l42 = (g42 - l40 * l20 - l41 * l21) * d2
+    l52 = (g52 - l50 * l20 - l51 * l21) * d2
+    s = g33 - l30 * l30 - l31 * l31 - l32 * l32
+    if s <= tol:
+        return -1.0
+    d3 = 1.0 / math.sqrt(s)
+    l43 = (g43 - l40 * l30 - l41 * l31 - l42 * l32) * d3
+    l53 = (g53 - l50 * l30 - l51 * l31 - l52 * l32) * d3
+    s = g44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
+    if s <= tol:
+        return -1.0
+    d4 = 1.0 / math.sqrt(s)
+    l54 = (g54 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * d4
+    s = g55 - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
+    if s <= tol:
+        return -1.0
+    d5 = 1.0 / math.sqrt(s)
+    w = 1.0 / (d0 * d1 * d2 * d3 * d4 * d5)
+    for i in range(n):
+        # forward: L y = J[:, i]
+        y0 = J[0, i] * d0
+        y1 = (J[1, i] - l10 * y0) * d1
+        y2 = (J[2, i] - l20 * y0 - l21 * y1) * d2
+        y3 = (J[3, i] - l30 * y0 - l31 * y1 - l32 * y2) * d3
+        y4 = (J[4, i] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) * d4
+        y5 = (J[5, i] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4) * d5
+        # backward: L^T x = y
+        x5 = y5 * d5
+        x4 = (y4 - l54 * x5) * d4
+        x3 = (y3 - l43 * x4 - l53 * x5) * d3
+        x2 = (y2 - l32 * x3 - l42 * x4 - l52 * x5) * d2
+        x1 = (y1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * d1
+        x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * d0
+        X[0, i] = x0
+        X[1, i] = x1
+        X[2, i] = x2
+        X[3, i] = x3
+        X[4, i] = x4
+        X[5, i] = x5
+        Y[0, i] = w * x0
+        Y[1, i] = w * x1
+        Y[2, i] = w * x2
+        Y[3, i] = w * x3
+        Y[4, i] = w * x4
+        Y[5, i] = w * x5
     return w
 
 
@@ -474,7 +531,7 @@ def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
         and rows[4] == 4
         and rows[5] == 5
     ):
-        w6 = weighted_inverse6(J, G, L, X, Y)
+        w6 = weighted_inverse6(J, X, Y)
         if w6 > 0.0:
             return w6, True
         for r in range(6):

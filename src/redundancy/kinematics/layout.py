@@ -9,7 +9,8 @@ with shapes written in the chain's size ``n`` (joints) and the task's size
 * the offsets and sizes (``Layout.size``, ``Field.offset``, ``Field.slice``);
 * the compiled kernels' views: ``carve(buf, FIELD, n, m)`` inside numba code,
   where ``FIELD`` is a field's ``key`` bound to a module-level name, gives the
-  C-contiguous view (or, for a field of shape ``()``, the scalar) at no cost;
+  C-contiguous view (or, for a field of shape ``()``, the scalar) at no cost
+  (a borrowed view, valid during the kernel's call: see :mod:`.views`);
 * the Python side's views and packers (``Layout.view``, ``Layout.pack``).
 
 Nobody outside this module spells an offset. Layouts that begin with another
@@ -281,7 +282,8 @@ def _carve_py(buf: np.ndarray, key: Any, n: int, m: int, readonly: bool) -> Any:
 
 def carve(buf: np.ndarray, key: Any, n: int, m: int) -> Any:
     """The field ``key`` (a :attr:`Field.key`) of ``buf``: a C-contiguous view, or the
-    value of a scalar field. In compiled code the view costs nothing; no bounds check
+    value of a scalar field. In compiled code the view costs nothing (it is borrowed: it
+    holds no reference to ``buf`` and must not outlive the call); no bounds check
     (buffers are made by :meth:`Layout.pack` or at :meth:`Layout.size`)."""
     return _carve_py(buf, key, n, m, False)
 

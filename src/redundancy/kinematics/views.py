@@ -11,6 +11,15 @@ C-contiguous view directly.
 They do not check bounds: callers carve only buffers laid out by the layout
 spec, whose sizes are checked when the buffers are made.
 
+The views are *borrowed*: they hold no reference to the buffer (no NRT
+meminfo), so making and dropping one costs no reference counting. A kernel
+that carved thirty views paid about 0.35 us a step for the atomic increments
+and decrements that numba could not prune around its calls (0.87 -> 0.52 us
+for the Panda's control step). A borrowed view is valid while its buffer is:
+the buffers are the kernel's arguments, alive for the whole call, so the views
+are for use inside compiled code and are never returned to Python (Python
+code takes its views with :meth:`redundancy.kinematics.layout.Layout.view`).
+
 With ``NUMBA_DISABLE_JIT=1`` (numba's pure-Python mode, for a debugger or
 coverage) the same names are plain NumPy functions that give the same views.
 """
@@ -73,13 +82,10 @@ def _view_intrinsic(readonly: bool) -> Any:
                 shape=dims,
                 strides=strides,
                 itemsize=intp(itemsize),
-                meminfo=src.meminfo,
+                meminfo=None,
                 parent=None,
             )
-            value = out._getvalue()
-            # the view keeps the buffer alive like any numba view
-            context.nrt.incref(builder, sig.return_type, value)
-            return value
+            return out._getvalue()
 
         return view_type(buf, offset, shape), codegen
 
