@@ -422,3 +422,27 @@ def test_an_option_a_law_does_not_read_is_refused() -> None:
     # a scenario's own defaults go only to the laws that read them
     sc = rd.simulation.get_scenario("yoshikawa-fig3")
     assert sc.controller("qp-manipulability").name == "qp-manipulability"
+
+
+# every law that runs on the catalog Panda without a scenario (no obstacles, no inertia)
+_PICKLED = sorted(set(LAWS) - {"clearance", "dynamic-manipulability", "qp-dynamic-manipulability"})
+
+
+@pytest.mark.parametrize("name", _PICKLED)
+def test_a_pickled_controller_steps_and_reports_like_the_original(name: str) -> None:
+    """Views kept by a law (info, q_dot, xi_extra) must come back as views of the unpickled
+    buffers, not as stale copies."""
+    import pickle
+
+    robot = rd.get_model("panda")
+    q = np.array([0.1, -0.4, 0.2, -1.9, 0.1, 1.5, 0.3])
+    options = {"q_ref": q + 0.1} if name == "reference-posture" else {}
+    law = make_controller(name, robot, **options)
+    copy = pickle.loads(pickle.dumps(law))
+    pose, v = rd.tool_pose(robot, q), np.zeros(6)
+    v[0] = 0.02
+    for dq in (0.0, 0.2):
+        a = law.step(q + dq, pose, v).copy()
+        b = copy.step(q + dq, pose, v).copy()
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14)
+        assert copy.info.w == pytest.approx(float(rd.manipulability(robot, q + dq)), rel=1e-12)

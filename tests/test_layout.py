@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numba as nb
 import numpy as np
@@ -173,3 +175,58 @@ def test_pure_python_path_gives_the_compiled_numbers(tmp_path: object) -> None:
         np.testing.assert_allclose(plain[key], compiled[key], rtol=1e-10, atol=1e-12, err_msg=key)
     # the kernels ran compiled here and as plain Python there
     assert K.w_gradient_flat.nopython_signatures
+
+
+# the compiled helpers that give borrowed views (valid only during the kernel's call)
+_BORROWING = {"carve", "carve_readonly", "view", "view_readonly", "unpack_scratch",
+              "chain_views", "w_scratch"}  # fmt: skip
+
+
+def _is_compiled(fn: ast.FunctionDef) -> bool:
+    for d in fn.decorator_list:
+        text = ast.unparse(d)
+        if "jit" in text or "overload" in text or "intrinsic" in text:
+            return True
+    return False
+
+
+def test_borrowed_views_are_taken_only_in_compiled_code() -> None:
+    """A carved view holds no reference to its buffer (kinematics.views), so Python code
+    must never take one: it takes Layout.view instead."""
+    src = Path(rd.__file__).parent
+    offenders = []
+    for path in src.rglob("*.py"):
+        if path.name in ("views.py", "layout.py"):
+            continue  # where the views are defined (and their pure-Python twins)
+        tree = ast.parse(path.read_text())
+        for fn in ast.walk(tree):
+            if not isinstance(fn, ast.FunctionDef) or _is_compiled(fn):
+                continue
+            for node in ast.walk(fn):
+                if isinstance(node, ast.Call):
+                    f = node.func
+                    name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+                    # LAYOUT.view(...) (an upper-case Layout) is the Python-side view
+                    on_layout = isinstance(f, ast.Attribute) and ast.unparse(f.value).isupper()
+                    if name in _BORROWING and not on_layout:
+                        offenders.append(f"{path.relative_to(src)}:{node.lineno} {fn.name}")
+    assert offenders == []
+
+
+def test_the_state_buffer_holds_the_plan_buffers() -> None:
+    robot = rd.get_model("panda")
+    law = rd.GradientProjection(robot, rd.Manipulability(), 1.0)
+    plan = law.plan
+    assert plan is not None
+    n, m = robot.n, robot.m
+    st = np.zeros(LY.STEP_STATE.size(n, m))
+    fb, sc, qdot = CK.state_views(st, n, m)
+    assert fb.size == LY.PLAN_FLOATS.size(n, m) and sc.size == LY.STEP_SCRATCH.size(n, m)
+    fb[:] = plan.floats
+    q = np.linspace(-0.5, 0.5, n)
+    pose, v = rd.tool_pose(robot, q), np.full(6, 0.01)
+    CK.step_state(q, pose, v, st, plan.ints)
+    ref = np.empty(n)
+    CK.step_packed(q, pose, v, plan.floats.copy(), plan.ints, np.zeros_like(plan.scratch), ref)
+    np.testing.assert_array_equal(qdot, ref)
+    np.testing.assert_array_equal(law.step(q, pose, v), ref)

@@ -257,13 +257,17 @@ class Robot:
         return replace(self, inertia=inertia)
 
     # -- validation at the boundary -----------------------------------------
-    def check_q(self, q: npt.ArrayLike, *, batch: bool | None = None) -> np.ndarray:
+    def check_q(
+        self, q: npt.ArrayLike, *, batch: bool | None = None, copy: bool = True
+    ) -> np.ndarray:
         """Validate joint values and return them as a float array.
 
         Args:
             q: (n,) joint values [rad or m], or (N, n) for a batch.
             batch: require a batch (True), a single configuration (False), or
                 accept either (None).
+            copy: False lets a float64 C-contiguous batch through without a copy (for
+                callers that only read it: a 100,000-configuration batch copies in 2 ms).
 
         Raises:
             InputError: wrong number of values, wrong rank, NaN or infinity.
@@ -281,7 +285,7 @@ class Robot:
         ):
             return q  # the common case, checked cheaply
         try:
-            arr = np.array(q, dtype=float)
+            arr = np.array(q, dtype=float, copy=True if copy else None)
         except (TypeError, ValueError) as exc:
             raise InputError(f"joint values must be numbers: {exc}") from None
         if (

@@ -83,7 +83,7 @@ def manipulability(robot: Robot, q: npt.ArrayLike) -> float | np.ndarray:
         InputError: q of the wrong shape or not finite.
         NumericalError: w overflows (never returned as NaN or infinity).
     """
-    Q = robot.check_q(q)
+    Q = robot.check_q(q, copy=False)
     c = robot.chain
     if Q.ndim == 1:
         b = _buffers(c)
@@ -100,7 +100,7 @@ def manipulability_and_gradient(
     robot: Robot, q: npt.ArrayLike
 ) -> tuple[float | np.ndarray, np.ndarray]:
     """w and dw/dq (eq. 5.2) together: (float, (n,)) or ((N,), (N, n))."""
-    Q = robot.check_q(q)
+    Q = robot.check_q(q, copy=False)
     c = robot.chain
     n = c.n
     if Q.ndim == 1:

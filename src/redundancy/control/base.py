@@ -184,6 +184,22 @@ class Controller(ABC):
         """
         return None
 
+    # -- pickling -------------------------------------------------------------
+    #: attributes that are views into another attribute's buffer (the kernels write the
+    #: buffer, the views read it): not pickled, since a pickled view comes back as a copy
+    #: that nothing writes, but rebuilt by :meth:`_bind` after unpickling
+    _VIEWS: tuple[str, ...] = ()
+
+    def _bind(self) -> None:  # noqa: B027 (a hook: laws without views have nothing to bind)
+        """(Re)build the attributes named in ``_VIEWS``."""
+
+    def __getstate__(self) -> dict[str, object]:
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._bind()
+
     def velocity(self, q: npt.ArrayLike, reference: Reference, t: float = 0.0) -> np.ndarray:
         """Joint velocity q_dot (n,) [rad/s or m/s] for joint values q at time t [s].
 

@@ -24,7 +24,15 @@ from ..kinematics.kernels import (
     w_scratch,
     weighted_inverse,
 )
-from ..kinematics.layout import INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, carve, carve_readonly
+from ..kinematics.layout import (
+    INFO,
+    PLAN_FLOATS,
+    PLAN_INTS,
+    STEP_SCRATCH,
+    STEP_STATE,
+    carve,
+    carve_readonly,
+)
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -155,6 +163,9 @@ _B = STEP_SCRATCH["B"].key
 _U = STEP_SCRATCH["U"].key
 _S = STEP_SCRATCH["S"].key
 _INFO = STEP_SCRATCH["info"].key
+_ST_FLOATS = STEP_STATE["floats"].key
+_ST_SCRATCH = STEP_STATE["scratch"].key
+_ST_QDOT = STEP_STATE["qdot"].key
 
 
 def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
@@ -164,7 +175,9 @@ def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
 
 @_jit
 def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
-    """The ``STEP_SCRATCH`` views: frames, J, G, L, X, Y, xi, e6, B, U, S, info."""
+    """The ``STEP_SCRATCH`` views: frames, J, G, L, X, Y, xi, e6, B, U, S, info.
+
+    Borrowed views, for compiled callers only (Python takes :func:`scratch_view`)."""
     frames, J, G, L, X, Y = w_scratch(sc, n, m)
     return (
         frames, J, G, L, X, Y,
@@ -323,6 +336,18 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
             qdot[i] += X[a, i] * v
 
 
+@_jit
+def step_state(q, T_ref, v_ref, st, ib):  # type: ignore[no-untyped-def]
+    """:func:`step_packed` with the floats, scratch and q_dot in one ``STEP_STATE`` buffer
+    ``st``: the entry point of a Python call (five arrays to unbox, not seven)."""
+    n = carve(ib, _N, 0, 0)
+    m = carve(ib, _M, 0, 0)
+    step_packed(
+        q, T_ref, v_ref, carve(st, _ST_FLOATS, n, m), ib, carve(st, _ST_SCRATCH, n, m),
+        carve(st, _ST_QDOT, n, m),
+    )  # fmt: skip
+
+
 def pack_plan(
     parents: np.ndarray,
     axes: np.ndarray,
@@ -355,6 +380,28 @@ def pack_plan(
     )  # fmt: skip
     ib = PLAN_INTS.pack(n, m, n=n, m=m, types=types, rows=rows)
     return fb, ib, np.zeros(STEP_SCRATCH.size(n, m))
+
+
+def pack_state(fb: np.ndarray, n: int, m: int) -> np.ndarray:
+    """A ``STEP_STATE`` buffer holding the float buffer ``fb`` of :func:`pack_plan`."""
+    st = np.zeros(STEP_STATE.size(n, m))
+    st[STEP_STATE["floats"].slice(n, m)] = fb
+    return st
+
+
+def state_views(st: np.ndarray, n: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(floats, scratch, qdot): Python-side views into a ``STEP_STATE`` buffer."""
+    return (
+        STEP_STATE.view(st, "floats", n, m),
+        STEP_STATE.view(st, "scratch", n, m),
+        STEP_STATE.view(st, "qdot", n, m),
+    )
+
+
+def scratch_view(sc: np.ndarray, name: str, n: int, m: int) -> np.ndarray:
+    """A Python-side view of the ``STEP_SCRATCH`` field ``name`` of ``sc`` (J, X, xi, ...)."""
+    out: np.ndarray = STEP_SCRATCH.view(sc, name, n, m)
+    return out
 
 
 def xi_extra_slice(n: int) -> slice:

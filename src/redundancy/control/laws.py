@@ -70,17 +70,31 @@ class _FusedLaw(Controller):
         self._rate_cap = rate_limit.cap(robot) if rate_limit is not None else 0.0
         damp_eps = damping.threshold if damping is not None else 0.0
         damp_l2 = damping.max_damping**2 if damping is not None else 0.0
-        fb, ib, sc = CK.pack_plan(
+        fb, ib, _ = CK.pack_plan(
             c.parents, c.axes, c.types, c.rows, self._h1, terms.h2, terms.q_r, mid, inv_range2,
             self.k1, terms.c_w, terms.c_l, self._rate_cap, damp_eps, damp_l2, terms.c_b,
         )  # fmt: skip
-        self._fb, self._ib, self._sc = fb, ib, sc
-        self._compiled = CompiledPlan(fb, ib, sc, np.array([float(FUSED)]), n, m)
+        # one buffer for the floats, the scratch and q_dot (step_state: fewer arrays to unbox)
+        self._state = CK.pack_state(fb, n, m)
+        self._ib = ib
+        self._bind()
+
+    # views into _state (see Controller._VIEWS)
+    _VIEWS = ("_fb", "_sc", "_qdot", "_compiled", "_xi_extra", "_info", "_frames", "_e6")
+
+    def _bind(self) -> None:
+        n, m = self._c.n, self._c.m
+        self._fb, self._sc, self._qdot = CK.state_views(self._state, n, m)
+        self._compiled = CompiledPlan(self._fb, self._ib, self._sc, np.array([float(FUSED)]), n, m)
         self._xi_extra = self._compiled.xi_extra  # a view: written in place
         self._info = self._compiled.info
         self._frames = self._compiled.frames
         self._e6 = self._compiled.task_error
-        self._qdot = np.empty(n)
+
+    def scratch_view(self, name: str) -> np.ndarray:
+        """A view of the step's scratch field ``name`` (``J``, ``X``, ``xi``, ``frames``, ...;
+        see ``STEP_SCRATCH``), as the last step left it."""
+        return CK.scratch_view(self._sc, name, self._c.n, self._c.m)
 
     @property
     def plan(self) -> CompiledPlan | None:
@@ -106,10 +120,10 @@ class _FusedLaw(Controller):
         """
         if self._python_terms:
             p_extra = self._extra(q)
-            CK.step_packed(q, pose, velocity, self._fb, self._ib, self._sc, self._qdot)
+            CK.step_state(q, pose, velocity, self._state, self._ib)
             self._info[CK.INFO_P] += p_extra
         else:
-            CK.step_packed(q, pose, velocity, self._fb, self._ib, self._sc, self._qdot)
+            CK.step_state(q, pose, velocity, self._state, self._ib)
         return self._qdot
 
     @property

@@ -142,24 +142,35 @@ class LookaheadQP(Controller):
         reactive = self._reactive.plan
         if reactive is None:  # not reached: a weighted task without obstacles is compiled
             raise InputError("qp-lookahead needs the compiled box-QP law")
-        self._reactive_plan = reactive
         vlim = np.asarray(robot.velocity_limits, float)
         self._posture_base = QK.pack_law(BOX_QP, p.posture.scalars(), lo, hi, vlim)
         self._lo, self._hi = lo, hi
         # the planner's own kinematics buffers: xi = dw/dq
-        kin = GradientProjection(robot, Manipulability(), 1.0).plan
-        if kin is None:  # not reached: w is a fused criterion
+        self._kin_law = GradientProjection(robot, Manipulability(), 1.0)
+        if self._kin_law.plan is None:  # not reached: w is a fused criterion
             raise InputError("qp-lookahead needs the fused kinematics")
-        self._kin = kin
         rng = np.random.default_rng(p.ik_seed)
         span = (np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
         self._starts = rng.uniform(*span, size=(p.ik_starts, robot.n))
-        self._plan = reactive
+        self._posture_law: np.ndarray | None = None  # the posture QP's law vector, if planned
+        self._bind()
         self._goal: np.ndarray | None = None
         self._settings: ReachSettings | None = None
         self._kind = REACTIVE
         self._q_goal: np.ndarray | None = None
         self._qdot = np.empty(robot.n)
+
+    # the plans step the inner laws' buffers (see Controller._VIEWS)
+    _VIEWS = ("_reactive_plan", "_kin", "_plan")
+
+    def _bind(self) -> None:
+        rp, kin = self._reactive.plan, self._kin_law.plan
+        if rp is None or kin is None:  # not reached: checked when built
+            raise InputError("qp-lookahead needs the compiled box-QP law")
+        self._reactive_plan, self._kin = rp, kin
+        self._plan = rp
+        if self._posture_law is not None:
+            self._plan = CompiledPlan(rp.floats, rp.ints, rp.scratch, self._posture_law, rp.n, rp.m)
 
     # -- the plan -----------------------------------------------------------
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: ReachSettings) -> None:
@@ -182,12 +193,14 @@ class LookaheadQP(Controller):
                                 path)  # fmt: skip
         self._goal = Tg.copy()
         self._plan, self._kind, self._q_goal = rp, REACTIVE, None
+        self._posture_law = None
         if code == RK.ARRIVED:
             return
         q_goal = self.goal_posture(q0, Tg)
         if q_goal is None:
             return
         law = QK.with_posture(self._posture_base, self.params.posture_gain, q_goal)
+        self._posture_law = law
         self._plan = CompiledPlan(rp.floats, rp.ints, rp.scratch, law, rp.n, rp.m)
         self._kind, self._q_goal = POSTURE, q_goal
 

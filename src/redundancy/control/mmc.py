@@ -31,7 +31,6 @@ import numpy as np
 
 from ..errors import InputError, NumericalError
 from ..robot import Robot
-from . import kernels as CK
 from . import qp_kernels as QK
 from .base import ControlInfo, Controller
 from .criteria import Manipulability
@@ -146,8 +145,6 @@ class MMC(Controller):
         self.solver = solver
         self._kin = GradientProjection(robot, Manipulability(), 1.0)  # J, w and dw/dq at q
         n, m = robot.n, robot.m
-        views = CK.unpack_scratch(self._kin._sc, n, m)
-        self._frames, self._J6, self._grad = views[0], views[1], views[6]
         self._rows = np.asarray(robot.task.rows, dtype=np.int64)
         self._J = np.empty((m, n))
         self._e6 = np.zeros(6)
@@ -160,12 +157,26 @@ class MMC(Controller):
         self._problem = mmc_problem(self._J, self._zero[:m], self._grad, np.zeros(n), self._lower,
                                     self._upper, 1.0, self.params)  # fmt: skip
 
+    # views of the inner law's scratch, taken when used (a view kept as an attribute would
+    # be pickled as a copy)
+    @property
+    def _frames(self) -> np.ndarray:
+        return self._kin.scratch_view("frames")
+
+    @property
+    def _task_jacobian6(self) -> np.ndarray:
+        return self._kin.scratch_view("J")
+
+    @property
+    def _grad(self) -> np.ndarray:
+        return self._kin.scratch_view("xi")
+
     def problem(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> QPProblem:
         """The QP of one step at q (unchecked inputs, as :meth:`step`); its arrays are the
         controller's buffers, rewritten by the next step."""
         self._kin.step(q, pose, self._zero)
         e = float(QK.pose_error_sum(self._frames, pose, self._rows, self._e6))
-        self._J[:] = self._J6[self._rows]
+        self._J[:] = self._task_jacobian6[self._rows]
         return mmc_problem(self._J, velocity[self._rows], self._grad, q, self._lower,
                            self._upper, e, self.params, self._problem)  # fmt: skip
 

@@ -42,9 +42,8 @@ import numpy.typing as npt
 
 from ..errors import InputError, NumericalError
 from ..geometry.shapes import Obstacle
-from ..kinematics.layout import PLAN_FLOATS, STEP_SCRATCH
+from ..kinematics.layout import PLAN_FLOATS
 from ..robot import Robot
-from . import kernels as CK
 from . import qp_kernels as QK
 from .base import ControlInfo, Controller
 from .criteria import Criterion, Manipulability, point_jacobian
@@ -215,10 +214,13 @@ class QPLaw(Controller):
             np.asarray(robot.upper, float), np.asarray(robot.velocity_limits, float),
         )  # fmt: skip
         self._law = law
-        fused = self._kin.plan
-        self._compiled: CompiledPlan | None = None
-        if compiled and fused is not None and not self.obstacles and self.params.task == "weighted":
-            self._compiled = CompiledPlan(fused.floats, fused.ints, fused.scratch, law, c.n, c.m)
+        self._use_plan = (
+            compiled
+            and self._kin.plan is not None
+            and not self.obstacles
+            and self.params.task == "weighted"
+        )
+        self._bind()
         if self._compiled is None:  # the QP goes to the library: its solver must be there
             import qpsolvers
 
@@ -234,6 +236,17 @@ class QPLaw(Controller):
         self._e6 = np.zeros(6)
         self._null = 0.0
         self._geo = None
+
+    _VIEWS = ("_compiled",)  # the box-QP plan steps the inner law's buffers
+
+    def _bind(self) -> None:
+        fused = self._kin.plan
+        self._compiled: CompiledPlan | None = None
+        if self._use_plan and fused is not None:
+            c = self.robot.chain
+            self._compiled = CompiledPlan(
+                fused.floats, fused.ints, fused.scratch, self._law, c.n, c.m
+            )
 
     @property
     def plan(self) -> CompiledPlan | None:
@@ -256,14 +269,9 @@ class QPLaw(Controller):
         n = self.robot.n
         rows = self._rows
         m = rows.shape[0]
-        sc, fb = kin._sc, kin._fb
-        # Python-side views (the compiled carve gives borrowed views, for kernels only)
-        frames = STEP_SCRATCH.view(sc, "frames", n, m)
-        J = STEP_SCRATCH.view(sc, "J", n, m)
-        X = STEP_SCRATCH.view(sc, "X", n, m)
-        xi = STEP_SCRATCH.view(sc, "xi", n, m)
-        e6 = STEP_SCRATCH.view(sc, "e6", n, m)
-        h1 = PLAN_FLOATS.view(fb, "h1", n, m)
+        frames, J, X = kin.scratch_view("frames"), kin.scratch_view("J"), kin.scratch_view("X")
+        xi, e6 = kin.scratch_view("xi"), kin.scratch_view("e6")
+        h1 = PLAN_FLOATS.view(kin._fb, "h1", n, m)
         nu = np.array(velocity, dtype=float)
         nu[rows] -= h1[rows] * e6[rows]
         Jt = J[rows]
@@ -314,8 +322,8 @@ class QPLaw(Controller):
             )
         self._qdot[:] = x
         kin = self._kin
-        n, m = self.robot.n, self._rows.shape[0]
-        _, J, _, _, X, _, _, _, _, _, _, _ = CK.unpack_scratch(kin._sc, n, m)
+        J = kin.scratch_view("J")
+        X = kin.scratch_view("X")
         Jt = J[self._rows]
         self._null = float(np.linalg.norm(x - X.T @ (Jt @ x)))
         return self._qdot

@@ -50,6 +50,7 @@ __all__ = [
     "PLAN_INTS",
     "POSTURE_QP_LAW",
     "STEP_SCRATCH",
+    "STEP_STATE",
     "W_SCRATCH",
     "Field",
     "Layout",
@@ -412,6 +413,14 @@ STEP_SCRATCH = W_SCRATCH.extend(
     },
 )
 
+#: one float buffer holding a fused law's floats, scratch and output (control.kernels.step_state):
+#: the Python call passes 5 arrays instead of 7 (about 0.05 us each in numba's dispatch)
+STEP_STATE = Layout.of(
+    "step state",
+    np.float64,
+    {"floats": (PLAN_FLOATS.total,), "scratch": (STEP_SCRATCH.total,), "qdot": (n,)},
+)
+
 #: a plan's ``law`` vector begins with the law's kind (control.plan.KINDS)
 LAW = Layout.of("law", np.float64, {"kind": ()})
 #: the box-QP law's vector (control.qp_kernels): the gains of QPParameters, then the limits
@@ -441,6 +450,6 @@ POSTURE_QP_LAW = BOX_QP_LAW.extend(
 )
 
 LAYOUTS = (
-    CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, LAW,
-    BOX_QP_LAW, POSTURE_QP_LAW,
+    CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, STEP_STATE,
+    LAW, BOX_QP_LAW, POSTURE_QP_LAW,
 )  # fmt: skip
