@@ -44,73 +44,126 @@ _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 @_jit
 def forward(q, parents, axes, types, frames):  # type: ignore[no-untyped-def]
-    """World frames of every joint and of the tool, into ``frames``."""
+    """World frames of every joint and of the tool, into ``frames``.
+
+    The running pose is kept in scalars and each frame is stored once: reading the
+    previous frame back from ``frames`` made the compiler reload it after every store
+    (it cannot tell that ``frames`` and ``parents`` do not overlap), 0.165 -> 0.126 us
+    on the Panda.
+    """
     n = q.shape[0]
-    for i in range(n):
+    # running pose of the last frame: rotation r.., position t.
+    r00 = 1.0
+    r01 = 0.0
+    r02 = 0.0
+    r10 = 0.0
+    r11 = 1.0
+    r12 = 0.0
+    r20 = 0.0
+    r21 = 0.0
+    r22 = 1.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    for i in range(n + 1):
         P = parents[i]
+        p00 = P[0, 0]
+        p01 = P[0, 1]
+        p02 = P[0, 2]
+        p03 = P[0, 3]
+        p10 = P[1, 0]
+        p11 = P[1, 1]
+        p12 = P[1, 2]
+        p13 = P[1, 3]
+        p20 = P[2, 0]
+        p21 = P[2, 1]
+        p22 = P[2, 2]
+        p23 = P[2, 3]
+        a00 = r00 * p00 + r01 * p10 + r02 * p20
+        a01 = r00 * p01 + r01 * p11 + r02 * p21
+        a02 = r00 * p02 + r01 * p12 + r02 * p22
+        a10 = r10 * p00 + r11 * p10 + r12 * p20
+        a11 = r10 * p01 + r11 * p11 + r12 * p21
+        a12 = r10 * p02 + r11 * p12 + r12 * p22
+        a20 = r20 * p00 + r21 * p10 + r22 * p20
+        a21 = r20 * p01 + r21 * p11 + r22 * p21
+        a22 = r20 * p02 + r21 * p12 + r22 * p22
+        t0, t1, t2 = (
+            r00 * p03 + r01 * p13 + r02 * p23 + t0,
+            r10 * p03 + r11 * p13 + r12 * p23 + t1,
+            r20 * p03 + r21 * p13 + r22 * p23 + t2,
+        )
+        if i < n:
+            kx = axes[i, 0]
+            ky = axes[i, 1]
+            kz = axes[i, 2]
+            if types[i] == PRISMATIC:
+                d = q[i]
+                t0 += d * (a00 * kx + a01 * ky + a02 * kz)
+                t1 += d * (a10 * kx + a11 * ky + a12 * kz)
+                t2 += d * (a20 * kx + a21 * ky + a22 * kz)
+            elif kx == 0.0 and ky == 0.0 and kz * kz == 1.0:
+                # about the frame's own z axis (every joint of a URDF arm like the Panda):
+                # two columns turn, the third stays
+                cq = math.cos(q[i])
+                sq = kz * math.sin(q[i])
+                a00, a01 = a00 * cq + a01 * sq, a01 * cq - a00 * sq
+                a10, a11 = a10 * cq + a11 * sq, a11 * cq - a10 * sq
+                a20, a21 = a20 * cq + a21 * sq, a21 * cq - a20 * sq
+            else:
+                s = math.sin(q[i])
+                c1 = 1.0 - math.cos(q[i])
+                # Rodrigues: M = I + s K + (1 - c) K^2
+                m00 = 1.0 - c1 * (ky * ky + kz * kz)
+                m11 = 1.0 - c1 * (kx * kx + kz * kz)
+                m22 = 1.0 - c1 * (kx * kx + ky * ky)
+                m01 = c1 * kx * ky - s * kz
+                m10 = c1 * kx * ky + s * kz
+                m02 = c1 * kx * kz + s * ky
+                m20 = c1 * kx * kz - s * ky
+                m12 = c1 * ky * kz - s * kx
+                m21 = c1 * ky * kz + s * kx
+                a00, a01, a02 = (
+                    a00 * m00 + a01 * m10 + a02 * m20,
+                    a00 * m01 + a01 * m11 + a02 * m21,
+                    a00 * m02 + a01 * m12 + a02 * m22,
+                )
+                a10, a11, a12 = (
+                    a10 * m00 + a11 * m10 + a12 * m20,
+                    a10 * m01 + a11 * m11 + a12 * m21,
+                    a10 * m02 + a11 * m12 + a12 * m22,
+                )
+                a20, a21, a22 = (
+                    a20 * m00 + a21 * m10 + a22 * m20,
+                    a20 * m01 + a21 * m11 + a22 * m21,
+                    a20 * m02 + a21 * m12 + a22 * m22,
+                )
+        r00 = a00
+        r01 = a01
+        r02 = a02
+        r10 = a10
+        r11 = a11
+        r12 = a12
+        r20 = a20
+        r21 = a21
+        r22 = a22
         F = frames[i]
-        if i == 0:
-            for r in range(4):
-                for c in range(4):
-                    F[r, c] = P[r, c]
-        else:
-            A = frames[i - 1]
-            for r in range(3):
-                for c in range(3):
-                    F[r, c] = A[r, 0] * P[0, c] + A[r, 1] * P[1, c] + A[r, 2] * P[2, c]
-                F[r, 3] = A[r, 0] * P[0, 3] + A[r, 1] * P[1, 3] + A[r, 2] * P[2, 3] + A[r, 3]
-            F[3, 0] = 0.0
-            F[3, 1] = 0.0
-            F[3, 2] = 0.0
-            F[3, 3] = 1.0
-        kx = axes[i, 0]
-        ky = axes[i, 1]
-        kz = axes[i, 2]
-        if types[i] == PRISMATIC:
-            d = q[i]
-            for r in range(3):
-                F[r, 3] += d * (F[r, 0] * kx + F[r, 1] * ky + F[r, 2] * kz)
-        elif kx == 0.0 and ky == 0.0 and kz * kz == 1.0:
-            # about the frame's own z axis (every joint of a URDF arm like the Panda):
-            # two columns turn, the third stays (0.03 us of 0.19 on the Panda)
-            cq = math.cos(q[i])
-            sq = kz * math.sin(q[i])
-            for r in range(3):
-                a0 = F[r, 0]
-                a1 = F[r, 1]
-                F[r, 0] = a0 * cq + a1 * sq
-                F[r, 1] = a1 * cq - a0 * sq
-        else:
-            s = math.sin(q[i])
-            c1 = 1.0 - math.cos(q[i])
-            # Rodrigues: M = I + s K + (1 - c) K^2
-            m00 = 1.0 - c1 * (ky * ky + kz * kz)
-            m11 = 1.0 - c1 * (kx * kx + kz * kz)
-            m22 = 1.0 - c1 * (kx * kx + ky * ky)
-            m01 = c1 * kx * ky - s * kz
-            m10 = c1 * kx * ky + s * kz
-            m02 = c1 * kx * kz + s * ky
-            m20 = c1 * kx * kz - s * ky
-            m12 = c1 * ky * kz - s * kx
-            m21 = c1 * ky * kz + s * kx
-            for r in range(3):
-                a0 = F[r, 0]
-                a1 = F[r, 1]
-                a2 = F[r, 2]
-                F[r, 0] = a0 * m00 + a1 * m10 + a2 * m20
-                F[r, 1] = a0 * m01 + a1 * m11 + a2 * m21
-                F[r, 2] = a0 * m02 + a1 * m12 + a2 * m22
-    P = parents[n]
-    A = frames[n - 1]
-    F = frames[n]
-    for r in range(3):
-        for c in range(3):
-            F[r, c] = A[r, 0] * P[0, c] + A[r, 1] * P[1, c] + A[r, 2] * P[2, c]
-        F[r, 3] = A[r, 0] * P[0, 3] + A[r, 1] * P[1, 3] + A[r, 2] * P[2, 3] + A[r, 3]
-    F[3, 0] = 0.0
-    F[3, 1] = 0.0
-    F[3, 2] = 0.0
-    F[3, 3] = 1.0
+        F[0, 0] = r00
+        F[0, 1] = r01
+        F[0, 2] = r02
+        F[0, 3] = t0
+        F[1, 0] = r10
+        F[1, 1] = r11
+        F[1, 2] = r12
+        F[1, 3] = t1
+        F[2, 0] = r20
+        F[2, 1] = r21
+        F[2, 2] = r22
+        F[2, 3] = t2
+        F[3, 0] = 0.0
+        F[3, 1] = 0.0
+        F[3, 2] = 0.0
+        F[3, 3] = 1.0
 
 
 @_jit
