@@ -57,6 +57,47 @@ def test_user_cache_dir_is_left_alone(monkeypatch: pytest.MonkeyPatch, tmp_path:
         assert private is None
 
 
+def test_nested_and_threaded_entries_share_one_directory(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """A Dask worker runs several tasks at once, each inside process_cache: they share the
+    first entry's directory, and numba's cache directory comes back only after the last."""
+    import threading
+
+    from numba.core import config
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("REDUNDANCY_CACHE_DIR", str(tmp_path))
+    before = config.CACHE_DIR
+    seen: list[Path | None] = []
+    go = threading.Barrier(3)
+
+    def task() -> None:
+        with KC.process_cache() as p:
+            go.wait(timeout=30)  # all three inside at once
+            seen.append(p)
+            seen.append(Path(config.CACHE_DIR))
+            go.wait(timeout=30)
+
+    with KC.process_cache() as outer:
+        assert outer is not None and outer.is_dir()
+        assert KC.run_cached(lambda x: Path(config.CACHE_DIR) / x, "k") == outer / "k"
+        threads = [threading.Thread(target=task) for _ in range(2)]
+        for t in threads:
+            t.start()
+        go.wait(timeout=30)
+        go.wait(timeout=30)
+        for t in threads:
+            t.join()
+        assert seen == [outer] * 4
+        now = config.CACHE_DIR
+        assert now == str(outer)
+    after = config.CACHE_DIR
+    assert after == before
+    assert not outer.exists()  # merged back and removed
+    assert (tmp_path / KC.fingerprint() / "shared").is_dir()
+
+
 def test_fingerprint_is_stable() -> None:
     assert KC.fingerprint() == KC.fingerprint()
     assert len(KC.fingerprint()) == 16

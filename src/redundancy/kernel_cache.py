@@ -22,8 +22,11 @@ file only, so code that one module inlines from another goes stale when the othe
   index is still the one the process started from; if another process changed it meanwhile,
   this process's additions are dropped (compiled again when next needed), never mixed.
 
-The command line uses it for every command; a Dask worker or a ``multiprocessing`` worker
-can wrap its work in it too. Nothing is done when the user set ``NUMBA_CACHE_DIR`` (their
+The command line uses it for every command, and every task that a sweep sends to a Dask
+cluster runs inside it on its worker (:func:`run_cached`); a ``multiprocessing`` worker can
+wrap its work in it too. It is re-entrant and may be entered by several threads of one
+process at once (a Dask worker's threads): the first entry sets the process up, the last
+exit merges back. Nothing is done when the user set ``NUMBA_CACHE_DIR`` (their
 choice stands) or runs numba's pure-Python mode.
 """
 
@@ -35,6 +38,7 @@ import hashlib
 import os
 import shutil
 import sys
+import threading
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -44,7 +48,7 @@ import numba
 from numba.core import config as _numba_config
 from numba.core.dispatcher import Dispatcher
 
-__all__ = ["cache_root", "fingerprint", "merge_back", "process_cache", "seed"]
+__all__ = ["cache_root", "fingerprint", "merge_back", "process_cache", "run_cached", "seed"]
 
 _PACKAGE = Path(__file__).resolve().parent
 # a module that holds cached kernels says so (written in two parts so that this file does not)
@@ -144,13 +148,40 @@ def _point_kernels_at_cache() -> None:
                 obj.enable_caching()
 
 
+# the process's state: how many bodies run inside process_cache, and how to undo its set-up
+_LOCK = threading.Lock()
+_state: dict[str, Any] = {"depth": 0, "private": None, "undo": None}
+
+
 @contextlib.contextmanager
 def process_cache() -> Iterator[Path | None]:
     """Run the body with this process's own numba cache (see the module docstring); yields
-    the private directory, or None when nothing was changed."""
+    the private directory, or None when nothing was changed. Nested and concurrent entries
+    in one process share the directory set up by the first; the last exit merges back."""
+    with _LOCK:
+        if _state["depth"] == 0:
+            _state["private"] = _start()
+        _state["depth"] += 1
+        private: Path | None = _state["private"]
+    try:
+        yield private
+    finally:
+        with _LOCK:
+            _state["depth"] -= 1
+            undo = None
+            if _state["depth"] == 0:
+                undo, _state["undo"], _state["private"] = _state["undo"], None, None
+                if undo is not None:
+                    config.CACHE_DIR = undo[0]
+                    _point_kernels_at_cache()
+        if undo is not None:
+            _merge(*undo[1:])
+
+
+def _start() -> Path | None:
+    """Point numba at a private directory seeded from the shared cache (None: left alone)."""
     if os.environ.get("NUMBA_CACHE_DIR") or config.DISABLE_JIT:
-        yield None
-        return
+        return None
     base = cache_root() / fingerprint()
     shared = base / "shared"
     private = base / f"p-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -160,19 +191,24 @@ def process_cache() -> Iterator[Path | None]:
             shared.mkdir(parents=True, exist_ok=True)
             seeded = seed(shared, private)
     except OSError:
-        yield None  # no writable cache here: numba's default cache
-        return
-    old = config.CACHE_DIR
+        return None  # no writable cache here: numba's default cache
+    _state["undo"] = (config.CACHE_DIR, private, shared, lock, seeded)
     config.CACHE_DIR = str(private)
     _point_kernels_at_cache()
+    return private
+
+
+def _merge(private: Path, shared: Path, lock: Path, seeded: dict[str, int]) -> None:
     try:
-        yield private
-    finally:
-        config.CACHE_DIR = old
-        _point_kernels_at_cache()
-        try:
-            with _locked(lock, exclusive=True):
-                merge_back(private, shared, seeded)
-        except OSError:
-            pass  # the shared cache stays as it was; this run's kernels are recompiled later
-        shutil.rmtree(private, ignore_errors=True)
+        with _locked(lock, exclusive=True):
+            merge_back(private, shared, seeded)
+    except OSError:
+        pass  # the shared cache stays as it was; this run's kernels are recompiled later
+    shutil.rmtree(private, ignore_errors=True)
+
+
+def run_cached(fn: Any, *args: Any) -> Any:
+    """``fn(*args)`` inside :func:`process_cache`: how a sweep's task runs on a Dask worker,
+    so that workers compiling on a cold cache at once do not corrupt it."""
+    with process_cache():
+        return fn(*args)

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, RedundancyError
+from ..kernel_cache import run_cached
 
 __all__ = ["Sweep", "run_chunks", "run_sweep", "sweep_key"]
 
@@ -152,7 +153,8 @@ def run_sweep(
                 f"cannot reach the Dask scheduler at {scheduler}: {exc}"
             ) from None
         try:
-            futures = {client.submit(fn, *args[i], pure=False): i for i in todo}
+            # each task runs in its worker's own numba cache: cold workers compile at once
+            futures = {client.submit(run_cached, fn, *args[i], pure=False): i for i in todo}
             for fut in as_completed(futures):  # type: ignore[no-untyped-call]
                 finish(futures[fut], np.asarray(fut.result()))
         finally:
