@@ -44,73 +44,126 @@ _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 @_jit
 def forward(q, parents, axes, types, frames):  # type: ignore[no-untyped-def]
-    """World frames of every joint and of the tool, into ``frames``."""
+    """World frames of every joint and of the tool, into ``frames``.
+
+    The running pose is kept in scalars and each frame is stored once: reading the
+    previous frame back from ``frames`` made the compiler reload it after every store
+    (it cannot tell that ``frames`` and ``parents`` do not overlap), 0.165 -> 0.126 us
+    on the Panda.
+    """
     n = q.shape[0]
-    for i in range(n):
+    # running pose of the last frame: rotation r.., position t.
+    r00 = 1.0
+    r01 = 0.0
+    r02 = 0.0
+    r10 = 0.0
+    r11 = 1.0
+    r12 = 0.0
+    r20 = 0.0
+    r21 = 0.0
+    r22 = 1.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    for i in range(n + 1):
         P = parents[i]
+        p00 = P[0, 0]
+        p01 = P[0, 1]
+        p02 = P[0, 2]
+        p03 = P[0, 3]
+        p10 = P[1, 0]
+        p11 = P[1, 1]
+        p12 = P[1, 2]
+        p13 = P[1, 3]
+        p20 = P[2, 0]
+        p21 = P[2, 1]
+        p22 = P[2, 2]
+        p23 = P[2, 3]
+        a00 = r00 * p00 + r01 * p10 + r02 * p20
+        a01 = r00 * p01 + r01 * p11 + r02 * p21
+        a02 = r00 * p02 + r01 * p12 + r02 * p22
+        a10 = r10 * p00 + r11 * p10 + r12 * p20
+        a11 = r10 * p01 + r11 * p11 + r12 * p21
+        a12 = r10 * p02 + r11 * p12 + r12 * p22
+        a20 = r20 * p00 + r21 * p10 + r22 * p20
+        a21 = r20 * p01 + r21 * p11 + r22 * p21
+        a22 = r20 * p02 + r21 * p12 + r22 * p22
+        t0, t1, t2 = (
+            r00 * p03 + r01 * p13 + r02 * p23 + t0,
+            r10 * p03 + r11 * p13 + r12 * p23 + t1,
+            r20 * p03 + r21 * p13 + r22 * p23 + t2,
+        )
+        if i < n:
+            kx = axes[i, 0]
+            ky = axes[i, 1]
+            kz = axes[i, 2]
+            if types[i] == PRISMATIC:
+                d = q[i]
+                t0 += d * (a00 * kx + a01 * ky + a02 * kz)
+                t1 += d * (a10 * kx + a11 * ky + a12 * kz)
+                t2 += d * (a20 * kx + a21 * ky + a22 * kz)
+            elif kx == 0.0 and ky == 0.0 and kz * kz == 1.0:
+                # about the frame's own z axis (every joint of a URDF arm like the Panda):
+                # two columns turn, the third stays
+                cq = math.cos(q[i])
+                sq = kz * math.sin(q[i])
+                a00, a01 = a00 * cq + a01 * sq, a01 * cq - a00 * sq
+                a10, a11 = a10 * cq + a11 * sq, a11 * cq - a10 * sq
+                a20, a21 = a20 * cq + a21 * sq, a21 * cq - a20 * sq
+            else:
+                s = math.sin(q[i])
+                c1 = 1.0 - math.cos(q[i])
+                # Rodrigues: M = I + s K + (1 - c) K^2
+                m00 = 1.0 - c1 * (ky * ky + kz * kz)
+                m11 = 1.0 - c1 * (kx * kx + kz * kz)
+                m22 = 1.0 - c1 * (kx * kx + ky * ky)
+                m01 = c1 * kx * ky - s * kz
+                m10 = c1 * kx * ky + s * kz
+                m02 = c1 * kx * kz + s * ky
+                m20 = c1 * kx * kz - s * ky
+                m12 = c1 * ky * kz - s * kx
+                m21 = c1 * ky * kz + s * kx
+                a00, a01, a02 = (
+                    a00 * m00 + a01 * m10 + a02 * m20,
+                    a00 * m01 + a01 * m11 + a02 * m21,
+                    a00 * m02 + a01 * m12 + a02 * m22,
+                )
+                a10, a11, a12 = (
+                    a10 * m00 + a11 * m10 + a12 * m20,
+                    a10 * m01 + a11 * m11 + a12 * m21,
+                    a10 * m02 + a11 * m12 + a12 * m22,
+                )
+                a20, a21, a22 = (
+                    a20 * m00 + a21 * m10 + a22 * m20,
+                    a20 * m01 + a21 * m11 + a22 * m21,
+                    a20 * m02 + a21 * m12 + a22 * m22,
+                )
+        r00 = a00
+        r01 = a01
+        r02 = a02
+        r10 = a10
+        r11 = a11
+        r12 = a12
+        r20 = a20
+        r21 = a21
+        r22 = a22
         F = frames[i]
-        if i == 0:
-            for r in range(4):
-                for c in range(4):
-                    F[r, c] = P[r, c]
-        else:
-            A = frames[i - 1]
-            for r in range(3):
-                for c in range(3):
-                    F[r, c] = A[r, 0] * P[0, c] + A[r, 1] * P[1, c] + A[r, 2] * P[2, c]
-                F[r, 3] = A[r, 0] * P[0, 3] + A[r, 1] * P[1, 3] + A[r, 2] * P[2, 3] + A[r, 3]
-            F[3, 0] = 0.0
-            F[3, 1] = 0.0
-            F[3, 2] = 0.0
-            F[3, 3] = 1.0
-        kx = axes[i, 0]
-        ky = axes[i, 1]
-        kz = axes[i, 2]
-        if types[i] == PRISMATIC:
-            d = q[i]
-            for r in range(3):
-                F[r, 3] += d * (F[r, 0] * kx + F[r, 1] * ky + F[r, 2] * kz)
-        elif kx == 0.0 and ky == 0.0 and kz * kz == 1.0:
-            # about the frame's own z axis (every joint of a URDF arm like the Panda):
-            # two columns turn, the third stays (0.03 us of 0.19 on the Panda)
-            cq = math.cos(q[i])
-            sq = kz * math.sin(q[i])
-            for r in range(3):
-                a0 = F[r, 0]
-                a1 = F[r, 1]
-                F[r, 0] = a0 * cq + a1 * sq
-                F[r, 1] = a1 * cq - a0 * sq
-        else:
-            s = math.sin(q[i])
-            c1 = 1.0 - math.cos(q[i])
-            # Rodrigues: M = I + s K + (1 - c) K^2
-            m00 = 1.0 - c1 * (ky * ky + kz * kz)
-            m11 = 1.0 - c1 * (kx * kx + kz * kz)
-            m22 = 1.0 - c1 * (kx * kx + ky * ky)
-            m01 = c1 * kx * ky - s * kz
-            m10 = c1 * kx * ky + s * kz
-            m02 = c1 * kx * kz + s * ky
-            m20 = c1 * kx * kz - s * ky
-            m12 = c1 * ky * kz - s * kx
-            m21 = c1 * ky * kz + s * kx
-            for r in range(3):
-                a0 = F[r, 0]
-                a1 = F[r, 1]
-                a2 = F[r, 2]
-                F[r, 0] = a0 * m00 + a1 * m10 + a2 * m20
-                F[r, 1] = a0 * m01 + a1 * m11 + a2 * m21
-                F[r, 2] = a0 * m02 + a1 * m12 + a2 * m22
-    P = parents[n]
-    A = frames[n - 1]
-    F = frames[n]
-    for r in range(3):
-        for c in range(3):
-            F[r, c] = A[r, 0] * P[0, c] + A[r, 1] * P[1, c] + A[r, 2] * P[2, c]
-        F[r, 3] = A[r, 0] * P[0, 3] + A[r, 1] * P[1, 3] + A[r, 2] * P[2, 3] + A[r, 3]
-    F[3, 0] = 0.0
-    F[3, 1] = 0.0
-    F[3, 2] = 0.0
-    F[3, 3] = 1.0
+        F[0, 0] = r00
+        F[0, 1] = r01
+        F[0, 2] = r02
+        F[0, 3] = t0
+        F[1, 0] = r10
+        F[1, 1] = r11
+        F[1, 2] = r12
+        F[1, 3] = t1
+        F[2, 0] = r20
+        F[2, 1] = r21
+        F[2, 2] = r22
+        F[2, 3] = t2
+        F[3, 0] = 0.0
+        F[3, 1] = 0.0
+        F[3, 2] = 0.0
+        F[3, 3] = 1.0
 
 
 @_jit
@@ -387,62 +440,119 @@ def weighted_inverse_svd(J, rows, X, Y):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def weighted_inverse6(J, G, L, X, Y):  # type: ignore[no-untyped-def]
-    """:func:`weighted_inverse` for the full 6-row task (rows 0..5 in order), with the
-    six written as a constant so that the compiler unrolls the small loops (0.08 us of
-    0.41 on the Panda). Returns w, or -1 when the Cholesky factor is not safe (the
-    caller then takes the SVD path). Same operations, same order as the general path."""
+def weighted_inverse6(J, X, Y):  # type: ignore[no-untyped-def]
+    """:func:`weighted_inverse` for the full 6-row task (rows 0..5 in order), written out
+    in scalars: the Gram matrix in one pass over the columns of J, the 6 x 6 Cholesky
+    factor in 21 locals (reciprocal diagonal), and both triangular solves column by
+    column, so nothing but X and Y touches memory (0.30 -> 0.15 us on the Panda).
+    Returns w, or -1 when the Cholesky factor is not safe (pivot below
+    ``CHOLESKY_REL_TOL`` of the largest diagonal element; the caller then takes the
+    SVD path)."""
     n = J.shape[1]
-    for a in range(6):
-        for i in range(n):
-            X[a, i] = J[a, i]
-    dmax = 0.0
-    for a in range(6):
-        for b in range(a + 1):
-            s = 0.0
-            for i in range(n):
-                s += X[a, i] * X[b, i]
-            G[a, b] = s
-            G[b, a] = s
-        dmax = max(dmax, G[a, a])
+    g00 = g10 = g11 = g20 = g21 = g22 = 0.0
+    g30 = g31 = g32 = g33 = 0.0
+    g40 = g41 = g42 = g43 = g44 = 0.0
+    g50 = g51 = g52 = g53 = g54 = g55 = 0.0
+    for i in range(n):
+        j0 = J[0, i]
+        j1 = J[1, i]
+        j2 = J[2, i]
+        j3 = J[3, i]
+        j4 = J[4, i]
+        j5 = J[5, i]
+        g00 += j0 * j0
+        g10 += j1 * j0
+        g11 += j1 * j1
+        g20 += j2 * j0
+        g21 += j2 * j1
+        g22 += j2 * j2
+        g30 += j3 * j0
+        g31 += j3 * j1
+        g32 += j3 * j2
+        g33 += j3 * j3
+        g40 += j4 * j0
+        g41 += j4 * j1
+        g42 += j4 * j2
+        g43 += j4 * j3
+        g44 += j4 * j4
+        g50 += j5 * j0
+        g51 += j5 * j1
+        g52 += j5 * j2
+        g53 += j5 * j3
+        g54 += j5 * j4
+        g55 += j5 * j5
+    dmax = max(g00, g11, g22, g33, g44, g55)
     if dmax <= 0.0:
         return -1.0
     tol = CHOLESKY_REL_TOL * dmax
-    for a in range(6):
-        for b in range(a + 1):
-            s = G[a, b]
-            for k in range(b):
-                s -= L[a, k] * L[b, k]
-            if a == b:
-                if s <= tol:
-                    return -1.0
-                L[a, a] = 1.0 / math.sqrt(s)
-            else:
-                L[a, b] = s * L[b, b]
-    p = 1.0
-    for a in range(6):
-        p *= L[a, a]
-    w = 1.0 / p
-    # (L L^T) X = J_t, forward then backward, row-oriented
-    for a in range(6):
-        for b in range(a):
-            lab = L[a, b]
-            for c in range(n):
-                X[a, c] -= lab * X[b, c]
-        d = L[a, a]
-        for c in range(n):
-            X[a, c] *= d
-    for a in range(5, -1, -1):
-        for b in range(a + 1, 6):
-            lba = L[b, a]
-            for c in range(n):
-                X[a, c] -= lba * X[b, c]
-        d = L[a, a]
-        for c in range(n):
-            X[a, c] *= d
-    for a in range(6):
-        for i in range(n):
-            Y[a, i] = w * X[a, i]
+    # Cholesky, reciprocal diagonal d_a = 1 / l_aa
+    s = g00
+    if s <= tol:
+        return -1.0
+    d0 = 1.0 / math.sqrt(s)
+    l10 = g10 * d0
+    l20 = g20 * d0
+    l30 = g30 * d0
+    l40 = g40 * d0
+    l50 = g50 * d0
+    s = g11 - l10 * l10
+    if s <= tol:
+        return -1.0
+    d1 = 1.0 / math.sqrt(s)
+    l21 = (g21 - l20 * l10) * d1
+    l31 = (g31 - l30 * l10) * d1
+    l41 = (g41 - l40 * l10) * d1
+    l51 = (g51 - l50 * l10) * d1
+    s = g22 - l20 * l20 - l21 * l21
+    if s <= tol:
+        return -1.0
+    d2 = 1.0 / math.sqrt(s)
+    l32 = (g32 - l30 * l20 - l31 * l21) * d2
+    l42 = (g42 - l40 * l20 - l41 * l21) * d2
+    l52 = (g52 - l50 * l20 - l51 * l21) * d2
+    s = g33 - l30 * l30 - l31 * l31 - l32 * l32
+    if s <= tol:
+        return -1.0
+    d3 = 1.0 / math.sqrt(s)
+    l43 = (g43 - l40 * l30 - l41 * l31 - l42 * l32) * d3
+    l53 = (g53 - l50 * l30 - l51 * l31 - l52 * l32) * d3
+    s = g44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
+    if s <= tol:
+        return -1.0
+    d4 = 1.0 / math.sqrt(s)
+    l54 = (g54 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * d4
+    s = g55 - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
+    if s <= tol:
+        return -1.0
+    d5 = 1.0 / math.sqrt(s)
+    w = 1.0 / (d0 * d1 * d2 * d3 * d4 * d5)
+    for i in range(n):
+        # forward: L y = J[:, i]
+        y0 = J[0, i] * d0
+        y1 = (J[1, i] - l10 * y0) * d1
+        y2 = (J[2, i] - l20 * y0 - l21 * y1) * d2
+        y3 = (J[3, i] - l30 * y0 - l31 * y1 - l32 * y2) * d3
+        y4 = (J[4, i] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) * d4
+        y5 = (J[5, i] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4) * d5
+        # backward: L^T x = y
+        x5 = y5 * d5
+        x4 = (y4 - l54 * x5) * d4
+        x3 = (y3 - l43 * x4 - l53 * x5) * d3
+        x2 = (y2 - l32 * x3 - l42 * x4 - l52 * x5) * d2
+        x1 = (y1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * d1
+        x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * d0
+        X[0, i] = x0
+        X[1, i] = x1
+        X[2, i] = x2
+        X[3, i] = x3
+        X[4, i] = x4
+        X[5, i] = x5
+        Y[0, i] = w * x0
+        Y[1, i] = w * x1
+        Y[2, i] = w * x2
+        Y[3, i] = w * x3
+        Y[4, i] = w * x4
+        Y[5, i] = w * x5
     return w
 
 
@@ -474,7 +584,7 @@ def weighted_inverse(J, rows, G, L, X, Y):  # type: ignore[no-untyped-def]
         and rows[4] == 4
         and rows[5] == 5
     ):
-        w6 = weighted_inverse6(J, G, L, X, Y)
+        w6 = weighted_inverse6(J, X, Y)
         if w6 > 0.0:
             return w6, True
         for r in range(6):

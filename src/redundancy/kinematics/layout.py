@@ -9,7 +9,8 @@ with shapes written in the chain's size ``n`` (joints) and the task's size
 * the offsets and sizes (``Layout.size``, ``Field.offset``, ``Field.slice``);
 * the compiled kernels' views: ``carve(buf, FIELD, n, m)`` inside numba code,
   where ``FIELD`` is a field's ``key`` bound to a module-level name, gives the
-  C-contiguous view (or, for a field of shape ``()``, the scalar) at no cost;
+  C-contiguous view (or, for a field of shape ``()``, the scalar) at no cost
+  (a borrowed view, valid during the kernel's call: see :mod:`.views`);
 * the Python side's views and packers (``Layout.view``, ``Layout.pack``).
 
 Nobody outside this module spells an offset. Layouts that begin with another
@@ -49,6 +50,7 @@ __all__ = [
     "PLAN_INTS",
     "POSTURE_QP_LAW",
     "STEP_SCRATCH",
+    "STEP_STATE",
     "W_SCRATCH",
     "Field",
     "Layout",
@@ -281,7 +283,8 @@ def _carve_py(buf: np.ndarray, key: Any, n: int, m: int, readonly: bool) -> Any:
 
 def carve(buf: np.ndarray, key: Any, n: int, m: int) -> Any:
     """The field ``key`` (a :attr:`Field.key`) of ``buf``: a C-contiguous view, or the
-    value of a scalar field. In compiled code the view costs nothing; no bounds check
+    value of a scalar field. In compiled code the view costs nothing (it is borrowed: it
+    holds no reference to ``buf`` and must not outlive the call); no bounds check
     (buffers are made by :meth:`Layout.pack` or at :meth:`Layout.size`)."""
     return _carve_py(buf, key, n, m, False)
 
@@ -410,6 +413,14 @@ STEP_SCRATCH = W_SCRATCH.extend(
     },
 )
 
+#: one float buffer holding a fused law's floats, scratch and output (control.kernels.step_state):
+#: the Python call passes 5 arrays instead of 7 (about 0.05 us each in numba's dispatch)
+STEP_STATE = Layout.of(
+    "step state",
+    np.float64,
+    {"floats": (PLAN_FLOATS.total,), "scratch": (STEP_SCRATCH.total,), "qdot": (n,)},
+)
+
 #: a plan's ``law`` vector begins with the law's kind (control.plan.KINDS)
 LAW = Layout.of("law", np.float64, {"kind": ()})
 #: the box-QP law's vector (control.qp_kernels): the gains of QPParameters, then the limits
@@ -439,6 +450,6 @@ POSTURE_QP_LAW = BOX_QP_LAW.extend(
 )
 
 LAYOUTS = (
-    CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, LAW,
-    BOX_QP_LAW, POSTURE_QP_LAW,
+    CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, STEP_STATE,
+    LAW, BOX_QP_LAW, POSTURE_QP_LAW,
 )  # fmt: skip
