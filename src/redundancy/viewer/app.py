@@ -221,7 +221,8 @@ class RobotViewer:
         self._kinds = self._ellipsoid_kinds()
         self._scales = self._ellipsoid_scales()
         self._frame_camera()
-        # the scene's nodes are made when the first browser connects (see _send_scene)
+        # the scene's nodes are made once a browser has painted the panel (_on_drawn), or
+        # by the background preparation (_prepare)
         self.scene = RobotScene(self.server, robot, self.obstacles)
         self._build_gui()
         self.show(self.q, source="start")
@@ -270,8 +271,8 @@ class RobotViewer:
 
     def wait_ready(self, timeout: float = 60.0) -> bool:
         """Wait until the background preparation is done: scene nodes and meshes sent,
-        the list of laws, the follow law's kernels (this takes :data:`SCENE_WAIT` s more
-        when no browser connects)."""
+        the list of laws, the follow law's kernels (without a browser, the scene waits
+        :data:`SCENE_WAIT` s for one first)."""
         return self._ready.wait(timeout)
 
     def set_q(self, q: npt.ArrayLike) -> None:
@@ -620,8 +621,9 @@ class RobotViewer:
 
     # -- background preparation ------------------------------------------------------
     def _prepare(self) -> None:
-        """The scene once the first browser is there (or after SCENE_WAIT s), then what
-        the page can do without at first: meshes, the list of laws, the follow law."""
+        """The scene once a browser has painted the panel (or without one, after
+        SCENE_WAIT s), then, once the page has built the scene, what it can do without at
+        first: meshes, the list of laws, the follow law's kernels."""
         try:
             browser = self._connected.wait(SCENE_WAIT)
             if browser and not self._closed:
