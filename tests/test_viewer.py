@@ -429,7 +429,8 @@ def test_view_command_stopped_by_sigterm_keeps_its_compiled_kernels(tmp_path: Pa
         proc.terminate()
         _, err = proc.communicate(timeout=30)
     assert proc.returncode == 0 and err.strip().endswith("viewer stopped"), err
-    assert list(tmp_path.glob("*/shared/**/*.nbi")), "no kernel kept in the shared cache"
+    kept = list(tmp_path.glob("*/shared/**/*.nbi"))
+    assert kept, f"no kernel kept in the shared cache: {sorted(tmp_path.rglob('*'))[:20]}"
 
 
 @pytest.mark.slow

@@ -162,15 +162,19 @@ def _serve(args: argparse.Namespace) -> int:
 
     viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles,
                          law=args.controller, on_listening=listening)  # fmt: skip
-    if result is not None:
-        viewer.replay(result)
-    print(f"page ready: panel queued {time.perf_counter() - t0:.2f} s after the arguments were "
-          "read (the 3-D scene is sent once a browser has drawn the panel)", flush=True)  # fmt: skip
-    try:
+    try:  # from here on a stop signal closes the viewer (it may come right after the line)
+        if result is not None:
+            viewer.replay(result)
+        print(f"page ready: panel queued {time.perf_counter() - t0:.2f} s after the arguments "
+              "were read (the 3-D scene is sent once a browser has drawn the panel)",
+              flush=True)  # fmt: skip
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:
         if not viewer.close(wait=1.0):  # a kernel still compiling (see _end_process_now)
             atexit.register(_end_process_now, 0)
         print("viewer stopped", file=sys.stderr)
+    except BaseException:
+        viewer.close(wait=1.0)
+        raise
     return 0
