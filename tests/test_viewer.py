@@ -433,6 +433,23 @@ def test_view_command_stopped_by_sigterm_keeps_its_compiled_kernels(tmp_path: Pa
     assert kept, f"no kernel kept in the shared cache: {sorted(tmp_path.rglob('*'))[:20]}"
 
 
+def test_view_command_run_from_a_thread_still_fails_in_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The stop-signal handlers are installed only in the main thread (signal.signal raises
+    elsewhere): main() from another thread gives the usual one-line error."""
+    import threading
+
+    from redundancy.cli.main import main
+
+    codes: list[int] = []
+    th = threading.Thread(target=lambda: codes.append(main(["view", "nope", "--port", "0"])))
+    th.start()
+    th.join(timeout=60)
+    assert codes == [2]
+    assert capsys.readouterr().err.startswith("redundancy: error: unknown model 'nope'")
+
+
 @pytest.mark.slow
 def test_viewer_command_fails_like_the_others_for_a_bad_model() -> None:
     proc = subprocess.run([sys.executable, "-m", "redundancy", "view", "nope"], capture_output=True,

@@ -9,6 +9,7 @@ import logging
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from types import FrameType
@@ -91,7 +92,11 @@ def _end_process_now(code: int) -> None:
 @contextlib.contextmanager
 def stop_signals_interrupt() -> Iterator[None]:
     """SIGTERM and SIGHUP stop the viewer as Ctrl-C does (so that it closes cleanly and the
-    kernels it compiled are kept in the shared numba cache, see ``kernel_cache``)."""
+    kernels it compiled are kept in the shared numba cache, see ``kernel_cache``). Only in
+    the main thread, the one Python delivers signals to (elsewhere nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     kinds = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
     old = {k: signal.signal(k, _interrupt) for k in kinds}
     try:
