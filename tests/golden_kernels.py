@@ -1,4 +1,4 @@
-"""The calls whose numbers the kernel speed-ups must leave unchanged (tests/test_layout.py).
+"""The calls whose numbers the kernel speed-ups must leave unchanged (tests/test_benchmarks.py).
 
 ``python tests/golden_kernels.py`` rewrites tests/data/golden_kernels.json; it was written
 before the speed-ups of issue 15 (see the file's ``commit``).

@@ -446,3 +446,10 @@ def test_a_pickled_controller_steps_and_reports_like_the_original(name: str) -> 
         b = copy.step(q + dq, pose, v).copy()
         np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14)
         assert copy.info.w == pytest.approx(float(rd.manipulability(robot, q + dq)), rel=1e-12)
+
+
+def test_scratch_view_names_the_fields_for_an_unknown_one() -> None:
+    law = rd.GradientProjection(rd.get_model("panda"), rd.Manipulability(), 1.0)
+    assert law.scratch_view("J").shape == (6, 7)
+    with pytest.raises(rd.InputError, match=r"no field 'nope'; fields: frames, J, G"):
+        law.scratch_view("nope")

@@ -98,6 +98,33 @@ def test_nested_and_threaded_entries_share_one_directory(
     assert (tmp_path / KC.fingerprint() / "shared").is_dir()
 
 
+def test_a_forked_child_does_not_inherit_the_parent_s_directory(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import multiprocessing
+
+    from numba.core import config
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("REDUNDANCY_CACHE_DIR", str(tmp_path))
+    before = config.CACHE_DIR
+    with KC.process_cache() as outer:
+        assert outer is not None
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(1) as pool:
+            child_dir, child_private = pool.apply(_child_dirs)
+    assert child_dir == before  # the child's numba cache is not the parent's private one
+    assert child_private is not None and child_private != outer
+
+
+def _child_dirs() -> tuple[object, Path | None]:
+    from numba.core import config
+
+    outside = config.CACHE_DIR
+    with KC.process_cache() as private:
+        return outside, private
+
+
 def test_fingerprint_is_stable() -> None:
     assert KC.fingerprint() == KC.fingerprint()
     assert len(KC.fingerprint()) == 16

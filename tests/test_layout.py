@@ -177,40 +177,79 @@ def test_pure_python_path_gives_the_compiled_numbers(tmp_path: object) -> None:
     assert K.w_gradient_flat.nopython_signatures
 
 
-# the compiled helpers that give borrowed views (valid only during the kernel's call)
+# what gives a borrowed view inside a kernel (kinematics.views)
 _BORROWING = {"carve", "carve_readonly", "view", "view_readonly", "unpack_scratch",
               "chain_views", "w_scratch"}  # fmt: skip
 
 
 def _is_compiled(fn: ast.FunctionDef) -> bool:
-    for d in fn.decorator_list:
-        text = ast.unparse(d)
-        if "jit" in text or "overload" in text or "intrinsic" in text:
-            return True
+    return any("jit" in ast.unparse(d) for d in fn.decorator_list)
+
+
+def _borrowing_call(node: ast.AST) -> bool:
+    if not isinstance(node, ast.Call):
+        return False
+    f = node.func
+    return (f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")) in _BORROWING
+
+
+def _returns_borrowed(value: ast.AST, borrowed: set[str]) -> bool:
+    """The returned value is a borrowed view, or a tuple/subscript holding one (what a call
+    computes from views, a scalar, is not)."""
+    if _borrowing_call(value):
+        return True
+    if isinstance(value, ast.Name):
+        return value.id in borrowed
+    if isinstance(value, ast.Tuple | ast.List):
+        return any(_returns_borrowed(e, borrowed) for e in value.elts)
+    if isinstance(value, ast.Subscript):  # a slice is a view; an element (info[k]) is not
+        sliced = any(isinstance(p, ast.Slice) for p in ast.walk(value.slice))
+        return sliced and _returns_borrowed(value.value, borrowed)
+    if isinstance(value, ast.Attribute | ast.Starred):
+        return _returns_borrowed(value.value, borrowed)
     return False
 
 
-def test_borrowed_views_are_taken_only_in_compiled_code() -> None:
-    """A carved view holds no reference to its buffer (kinematics.views), so Python code
-    must never take one: it takes Layout.view instead."""
+def test_no_compiled_function_returns_a_borrowed_view() -> None:
+    """A carved view holds no reference to its buffer, so a compiled function that Python
+    may call must not return one (Python would get an array that does not keep its memory
+    alive). The helpers that hand views on (chain_views, ...) are plain functions with an
+    overload: from Python they give NumPy views."""
     src = Path(rd.__file__).parent
     offenders = []
     for path in src.rglob("*.py"):
-        if path.name in ("views.py", "layout.py"):
-            continue  # where the views are defined (and their pure-Python twins)
-        tree = ast.parse(path.read_text())
-        for fn in ast.walk(tree):
-            if not isinstance(fn, ast.FunctionDef) or _is_compiled(fn):
+        for fn in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(fn, ast.FunctionDef) or not _is_compiled(fn):
                 continue
+            borrowed = set()
             for node in ast.walk(fn):
-                if isinstance(node, ast.Call):
-                    f = node.func
-                    name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
-                    # LAYOUT.view(...) (an upper-case Layout) is the Python-side view
-                    on_layout = isinstance(f, ast.Attribute) and ast.unparse(f.value).isupper()
-                    if name in _BORROWING and not on_layout:
-                        offenders.append(f"{path.relative_to(src)}:{node.lineno} {fn.name}")
+                if isinstance(node, ast.Assign) and _borrowing_call(node.value):
+                    for t in node.targets:
+                        borrowed |= {n.id for n in ast.walk(t) if isinstance(n, ast.Name)}
+            for node in ast.walk(fn):
+                returned = node.value if isinstance(node, ast.Return) else None
+                if returned is not None and _returns_borrowed(returned, borrowed):
+                    offenders.append(f"{path.relative_to(src)}:{node.lineno} {fn.name}")
     assert offenders == []
+
+
+def test_view_helpers_called_from_python_hold_their_buffers() -> None:
+    import gc
+
+    n, m = 7, 6
+    fb = np.arange(float(LY.PLAN_FLOATS.size(n, m)))
+    ib = LY.PLAN_INTS.pack(n, m, n=n, m=m, types=np.zeros(n, np.int64), rows=np.arange(m))
+    sc = np.arange(float(LY.STEP_SCRATCH.size(n, m)))
+    views = [*K.chain_views(fb, ib)[2:], *K.w_scratch(sc, n, m), *CK.unpack_scratch(sc, n, m)]
+    assert K.chain_views(fb, ib)[:2] == (n, m)
+    expected = [v.copy() for v in views]
+    del fb, ib, sc
+    gc.collect()
+    junk = [np.full(LY.STEP_SCRATCH.size(n, m), -1.0) for _ in range(50)]  # reuse freed memory
+    for v, e in zip(views, expected, strict=True):
+        assert v.base is not None
+        np.testing.assert_array_equal(v, e)
+    assert len(junk) == 50
 
 
 def test_the_state_buffer_holds_the_plan_buffers() -> None:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import os
 import shutil
@@ -57,9 +58,10 @@ _NEEDLE = b"njit(" + b"cache=True"
 config: Any = _numba_config
 
 
+@functools.cache
 def fingerprint() -> str:
     """sha256 (16 hex digits) of every package source that defines cached kernels, and numba's
-    version."""
+    version (computed once a process: the kernels it compiled come from the sources it read)."""
     h = hashlib.sha256(numba.__version__.encode())
     for path in sorted(_PACKAGE.rglob("*.py")):
         text = path.read_bytes()
@@ -176,6 +178,22 @@ def process_cache() -> Iterator[Path | None]:
                     _point_kernels_at_cache()
         if undo is not None:
             _merge(*undo[1:])
+
+
+def _after_fork_in_child() -> None:
+    """A forked child starts outside process_cache, with numba's cache where it was before
+    the parent entered: it must not compile into the parent's private directory (nor wait
+    on a lock the parent held at the fork)."""
+    global _LOCK
+    _LOCK = threading.Lock()
+    undo = _state["undo"]
+    if undo is not None:
+        config.CACHE_DIR = undo[0]
+        _point_kernels_at_cache()
+    _state.update(depth=0, private=None, undo=None)
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def _start() -> Path | None:

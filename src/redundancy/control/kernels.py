@@ -10,10 +10,13 @@ singularity.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
+from numba.extending import overload
 
+from ..errors import InputError
 from ..kinematics.kernels import (
     cho_solve_columns,
     cholesky,
@@ -173,11 +176,11 @@ def plan_sizes(n: int, m: int) -> tuple[int, int, int]:
     return PLAN_FLOATS.size(n, m), PLAN_INTS.size(n, m), STEP_SCRATCH.size(n, m)
 
 
-@_jit
-def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
+def unpack_scratch(sc: np.ndarray, n: int, m: int) -> tuple[np.ndarray, ...]:
     """The ``STEP_SCRATCH`` views: frames, J, G, L, X, Y, xi, e6, B, U, S, info.
 
-    Borrowed views, for compiled callers only (Python takes :func:`scratch_view`)."""
+    NumPy views (holding ``sc``) from Python; borrowed views inside a kernel, where the
+    same body is compiled (as :func:`~redundancy.kinematics.kernels.chain_views`)."""
     frames, J, G, L, X, Y = w_scratch(sc, n, m)
     return (
         frames, J, G, L, X, Y,
@@ -188,6 +191,11 @@ def unpack_scratch(sc, n, m):  # type: ignore[no-untyped-def]
         carve(sc, _S, n, m),
         carve(sc, _INFO, n, m),
     )  # fmt: skip
+
+
+@overload(unpack_scratch)
+def _unpack_scratch_compiled(sc: np.ndarray, n: int, m: int) -> Any:
+    return unpack_scratch
 
 
 @_jit
@@ -399,7 +407,15 @@ def state_views(st: np.ndarray, n: int, m: int) -> tuple[np.ndarray, np.ndarray,
 
 
 def scratch_view(sc: np.ndarray, name: str, n: int, m: int) -> np.ndarray:
-    """A Python-side view of the ``STEP_SCRATCH`` field ``name`` of ``sc`` (J, X, xi, ...)."""
+    """A Python-side view of the ``STEP_SCRATCH`` field ``name`` of ``sc`` (J, X, xi, ...).
+
+    Raises:
+        InputError: no such field (the message lists the fields).
+    """
+    if name not in STEP_SCRATCH.names:
+        raise InputError(
+            f"the step's scratch has no field {name!r}; fields: {', '.join(STEP_SCRATCH.names)}"
+        )
     out: np.ndarray = STEP_SCRATCH.view(sc, name, n, m)
     return out
 

@@ -94,7 +94,7 @@ class _FusedLaw(Controller):
     def scratch_view(self, name: str) -> np.ndarray:
         """A view of the step's scratch field ``name`` (``J``, ``X``, ``xi``, ``frames``, ...;
         see ``STEP_SCRATCH``), as the last step left it."""
-        return CK.scratch_view(self._sc, name, self._c.n, self._c.m)
+        return CK.scratch_view(self._sc, name, self._c.n, self._c.m)  # InputError if unknown
 
     @property
     def plan(self) -> CompiledPlan | None:

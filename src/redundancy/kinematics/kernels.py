@@ -17,9 +17,11 @@ Batch kernels split the batch into one chunk per thread.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
+from numba.extending import overload
 
 from .layout import CHAIN_FLOATS, CHAIN_INTS, W_SCRATCH, carve, carve_readonly
 
@@ -795,10 +797,12 @@ _X = W_SCRATCH["X"].key
 _Y = W_SCRATCH["Y"].key
 
 
-@_jit
-def chain_views(fb, ib):  # type: ignore[no-untyped-def]
+def chain_views(fb: np.ndarray, ib: np.ndarray) -> tuple[Any, ...]:
     """n, m and the chain's parents, axes, types, rows from buffers that begin with
-    ``CHAIN_FLOATS`` and ``CHAIN_INTS`` (the control plan's do)."""
+    ``CHAIN_FLOATS`` and ``CHAIN_INTS`` (the control plan's do).
+
+    Called from Python it gives NumPy views, which hold their buffer; inside a kernel the
+    same body is compiled (the overload below) and gives borrowed views (:mod:`.views`)."""
     n = carve(ib, _N, 0, 0)
     m = carve(ib, _M, 0, 0)
     parents = carve_readonly(fb, _PARENTS, n, m)
@@ -808,11 +812,11 @@ def chain_views(fb, ib):  # type: ignore[no-untyped-def]
     return n, m, parents, axes, types, rows
 
 
-@_jit
-def w_scratch(sc, n, m):  # type: ignore[no-untyped-def]
+def w_scratch(sc: np.ndarray, n: int, m: int) -> tuple[np.ndarray, ...]:
     """Views of the ``W_SCRATCH`` fields at the start of ``sc``: frames (n+1, 4, 4),
     J (6, n), G (m, m), L (m, m), X (m, n), Y (6, n). Other scratch layouts (the
-    control step's) begin with this one."""
+    control step's) begin with this one. NumPy views from Python, borrowed in a kernel
+    (as :func:`chain_views`)."""
     return (
         carve(sc, _FRAMES, n, m),
         carve(sc, _J, n, m),
@@ -821,6 +825,18 @@ def w_scratch(sc, n, m):  # type: ignore[no-untyped-def]
         carve(sc, _X, n, m),
         carve(sc, _Y, n, m),
     )
+
+
+# in compiled code, the functions' own bodies (their carve calls become borrowed views);
+# numba wants the typing function's signature, annotations included, to be the body's
+@overload(chain_views)
+def _chain_views_compiled(fb: np.ndarray, ib: np.ndarray) -> Any:
+    return chain_views
+
+
+@overload(w_scratch)
+def _w_scratch_compiled(sc: np.ndarray, n: int, m: int) -> Any:
+    return w_scratch
 
 
 @_jit
