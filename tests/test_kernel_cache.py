@@ -147,3 +147,19 @@ def test_two_cold_processes_fill_one_cache(tmp_path: Path) -> None:
     third = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert third.returncode == 0 and third.stdout == outs[0]
     assert not list((tmp_path / "cache").glob("*/p-*"))  # private directories removed
+
+
+def test_stale_private_directories_of_dead_processes_are_removed(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    dead = int(proc.stdout)  # a pid that has ended
+    old, young, alive = (tmp_path / f"p-{dead}-aaaa", tmp_path / f"p-{dead}-bbbb",
+                         tmp_path / f"p-{os.getppid()}-cccc")  # fmt: skip
+    for d in (old, young, alive):
+        (d / "mod").mkdir(parents=True)
+    day_ago = KC.STALE_AGE_S + 60
+    for d in (old, alive):
+        t = os.stat(d).st_mtime - day_ago
+        os.utime(d, (t, t))
+    assert KC.remove_stale(tmp_path) == [old]
+    assert not old.exists() and young.exists() and alive.exists()

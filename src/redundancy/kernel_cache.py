@@ -21,6 +21,8 @@ file only, so code that one module inlines from another goes stale when the othe
   back (machine code first, index last, each by an atomic rename), but only if the shared
   index is still the one the process started from; if another process changed it meanwhile,
   this process's additions are dropped (compiled again when next needed), never mixed.
+* A private directory left by a killed process (its pid gone, unchanged for a day) is
+  removed by the next process that starts (:func:`remove_stale`).
 
 The command line uses it for every command, and every task that a sweep sends to a Dask
 cluster runs inside it on its worker (:func:`run_cached`); a ``multiprocessing`` worker can
@@ -40,6 +42,7 @@ import os
 import shutil
 import sys
 import threading
+import time
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -49,7 +52,10 @@ import numba
 from numba.core import config as _numba_config
 from numba.core.dispatcher import Dispatcher
 
-__all__ = ["cache_root", "fingerprint", "merge_back", "process_cache", "run_cached", "seed"]
+__all__ = [
+    "cache_root", "fingerprint", "merge_back", "process_cache", "remove_stale", "run_cached",
+    "seed",
+]  # fmt: skip
 
 _PACKAGE = Path(__file__).resolve().parent
 # a module that holds cached kernels says so (written in two parts so that this file does not)
@@ -208,12 +214,37 @@ def _start() -> Path | None:
         with _locked(lock, exclusive=False):
             shared.mkdir(parents=True, exist_ok=True)
             seeded = seed(shared, private)
+        remove_stale(base)
     except OSError:
         return None  # no writable cache here: numba's default cache
     _state["undo"] = (config.CACHE_DIR, private, shared, lock, seeded)
     config.CACHE_DIR = str(private)
     _point_kernels_at_cache()
     return private
+
+
+STALE_AGE_S = 86_400.0  # a private directory left this long by a process that is gone
+
+
+def remove_stale(base: Path, age_s: float = STALE_AGE_S) -> list[Path]:
+    """Remove the private directories under ``base`` that a killed process left behind:
+    its pid is not running here and the directory has not changed for ``age_s`` seconds
+    (the age guards against a process of the same pid in another pid namespace). Returns
+    what was removed."""
+    removed = []
+    now = time.time()
+    for d in base.glob("p-*-*"):
+        try:
+            pid = int(d.name.split("-")[1])
+            if pid == os.getpid() or now - d.stat().st_mtime < age_s:
+                continue
+            os.kill(pid, 0)  # raises if no such process
+        except ProcessLookupError:
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d)
+        except (ValueError, OSError):
+            continue  # not ours to judge (a live process of another user, a stray name)
+    return removed
 
 
 def _merge(private: Path, shared: Path, lock: Path, seeded: dict[str, int]) -> None:
