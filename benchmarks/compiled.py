@@ -8,7 +8,9 @@ import numpy as np
 from redundancy.control.plan import CompiledPlan, plan_step
 
 
-@nb.njit(cache=True, nogil=True)
+# not cached: numba would key the cached loop on this file alone and keep running the old
+# step inlined in it after the package's kernels change (compiling it takes about a second)
+@nb.njit(nogil=True)
 def _loop(q, pose, v6, fb, ib, sc, law, qdot, number):  # type: ignore[no-untyped-def]
     for _ in range(number):
         plan_step(q, pose, v6, fb, ib, sc, law, qdot)
