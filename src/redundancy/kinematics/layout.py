@@ -34,10 +34,10 @@ import numba as nb
 import numpy as np
 import numpy.typing as npt
 from numba.core import types as nbt
-from numba.extending import overload
+from numba.extending import lower_builtin, type_callable
 
 from ..errors import InputError
-from .views import view, view_readonly
+from .views import borrowed_view
 
 __all__ = [
     "BOX_QP_LAW",
@@ -294,49 +294,67 @@ def carve_readonly(buf: np.ndarray, key: Any, n: int, m: int) -> Any:
     return _carve_py(buf, key, n, m, True)
 
 
-def _carve_overload(readonly: bool) -> Any:
-    make = view_readonly if readonly else view
-
-    def typer(buf, key, n, m):  # type: ignore[no-untyped-def]
-        k: Any = key  # numba's type objects carry no type hints of use here
-        if not (isinstance(key, nbt.BaseTuple) and len(k) == 2):
-            return None
-        ndim = len(k[1])
-        if ndim == 0:
-
-            def scalar(buf, key, n, m):  # type: ignore[no-untyped-def]
-                return buf[at(key[0], n, m)]
-
-            return scalar
-        if ndim == 1:
-
-            def v1(buf, key, n, m):  # type: ignore[no-untyped-def]
-                return make(buf, at(key[0], n, m), (at(key[1][0], n, m),))
-
-            return v1
-        if ndim == 2:
-
-            def v2(buf, key, n, m):  # type: ignore[no-untyped-def]
-                d = key[1]
-                return make(buf, at(key[0], n, m), (at(d[0], n, m), at(d[1], n, m)))
-
-            return v2
-        if ndim == 3:
-
-            def v3(buf, key, n, m):  # type: ignore[no-untyped-def]
-                d = key[1]
-                return make(buf, at(key[0], n, m), (at(d[0], n, m), at(d[1], n, m), at(d[2], n, m)))
-
-            return v3
+def _carve_type(buf: Any, key: Any, n: Any, m: Any, readonly: bool) -> Any:
+    """The numba type of ``carve(buf, key, n, m)``, or None where it does not apply."""
+    k: Any = key  # numba's type objects carry no type hints of use here
+    if not (isinstance(buf, nbt.Array) and buf.ndim == 1 and buf.layout == "C"):
         return None
+    if not (isinstance(key, nbt.BaseTuple) and len(k) == 2):
+        return None
+    if not (isinstance(n, nbt.Integer) and isinstance(m, nbt.Integer)):
+        return None
+    ndim = len(k[1])
+    if ndim == 0:
+        return buf.dtype
+    return nbt.Array(buf.dtype, ndim, "C", readonly=readonly or not buf.mutable)
 
-    return typer
+
+def _carve_lower(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+    """LLVM of a carve, in place: the offset and shape polynomials, then the value or the
+    borrowed view (:func:`.views.borrowed_view`)."""
+    from numba.np.arrayobj import make_array
+
+    buf_t, key_t, n_t, m_t = sig.args
+    nv = context.cast(builder, args[2], n_t, nbt.intp)
+    mv = context.cast(builder, args[3], m_t, nbt.intp)
+
+    def size(coeffs: Any, coeffs_t: Any) -> Any:  # sum c_k n^a m^b, as Size.__call__
+        total = context.get_constant(nbt.intp, 0)
+        for j, (a, b) in enumerate(_MONOMIALS):
+            c = context.cast(builder, builder.extract_value(coeffs, j), coeffs_t[j], nbt.intp)
+            for _ in range(a):
+                c = builder.mul(c, nv)
+            for _ in range(b):
+                c = builder.mul(c, mv)
+            total = builder.add(total, c)
+        return total
+
+    off = size(builder.extract_value(args[1], 0), key_t[0])
+    shape_v, shape_t = builder.extract_value(args[1], 1), key_t[1]
+    dims = [size(builder.extract_value(shape_v, d), shape_t[d]) for d in range(len(shape_t))]
+    if not dims:
+        data = make_array(buf_t)(context, builder, args[0]).data  # type: ignore[no-untyped-call]
+        return builder.load(builder.gep(data, [off]))
+    return borrowed_view(context, builder, buf_t, args[0], off, dims, sig.return_type)
 
 
-# not inline="always": numba's IR-level dead-code pass does not see that the view aliases
-# ``buf`` and drops a write into a view that is not read again
-overload(carve)(_carve_overload(False))
-overload(carve_readonly)(_carve_overload(True))
+def _register_carve(fn: Any, readonly: bool) -> None:
+    """Make the Python function ``fn`` compile in place in numba code: typed by
+    :func:`_carve_type`, lowered by :func:`_carve_lower`. (An ``@overload`` compiled an
+    implementation function for every signature: about 1.7 s of a cold start.)"""
+
+    @type_callable(fn)
+    def _typing(context):  # type: ignore[no-untyped-def]
+        def typer(buf, key, n, m):  # type: ignore[no-untyped-def]
+            return _carve_type(buf, key, n, m, readonly)
+
+        return typer
+
+    lower_builtin(fn, nbt.Any, nbt.Any, nbt.Any, nbt.Any)(_carve_lower)  # type: ignore[no-untyped-call]
+
+
+_register_carve(carve, readonly=False)
+_register_carve(carve_readonly, readonly=True)
 
 
 # ---------------------------------------------------------------------------

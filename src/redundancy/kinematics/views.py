@@ -45,10 +45,38 @@ def _view_readonly_py(buf: np.ndarray, offset: int, shape: tuple[int, ...]) -> n
     return out
 
 
+def borrowed_view(context: Any, builder: Any, buf_t: Any, buf: Any, off: Any, dims: Any,
+                  view_t: Any) -> Any:  # fmt: skip
+    """LLVM of the C-ordered view ``view_t`` of ``buf[off : off + prod(dims)]`` (numba
+    lowering; ``off`` and ``dims`` are intp values): no meminfo, no reference counting."""
+    from numba import types
+    from numba.np.arrayobj import make_array, populate_array
+
+    src = make_array(buf_t)(context, builder, buf)
+    intp = context.get_value_type(types.intp)
+    itemsize = context.get_abi_sizeof(context.get_data_type(buf_t.dtype))
+    ndim = len(dims)
+    strides = [intp(0)] * ndim
+    step = intp(itemsize)
+    for k in range(ndim - 1, -1, -1):
+        strides[k] = step
+        step = builder.mul(step, dims[k])
+    out = make_array(view_t)(context, builder)
+    populate_array(
+        out,
+        data=builder.gep(src.data, [off]),
+        shape=list(dims),
+        strides=strides,
+        itemsize=intp(itemsize),
+        meminfo=None,
+        parent=None,
+    )
+    return out._getvalue()
+
+
 def _view_intrinsic(readonly: bool) -> Any:
     from numba import types
     from numba.extending import intrinsic
-    from numba.np.arrayobj import make_array, populate_array
 
     def typer(typingctx: Any, buf: Any, offset: Any, shape: Any) -> Any:
         if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"):
@@ -62,30 +90,12 @@ def _view_intrinsic(readonly: bool) -> Any:
 
         def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
             buf_t, off_t, shape_t = sig.args
-            src = make_array(buf_t)(context, builder, args[0])
-            intp = context.get_value_type(types.intp)
             off = context.cast(builder, args[1], off_t, types.intp)
             dims = [
                 context.cast(builder, builder.extract_value(args[2], k), shape_t.dtype, types.intp)
                 for k in range(ndim)
             ]
-            itemsize = context.get_abi_sizeof(context.get_data_type(buf_t.dtype))
-            strides = [intp(0)] * ndim
-            step = intp(itemsize)
-            for k in range(ndim - 1, -1, -1):
-                strides[k] = step
-                step = builder.mul(step, dims[k])
-            out = make_array(sig.return_type)(context, builder)
-            populate_array(
-                out,
-                data=builder.gep(src.data, [off]),
-                shape=dims,
-                strides=strides,
-                itemsize=intp(itemsize),
-                meminfo=None,
-                parent=None,
-            )
-            return out._getvalue()
+            return borrowed_view(context, builder, buf_t, args[0], off, dims, sig.return_type)
 
         return view_type(buf, offset, shape), codegen
 
