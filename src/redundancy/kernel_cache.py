@@ -158,7 +158,7 @@ def _point_kernels_at_cache() -> None:
 
 # the process's state: how many bodies run inside process_cache, and how to undo its set-up
 _LOCK = threading.Lock()
-_state: dict[str, Any] = {"depth": 0, "private": None, "undo": None}
+_state: dict[str, Any] = {"depth": 0, "undo": None}
 
 
 @contextlib.contextmanager
@@ -168,9 +168,10 @@ def process_cache() -> Iterator[Path | None]:
     in one process share the directory set up by the first; the last exit merges back."""
     with _LOCK:
         if _state["depth"] == 0:
-            _state["private"] = _start()
+            _start()
         _state["depth"] += 1
-        private: Path | None = _state["private"]
+        undo = _state["undo"]
+        private: Path | None = undo[1] if undo is not None else None
     try:
         yield private
     finally:
@@ -178,7 +179,7 @@ def process_cache() -> Iterator[Path | None]:
             _state["depth"] -= 1
             undo = None
             if _state["depth"] == 0:
-                undo, _state["undo"], _state["private"] = _state["undo"], None, None
+                undo, _state["undo"] = _state["undo"], None
                 if undo is not None:
                     config.CACHE_DIR = undo[0]
                     _point_kernels_at_cache()
@@ -196,16 +197,17 @@ def _after_fork_in_child() -> None:
     if undo is not None:
         config.CACHE_DIR = undo[0]
         _point_kernels_at_cache()
-    _state.update(depth=0, private=None, undo=None)
+    _state.update(depth=0, undo=None)
 
 
 os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
-def _start() -> Path | None:
-    """Point numba at a private directory seeded from the shared cache (None: left alone)."""
+def _start() -> None:
+    """Point numba at a private directory seeded from the shared cache, and record how to
+    undo that in ``_state["undo"]`` (left None when numba's cache is left alone)."""
     if os.environ.get("NUMBA_CACHE_DIR") or config.DISABLE_JIT:
-        return None
+        return
     base = cache_root() / fingerprint()
     shared = base / "shared"
     private = base / f"p-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -216,11 +218,10 @@ def _start() -> Path | None:
             seeded = seed(shared, private)
         remove_stale(base)
     except OSError:
-        return None  # no writable cache here: numba's default cache
+        return  # no writable cache here: numba's default cache
     _state["undo"] = (config.CACHE_DIR, private, shared, lock, seeded)
     config.CACHE_DIR = str(private)
     _point_kernels_at_cache()
-    return private
 
 
 STALE_AGE_S = 86_400.0  # a private directory left this long by a process that is gone

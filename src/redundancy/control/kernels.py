@@ -16,7 +16,6 @@ import numba as nb
 import numpy as np
 from numba.extending import overload
 
-from ..errors import InputError
 from ..kinematics.kernels import (
     cho_solve_columns,
     cholesky,
@@ -407,15 +406,8 @@ def state_views(st: np.ndarray, n: int, m: int) -> tuple[np.ndarray, np.ndarray,
 
 
 def scratch_view(sc: np.ndarray, name: str, n: int, m: int) -> np.ndarray:
-    """A Python-side view of the ``STEP_SCRATCH`` field ``name`` of ``sc`` (J, X, xi, ...).
-
-    Raises:
-        InputError: no such field (the message lists the fields).
-    """
-    if name not in STEP_SCRATCH.names:
-        raise InputError(
-            f"the step's scratch has no field {name!r}; fields: {', '.join(STEP_SCRATCH.names)}"
-        )
+    """A Python-side view of the ``STEP_SCRATCH`` field ``name`` of ``sc`` (J, X, xi, ...);
+    InputError, listing the fields, for an unknown name."""
     out: np.ndarray = STEP_SCRATCH.view(sc, name, n, m)
     return out
 

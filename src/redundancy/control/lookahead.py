@@ -139,21 +139,16 @@ class LookaheadQP(Controller):
         self.robot = robot
         self.params = p = params if params is not None else LookaheadParameters()
         self._reactive = QPLaw(robot, Manipulability(), p.reactive)
-        reactive = self._reactive.plan
-        if reactive is None:  # not reached: a weighted task without obstacles is compiled
-            raise InputError("qp-lookahead needs the compiled box-QP law")
         vlim = np.asarray(robot.velocity_limits, float)
         self._posture_base = QK.pack_law(BOX_QP, p.posture.scalars(), lo, hi, vlim)
         self._lo, self._hi = lo, hi
         # the planner's own kinematics buffers: xi = dw/dq
         self._kin_law = GradientProjection(robot, Manipulability(), 1.0)
-        if self._kin_law.plan is None:  # not reached: w is a fused criterion
-            raise InputError("qp-lookahead needs the fused kinematics")
         rng = np.random.default_rng(p.ik_seed)
         span = (np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
         self._starts = rng.uniform(*span, size=(p.ik_starts, robot.n))
         self._posture_law: np.ndarray | None = None  # the posture QP's law vector, if planned
-        self._bind()
+        self._bind()  # checks that both inner laws have compiled plans
         self._goal: np.ndarray | None = None
         self._settings: ReachSettings | None = None
         self._kind = REACTIVE
@@ -165,8 +160,11 @@ class LookaheadQP(Controller):
 
     def _bind(self) -> None:
         rp, kin = self._reactive.plan, self._kin_law.plan
-        if rp is None or kin is None:  # not reached: checked when built
+        # not reached: a weighted task without obstacles is compiled, and w is fused
+        if rp is None:
             raise InputError("qp-lookahead needs the compiled box-QP law")
+        if kin is None:
+            raise InputError("qp-lookahead needs the fused kinematics")
         self._reactive_plan, self._kin = rp, kin
         self._plan = rp
         if self._posture_law is not None:

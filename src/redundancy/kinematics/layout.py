@@ -220,10 +220,19 @@ class Layout:
     def names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.fields)
 
+    def field(self, name: str) -> Field:
+        """The field ``name``; InputError (listing the fields) for an unknown one."""
+        try:
+            return self[name]
+        except KeyError:
+            raise InputError(
+                f"layout {self.name!r} has no field {name!r}; fields: {', '.join(self.names)}"
+            ) from None
+
     def view(self, buf: np.ndarray, name: str, n: int, m: int) -> Any:
         """The field ``name`` of ``buf`` as a writeable view (a field of shape () gives a
-        (1,) view, so that it can be written in place)."""
-        f = self[name]
+        (1,) view, so that it can be written in place). InputError for an unknown field."""
+        f = self.field(name)
         part = buf[f.slice(n, m)]
         return part.reshape(f.shape_at(n, m)) if f.shape else part
 
@@ -237,12 +246,7 @@ class Layout:
         """
         buf: np.ndarray = np.zeros(self.size(n, m), dtype=self.dtype)
         for key, value in values.items():
-            try:
-                f = self[key]
-            except KeyError:
-                raise InputError(
-                    f"layout {self.name!r} has no field {key!r}; fields: {', '.join(self.names)}"
-                ) from None
+            f = self.field(key)
             a = np.asarray(value)
             want = f.shape_at(n, m)
             if a.shape != want and not (want == () and a.size == 1):
