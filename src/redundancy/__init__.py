@@ -48,6 +48,7 @@ from .errors import (
     ModelError,
     NumericalError,
     RedundancyError,
+    ShapeError,
     SimulationError,
     WorkspaceError,
 )
@@ -82,6 +83,7 @@ __all__ = [
     "Result",
     "Robot",
     "SelfMotion",
+    "ShapeError",
     "SimulationError",
     "Task",
     "TaskLevel",

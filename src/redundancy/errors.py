@@ -14,6 +14,7 @@ __all__ = [
     "ModelError",
     "NumericalError",
     "RedundancyError",
+    "ShapeError",
     "SimulationError",
     "WorkspaceError",
 ]
@@ -29,6 +30,20 @@ class ModelError(RedundancyError):
 
 class InputError(RedundancyError, ValueError):
     """A numeric input has the wrong shape, is not finite, or is out of range."""
+
+
+class ShapeError(InputError):
+    """An array given to a step has the wrong length or shape for the law's robot.
+
+    Raised by the compiled fast path, where a message cannot be formatted: the
+    arguments are ``(what, got, expected)`` and the message is made from them.
+    """
+
+    def __str__(self) -> str:
+        if len(self.args) == 3:
+            what, got, expected = self.args
+            return f"step: {what}: {got} given, {expected} expected"
+        return super().__str__()
 
 
 class WorkspaceError(RedundancyError):

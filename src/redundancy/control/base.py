@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import InputError, ModelError, NumericalError
+from ..errors import InputError, ModelError, NumericalError, ShapeError
 from ..robot import Robot
 
 if TYPE_CHECKING:
@@ -220,6 +220,25 @@ class Controller(ABC):
                 f"(w = {self.info.w:.3g})"
             )
         return np.array(qdot, dtype=float)
+
+
+def check_step_inputs(n: int, q: object, pose: object, velocity: object) -> None:
+    """The size and dtype checks of the fast path, in Python: ShapeError unless q is an
+    (n,), pose a (4, 4) and velocity a (6,) float64 array.
+
+    Laws stepped in Python call it first; compiled laws make the same checks inside
+    their kernel and call this only to word the refusal of an argument numba could not
+    type (a list, a 2-D q).
+    """
+    for name, a, shape in (("q", q, (n,)), ("pose", pose, (4, 4)), ("velocity", velocity, (6,))):
+        if not isinstance(a, np.ndarray) or a.dtype != np.float64:
+            got = f"a {a.dtype} array" if isinstance(a, np.ndarray) else type(a).__name__
+            raise ShapeError(
+                f"step: {name} must be a float64 array of shape {shape}, got {got} "
+                "(Controller.velocity takes any numbers)"
+            )
+        if a.shape != shape:
+            raise ShapeError(f"step: {name} must have shape {shape}, got {a.shape}")
 
 
 def gains6(robot: Robot, h1: float | npt.ArrayLike | None) -> np.ndarray:

@@ -14,8 +14,10 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from numba import types as nbt
 from numba.extending import overload
 
+from ..errors import ShapeError
 from ..kinematics.kernels import (
     cho_solve_columns,
     cholesky,
@@ -128,6 +130,58 @@ def damped_inverse(J, rows, G, L, X, B, U, S, damp_eps, damp_lmax2, info):  # ty
         cho_solve_columns(L, X)
 
 
+# -- what the step can check in nanoseconds ----------------------------------
+# The fast path skips the validation of values, never of sizes: a q, pose or
+# velocity of the wrong size would make the kernels read and write outside their
+# buffers. Dtype and rank are decided when numba types the call (no run-time
+# cost); the lengths are four integer comparisons.
+
+
+_NOT_FLOAT64 = (
+    "step: q (n,), pose (4, 4), velocity (6,) and q_dot (n,) must be float64 arrays "
+    "(Controller.velocity takes any numbers)"
+)
+
+
+def require_float64(a: object, ndim: int) -> None:
+    """ShapeError unless ``a`` is a float64 array of rank ``ndim`` (1 or 2)."""
+    if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.ndim == ndim):
+        raise ShapeError(_NOT_FLOAT64)
+
+
+@overload(require_float64)
+def _require_float64_compiled(a, ndim):  # type: ignore[no-untyped-def]
+    # decided when numba types the call: nothing is left of it in a float64 step
+    ok = isinstance(a, nbt.Array) and a.dtype == nbt.float64
+    rank = getattr(ndim, "literal_value", None)
+    if ok and (rank is None or a.ndim == rank):
+        return lambda a, ndim: None
+
+    def refuse(a, ndim):  # type: ignore[no-untyped-def]
+        raise ShapeError(_NOT_FLOAT64)
+
+    return refuse
+
+
+@_jit
+def check_step_arrays(q, T_ref, v_ref, qdot, n):  # type: ignore[no-untyped-def]
+    """ShapeError unless q and qdot are (n,), T_ref (4, 4) and v_ref (6,) float64 arrays."""
+    require_float64(q, 1)
+    require_float64(T_ref, 2)
+    require_float64(v_ref, 1)
+    require_float64(qdot, 1)
+    if q.shape[0] != n:
+        raise ShapeError("q values", q.shape[0], n)
+    if v_ref.shape[0] != 6:
+        raise ShapeError("velocity values", v_ref.shape[0], 6)
+    if T_ref.shape[0] != 4:
+        raise ShapeError("pose rows", T_ref.shape[0], 4)
+    if T_ref.shape[1] != 4:
+        raise ShapeError("pose columns", T_ref.shape[1], 4)
+    if qdot.shape[0] != n:
+        raise ShapeError("q_dot values", qdot.shape[0], n)
+
+
 # -- the packed entry point -------------------------------------------------
 # A Python call into numba costs about 0.1 us per array argument, so the fused
 # step takes its fixed data in two flat buffers laid out by ``PLAN_FLOATS`` and
@@ -232,6 +286,7 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
     # tuple's reference counting cost 0.22 us a step, direct views cost nothing
     n = carve(ib, _N, 0, 0)
     m = carve(ib, _M, 0, 0)
+    check_step_arrays(q, T_ref, v_ref, qdot, n)
     parents = carve_readonly(fb, _PARENTS, n, m)
     axes = carve_readonly(fb, _AXES, n, m)
     types = carve(ib, _TYPES, n, m)

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+from numba.core.errors import TypingError
 
 from ..robot import Robot
 from . import kernels as CK
@@ -18,6 +19,7 @@ from .base import (
     Controller,
     Damping,
     RateLimit,
+    check_step_inputs,
     gains6,
     positive_number,
 )
@@ -115,15 +117,21 @@ class _FusedLaw(Controller):
         """The fast path: q (n,), desired pose (4, 4) and velocity (6,), all float64 and
         C-contiguous; one call of the fused kernel.
 
-        Inputs are not validated and the returned array is overwritten by the
-        next call; :meth:`velocity` is the checked entry point.
+        Values are not validated (:meth:`velocity` is the checked entry point) and the
+        returned array is overwritten by the next call. Sizes and dtypes are: a q, pose
+        or velocity that does not fit the robot raises ShapeError (an InputError).
         """
         if self._python_terms:
+            check_step_inputs(self._c.n, q, pose, velocity)
             p_extra = self._extra(q)
             CK.step_state(q, pose, velocity, self._state, self._ib)
             self._info[CK.INFO_P] += p_extra
-        else:
+            return self._qdot
+        try:
             CK.step_state(q, pose, velocity, self._state, self._ib)
+        except TypingError:  # numba could not type the arguments (a list, a 2-D q)
+            check_step_inputs(self._c.n, q, pose, velocity)
+            raise
         return self._qdot
 
     @property

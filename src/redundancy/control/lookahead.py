@@ -43,13 +43,14 @@ from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba.core.errors import TypingError
 
 from ..errors import InputError
 from ..robot import Robot
 from . import lookahead_kernels as LK
 from . import qp_kernels as QK
 from . import reach_kernels as RK
-from .base import ControlInfo, Controller
+from .base import ControlInfo, Controller, check_step_inputs
 from .criteria import Manipulability
 from .laws import GradientProjection
 from .plan import BOX_QP, CompiledPlan, plan_step
@@ -245,7 +246,11 @@ class LookaheadQP(Controller):
         p = self._plan
         if self._goal is not None and not np.array_equal(pose, self._goal):
             p = self._reactive_plan  # a pose the plan is not for
-        plan_step(q, pose, velocity, p.floats, p.ints, p.scratch, p.law, self._qdot)
+        try:
+            plan_step(q, pose, velocity, p.floats, p.ints, p.scratch, p.law, self._qdot)
+        except TypingError:  # numba could not type the arguments (a list, a 2-D q)
+            check_step_inputs(self.robot.n, q, pose, velocity)
+            raise
         return self._qdot
 
     @property

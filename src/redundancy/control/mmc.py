@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import InputError, NumericalError
 from ..robot import Robot
 from . import qp_kernels as QK
-from .base import ControlInfo, Controller
+from .base import ControlInfo, Controller, check_step_inputs
 from .criteria import Manipulability
 from .laws import GradientProjection
 from .qp import QPProblem
@@ -183,6 +183,7 @@ class MMC(Controller):
     def step(
         self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
     ) -> np.ndarray:
+        check_step_inputs(self.robot.n, q, pose, velocity)
         x = self.problem(q, pose, velocity).solve(self.solver)
         if x is None or not np.all(np.isfinite(x)):
             raise NumericalError(

@@ -42,7 +42,14 @@ from ..errors import InputError
 from ..kinematics import kernels as K
 from ..robot import Robot
 from . import kernels as CK
-from .base import ControlInfo, Controller, Damping, gains6, positive_number
+from .base import (
+    ControlInfo,
+    Controller,
+    Damping,
+    check_step_inputs,
+    gains6,
+    positive_number,
+)
 from .criteria import Criterion
 from .projection import damped_pinv
 from .task_priority import SecondaryTask
@@ -156,6 +163,7 @@ class PriorityStack(Controller):
     def step(
         self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
     ) -> np.ndarray:
+        check_step_inputs(self.robot.n, q, pose, velocity)
         Js = self.level_jacobians(q)
         vs = self._commands(q, pose, velocity, t)
         n = self.robot.n

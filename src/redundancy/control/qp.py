@@ -39,13 +39,14 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 import numpy.typing as npt
+from numba.core.errors import TypingError
 
 from ..errors import InputError, NumericalError
 from ..geometry.shapes import Obstacle
 from ..kinematics.layout import PLAN_FLOATS
 from ..robot import Robot
 from . import qp_kernels as QK
-from .base import ControlInfo, Controller
+from .base import ControlInfo, Controller, check_step_inputs
 from .criteria import Criterion, Manipulability, point_jacobian
 from .laws import GradientProjection
 from .plan import BOX_QP, CompiledPlan, plan_step
@@ -258,8 +259,13 @@ class QPLaw(Controller):
     ) -> np.ndarray:
         p = self._compiled
         if p is not None:
-            plan_step(q, pose, velocity, p.floats, p.ints, p.scratch, p.law, self._qdot)
+            try:
+                plan_step(q, pose, velocity, p.floats, p.ints, p.scratch, p.law, self._qdot)
+            except TypingError:  # numba could not type the arguments (a list, a 2-D q)
+                check_step_inputs(self.robot.n, q, pose, velocity)
+                raise
             return self._qdot
+        check_step_inputs(self.robot.n, q, pose, velocity)
         return self._solve(q, pose, velocity)
 
     def problem(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> QPProblem:

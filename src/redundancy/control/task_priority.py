@@ -22,7 +22,14 @@ from ..errors import InputError
 from ..kinematics import kernels as K
 from ..robot import Robot
 from . import kernels as CK
-from .base import ControlInfo, Controller, Damping, gains6, positive_number
+from .base import (
+    ControlInfo,
+    Controller,
+    Damping,
+    check_step_inputs,
+    gains6,
+    positive_number,
+)
 from .criteria import Criterion
 from .projection import damped_pinv
 
@@ -154,6 +161,7 @@ class TaskPriority(Controller):
         self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
     ) -> np.ndarray:
         robot, c = self.robot, self.robot.chain
+        check_step_inputs(robot.n, q, pose, velocity)
         Q = q
         K.forward(Q, c.parents, c.axes, c.types, self._frames)
         K.jacobian(self._frames, c.axes, c.types, self._J)
