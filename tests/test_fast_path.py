@@ -118,7 +118,9 @@ def test_any_wrong_length_is_refused_with_the_sizes(fused: Controller, n: int, w
 )
 def test_arrays_numba_cannot_take_are_refused(fused: Controller, q: object, what: str) -> None:
     T = rd.tool_pose(fused.robot, Q_PANDA)
-    with pytest.raises(ShapeError, match=re.escape(what)):
+    # compiled: numba cannot type a list or a 2-D q and the law words the refusal; in
+    # numba's pure-Python mode the kernel's own rank check refuses it
+    with pytest.raises(ShapeError, match=f"{re.escape(what)}|must be float64 arrays"):
         fused.step(q, T, NU)  # type: ignore[arg-type]
 
 
