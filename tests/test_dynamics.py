@@ -241,8 +241,11 @@ def random_inertia(n: int, rng: np.random.Generator) -> Inertia:
     bodies = []
     for _ in range(n):
         A = rng.normal(size=(3, 3))
+        # the inertia of a mass spread with second moments S: tr(S) E - S, which is
+        # positive definite and meets the triangle inequality (A A^T alone need not)
+        S = 0.05 * A @ A.T + 0.005 * np.eye(3)
         bodies.append(RigidBody(rng.uniform(0.5, 3.0), rng.uniform(-0.3, 0.3, 3),
-                                0.1 * A @ A.T + 0.01 * np.eye(3)))  # fmt: skip
+                                np.trace(S) * np.eye(3) - S))  # fmt: skip
     return Inertia.from_bodies(bodies)
 
 

@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from .errors import ModelError
 
-__all__ = ["STANDARD_GRAVITY", "Inertia", "RigidBody"]
+__all__ = ["STANDARD_GRAVITY", "Inertia", "RigidBody", "physical_inertia_error"]
 
 #: Gravity in the world (base) frame [m/s^2]: -9.81 along z, as Pinocchio's default.
 STANDARD_GRAVITY = (0.0, 0.0, -9.81)
@@ -30,6 +30,33 @@ STANDARD_GRAVITY = (0.0, 0.0, -9.81)
 # numbers overflowed into a "not positive definite" M(q))
 MAX_MASS = 1e6
 MAX_INERTIA = 1e6
+
+# a rotational inertia about the centre of mass is that of some mass distribution iff its
+# principal moments are >= 0 and each is at most the sum of the other two (the triangle
+# inequality: I_zz = integral of x^2 + y^2 <= I_xx + I_yy). Violations up to this fraction
+# of the largest principal moment (plus INERTIA_ABS_TOL) are rounding (of printed values,
+# of rotations and sums) and are accepted
+INERTIA_REL_TOL = 1e-6
+INERTIA_ABS_TOL = 1e-20  # [kg m^2]: far below any body (1 ug at 1 um is 1e-21)
+
+
+def physical_inertia_error(inertia: np.ndarray) -> str | None:
+    """Why the symmetric (3, 3) ``inertia`` [kg m^2] about a centre of mass is not that
+    of any body, or None when it is one (up to rounding)."""
+    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))  # ascending
+    tol = INERTIA_REL_TOL * max(float(np.abs(moments).max()), 0.0) + INERTIA_ABS_TOL
+    shown = ", ".join(f"{v:.6g}" for v in moments)
+    if moments[0] < -tol:
+        return (
+            f"body inertia is not positive semi-definite: principal moments {shown} kg m^2 "
+            "(each must be >= 0)"
+        )
+    if moments[2] > moments[0] + moments[1] + tol:
+        return (
+            f"body inertia breaks the triangle inequality: principal moments {shown} kg m^2 "
+            "(each must be at most the sum of the other two, e.g. ixx + iyy >= izz)"
+        )
+    return None
 
 
 def _readonly(a: npt.ArrayLike, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -51,7 +78,14 @@ class RigidBody:
         mass: [kg], >= 0.
         com: (3,) centre of mass [m].
         inertia: (3, 3) symmetric rotational inertia about the centre of mass
-            [kg m^2], positive semi-definite up to rounding.
+            [kg m^2]: that of a body (:func:`physical_inertia_error`: positive
+            semi-definite, principal moments within the triangle inequality) up to
+            rounding.
+
+    Raises:
+        ModelError: a mass that is negative, not finite or above ``MAX_MASS``; an
+            inertia that is not finite, above ``MAX_INERTIA``, not symmetric or not
+            that of any body.
     """
 
     mass: float = 0.0
@@ -72,6 +106,9 @@ class RigidBody:
             )
         if not np.allclose(inertia, inertia.T, atol=1e-12 * (1 + np.abs(inertia).max())):
             raise ModelError(f"body inertia must be symmetric, got {inertia.tolist()}")
+        why = physical_inertia_error(inertia)
+        if why is not None:
+            raise ModelError(why)
         object.__setattr__(self, "mass", mass)
         object.__setattr__(self, "com", _readonly(self.com, (3,), "body centre of mass"))
         object.__setattr__(self, "inertia", inertia)
@@ -104,9 +141,13 @@ class Inertia:
         mass: (n,) body masses [kg].
         com: (n, 3) centres of mass in the joint frames [m].
         inertia: (n, 3, 3) rotational inertias about the centres of mass, in the
-            joint frames [kg m^2].
+            joint frames [kg m^2], each that of a body (as :class:`RigidBody` checks).
         gravity: (3,) gravity acceleration in the world frame [m/s^2].
         source: where the numbers come from.
+
+    Raises:
+        ModelError: a mass or inertia that :class:`RigidBody` would refuse (naming the
+            body), or arrays of the wrong shape.
     """
 
     mass: np.ndarray
@@ -121,12 +162,23 @@ class Inertia:
         if n == 0:
             raise ModelError("an inertia model needs at least one body")
         object.__setattr__(self, "mass", _readonly(mass, (n,), "body masses"))
-        if np.any(self.mass < 0):
-            raise ModelError(f"body masses must be >= 0, got {self.mass.tolist()}")
+        if np.any(self.mass < 0) or np.any(self.mass > MAX_MASS):
+            raise ModelError(
+                f"body masses must be >= 0 and at most {MAX_MASS:g} kg, got {self.mass.tolist()}"
+            )
         object.__setattr__(self, "com", _readonly(self.com, (n, 3), "centres of mass"))
         inertia = _readonly(self.inertia, (n, 3, 3), "body inertias")
+        if np.abs(inertia).max() > MAX_INERTIA:
+            raise ModelError(
+                f"body inertias must be at most {MAX_INERTIA:g} kg m^2 in magnitude, "
+                f"got {np.abs(inertia).max():g}"
+            )
         if not np.allclose(inertia, inertia.transpose(0, 2, 1), atol=1e-12):
             raise ModelError("body inertias must be symmetric 3 x 3 matrices")
+        for i in range(n):
+            why = physical_inertia_error(inertia[i])
+            if why is not None:
+                raise ModelError(f"body {i} (joint {i + 1}): {why}")
         object.__setattr__(self, "inertia", inertia)
         object.__setattr__(self, "gravity", _readonly(self.gravity, (3,), "gravity"))
 

@@ -170,6 +170,10 @@ class WorkspaceMap:
         recomputed_chunks: chunks of a resumed sweep that were found damaged on
             disk and computed again (see :mod:`redundancy.analysis.sweep`).
         measure: ``"w"`` or ``"w_dynamic"`` (then values and mean are of w_d).
+        undefined: (R, R) samples per cell at which the measure is not defined
+            (w_d where M(q) is singular or overflows); they count as reached in
+            ``count``, not in ``values`` or ``mean``. None: every sample defined
+            (maps of w).
     """
 
     robot: str
@@ -181,10 +185,24 @@ class WorkspaceMap:
     count: np.ndarray
     measure: str = "w"
     recomputed_chunks: tuple[int, ...] = ()
+    undefined: np.ndarray | None = None
 
     @property
     def reachable_fraction(self) -> float:
-        return float(np.isfinite(self.values).mean())
+        """Fraction of the grid's cells that the tool reached (whether or not the measure
+        is defined there)."""
+        return float((np.isfinite(self.values) | (self.count > 0)).mean())
+
+    @property
+    def undefined_cells(self) -> int:
+        """Cells reached where the measure is defined at none of the samples (NaN in
+        ``values`` although ``count`` > 0)."""
+        return int(((self.count > 0) & ~np.isfinite(self.values)).sum())
+
+    @property
+    def undefined_samples(self) -> int:
+        """Samples at which the measure is not defined."""
+        return 0 if self.undefined is None else int(self.undefined.sum())
 
     @property
     def average(self) -> float:
@@ -193,9 +211,10 @@ class WorkspaceMap:
         return float(v.mean()) if v.size else float("nan")
 
     def save(self, path: str) -> None:
+        undefined = np.zeros_like(self.count) if self.undefined is None else self.undefined
         np.savez_compressed(path, robot=self.robot, kind=self.kind, xs=self.xs, ys=self.ys,
                             values=self.values, mean=self.mean, count=self.count,
-                            measure=self.measure)  # fmt: skip
+                            measure=self.measure, undefined=undefined)  # fmt: skip
 
 
 def spatial_chunk(
@@ -213,7 +232,8 @@ def spatial_robot_chunk(
     ys: np.ndarray
 ) -> np.ndarray:  # fmt: skip
     """:func:`spatial_chunk` for a robot handed over whole (a URDF arm, a robot with
-    inertia) and either measure of :data:`MEASURES`."""
+    inertia) and either measure of :data:`MEASURES`; for ``w_dynamic`` a fourth layer
+    (4, R, R) counts the samples at which w_d is not defined (a singular M(q))."""
     return _binned_samples(robot, measure, seed, chunk, samples, xs, ys)
 
 
@@ -229,7 +249,7 @@ def _binned_samples(
     rng = generator(seed, chunk)
     R = xs.size
     dx = xs[1] - xs[0]
-    out = np.zeros((3, R, R))
+    out = np.zeros((4 if measure == "w_dynamic" else 3, R, R))
     out[2] = -np.inf
     # a batch at a time (the draws are the same as in one call), so memory is bounded
     for start in range(0, samples, SPATIAL_BATCH):
@@ -239,15 +259,17 @@ def _binned_samples(
             from ..dynamics import dynamic_manipulability
 
             w = np.asarray(dynamic_manipulability(robot, Q))
-            keep = np.isfinite(w)  # NaN where M(q) is singular: not a sample
-            p, w = p[keep], w[keep]
         else:
             w = np.asarray(manipulability(robot, Q))
         ix = np.clip(np.round((p[:, 0] - xs[0]) / dx).astype(int), 0, R - 1)
         iy = np.clip(np.round((p[:, 1] - ys[0]) / dx).astype(int), 0, R - 1)
-        np.add.at(out[0], (iy, ix), 1.0)
-        np.add.at(out[1], (iy, ix), w)
-        np.maximum.at(out[2], (iy, ix), w)
+        np.add.at(out[0], (iy, ix), 1.0)  # every sample reaches its cell
+        # NaN where w_d is not defined (a singular M(q)): counted, not averaged
+        ok = np.isfinite(w)
+        np.add.at(out[1], (iy[ok], ix[ok]), w[ok])
+        np.maximum.at(out[2], (iy[ok], ix[ok]), w[ok])
+        if out.shape[0] == 4:
+            np.add.at(out[3], (iy[~ok], ix[~ok]), 1.0)
     return out
 
 
@@ -340,17 +362,21 @@ def workspace_map(
         fn = spatial_robot_chunk
         sargs = [(robot, measure, seed, c, per, xs, ys) for c in range(chunks)]
         params.update(measure=measure, digest=_robot_digest(robot))
+        if measure == "w_dynamic":
+            params.update(layers=4)  # chunks of the older 3-layer format are not reused
     key = sweep_key(params)
     sweep = run_sweep(fn, sargs, key=key, out=out, scheduler=scheduler, progress=progress)
     parts = sweep.values
     count = np.sum([p[0] for p in parts], axis=0)
     total = np.sum([p[1] for p in parts], axis=0)
     mx = np.max([p[2] for p in parts], axis=0)
+    undefined = np.sum([p[3] for p in parts], axis=0) if parts[0].shape[0] == 4 else None
+    defined = count if undefined is None else count - undefined
     with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(count > 0, total / count, np.nan)
-    values = np.where(count > 0, mx, np.nan)
+        mean = np.where(defined > 0, total / defined, np.nan)
+    values = np.where(defined > 0, mx, np.nan)
     return WorkspaceMap(robot.name, "spatial-sampled", xs, ys, values, mean, count, measure,
-                        sweep.recomputed)  # fmt: skip
+                        sweep.recomputed, undefined)  # fmt: skip
 
 
 def _robot_digest(robot: Robot) -> str:

@@ -8,9 +8,16 @@ from typing import Any
 
 from ..analysis import analyze
 from ..dynamics import analyze_dynamics, dynamic_manipulability, require_inertia
-from ..errors import InputError
+from ..errors import InputError, NumericalError
+from ..memory import require_memory
 from ..robot import Robot
 from .common import add_model_argument, fmt, joint_values, print_json, resolve_model
+
+#: plain ``analyze`` (without --dynamic) also prints w_dynamic for a model with inertia of at
+#: most this many joints, where it costs well under a millisecond next to w; w_dynamic is
+#: O(n^3) (3000 joints took 110 s, w alone 0.01 s), so a longer chain gets it only when
+#: asked for with --dynamic
+DYNAMIC_BY_DEFAULT_MAX_JOINTS = 100
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -33,10 +40,35 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(run=run)
 
 
+def _require_dynamics_memory(robot: Robot) -> None:
+    # M, its factor and inverse, W and the solver's copies: about ten n x n arrays
+    require_memory(10 * 8.0 * robot.n**2, f"the dynamics (M(q), n x n) of {robot.n} joints",
+                   "leave out --dynamic (w and its ellipsoid need no inertia), or analyze "
+                   "a shorter chain (--base, --tip)")  # fmt: skip
+
+
+def _default_w_dynamic(robot: Robot, q: Any) -> tuple[float | None, str | None]:
+    """w_dynamic of plain ``analyze`` and why it is missing: (value, None) or (None, note).
+    Kinematic analysis never needs inertia: a singular or overflowing M(q) is a note."""
+    if robot.inertia is None:
+        return None, "no inertia in the model"
+    if robot.n > DYNAMIC_BY_DEFAULT_MAX_JOINTS:
+        return None, (
+            f"not computed for n = {robot.n} > {DYNAMIC_BY_DEFAULT_MAX_JOINTS} joints "
+            "(O(n^3)); ask for it with --dynamic"
+        )
+    try:
+        return float(dynamic_manipulability(robot, q)), None
+    except NumericalError as exc:
+        return None, f"undefined: {exc}"
+
+
 def _dynamic_fields(robot: Robot, q: Any, torque_limits: bool) -> dict[str, Any]:
     require_inertia(robot)  # --dynamic on a model without inertia is an error
+    _require_dynamics_memory(robot)
     d = analyze_dynamics(robot, q, torque_limits=torque_limits)
     return {
+        "w_dynamic": float(dynamic_manipulability(robot, q)),
         "dynamic_ellipsoid_axes": d.axes,
         "dynamic_ellipsoid_radii": d.radii,
         "dynamic_ellipsoid_volume": d.volume,
@@ -54,8 +86,12 @@ def run(args: argparse.Namespace) -> int:
     robot = resolve_model(args)
     q = joint_values(robot, args.q, args.deg)
     a = analyze(robot, q)
-    w_dyn = None if robot.inertia is None else float(dynamic_manipulability(robot, q))
-    dyn = _dynamic_fields(robot, q, args.torque_limits) if args.dynamic else {}
+    if args.dynamic:
+        dyn = _dynamic_fields(robot, q, args.torque_limits)
+        w_dyn, note = dyn.pop("w_dynamic"), None
+    else:
+        dyn = {}
+        w_dyn, note = _default_w_dynamic(robot, q)
     if args.json:
         print_json(
             {
@@ -71,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
                 "gradient": a.gradient,
                 "end_point": a.center,
                 "w_dynamic": w_dyn,
+                "w_dynamic_note": note,
                 **dyn,
             }
         )
@@ -84,7 +121,10 @@ def run(args: argparse.Namespace) -> int:
     for i, axis in enumerate(a.axes, start=1):
         print(f"axis {i:<6} {fmt(axis)}  (sigma_{i} u_{i})")
     print(f"dw/dq       {fmt(a.gradient)}")
-    print(f"w_dynamic   {'none (no inertia in the model)' if w_dyn is None else f'{w_dyn:.6g}'}")
+    if w_dyn is None:
+        print(f"w_dynamic   none ({note})")
+    else:
+        print(f"w_dynamic   {w_dyn:.6g}")
     if dyn:
         unit = "per unit torque/limit" if args.torque_limits else "per N m"
         if args.torque_limits:

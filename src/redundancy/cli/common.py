@@ -114,6 +114,11 @@ def add_model_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--base", metavar="LINK", help="with --urdf: the chain's base link")
     parser.add_argument("--tip", metavar="LINK", help="with --urdf: the chain's tip link")
     parser.add_argument(
+        "--no-inertia",
+        action="store_true",
+        help="with --urdf: leave the links' inertial data out (kinematics only)",
+    )
+    parser.add_argument(
         "--task", help="task: planar, position, pose, orientation or a list like x,y,rz"
     )
 
@@ -127,9 +132,12 @@ def resolve_model(args: argparse.Namespace) -> Robot:
             raise InputError("give either MODEL or --urdf, not both")
         from ..models.urdf import load_urdf
 
-        return load_urdf(urdf, base=args.base, tip=args.tip, task=task)
+        return load_urdf(urdf, base=args.base, tip=args.tip, task=task,
+                         inertia=not getattr(args, "no_inertia", False))  # fmt: skip
     if getattr(args, "base", None) or getattr(args, "tip", None):
         raise InputError("--base and --tip go with --urdf")
+    if getattr(args, "no_inertia", False):
+        raise InputError("--no-inertia goes with --urdf (catalog models carry no inertia)")
     if not args.model:
         raise InputError(f"give a MODEL ({', '.join(model_names())}) or --urdf PATH")
     return get_model(args.model, task=task)

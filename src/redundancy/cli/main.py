@@ -119,6 +119,17 @@ def debug_log() -> None:
     logger.setLevel(logging.DEBUG)
 
 
+_LESS_WORK = "ask for less work (a coarser grid, fewer samples or steps)"
+#: what to do after a MemoryError, by command (the others: ``_LESS_WORK``)
+OUT_OF_MEMORY_ADVICE = {
+    "analyze": "the chain is too long to analyze here: analyze a shorter one (--base, --tip), "
+    "or leave out --dynamic",
+    "workspace": "ask for a smaller map (a coarser --resolution, fewer --samples or --chunks)",
+    "design": "ask for fewer variants or a coarser --resolution",
+    "reach": "ask for fewer --max-steps",
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     tokens = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in tokens
@@ -153,8 +164,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(exc, CommandLineError | RedundancyError):
             return _error(exc)
         if isinstance(exc, MemoryError):
-            return _error("out of memory: ask for less work (a coarser grid, fewer samples "
-                          "or steps)")  # fmt: skip
+            command = next((t for t in tokens if not t.startswith("-")), "")
+            return _error(f"out of memory: {OUT_OF_MEMORY_ADVICE.get(command, _LESS_WORK)}")
         if isinstance(exc, OSError):
             return _error(_os_error(exc))
         print(f"redundancy: internal error: {type(exc).__name__}: {one_line(exc)} "

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 import sys
 from pathlib import Path
 
 from ..analysis.design import MAX_VARIANTS, compare_designs, parse_grid
-from ..analysis.workspace import MEASURES, PlanarArm3R, workspace_map
+from ..analysis.workspace import MEASURES, PlanarArm3R, WorkspaceMap, workspace_map
 from ..errors import InputError
 from ..progress import ProgressBar
+from ..robot import Robot
 from .common import add_model_argument, output_folder, print_json, resolve_model
 
 
@@ -61,15 +63,34 @@ def run_workspace(args: argparse.Namespace) -> int:
                "measure": m.measure, f"average_{m.measure}": m.average,
                "reachable_fraction": m.reachable_fraction,
                "files": [str(out / "workspace.npz"), str(out / "workspace.png")],
-               "recomputed_chunks": list(m.recomputed_chunks)}  # fmt: skip
+               "recomputed_chunks": list(m.recomputed_chunks),
+               "undefined_cells": m.undefined_cells,
+               "undefined_samples": m.undefined_samples}  # fmt: skip
     if args.json:
         print_json(summary)
     else:
-        print(f"{robot.name}: {m.kind}, workspace-averaged {m.measure} {m.average:.4g}, "
+        average = f"{m.average:.4g}" if math.isfinite(m.average) else "undefined"
+        print(f"{robot.name}: {m.kind}, workspace-averaged {m.measure} {average}, "
               f"{100 * m.reachable_fraction:.1f}% of the grid reached")  # fmt: skip
+        if m.undefined_samples:
+            print(_undefined_note(robot, m))
         _say_recomputed(m.recomputed_chunks, out)
         print(f"wrote {out / 'workspace.npz'}, {out / 'workspace.png'}")
     return 0
+
+
+def _undefined_note(robot: Robot, m: WorkspaceMap) -> str:
+    from ..dynamics import massless_joints
+
+    reached = int((m.count > 0).sum())
+    why = "M(q) singular or w_d out of float64's range there"
+    names = massless_joints(robot)
+    if names:
+        why = (f"M(q) is singular at every q: joint{'s' if len(names) > 1 else ''} "
+               f"{', '.join(names)} move{'' if len(names) > 1 else 's'} no mass")  # fmt: skip
+    return (f"{m.measure} undefined at {m.undefined_samples} of {int(m.count.sum())} samples "
+            f"({why}): {m.undefined_cells} of the {reached} cells reached have no value "
+            "(blank on the map)")  # fmt: skip
 
 
 def _say_recomputed(chunks: tuple[int, ...], out: Path) -> None:

@@ -24,7 +24,7 @@ import numpy.typing as npt
 from ..analysis import manipulability
 from ..errors import InputError, NumericalError
 from ..kinematics import forward_kinematics
-from ..robot import Robot
+from ..robot import MAX_OFFSET, Robot
 from ..transforms import from_rpy
 from . import reach_kernels as RK
 from .base import Controller
@@ -137,6 +137,7 @@ def goal_pose(
     p = np.asarray(position, dtype=float).reshape(-1)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError(f"goal position must be 3 finite numbers [m], got {p.tolist()}")
+    _check_goal_distance(p)
     T = np.eye(4)
     if rpy is None:
         T[:3, :3] = forward_kinematics(robot, q0)[-1, :3, :3]
@@ -149,6 +150,18 @@ def goal_pose(
         T[:3, :3] = from_rpy(rpy=a)[:3, :3]
     T[:3, 3] = p
     return T
+
+
+def _check_goal_distance(p: np.ndarray) -> None:
+    """Refuse a goal position (3,) [m] farther from the base than any offset a model may
+    have (``MAX_OFFSET``): no chain reaches it, and its error would overflow."""
+    big = float(np.abs(p).max())
+    d = big * float(np.linalg.norm(p / big)) if big > 0 else 0.0  # scaled: no overflow
+    if not d <= MAX_OFFSET:
+        raise InputError(
+            f"goal position {p.tolist()} is {d:.3g} m from the base; goals up to "
+            f"{MAX_OFFSET:g} m away (the largest offset of a model) are accepted"
+        )
 
 
 def reach(
@@ -168,6 +181,10 @@ def reach(
     Returns:
         A :class:`ReachResult`; a goal beyond reach is ``"missed"`` (or ``"failed"``),
         with the closest error reached, not an exception.
+
+    Raises:
+        InputError: bad q0, a goal that is not a finite pose, or one farther than
+            ``MAX_OFFSET`` from the base.
     """
     s = settings if settings is not None else ReachSettings()
     robot = controller.robot
@@ -175,6 +192,7 @@ def reach(
     Tg = np.ascontiguousarray(goal, dtype=float)
     if Tg.shape != (4, 4) or not np.all(np.isfinite(Tg)):
         raise InputError(f"goal must be a finite (4, 4) pose, got shape {Tg.shape}")
+    _check_goal_distance(Tg[:3, 3])
     lo = np.ascontiguousarray(robot.lower, dtype=float)
     hi = np.ascontiguousarray(robot.upper, dtype=float)
     checked = s.checked(robot.n)

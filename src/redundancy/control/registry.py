@@ -229,6 +229,24 @@ def _dynamic(robot: Robot, o: LawOptions) -> Criterion:
     return crit
 
 
+def _dynamic_gradient(robot: Robot, o: LawOptions) -> Controller:
+    """Gradient projection on log w_d, damped and rate-limited unless told otherwise.
+
+    Near a kinematic singularity both terms of (4.8) grow without bound: J^+ r_dot* as
+    1 / sigma_min, and xi = grad w_d / w_d as well, since w_d vanishes there (the UR5's
+    wrist at q5 = 1e-9 rad asked 2e7 rad/s). Damped least squares (:class:`Damping`)
+    bounds the first, the paper's rate limit on k1 (:class:`RateLimit`, ||q_dot_0|| <=
+    k3 q_dot_H, q_dot_H the smallest joint velocity limit, or 1 rad/s for a model
+    without any) the second.
+    """
+    damping = o.damping if o.damping is not None else Damping()
+    rate = o.rate_limit
+    if rate is None:
+        limited = bool(np.any(np.isfinite(robot.velocity_limits)))
+        rate = RateLimit() if limited else RateLimit(qdot_h=1.0)
+    return _gradient(_dynamic)(robot, replace(o, damping=damping, rate_limit=rate))
+
+
 def _qp(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
     def build(robot: Robot, o: LawOptions) -> Controller:
         return QPLaw(robot, criterion(robot, o), o.qp, feedback=o.feedback, obstacles=o.obstacles)
@@ -282,8 +300,9 @@ register(LawSpec(
 register(LawSpec(
     "dynamic-manipulability",
     "gradient projection (4.8) with p = log w_d, w_d = sqrt(det(J (M'M)^-1 J')) the dynamic "
-    "manipulability (Yoshikawa 1985); needs a model with inertia",
-    _gradient(_dynamic),
+    "manipulability (Yoshikawa 1985), damped near a singularity and with the rate limit on k1 "
+    "by default; needs a model with inertia",
+    _dynamic_gradient,
     options=_GP,
 ))  # fmt: skip
 register(LawSpec(

@@ -20,6 +20,7 @@ from .measures import (
     generalized_inertia_ellipsoid,
     gravity_torque,
     mass_matrix,
+    massless_joints,
     require_inertia,
     torque_scale,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "generalized_inertia_ellipsoid",
     "gravity_torque",
     "mass_matrix",
+    "massless_joints",
     "require_inertia",
     "torque_scale",
 ]

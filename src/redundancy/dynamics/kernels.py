@@ -268,11 +268,42 @@ def batch_gravity(Q, parents, axes, types, mass, com, inertia, gravity, g_out, n
 # dynamic manipulability
 
 
+#: M(q) is singular at joint i when the Cholesky pivot d_i, the inertia joint i feels
+#: with the joints after it locked and those before it free to follow, is at most this
+#: fraction of M_ii, the inertia about its axis of the bodies it moves: at that ratio
+#: d_i is rounding (about n eps M_ii), so joint i moves no mass that the joints before
+#: it could not move instead. M_ii <= 0 (the bodies beyond joint i have no mass or
+#: inertia about its axis) is the common case. Ill-conditioning between joints (a
+#: 200 kg arm with a 0.1 kg flange, cond(M) ~ 1e9) is not singularity: each pivot is
+#: then near its own M_ii.
+MASS_PIVOT_REL_TOL = 1e-12
+
+
+@_jit
+def mass_cholesky(M, L):  # type: ignore[no-untyped-def]
+    """Lower Cholesky factor of M(q) into L, with 1 / l_aa on the diagonal (as
+    :func:`redundancy.kinematics.kernels.cholesky`). Returns -1, or the first joint i at
+    which M is singular (see ``MASS_PIVOT_REL_TOL``; L is then partly written)."""
+    n = M.shape[0]
+    for a in range(n):
+        for b in range(a + 1):
+            s = M[a, b]
+            for k in range(b):
+                s -= L[a, k] * L[b, k]
+            if a == b:
+                if not (M[a, a] > 0.0 and s > MASS_PIVOT_REL_TOL * M[a, a]):
+                    return a
+                L[a, a] = 1.0 / math.sqrt(s)
+            else:
+                L[a, b] = s * L[b, b]
+    return -1
+
+
 @_jit
 def spd_inverse(M, L, Minv):  # type: ignore[no-untyped-def]
-    """M^-1 of a symmetric positive definite M into ``Minv``; False when M is not one."""
+    """M^-1 of M(q) into ``Minv``; False when M is singular (:func:`mass_cholesky`)."""
     n = M.shape[0]
-    if not KK.cholesky(M, L):
+    if mass_cholesky(M, L) >= 0:
         return False
     for a in range(n):
         for b in range(n):

@@ -35,7 +35,7 @@ from ..errors import InputError, ModelError, NumericalError
 from ..inertia import Inertia
 from ..kinematics import jacobian
 from ..kinematics import kernels as KK
-from ..robot import Robot
+from ..robot import JointType, Robot
 from . import blocked as BL
 from . import kernels as DK
 
@@ -50,6 +50,7 @@ __all__ = [
     "generalized_inertia_ellipsoid",
     "gravity_torque",
     "mass_matrix",
+    "massless_joints",
     "require_inertia",
     "torque_scale",
 ]
@@ -116,10 +117,54 @@ def _packed(robot: Robot, inertia: Inertia) -> np.ndarray:
     return cached[1]
 
 
-def _not_positive_definite(robot: Robot, q: np.ndarray) -> NumericalError:
+def massless_joints(robot: Robot) -> list[str]:
+    """The joints that move no mass at any q: every body from theirs to the tip is
+    massless (and, for a revolute joint, has no rotational inertia either), so that
+    M(q) is singular everywhere. Empty for a robot without an inertia model."""
+    inertia = robot.inertia
+    if inertia is None:
+        return []
+    out = []
+    mass = 0.0
+    rot = 0.0
+    for i in range(robot.n - 1, -1, -1):
+        mass += float(inertia.mass[i])
+        rot += float(np.abs(inertia.inertia[i]).max())
+        prismatic = robot.joints[i].type == JointType.PRISMATIC
+        if mass == 0.0 and (prismatic or rot == 0.0):
+            out.append(robot.joints[i].name)
+    return out[::-1]
+
+
+def _singular(robot: Robot, q: np.ndarray) -> NumericalError:
+    """The error for a configuration whose M(q) is singular, naming the joint."""
+    M = mass_matrix(robot, q)
+    i = int(DK.mass_cholesky(M, np.zeros_like(M)))
+    if i < 0:  # not singular after all (cannot happen: the same kernel decided)
+        return NumericalError(f"robot {robot.name!r}: M(q) is singular at q = {q.tolist()}")
+    name = robot.joints[i].name
+    if M[i, i] > 0:
+        why = (
+            f"joint {name!r} moves no mass that the joints before it do not move too "
+            f"(its pivot of M is rounding next to M_ii = {M[i, i]:.3g})"
+        )
+    else:
+        why = (
+            f"joint {name!r} moves no mass or inertia about its axis (the links beyond it "
+            f"are massless there, M_ii = {M[i, i]:.3g})"
+        )
     return NumericalError(
-        f"robot {robot.name!r}: M(q) is not positive definite at q = {q.tolist()}; some joint "
-        "moves no mass or inertia (check the inertial data of the links beyond it)"
+        f"robot {robot.name!r}: M(q) is singular at q = {q.tolist()}: {why}; give those "
+        "links <inertial> elements with mass, or leave the dynamics out"
+    )
+
+
+def _not_finite(robot: Robot, q: np.ndarray, what: str) -> NumericalError:
+    inertia = require_inertia(robot)
+    return NumericalError(
+        f"robot {robot.name!r}: {what} is not finite at q = {q.tolist()} (it overflows float64: "
+        f"body masses {inertia.mass.min():.3g} to {inertia.mass.max():.3g} kg give an M(q) "
+        "whose inverse is out of range); use masses and inertias of physical size"
     )
 
 
@@ -199,8 +244,9 @@ def dynamic_manipulability_and_gradient(
 
     Raises:
         ModelError: no inertia model (or, with ``torque_limits``, a missing effort limit).
-        NumericalError: M(q) is not positive definite (single configuration;
-            a batch gives NaN in that row).
+        NumericalError: M(q) is singular (a joint moves no mass: the message names
+            it) or w_d or its gradient is not finite (masses so small that M^-1
+            overflows); for a batch, that row is NaN instead.
     """
     inertia = require_inertia(robot)
     scale = torque_scale(robot, torque_limits)
@@ -213,20 +259,30 @@ def dynamic_manipulability_and_gradient(
                                        inertia.com, inertia.inertia, scale, k.arrays,
                                        grad)  # fmt: skip
         if not ok:
-            raise _not_positive_definite(robot, Q)
+            raise _singular(robot, Q)
+        if not (math.isfinite(wd) and np.all(np.isfinite(grad))):
+            raise _not_finite(robot, Q, "w_dynamic" if not math.isfinite(wd) else "dw_d/dq")
         return float(wd), grad
     W = np.empty(Q.shape[0])
     grads = np.empty((Q.shape[0], c.n))
     DK.batch_dynamic_w_gradient(Q, c.parents, c.axes, c.types, c.rows, inertia.mass,
                                 inertia.com, inertia.inertia, scale, W, grads,
                                 KK.threads())  # fmt: skip
+    bad = ~(np.isfinite(W) & np.all(np.isfinite(grads), axis=1))
+    W[bad] = np.nan
+    grads[bad] = np.nan
     return W, grads
 
 
 def dynamic_manipulability(
     robot: Robot, q: npt.ArrayLike, *, torque_limits: bool = False
 ) -> float | np.ndarray:
-    """w_d = sqrt(det(J (M^T M)^-1 J^T)): a float, or (N,) for a batch on all cores."""
+    """w_d = sqrt(det(J (M^T M)^-1 J^T)): a float, or (N,) for a batch on all cores
+    (NaN in a row where it is not defined: a singular M(q), or an overflow).
+
+    Raises:
+        NumericalError: (single configuration) as :func:`dynamic_manipulability_and_gradient`.
+    """
     inertia = require_inertia(robot)
     Q = robot.check_q(q)
     if Q.ndim == 1:
@@ -237,6 +293,7 @@ def dynamic_manipulability(
     DK.batch_dynamic_manipulability(Q, c.parents, c.axes, c.types, c.rows, inertia.mass,
                                     inertia.com, inertia.inertia, scale, W,
                                     KK.threads())  # fmt: skip
+    W[~np.isfinite(W)] = np.nan  # undefined, not infinite (an overflow is no number)
     return W
 
 
@@ -254,12 +311,15 @@ def _acceleration_map(
     M = mass_matrix(robot, q)
     g = gravity_torque(robot, q)
     J = jacobian(robot, q)
-    try:
-        np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        raise _not_positive_definite(robot, q) from None
-    JMinv = np.linalg.solve(M, J.T).T
-    return JMinv * torque_scale(robot, torque_limits), JMinv, M, g
+    Minv = np.empty_like(M)
+    if not DK.spd_inverse(M, np.zeros_like(M), Minv):
+        raise _singular(robot, q)
+    with np.errstate(over="ignore", invalid="ignore"):
+        JMinv = np.linalg.solve(M, J.T).T
+        A = JMinv * torque_scale(robot, torque_limits)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(JMinv))):
+        raise _not_finite(robot, q, "J M^-1")
+    return A, JMinv, M, g
 
 
 def dynamic_ellipsoid(
@@ -326,6 +386,13 @@ def analyze_dynamics(
     A, JMinv, M, g = _acceleration_map(robot, Q, torque_limits)
     U, s, _ = np.linalg.svd(A, full_matrices=False)
     wd, grad = dynamic_manipulability_and_gradient(robot, Q, torque_limits=torque_limits)
+    with np.errstate(over="ignore", invalid="ignore"):
+        volume = unit_ball_volume(robot.m) * float(wd)
+        offset = -JMinv @ g
+    for what, value in (("the dynamic ellipsoid", s), ("its volume", volume),
+                        ("the gravity offset", offset)):  # fmt: skip
+        if not np.all(np.isfinite(value)):
+            raise _not_finite(robot, Q, what)
     return DynamicAnalysis(
         robot_name=robot.name,
         task=robot.task.name,
@@ -333,8 +400,8 @@ def analyze_dynamics(
         w_dynamic=float(wd),
         radii=np.abs(s),
         directions=U,
-        volume=unit_ball_volume(robot.m) * float(wd),
-        gravity_offset=-JMinv @ g,
+        volume=volume,
+        gravity_offset=offset,
         gradient=grad,
         mass_matrix=M,
         gravity_torque=g,
@@ -376,7 +443,10 @@ def generalized_inertia_ellipsoid(robot: Robot, q: npt.ArrayLike) -> Generalized
     Q = robot.check_q(q, batch=False)
     _, JMinv, _, _ = _acceleration_map(robot, Q, False)
     J = jacobian(robot, Q)
-    Linv = JMinv @ J.T
+    with np.errstate(over="ignore", invalid="ignore"):
+        Linv = JMinv @ J.T
+    if not np.all(np.isfinite(Linv)):
+        raise _not_finite(robot, Q, "J M^-1 J^T")
     Linv = 0.5 * (Linv + Linv.T)
     ev, V = np.linalg.eigh(Linv)  # eigenvalues of Lambda^-1, ascending
     if ev[0] <= 1e-12 * max(ev[-1], 1e-300):

@@ -183,7 +183,11 @@ def _link_body(path: Path, link: Any) -> RigidBody | None:
     try:
         body = RigidBody(mass, np.zeros(3), inertia)
     except ModelError as exc:
-        raise _err(path, f"link {link.name!r} inertial: {exc}") from None
+        raise _err(
+            path,
+            f"link {link.name!r} inertial: {exc}; fix the file, or load it without "
+            "dynamics (--no-inertia, load_urdf(..., inertia=False))",
+        ) from None
     return body.transformed(T)
 
 
@@ -201,10 +205,12 @@ def _lumped_inertia(
     stack = [(name, frame, T) for name, (frame, T) in placed.items()]
     while stack:
         name, frame, T = stack.pop()
-        body = _link_body(path, links[name])
-        if body is not None:
-            found = True
-            if frame >= 0:
+        if frame < 0:  # fixed to the base: it does not move, so its numbers are not read
+            found = found or getattr(links[name], "inertial", None) is not None
+        else:
+            body = _link_body(path, links[name])
+            if body is not None:
+                found = True
                 bodies[frame] = bodies[frame] + body.transformed(T)
         for j in children[name]:
             if j.child not in placed:
@@ -221,6 +227,7 @@ def load_urdf(
     tip: str | None = None,
     task: Task | str | None = None,
     collision: bool = True,
+    inertia: bool = True,
 ) -> Robot:
     """Load the serial chain from ``base`` to ``tip`` of a URDF file.
 
@@ -238,25 +245,35 @@ def load_urdf(
             its x coordinate (1 or 2 joints).
         collision: read collision geometry into link capsules (meshes are read
             to bound them).
+        inertia: read the inertial elements of the moving links into the robot's
+            bodies (False: ``inertia`` is None, for kinematics of a file whose
+            inertial data are broken).
 
     Raises:
         ModelError: the file does not parse, lacks a required element or
             attribute, a link is unknown, the tip is ambiguous, the chain has a
             mimic, floating or planar joint or is closed, a collision mesh cannot
-            be read, or a requested task does not fit the chain. The message
-            names the file and the element.
+            be read, a requested task does not fit the chain, or (with
+            ``inertia``) a moving link's mass or inertia tensor is not that of a
+            body (negative, huge, not positive semi-definite, or breaking the
+            triangle inequality). The message names the file and the element.
     """
     log = logging.getLogger("yourdfpy")
     level = log.level
     log.setLevel(logging.CRITICAL)  # its own log lines would break one-line messages
     try:
-        return _load_urdf(Path(path), base, tip, task, collision)
+        return _load_urdf(Path(path), base, tip, task, collision, inertia)
     finally:
         log.setLevel(level)
 
 
 def _load_urdf(
-    p: Path, base: str | None, tip: str | None, task: Task | str | None, collision: bool
+    p: Path,
+    base: str | None,
+    tip: str | None,
+    task: Task | str | None,
+    collision: bool,
+    inertia: bool = True,
 ) -> Robot:
     import yourdfpy
 
@@ -385,7 +402,7 @@ def _load_urdf(
         visuals += _visual_meshes(p, links[j.child], frame, pending)
     if not joints:
         raise _err(p, f"no moving joint between {base_link!r} and {tip!r}")
-    inertia = _lumped_inertia(p, links, child_joints, placed, len(joints))
+    bodies = _lumped_inertia(p, links, child_joints, placed, len(joints)) if inertia else None
     n = len(joints)
     if task is None:
         task_obj = Task.parse("pose" if n >= 6 else "position" if n >= 3 else "x")
@@ -406,5 +423,5 @@ def _load_urdf(
         source=f"URDF {p} ({base_link} -> {tip})",
         geometry=tuple(geometry),
         visuals=tuple(visuals),
-        inertia=inertia,
+        inertia=bodies,
     )
