@@ -14,9 +14,9 @@ from ..robot import Robot
 from .common import add_model_argument, fmt, joint_values, print_json, resolve_model
 
 #: plain ``analyze`` (without --dynamic) also prints w_dynamic for a model with inertia of at
-#: most this many joints, where it costs well under a millisecond next to w; w_dynamic is
-#: O(n^3) (3000 joints took 110 s, w alone 0.01 s), so a longer chain gets it only when
-#: asked for with --dynamic
+#: most this many joints, where it is cheap; it is O(n^3) (measured on a loaded 2-core
+#: machine: 1.2 ms at 100 joints, 0.15 s at 300, 3.8 s at 1000; w alone 0.04 to 0.13 ms),
+#: so a longer chain gets it only when asked for with --dynamic
 DYNAMIC_BY_DEFAULT_MAX_JOINTS = 100
 
 
