@@ -394,7 +394,7 @@ def work_arrays(n, m):
 @_jit
 def acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
     """J, M(q), M^-1, B = J M^-1 and A = B diag(scale) into ``work``; False when M(q) is
-    not positive definite (a joint that moves no mass), and then nothing else is valid."""
+    singular (:func:`mass_cholesky`: a joint that moves no mass), and then nothing else is valid."""
     frames, J, S, comp, Fc, M, L, Minv, B, A = work[:10]
     bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp)
     KK.jacobian(frames, axes, types, J)
@@ -418,7 +418,7 @@ def dynamic_w_gradient(q, parents, axes, types, rows, mass, com, inertia, scale,
 
     the first term contracted with the kinematic Hessian's structure, the
     second with the CRBA's. ``work`` from :func:`work_arrays`. Returns (w_d, ok):
-    ok is False when M(q) is not positive definite; then nothing else is valid.
+    ok is False when M(q) is singular; then nothing else is valid.
     """
     n = q.shape[0]
     if not acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
@@ -444,7 +444,7 @@ def dynamic_w_gradient(q, parents, axes, types, rows, mass, com, inertia, scale,
 
 @_jit
 def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inertia, scale, work):
-    """w_d alone (NaN when M(q) is not positive definite)."""
+    """w_d alone (NaN when M(q) is singular)."""
     if not acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
         return math.nan
     return KK.manipulability_only(work[9], rows, work[10], work[11])
@@ -454,7 +454,7 @@ def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inerti
 def batch_dynamic_manipulability(
     Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, nthreads
 ):  # type: ignore[no-untyped-def]
-    """w_d (N,) for every row of Q (NaN where M(q) is not positive definite)."""
+    """w_d (N,) for every row of Q (NaN where M(q) is singular)."""
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
