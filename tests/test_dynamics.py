@@ -153,17 +153,17 @@ def test_cli_dynamic_ellipsoid(panda: rd.Robot, capsys: pytest.CaptureFixture[st
 def test_catalog_model_without_inertia(capsys: pytest.CaptureFixture[str]) -> None:
     from redundancy.cli.main import main
 
-    robot = rd.get_model("panda")
+    robot = rd.get_model("iiwa14")
     assert robot.inertia is None
     with pytest.raises(rd.ModelError, match="no inertial data"):
         mass_matrix(robot, np.zeros(7))
     with pytest.raises(rd.ModelError, match="no inertial data"):
         dynamic_manipulability(robot, np.zeros(7))
-    assert main(["analyze", "panda", "--q", "0,0,0,-1,0,1,0", "--json"]) == 0
+    assert main(["analyze", "iiwa14", "--q", "0,0,0,-1,0,1,0", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["w_dynamic"] is None
-    assert main(["analyze", "panda", "--q", "0,0,0,-1,0,1,0", "--dynamic"]) == 2
+    assert main(["analyze", "iiwa14", "--q", "0,0,0,-1,0,1,0", "--dynamic"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("redundancy: error: robot 'panda' has no inertial")
+    assert len(err) == 1 and err[0].startswith("redundancy: error: robot 'iiwa14' has no inertial")
 
 
 def test_cli_dynamic_errors(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -499,7 +499,7 @@ def test_gradient_projection_with_w_dynamic_raises_it(panda: rd.Robot) -> None:
 def test_dynamic_criterion_on_a_model_without_inertia() -> None:
     from redundancy.control import DynamicManipulability, GradientProjection
 
-    robot = rd.get_model("panda")
+    robot = rd.get_model("iiwa14")
     with pytest.raises(rd.ModelError, match="no inertial data"):
         DynamicManipulability().check(robot)
     law = GradientProjection(robot, DynamicManipulability(), 1.0)
@@ -528,7 +528,7 @@ def test_workspace_map_of_w_dynamic(panda: rd.Robot, tmp_path, capsys) -> None:
         np.random.default_rng([0, c]).uniform(lo, hi, size=(2000, 7)) for c in range(2)
     ]))) * (1 + 1e-12)  # fmt: skip
     with pytest.raises(rd.ModelError, match="no inertial data"):
-        workspace_map(rd.get_model("panda"), 10, samples=100, chunks=1, measure="w_dynamic")
+        workspace_map(rd.get_model("iiwa14"), 10, samples=100, chunks=1, measure="w_dynamic")
     with pytest.raises(rd.InputError, match="unknown measure"):
         workspace_map(panda, 10, samples=100, chunks=1, measure="speed")
     urdf = erd_urdf(ARMS["panda"][0])
@@ -556,7 +556,7 @@ def test_registry_laws_with_w_dynamic(name: str, panda: rd.Robot) -> None:
     plain = reach(make_controller(name.replace("dynamic-", ""), panda), q0, goal)
     assert dynamic_manipulability(panda, res.q_final) > dynamic_manipulability(panda, plain.q_final)
     with pytest.raises(rd.ModelError, match="no inertial data"):
-        make_controller(name, rd.get_model("panda"))
+        make_controller(name, rd.get_model("iiwa14"))
 
 
 def test_cli_simulate_with_w_dynamic(panda: rd.Robot, capsys: pytest.CaptureFixture[str]) -> None:
@@ -572,7 +572,7 @@ def test_cli_simulate_with_w_dynamic(panda: rd.Robot, capsys: pytest.CaptureFixt
     q_end = np.array(out["q_final"])
     assert dynamic_manipulability(panda, q_end) > 1.5 * dynamic_manipulability(panda, np.array(
         [0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4]))  # fmt: skip
-    assert main([*args[:1], "panda", *args[1:]]) == 2
+    assert main([*args[:1], "iiwa14", *args[1:]]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no inertial data" in err[0]
 

@@ -58,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--k1", type=float, help="gain of the null-space term (default: the scenario's)")
     p.add_argument("--dt", type=float, help="integration step [s] (default: the scenario's)")
-    p.add_argument("--method", choices=METHODS, default="rk4", help="integrator (default rk4)")
+    p.add_argument("--method", choices=METHODS, help="integrator (default rk4)")
     p.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
     p.add_argument("--feedback", help="H1 gains of (6.4): one value or one per task component")
     p.add_argument(
@@ -73,6 +73,22 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
+        "--physics",
+        choices=("mujoco",),
+        help="run the law on the robot in MuJoCo at torque level (pip install "
+        "'redundancy[physics]'): computed torque on the project's M(q), g(q)",
+    )
+    p.add_argument("--kp", help="with --physics: PD gain [1/s^2], one value or one per joint")
+    p.add_argument("--kd", help="with --physics: PD gain [1/s], one value or one per joint")
+    p.add_argument(
+        "--contacts",
+        choices=("on", "off"),
+        help="with --physics: arm-obstacle contacts (default on; distances are measured either way)",
+    )
+    p.add_argument(
+        "--timestep", type=float, help="with --physics: MuJoCo's step [s] (default 0.001)"
+    )
+    p.add_argument(
         "--animate",
         metavar="FILE",
         type=animation_file,
@@ -85,6 +101,46 @@ def _series(result: Result) -> dict[str, Any]:
     s = result.sample(100.0)
     return {"t": s.t, "w": s.w, "q": s.q, "r": s.r, "r_ref": s.r_ref,
             "tracking_error": s.tracking_error, "criterion": s.criterion, "clearance": s.clearance}  # fmt: skip
+
+
+_PHYSICS_FLAGS = ("kp", "kd", "contacts", "timestep")
+
+
+def _physics_options(args: argparse.Namespace) -> dict[str, Any] | None:
+    """The options of simulate_physics from --physics and its flags (None without it)."""
+    if args.physics is None:
+        given = [f"--{f}" for f in _PHYSICS_FLAGS if getattr(args, f) is not None]
+        if given:
+            raise InputError(f"{', '.join(given)} go with --physics mujoco")
+        return None
+    if args.method is not None:
+        raise InputError("--physics samples the law once per control tick: --method does not apply")
+    opts: dict[str, Any] = {"contacts": args.contacts != "off"}
+    for flag in ("kp", "kd"):
+        if getattr(args, flag) is not None:
+            opts[flag] = parse_floats(getattr(args, flag), f"--{flag}")
+    if args.timestep is not None:
+        opts["timestep"] = args.timestep
+    return opts
+
+
+def _run_physics(
+    ctrl: Controller,
+    trajectory: Trajectory,
+    q0: np.ndarray,
+    opts: dict[str, Any],
+    *,
+    duration: float,
+    dt: float,
+    obstacles: tuple[Any, ...],
+    progress: ProgressBar,
+    meta: dict[str, Any],
+) -> tuple[Result, dict[str, Any]]:
+    from ..physics import simulate_physics  # MuJoCo: only with --physics
+
+    run = simulate_physics(ctrl, trajectory, q0, duration=duration, dt=dt, obstacles=obstacles,
+                           progress=progress, meta=meta, **opts)  # fmt: skip
+    return run.result, run.physics
 
 
 def _write(result: Result, out: Path, robot: Robot, title: str, robot_label: str) -> list[Path]:
@@ -169,15 +225,32 @@ def run(args: argparse.Namespace) -> int:
                 )  # fmt: skip
         sc = get_scenario(args.target)
         robot, title = sc.robot(), sc.name
+    physics_opts = _physics_options(args)
+    physics: dict[str, Any] | None = None
     bar = ProgressBar(f"simulate {title}")
     try:
-        if sc is None:
+        if physics_opts is not None:
+            dt = 0.01 if args.dt is None else args.dt
+            if sc is None:
+                result, physics = _run_physics(ctrl, trajectory, q0, physics_opts,
+                                               duration=args.duration, dt=dt, obstacles=(),
+                                               progress=bar, meta={"model": robot.name})  # fmt: skip
+            else:
+                law = sc.controller(args.controller, k1=args.k1, feedback=feedback,
+                                    damping=damping, rate_limit=rate)  # fmt: skip
+                result, physics = _run_physics(
+                    law, sc.trajectory, np.asarray(sc.q0), physics_opts,
+                    duration=sc.duration if args.duration is None else args.duration,
+                    dt=sc.dt if args.dt is None else args.dt, obstacles=sc.obstacles,
+                    progress=bar, meta={"scenario": sc.name},
+                )  # fmt: skip
+        elif sc is None:
             result = simulate(ctrl, trajectory, q0, duration=args.duration,
-                              dt=0.01 if args.dt is None else args.dt, method=args.method,
+                              dt=0.01 if args.dt is None else args.dt, method=args.method or "rk4",
                               progress=bar, meta={"model": robot.name})  # fmt: skip
         else:
             result = sc.run(args.controller, k1=args.k1, feedback=feedback, damping=damping,
-                            rate_limit=rate, dt=args.dt, method=args.method,
+                            rate_limit=rate, dt=args.dt, method=args.method or "rk4",
                             duration=args.duration, progress=bar)  # fmt: skip
     except SimulationError as exc:
         if args.out and exc.result is not None:
@@ -195,7 +268,13 @@ def run(args: argparse.Namespace) -> int:
         files.append(animate(robot, result, args.animate, obstacles=obstacles))
     head = {"scenario": sc.name} if sc is not None else {"model": robot.name}
     if args.json:
-        print_json({**head, "summary": result.summary(), "series": _series(result)})
+        series = _series(result)
+        out: dict[str, Any] = {**head, "summary": result.summary(), "series": series}
+        if physics is not None:
+            series["true_q"] = series["q"]
+            series["true_tool_error"] = series["tracking_error"]
+            out["physics"] = physics
+        print_json(out)
         return 0
     s = result.summary()
     if sc is not None:
@@ -210,6 +289,16 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"limits        joint limit hit: {s['limit_hit']}, rate limit hit: {s['velocity_limit_hit']}"
     )
+    if physics is not None:
+        dist = ", ".join(f"{k} {v:.4g} m" for k, v in physics["min_distance"].items()) or "none"
+        contact = physics["first_contact"]
+        print(f"physics       MuJoCo, step {physics['timestep']:g} s; true minimum distance: {dist}; "
+              f"first contact: {'none' if contact is None else f'{contact:.3f} s'}")  # fmt: skip
+        peak = physics["peak_torque_ratio"]
+        print(f"torque        peak |tau|/effort {'n/a' if peak is None else f'{peak:.3g}'}"
+              + (f", clipped in {physics['torque_clipped_steps']} steps" if physics["torque_clipped"]
+                 else ", never clipped")
+              + f"; velocity overshoot {100 * physics['velocity_overshoot']:.3g}%")  # fmt: skip
     if files:
         print("wrote " + ", ".join(str(f) for f in files))
     return 0

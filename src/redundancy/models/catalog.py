@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
+
+import numpy as np
 
 from ..errors import ModelError
 from ..geometry.links import LinkGeometry
 from ..geometry.shapes import Capsule
+from ..inertia import Inertia, RigidBody
 from ..robot import Robot
 from ..task import Task
 from ..transforms import translation
@@ -78,6 +81,46 @@ _PANDA_LIMITS = (
 )
 
 
+# Joint torque limits [N m] of the Franka Control Interface documentation (robot and
+# interface specifications: tau_max).
+_PANDA_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+
+# The Panda's bodies: mass [kg], centre of mass [m] and rotational inertia about it
+# (xx, xy, xz, yy, yz, zz) [kg m^2] in each joint's frame, from the <inertial> elements
+# of example-robot-data's panda_description/urdf/panda.urdf (whose link frames are the
+# modified DH frames here); body 7 is link 7 with the flange (link 8), the hand and both
+# fingers at q_finger = 0 lumped in, as load_urdf(..., tip="panda_link8") lumps them.
+_PANDA_BODIES = (
+    (4.970684, (0.003875, 0.002081, -0.04762),
+     (0.70337, -0.000139, 0.006772, 0.70661, 0.019169, 0.009117)),
+    (0.646926, (-0.003141, -0.02872, 0.003495),
+     (0.007962, -0.003925, 0.010254, 0.02811, 0.000704, 0.025995)),
+    (3.228604, (0.027518, 0.039252, -0.066502),
+     (0.037242, -0.004761, -0.011396, 0.036155, -0.012805, 0.01083)),
+    (3.587895, (-0.05317, 0.104419, 0.027454),
+     (0.025853, 0.007796, -0.001332, 0.019552, 0.008641, 0.028323)),
+    (1.225946, (-0.011953, 0.041065, -0.038437),
+     (0.035549, -0.002117, -0.004037, 0.029474, 0.000229, 0.008627)),
+    (1.666555, (0.060149, -0.014117, -0.010517),
+     (0.001964, 0.000109, -0.001158, 0.004354, 0.000341, 0.005433)),
+    (1.495522, (0.0017208742976286555, 0.0013603544171612296, 0.10048528114865578),
+     (0.01652985371263463, 0.0003948922971191778, -0.0007066957106145018,
+      0.014107248642161837, -0.0010511053270467077, 0.0066769555566409565)),
+)  # fmt: skip
+
+
+def _panda_inertia() -> Inertia:
+    bodies = []
+    for mass, com, (xx, xy, xz, yy, yz, zz) in _PANDA_BODIES:
+        inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        bodies.append(RigidBody(mass, np.array(com), inertia))
+    return Inertia.from_bodies(
+        bodies,
+        source="example-robot-data panda_description/urdf/panda.urdf <inertial> elements "
+        "(hand and fingers lumped into body 7)",
+    )
+
+
 def _panda() -> Robot:
     # (a_{i-1}, alpha_{i-1}, d_i) of the Franka Control Interface documentation.
     table = (
@@ -101,10 +144,15 @@ def _panda() -> Robot:
         source=(
             "Franka Emika Panda: modified DH parameters, joint position and velocity limits "
             "from the Franka Control Interface documentation (robot and interface "
-            "specifications); tool point at the flange, d = 0.107 m; link capsules sized "
+            "specifications), with its joint torque limits; tool point at the flange, "
+            "d = 0.107 m; inertia of example-robot-data's panda.urdf; link capsules sized "
             "here to enclose the links"
         ),
     )
+    joints = tuple(
+        replace(j, effort_limit=e) for j, e in zip(robot.joints, _PANDA_EFFORT, strict=True)
+    )
+    robot = replace(robot, joints=joints, inertia=_panda_inertia())
     return capsules_along_links(robot, (0.08, 0.07, 0.07, 0.07, 0.065, 0.06, 0.055, 0.05))
 
 

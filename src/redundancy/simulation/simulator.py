@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -22,9 +22,25 @@ from . import kernels as SK
 from .result import Result
 from .trajectory import Hold, Line, Trajectory
 
-__all__ = ["METHODS", "simulate"]
+__all__ = ["METHODS", "Plant", "simulate"]
 
 METHODS = ("rk4", "euler")
+
+
+class Plant(Protocol):
+    """What the joints' motion comes from, when not the law's q_dot integrated exactly.
+
+    The simulator samples the law once per step dt at the plant's true q and hands it
+    the law's q_dot; the plant returns the true q after dt (for example a robot in
+    MuJoCo under computed torque: :class:`redundancy.physics.MujocoPlant`).
+    """
+
+    def start(self, q0: np.ndarray) -> None:
+        """Put the plant at rest at q0 (n,)."""
+
+    def advance(self, qdot: np.ndarray, dt: float) -> np.ndarray:
+        """The true q (n,) after dt [s] under the commanded q_dot (n,)."""
+        ...
 
 
 # the largest time series a run may allocate (the recorder holds every step)
@@ -83,6 +99,7 @@ def simulate(
     obstacles: Sequence[Obstacle] = (),
     progress: Callable[[float], None] | None = None,
     meta: dict[str, Any] | None = None,
+    plant: Plant | None = None,
 ) -> Result:
     """Integrate the controller's q_dot from q0 along the trajectory with a fixed step.
 
@@ -102,6 +119,10 @@ def simulate(
         obstacles: obstacles whose clearance to the robot's link geometry is
             recorded at every step (a collision does not stop the run).
         progress: called with the fraction done.
+        plant: where the motion comes from (default: the law's q_dot integrated by
+            ``method``). With a plant the law is sampled once per step at the plant's
+            true q (zero-order hold), so ``method`` must be ``"euler"``, and the plant
+            keeps the joints where its physics puts them (no ``clamp_to_limits``).
 
     Raises:
         InputError: bad step, method, duration or q0.
@@ -113,6 +134,10 @@ def simulate(
         raise InputError(f"unknown integration method {method!r}; valid: {', '.join(METHODS)}")
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"time step dt must be > 0, got {dt}")
+    if plant is not None and (method != "euler" or clamp_to_limits):
+        raise InputError(
+            "a plant samples the law once per step: use method='euler' and no clamp_to_limits"
+        )
     T_end = duration if duration is not None else trajectory.duration
     if T_end is None or not (math.isfinite(T_end) and T_end > 0):
         raise InputError(f"simulation duration must be > 0 s, got {T_end}")
@@ -158,7 +183,7 @@ def simulate(
     PA = np.empty((len(geo), len(obstacles), 3))
     PB = np.empty((len(geo), len(obstacles), 3))
     if (plan is not None and plan.kind == FUSED and not obstacles and not clamp_to_limits
-            and isinstance(traj, Line | Hold)):  # fmt: skip
+            and plant is None and isinstance(traj, Line | Hold)):  # fmt: skip
         return _simulate_compiled(robot, plan, traj, q, R0, dt, steps, method,
                                   max_tracking_error, max_joint_speed, rec, info_meta, progress)  # fmt: skip
 
@@ -223,6 +248,8 @@ def simulate(
         )
 
     report_every = max(1, steps // 100)
+    if plant is not None:
+        plant.start(q.copy())
     t = 0.0
     for k in range(steps + 1):
         t = k * dt
@@ -239,7 +266,11 @@ def simulate(
         if k == steps:
             break
         try:
-            if method == "euler":
+            if plant is not None:
+                q = plant.advance(k1, dt)
+                if not np.all(np.isfinite(q)):
+                    raise NumericalError("the plant's joint values are not finite")
+            elif method == "euler":
                 q = q + dt * k1
             else:
                 k2 = rate(q + 0.5 * dt * k1, t + 0.5 * dt)

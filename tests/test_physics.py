@@ -1,0 +1,164 @@
+"""Physics in the loop (issue 24): the project's robots in MuJoCo, driven by its laws."""
+
+from __future__ import annotations
+
+import json
+import sys
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import redundancy as rd
+from redundancy.cli.main import main
+from redundancy.dynamics.measures import gravity_torque, mass_matrix
+from redundancy.models import load_urdf
+from robot_data import erd_urdf
+
+mujoco = pytest.importorskip("mujoco")
+
+from redundancy.physics import mujoco_model, mujoco_xml, simulate_physics  # noqa: E402
+
+ARMS = {  # URDF of example-robot-data, tip
+    "panda": ("panda_description/urdf/panda.urdf", "panda_link8"),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", None),
+}
+Q_PANDA = "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4"
+
+
+def _random_q(robot: rd.Robot, k: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    lo = np.maximum(robot.lower, -np.pi)
+    hi = np.minimum(robot.upper, np.pi)
+    return rng.uniform(lo, hi, size=(k, robot.n))
+
+
+def _mujoco_dynamics(model: object, qpos_adr: list[int], dof: list[int], q: np.ndarray) -> tuple:
+    d = mujoco.MjData(model)
+    d.qpos[:] = 0.0
+    d.qpos[qpos_adr] = q
+    mujoco.mj_forward(model, d)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, M)
+    return M[np.ix_(dof, dof)], d.qfrc_bias[dof].copy(), d
+
+
+def _urdf_import(path: str, keep: set[str]) -> object:
+    """MuJoCo's own URDF import of ``path``: an independent parse of the same file (geometry
+    dropped, joints that the project's model does not move made fixed)."""
+    root = ET.parse(path).getroot()
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for e in link.findall(tag):
+                link.remove(e)
+    for j in root.iter("joint"):
+        if j.get("type") != "fixed" and j.get("name") not in keep:
+            j.set("type", "fixed")
+        for e in j.findall("mimic"):
+            j.remove(e)
+    extra = ET.SubElement(root, "mujoco")
+    ET.SubElement(extra, "compiler", inertiafromgeom="false", balanceinertia="false",
+                  fusestatic="false", discardvisual="true")  # fmt: skip
+    return mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+
+
+@pytest.mark.parametrize("arm", sorted(ARMS))
+def test_mujoco_model_has_the_projects_dynamics(arm: str) -> None:
+    path, tip = ARMS[arm]
+    robot = load_urdf(erd_urdf(path), tip=tip)
+    built = mujoco_model(robot).model
+    imported = _urdf_import(erd_urdf(path), set(robot.joint_names))
+    for model in (built, imported):
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in robot.joint_names]
+        adr = [int(model.jnt_qposadr[i]) for i in ids]
+        dof = [int(model.jnt_dofadr[i]) for i in ids]
+        for q in _random_q(robot, 20, seed=len(arm)):
+            M, bias, d = _mujoco_dynamics(model, adr, dof, q)
+            np.testing.assert_allclose(M, mass_matrix(robot, q), rtol=0, atol=1e-10)
+            np.testing.assert_allclose(bias, gravity_torque(robot, q), rtol=0, atol=1e-10)
+            if model is built:  # the last body is the last joint's frame
+                frames = rd.forward_kinematics(robot, q)
+                np.testing.assert_allclose(d.xpos[-1], frames[-2][:3, 3], atol=1e-12)
+                np.testing.assert_allclose(d.xmat[-1].reshape(3, 3), frames[-2][:3, :3], atol=1e-12)
+
+
+def test_catalog_panda_has_the_urdf_inertia() -> None:
+    catalog = rd.get_model("panda")
+    urdf = load_urdf(erd_urdf(ARMS["panda"][0]), tip="panda_link8")
+    assert catalog.inertia is not None and "panda.urdf" in catalog.inertia.source
+    for q in _random_q(catalog, 10, seed=5):
+        np.testing.assert_allclose(mass_matrix(catalog, q), mass_matrix(urdf, q), atol=1e-12)
+        np.testing.assert_allclose(gravity_torque(catalog, q), gravity_torque(urdf, q), atol=1e-12)
+    assert [j.effort_limit for j in catalog.joints] == [87.0] * 4 + [12.0] * 3
+
+
+def test_model_text_states_no_added_physics() -> None:
+    xml = mujoco_xml(rd.get_model("panda"))
+    for option in ('inertiafromgeom="false"', 'balanceinertia="false"', 'armature="0"',
+                   'damping="0"', 'frictionloss="0"'):  # fmt: skip
+        assert option in xml
+    with pytest.raises(rd.ModelError, match="no inertial data"):
+        mujoco_xml(rd.get_model("ur5"))
+
+
+def _simulate_json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> dict:
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_readme_line_in_physics_tracks_within_a_millimetre(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = _simulate_json(capsys, [
+        "simulate", "panda", "--physics", "mujoco", "--q0", Q_PANDA, "--controller",
+        "qp-manipulability", "--velocity", "0,0.05,0,0,0,0", "--duration", "4",
+        "--feedback", "3", "--json",
+    ])  # fmt: skip
+    s, ph = out["series"], out["physics"]
+    t, err = np.array(s["t"]), np.array(s["true_tool_error"])
+    assert err[t >= 0.5].max() < 1e-3
+    panda = rd.get_model("panda")
+    q = np.array(s["true_q"])
+    assert np.all((q >= panda.lower) & (q <= panda.upper))
+    assert ph["torque_clipped"] is False and 0 < ph["peak_torque_ratio"] < 1
+    assert ph["first_contact"] is None and ph["min_distance"] == {}
+    # the law commands joint 1 at its velocity limit from rest: the true joint overshoots
+    # it (no acceleration limit yet), and the figure says so
+    assert ph["velocity_overshoot"] > 0.05
+
+
+def test_figure8_in_physics_pseudoinverse_hits_the_ball_posture_law_clears_it() -> None:
+    sc = rd.get_scenario("yoshikawa-fig8")
+    runs = {}
+    for law in ("pseudoinverse", "reference-posture"):
+        runs[law] = simulate_physics(
+            sc.controller(law), sc.trajectory, np.array(sc.q0), duration=sc.duration,
+            dt=sc.dt, obstacles=sc.obstacles,
+        ).physics  # fmt: skip
+    assert runs["pseudoinverse"]["min_distance"]["ball"] < 0
+    assert runs["pseudoinverse"]["first_contact"] is not None
+    assert runs["reference-posture"]["min_distance"]["ball"] >= 0.03
+    assert runs["reference-posture"]["first_contact"] is None
+
+
+def test_physics_refusals_are_one_line(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    base = ["simulate", "panda", "--q0", Q_PANDA, "--velocity", "0,0.05,0,0,0,0",
+            "--duration", "0.1"]  # fmt: skip
+    cases = {
+        "go with --physics": [*base, "--kp", "100"],
+        "--method does not apply": [*base, "--physics", "mujoco", "--method", "euler"],
+        "kp needs": [*base, "--physics", "mujoco", "--kp", "-1"],
+        "no inertial data": ["simulate", "ur5", "--q0", "0,-1,1,0,1,0", "--velocity",
+                             "0,0.01,0,0,0,0", "--duration", "0.1", "--physics", "mujoco"],
+    }  # fmt: skip
+    for expected, argv in cases.items():
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("redundancy: error: ") and expected in err[0]
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # as if it were not installed
+    assert main([*base, "--physics", "mujoco"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install 'redundancy[physics]'" in err[0]
