@@ -96,14 +96,11 @@ def test_bad_urdfs_give_one_line_errors(tmp_path: Path) -> None:
         '<mesh filename="package://nowhere/missing.stl"/></geometry></collision></link>'
         + JOINT.format("j", "revolute", "a", "b", ""),
         "floating": LINK.format("a") + LINK.format("b") + JOINT.format("j", "floating", "a", "b", ""),
-        "mimic": LINK.format("a") + LINK.format("b") + LINK.format("c")
-        + JOINT.format("j1", "revolute", "a", "b", "")
-        + JOINT.format("j2", "revolute", "b", "c", '<mimic joint="j1"/>'),
         "closed chain": LINK.format("a") + LINK.format("b") + LINK.format("c")
         + JOINT.format("j1", "revolute", "a", "b", "") + JOINT.format("j2", "revolute", "b", "c", "")
         + JOINT.format("j3", "revolute", "a", "c", ""),
-        "several deepest leaf links": LINK.format("a") + LINK.format("b") + LINK.format("c")
-        + JOINT.format("j1", "revolute", "a", "b", "") + JOINT.format("j2", "revolute", "a", "c", ""),
+        "no moving joint below": LINK.format("a") + LINK.format("b")
+        + JOINT.format("j1", "fixed", "a", "b", ""),
     }  # fmt: skip
     for message, body in cases.items():
         path = _write(tmp_path, body)

@@ -51,9 +51,22 @@ from .errors import (
     SimulationError,
     WorkspaceError,
 )
-from .kinematics import forward_kinematics, hessian, jacobian, manipulation_vector, tool_pose
+from .kinematics import (
+    forward_kinematics,
+    frame_jacobian,
+    frame_jacobians,
+    frame_pose,
+    frame_poses,
+    hessian,
+    jacobian,
+    manipulation_vector,
+    stack_manipulability,
+    stack_manipulability_and_gradient,
+    stacked_jacobian,
+    tool_pose,
+)
 from .models import get_model, model_names
-from .robot import Joint, JointType, Robot
+from .robot import Frame, Joint, JointType, Robot
 from .simulation import Result, get_scenario, simulate
 from .task import Task
 
@@ -61,6 +74,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Damping",
+    "Frame",
     "GradientProjection",
     "InputError",
     "Joint",
@@ -91,6 +105,10 @@ __all__ = [
     "control",
     "ellipsoid_axes",
     "forward_kinematics",
+    "frame_jacobian",
+    "frame_jacobians",
+    "frame_pose",
+    "frame_poses",
     "get_model",
     "get_scenario",
     "hessian",
@@ -106,6 +124,9 @@ __all__ = [
     "simulate",
     "simulation",
     "singular_values",
+    "stack_manipulability",
+    "stack_manipulability_and_gradient",
+    "stacked_jacobian",
     "tool_pose",
     "unit_ball_volume",
 ]

@@ -1,21 +1,29 @@
-"""The robot: an immutable serial chain of joints, its tool and its task.
+"""The robot: an immutable tree of joints (a serial chain is the special case), its
+named frames, its tool frames and its task.
 
-A chain of n joints is described joint by joint. Joint i has a fixed transform
-``origin`` from the frame of joint i-1 (after its motion) to joint i's frame at
-q_i = 0, and a unit ``axis`` in that frame: a revolute joint rotates about it by
-q_i [rad], a prismatic joint slides along it by q_i [m]. The ``tool`` transform
-follows the last joint; the ``base`` transform places joint 0's parent frame in
-the world. The ``task`` selects the m components of end-effector motion that
+The n joints are described joint by joint, in the order of q. Joint i has a parent
+joint ``parents[i]`` (an earlier joint, or -1 for the base) and a fixed transform
+``origin`` from its parent's frame (after the parent's motion) to joint i's frame
+at q_i = 0, and a unit ``axis`` in that frame: a revolute joint rotates about it by
+q_i [rad], a prismatic joint slides along it by q_i [m]. In a serial chain joint
+i's parent is joint i - 1. The ``base`` transform places the frame of the base
+(the parent -1) in the world.
+
+Every link is a named :class:`Frame`: a fixed transform from the frame of the
+joint that moves it (or from the base). The tool frames (``tips``) are named
+frames too; in a serial chain the first tip is the ``tool`` transform after the
+last joint. The ``task`` selects the m components of end-effector motion that
 form the manipulation vector r (Yoshikawa eq. 2.1), so m <= n is explicit.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from functools import cached_property
+from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -30,8 +38,14 @@ from .transforms import is_rigid
 if TYPE_CHECKING:
     from .geometry.links import LinkGeometry, VisualMesh
     from .kinematics.chain import Chain
+    from .kinematics.tree import Tree
 
-__all__ = ["MAX_OFFSET", "Joint", "JointType", "Robot"]
+__all__ = ["BASE_FRAME", "MAX_OFFSET", "TOOL_FRAME", "Frame", "Joint", "JointType", "Robot"]
+
+#: The name of the base frame of a model that does not name its links.
+BASE_FRAME = "base"
+#: The name of the tool frame of a serial model that does not name its tip.
+TOOL_FRAME = "tool"
 
 
 class JointType(StrEnum):
@@ -116,21 +130,56 @@ class Joint:
 
 
 @dataclass(frozen=True, eq=False)
+class Frame:
+    """A named frame fixed to the frame of one joint (a link, a tool point).
+
+    Attributes:
+        name: frame name (the URDF link's name).
+        joint: the joint whose frame (after its motion) carries it, or -1 for the base.
+        offset: (4, 4) pose of the frame in that joint's frame (or in the base frame).
+    """
+
+    name: str
+    joint: int = -1
+    offset: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ModelError(f"a frame needs a non-empty name, got {self.name!r}")
+        if isinstance(self.joint, bool) or not isinstance(self.joint, int | np.integer):
+            raise ModelError(f"frame {self.name!r}: joint must be an integer, got {self.joint!r}")
+        object.__setattr__(self, "joint", int(self.joint))
+        offset = _frozen_array(self.offset, (4, 4), f"frame {self.name!r} offset")
+        if not is_rigid(offset):
+            raise ModelError(f"frame {self.name!r} offset is not a rigid transform")
+        _check_offset(offset, f"frame {self.name!r} offset")
+        object.__setattr__(self, "offset", offset)
+
+
+@dataclass(frozen=True, eq=False)
 class Robot:
-    """An immutable serial manipulator with a task.
+    """An immutable manipulator (a tree of joints; a serial chain by default) with a task.
 
     Attributes:
         name: model name (catalog key or file stem).
-        joints: the n joints from base to tip.
+        joints: the n joints, in the order of q (each after its parent).
         task: the manipulation variables (m of the 6 motion components).
-        tool: (4, 4) transform from the last joint's frame to the tool point.
-        base: (4, 4) world pose of joint 0's parent frame.
+        tool: (4, 4) transform from the last joint's frame to the tool point of a
+            serial chain (the frame named ``tips[0]``); identity, and unused, on a tree.
+        base: (4, 4) world pose of the base frame (joint 0's parent frame).
         source: where the model's numbers come from.
         planar: True for arms that move in the world x-y plane (drawn in 2-D).
         geometry: capsules fixed to the chain's frames, for clearances.
         visuals: visual meshes of a URDF fixed to the chain's frames (for viewers).
         inertia: the bodies the joints move (one per joint), or None when the
             model has no inertial data (then no dynamic quantity is defined).
+        parents: (n,) parent joint of each joint (-1: the base), each before its child;
+            empty means a serial chain (-1, 0, 1, ..., n - 2).
+        links: the named frames fixed to the joints (the URDF's links). Empty means
+            ``base`` on the base and ``link1`` .. ``linkn`` on the joints' frames.
+        tips: names of the tool frames. On a serial chain the first is the tool
+            frame (``tool`` after the last joint; default name ``tool``) and the
+            others are links; on a tree every tip is a link.
     """
 
     name: str
@@ -143,6 +192,9 @@ class Robot:
     geometry: tuple[LinkGeometry, ...] = ()
     visuals: tuple[VisualMesh, ...] = ()
     inertia: Inertia | None = None
+    parents: tuple[int, ...] = ()
+    links: tuple[Frame, ...] = ()
+    tips: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         joints = tuple(self.joints)
@@ -151,6 +203,7 @@ class Robot:
         if not all(isinstance(j, Joint) for j in joints):
             raise ModelError(f"robot {self.name!r}: joints must be Joint objects")
         object.__setattr__(self, "joints", joints)
+        self._check_tree(len(joints))
         object.__setattr__(self, "task", Task.parse(self.task))
         for attr in ("tool", "base"):
             T = _frozen_array(getattr(self, attr), (4, 4), f"robot {self.name!r} {attr}")
@@ -179,6 +232,99 @@ class Robot:
                 f"task {self.task.name!r} has m = {self.task.m} components but robot "
                 f"{self.name!r} has only n = {len(joints)} joints; m must be <= n"
             )
+
+    def _check_tree(self, n: int) -> None:
+        parents = tuple(range(-1, n - 1)) if not self.parents else tuple(self.parents)
+        if len(parents) != n:
+            raise ModelError(
+                f"robot {self.name!r} has {n} joints but {len(parents)} parent indices"
+            )
+        for i, p in enumerate(parents):
+            if isinstance(p, bool) or not isinstance(p, int | np.integer) or not -1 <= p < i:
+                raise ModelError(
+                    f"robot {self.name!r}: joint {i}'s parent is {p!r}; a parent is -1 (the "
+                    f"base) or an earlier joint (0..{i - 1}), so that the joints form a tree"
+                )
+        parents = tuple(int(p) for p in parents)
+        object.__setattr__(self, "parents", parents)
+        serial = parents == tuple(range(-1, n - 1))
+        links = tuple(self.links)
+        if not links:
+            links = (Frame(BASE_FRAME), *(Frame(f"link{i + 1}", i) for i in range(n)))
+        if not all(isinstance(f, Frame) for f in links):
+            raise ModelError(f"robot {self.name!r}: links must be Frame objects")
+        for f in links:
+            if not -1 <= f.joint < n:
+                raise ModelError(
+                    f"robot {self.name!r}: frame {f.name!r} is on joint {f.joint}, "
+                    f"valid -1..{n - 1}"
+                )
+        tips = tuple(self.tips) or ((TOOL_FRAME,) if serial else ())
+        names = [f.name for f in links]
+        if serial:
+            # the tool frame is the tool transform after the last joint
+            names = [nm for nm in names if nm != tips[0]]
+            links = tuple(f for f in links if f.name != tips[0])
+        dupes = sorted({nm for nm in names if names.count(nm) > 1})
+        if dupes:
+            raise ModelError(f"robot {self.name!r}: frame names repeat: {', '.join(dupes)}")
+        if not tips:
+            raise ModelError(f"robot {self.name!r} is a tree: name its tool frames (tips)")
+        known = set(names) | ({tips[0]} if serial else set())
+        unknown = [t for t in tips if t not in known]
+        if unknown:
+            raise ModelError(
+                f"robot {self.name!r}: tip(s) {', '.join(unknown)} are not frames of the robot"
+            )
+        object.__setattr__(self, "links", links)
+        object.__setattr__(self, "tips", tips)
+
+    # -- the tree and its frames ----------------------------------------------
+    @cached_property
+    def is_serial(self) -> bool:
+        """Whether the joints form one chain (joint i's parent is joint i - 1)."""
+        return self.parents == tuple(range(-1, len(self.joints) - 1))
+
+    @cached_property
+    def frames(self) -> Mapping[str, Frame]:
+        """Every named frame by name (read-only): the links, then the tool frame of a chain."""
+        out = {f.name: f for f in self.links}
+        if self.is_serial:
+            out[self.tips[0]] = Frame(self.tips[0], len(self.joints) - 1, self.tool)
+        return MappingProxyType(out)
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """The names of :attr:`frames`, in order."""
+        return tuple(self.frames)
+
+    def frame(self, name: str) -> Frame:
+        """The frame called ``name``.
+
+        Raises:
+            InputError: no frame has that name (the message lists the frames).
+        """
+        f = self.frames.get(name) if isinstance(name, str) else None
+        if f is None:
+            raise InputError(
+                f"robot {self.name!r} has no frame {name!r}; frames: {', '.join(self.frames)}"
+            )
+        return f
+
+    def ancestors(self, joint: int) -> tuple[int, ...]:
+        """The joints that move joint ``joint``'s frame (itself included), base first."""
+        out = []
+        while joint >= 0:
+            out.append(joint)
+            joint = self.parents[joint]
+        return tuple(reversed(out))
+
+    @cached_property
+    def tree(self) -> Tree:
+        """The compact array form of the tree and its frames (for the frame kernels)."""
+        from .kinematics.tree import Tree
+
+        return Tree.from_robot(self)
 
     # -- sizes ---------------------------------------------------------------
     @cached_property
@@ -227,9 +373,20 @@ class Robot:
 
     @cached_property
     def chain(self) -> Chain:
-        """The compact array form used by the compiled kernels."""
+        """The compact array form used by the compiled kernels of a serial chain.
+
+        Raises:
+            ModelError: the robot is a tree (use the frame functions of
+                :mod:`redundancy.kinematics.tree`, or load one chain with ``tip=``).
+        """
         from .kinematics.chain import Chain
 
+        if not self.is_serial:
+            raise ModelError(
+                f"robot {self.name!r} is a tree (tool frames {', '.join(self.tips)}); this "
+                "works on a serial chain: name one frame (e.g. load with tip=...) or use the "
+                "frame functions (frame_jacobian, analyze(..., frames=...))"
+            )
         n = self.n
         parents = np.empty((n + 1, 4, 4))
         for i, joint in enumerate(self.joints):
@@ -249,8 +406,112 @@ class Robot:
         return replace(self, geometry=tuple(geometry))
 
     def with_tool(self, tool: npt.ArrayLike) -> Robot:
-        """The same chain with another tool transform (4 x 4)."""
+        """The same chain with another tool transform (4 x 4).
+
+        Raises:
+            ModelError: the robot is a tree (its tool frames are links: move them instead).
+        """
+        if not self.is_serial:
+            raise ModelError(
+                f"robot {self.name!r} is a tree; its tool frames ({', '.join(self.tips)}) "
+                "are links, a serial chain's tool transform does not apply"
+            )
         return replace(self, tool=np.asarray(tool, dtype=float))
+
+    def with_mobile_base(
+        self,
+        kind: str = "planar",
+        *,
+        lower: npt.ArrayLike | None = None,
+        upper: npt.ArrayLike | None = None,
+        velocity_limits: npt.ArrayLike | None = None,
+        names: Sequence[str] = ("base_x", "base_y", "base_yaw"),
+    ) -> Robot:
+        """The robot on a holonomic planar base: x and y prismatic joints along the world
+        axes and a yaw revolute joint about the world z axis, in front of the joints.
+
+        q becomes (x [m], y [m], yaw [rad], the robot's q). The robot's ``base`` transform
+        rides on the yaw joint; the new base is the world. Frames on the old base ride on
+        the yaw joint (the base link of a URDF is then the mobile base's frame). The base
+        joints carry no mass: the inertia model, if any, gains three empty bodies in front
+        (links fixed to the old base still carry none).
+
+        Args:
+            kind: ``"planar"`` (the only kind).
+            lower, upper: (3,) position limits of x, y, yaw [m, m, rad]; default unlimited.
+            velocity_limits: (3,) rate limits [m/s, m/s, rad/s]; default unlimited.
+            names: the three joint names.
+
+        Raises:
+            InputError: another kind, limits of the wrong shape or unordered, or joint
+                names that the robot already has.
+        """
+        if kind != "planar":
+            raise InputError(f"mobile base kind {kind!r} is not known; valid: planar")
+        lo = _three(lower, -math.inf, "lower")
+        hi = _three(upper, math.inf, "upper")
+        vel = _three(velocity_limits, math.inf, "velocity_limits")
+        names = tuple(names)
+        if len(names) != 3 or len(set(names)) != 3:
+            raise InputError(f"a planar base needs three distinct joint names, got {names}")
+        clash = [nm for nm in names if nm in self.joint_names]
+        if clash:
+            raise InputError(f"robot {self.name!r} already has joint(s) {', '.join(clash)}")
+        try:
+            base_joints = (
+                Joint(names[0], JointType.PRISMATIC, axis=np.array([1.0, 0.0, 0.0]), lower=lo[0],
+                      upper=hi[0], velocity_limit=vel[0]),
+                Joint(names[1], JointType.PRISMATIC, axis=np.array([0.0, 1.0, 0.0]), lower=lo[1],
+                      upper=hi[1], velocity_limit=vel[1]),
+                Joint(names[2], JointType.REVOLUTE, axis=np.array([0.0, 0.0, 1.0]), lower=lo[2],
+                      upper=hi[2], velocity_limit=vel[2]),
+            )  # fmt: skip
+        except ModelError as exc:
+            raise InputError(f"mobile base: {exc}") from None
+        B = self.base
+        joints = base_joints + tuple(
+            replace(j, origin=B @ j.origin) if p < 0 else j
+            for j, p in zip(self.joints, self.parents, strict=True)
+        )
+        parents = (-1, 0, 1, *(p + 3 if p >= 0 else 2 for p in self.parents))
+        links = tuple(
+            Frame(f.name, f.joint + 3, f.offset) if f.joint >= 0 else Frame(f.name, 2, B @ f.offset)
+            for f in self.links
+        )
+        if self.is_serial:
+            links = tuple(f for f in links if f.name != self.tips[0])
+        geometry = tuple(
+            replace(g, frame=g.frame + 3, capsule=g.capsule)
+            if g.frame >= 0
+            else replace(g, frame=2, capsule=g.capsule.transformed(B))
+            for g in self.geometry
+        )
+        visuals = tuple(
+            replace(v, frame=v.frame + 3) if v.frame >= 0
+            else replace(v, frame=2, origin=B @ v.origin)
+            for v in self.visuals
+        )  # fmt: skip
+        inertia = None
+        if self.inertia is not None:
+            bodies = self.inertia
+            inertia = Inertia(
+                np.concatenate([np.zeros(3), bodies.mass]),
+                np.concatenate([np.zeros((3, 3)), bodies.com]),
+                np.concatenate([np.zeros((3, 3, 3)), bodies.inertia]),
+                bodies.gravity,
+                bodies.source,
+            )
+        return replace(
+            self,
+            joints=joints,
+            parents=parents,
+            links=links,
+            base=np.eye(4),
+            geometry=geometry,
+            visuals=visuals,
+            inertia=inertia,
+            source=f"{self.source}; on a planar mobile base ({', '.join(names)})",
+        )
 
     def with_inertia(self, inertia: Inertia | None) -> Robot:
         """The same chain with another inertia model (None: none)."""
@@ -308,6 +569,18 @@ class Robot:
     def describe(self) -> str:
         """One line: name, joints, task and source."""
         return f"{self.name}: n = {self.n}, task {self.task.name} (m = {self.m}); {self.source}"
+
+
+def _three(value: npt.ArrayLike | None, default: float, what: str) -> tuple[float, ...]:
+    if value is None:
+        return (default,) * 3
+    try:
+        arr = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"mobile base {what} must be 3 numbers, got {value!r}") from None
+    if arr.shape != (3,) or np.any(np.isnan(arr)):
+        raise InputError(f"mobile base {what} must be 3 numbers (x, y, yaw), got {value!r}")
+    return tuple(float(v) for v in arr)
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ that it stays finite there.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,7 @@ import numpy.typing as npt
 from ..errors import NumericalError
 from ..kinematics import jacobian, kernels, tool_pose
 from ..kinematics.chain import Chain
+from ..kinematics.tree import FrameSpec
 from ..robot import Robot
 
 __all__ = [
@@ -187,8 +189,24 @@ class ManipulabilityAnalysis:
         return float(self.singular_values[-1])
 
 
-def analyze(robot: Robot, q: npt.ArrayLike) -> ManipulabilityAnalysis:
-    """Manipulability, ellipsoid and gradient of one configuration (section 2)."""
+def analyze(
+    robot: Robot, q: npt.ArrayLike, *, frames: Sequence[FrameSpec] | None = None
+) -> ManipulabilityAnalysis:
+    """Manipulability, ellipsoid and gradient of one configuration (section 2).
+
+    Args:
+        robot: the robot (a serial chain, or a tree when ``frames`` are named).
+        q: (n,) joint values [rad or m].
+        frames: the task as a stack of named frames, each a name (the robot's task
+            rows) or ``(name, task)`` (e.g. ``[("arm_left_tool_link", "position"),
+            ("arm_right_tool_link", "position")]``: both hands' positions, 6 rows).
+            Default: the robot's tool and task (a serial chain's).
+
+    With ``frames``, ``task`` reads ``frame:task`` for each frame, joined by ``+``, and
+    ``center`` is the frame's position rows for one position-only frame.
+    """
+    if frames is not None:
+        return _analyze_stack(robot, q, frames)
     Q = robot.check_q(q, batch=False)
     J = jacobian(robot, Q)
     _finite(robot, Q, J)
@@ -205,6 +223,37 @@ def analyze(robot: Robot, q: npt.ArrayLike) -> ManipulabilityAnalysis:
         singular_values=S,
         directions=U,
         volume=unit_ball_volume(robot.m) * float(w),
+        condition_number=cond,
+        gradient=grad,
+        center=center,
+    )
+
+
+def _analyze_stack(
+    robot: Robot, q: npt.ArrayLike, frames: Sequence[FrameSpec]
+) -> ManipulabilityAnalysis:
+    from ..kinematics import tree as KT
+
+    Q = robot.check_q(q, batch=False)
+    st = KT.parse_stack(robot, frames)
+    fposes, Jf = KT.frame_jacobians(robot, Q, list(st.names))
+    J = Jf[st.slot, st.comp]
+    _finite(robot, Q, J)
+    U, S, _ = np.linalg.svd(J, full_matrices=False)
+    S = np.abs(S)
+    w, grad = KT.stack_manipulability_and_gradient(robot, Q, frames)
+    cond = float(S[0] / S[-1]) if S[-1] > 1e-15 * max(S[0], 1e-300) else math.inf
+    center = None
+    if len(st.names) == 1 and st.tasks[0].is_position_only:
+        center = fposes[0][list(st.tasks[0].rows), 3]
+    return ManipulabilityAnalysis(
+        robot_name=robot.name,
+        task="+".join(f"{nm}:{t.name}" for nm, t in zip(st.names, st.tasks, strict=True)),
+        q=Q.copy(),
+        w=float(w),
+        singular_values=S,
+        directions=U,
+        volume=unit_ball_volume(J.shape[0]) * float(w),
         condition_number=cond,
         gradient=grad,
         center=center,

@@ -123,6 +123,15 @@ def _not_positive_definite(robot: Robot, q: np.ndarray) -> NumericalError:
     )
 
 
+def _tree_batch(robot: Robot, Q: np.ndarray, which: int) -> np.ndarray:
+    """M(q) (which 0) or g(q) (which 1) of a tree, one configuration at a time."""
+    from .tree import tree_mass_matrix_and_gravity
+
+    if Q.ndim == 1:
+        return tree_mass_matrix_and_gravity(robot, Q)[which]
+    return np.array([tree_mass_matrix_and_gravity(robot, x)[which] for x in Q])
+
+
 def mass_matrix(
     robot: Robot, q: npt.ArrayLike, *, out: np.ndarray | None = None, threads: int | None = None
 ) -> np.ndarray:
@@ -142,6 +151,8 @@ def mass_matrix(
     """
     inertia = require_inertia(robot)
     Q = robot.check_q(q)
+    if not robot.is_serial:
+        return _tree_batch(robot, Q, 0)
     c = robot.chain
     if Q.ndim == 1:
         if out is not None:
@@ -176,6 +187,8 @@ def gravity_torque(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
     """
     inertia = require_inertia(robot)
     Q = robot.check_q(q)
+    if not robot.is_serial:
+        return _tree_batch(robot, Q, 1)
     c = robot.chain
     if Q.ndim == 1:
         w = _work(robot)

@@ -15,13 +15,29 @@ from ..errors import InputError
 from ..robot import Robot
 from . import kernels
 from .chain import Chain
+from .tree import (
+    frame_jacobian,
+    frame_jacobians,
+    frame_pose,
+    frame_poses,
+    stack_manipulability,
+    stack_manipulability_and_gradient,
+    stacked_jacobian,
+)
 
 __all__ = [
     "Chain",
     "forward_kinematics",
+    "frame_jacobian",
+    "frame_jacobians",
+    "frame_pose",
+    "frame_poses",
     "hessian",
     "jacobian",
     "manipulation_vector",
+    "stack_manipulability",
+    "stack_manipulability_and_gradient",
+    "stacked_jacobian",
     "tool_pose",
 ]
 

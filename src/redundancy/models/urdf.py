@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
@@ -28,7 +30,7 @@ from ..errors import ModelError
 from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
 from ..geometry.shapes import Capsule
 from ..inertia import Inertia, RigidBody
-from ..robot import Joint, JointType, Robot, joints_from_sequence
+from ..robot import Frame, Joint, JointType, Robot, joints_from_sequence
 from ..task import Task
 
 __all__ = ["example_urdf", "load_urdf"]
@@ -219,44 +221,63 @@ def load_urdf(
     *,
     base: str | None = None,
     tip: str | None = None,
+    tips: Sequence[str] | None = None,
     task: Task | str | None = None,
     collision: bool = True,
 ) -> Robot:
-    """Load the serial chain from ``base`` to ``tip`` of a URDF file.
+    """Load a robot from a URDF file: the tree below ``base`` that moves the ``tips``.
 
     Args:
         path: the URDF file.
-        base: the chain's first link; default the root link.
-        tip: the chain's last link. The default is the deepest leaf link of the
-            tree once every subtree below a gripper joint (a moving joint whose
-            name contains "gripper", "finger" or "jaw") is left out; when several
-            leaves are deepest, none is chosen and the message lists them. Name a
-            tip to include a gripper joint.
+        base: the robot's base link (its frame is the world's); default the root link.
+        tip: one tool frame (a link): the chain from ``base`` to it, as ``tips=[tip]``.
+        tips: the tool frames (links): the robot is every moving joint on the paths
+            from ``base`` to them (a serial chain for one tip). With neither ``tip`` nor
+            ``tips``, every moving joint below ``base`` except those below a gripper
+            joint (a moving joint whose name contains "gripper", "finger" or "jaw"); the
+            tool frames are then the deepest link below each last moving joint of the
+            tree (for a serial arm, the deepest leaf, as before). Name a tip to include
+            a gripper joint.
         task: the manipulation variables. A task with more components than the
-            chain has joints is refused. The default is the 6-D pose of the tip,
-            or for a chain of fewer than 6 joints its position (3 to 5 joints) or
-            its x coordinate (1 or 2 joints).
+            robot has joints is refused. The default is the 6-D pose, or for fewer than
+            6 joints the position (3 to 5 joints) or the x coordinate (1 or 2 joints).
         collision: read collision geometry into link capsules (meshes are read
             to bound them).
 
+    q is in the order of a depth-first walk of the tree from ``base`` (the file's
+    order of joints among siblings); ``robot.joint_names`` lists it. Every link below
+    ``base`` is a named frame (``robot.frames``); joints left out (gripper joints,
+    joints off the tips' paths) are locked at zero. A mimic joint is locked at its
+    value for a master at zero (its offset), with a warning that names it: coupled
+    mimic joints are not followed. Fixed joints are folded into the frames.
+
     Raises:
         ModelError: the file does not parse, lacks a required element or
-            attribute, a link is unknown, the tip is ambiguous, the chain has a
-            mimic, floating or planar joint or is closed, a collision mesh cannot
-            be read, or a requested task does not fit the chain. The message
-            names the file and the element.
+            attribute, a link is unknown, a tip is not below the base or leaves no
+            moving joint, a floating or planar joint would have to move, a link has two
+            parents (a closed chain), a collision mesh cannot be read, or a requested
+            task does not fit. The message names the file and the element.
     """
+    if tip is not None and tips is not None:
+        raise ModelError("give tip= or tips=, not both")
+    tip_list = [tip] if tip is not None else (None if tips is None else list(tips))
+    if tip_list is not None and not tip_list:
+        raise ModelError(f"{path}: tips is empty; name at least one link, or give none")
     log = logging.getLogger("yourdfpy")
     level = log.level
     log.setLevel(logging.CRITICAL)  # its own log lines would break one-line messages
     try:
-        return _load_urdf(Path(path), base, tip, task, collision)
+        return _load_urdf(Path(path), base, tip_list, task, collision)
     finally:
         log.setLevel(level)
 
 
 def _load_urdf(
-    p: Path, base: str | None, tip: str | None, task: Task | str | None, collision: bool
+    p: Path,
+    base: str | None,
+    tips: list[str] | None,
+    task: Task | str | None,
+    collision: bool,
 ) -> Robot:
     import yourdfpy
 
@@ -294,99 +315,143 @@ def _load_urdf(
         children[j.parent].append(j.child)
         child_joints[j.parent].append(j)
 
-    def depth(name: str) -> int:
-        d = 0
-        while name in child_of:
-            name = child_of[name].parent
-            d += 1
-        return d
-
     base_link = roots[0] if base is None else base
     if base_link not in links:
         raise _err(p, f"base link {base_link!r} does not exist; links: {', '.join(links)}")
-    if tip is None:
-        # the tree without what hangs below a gripper joint: its leaves are the
-        # parents of the gripper joints and the other leaves
-        kept = {n: [c for c in children[n] if not (child_of[c].type != "fixed"
-                                                   and is_gripper_joint(child_of[c].name))]
-                for n in links}  # fmt: skip
-        below: set[str] = set()
-        stack = [c for n in links for c in children[n] if c not in kept[n]]
-        while stack:
-            name = stack.pop()
-            below.add(name)
-            stack.extend(children[name])
-        leaves = [n for n in links if not kept[n] and n not in below]
-        deepest = max(depth(n) for n in leaves)
-        candidates = [n for n in leaves if depth(n) == deepest]
-        if len(candidates) > 1:
-            raise _err(
-                p, f"several deepest leaf links, name one with --tip: {', '.join(candidates)}"
-            )
-        tip = candidates[0]
-    if tip not in links:
-        raise _err(p, f"tip link {tip!r} does not exist; links: {', '.join(links)}")
-    path_joints = []
-    name = tip
-    while name != base_link:
-        if name not in child_of:
-            raise _err(p, f"tip link {tip!r} is not below base link {base_link!r}")
-        j = child_of[name]
-        path_joints.append(j)
-        name = j.parent
-    path_joints.reverse()
+    return _walk_tree(p, links, child_of, child_joints, base_link, tips, task, collision)
 
-    joints: list[Joint] = []
-    geometry: list[LinkGeometry] = []
-    visuals: list[VisualMesh] = []
-    pending = np.eye(4)  # fixed transforms since the last moving joint
-    frame = -1
-    placed: dict[str, tuple[int, np.ndarray]] = {base_link: (frame, pending)}
-    if collision:
-        for cap in _collision_capsules(p, links[base_link], pending):
-            geometry.append(LinkGeometry(base_link, frame, cap))
-    visuals += _visual_meshes(p, links[base_link], frame, pending)
-    for j in path_joints:
-        jtype = j.type
-        if j.mimic is not None:
-            raise _err(p, f"joint {j.name!r} is a mimic joint; mimic joints are not supported")
-        if jtype == "fixed":
-            pending = pending @ _origin(j.origin)
-        elif jtype in _MOVING:
-            lim = j.limit
-            lower, upper, vel, effort = -math.inf, math.inf, math.inf, math.inf
-            if lim is not None and jtype != "continuous":
-                lower = lim.lower if lim.lower is not None else -math.inf
-                upper = lim.upper if lim.upper is not None else math.inf
-            if lim is not None and lim.velocity is not None and lim.velocity > 0:
-                vel = float(lim.velocity)
-            if lim is not None and lim.effort is not None and lim.effort > 0:
-                effort = float(lim.effort)
-            axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-            try:
-                joints.append(Joint(name=j.name, type=_MOVING[jtype],
-                                    origin=pending @ _origin(j.origin), axis=axis,
-                                    lower=lower, upper=upper, velocity_limit=vel,
-                                    effort_limit=effort))  # fmt: skip
-            except ModelError as exc:
-                raise _err(p, f"joint {j.name!r}: {exc}") from None
-            pending = np.eye(4)
-            frame += 1
-        else:
+
+def _motion(j: Any, value: float) -> np.ndarray:
+    """The transform of a revolute or prismatic joint ``j`` at ``value`` (about its axis)."""
+    axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    T = np.eye(4)
+    if _MOVING[j.type] is JointType.PRISMATIC:
+        T[:3, 3] = value * axis
+        return T
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    T[:3, :3] = np.eye(3) + math.sin(value) * K + (1.0 - math.cos(value)) * (K @ K)
+    return T
+
+
+def _walk_tree(
+    p: Path,
+    links: dict[str, Any],
+    child_of: dict[str, Any],
+    child_joints: dict[str, list[Any]],
+    base_link: str,
+    tips: list[str] | None,
+    task: Task | str | None,
+    collision: bool,
+) -> Robot:
+    """The robot below ``base_link``: its moving joints (parents before children), every
+    link as a frame, the tips as tool frames."""
+    # the subtree, depth first in the file's order of joints
+    order: list[str] = []
+    stack = [base_link]
+    while stack:
+        name = stack.pop()
+        order.append(name)
+        stack.extend(j.child for j in reversed(child_joints[name]))
+    in_sub = set(order)
+
+    def path_joints(link: str) -> list[Any]:
+        out = []
+        while link != base_link:
+            j = child_of[link]
+            out.append(j)
+            link = j.parent
+        return out[::-1]
+
+    gripper_cut: set[str] = set()  # links below a gripper joint
+    if tips is None:
+        for name in order:
+            j = child_of.get(name)
+            if (
+                name != base_link
+                and j is not None
+                and (j.parent in gripper_cut or (j.type != "fixed" and is_gripper_joint(j.name)))
+            ):
+                gripper_cut.add(name)
+        moving = [child_of[nm] for nm in order
+                  if nm != base_link and nm not in gripper_cut and child_of[nm].type != "fixed"]  # fmt: skip
+        if not moving:
+            raise _err(p, f"no moving joint below base link {base_link!r}")
+        needed = {jj.child for j in moving for jj in path_joints(j.child)}
+    else:
+        for t in tips:
+            if t not in links:
+                raise _err(p, f"tip link {t!r} does not exist; links: {', '.join(links)}")
+            if t not in in_sub:
+                raise _err(p, f"tip link {t!r} is not below base link {base_link!r}")
+        dupes = sorted({t for t in tips if tips.count(t) > 1})
+        if dupes:
+            raise _err(p, f"tips repeat: {', '.join(dupes)}")
+        needed = {j.child for t in tips for j in path_joints(t)}
+        for t in tips:
+            if not any(j.type != "fixed" for j in path_joints(t)):
+                raise _err(p, f"no moving joint between {base_link!r} and {t!r}")
+    # a floating or planar joint that the robot would have to move is refused
+    for name in order:
+        j = child_of.get(name) if name != base_link else None
+        if j is not None and name in needed and j.type not in _MOVING and j.type != "fixed":
             raise _err(
                 p,
-                f"joint {j.name!r} is {jtype}; only revolute, continuous, prismatic and "
-                "fixed joints are supported in a serial chain",
+                f"joint {j.name!r} is {j.type}; only revolute, continuous, prismatic and "
+                "fixed joints are supported (a mobile base: Robot.with_mobile_base)",
             )
-        placed[j.child] = (frame, pending)
-        if collision:
-            for cap in _collision_capsules(p, links[j.child], pending):
-                geometry.append(LinkGeometry(j.child, frame, cap))
-        visuals += _visual_meshes(p, links[j.child], frame, pending)
-    if not joints:
-        raise _err(p, f"no moving joint between {base_link!r} and {tip!r}")
-    inertia = _lumped_inertia(p, links, child_joints, placed, len(joints))
+
+    joints: list[Joint] = []
+    parents: list[int] = []
+    frames: list[Frame] = []
+    geometry: list[LinkGeometry] = []
+    visuals: list[VisualMesh] = []
+    # link -> (joint index carrying it, its pose in that joint's frame)
+    placed: dict[str, tuple[int, np.ndarray]] = {base_link: (-1, np.eye(4))}
+    locked_mimic: list[str] = []
+    for name in order:
+        if name != base_link:
+            j = child_of[name]
+            if j.parent not in placed:
+                continue  # below a floating or planar joint that is left out
+            frame, T = placed[j.parent]
+            moves = name in needed if tips is not None else name not in gripper_cut
+            if j.type == "fixed":
+                placed[name] = (frame, T @ _origin(j.origin))
+            elif j.type not in _MOVING:
+                continue  # a floating or planar joint off the robot: what hangs below is out
+            elif not moves:
+                placed[name] = (frame, T @ _origin(j.origin))  # locked at zero
+            elif j.mimic is not None:
+                value = float(j.mimic.offset or 0.0)
+                unit = "rad" if _MOVING[j.type] is JointType.REVOLUTE else "m"
+                locked_mimic.append(f"{j.name!r} (of {j.mimic.joint!r}) at {value:g} {unit}")
+                placed[name] = (frame, T @ _origin(j.origin) @ _motion(j, value))
+            else:
+                joints.append(_joint(p, j, T @ _origin(j.origin)))
+                parents.append(frame)
+                placed[name] = (len(joints) - 1, np.eye(4))
+        frames.append(Frame(name, *placed[name]))
+    if locked_mimic:
+        warnings.warn(
+            f"{p}: mimic joint{'s' if len(locked_mimic) > 1 else ''} "
+            f"{', '.join(locked_mimic)} locked, not coupled to their masters (coupled mimic "
+            "joints are not followed)",
+            stacklevel=4,
+        )
     n = len(joints)
+    if tips is None:
+        tips = _default_tips(placed, order, child_of, gripper_cut, parents, n)
+    # the links on the paths to the tips and to the joints carry geometry and are the
+    # bodies' seeds (what hangs off them is lumped with its joints locked)
+    on_path = needed | {j.child for t in tips for j in path_joints(t)}
+    core = {nm: placed[nm] for nm in order if nm == base_link or nm in on_path}
+    for name, (frame, T) in core.items():
+        if collision:
+            for cap in _collision_capsules(p, links[name], T):
+                geometry.append(LinkGeometry(name, frame, cap))
+        visuals += _visual_meshes(p, links[name], frame, T)
+    inertia = _lumped_inertia(p, links, child_joints, core, n)
     if task is None:
         task_obj = Task.parse("pose" if n >= 6 else "position" if n >= 3 else "x")
     else:
@@ -394,17 +459,84 @@ def _load_urdf(
         if task_obj.m > n:
             raise _err(
                 p,
-                f"task {task_obj.name!r} has {task_obj.m} components but the chain "
-                f"{base_link} -> {tip} has {n} joint{'s' if n != 1 else ''}; give a task "
-                f"of at most {n} components (e.g. {'position' if n >= 3 else 'x'}) or another tip",
+                f"task {task_obj.name!r} has {task_obj.m} components but the robot "
+                f"{base_link} -> {', '.join(tips)} has {n} joint{'s' if n != 1 else ''}; give "
+                f"a task of at most {n} components (e.g. {'position' if n >= 3 else 'x'}) or "
+                "other tips",
             )
-    return Robot(
-        name=p.stem,
-        joints=joints_from_sequence(joints),
-        task=task_obj,
-        tool=pending,
-        source=f"URDF {p} ({base_link} -> {tip})",
-        geometry=tuple(geometry),
-        visuals=tuple(visuals),
-        inertia=inertia,
-    )
+    serial = parents == list(range(-1, n - 1))
+    tool = np.eye(4)
+    if serial:
+        # the tool frame (the first tip) is the tip on the last joint
+        first = next(t for t in tips if placed[t][0] == n - 1)
+        tips = [first] + [t for t in tips if t != first]
+        tool = placed[first][1]
+    try:
+        return Robot(
+            name=p.stem,
+            joints=joints_from_sequence(joints),
+            task=task_obj,
+            tool=tool,
+            source=f"URDF {p} ({base_link} -> {', '.join(tips)})",
+            geometry=tuple(geometry),
+            visuals=tuple(visuals),
+            inertia=inertia,
+            parents=tuple(parents),
+            links=tuple(frames),
+            tips=tuple(tips),
+        )
+    except ModelError as exc:
+        raise _err(p, str(exc)) from None
+
+
+def _default_tips(
+    placed: dict[str, tuple[int, np.ndarray]],
+    order: list[str],
+    child_of: dict[str, Any],
+    exclude: set[str],
+    parents: list[int],
+    n: int,
+) -> list[str]:
+    """The tool frames of a whole tree: for each joint that no other joint follows, the
+    deepest link it carries, not counting what hangs below a gripper joint (the first in
+    the walk when several are as deep)."""
+    has_child = [False] * n
+    for par in parents:
+        if par >= 0:
+            has_child[par] = True
+    depth: dict[str, int] = {}
+    best: dict[int, str] = {}
+    for name in order:
+        if name not in placed or name in exclude:
+            continue
+        frame = placed[name][0]
+        j = child_of.get(name)
+        depth[name] = depth.get(j.parent, -1) + 1 if j is not None else 0
+        if (
+            frame >= 0
+            and not has_child[frame]
+            and (frame not in best or depth[name] > depth[best[frame]])
+        ):
+            best[frame] = name
+    return [best[i] for i in range(n) if not has_child[i]]
+
+
+def _joint(p: Path, j: Any, origin: np.ndarray) -> Joint:
+    """A moving URDF joint as a :class:`Joint` with the file's limits."""
+    jtype = j.type
+    lim = j.limit
+    lower, upper, vel, effort = -math.inf, math.inf, math.inf, math.inf
+    if lim is not None and jtype != "continuous":
+        lower = lim.lower if lim.lower is not None else -math.inf
+        upper = lim.upper if lim.upper is not None else math.inf
+    if lim is not None and lim.velocity is not None and lim.velocity > 0:
+        vel = float(lim.velocity)
+    if lim is not None and lim.effort is not None and lim.effort > 0:
+        effort = float(lim.effort)
+    axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    try:
+        return Joint(name=j.name, type=_MOVING[jtype], origin=origin, axis=axis,
+                     lower=lower, upper=upper, velocity_limit=vel,
+                     effort_limit=effort)  # fmt: skip
+    except ModelError as exc:
+        raise _err(p, f"joint {j.name!r}: {exc}") from None

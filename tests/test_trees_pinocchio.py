@@ -1,0 +1,92 @@
+"""Whole trees against Pinocchio (a test extra): every frame's pose and
+LOCAL_WORLD_ALIGNED Jacobian, M(q), g(q) and the two-hand w, at 100 random q.
+
+q is mapped to Pinocchio by joint name (a continuous joint is (cos, sin) there);
+joints that the robot leaves out (gripper joints) are at 0 in Pinocchio's q, as
+the loader locks them. Frames are matched by link name.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from redundancy.dynamics.tree import tree_mass_matrix_and_gravity
+from redundancy.kinematics import tree as KT
+from redundancy.models.urdf import load_urdf
+from robot_data import erd_urdf
+
+pin = pytest.importorskip("pinocchio")
+
+TREES = {  # name: (file, the two hands)
+    "tiago_dual": ("tiago_description/robots/tiago_dual.urdf",
+                   ("arm_left_tool_link", "arm_right_tool_link")),
+    "baxter": ("baxter_description/urdf/baxter.urdf", ("left_gripper", "right_gripper")),
+    "talos_reduced": ("talos_data/robots/talos_reduced.urdf",
+                      ("arm_left_7_link", "arm_right_7_link")),
+    "pr2": ("pr2_description/urdf/pr2.urdf", ("l_gripper_palm_link", "r_gripper_palm_link")),
+    "romeo": ("romeo_description/urdf/romeo.urdf", ("LWristYawLink", "RWristYawLink")),
+    "g1": ("g1_description/urdf/g1_29dof_rev_1_0.urdf", ("left_rubber_hand", "right_rubber_hand")),
+}  # fmt: skip
+
+
+def _pin_q(model: pin.Model, names: tuple[str, ...], q: np.ndarray) -> np.ndarray:
+    qp = pin.neutral(model)
+    index = {nm: k for k, nm in enumerate(names)}
+    for jid in range(1, model.njoints):
+        k = index.get(model.names[jid])
+        j = model.joints[jid]
+        value = 0.0 if k is None else q[k]
+        if j.nq == 2:  # continuous: (cos, sin)
+            qp[j.idx_q : j.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            qp[j.idx_q] = value
+    return qp
+
+
+@pytest.mark.parametrize("name", list(TREES))
+def test_tree_equals_pinocchio(name: str) -> None:
+    path, hands = TREES[name]
+    urdf = erd_urdf(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # romeo's locked mimic joints
+        robot = load_urdf(urdf, collision=False)
+    model = pin.buildModelFromUrdf(urdf)
+    data = model.createData()
+    cols = np.array([model.joints[model.getJointId(nm)].idx_v for nm in robot.joint_names])
+    assert all(model.existJointName(nm) for nm in robot.joint_names)
+    fids = [model.getFrameId(nm, pin.BODY) for nm in robot.frame_names]
+    assert all(f < model.nframes for f in fids)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
+    rng = np.random.default_rng(20)
+    stack = [(hands[0], "position"), (hands[1], "position")]
+    worst = {"pose": 0.0, "J": 0.0, "M": 0.0, "g": 0.0, "w": 0.0}
+    for _ in range(100):
+        q = rng.uniform(lo, hi)
+        qp = _pin_q(model, robot.joint_names, q)
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        poses, J = KT.frame_jacobians(robot, q)
+        Jpin = {}
+        for k, fid in enumerate(fids):
+            worst["pose"] = max(worst["pose"], np.abs(poses[k] - data.oMf[fid].homogeneous).max())
+            Jp = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:, cols]
+            Jpin[robot.frame_names[k]] = Jp
+            worst["J"] = max(worst["J"], np.abs(J[k] - Jp).max())
+        M, g = tree_mass_matrix_and_gravity(robot, q)
+        Mp = pin.crba(model, data, qp)
+        Mp = np.triu(Mp) + np.triu(Mp, 1).T
+        worst["M"] = max(worst["M"], np.abs(M - Mp[np.ix_(cols, cols)]).max())
+        gp = pin.computeGeneralizedGravity(model, data, qp)[cols]
+        worst["g"] = max(worst["g"], np.abs(g - gp).max())
+        Jt = np.vstack([Jpin[hands[0]][:3], Jpin[hands[1]][:3]])
+        w_pin = math.sqrt(np.linalg.det(Jt @ Jt.T))
+        w = KT.stack_manipulability(robot, q, stack)
+        worst["w"] = max(worst["w"], abs(w - w_pin) / w_pin)
+    assert worst["pose"] <= 1e-12 and worst["J"] <= 1e-12, worst
+    assert worst["M"] <= 1e-10 and worst["g"] <= 1e-10, worst
+    assert worst["w"] <= 1e-10, worst
