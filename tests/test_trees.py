@@ -257,3 +257,61 @@ def test_robot_refuses_a_bad_tree() -> None:
         r = Robot("r", joints, "x", parents=(-1, -1), links=(Frame("f", 0), Frame("g", 1)),
                   tips=("f", "g"))  # fmt: skip
     assert r.frames["g"].joint == 1
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    from redundancy.cli.main import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+TIAGO = "tiago_description/robots/tiago_dual.urdf"
+HANDS = "arm_left_tool_link,arm_right_tool_link"
+
+
+def test_cli_models_lists_joints_and_frames(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    code, out, _ = _cli(capsys, "models", "--urdf", erd_urdf(TIAGO), "--tips", HANDS, "--json")
+    d = json.loads(out)
+    robot = load_urdf(erd_urdf(TIAGO), tips=HANDS.split(","), collision=False)
+    assert code == 0 and [j["name"] for j in d["joints"]] == list(robot.joint_names)
+    assert d["joints"][0] == {"name": "torso_lift_joint", "type": "prismatic", "parent": None,
+                              "lower": 0.0, "upper": 0.35, "velocity_limit": 0.07,
+                              "effort_limit": 2000.0}  # fmt: skip
+    assert d["frames"] == list(robot.frame_names) and d["tips"] == HANDS.split(",")
+    code, out, _ = _cli(capsys, "models", "panda", "--mobile-base", "planar", "--json")
+    assert [j["name"] for j in json.loads(out)["joints"]][:4] == ["base_x", "base_y", "base_yaw",
+                                                                  "panda_joint1"]  # fmt: skip
+
+
+def test_cli_analyze_on_frames(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    robot = load_urdf(erd_urdf(TIAGO), tips=HANDS.split(","), task="position", collision=False)
+    q = np.linspace(0.05, 0.9, robot.n)
+    qtext = ",".join(repr(float(v)) for v in q)
+    base = ["analyze", "--urdf", erd_urdf(TIAGO), "--tips", HANDS, "--task", "position"]
+    code, out, _ = _cli(capsys, *base, "--frame", "arm_left_tool_link", "--frame",
+                        "arm_right_tool_link", "--q", qtext, "--json")  # fmt: skip
+    d = json.loads(out)
+    stack = [(f, "position") for f in HANDS.split(",")]
+    assert code == 0 and d["w"] == pytest.approx(
+        KT.stack_manipulability(robot, q, stack), rel=1e-14
+    )
+    for f in HANDS.split(","):
+        np.testing.assert_allclose(d["frames"][f]["pose"], KT.frame_pose(robot, q, f), atol=1e-15)
+        w_f = KT.stack_manipulability(robot, q, [(f, "position")])
+        assert d["frames"][f]["w"] == pytest.approx(w_f, rel=1e-14)
+    code, _, err = _cli(capsys, *base, "--frame", "nope", "--q", qtext)
+    assert code == 2 and "no frame 'nope'; frames: base_footprint, " in err and err.count("\n") == 1
+    # one frame on a chain: today's keys, today's numbers
+    code, one, _ = _cli(capsys, "analyze", "panda", "--frame", "tool", "--q", "0.1,0.2,0.3,-1,0.2,1,0.3",
+                        "--json")  # fmt: skip
+    code2, plain, _ = _cli(capsys, "analyze", "panda", "--q", "0.1,0.2,0.3,-1,0.2,1,0.3", "--json")
+    assert code == code2 == 0 and json.loads(one) == json.loads(plain)
+    code, _, err = _cli(capsys, "analyze", "--urdf", erd_urdf(TIAGO), "--tips", "base_link",
+                        "--q", "1")  # fmt: skip
+    assert code == 2 and "no moving joint between 'base_footprint' and 'base_link'" in err

@@ -4,11 +4,15 @@ manipulability (Yoshikawa 1985) when the model carries inertia."""
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
+import numpy as np
+
 from ..analysis import analyze
-from ..dynamics import analyze_dynamics, dynamic_manipulability, require_inertia
+from ..dynamics import analyze_dynamics, dynamic_manipulability, mass_matrix, require_inertia
 from ..errors import InputError
+from ..kinematics import frame_poses, stack_manipulability, stacked_jacobian
 from ..robot import Robot
 from .common import add_model_argument, fmt, joint_values, print_json, resolve_model
 
@@ -28,6 +32,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--torque-limits",
         action="store_true",
         help="with --dynamic: normalize joint torques by their effort limits",
+    )
+    p.add_argument(
+        "--frame",
+        action="append",
+        metavar="FRAME",
+        help="a named frame (a link; see `redundancy models --urdf PATH`) whose manipulability "
+        "to measure, with --task's rows; repeat it for a stack of frames (e.g. both hands)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
@@ -53,8 +64,24 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--torque-limits goes with --dynamic")
     robot = resolve_model(args)
     q = joint_values(robot, args.q, args.deg)
-    a = analyze(robot, q)
-    w_dyn = None if robot.inertia is None else float(dynamic_manipulability(robot, q))
+    frames = args.frame
+    if frames is None and not robot.is_serial:
+        frames = list(robot.tips)
+    if frames is not None and (len(frames) > 1 or not robot.is_serial):
+        return _run_frames(args, robot, q, frames)
+    if frames is not None:
+        robot.frame(frames[0])  # an unknown name is refused with the list of frames
+    a = (
+        analyze(robot, q)
+        if frames is None or frames[0] == robot.tips[0]
+        else (analyze(robot, q, frames=frames))
+    )
+    at_tool = frames is None or frames[0] == robot.tips[0]
+    if args.dynamic and not at_tool:
+        raise InputError(f"--dynamic measures the tool frame {robot.tips[0]!r}; drop --frame")
+    w_dyn = (
+        None if robot.inertia is None or not at_tool else float(dynamic_manipulability(robot, q))
+    )
     dyn = _dynamic_fields(robot, q, args.torque_limits) if args.dynamic else {}
     if args.json:
         print_json(
@@ -94,4 +121,55 @@ def run(args: argparse.Namespace) -> int:
             print(f"dyn axis {i:<2} {fmt(axis)}  ({unit})")
         print(f"gravity     {fmt(dyn['gravity_offset'])}  (-J M^-1 g, the centre)")
         print(f"dw_d/dq     {fmt(dyn['dynamic_gradient'])}")
+    return 0
+
+
+def _run_frames(args: argparse.Namespace, robot: Robot, q: Any, frames: list[str]) -> int:
+    """Several frames, or a tree: each frame's w and pose, and w of their stack."""
+    if args.dynamic:
+        raise InputError("--dynamic measures a serial chain's tool frame; it takes no stack")
+    for name in frames:
+        robot.frame(name)  # an unknown name is refused with the list of frames
+    stack = [(name, robot.task) for name in frames]
+    a = analyze(robot, q, frames=stack)
+    poses = frame_poses(robot, q, frames)
+    per: dict[str, dict[str, Any]] = {}
+    for name, T in zip(frames, poses, strict=True):
+        w_f = stack_manipulability(robot, q, [(name, robot.task)]) if robot.m <= robot.n else None
+        per[name] = {"w": w_f, "pose": T}
+    w_dyn = None
+    if robot.inertia is not None:
+        J = stacked_jacobian(robot, q, stack)
+        A = np.linalg.solve(mass_matrix(robot, q), J.T).T  # J M^-1 (M symmetric)
+        w_dyn = float(math.sqrt(max(np.linalg.det(A @ A.T), 0.0)))
+    if args.json:
+        print_json(
+            {
+                "model": robot.name,
+                "task": a.task,
+                "q": a.q,
+                "frames": per,
+                "w": a.w,
+                "singular_values": a.singular_values,
+                "ellipsoid_axes": a.axes,
+                "ellipsoid_volume": a.volume,
+                "condition_number": a.condition_number,
+                "sigma_min": a.sigma_min,
+                "gradient": a.gradient,
+                "end_point": a.center,
+                "w_dynamic": w_dyn,
+            }
+        )
+        return 0
+    print(f"model       {robot.name} (n = {robot.n}, {len(frames)} frames, task {robot.task.name}"
+          f" each, m = {a.singular_values.shape[0]})")  # fmt: skip
+    print(f"q [rad/m]   {fmt(a.q)}")
+    for name, d in per.items():
+        w_txt = "n/a" if d["w"] is None else f"{d['w']:.6g}"
+        print(f"frame       {name}: w = {w_txt}, position {fmt(d['pose'][:3, 3])}")
+    print(f"w (stack)   {a.w:.6g}")
+    print(f"sigma       {fmt(a.singular_values)}")
+    print(f"cond        {a.condition_number:.6g}")
+    print(f"dw/dq       {fmt(a.gradient)}")
+    print(f"w_dynamic   {'none (no inertia in the model)' if w_dyn is None else f'{w_dyn:.6g}'}")
     return 0

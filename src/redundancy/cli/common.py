@@ -113,13 +113,29 @@ def add_model_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--urdf", metavar="PATH", help="load the robot from a URDF file instead")
     parser.add_argument("--base", metavar="LINK", help="with --urdf: the chain's base link")
     parser.add_argument("--tip", metavar="LINK", help="with --urdf: the chain's tip link")
+    add_tree_arguments(parser)
     parser.add_argument(
         "--task", help="task: planar, position, pose, orientation or a list like x,y,rz"
     )
 
 
+def add_tree_arguments(parser: argparse.ArgumentParser) -> None:
+    """--tips and --mobile-base (with add_model_argument's, or on their own)."""
+    parser.add_argument(
+        "--tips",
+        metavar="T1,T2",
+        help="with --urdf: the tool frames (links); the robot is the subtree that moves them",
+    )
+    parser.add_argument(
+        "--mobile-base",
+        choices=["planar"],
+        help="put the robot on a holonomic base: x, y and yaw joints in front of q",
+    )
+
+
 def resolve_model(args: argparse.Namespace) -> Robot:
-    """The robot named by MODEL or --urdf (with --base, --tip, --task)."""
+    """The robot named by MODEL or --urdf (with --base, --tip or --tips, --task), on a
+    mobile base with --mobile-base."""
     task = getattr(args, "task", None)
     urdf = getattr(args, "urdf", None)
     if urdf:
@@ -127,12 +143,24 @@ def resolve_model(args: argparse.Namespace) -> Robot:
             raise InputError("give either MODEL or --urdf, not both")
         from ..models.urdf import load_urdf
 
-        return load_urdf(urdf, base=args.base, tip=args.tip, task=task)
-    if getattr(args, "base", None) or getattr(args, "tip", None):
-        raise InputError("--base and --tip go with --urdf")
-    if not args.model:
-        raise InputError(f"give a MODEL ({', '.join(model_names())}) or --urdf PATH")
-    return get_model(args.model, task=task)
+        tips = getattr(args, "tips", None)
+        tip_list = None
+        if tips is not None:
+            tip_list = [t.strip() for t in tips.split(",") if t.strip()]
+            if not tip_list:
+                raise InputError(f"--tips must name links separated by commas, got {tips!r}")
+            if args.tip:
+                raise InputError("give --tip or --tips, not both")
+        robot = load_urdf(urdf, base=args.base, tip=args.tip, tips=tip_list, task=task)
+    else:
+        if getattr(args, "base", None) or getattr(args, "tip", None) or getattr(args, "tips", None):
+            raise InputError("--base, --tip and --tips go with --urdf")
+        if not args.model:
+            raise InputError(f"give a MODEL ({', '.join(model_names())}) or --urdf PATH")
+        robot = get_model(args.model, task=task)
+    if getattr(args, "mobile_base", None):
+        robot = robot.with_mobile_base(args.mobile_base)
+    return robot
 
 
 def parse_floats(text: str, what: str) -> np.ndarray:

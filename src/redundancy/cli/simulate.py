@@ -26,7 +26,14 @@ from ..simulation import (
 )
 from ..simulation.scenarios import Scenario
 from ..simulation.trajectory import Trajectory
-from .common import animation_file, output_folder, parse_floats, print_json, resolve_model
+from .common import (
+    add_tree_arguments,
+    animation_file,
+    output_folder,
+    parse_floats,
+    print_json,
+    resolve_model,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -42,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--urdf", metavar="PATH", help="simulate the arm of this URDF file")
     p.add_argument("--base", metavar="LINK", help="with --urdf: the chain's base link")
     p.add_argument("--tip", metavar="LINK", help="with --urdf: the chain's tip link")
+    add_tree_arguments(p)
     p.add_argument("--task", help="with a robot: planar, position, pose or a list like x,y,rz")
     p.add_argument("--q0", help="with a robot: initial joint values, comma-separated [rad or m]")
     p.add_argument(
