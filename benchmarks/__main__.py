@@ -28,6 +28,7 @@ from .dynamics import TARGETS as DYNAMICS_TARGETS
 from .dynamics import bench_dynamics
 from .peers import PinocchioArm, RtbArm
 from .timing import median_seconds
+from .trees import bench_trees
 
 # (target, "max" when the measured value must stay below it, "min" when above)
 TARGETS: dict[str, tuple[float, str]] = {
@@ -231,6 +232,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     add("batch/panda", "rtb", t_rtb * N / len(sub_r), configs=N, extrapolated_from=len(sub_r))
 
     dynamics = bench_dynamics(add, scale)  # M(q) against Pinocchio's crba (benchmarks/dynamics.py)
+    trees = bench_trees(add, scale)  # every frame of tiago_dual (benchmarks/trees.py)
 
     _bench_chains(add, scale)
     has_cpp = with_cpp and _bench_cpp(add, scale, Q)
@@ -279,6 +281,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         "chain200_per_joint_vs_panda": med("step/chain-200", "redundancy-compiled")
         / 200
         / (med("step/panda", "redundancy-compiled") / 7),
+        **trees,
     }
     if has_cpp:
         ratios["compiled_step_vs_cpp"] = med("step/panda", "pinocchio-cpp-linear") / med(

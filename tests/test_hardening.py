@@ -309,13 +309,15 @@ def test_a_task_the_chain_cannot_carry_is_refused() -> None:
     "suffix, n, tip",
     [
         ("z1_description/urdf/z1.urdf", 6, "gripperStator"),
-        ("b1_description/urdf/b1-z1.urdf", 6, "gripperStator"),
+        # a quadruped with an arm: the whole tree (issue 20), legs and arm, no gripper
+        ("b1_description/urdf/b1-z1.urdf", 18, "gripperStator"),
         ("so_arm_description/urdf/so100.urdf", 5, "gripper"),
     ],
 )
 def test_default_tips_leave_the_gripper_out(suffix: str, n: int, tip: str) -> None:
     robot = load_urdf(erd_urdf(suffix), collision=False)
-    assert robot.n == n and robot.source.endswith(f"-> {tip})")
+    assert robot.n == n and tip in robot.tips
+    assert robot.source.endswith(f"-> {tip})") or not robot.is_serial
     assert not any("gripper" in j.lower() or "jaw" in j.lower() for j in robot.joint_names)
 
 
