@@ -315,3 +315,24 @@ def test_cli_analyze_on_frames(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = _cli(capsys, "analyze", "--urdf", erd_urdf(TIAGO), "--tips", "base_link",
                         "--q", "1")  # fmt: skip
     assert code == 2 and "no moving joint between 'base_footprint' and 'base_link'" in err
+
+
+def test_cli_refuses_a_tree_where_a_chain_is_needed(capsys: pytest.CaptureFixture[str]) -> None:
+    tree = ["--urdf", erd_urdf(TIAGO), "--tips", HANDS]
+    q = ",".join(["0.3"] * 15)
+    code, _, err = _cli(capsys, "simulate", *tree, "--q0", q, "--velocity", "0,0.05,0,0,0,0",
+                        "--duration", "0.1")  # fmt: skip
+    assert code == 2 and "is a tree (tool frames arm_left_tool_link, arm_right_tool_link)" in err
+    code, _, err = _cli(capsys, "analyze", *tree, "--q", q, "--dynamic")
+    assert code == 2 and "--dynamic measures a serial chain's tool frame" in err
+    code, _, err = _cli(capsys, "models", "--tips", "a")
+    assert code == 2 and "go with MODEL or --urdf" in err
+    # --mobile-base on analyze: three more joints, the arm's measure at zero base motion
+    code, out, _ = _cli(capsys, "analyze", "panda", "--mobile-base", "planar", "--q",
+                        "0,0,0,0.1,0.2,0.3,-1,0.2,1,0.3", "--json")  # fmt: skip
+    import json
+
+    mobile = get_model("panda").with_mobile_base()
+    q10 = np.array([0, 0, 0, 0.1, 0.2, 0.3, -1, 0.2, 1, 0.3])
+    assert code == 0 and json.loads(out)["w"] == pytest.approx(rd.manipulability(mobile, q10),
+                                                               rel=1e-14)  # fmt: skip
