@@ -202,8 +202,12 @@ def test_the_svd_path_of_the_stack_at_a_singularity(two_arms: Robot) -> None:
 
 
 def test_tree_dynamics_equal_the_serial_kernels_on_a_chain() -> None:
-    from redundancy.dynamics import gravity_torque, mass_matrix
-    from redundancy.dynamics.tree import tree_gravity_torque, tree_mass_matrix
+    from redundancy.dynamics import dynamic_manipulability, gravity_torque, mass_matrix
+    from redundancy.dynamics.tree import (
+        stack_dynamic_manipulability,
+        tree_gravity_torque,
+        tree_mass_matrix,
+    )
 
     r = load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), collision=False)
     rng = np.random.default_rng(2)
@@ -211,6 +215,10 @@ def test_tree_dynamics_equal_the_serial_kernels_on_a_chain() -> None:
         q = rng.uniform(r.lower, r.upper)
         np.testing.assert_allclose(tree_mass_matrix(r, q), mass_matrix(r, q), atol=1e-12)
         np.testing.assert_allclose(tree_gravity_torque(r, q), gravity_torque(r, q), atol=1e-12)
+        for limits in (False, True):
+            wd = stack_dynamic_manipulability(r, q, [r.tips[0]], torque_limits=limits)
+            ref = dynamic_manipulability(r, q, torque_limits=limits)
+            assert wd == pytest.approx(ref, rel=1e-10)
 
 
 def test_a_mobile_base_prepends_three_joints() -> None:

@@ -14,7 +14,7 @@ import warnings
 import numpy as np
 import pytest
 
-from redundancy.dynamics.tree import tree_mass_matrix_and_gravity
+from redundancy.dynamics.tree import stack_dynamic_manipulability, tree_mass_matrix_and_gravity
 from redundancy.kinematics import tree as KT
 from redundancy.models.urdf import load_urdf
 from robot_data import erd_urdf
@@ -64,7 +64,7 @@ def test_tree_equals_pinocchio(name: str) -> None:
     hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
     rng = np.random.default_rng(20)
     stack = [(hands[0], "position"), (hands[1], "position")]
-    worst = {"pose": 0.0, "J": 0.0, "M": 0.0, "g": 0.0, "w": 0.0}
+    worst = {"pose": 0.0, "J": 0.0, "M": 0.0, "g": 0.0, "w": 0.0, "w_d": 0.0}
     for _ in range(100):
         q = rng.uniform(lo, hi)
         qp = _pin_q(model, robot.joint_names, q)
@@ -87,6 +87,15 @@ def test_tree_equals_pinocchio(name: str) -> None:
         w_pin = math.sqrt(np.linalg.det(Jt @ Jt.T))
         w = KT.stack_manipulability(robot, q, stack)
         worst["w"] = max(worst["w"], abs(w - w_pin) / w_pin)
+        Msub = Mp[np.ix_(cols, cols)]
+        # the two hands' dynamic manipulability, J M^-1 from Pinocchio's (romeo has joints
+        # that move no mass: its M(q) is singular and w_d not defined)
+        if _ % 10 == 0 and np.linalg.eigvalsh(Msub).min() > 1e-9 * np.abs(Msub).max():
+            A = np.linalg.solve(Msub, Jt.T).T
+            wd_pin = math.sqrt(np.linalg.det(A @ A.T))
+            wd = stack_dynamic_manipulability(robot, q, stack)
+            worst["w_d"] = max(worst["w_d"], abs(wd - wd_pin) / wd_pin)
+    print(name, {k: f"{v:.1e}" for k, v in worst.items()})  # shown with pytest -s
     assert worst["pose"] <= 1e-12 and worst["J"] <= 1e-12, worst
     assert worst["M"] <= 1e-10 and worst["g"] <= 1e-10, worst
-    assert worst["w"] <= 1e-10, worst
+    assert worst["w"] <= 1e-10 and worst["w_d"] <= 1e-8, worst
