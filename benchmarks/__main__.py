@@ -44,6 +44,8 @@ TARGETS: dict[str, tuple[float, str]] = {
     "compiled_step_vs_cpp": (1.0, "min"),
     "step_vs_pinocchio_cpp": (1.0, "min"),
     "batch_per_core_vs_cpp": (1.2, "min"),
+    # with --cpp (issue 20): every frame of tiago_dual, the compiled call against C++
+    "tree_frames_compiled_vs_cpp": (1.0, "min"),
     **DYNAMICS_TARGETS,
 }
 
@@ -232,7 +234,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     add("batch/panda", "rtb", t_rtb * N / len(sub_r), configs=N, extrapolated_from=len(sub_r))
 
     dynamics = bench_dynamics(add, scale)  # M(q) against Pinocchio's crba (benchmarks/dynamics.py)
-    trees = bench_trees(add, scale)  # every frame of tiago_dual (benchmarks/trees.py)
+    trees = bench_trees(add, scale, with_cpp)  # every frame of tiago_dual (benchmarks/trees.py)
 
     _bench_chains(add, scale)
     has_cpp = with_cpp and _bench_cpp(add, scale, Q)
@@ -305,6 +307,8 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     if has_cpp:
         for key in ("compiled_step_vs_cpp", "step_vs_pinocchio_cpp", "batch_per_core_vs_cpp"):
             measured[key] = ratios[key]
+    if "tree_frames_compiled_vs_cpp" in ratios:
+        measured["tree_frames_compiled_vs_cpp"] = ratios["tree_frames_compiled_vs_cpp"]
     if not skip_cold:
         measured["cold_start_s"] = med("cold_start", "redundancy")
         measured["warm_reproduce_s"] = med("warm_reproduce", "redundancy")

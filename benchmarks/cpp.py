@@ -127,3 +127,64 @@ def run(
         raise RuntimeError(f"the C++ anchor failed: {proc.stderr.strip()[-400:]}")
     out: dict[str, Any] = json.loads(proc.stdout)
     return out
+
+
+TREE_SOURCE = Path(__file__).with_name("cpp") / "tree_anchor.cpp"
+
+
+def build_tree() -> Path:
+    """The tree anchor's binary (``cpp/tree_anchor.cpp``), built once per source and flags."""
+    cxx = compiler()
+    incs = include_dirs()
+    args = [*FLAGS, *DEFINES, *(f"-I{p}" for p in incs)]
+    key = hashlib.sha256("\0".join([TREE_SOURCE.read_text(), cxx, *args]).encode()).hexdigest()
+    out = _cache_dir() / f"tree-anchor-{key[:16]}"
+    if out.is_file():
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
+    proc = subprocess.run([cxx, *args, str(TREE_SOURCE), "-o", str(tmp)], capture_output=True,
+                          text=True)  # fmt: skip
+    if proc.returncode != 0:
+        raise UnavailableError(f"the C++ tree anchor did not build: {proc.stderr.strip()[-400:]}")
+    os.replace(tmp, out)
+    return out
+
+
+def _tree_text(robot: Any) -> str:
+    """The tree anchor's model file from a :class:`~redundancy.Robot` (its ``tree`` arrays):
+    joints as Pinocchio's URDF parser types them (RX/RY/RZ on a coordinate axis, else
+    unaligned), frames on their joints."""
+    t = robot.tree
+    lines = [f"{t.n} {len(t.names)}"]
+    for i in range(t.n):
+        a = t.axes[i]
+        if t.types[i] == 1:
+            kind = "P"
+        elif tuple(a) in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)):
+            kind = "XYZ"[int(np.argmax(a))]
+        else:
+            kind = "U"
+        M = t.origins[i]
+        nums = [*a, *M[:3, :3].ravel(), *M[:3, 3]]
+        lines.append(f"{int(t.parent[i]) + 1} {kind} " + " ".join(f"{x:.17g}" for x in nums))
+    for f in range(len(t.names)):
+        M = t.foffset[f]
+        nums = [*M[:3, :3].ravel(), *M[:3, 3]]
+        lines.append(f"{int(t.fjoint[f]) + 1} " + " ".join(f"{x:.17g}" for x in nums))
+    return "\n".join(lines) + "\n"
+
+
+def run_tree(robot: Any, q: np.ndarray, *, number: int, repeat: int = 7) -> dict[str, Any]:
+    """Build (once) and run the tree anchor; returns its JSON (poses (F, 16), J (F, 6 nv),
+    frames_s [s])."""
+    exe = build_tree()
+    with tempfile.TemporaryDirectory() as tmp:
+        mf = Path(tmp) / "tree.txt"
+        text = _tree_text(robot) + " ".join(f"{x:.17g}" for x in q) + f"\n{number} {repeat}\n"
+        mf.write_text(text)
+        proc = subprocess.run([str(exe), str(mf)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"the C++ tree anchor failed: {proc.stderr.strip()[-400:]}")
+    out: dict[str, Any] = json.loads(proc.stdout)
+    return out

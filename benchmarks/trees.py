@@ -13,6 +13,7 @@ frame, from Python. Same numbers are checked first (1e-12).
 from __future__ import annotations
 
 import math
+import sys
 from typing import Any
 
 import numpy as np
@@ -24,8 +25,12 @@ from redundancy.models import example_urdf, load_urdf
 from .timing import median_seconds
 
 
-def bench_trees(add: Any, scale: float) -> dict[str, float]:
-    """Time every frame's pose + Jacobian on tiago_dual; returns the measured ratios."""
+def bench_trees(add: Any, scale: float, with_cpp: bool = False) -> dict[str, float]:
+    """Time every frame's pose + Jacobian on tiago_dual; returns the measured ratios.
+
+    With ``with_cpp``, also the C++ anchor (``cpp/tree_anchor.cpp``: the same Pinocchio calls
+    from C++, on the same tree built joint by joint), checked equal to 1e-12 first; skipped
+    with one line where it cannot be built."""
     import pinocchio as pin
 
     path = str(example_urdf("tiago_description/robots/tiago_dual.urdf"))
@@ -73,7 +78,24 @@ def bench_trees(add: Any, scale: float) -> dict[str, float]:
     add("frames/tiago_dual", "redundancy", ours, **extra)
     add("frames/tiago_dual", "redundancy-compiled", kernel, **extra)
     add("frames/tiago_dual", "pinocchio", theirs, **extra)
-    return {
+    ratios = {
         "tree_frames_vs_pinocchio": theirs / ours,
         "tree_frames_compiled_vs_pinocchio": theirs / kernel,
     }
+    if with_cpp:
+        from . import cpp
+
+        try:
+            out = cpp.run_tree(robot, q, number=max(20, int(2000 * scale)))
+        except cpp.UnavailableError as exc:
+            print(f"C++ tree anchor skipped: {exc}", file=sys.stderr)
+            return ratios
+        Pc = np.array(out["poses"]).reshape(-1, 4, 4)
+        Jc = np.array(out["J"]).reshape(-1, 6, robot.n)
+        if not (
+            np.allclose(Pc, poses, rtol=0, atol=1e-12) and np.allclose(Jc, J, rtol=0, atol=1e-12)
+        ):
+            raise SystemExit("benchmark aborted: the C++ tree anchor's frames disagree")
+        add("frames/tiago_dual", "pinocchio-cpp", out["frames_s"], **extra)
+        ratios["tree_frames_compiled_vs_cpp"] = out["frames_s"] / kernel
+    return ratios

@@ -99,3 +99,12 @@ def test_tree_equals_pinocchio(name: str) -> None:
     assert worst["pose"] <= 1e-12 and worst["J"] <= 1e-12, worst
     assert worst["M"] <= 1e-10 and worst["g"] <= 1e-10, worst
     assert worst["w"] <= 1e-10 and worst["w_d"] <= 1e-8, worst
+
+
+def test_the_tree_benchmark_checks_its_numbers() -> None:
+    """benchmarks/trees.py runs (a small scale) and reports its ratios."""
+    from benchmarks.trees import bench_trees
+
+    rows: list[tuple[str, str]] = []
+    ratios = bench_trees(lambda work, impl, seconds, **kw: rows.append((work, impl)), 0.01)
+    assert ("frames/tiago_dual", "pinocchio") in rows and ratios["tree_frames_vs_pinocchio"] > 0
