@@ -172,6 +172,19 @@ def test_frames_equal_the_oracle_on_a_tree(two_arms: Robot) -> None:
             np.testing.assert_allclose(J[k], Jo, atol=1e-14)
 
 
+def test_frame_hessians_are_the_jacobians_derivatives(two_arms: Robot) -> None:
+    r = two_arms
+    q = np.random.default_rng(4).uniform(-1, 1, r.n)
+    h = 1e-6
+    for name in ("l_tool", "r2", "torso", "base"):
+        H = KT.frame_hessian(r, q, name)
+        fd = [(KT.frame_jacobian(r, q + h * e, name) - KT.frame_jacobian(r, q - h * e, name))
+              / (2 * h) for e in np.eye(r.n)]  # fmt: skip
+        np.testing.assert_allclose(H, fd, atol=1e-8)
+    np.testing.assert_array_equal(KT.frame_hessian(r, q, "l_tool", task="position"),
+                                  KT.frame_hessian(r, q, "l_tool")[:, :3])  # fmt: skip
+
+
 def test_stacked_w_and_its_gradient(two_arms: Robot) -> None:
     rng = np.random.default_rng(1)
     r = two_arms

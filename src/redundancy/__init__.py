@@ -53,6 +53,7 @@ from .errors import (
 )
 from .kinematics import (
     forward_kinematics,
+    frame_hessian,
     frame_jacobian,
     frame_jacobians,
     frame_pose,
@@ -105,6 +106,7 @@ __all__ = [
     "control",
     "ellipsoid_axes",
     "forward_kinematics",
+    "frame_hessian",
     "frame_jacobian",
     "frame_jacobians",
     "frame_pose",

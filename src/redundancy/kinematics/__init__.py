@@ -16,6 +16,7 @@ from ..robot import Robot
 from . import kernels
 from .chain import Chain
 from .tree import (
+    frame_hessian,
     frame_jacobian,
     frame_jacobians,
     frame_pose,
@@ -28,6 +29,7 @@ from .tree import (
 __all__ = [
     "Chain",
     "forward_kinematics",
+    "frame_hessian",
     "frame_jacobian",
     "frame_jacobians",
     "frame_pose",

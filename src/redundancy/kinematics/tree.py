@@ -37,6 +37,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FrameSpec",
     "Tree",
+    "frame_hessian",
     "frame_jacobian",
     "frame_jacobians",
     "frame_pose",
@@ -178,6 +179,33 @@ def frame_jacobian(
     if task is None:
         return J[0]
     return J[0][list(Task.parse(task).rows)]
+
+
+def frame_hessian(
+    robot: Robot, q: npt.ArrayLike, frame: str, *, task: Task | str | None = None
+) -> np.ndarray:
+    """The kinematic Hessian (n, 6, n) of one frame's Jacobian, ``H[l] = dJ/dq_l``
+    (``LOCAL_WORLD_ALIGNED``; the ``task`` rows only: (n, m, n)).
+
+    Only the joints on the frame's path have non-zero entries; along the path the
+    serial structure holds (:func:`.kernels.hessian`), computed from J in O(k^2) for a
+    path of k joints.
+    """
+    from . import kernels as KK
+
+    f = robot.frame(frame)
+    J = frame_jacobian(robot, q, frame)
+    n = robot.n
+    H = np.zeros((n, 6, n))
+    if f.joint >= 0:
+        path = np.array(robot.ancestors(f.joint), dtype=np.int64)
+        Jp = np.ascontiguousarray(J[:, path])
+        Hp = np.empty((path.shape[0], 6, path.shape[0]))
+        KK.hessian(Jp, np.ascontiguousarray(robot.tree.types[path]), Hp)
+        H[np.ix_(path, np.arange(6), path)] = Hp
+    if task is None:
+        return H
+    return H[:, list(Task.parse(task).rows), :]
 
 
 @dataclass(frozen=True)
