@@ -255,7 +255,9 @@ def test_a_mobile_base_prepends_three_joints() -> None:
     urdf = load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), collision=False)
     mob_urdf = urdf.with_mobile_base()
     assert mob_urdf.inertia is not None and mob_urdf.inertia.n == mob_urdf.n
-    M = rd.dynamics.mass_matrix(mob_urdf, np.concatenate([[x, y, yaw], q]))
+    from redundancy.dynamics import mass_matrix
+
+    M = mass_matrix(mob_urdf, np.concatenate([[x, y, yaw], q]))
     # the base's x and y carry the whole moving mass
     assert M[0, 0] == pytest.approx(urdf.inertia.total_mass, rel=1e-12)  # type: ignore[union-attr]
     with pytest.raises(rd.InputError, match="valid: planar"):
@@ -357,3 +359,17 @@ def test_cli_refuses_a_tree_where_a_chain_is_needed(capsys: pytest.CaptureFixtur
     q10 = np.array([0, 0, 0, 0.1, 0.2, 0.3, -1, 0.2, 1, 0.3])
     assert code == 0 and json.loads(out)["w"] == pytest.approx(rd.manipulability(mobile, q10),
                                                                rel=1e-14)  # fmt: skip
+
+
+def test_a_tree_on_a_mobile_base(two_arms: Robot) -> None:
+    mob = two_arms.with_mobile_base("planar")
+    assert mob.n == 12 and mob.parents[:4] == (-1, 0, 1, 2) and not mob.is_serial
+    q = np.linspace(-0.8, 0.8, mob.n)
+    Tb = np.eye(4)
+    Tb[:3, :3] = _rot(np.array([0.0, 0.0, 1.0]), q[2])
+    Tb[:3, 3] = (q[0], q[1], 0.0)
+    for name in ("base", "l_tool", "r2"):
+        T, J = oracle_frame(mob, q, name)
+        np.testing.assert_allclose(KT.frame_pose(mob, q, name), T, atol=1e-14)
+        np.testing.assert_allclose(Tb @ KT.frame_pose(two_arms, q[3:], name), T, atol=1e-14)
+        np.testing.assert_allclose(KT.frame_jacobian(mob, q, name), J, atol=1e-14)
