@@ -373,3 +373,45 @@ def test_a_tree_on_a_mobile_base(two_arms: Robot) -> None:
         np.testing.assert_allclose(KT.frame_pose(mob, q, name), T, atol=1e-14)
         np.testing.assert_allclose(Tb @ KT.frame_pose(two_arms, q[3:], name), T, atol=1e-14)
         np.testing.assert_allclose(KT.frame_jacobian(mob, q, name), J, atol=1e-14)
+
+
+def test_the_viewer_shows_a_tree_with_an_ellipsoid_per_frame() -> None:
+    pytest.importorskip("viser")
+    from redundancy.viewer import RobotViewer, free_port
+
+    robot = load_urdf(erd_urdf(TIAGO), tips=HANDS.split(","), collision=False)
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        viewer.wait_ready()
+        assert viewer.frames == tuple(HANDS.split(","))
+        q = np.linspace(0.05, 0.3, robot.n)
+        viewer.set_q(q)
+        # the visual meshes sit on their joints' frames, the main ellipsoid at the first hand
+        poses = KT.joint_poses(robot, q)
+        for vm, handle in viewer.scene.visual_handles:
+            F = np.asarray(robot.base) if vm.frame < 0 else poses[vm.frame]
+            np.testing.assert_allclose(handle.position, F[:3, 3], atol=1e-6)
+        np.testing.assert_allclose(
+            viewer.tool_position, KT.frame_pose(robot, q, HANDS.split(",")[0])[:3, 3]
+        )
+        nodes = viewer.scene._frame_nodes
+        assert [name for name, _, _ in nodes] == HANDS.split(",")
+        for (_, mesh, _), T in zip(nodes, KT.frame_poses(robot, q, HANDS.split(",")), strict=True):
+            np.testing.assert_allclose(mesh.position, T[:3, 3], atol=1e-6)
+        for name in HANDS.split(","):
+            w = KT.stack_manipulability(robot, q, [(name, "position")])
+            assert f"{name}: velocity ellipsoid (position), w = {w:.4g}" in viewer.legend.content
+        assert viewer.null_slider.disabled and viewer.follow.disabled
+    finally:
+        viewer.close()
+    with pytest.raises(rd.InputError, match="has no frame 'nope'"):
+        RobotViewer(robot, port=free_port(), frames=["nope"])
+    # a chain keeps its tool ellipsoid and drag-follow, and gains the named frames'
+    panda = get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), frames=["link4"])
+    try:
+        viewer.wait_ready()
+        assert "link4: velocity ellipsoid (position)" in viewer.legend.content
+        assert not viewer.follow.disabled
+    finally:
+        viewer.close()

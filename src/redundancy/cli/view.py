@@ -122,6 +122,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="the registry's law the arm follows a dragged target with (default: %(default)s, "
         "the constrained QP law with joint limits); the panel can change it",
     )
+    p.add_argument(
+        "--frame",
+        action="append",
+        metavar="FRAME",
+        help="a named frame that gets its own velocity ellipsoid (repeatable; a tree's "
+        "default: its tips)",
+    )
     p.set_defaults(run=run)
 
 
@@ -166,7 +173,8 @@ def _serve(args: argparse.Namespace) -> int:
     log.debug("model ready; starting the viewer")
 
     viewer = RobotViewer(robot, host=args.host, port=args.port, q0=q0, obstacles=obstacles,
-                         law=args.controller, on_listening=listening)  # fmt: skip
+                         law=args.controller, on_listening=listening,
+                         frames=args.frame or ())  # fmt: skip
     try:  # from here on a stop signal closes the viewer (it may come right after the line)
         if result is not None:
             viewer.replay(result)

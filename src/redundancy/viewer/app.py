@@ -49,7 +49,15 @@ from ..control import PseudoInverse, Reference
 from ..control.projection import null_space_projector
 from ..errors import InputError
 from ..geometry.shapes import Obstacle
-from ..kinematics import forward_kinematics, jacobian
+from ..kinematics import (
+    forward_kinematics,
+    frame_jacobian,
+    frame_jacobians,
+    frame_pose,
+    frame_poses,
+    jacobian,
+)
+from ..kinematics.tree import joint_poses
 from ..robot import Robot
 from ..simulation.result import Result
 from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
@@ -149,6 +157,7 @@ class RobotViewer:
         obstacles: Sequence[Obstacle] = (),
         law: str = DEFAULT_LAW,
         on_listening: Callable[[str], None] | None = None,
+        frames: Sequence[str] = (),
     ) -> None:
         """Start the server and queue the panel.
 
@@ -157,6 +166,11 @@ class RobotViewer:
         cache load take about 0.3 s) and before the panel is built: the command
         line prints the address there, so that the browser loads viser's page
         while the rest is prepared.
+
+        ``frames`` names frames that get a velocity ellipsoid of their own (position rows of
+        their Jacobian). A tree is shown with its joint sliders, links and these ellipsoids
+        (default: its tips), the main ellipsoid at the first of them; the drag-follow and the
+        self-motion, which need a serial chain, are off there.
         """
         t0 = time.perf_counter()
         try:
@@ -167,6 +181,15 @@ class RobotViewer:
             raise InputError(f"port must be a whole number from 0 to 65535, got {port!r}")
         self.robot = robot
         self.obstacles = tuple(obstacles)
+        self._tree = not robot.is_serial
+        if self._tree and self.obstacles:
+            raise InputError("the viewer shows obstacles with a serial chain; this robot is a tree")
+        names = tuple(frames) or (robot.tips if self._tree else ())
+        for name in names:
+            robot.frame(name)  # an unknown frame is refused with the list of frames
+        self.frames = names
+        self._tool_frame = names[0] if self._tree else robot.tips[0]
+        self._reach_m: float | None = None
         if q0 is None:
             lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
             hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
@@ -176,7 +199,9 @@ class RobotViewer:
         except (TypeError, ValueError):
             q_ref = robot.check_q(q0, batch=False)  # raises the error that says what is wrong
         # the law is checked before the server starts (a wrong name prints no address)
-        self._follower = Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
+        self._follower: Follower | None = (
+            None if self._tree else Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
+        )
         self._ready = threading.Event()
         self._connected = threading.Event()  # a first browser has connected
         self._drawn = threading.Event()  # a browser has painted the panel
@@ -262,7 +287,21 @@ class RobotViewer:
 
     @property
     def tool_position(self) -> np.ndarray:
-        return forward_kinematics(self.robot, self.q)[-1, :3, 3].copy()
+        return self._poses(self.q)[-1, :3, 3].copy()
+
+    def _poses(self, q: np.ndarray) -> np.ndarray:
+        """(n + 1, 4, 4): the joint frames after their motion, then the tool frame (on a
+        tree, the first named frame)."""
+        if not self._tree:
+            return forward_kinematics(self.robot, q)
+        return np.concatenate([joint_poses(self.robot, q),
+                               frame_pose(self.robot, q, self._tool_frame)[None]])  # fmt: skip
+
+    def _tool_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(6, n): the tool frame's Jacobian (on a tree, the first named frame's)."""
+        if not self._tree:
+            return jacobian(self.robot, q, full=True)
+        return frame_jacobian(self.robot, q, self._tool_frame)
 
     @property
     def follow_status(self) -> FollowStatus | None:
@@ -291,7 +330,7 @@ class RobotViewer:
             self.q = self.robot.check_q(q, batch=False).copy()
             if source != "drag":
                 self._follower_stop()
-                T = forward_kinematics(self.robot, self.q)[-1]
+                T = self._poses(self.q)[-1]
                 self._hold = T.copy()
                 self.target.position = T[:3, 3].copy()
             if source != "self-motion":
@@ -327,13 +366,18 @@ class RobotViewer:
 
     def _reach(self) -> float:
         r = self.robot
+        if self._tree:  # the farthest frame from the base at the start posture
+            if self._reach_m is None:
+                p = frame_poses(r, self.q)[:, :3, 3] - np.asarray(r.base)[:3, 3]
+                self._reach_m = float(max(np.linalg.norm(p, axis=1).max(), 0.1))
+            return self._reach_m
         return float(sum(np.linalg.norm(j.origin[:3, 3]) for j in r.joints)
                      + np.linalg.norm(np.asarray(r.tool)[:3, 3]))  # fmt: skip
 
     def _ellipsoid_scales(self) -> dict[str, float]:
         """A round scale per kind that draws the start posture's largest semi-axis at
         about ELLIPSOID_SIZE of the reach (fixed afterwards, so sizes compare)."""
-        J6 = jacobian(self.robot, self.q, full=True)
+        J6 = self._tool_jacobian(self.q)
         out = {}
         for kind in self._kinds:
             shape = ellipsoid_shape(self._jacobian_block(J6, kind), kind)
@@ -349,11 +393,11 @@ class RobotViewer:
                                           initial_value=self._kinds[0])  # fmt: skip
         self.ellipsoid.on_update(self._redraw)
         self.null_slider = gui.add_slider("self-motion", -1.0, 1.0, 0.02, 0.0,
-                                          disabled=r.redundancy < 1)  # fmt: skip
+                                          disabled=r.redundancy < 1 or self._tree)  # fmt: skip
         self.null_slider.on_update(lambda _e: self._on_null(self.null_slider.value))
         self._w_plot = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8),
                                      label="w along the self-motion",
-                                     visible=r.redundancy >= 1)  # fmt: skip
+                                     visible=r.redundancy >= 1 and not self._tree)  # fmt: skip
         self.joints_folder = gui.add_folder("joints [rad]")
         self.joint_sliders = []
         with self.joints_folder:
@@ -364,18 +408,26 @@ class RobotViewer:
                 s.on_update(self._joint_callback(i, s))
                 self.joint_sliders.append(s)
         with gui.add_folder("drag the target"):
-            self.follow = gui.add_checkbox("follow the target", True,
+            follower = self._follower
+            self.follow = gui.add_checkbox("follow the target", follower is not None,
+                                           disabled=follower is None,
                                            hint="the arm servoes its tool to the gizmo")  # fmt: skip
             # the other usable laws are listed by the background preparation
-            self.law = gui.add_dropdown("law", (self._follower.law,),
-                                        initial_value=self._follower.law,
+            name = follower.law if follower is not None else "none (a tree)"
+            self.law = gui.add_dropdown("law", (name,), initial_value=name,
+                                        disabled=follower is None,
                                         hint="the control law the arm follows with")  # fmt: skip
-            self.law.on_update(lambda _e: self._follower.set_law(str(self.law.value)))
-            self.follow_text = gui.add_markdown("drag the gizmo at the tool")
+            if follower is not None:
+                self.law.on_update(lambda _e: follower.set_law(str(self.law.value)))
+            self.follow_text = gui.add_markdown(
+                "drag the gizmo at the tool"
+                if follower is not None
+                else "the drag-follow needs a serial chain (load one with --tip)"
+            )
         self.page = gui.add_html(PAGE_HTML)
         self._drawn_button = gui.add_button(DRAWN_LABEL)  # hidden; clicked by the page
         self._drawn_button.on_click(self._on_drawn)
-        T = forward_kinematics(r, self.q)[-1]
+        T = self._poses(self.q)[-1]
         self._hold = T.copy()
         self.target = self.server.scene.add_transform_controls(
             "/target", scale=0.09 * max(self._reach(), 0.5), position=T[:3, 3],
@@ -468,7 +520,7 @@ class RobotViewer:
         return self._null_dir
 
     def _on_null(self, value: float) -> None:
-        if self._updating or self.robot.redundancy < 1:
+        if self._updating or self.robot.redundancy < 1 or self._tree:
             return
         with self._lock:
             ds = (value - self._null_value) * np.pi
@@ -508,7 +560,7 @@ class RobotViewer:
 
     def _request_curve(self) -> None:
         """Recompute the self-motion plot for the shown posture, in the background."""
-        if self.robot.redundancy < 1:
+        if self.robot.redundancy < 1 or self._tree:
             return
         q = self.q.copy()
         self._curve = None
@@ -540,32 +592,37 @@ class RobotViewer:
 
     # -- drag-follow ---------------------------------------------------------------
     def _on_target(self) -> None:
-        if not self.follow.value:
+        follower = self._follower
+        if not self.follow.value or follower is None:
             return
         with self._lock:
             goal = self._hold.copy()
             goal[:3, 3] = np.asarray(self.target.position, dtype=float)
-            self._follower.set_goal(goal)
+            follower.set_goal(goal)
             self._status = FollowStatus("moving", np.nan, np.nan, 0)
             self._follow_wake.set()
 
     def _follower_stop(self) -> None:
-        self._follower.clear()
+        if self._follower is not None:
+            self._follower.clear()
 
     def _follow_loop(self) -> None:
+        follower = self._follower
+        if follower is None:
+            return
         while not self._closed:
             self._follow_wake.wait(0.5)
             self._follow_wake.clear()
             while not self._closed:
                 with self._lock:
-                    if self._follower.goal is None:
+                    if follower.goal is None:
                         break
-                    q, status = self._follower.advance(self.q, trace=self.follow_trace)
+                    q, status = follower.advance(self.q, trace=self.follow_trace)
                     self._status = status
                     self.show(q, source="drag")
                     self.follow_text.content = status.describe()
                     if status.state != "moving":
-                        self._follower.clear()
+                        follower.clear()
                         break
                 time.sleep(0.02)
 
@@ -574,7 +631,7 @@ class RobotViewer:
         """Start the camera where the whole reach of the arm is in view."""
         r = self.robot
         reach = self._reach()
-        center = forward_kinematics(r, self.q)[:, :3, 3].mean(axis=0)
+        center = self._poses(self.q)[:, :3, 3].mean(axis=0)
         cam = self.server.initial_camera
         if r.planar:  # look at the plane from +z
             cam.position = (float(center[0]), float(center[1]), 1.4 * reach)
@@ -597,10 +654,10 @@ class RobotViewer:
 
     def _draw(self) -> None:
         r = self.robot
-        frames = forward_kinematics(r, self.q)
+        frames = self._poses(self.q)
         kind = str(self.ellipsoid.value)
         info = KINDS[kind]
-        J6 = jacobian(r, self.q, full=True)
+        J6 = self._tool_jacobian(self.q)
         block = self._jacobian_block(J6, kind)
         cap = 3.0 * ELLIPSOID_SIZE * self._reach() / self._scales[kind]
         shape = ellipsoid_shape(block, kind, cap=cap)
@@ -613,11 +670,31 @@ class RobotViewer:
         semi = ", ".join(f"{v:.3g}" for v in shape.semi_axes[: block.shape[0]])
         self.readout.content = (f"**{r.name}** (n = {r.n}, task {r.task.name})  \n"
                                 f"w = {w:.4g}, condition number {cond}")  # fmt: skip
+        lines = self._draw_frames(cap)
         self.legend.content = (
             f'<div style="font-size:0.8em;line-height:1.35;padding:0 0.75em">'
             f"{_swatch(info.color)} <b>{info.label}</b>: semi-axes {semi} {info.unit} "
-            f"{info.per}; {scale_line(info, self._scales[kind])}</div>"
+            f"{info.per}; {scale_line(info, self._scales[kind])}{lines}</div>"
         )
+
+    def _draw_frames(self, cap: float) -> str:
+        """The named frames' velocity ellipsoids (their position rows); legend lines."""
+        if not self.frames:
+            return ""
+        poses, J = frame_jacobians(self.robot, self.q, list(self.frames))
+        scale = self._scales.get("velocity", 1.0)
+        placed = []
+        lines = ""
+        for k, name in enumerate(self.frames):
+            shape = ellipsoid_shape(J[k][:3], "velocity", cap=cap)
+            placed.append((poses[k][:3, 3].copy(), shape, scale))
+            S = np.linalg.svd(J[k][:3], compute_uv=False)
+            lines += (f"<br>{_swatch(self.scene.frame_color(k))} {name}: velocity "
+                      f"ellipsoid (position), w = {float(np.prod(S)):.4g}")  # fmt: skip
+        self.scene.set_frames(self.frames)
+        with self.server.atomic():
+            self.scene.update_frames(placed)
+        return lines
 
     # -- background preparation ------------------------------------------------------
     def _prepare(self) -> None:
@@ -641,17 +718,20 @@ class RobotViewer:
                 log.debug("%d visual meshes sent", n)
             with self._lock:
                 q = self.q.copy()
-            if not self._closed:
+            follower = self._follower
+            if not self._closed and follower is not None:
                 self._list_laws(q)
-            if not self._closed:
-                self._follower.warm(q)
-                log.debug("follow law %s ready", self._follower.law)
+            if not self._closed and follower is not None:
+                follower.warm(q)
+                log.debug("follow law %s ready", follower.law)
         finally:
             self._page_started.set()
             self._ready.set()
 
     def _list_laws(self, q: np.ndarray) -> None:
         """Offer every registry law that can be built for the robot in the law menu."""
+        if self._follower is None:
+            return
         laws = follow_laws(self.robot, q, self.obstacles)
         if self._follower.law not in laws:
             laws.insert(0, self._follower.law)

@@ -121,6 +121,12 @@ def _box_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, fl
     return 0.5 * (a + b), R, L
 
 
+#: colours of the named frames' ellipsoids (``view --frame``), in turn
+FRAME_COLORS: tuple[tuple[int, int, int], ...] = (
+    (30, 120, 220), (220, 50, 50), (40, 160, 60), (200, 140, 0), (150, 60, 200),
+)  # fmt: skip
+
+
 class RobotScene:
     """The scene nodes of one robot in a viser server."""
 
@@ -138,6 +144,9 @@ class RobotScene:
         self._color: tuple[int, int, int] = (0, 0, 0)
         self._built = False
         self._last: tuple[np.ndarray, EllipsoidShape, float, tuple[int, int, int]] | None = None
+        # named frames' ellipsoids: (name, mesh, outline) and their last placement
+        self._frame_nodes: list[tuple[str, Any, Any]] = []
+        self._frame_last: list[tuple[np.ndarray, EllipsoidShape, float]] | None = None
 
     @property
     def visual_handles(self) -> list[tuple[Any, Any]]:
@@ -166,6 +175,49 @@ class RobotScene:
         self._built = True
         if self._last is not None:
             self.update(*self._last)
+        if self._frame_last is not None:
+            self.update_frames(self._frame_last)
+
+    def set_frames(self, names: Sequence[str]) -> None:
+        """The named frames that get an ellipsoid of their own (velocity, position rows),
+        each in its colour of :data:`FRAME_COLORS` (made now, or at :meth:`build`)."""
+        self._frame_names = tuple(names)
+
+    def frame_color(self, k: int) -> tuple[int, int, int]:
+        """The colour of the k-th named frame's ellipsoid."""
+        return FRAME_COLORS[k % len(FRAME_COLORS)]
+
+    def _build_frames(self) -> None:
+        sc = self.scene
+        v, f = _unit_sphere()
+        rings = [_unit_circle()[:, perm] for perm in ([0, 1, 2], [0, 2, 1], [2, 0, 1])]
+        for k, name in enumerate(getattr(self, "_frame_names", ())):
+            color = self.frame_color(k)
+            mesh = sc.add_mesh_simple(f"/frames/{k}", v, f, color=color,
+                                      opacity=ELLIPSOID_OPACITY, side="double",
+                                      cast_shadow=False)  # fmt: skip
+            outline = sc.add_line_segments(f"/frames/{k}_outline",
+                                           np.concatenate([_segments(r) for r in rings]),
+                                           _darker(color), thickness=1.5,
+                                           thickness_units="screen")  # fmt: skip
+            self._frame_nodes.append((name, mesh, outline))
+
+    def update_frames(self, placed: Sequence[tuple[np.ndarray, EllipsoidShape, float]]) -> None:
+        """Move the named frames' ellipsoids: per frame (its world position (3,), its shape,
+        the drawing scale) in the order of :meth:`set_frames` (before :meth:`build`, only
+        remember them)."""
+        self._frame_last = list(placed)
+        if not self._built:
+            return
+        if not self._frame_nodes:
+            self._build_frames()
+        for (_, mesh, outline), (p, shape, scale) in zip(self._frame_nodes, placed, strict=True):
+            axes = np.maximum(scale * shape.semi_axes, 1e-5)
+            quat = wxyz(shape.R)
+            for node in (mesh, outline):
+                node.position = p
+                node.wxyz = quat
+                node.scale = (float(axes[0]), float(axes[1]), float(axes[2]))
 
     def build_links(self, with_capsules: bool) -> None:
         """The pedestal (fixed base geometry) and, if asked, the moving link capsules."""
