@@ -1,10 +1,12 @@
-"""Serial chains from URDF files (parsed by yourdfpy).
+"""Robots (kinematic trees, serial chains among them) from URDF files (parsed by yourdfpy).
 
-The chain runs from a base link to a tip link (defaults: the root, and the
-single deepest leaf). Fixed joints are folded into the next joint's origin (or
-the tool transform); revolute, continuous and prismatic joints become the
-chain's joints with the file's limits. Collision geometry (boxes, cylinders,
-spheres; meshes by their bounding capsule) becomes the link capsules.
+The robot is the tree below a base link (default: the root) that moves its tips: every
+moving joint below the base but those below a gripper joint, or with ``tips=`` (or one
+``tip=``) the joints on the paths to those links. Fixed joints are folded into the next
+joint's origin (or the frames); revolute, continuous and prismatic joints become the
+robot's joints with the file's limits, in depth-first order. Every link below the base
+is a named frame. Collision geometry (boxes, cylinders, spheres; meshes by their
+bounding capsule) of the links on the tips' paths becomes the link capsules.
 
 The links' inertial elements become the chain's bodies (:class:`Inertia`): a
 link fixed to joint i's link is lumped into body i, and so are the links
