@@ -185,6 +185,18 @@ def test_frame_hessians_are_the_jacobians_derivatives(two_arms: Robot) -> None:
                                   KT.frame_hessian(r, q, "l_tool")[:, :3])  # fmt: skip
 
 
+def test_a_batch_of_frames_equals_one_at_a_time(two_arms: Robot) -> None:
+    r = two_arms
+    Q = np.random.default_rng(5).uniform(-1, 1, (7, r.n))
+    P, J = KT.frame_jacobians(r, Q, ["l_tool", "r1"])
+    assert P.shape == (7, 2, 4, 4) and J.shape == (7, 2, 6, r.n)
+    for k in range(7):
+        Pk, Jk = KT.frame_jacobians(r, Q[k], ["l_tool", "r1"])
+        np.testing.assert_array_equal(P[k], Pk)
+        np.testing.assert_array_equal(J[k], Jk)
+    np.testing.assert_array_equal(KT.frame_poses(r, Q), KT.frame_jacobians(r, Q)[0])
+
+
 def test_stacked_w_and_its_gradient(two_arms: Robot) -> None:
     rng = np.random.default_rng(1)
     r = two_arms

@@ -9,7 +9,8 @@ Jacobians follow Pinocchio's ``LOCAL_WORLD_ALIGNED`` convention: rows
 ``[vx, vy, vz, wx, wy, wz]``, the linear velocity of the frame's origin and the
 angular velocity, both in world axes; a joint that does not move the frame has a
 zero column. Each function takes one configuration q (n,) [rad or m], in the
-robot's joint order (``robot.joint_names``).
+robot's joint order (``robot.joint_names``); :func:`frame_poses` and
+:func:`frame_jacobians` also take a batch (N, n).
 
 A frame list (``frames``) holds frame names, or ``(name, task)`` pairs whose task
 (``"position"``, ``"pose"``, ``"x,y,rz"``, a :class:`~redundancy.task.Task`) selects
@@ -141,19 +142,30 @@ def joint_poses(robot: Robot, q: npt.ArrayLike) -> np.ndarray:
 
 def frame_poses(robot: Robot, q: npt.ArrayLike, frames: Sequence[str] | None = None) -> np.ndarray:
     """World poses (k, 4, 4) of the named frames (default: every frame, in
-    ``robot.frame_names`` order).
+    ``robot.frame_names`` order); for a batch q (N, n), (N, k, 4, 4) on all cores.
 
     Raises:
         InputError: bad joint values, or a name that is not a frame (the message lists them).
     """
     sel = _select(robot, frames)
-    Q = robot.check_q(q, batch=False)
+    Q = robot.check_q(q)
+    if Q.ndim == 2:
+        return _batch(robot, Q, sel)[0]
     t = robot.tree
     poses = np.empty((t.n, 4, 4))
     out = np.empty((sel.shape[0], 4, 4))
     TK.tree_forward(Q, t.parent, t.origins, t.axes, t.types, poses)
     TK.frame_poses(poses, t.fjoint, t.foffset, sel, out)
     return out
+
+
+def _batch(robot: Robot, Q: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    t = robot.tree
+    fposes = np.empty((Q.shape[0], sel.shape[0], 4, 4))
+    J = np.empty((Q.shape[0], sel.shape[0], 6, t.n))
+    TK.batch_frames_kinematics(Q, t.parent, t.origins, t.axes, t.types, t.fjoint, t.foffset,
+                               sel, fposes, J)  # fmt: skip
+    return fposes, J
 
 
 def frame_pose(robot: Robot, q: npt.ArrayLike, frame: str) -> np.ndarray:
@@ -165,9 +177,13 @@ def frame_jacobians(
     robot: Robot, q: npt.ArrayLike, frames: Sequence[str] | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Poses (k, 4, 4) and ``LOCAL_WORLD_ALIGNED`` Jacobians (k, 6, n) of the named frames
-    (default: every frame), in one pass."""
+    (default: every frame), in one pass; for a batch q (N, n), (N, k, 4, 4) and
+    (N, k, 6, n) on all cores."""
     sel = _select(robot, frames)
-    _, fposes, J = _kinematics(robot, q, sel)
+    Q = robot.check_q(q)
+    if Q.ndim == 2:
+        return _batch(robot, Q, sel)
+    _, fposes, J = _kinematics(robot, Q, sel)
     return fposes, J
 
 

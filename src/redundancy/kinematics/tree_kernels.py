@@ -373,3 +373,14 @@ def tree_mass_matrix_gravity(poses, parent, types, axes, mass, com, inertia, gra
         n1 = hz * gx - hx * gz
         n2 = hx * gy - hy * gx
         g[i] = -(wx * n0 + wy * n1 + wz * n2 + vx * m_ * gx + vy * m_ * gy + vz * m_ * gz)
+
+
+@nb.njit(cache=True, parallel=True)
+def batch_frames_kinematics(Q, parent, origins, axes, types, fjoint, foffset, sel, fposes, J):  # type: ignore[no-untyped-def]
+    """:func:`frames_kinematics` for every row of Q (N, n), on all cores: poses (N, k, 4, 4)
+    and Jacobians (N, k, 6, n) of frames ``sel``."""
+    N, n = Q.shape
+    for k in nb.prange(N):
+        poses = np.empty((n, 4, 4))
+        frames_kinematics(Q[k], parent, origins, axes, types, fjoint, foffset, sel, poses,
+                          fposes[k], J[k])  # fmt: skip
