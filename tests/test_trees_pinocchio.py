@@ -47,13 +47,15 @@ def _pin_q(model: pin.Model, names: tuple[str, ...], q: np.ndarray) -> np.ndarra
     return qp
 
 
-@pytest.mark.parametrize("name", list(TREES))
+@pytest.mark.parametrize("name", [*TREES, "tiago_dual-hands"])
 def test_tree_equals_pinocchio(name: str) -> None:
-    path, hands = TREES[name]
+    path, hands = TREES[name.removesuffix("-hands")]
     urdf = erd_urdf(path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # romeo's locked mimic joints
-        robot = load_urdf(urdf, collision=False)
+        # "-hands": the subtree that moves both hands (the rest locked at zero)
+        robot = load_urdf(urdf, tips=list(hands) if name.endswith("-hands") else None,
+                          collision=False)  # fmt: skip
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
     cols = np.array([model.joints[model.getJointId(nm)].idx_v for nm in robot.joint_names])
