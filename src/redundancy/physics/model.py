@@ -134,6 +134,10 @@ def mujoco_xml(
             f"robot {robot.name!r} has no inertial data, so it cannot be simulated in "
             "physics; load a URDF with <inertial>"
         )
+    if not robot.is_serial:
+        raise ModelError(
+            f"robot {robot.name!r} is a tree; physics runs a serial chain (load it with tip=)"
+        )
     if not (math.isfinite(timestep) and 0 < timestep <= 0.1):
         raise InputError(f"MuJoCo time step must be in (0, 0.1] s, got {timestep}")
     inertia = robot.inertia
