@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..parsing import parse_number
 from .workspace import PlanarArm3R, planar_best_w_rows
 
 __all__ = ["DesignComparison", "compare_designs", "design_chunk", "parse_grid"]
@@ -41,12 +42,7 @@ def parse_grid(text: str) -> list[PlanarArm3R]:
             raise InputError(f"unknown design parameter {name!r}; valid: l0, l1, l2, l3")
         if name in specs:
             raise InputError(f"design parameter {name} is given twice")
-        try:
-            nums = [float(v) for v in spec.split(":")]
-        except ValueError:
-            raise InputError(f"{name}: numbers expected, got {spec!r}") from None
-        if not all(math.isfinite(v) for v in nums):
-            raise InputError(f"{name}: finite numbers expected, got {spec!r}")
+        nums = [parse_number(v, f"{name}={spec}") for v in spec.split(":")]
         if len(nums) == 1:
             specs[name] = (nums[0], nums[0], 1)
         elif len(nums) == 3 and nums[2] >= 1 and nums[2].is_integer():

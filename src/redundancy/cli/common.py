@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..models import get_model, model_names
+from ..parsing import parse_number, parse_numbers, parse_whole
 from ..robot import Robot
 
 # the largest whole number an option takes (counts, seeds, ports): far past any
@@ -27,25 +28,21 @@ class CommandLineError(Exception):
 
 
 def whole_number(text: str) -> int:
-    """An option value of ``type=int``: a whole number from 0 to 2^63 - 1."""
+    """An option value of ``type=int``: a whole number from 0 to 2^63 - 1 (ASCII digits,
+    see :mod:`redundancy.parsing`)."""
     try:
-        value = int(text.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if not 0 <= value <= MAX_INT_OPTION:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
-    return value
+        return parse_whole(text, "", high=MAX_INT_OPTION)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def finite_number(text: str) -> float:
-    """An option value of ``type=float``: a finite number (no nan, inf or overflow)."""
+    """An option value of ``type=float``: a finite number (no nan, inf or overflow; ASCII
+    digits, sign, point and exponent, see :mod:`redundancy.parsing`)."""
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
+        return parse_number(text, "")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 class Parser(argparse.ArgumentParser):
@@ -136,16 +133,11 @@ def resolve_model(args: argparse.Namespace) -> Robot:
 
 
 def parse_floats(text: str, what: str) -> np.ndarray:
-    """Comma- or space-separated numbers; an InputError naming ``what`` otherwise."""
-    parts = [p for p in text.replace(",", " ").split() if p]
-    try:
-        values = np.array([float(p) for p in parts])
-    except ValueError:
-        raise InputError(f"{what} must be numbers separated by commas, got {text!r}") from None
+    """Comma- or blank-separated finite numbers (each by :func:`redundancy.parsing.parse_number`);
+    an InputError naming ``what`` and the bad token otherwise."""
+    values = np.array(parse_numbers(text, what), dtype=float)
     if values.size == 0:
-        raise InputError(f"{what} is empty")
-    if not np.all(np.isfinite(values)):
-        raise InputError(f"{what} must be finite numbers, got {text!r}")
+        raise InputError(f"{what} is empty: give numbers separated by commas, e.g. 0.1,-0.5")
     return values
 
 

@@ -17,6 +17,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..models import get_model
+from ..parsing import parse_whole
 from ..simulation import Result, get_scenario
 from ..viewer.follow import DEFAULT_LAW
 from .common import add_model_argument, resolve_model
@@ -26,12 +27,9 @@ log = logging.getLogger(__name__)
 
 def _port(text: str) -> int:
     try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"port must be a whole number, got {text!r}") from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"port must be between 0 and 65535, got {port}")
-    return port
+        return parse_whole(text, "", high=65535)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def is_loopback(host: str) -> bool:

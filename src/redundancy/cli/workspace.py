@@ -10,6 +10,7 @@ from pathlib import Path
 from ..analysis.design import MAX_VARIANTS, compare_designs, parse_grid
 from ..analysis.workspace import MEASURES, PlanarArm3R, workspace_map
 from ..errors import InputError
+from ..parsing import parse_number
 from ..progress import ProgressBar
 from .common import add_model_argument, output_folder, print_json, resolve_model
 
@@ -99,10 +100,11 @@ def _read_variants(path: Path) -> list[PlanarArm3R]:
         for k, row in enumerate(csv.DictReader(fh), start=2):
             if len(out) >= MAX_VARIANTS:
                 raise InputError(f"{path}: more than {MAX_VARIANTS} variants")
-            try:
-                values = [float(row[c]) for c in ("l0", "l1", "l2", "l3")]
-            except (KeyError, TypeError, ValueError):
-                raise InputError(f"{path}:{k}: need numbers in columns l0,l1,l2,l3") from None
+            cells = [row.get(c) for c in ("l0", "l1", "l2", "l3")]
+            if any(v is None for v in cells):
+                raise InputError(f"{path}:{k}: need numbers in columns l0,l1,l2,l3")
+            values = [parse_number(str(v), f"{path}:{k}: column l{i}")
+                      for i, v in enumerate(cells)]  # fmt: skip
             try:
                 out.append(PlanarArm3R(*values))
             except InputError as exc:

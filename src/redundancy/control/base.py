@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError, ModelError, NumericalError
+from ..parsing import parse_number
 from ..robot import Robot
 
 if TYPE_CHECKING:
@@ -22,8 +23,8 @@ __all__ = ["ControlInfo", "Controller", "Damping", "RateLimit", "Reference"]
 
 def positive_number(value: object, what: str) -> float:
     """``value`` as a float when it is a finite number > 0; else an InputError naming ``what``."""
-    try:
-        x = float(value)  # type: ignore[arg-type]
+    try:  # text by the strict rule (float() reads "1_0" as 10)
+        x = parse_number(value, what) if isinstance(value, str) else float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         x = math.nan
     if not (math.isfinite(x) and x > 0):

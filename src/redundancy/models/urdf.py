@@ -24,10 +24,11 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import InputError, ModelError
 from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
 from ..geometry.shapes import Capsule
 from ..inertia import Inertia, RigidBody
+from ..parsing import parse_number, parse_numbers
 from ..robot import Joint, JointType, Robot, joints_from_sequence
 from ..task import Task
 
@@ -172,6 +173,79 @@ def _check_structure(p: Path, root: ElementTree.Element) -> None:
                 raise _err(p, f"{label} has no <{tag} link=...> element")
 
 
+#: the numeric attributes of the elements the loader reads, each a list of numbers
+#: (yourdfpy reads them with float(), which takes "1_0" for 10 and a full-width "１"
+#: for 1): element tag -> (attributes, whether inf and nan are refused here). Mass and
+#: inertia values are checked for what they mean where the bodies are made.
+_NUMERIC_ATTRIBUTES: dict[str, tuple[tuple[str, ...], bool]] = {
+    "origin": (("xyz", "rpy"), True),
+    "axis": (("xyz",), True),
+    "box": (("size",), True),
+    "cylinder": (("radius", "length"), True),
+    "sphere": (("radius",), True),
+    "mesh": (("scale",), True),
+    "mass": (("value",), False),
+    "inertia": (("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), False),
+}
+_LIMIT_ATTRIBUTES = ("lower", "upper", "velocity", "effort")
+
+
+def _check_numbers(p: Path, root: ElementTree.Element) -> None:
+    """Every numeric attribute the loader reads is written by the strict rule of
+    :mod:`redundancy.parsing` (ASCII digits, sign, point, exponent)."""
+    for kind in ("link", "joint"):
+        for owner in root.findall(kind):
+            for el in owner.iter():
+                attrs, finite = _NUMERIC_ATTRIBUTES.get(str(el.tag), ((), True))
+                for attr in attrs:
+                    text = el.get(attr)
+                    if text is None:
+                        continue
+                    label = f"{kind} {owner.get('name')!r} <{el.tag} {attr}={text!r}>"
+                    try:
+                        parse_numbers(text, "", finite=finite)
+                    except InputError as exc:
+                        raise _err(p, f"{label}: {exc}") from None
+
+
+def _joint_limits(p: Path, root: ElementTree.Element) -> dict[str, dict[str, float]]:
+    """The ``<limit>`` attributes of each joint, by joint name, read from the file's text
+    by :func:`redundancy.parsing.parse_number` (not by yourdfpy's float()).
+
+    A limit must be a finite number: NaN, inf, a negative velocity or effort are
+    refused, naming the joint. A velocity or effort of 0 is how many files say "not
+    given" (it is read as no limit, as is a missing attribute).
+    """
+    out: dict[str, dict[str, float]] = {}
+    for joint in root.findall("joint"):
+        name = str(joint.get("name"))
+        if name in out:
+            raise _err(p, f"two joints are named {name!r}")
+        values: dict[str, float] = {}
+        limit = joint.find("limit")
+        for attr in _LIMIT_ATTRIBUTES if limit is not None else ():
+            text = limit.get(attr) if limit is not None else None
+            if text is None:
+                continue
+            label = f"joint {name!r} <limit {attr}={text!r}>"
+            try:
+                value = parse_number(text, "", finite=False)
+            except InputError as exc:
+                raise _err(p, f"{label}: {exc}") from None
+            if not math.isfinite(value):
+                raise _err(p, f"{label}: a limit must be a finite number (leave the "
+                              "attribute out for no limit)")  # fmt: skip
+            if attr in ("velocity", "effort") and value < 0:
+                raise _err(p, f"{label}: the {attr} limit must be >= 0 (0 or no attribute: "
+                              "no limit)")  # fmt: skip
+            values[attr] = value
+        lo, hi = values.get("lower", -math.inf), values.get("upper", math.inf)
+        if joint.get("type") != "continuous" and lo > hi:
+            raise _err(p, f"joint {name!r} <limit>: lower {lo:g} is above upper {hi:g}")
+        out[name] = values
+    return out
+
+
 def _link_body(path: Path, link: Any) -> RigidBody | None:
     """The link's inertial element in the link frame, or None when it has none."""
     inertial = getattr(link, "inertial", None)
@@ -268,6 +342,8 @@ def _load_urdf(
     except ElementTree.ParseError as exc:
         raise ModelError(f"{p}: does not parse as XML: {exc}") from None
     _check_structure(p, root)
+    _check_numbers(p, root)
+    limits = _joint_limits(p, root)
     try:
         urdf = yourdfpy.URDF.load(
             str(p), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
@@ -353,15 +429,12 @@ def _load_urdf(
         if jtype == "fixed":
             pending = pending @ _origin(j.origin)
         elif jtype in _MOVING:
-            lim = j.limit
-            lower, upper, vel, effort = -math.inf, math.inf, math.inf, math.inf
-            if lim is not None and jtype != "continuous":
-                lower = lim.lower if lim.lower is not None else -math.inf
-                upper = lim.upper if lim.upper is not None else math.inf
-            if lim is not None and lim.velocity is not None and lim.velocity > 0:
-                vel = float(lim.velocity)
-            if lim is not None and lim.effort is not None and lim.effort > 0:
-                effort = float(lim.effort)
+            lim = limits.get(j.name, {})  # checked: finite, velocity and effort >= 0
+            lower, upper = -math.inf, math.inf
+            if jtype != "continuous":
+                lower, upper = lim.get("lower", -math.inf), lim.get("upper", math.inf)
+            vel = lim.get("velocity", 0.0) or math.inf  # 0: not given
+            effort = lim.get("effort", 0.0) or math.inf
             axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
             try:
                 joints.append(Joint(name=j.name, type=_MOVING[jtype],

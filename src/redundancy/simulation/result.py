@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..parsing import parse_row
 
 __all__ = ["Result"]
 
@@ -278,10 +279,10 @@ def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
             for line, row in enumerate(reader, start=3):
                 if len(row) != len(header):
                     raise _bad(p, f"line {line} has {len(row)} fields, the header {len(header)}")
-                try:
-                    rows.append([float(v) for v in row])
-                except ValueError:
-                    raise _bad(p, f"line {line} holds a field that is not a number") from None
+                try:  # inf and nan are values of a run (e.g. no obstacle: clearance inf)
+                    rows.append(parse_row(row, "", line=line, columns=header, finite=False))
+                except InputError as exc:
+                    raise _bad(p, str(exc)) from None
     except (UnicodeDecodeError, csv.Error) as exc:
         raise _bad(p, f"not a CSV text file ({exc})") from None
     col = {h: i for i, h in enumerate(header)}

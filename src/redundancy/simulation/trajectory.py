@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError
+from ..parsing import parse_table
 from ..task import Task
 
 __all__ = [
@@ -256,11 +257,8 @@ def read_waypoints(path: str | Path, task: Task, start: npt.ArrayLike) -> Waypoi
         raise InputError(
             f"waypoints file {p.name!r} needs the header {','.join(want)}, got {got!r}"
         )
-    try:
-        table = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
-    except ValueError as exc:
-        raise InputError(f"waypoints file {p.name!r}: {exc}") from None
-    if table.ndim != 2 or table.shape[0] < 2 or table.shape[1] != len(want):
+    table = parse_table(rows[1:], f"waypoints file {p.name!r}", first_line=2, columns=want)
+    if table.shape[0] < 2:
         raise InputError(
             f"waypoints file {p.name!r} needs at least 2 rows of {len(want)} numbers ({','.join(want)})"
         )
