@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..models import get_model
 from ..parsing import parse_whole
 from ..simulation import Result, get_scenario
+from ..viewer.address import check_listen_host, is_loopback_host, listen_host
 from ..viewer.follow import DEFAULT_LAW
 from .common import add_model_argument, resolve_model
 
@@ -32,16 +33,18 @@ def _port(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _host(text: str) -> str:
+    """The ``--host`` value, normalised once (see :func:`redundancy.viewer.address.listen_host`):
+    the string that is checked, served and shown."""
+    try:
+        return listen_host(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def is_loopback(host: str) -> bool:
     """Whether ``host`` names this machine's loopback interface only."""
-    import ipaddress
-
-    if host.strip().lower() == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host.strip().strip("[]")).is_loopback
-    except ValueError:
-        return False
+    return is_loopback_host(host)
 
 
 def exposure_warning(host: str) -> str | None:
@@ -54,19 +57,8 @@ def exposure_warning(host: str) -> str | None:
 
 def check_listen_address(host: str) -> None:
     """Refuse a ``--host`` this machine cannot listen on, before the server starts
-    (the server would otherwise keep trying further ports)."""
-    import socket
-
-    try:
-        infos = socket.getaddrinfo(host.strip().strip("[]"), 0, type=socket.SOCK_STREAM)
-        family, kind, proto, _, address = infos[0]
-        with socket.socket(family, kind, proto) as s:
-            s.bind(address)
-    except OSError as exc:
-        raise InputError(
-            f"cannot listen on --host {host}: {exc.strerror or exc}; give an address of "
-            "this machine (default 127.0.0.1)"
-        ) from None
+    (the server would otherwise keep trying further ports, and never listen)."""
+    check_listen_host(listen_host(host))
 
 
 def _interrupt(signum: int, _frame: FrameType | None) -> None:
@@ -110,7 +102,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--scenario", help="show a scenario's robot, start posture and obstacles")
     p.add_argument("--result", metavar="RUN.npz", help="replay a saved simulation")
     p.add_argument(
-        "--host", default="127.0.0.1", help="address to listen on (default: loopback only)"
+        "--host",
+        type=_host,
+        default="127.0.0.1",
+        help="address to listen on (default: loopback only); an IPv6 address with or "
+        "without brackets",
     )
     p.add_argument("--port", type=_port, default=8080, help="port, 0 to 65535 (default 8080)")
     p.add_argument(

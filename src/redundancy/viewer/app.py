@@ -35,6 +35,7 @@ after the scene was sent.
 from __future__ import annotations
 
 import logging
+import math
 import socket
 import threading
 import time
@@ -52,6 +53,7 @@ from ..geometry.shapes import Obstacle
 from ..kinematics import forward_kinematics, jacobian
 from ..robot import Robot
 from ..simulation.result import Result
+from .address import check_listen_host, listen_host, url_host
 from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
 from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
 from .page import DRAWN_LABEL, PAGE_HTML
@@ -73,9 +75,12 @@ log = logging.getLogger(__name__)
 
 
 def free_port(host: str = "127.0.0.1") -> int:
-    """A TCP port that is free on ``host`` now."""
-    with socket.socket() as s:
-        s.bind((host, 0))
+    """A TCP port that is free on ``host`` (an IPv4 or IPv6 address or a name) now."""
+    family, kind, proto, _, address = socket.getaddrinfo(
+        listen_host(host), 0, socket.AF_UNSPEC, socket.SOCK_STREAM, 0, socket.AI_PASSIVE
+    )[0]
+    with socket.socket(family, kind, proto) as s:
+        s.bind(address)
         return int(s.getsockname()[1])
 
 
@@ -116,9 +121,50 @@ class _Latest:
             try:
                 if job is not None:
                     job()
+            except Exception as exc:  # the worker serves the next job
+                log.warning("%s failed: %s: %s", self.thread.name, type(exc).__name__, exc)
             finally:
                 with self._cv:
                     self._busy = False
+
+
+def _finite_in(value: object, lo: float, hi: float) -> float | None:
+    """``value`` as a float when it is a real number in [lo, hi] (a hair beyond, from a
+    slider's rounding, is clipped in); None for anything else (NaN, inf, text, bool)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond the floats
+        return None
+    slack = 1e-9 * max(1.0, hi - lo)
+    if not (math.isfinite(x) and lo - slack <= x <= hi + slack):
+        return None
+    return min(max(x, lo), hi)
+
+
+def _checked_position(
+    raw: object, centre: np.ndarray, bound: float
+) -> tuple[np.ndarray, str | None]:
+    """``raw`` as a position (3,) [m] and None, when it is 3 finite numbers within ``bound``
+    [m] of ``centre`` (3,); else what is wrong with it."""
+    try:
+        p = np.array(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        return np.full(3, np.nan), "valid: 3 numbers"
+    if p.shape != (3,):
+        return p, f"valid: 3 numbers, got shape {p.shape}"
+    if not np.all(np.isfinite(p)):
+        return p, "valid: finite numbers"
+    if not np.linalg.norm(p - centre) <= bound:
+        return p, f"the target must be within {bound:.3g} m of the base"
+    return p, None
+
+
+def _shown(value: object) -> str:
+    """A message's value for a log line (cut short)."""
+    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _swatch(color: tuple[int, int, int]) -> str:
@@ -182,6 +228,10 @@ class RobotViewer:
         self._drawn = threading.Event()  # a browser has painted the panel
         self._scene_drawn = threading.Event()  # and then built the scene
         self._page_started = threading.Event()  # the scene is sent, heavy work may start
+        # one string, checked and served: viser given an address it cannot bind tries
+        # port after port and never listens
+        host = listen_host(host)
+        check_listen_host(host)
         self.host, self.port = host, port
         log.debug("starting the server")
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -219,6 +269,7 @@ class RobotViewer:
         self._status: FollowStatus | None = None
         self.follow_trace: deque[np.ndarray] = deque(maxlen=100_000)
         self._kinds = self._ellipsoid_kinds()
+        self._kind = self._kinds[0]  # the ellipsoid drawn (the menu's last valid choice)
         self._scales = self._ellipsoid_scales()
         self._frame_camera()
         # the scene's nodes are made once a browser has painted the panel (_on_drawn), or
@@ -250,7 +301,7 @@ class RobotViewer:
         with self._lock:
             if self.scene.built or self._closed:
                 return
-            self.scene.build(KINDS[str(self.ellipsoid.value)].color,
+            self.scene.build(KINDS[self._kind].color,
                              with_capsules=not self.robot.visuals)  # fmt: skip
             self._draw()
         log.debug("scene sent")
@@ -258,7 +309,7 @@ class RobotViewer:
     # -- state ---------------------------------------------------------------
     @property
     def url(self) -> str:
-        return f"http://{self.host}:{self.port}"
+        return f"http://{url_host(self.host)}:{self.port}"
 
     @property
     def tool_position(self) -> np.ndarray:
@@ -293,7 +344,7 @@ class RobotViewer:
                 self._follower_stop()
                 T = forward_kinematics(self.robot, self.q)[-1]
                 self._hold = T.copy()
-                self.target.position = T[:3, 3].copy()
+                self._put_target(T[:3, 3])
             if source != "self-motion":
                 self._null_dir = None
                 self._null_value = 0.0
@@ -347,10 +398,12 @@ class RobotViewer:
         self.legend = gui.add_html("")
         self.ellipsoid = gui.add_dropdown("ellipsoid", tuple(self._kinds),
                                           initial_value=self._kinds[0])  # fmt: skip
-        self.ellipsoid.on_update(self._redraw)
+        self.ellipsoid.on_update(self._guard("ellipsoid menu", lambda: self._redraw(None)))
         self.null_slider = gui.add_slider("self-motion", -1.0, 1.0, 0.02, 0.0,
                                           disabled=r.redundancy < 1)  # fmt: skip
-        self.null_slider.on_update(lambda _e: self._on_null(self.null_slider.value))
+        self.null_slider.on_update(
+            self._guard("self-motion slider", lambda: self._on_null(self.null_slider.value))
+        )
         self._w_plot = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8),
                                      label="w along the self-motion",
                                      visible=r.redundancy >= 1)  # fmt: skip
@@ -370,7 +423,7 @@ class RobotViewer:
             self.law = gui.add_dropdown("law", (self._follower.law,),
                                         initial_value=self._follower.law,
                                         hint="the control law the arm follows with")  # fmt: skip
-            self.law.on_update(lambda _e: self._follower.set_law(str(self.law.value)))
+            self.law.on_update(self._guard("law menu", self._on_law))
             self.follow_text = gui.add_markdown("drag the gizmo at the tool")
         self.page = gui.add_html(PAGE_HTML)
         self._drawn_button = gui.add_button(DRAWN_LABEL)  # hidden; clicked by the page
@@ -381,19 +434,59 @@ class RobotViewer:
             "/target", scale=0.09 * max(self._reach(), 0.5), position=T[:3, 3],
             disable_rotations=True,
         )  # fmt: skip
-        self.target.on_update(lambda _e: self._on_target())
+        self.target.on_update(self._guard("target", self._on_target))
 
     def _joint_callback(self, i: int, slider: Any) -> Any:
+        return self._guard(f"joint slider {i + 1}", lambda: self._on_joint(i, slider.value))
+
+    # -- input from the page ----------------------------------------------------------
+    # Every message from a browser is checked before it changes anything: a bad one
+    # (NaN, inf, a value off the control's range, a wrong length, an unknown choice) is
+    # dropped with one log line and the control is set back; and any exception a
+    # callback meets is logged in one line, not raised into viser's thread.
+    def _drop(self, what: str, value: object, why: str) -> None:
+        log.warning("viewer: dropped the %s's value %s: %s", what, _shown(value), why)
+
+    def _guard(self, what: str, action: Callable[[], None]) -> Callable[[object], None]:
+        """A viser callback that runs ``action`` and logs (does not raise) what fails."""
+
         def callback(_event: object) -> None:
-            self._on_joint(i, float(slider.value))
+            try:
+                action()
+            except Exception as exc:  # a message must never break the viewer
+                log.warning("viewer: the %s's message failed: %s: %s", what,
+                            type(exc).__name__, exc)  # fmt: skip
 
         return callback
 
     def _redraw(self, _event: object) -> None:
+        """The ellipsoid menu changed (or a redraw is asked for): draw the kind chosen."""
         with self._lock:
+            kind = self.ellipsoid.value
+            if kind not in self._kinds:
+                self._drop("ellipsoid menu", kind, f"valid: {', '.join(self._kinds)}")
+                self._set_quietly(self.ellipsoid, self._kind)
+                return
+            self._kind = str(kind)
             self._draw()
 
-    def _set_quietly(self, handle: Any, value: float) -> None:
+    def _on_law(self) -> None:
+        """The law menu changed: follow with that law (one the menu offers)."""
+        with self._lock:
+            law = self.law.value
+            if law == self._follower.law:
+                return
+            if law not in self.law.options:
+                self._drop("law menu", law, f"valid: {', '.join(map(str, self.law.options))}")
+                self._set_quietly(self.law, self._follower.law)
+                return
+            try:
+                self._follower.set_law(str(law))
+            except InputError as exc:
+                self._drop("law menu", law, str(exc))
+                self._set_quietly(self.law, self._follower.law)
+
+    def _set_quietly(self, handle: Any, value: float | str) -> None:
         self._updating = True
         try:
             handle.value = value
@@ -408,12 +501,23 @@ class RobotViewer:
         finally:
             self._updating = False
 
-    def _on_joint(self, i: int, value: float) -> None:
+    def _on_joint(self, i: int, value: object) -> None:
+        """Joint slider i moved to ``value`` (within the slider's range, finite)."""
         if self._updating:
             return
         with self._lock:
+            if not 0 <= i < self.robot.n:
+                self._drop("joint slider", value, f"no joint {i + 1}")
+                return
+            s = self.joint_sliders[i]
+            x = _finite_in(value, float(s.min), float(s.max))
+            if x is None:
+                self._drop(f"joint slider {i + 1}", value,
+                           f"valid: a number from {s.min:g} to {s.max:g}")  # fmt: skip
+                self._sync_sliders()
+                return
             q = self.q.copy()
-            q[i] = value
+            q[i] = x
             self.show(q, source="joint")
 
     # -- self-motion -------------------------------------------------------------
@@ -467,18 +571,29 @@ class RobotViewer:
             self._null_dir = self._null_direction(self.q)
         return self._null_dir
 
-    def _on_null(self, value: float) -> None:
+    def _on_null(self, value: object) -> None:
+        """The self-motion slider moved to ``value`` (in [-1, 1]): move along the null
+        space, the tool held. The slider's state changes only once the move is made."""
         if self._updating or self.robot.redundancy < 1:
             return
         with self._lock:
-            ds = (value - self._null_value) * np.pi
-            self._null_value = float(value)
+            s = self.null_slider
+            x = _finite_in(value, float(s.min), float(s.max))
+            if x is None:
+                self._drop("self-motion slider", value,
+                           f"valid: a number from {s.min:g} to {s.max:g}")  # fmt: skip
+                self._set_quietly(s, self._null_value)
+                return
+            ds = (x - self._null_value) * np.pi
             hold = Reference.hold(forward_kinematics(self.robot, self.q)[-1].copy())
             ctrl = PseudoInverse(self.robot, feedback=1.0)
-            q, self._null_dir = self._self_motion_step(
-                self.q, ds, hold, ctrl, self._slider_direction()
-            )
+            q, direction = self._self_motion_step(self.q, ds, hold, ctrl, self._slider_direction())
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(direction))):
+                self._drop("self-motion slider", value, "the self-motion gave no finite posture")
+                self._set_quietly(s, self._null_value)
+                return
             self.show(q, source="self-motion")
+            self._null_value, self._null_dir = x, direction
 
     def self_motion_curve(
         self, samples: int = 41, span: float = np.pi, q: np.ndarray | None = None
@@ -539,35 +654,86 @@ class RobotViewer:
         return self._curve
 
     # -- drag-follow ---------------------------------------------------------------
+    def target_bound(self) -> float:
+        """How far from the base a target may be put [m]: 100 times the arm's reach
+        (plus 1 m), far beyond anything a drag on the page gives; a message beyond it is
+        dropped."""
+        return 100.0 * self._reach() + 1.0
+
     def _on_target(self) -> None:
-        if not self.follow.value:
-            return
+        """The gizmo was moved: the arm follows it (a finite position within
+        :meth:`target_bound`; another is dropped and the gizmo put back)."""
         with self._lock:
+            raw = self.target.position
+            p, why = _checked_position(raw, np.asarray(self.robot.base)[:3, 3], self.target_bound())
+            if why is not None:
+                self._drop("target", raw, why)
+                goal = self._follower.goal
+                self._put_target((self._hold if goal is None else goal)[:3, 3])
+                return
+            if not self.follow.value:
+                return
             goal = self._hold.copy()
-            goal[:3, 3] = np.asarray(self.target.position, dtype=float)
+            goal[:3, 3] = p
             self._follower.set_goal(goal)
             self._status = FollowStatus("moving", np.nan, np.nan, 0)
             self._follow_wake.set()
+
+    def _put_target(self, p: np.ndarray) -> None:
+        """Move the gizmo to p (3,) [m]. viser stores a message's position and
+        orientation unchecked; after a malformed one (a wrong length, text) its arrays
+        are replaced with good ones here, or every later move of the gizmo would fail."""
+        impl = getattr(self.target, "_impl", None)
+        for attr, size in (("position", 3), ("wxyz", 4)):
+            cur = getattr(impl, attr, None)
+            good = (isinstance(cur, np.ndarray) and cur.shape == (size,)
+                    and cur.dtype == np.float64 and bool(np.all(np.isfinite(cur))))  # fmt: skip
+            if impl is not None and not good:
+                setattr(impl, attr, np.full(size, np.nan))  # differs from any value: re-sent
+        if impl is not None and not np.all(np.isfinite(impl.wxyz)):
+            self.target.wxyz = (1.0, 0.0, 0.0, 0.0)
+        self.target.position = np.array(p, dtype=float)
 
     def _follower_stop(self) -> None:
         self._follower.clear()
 
     def _follow_loop(self) -> None:
+        """The drag-follow thread: steps towards the goal while there is one. It outlives
+        any exception of a step (logged; that follow ends "failed", the next drag starts
+        a new one)."""
         while not self._closed:
             self._follow_wake.wait(0.5)
             self._follow_wake.clear()
             while not self._closed:
-                with self._lock:
-                    if self._follower.goal is None:
+                try:
+                    if not self._follow_step():
                         break
-                    q, status = self._follower.advance(self.q, trace=self.follow_trace)
-                    self._status = status
-                    self.show(q, source="drag")
-                    self.follow_text.content = status.describe()
-                    if status.state != "moving":
+                except Exception as exc:  # the thread serves the next drag
+                    log.warning("viewer: a drag-follow step failed: %s: %s",
+                                type(exc).__name__, exc)  # fmt: skip
+                    with self._lock:
+                        goal = self._follower.goal
                         self._follower.clear()
-                        break
+                        err = math.nan if goal is None else float(
+                            np.linalg.norm(goal[:3, 3] - self.tool_position))  # fmt: skip
+                        self._status = FollowStatus("failed", err, math.nan, 0)
+                        self.follow_text.content = self._status.describe()
+                    break
                 time.sleep(0.02)
+
+    def _follow_step(self) -> bool:
+        """One call of the follower and the redraw; whether the follow goes on."""
+        with self._lock:
+            if self._follower.goal is None:
+                return False
+            q, status = self._follower.advance(self.q, trace=self.follow_trace)
+            self._status = status
+            self.show(q, source="drag")
+            self.follow_text.content = status.describe()
+            if status.state != "moving":
+                self._follower.clear()
+                return False
+            return True
 
     # -- scene -----------------------------------------------------------------
     def _frame_camera(self) -> None:
@@ -598,7 +764,7 @@ class RobotViewer:
     def _draw(self) -> None:
         r = self.robot
         frames = forward_kinematics(r, self.q)
-        kind = str(self.ellipsoid.value)
+        kind = self._kind
         info = KINDS[kind]
         J6 = jacobian(r, self.q, full=True)
         block = self._jacobian_block(J6, kind)
@@ -671,9 +837,14 @@ class RobotViewer:
             info = gui.add_markdown("")
             plot = curve_plot(T, result.w, "t [s]")
             curve = gui.add_image(plot.with_cursor(float(T[0])), label="w against time")
-        state: dict[str, Any] = {"playing": False}
+        state: dict[str, Any] = {"playing": False, "t": float(T[0])}
 
         def show(t: float) -> None:
+            if _finite_in(t, float(T[0]), float(T[-1])) is None:
+                self._drop("time slider", t, f"valid: a time from {T[0]:g} to {T[-1]:g} s")
+                self._set_quietly(slider, state["t"])
+                return
+            state["t"] = float(t)
             k = int(np.clip(np.searchsorted(T, t), 0, len(T) - 1))
             with self._lock:
                 self.show(result.q[k], source="replay")
@@ -683,18 +854,21 @@ class RobotViewer:
         def clicked(_e: object) -> None:
             state["playing"] = buttons.value == "play"
 
-        slider.on_update(lambda _e: show(float(slider.value)))
-        buttons.on_click(clicked)
+        slider.on_update(self._guard("time slider", lambda: show(slider.value)))
+        buttons.on_click(self._guard("play buttons", lambda: clicked(None)))
 
         def loop() -> None:
             """Play at the run's own speed: a slow frame skips time, it does not slow the run."""
             last = time.monotonic()
             while not state.get("closed"):
                 now = time.monotonic()
-                if state["playing"]:
-                    nxt = slider.value + (now - last)
-                    slider.value = float(T[0]) if nxt > T[-1] else nxt  # type: ignore[misc]
-                    show(float(slider.value))
+                try:
+                    if state["playing"]:
+                        nxt = state["t"] + (now - last)
+                        slider.value = float(T[0]) if nxt > T[-1] else nxt  # type: ignore[misc]
+                        show(float(slider.value))
+                except Exception as exc:  # the player goes on
+                    log.warning("viewer: a replay frame failed: %s: %s", type(exc).__name__, exc)
                 last = now
                 time.sleep(0.05)
 

@@ -141,8 +141,21 @@ class Follower:
         self.law = law
 
     def set_goal(self, goal: npt.ArrayLike) -> None:
-        """A new target pose (4, 4): the follow starts over."""
-        self._goal = np.array(goal, dtype=float)
+        """A new target pose (4, 4): the follow starts over.
+
+        Raises:
+            InputError: ``goal`` is not a finite (4, 4) array (the follow goes on as it was).
+        """
+        try:
+            T = np.array(goal, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise InputError("the follow's goal must be a (4, 4) array of numbers") from None
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise InputError(
+                f"the follow's goal must be a finite (4, 4) pose, got shape {T.shape}"
+                + ("" if T.shape != (4, 4) else " with non-finite values")
+            )
+        self._goal = T
         self._steps = 0
         self._best = np.inf
         self._best_step = 0
