@@ -22,6 +22,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -44,10 +45,14 @@ CHEAP = {"--trials": "2", "--samples": "64", "--resolution": "6", "--chunks": "2
 # Commands that serve until stopped when they succeed: fuzzed in a subprocess.
 SERVERS = {("view",)}
 
+# spellings Python's int() and float() read as numbers and this command line refuses:
+# digit groups, other scripts' digits, non-ASCII blanks (issue 26)
+LENIENT_INTS = ["1_0", "１", "٣", "2\u00a0", "\u20073", "1" * 5000]
+LENIENT_FLOATS = ["1_0", "0_0.5", "1e1_0", "１.５", "٣", "१", "0.5\u00a0", "\u30001"]
 INTS = ["0", "1", "2", "3", "-1", "1.5", "1e3", "x", "", "9223372036854775807",
-        "9223372036854775808", "99999999999999999999999"]  # fmt: skip
+        "9223372036854775808", "99999999999999999999999", *LENIENT_INTS]  # fmt: skip
 FLOATS = ["0", "0.05", "1", "-1", "-0", "2.5", "20", "1e-300", "1e308", "1e999", "nan",
-          "inf", "-inf", "x", "", "0x10"]  # fmt: skip
+          "inf", "-inf", "x", "", "0x10", *LENIENT_FLOATS]  # fmt: skip
 
 
 def _leaves(
@@ -103,7 +108,8 @@ def _words() -> list[str]:
             "0.5;0.5", "l0=0.7;l1=0.5:0.7:2;l2=0.85;l3=0.2", "l0=0.7;l1=1e300;l2=0.85;l3=0.2",
             "l0=0.7;l0=0.7;l1=0.6;l2=0.85;l3=0.2", "l1=0.5", "x,y", "x,x", "pose",
             "position", "planar", "orientation", "base_link", "link2", "rrmc,park",
-            "rrmc,,", *model_names(), *scenario_names(), *CONTROLLERS]  # fmt: skip
+            "rrmc,,", "0_1,0,0", "０,0,0", "0.5,٣", "0.5\u00a00.5",
+            *model_names(), *scenario_names(), *CONTROLLERS]  # fmt: skip
 
 
 def _value(action: argparse.Action, words: list[str], files: list[str]) -> st.SearchStrategy[str]:
@@ -246,3 +252,54 @@ def test_one_line_errors_as_a_user_sees_them(argv: list[str], tmp_path: Path) ->
     """The same contract through the real entry point (a new interpreter, warnings on)."""
     code, _, err = _run_subprocess(argv, tmp_path, serve_seconds=120.0)
     assert code == 2 and len(err.splitlines()) == 1 and err.startswith("redundancy: error: ")
+
+
+def _numeric_options() -> list[tuple[str, Any]]:
+    """(command and option, converter) of every option that takes one number, read from
+    the parser (``type=int`` and ``type=float`` map to the parser's registered checks)."""
+    out = []
+    for command, parser in GRAMMAR.items():
+        for a in parser._actions:
+            conv = parser._registry_get("type", a.type, a.type)
+            if (
+                a.option_strings
+                and a.choices is None
+                and (
+                    conv in (whole_number, finite_number)
+                    or getattr(conv, "__name__", "") == "_port"
+                )
+            ):
+                out.append((" ".join((*command, a.option_strings[0])), conv))
+    return out
+
+
+NUMERIC_OPTIONS = _numeric_options()
+
+
+def test_the_numeric_options_are_found() -> None:
+    names = {name for name, _ in NUMERIC_OPTIONS}
+    assert {"reach --dt", "reach --max-steps", "view --port", "workspace --resolution"} <= names
+    assert len(names) >= 15
+
+
+@pytest.mark.parametrize("option, convert", NUMERIC_OPTIONS, ids=[n for n, _ in NUMERIC_OPTIONS])
+def test_every_numeric_option_refuses_lenient_spellings(option: str, convert: Any) -> None:
+    """Every number option of every command (from the parser) refuses what int() and
+    float() would take for another number, naming the token; and reads plain ASCII
+    numbers as float() and int() do."""
+    whole = convert is not finite_number
+    for token in LENIENT_INTS if whole else LENIENT_FLOATS:
+        with pytest.raises(argparse.ArgumentTypeError) as exc:
+            convert(token)
+        assert "ASCII digits" in str(exc.value) or "from 0 to" in str(exc.value), token
+    for token in ("0", "7", " 12 ", "+3") if whole else ("0", "-2.5", "1e-3", " .5 ", "3."):
+        assert convert(token) == (int(token) if whole else float(token))
+
+
+def test_lenient_numbers_in_lists_are_refused_in_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    for text in ("0_1,0,0", "０,0,0", "0.5,٣", "0.5\u00a00.5,0"):
+        code = main(["analyze", "yoshikawa-fig3", "--q", text])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and "--q" in err and "ASCII digits" in err, err

@@ -5,19 +5,24 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import redundancy as rd
 from redundancy.analysis.design import parse_grid
 from redundancy.analysis.workspace import PlanarArm3R, workspace_map
+from redundancy.cli.common import finite_number, parse_floats, whole_number
 from redundancy.cli.main import main
 from redundancy.cli.view import exposure_warning, is_loopback
 from redundancy.control.registry import make_controller
 from redundancy.errors import InputError, ModelError, NumericalError, SimulationError
 from redundancy.models import load_urdf
+from redundancy.parsing import NUMBER_PATTERN, parse_number, parse_row
 from redundancy.simulation import Result, get_scenario, simulate
 from redundancy.simulation.trajectory import Trajectory
 from robot_data import erd_urdf
@@ -472,3 +477,118 @@ def test_huge_text_tables_are_refused_before_reading(
         with f.open("wb") as fh:
             fh.truncate(600 * 2**20)
         assert "GiB" in _one_line_error(capsys, [*argv, str(f)])
+
+
+# == round 2 (issue 26) ==================================================================
+# -- numbers read strictly: "1_0" is not 10, a full-width "１" is not 1 ---------------------
+
+# characters float() reads as part of a number that the strict rule refuses, and others
+_LENIENT = ["1_0", "１", "٣", "१.५", "1e1_0", "0_0.5", "1\u00a0", "\u20071", "1\u3000"]
+_NUMBER_ALPHABET = "0123456789+-.eE_ \t\u00a0１٣xinfaINFAty"
+
+
+@given(st.text(alphabet=_NUMBER_ALPHABET, max_size=8))
+@settings(max_examples=400, deadline=None)
+def test_the_strict_reader_takes_exactly_the_ascii_grammar(text: str) -> None:
+    """parse_number accepts what NUMBER_PATTERN describes (blanks around it aside), gives
+    float()'s value then, refuses the rest; inf and nan only with finite=False. The fast
+    path of CSV rows (parse_row) agrees with it on every text."""
+    token = text.strip(" \t\r\n")
+    plain = NUMBER_PATTERN.fullmatch(token) is not None
+    special = token.lower().lstrip("+-") in ("inf", "infinity", "nan") and (
+        len(token) - len(token.lstrip("+-")) <= 1
+    )
+    for finite in (True, False):
+        ok = (plain and (not finite or math.isfinite(float(token)))) or (special and not finite)
+        if ok:
+            value = parse_number(text, "x", finite=finite)
+            assert value == float(token) or (math.isnan(value) and math.isnan(float(token)))
+            assert parse_row([text], "f", line=2, finite=finite)[0] == value or math.isnan(value)
+        else:
+            with pytest.raises(InputError, match=r"^x: "):
+                parse_number(text, "x", finite=finite)
+            with pytest.raises(InputError, match="f line 2, column 1: "):
+                parse_row([text], "f", line=2, finite=finite)
+
+
+@pytest.mark.parametrize("token", _LENIENT)
+def test_lenient_spellings_are_refused_and_named(token: str) -> None:
+    assert math.isfinite(float(token))  # what float() makes of it: a number
+    with pytest.raises(InputError) as exc:
+        parse_number(token, "--dt")
+    message = str(exc.value)
+    assert message.startswith("--dt: ") and repr(token) in message and "\n" not in message
+    assert "ASCII digits" in message  # says what is valid
+    assert ("U+" in message) or ("underscores" in message)  # and what was wrong
+
+
+@pytest.mark.parametrize(
+    "argv, token",
+    [
+        (["analyze", "panda", "--q", "1_0,0,0,-1,0,1,0"], "1_0"),
+        (["analyze", "panda", "--q", "0,0,0,-1,0,1,１"], "１"),
+        (["analyze", "panda", "--q", "0,0,0,-1,0,1\u00a00"], "1\u00a00"),
+        (["reach", "panda", "--dt", "1_0"], "1_0"),
+        (["reach", "panda", "--gain", "２"], "２"),
+        (["reach", "panda", "--max-steps", "1_000"], "1_000"),
+        (["benchmark", "reaching", "--trials", "１0"], "１0"),
+        (["workspace", "panda", "--resolution", "٣0"], "٣0"),
+        (["view", "panda", "--port", "8_080"], "8_080"),
+        (["self-motion", "yoshikawa-fig3", "--position", "0.5,0_5"], "0_5"),
+        (["design", "--grid", "l0=0.7;l1=0_5;l2=0.85;l3=0.2"], "0_5"),
+    ],
+)
+def test_command_line_numbers_are_read_strictly(
+    capsys: pytest.CaptureFixture[str], argv: list[str], token: str
+) -> None:
+    line = _one_line_error(capsys, argv)
+    assert repr(token) in line and "ASCII digits" in line, line
+
+
+def test_the_strict_reader_gives_what_float_gives_for_plain_numbers() -> None:
+    assert parse_floats(" -0.5, 1e-3 2.,.25\t+3 ", "--q").tolist() == [-0.5, 1e-3, 2.0, 0.25, 3.0]
+    assert finite_number("1.5e-3") == 1.5e-3 and whole_number("+12") == 12
+    assert parse_number("-inf", "x", finite=False) == -math.inf
+    with pytest.raises(InputError, match="finite"):
+        parse_number("1e999", "x")  # overflows to inf
+
+
+def test_a_waypoint_time_typed_1_0_is_refused_not_run_to_10_s(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # before: the run went on to t = 10 s without a word
+    robot = rd.get_model("yoshikawa-fig3")
+    q0 = "0.3,1.2,0.9"
+    p = rd.tool_pose(robot, np.array([0.3, 1.2, 0.9]))[:3, 3]
+    rows = [f"0,{p[0]:.6f},{p[1]:.6f}", f"{{t}},{p[0] - 0.05:.6f},{p[1] + 0.05:.6f}"]
+    f = tmp_path / "w.csv"
+    for t in ("1_0", "１0", "1 0"):
+        f.write_text("\n".join(["t,x,y", rows[0], rows[1].format(t=t)]) + "\n")
+        line = _one_line_error(capsys, ["simulate", "yoshikawa-fig3", "--q0", q0,
+                                        "--waypoints", str(f)])  # fmt: skip
+        assert "line 3, column t" in line and repr(t) in line
+    f.write_text("\n".join(["t,x,y", rows[0], rows[1].format(t="1.0")]) + "\n")
+    assert main(["simulate", "yoshikawa-fig3", "--q0", q0, "--waypoints", str(f), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["summary"]["duration"] == pytest.approx(1.0)
+
+
+def test_result_and_design_files_are_read_strictly(
+    saved_run: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _, csv = saved_run
+    lines = csv.read_text().splitlines()
+    fields = lines[3].split(",")
+    fields[1] = "0_5"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join([*lines[:3], ",".join(fields), *lines[4:]]) + "\n")
+    with pytest.raises(InputError, match="line 4, column q0: '0_5' is not a number"):
+        Result.load(bad)
+    # inf and nan are values of a run (clearance without obstacles): still read
+    fields = lines[3].split(",")
+    fields[lines[1].split(",").index("clearance")] = "-inf"
+    bad.write_text("\n".join([*lines[:3], ",".join(fields), *lines[4:]]) + "\n")
+    assert Result.load(bad).clearance[1] == -math.inf
+    d = tmp_path / "d.csv"
+    d.write_text("l0,l1,l2,l3\n0.7,0.6,0.85,0.2\n0.7,0.６,0.85,0.2\n")
+    line = _one_line_error(capsys, ["design", "--file", str(d)])
+    assert f"{d}:3: column l1" in line and "U+FF16" in line

@@ -137,3 +137,81 @@ def test_fixed_joints_are_folded() -> None:
     q = np.array([0.1, -0.2, 0.3, -1.5, 0.2, 1.2, 0.4])
     T = forward_kinematics(flange, q)[-1] @ rd.transforms.rot_z(-np.pi / 4)
     np.testing.assert_allclose(rd.tool_pose(hand, q), T, atol=1e-12)
+
+
+def _limits_file(tmp: Path, limit: str, joint_type: str = "revolute", extra: str = "") -> Path:
+    return _write(tmp, LINK.format("a") + f'<link name="b">{extra}</link>'
+                  + f'<joint name="elbow" type="{joint_type}"><parent link="a"/><child link="b"/>'
+                  f'<axis xyz="0 0 1"/><limit {limit}/></joint>')  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "limit, message",
+    [  # before: each loaded, the first four as an unlimited joint, the last three as 10 or 1
+        ('lower="-1" upper="1" velocity="-1" effort="1"', "velocity limit must be >= 0"),
+        ('lower="-1" upper="1" velocity="nan" effort="1"', "must be a finite number"),
+        ('lower="-1" upper="1" velocity="1" effort="-5"', "effort limit must be >= 0"),
+        ('lower="-1" upper="1" velocity="1" effort="nan"', "must be a finite number"),
+        ('lower="nan" upper="1" velocity="1" effort="1"', "must be a finite number"),
+        ('lower="-1" upper="NaN" velocity="1" effort="1"', "must be a finite number"),
+        ('lower="-1" upper="inf" velocity="1" effort="1"', "leave the attribute out"),
+        ('lower="-1" upper="1" velocity="1e999" effort="1"', "must be a finite number"),
+        ('lower="2" upper="1" velocity="1" effort="1"', "lower 2 is above upper 1"),
+        ('lower="-1" upper="1" velocity="1_0" effort="1"', "'1_0' is not a number"),
+        ('lower="-１" upper="1" velocity="1" effort="1"', "U+FF11 FULLWIDTH DIGIT ONE"),
+        ('lower="-1" upper="1" velocity="1" effort="1\u00a0"', "U+00A0"),
+    ],
+)
+def test_bad_joint_limits_are_refused_naming_the_joint(
+    tmp_path: Path, limit: str, message: str
+) -> None:
+    path = _limits_file(tmp_path, limit)
+    with pytest.raises(rd.ModelError) as exc:
+        load_urdf(path)
+    text = str(exc.value)
+    assert message in text and "joint 'elbow' <limit" in text and str(path) in text, text
+    assert "\n" not in text
+
+
+def test_good_joint_limits_are_read_as_written(tmp_path: Path) -> None:
+    j = load_urdf(
+        _limits_file(tmp_path, 'lower="-1.5" upper=" 2e0 " velocity="3" effort="4"')
+    ).joints[0]
+    assert (j.lower, j.upper, j.velocity_limit, j.effort_limit) == (-1.5, 2.0, 3.0, 4.0)
+    # 0 (how many files say "not given") and a missing attribute: no limit
+    j = load_urdf(_limits_file(tmp_path, 'lower="-1" upper="1" velocity="0" effort="0.0"')).joints[
+        0
+    ]
+    assert j.velocity_limit == j.effort_limit == np.inf
+    j = load_urdf(_limits_file(tmp_path, 'velocity="2"')).joints[0]
+    assert (j.lower, j.upper, j.velocity_limit, j.effort_limit) == (-np.inf, np.inf, 2.0, np.inf)
+    # a continuous joint's lower and upper are not used (but must still be numbers)
+    j = load_urdf(_limits_file(tmp_path, 'lower="1" upper="-1" velocity="2" effort="1"',
+                               "continuous")).joints[0]  # fmt: skip
+    assert (j.lower, j.upper) == (-np.inf, np.inf)
+    with pytest.raises(rd.ModelError, match="joint 'elbow' <limit lower='nan'>"):
+        load_urdf(_limits_file(tmp_path, 'lower="nan" velocity="2"', "continuous"))
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [  # before: 10 m boxes, a traceback (LinAlgError), a silent NaN mesh scale
+        ('<collision><geometry><box size="1_0 1 1"/></geometry></collision>',
+         "link 'b' <box size='1_0 1 1'>: value 1 of 3: '1_0' is not a number"),
+        ('<collision><geometry><box size="inf 1 1"/></geometry></collision>',
+         "link 'b' <box size='inf 1 1'>: value 1 of 3: expected a finite number"),
+        ('<visual><geometry><mesh filename="x.stl" scale="nan 1 1"/></geometry></visual>',
+         "link 'b' <mesh scale='nan 1 1'>"),
+        ('<inertial><mass value="２"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
+         'iyz="0"/></inertial>', "link 'b' <mass value='２'>"),
+        ('<collision><origin xyz="0 0 0_1"/><geometry><sphere radius="0.1"/></geometry>'
+         "</collision>", "link 'b' <origin xyz='0 0 0_1'>: value 3 of 3"),
+    ],
+)  # fmt: skip
+def test_other_numbers_of_a_urdf_are_read_strictly(
+    tmp_path: Path, extra: str, message: str
+) -> None:
+    path = _limits_file(tmp_path, 'lower="-1" upper="1" velocity="1" effort="1"', extra=extra)
+    with pytest.raises(rd.ModelError) as exc:
+        load_urdf(path)
+    assert message in str(exc.value) and str(path) in str(exc.value), str(exc.value)
