@@ -7,6 +7,8 @@ keyboard moves sliders, screenshots are read pixel by pixel.
 
 from __future__ import annotations
 
+import logging
+import math
 import os
 import shutil
 import subprocess
@@ -658,3 +660,180 @@ def test_self_motion_with_several_redundant_degrees_follows_w() -> None:
         assert rd.manipulability(robot, viewer.q) > rd.manipulability(robot, np.array(q0))
     finally:
         viewer.close()
+
+
+# -- messages a browser may send: checked before they change anything (issue 26) ----------
+
+
+def _from_browser(viewer: Any, message: dict[str, Any]) -> None:
+    """Deliver ``message`` as a browser's websocket frame: msgpack bytes, decoded by viser
+    and dispatched by its server to the handlers (the drag callbacks among them)."""
+    import asyncio
+
+    import msgspec
+    from viser import _messages
+
+    decoded = _messages.Message.deserialize(msgspec.msgpack.encode(message))
+    server = viewer.server
+    asyncio.run_coroutine_threadsafe(
+        server._websock_server._handle_incoming_message(0, decoded), server._event_loop
+    ).result(timeout=30)
+
+
+def _drag_to(viewer: Any, position: Any) -> Any:
+    """Drag the gizmo to ``position``; the follow status before it."""
+    before = viewer.follow_status
+    _from_browser(viewer, {"type": "TransformControlsUpdateMessage", "name": "/target",
+                           "wxyz": [1.0, 0.0, 0.0, 0.0], "position": position, "owner": ""})  # fmt: skip
+    return before
+
+
+def _follow_done(viewer: Any, before: Any, timeout: float = 60.0) -> Any:
+    """The status of the follow that started after ``before`` (a status), once it ended."""
+    _wait(lambda: viewer.follow_status is not before and viewer.follow_status.state != "moving",
+          timeout, "the follow to end")  # fmt: skip
+    return viewer.follow_status
+
+
+def _dropped(caplog: pytest.LogCaptureFixture) -> list[str]:
+    lines = [r.getMessage() for r in caplog.records if "viewer: " in r.getMessage()]
+    caplog.clear()
+    return lines
+
+
+@pytest.mark.filterwarnings("ignore:.*does not match annotation")
+def test_bad_messages_are_dropped_and_the_viewer_goes_on(caplog: pytest.LogCaptureFixture) -> None:
+    """Before: a target at [nan, 0, 0.5] killed the drag-follow thread (no scene update
+    after it); a NaN self-motion value was stored and every later move failed with
+    "cannot convert float NaN to integer". Now each bad value is dropped with one log line,
+    nothing changes, and the next good message works."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    caplog.set_level(logging.WARNING, logger="redundancy")
+    robot = rd.get_model("panda")
+    viewer = RobotViewer(robot, port=free_port(), q0=PANDA_Q0)
+    follow_thread = viewer._threads[1]
+    try:
+        viewer.wait_ready()
+        q = viewer.q.copy()
+        far = viewer.target_bound() * 1.01
+        for position in ([math.nan, 0.0, 0.5], [math.inf, 0, 0], [0, -math.inf, 0], [1e300, 0, 0],
+                         [far, 0, 0], [0.3, 0.2], [0.3, 0.2, 0.5, 1.0], []):  # fmt: skip
+            _drag_to(viewer, position)
+            time.sleep(0.3)
+            assert len(_dropped(caplog)) == 1, position
+            assert follow_thread.is_alive(), position
+            np.testing.assert_array_equal(viewer.q, q)
+            assert np.asarray(viewer.target.position).shape == (3,)
+            assert np.all(np.isfinite(viewer.target.position))
+        # the follow still works: the arm reaches a target 5 cm above the tool
+        tool = viewer.tool_position
+        steps = len(viewer.follow_trace)
+        before = _drag_to(viewer, (tool + np.array([0.0, 0.0, 0.05])).tolist())
+        assert _follow_done(viewer, before).state == "arrived"
+        assert len(viewer.follow_trace) > steps
+        np.testing.assert_allclose(viewer.tool_position, tool + np.array([0, 0, 0.05]), atol=1e-3)
+        np.testing.assert_allclose(viewer.target.position, tool + np.array([0, 0, 0.05]), atol=1e-9)
+
+        # the self-motion slider: what the page sends, through the slider's callback
+        q = viewer.q.copy()
+        for value in (math.nan, math.inf, -math.inf, 1e300, 5.0, -1.5):
+            viewer.null_slider.value = value
+            assert len(_dropped(caplog)) == 1, value
+            assert viewer._null_value == 0.0 and viewer.null_slider.value == 0.0
+            np.testing.assert_array_equal(viewer.q, q)
+        tool = viewer.tool_position
+        viewer.null_slider.value = 0.05
+        assert not _dropped(caplog) and viewer._null_value == 0.05
+        assert not np.allclose(viewer.q, q)
+        np.testing.assert_allclose(viewer.tool_position, tool, atol=1e-6)
+
+        # a joint slider: a value off its range or not finite changes nothing
+        q = viewer.q.copy()
+        slider = viewer.joint_sliders[0]
+        for value in (math.nan, math.inf, slider.max + 1.0, -1e300):
+            slider.value = value
+            assert len(_dropped(caplog)) == 1, value
+            np.testing.assert_array_equal(viewer.q, q)
+            assert slider.value == pytest.approx(round(q[0], 4))
+        slider.value = 0.25
+        assert viewer.q[0] == 0.25 and not _dropped(caplog)
+
+        # the menus: a choice they do not offer is dropped, the last good one kept
+        viewer.ellipsoid.value = "force"
+        viewer.ellipsoid.value = "bogus"
+        assert len(_dropped(caplog)) == 1 and viewer.ellipsoid.value == "force"
+        assert "force" in viewer.legend.content.lower()
+        viewer.ellipsoid.value = "velocity"
+        assert viewer.scene.ellipsoid_color != (0, 0, 0) and not _dropped(caplog)
+        law = viewer._follower.law
+        viewer.law.value = "no-such-law"
+        assert len(_dropped(caplog)) == 1
+        assert viewer._follower.law == law and viewer.law.value == law
+    finally:
+        viewer.close()
+
+
+def test_the_follow_thread_outlives_any_exception(caplog: pytest.LogCaptureFixture) -> None:
+    from redundancy.viewer import RobotViewer, free_port
+
+    caplog.set_level(logging.WARNING, logger="redundancy")
+    viewer = RobotViewer(rd.get_model("panda"), port=free_port(), q0=PANDA_Q0)
+    follower = viewer._follower
+    advance = follower.advance
+    try:
+        viewer.wait_ready()
+
+        def broken(*args: Any, **kwargs: Any) -> Any:
+            raise RuntimeError("a step that fails")
+
+        follower.advance = broken  # type: ignore[method-assign]
+        tool = viewer.tool_position
+        before = _drag_to(viewer, (tool + np.array([0.0, 0.04, 0.0])).tolist())
+        assert _follow_done(viewer, before).state == "failed"
+        lines = _dropped(caplog)
+        assert len(lines) == 1 and "RuntimeError: a step that fails" in lines[0]
+        assert viewer._threads[1].is_alive()
+        follower.advance = advance  # type: ignore[method-assign]
+        before = _drag_to(viewer, (tool + np.array([0.0, 0.04, 0.0001])).tolist())
+        assert _follow_done(viewer, before).state == "arrived"
+        np.testing.assert_allclose(
+            viewer.tool_position, tool + np.array([0, 0.04, 0.0001]), atol=1e-3
+        )
+    finally:
+        viewer.close()
+
+
+def test_a_bad_replay_time_is_dropped(caplog: pytest.LogCaptureFixture) -> None:
+    from redundancy.viewer import RobotViewer, free_port
+
+    caplog.set_level(logging.WARNING, logger="redundancy")
+    sc = rd.get_scenario("yoshikawa-fig3")
+    run = sc.run("manipulability", duration=1.0)
+    viewer = RobotViewer(sc.robot(), port=free_port(), q0=sc.q0)
+    try:
+        viewer.replay(run)
+        viewer.replay_slider.value = 0.5
+        q = viewer.q.copy()
+        for t in (math.nan, math.inf, -1.0, 1e300):
+            viewer.replay_slider.value = t
+            assert len(_dropped(caplog)) == 1, t
+            np.testing.assert_array_equal(viewer.q, q)
+            assert viewer.replay_slider.value == 0.5
+        viewer.show_time(0.9)
+        np.testing.assert_allclose(viewer.q, run.q[90])
+    finally:
+        viewer.close()
+
+
+def test_follower_refuses_a_goal_that_is_not_a_pose() -> None:
+    from redundancy.viewer.follow import Follower
+
+    panda = rd.get_model("panda")
+    f = Follower(panda)
+    T = rd.tool_pose(panda, np.array(PANDA_Q0))
+    f.set_goal(T)
+    for bad in (np.full((4, 4), np.nan), T[:3], "x", [[1, 2], [3]]):
+        with pytest.raises(rd.InputError, match="goal"):
+            f.set_goal(bad)
+        np.testing.assert_array_equal(f.goal, T)  # the follow goes on as it was

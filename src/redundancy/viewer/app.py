@@ -156,7 +156,8 @@ def _checked_position(
         return p, f"valid: 3 numbers, got shape {p.shape}"
     if not np.all(np.isfinite(p)):
         return p, "valid: finite numbers"
-    if not np.linalg.norm(p - centre) <= bound:
+    d = p - centre
+    if not (np.max(np.abs(d)) <= bound and np.linalg.norm(d) <= bound):  # max first: no overflow
         return p, f"the target must be within {bound:.3g} m of the base"
     return p, None
 
