@@ -6,6 +6,12 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
+import queue
+import subprocess
+import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +31,7 @@ from redundancy.models import load_urdf
 from redundancy.parsing import NUMBER_PATTERN, parse_number, parse_row
 from redundancy.simulation import Result, get_scenario, simulate
 from redundancy.simulation.trajectory import Trajectory
+from redundancy.viewer.address import listen_host
 from robot_data import erd_urdf
 
 
@@ -592,3 +599,110 @@ def test_result_and_design_files_are_read_strictly(
     d.write_text("l0,l1,l2,l3\n0.7,0.6,0.85,0.2\n0.7,0.６,0.85,0.2\n")
     line = _one_line_error(capsys, ["design", "--file", str(d)])
     assert f"{d}:3: column l1" in line and "U+FF16" in line
+
+
+# -- the viewer's --host: normalised once, served as checked -------------------------------
+
+
+@pytest.mark.parametrize(
+    "typed, served",
+    [("[::1]", "::1"), ("localhost ", "localhost"), ("::ffff:127.0.0.1", "127.0.0.1"),
+     (" 127.0.0.1\t", "127.0.0.1"), ("0:0:0:0:0:0:0:1", "::1"), ("LocalHost", "localhost"),
+     ("[ ::1 ]", "::1"), ("0.0.0.0", "0.0.0.0")],
+)  # fmt: skip
+def test_host_is_normalised_once(typed: str, served: str) -> None:
+    assert listen_host(typed) == served
+    assert listen_host(served) == served  # normal already
+    assert is_loopback(typed) == (served != "0.0.0.0")  # ::ffff:127.0.0.1 is loopback
+
+
+@pytest.mark.parametrize("typed", ["", "  ", "[]", "[localhost]", "[127.0.0.1"])
+def test_hosts_that_name_nothing_are_refused_in_one_line(
+    capsys: pytest.CaptureFixture[str], typed: str
+) -> None:
+    line = _one_line_error(capsys, ["view", "yoshikawa-fig3", "--host", typed, "--port", "0"])
+    assert "host" in line
+
+
+def _ipv6_loopback() -> bool:
+    import socket
+
+    try:
+        with socket.socket(socket.AF_INET6, socket.SOCK_STREAM) as s:
+            s.bind(("::1", 0))
+        return True
+    except OSError:
+        return False
+
+
+def _start_view(host: str) -> tuple[subprocess.Popen[str], queue.Queue[str]]:
+    """`redundancy view` on ``host`` in a new process; its stdout lines arrive in the
+    queue ("" once it has closed)."""
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "redundancy", "view", "yoshikawa-fig3", "--host", host,
+         "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    lines: queue.Queue[str] = queue.Queue()
+
+    def read() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put("")
+
+    threading.Thread(target=read, daemon=True).start()
+    return proc, lines
+
+
+def _listening_line(lines: queue.Queue[str], timeout: float) -> str | None:
+    """The "viewer for ... at URL" line, or None if the output ended or it did not come
+    within ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            line = lines.get(timeout=max(0.01, deadline - time.monotonic()))
+        except queue.Empty:
+            return None
+        if line == "":
+            return None
+        if line.startswith("viewer for"):
+            return line
+
+
+@pytest.mark.slow
+def test_hosts_that_hung_are_served_at_the_address_shown() -> None:
+    """Before: these passed the address check, the server was given the raw string and
+    tried port after port; nothing listened and nothing was printed, for ever."""
+    import urllib.request
+
+    hosts = {"[::1]": "http://[::1]:", "localhost ": "http://localhost:",
+             "::ffff:127.0.0.1": "http://127.0.0.1:"}  # fmt: skip
+    started = {host: _start_view(host) for host in hosts}  # together: each takes seconds
+    try:
+        for host, prefix in hosts.items():
+            proc, lines = started[host]
+            line = _listening_line(lines, timeout=150)
+            if host == "[::1]" and not _ipv6_loopback():  # no IPv6 here: refused, not hung
+                _, err = proc.communicate(timeout=60)
+                assert proc.returncode == 2 and err.startswith("redundancy: error: cannot listen")
+                continue
+            assert line is not None, (host, proc.poll())
+            url = line.split(" at ", 1)[1].split(" ", 1)[0]
+            assert url.startswith(prefix), line
+            with urllib.request.urlopen(url, timeout=20) as page:
+                assert page.status == 200
+    finally:
+        for proc, _ in started.values():
+            proc.terminate()
+            proc.communicate(timeout=60)
+
+
+@pytest.mark.slow
+def test_an_address_that_cannot_be_served_is_refused_not_hung() -> None:
+    t0 = time.monotonic()
+    proc, lines = _start_view("::ffff:192.0.2.1")  # mapped TEST-NET-1: no address of ours
+    line = _listening_line(lines, timeout=120)
+    _, err = proc.communicate(timeout=60)
+    assert line is None and proc.returncode == 2 and time.monotonic() - t0 < 150
+    assert err.count("\n") == 1 and err.startswith("redundancy: error: cannot listen on --host")
