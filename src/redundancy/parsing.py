@@ -58,10 +58,10 @@ _SEPARATORS = re.compile(r"[, \t\r\n]+")
 
 #: the syntax, as said in error messages
 NUMBER_SYNTAX = (
-    "a number is ASCII digits with an optional sign, decimal point and exponent, "
+    "numbers are ASCII digits with an optional sign, decimal point and exponent, "
     "e.g. 2, -0.5, 1.5e-3"
 )
-WHOLE_SYNTAX = "a whole number is ASCII digits with an optional sign, e.g. 12"
+WHOLE_SYNTAX = "whole numbers are ASCII digits with an optional sign, e.g. 12"
 
 
 def _shown(text: str) -> str:
