@@ -28,10 +28,11 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import InputError, ModelError
 from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
 from ..geometry.shapes import Capsule
 from ..inertia import Inertia, RigidBody
+from ..parsing import parse_number, parse_numbers
 from ..robot import Frame, Joint, JointType, Robot, joints_from_sequence
 from ..task import Task
 
@@ -176,6 +177,79 @@ def _check_structure(p: Path, root: ElementTree.Element) -> None:
                 raise _err(p, f"{label} has no <{tag} link=...> element")
 
 
+#: the numeric attributes of the elements the loader reads, each a list of numbers
+#: (yourdfpy reads them with float(), which takes "1_0" for 10 and a full-width "１"
+#: for 1): element tag -> (attributes, whether inf and nan are refused here). Mass and
+#: inertia values are checked for what they mean where the bodies are made.
+_NUMERIC_ATTRIBUTES: dict[str, tuple[tuple[str, ...], bool]] = {
+    "origin": (("xyz", "rpy"), True),
+    "axis": (("xyz",), True),
+    "box": (("size",), True),
+    "cylinder": (("radius", "length"), True),
+    "sphere": (("radius",), True),
+    "mesh": (("scale",), True),
+    "mass": (("value",), False),
+    "inertia": (("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), False),
+}
+_LIMIT_ATTRIBUTES = ("lower", "upper", "velocity", "effort")
+
+
+def _check_numbers(p: Path, root: ElementTree.Element) -> None:
+    """Every numeric attribute the loader reads is written by the strict rule of
+    :mod:`redundancy.parsing` (ASCII digits, sign, point, exponent)."""
+    for kind in ("link", "joint"):
+        for owner in root.findall(kind):
+            for el in owner.iter():
+                attrs, finite = _NUMERIC_ATTRIBUTES.get(str(el.tag), ((), True))
+                for attr in attrs:
+                    text = el.get(attr)
+                    if text is None:
+                        continue
+                    label = f"{kind} {owner.get('name')!r} <{el.tag} {attr}={text!r}>"
+                    try:
+                        parse_numbers(text, "", finite=finite)
+                    except InputError as exc:
+                        raise _err(p, f"{label}: {exc}") from None
+
+
+def _joint_limits(p: Path, root: ElementTree.Element) -> dict[str, dict[str, float]]:
+    """The ``<limit>`` attributes of each joint, by joint name, read from the file's text
+    by :func:`redundancy.parsing.parse_number` (not by yourdfpy's float()).
+
+    A limit must be a finite number: NaN, inf, a negative velocity or effort are
+    refused, naming the joint. A velocity or effort of 0 is how many files say "not
+    given" (it is read as no limit, as is a missing attribute).
+    """
+    out: dict[str, dict[str, float]] = {}
+    for joint in root.findall("joint"):
+        name = str(joint.get("name"))
+        if name in out:
+            raise _err(p, f"two joints are named {name!r}")
+        values: dict[str, float] = {}
+        limit = joint.find("limit")
+        for attr in _LIMIT_ATTRIBUTES if limit is not None else ():
+            text = limit.get(attr) if limit is not None else None
+            if text is None:
+                continue
+            label = f"joint {name!r} <limit {attr}={text!r}>"
+            try:
+                value = parse_number(text, "", finite=False)
+            except InputError as exc:
+                raise _err(p, f"{label}: {exc}") from None
+            if not math.isfinite(value):
+                raise _err(p, f"{label}: a limit must be a finite number (leave the "
+                              "attribute out for no limit)")  # fmt: skip
+            if attr in ("velocity", "effort") and value < 0:
+                raise _err(p, f"{label}: the {attr} limit must be >= 0 (0 or no attribute: "
+                              "no limit)")  # fmt: skip
+            values[attr] = value
+        lo, hi = values.get("lower", -math.inf), values.get("upper", math.inf)
+        if joint.get("type") != "continuous" and lo > hi:
+            raise _err(p, f"joint {name!r} <limit>: lower {lo:g} is above upper {hi:g}")
+        out[name] = values
+    return out
+
+
 def _link_body(path: Path, link: Any) -> RigidBody | None:
     """The link's inertial element in the link frame, or None when it has none."""
     inertial = getattr(link, "inertial", None)
@@ -304,6 +378,8 @@ def _load_urdf(
     except ElementTree.ParseError as exc:
         raise ModelError(f"{p}: does not parse as XML: {exc}") from None
     _check_structure(p, root)
+    _check_numbers(p, root)
+    limits = _joint_limits(p, root)
     try:
         urdf = yourdfpy.URDF.load(
             str(p), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
@@ -333,7 +409,9 @@ def _load_urdf(
     base_link = roots[0] if base is None else base
     if base_link not in links:
         raise _err(p, f"base link {base_link!r} does not exist; links: {', '.join(links)}")
-    return _walk_tree(p, links, child_of, child_joints, base_link, tips, task, collision, inertia)
+    return _walk_tree(
+        p, links, child_of, child_joints, base_link, tips, task, collision, inertia, limits
+    )
 
 
 def _motion(j: Any, value: float) -> np.ndarray:
@@ -358,10 +436,12 @@ def _walk_tree(
     tips: list[str] | None,
     task: Task | str | None,
     collision: bool,
-    inertia: bool = True,
+    inertia: bool,
+    limits: dict[str, dict[str, float]],
 ) -> Robot:
     """The robot below ``base_link``: its moving joints (parents before children), every
-    link as a frame, the tips as tool frames."""
+    link as a frame, the tips as tool frames. ``limits``: the joints' checked
+    ``<limit>`` attributes by joint name (:func:`_joint_limits`)."""
     # the subtree, depth first in the file's order of joints
     order: list[str] = []
     stack = [base_link]
@@ -444,7 +524,7 @@ def _walk_tree(
                 locked_mimic.append(f"{j.name!r} (of {j.mimic.joint!r}) at {value:g} {unit}")
                 placed[name] = (frame, T @ _origin(j.origin) @ _motion(j, value))
             else:
-                joints.append(_joint(p, j, T @ _origin(j.origin)))
+                joints.append(_joint(p, j, T @ _origin(j.origin), limits.get(j.name, {})))
                 parents.append(frame)
                 placed[name] = (len(joints) - 1, np.eye(4))
         frames.append(Frame(name, *placed[name]))
@@ -537,21 +617,17 @@ def _default_tips(
     return [best[i] for i in range(n) if not has_child[i]]
 
 
-def _joint(p: Path, j: Any, origin: np.ndarray) -> Joint:
-    """A moving URDF joint as a :class:`Joint` with the file's limits."""
-    jtype = j.type
-    lim = j.limit
-    lower, upper, vel, effort = -math.inf, math.inf, math.inf, math.inf
-    if lim is not None and jtype != "continuous":
-        lower = lim.lower if lim.lower is not None else -math.inf
-        upper = lim.upper if lim.upper is not None else math.inf
-    if lim is not None and lim.velocity is not None and lim.velocity > 0:
-        vel = float(lim.velocity)
-    if lim is not None and lim.effort is not None and lim.effort > 0:
-        effort = float(lim.effort)
+def _joint(p: Path, j: Any, origin: np.ndarray, lim: dict[str, float]) -> Joint:
+    """A moving URDF joint as a :class:`Joint` with the file's limits (``lim``: checked
+    finite, velocity and effort >= 0; see :func:`_joint_limits`)."""
+    lower, upper = -math.inf, math.inf
+    if j.type != "continuous":
+        lower, upper = lim.get("lower", -math.inf), lim.get("upper", math.inf)
+    vel = lim.get("velocity", 0.0) or math.inf  # 0: not given
+    effort = lim.get("effort", 0.0) or math.inf
     axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
     try:
-        return Joint(name=j.name, type=_MOVING[jtype], origin=origin, axis=axis,
+        return Joint(name=j.name, type=_MOVING[j.type], origin=origin, axis=axis,
                      lower=lower, upper=upper, velocity_limit=vel,
                      effort_limit=effort)  # fmt: skip
     except ModelError as exc:
