@@ -13,6 +13,12 @@ reused only when its record is there and agrees with the file; a chunk that
 is truncated, emptied, overwritten (zeros, NaN of the right shape) or has no
 record is computed again, and the sweep reports which (``recomputed``). The
 hash guards against damage, not against someone who rewrites both files.
+
+Each file is written under a temporary name unique to its process and renamed into
+place, so sweeps of several processes into one folder never see each other's partial
+files; temporary files left by a killed process are removed by the next sweep there. The
+command line also holds a lock on its ``--out`` folder for the whole run
+(:func:`redundancy.outdir.folder_lock`), so two runs into one folder take turns.
 """
 
 from __future__ import annotations
@@ -20,7 +26,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +35,7 @@ import numpy as np
 
 from ..errors import InputError, RedundancyError
 from ..kernel_cache import run_cached
+from ..outdir import atomic_write, remove_stale_temps
 
 __all__ = ["Sweep", "run_chunks", "run_sweep", "sweep_key"]
 
@@ -61,14 +67,20 @@ def _digest(data: bytes) -> str:
 
 
 def _save(path: Path, arr: np.ndarray) -> None:
-    """Write the chunk, then its record, each atomically (whole or absent)."""
-    tmp = path.with_suffix(".tmp.npy")
-    np.save(tmp, arr)
-    record = {"sha256": _digest(tmp.read_bytes()), "shape": list(arr.shape), "dtype": arr.dtype.str}
-    rec_tmp = path.with_suffix(".tmp.json")
-    rec_tmp.write_text(json.dumps(record))
-    os.replace(tmp, path)
-    os.replace(rec_tmp, path.with_suffix(".json"))
+    """Write the chunk, then its record, each atomically (whole or absent).
+
+    The temporary files are named by process and call (:func:`~redundancy.outdir.temp_name`):
+    two sweeps writing the same chunk at once each rename their own whole file, and since
+    a chunk's content follows from its key, either one is the right one.
+    """
+    buf = io.BytesIO()
+    np.save(buf, arr)
+    data = buf.getvalue()
+    record = {"sha256": _digest(data), "shape": list(arr.shape), "dtype": arr.dtype.str}
+    with atomic_write(path) as tmp:
+        tmp.write_bytes(data)
+    with atomic_write(path.with_suffix(".json")) as tmp:
+        tmp.write_text(json.dumps(record))
 
 
 def _load(path: Path) -> np.ndarray | None:
@@ -110,6 +122,7 @@ def run_sweep(
     chunk_dir = Path(out) / "chunks" if out is not None else None
     if chunk_dir is not None:
         chunk_dir.mkdir(parents=True, exist_ok=True)
+        remove_stale_temps(chunk_dir)  # left by a sweep that was killed while writing
 
     def path(i: int) -> Path | None:
         return None if chunk_dir is None else chunk_dir / f"{key}-{i:05d}.npy"

@@ -193,9 +193,15 @@ class WorkspaceMap:
         return float(v.mean()) if v.size else float("nan")
 
     def save(self, path: str) -> None:
-        np.savez_compressed(path, robot=self.robot, kind=self.kind, xs=self.xs, ys=self.ys,
-                            values=self.values, mean=self.mean, count=self.count,
-                            measure=self.measure)  # fmt: skip
+        """Write the map to ``path`` (``.npz`` appended if missing), atomically: a reader
+        or a killed run never leaves a part of it there."""
+        from ..outdir import atomic_write
+
+        target = path if path.endswith(".npz") else path + ".npz"
+        with atomic_write(target) as tmp, tmp.open("wb") as fh:
+            np.savez_compressed(fh, robot=self.robot, kind=self.kind, xs=self.xs, ys=self.ys,
+                                values=self.values, mean=self.mean, count=self.count,
+                                measure=self.measure)  # fmt: skip
 
 
 def spatial_chunk(

@@ -8,6 +8,10 @@ raises ends here as exactly one line on stderr.
 * a bug (any other exception): ``redundancy: internal error: <Type>: ...`` with a
   hint that ``--debug`` shows the traceback, exit status 1.
 
+A command that writes an ``--out`` folder holds a lock on it for the whole run
+(:func:`~redundancy.outdir.folder_lock`): a second run into the same folder says so on
+stderr and waits for the first to finish.
+
 ``--debug`` (anywhere on the line) lets every exception through with its traceback,
 shows NumPy's floating-point warnings, which are otherwise silenced here, and prints
 the package's debug log on stderr with wall-clock times (for example the viewer's
@@ -17,6 +21,7 @@ start-up stages).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 import warnings
@@ -25,6 +30,7 @@ from collections.abc import Sequence
 from .. import __version__
 from ..errors import RedundancyError
 from ..kernel_cache import process_cache
+from ..outdir import folder_lock
 from . import (
     analyze,
     benchmark,
@@ -119,6 +125,21 @@ def debug_log() -> None:
     logger.setLevel(logging.DEBUG)
 
 
+def _out_folder_lock(args: argparse.Namespace) -> contextlib.AbstractContextManager[object]:
+    """The lock on the command's ``--out`` folder, held for the whole run (nothing without
+    one): two runs into one folder take turns, the second saying that it waits."""
+    out = getattr(args, "out", None)
+    if not out:
+        return contextlib.nullcontext()
+
+    def waiting(pid: int | None) -> None:
+        who = f"another run (pid {pid})" if pid is not None else "another run"
+        print(f"redundancy: {who} is writing into {out}; waiting for it to finish "
+              "(this run's files will then replace its files)", file=sys.stderr, flush=True)  # fmt: skip
+
+    return folder_lock(out, on_wait=waiting)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     tokens = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in tokens
@@ -135,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = build_parser().parse_args(_glue_negative_values(tokens))
             # this process's own numba cache, merged back into the shared one at the end:
             # several commands may compile at once (kernel_cache)
-            with process_cache():
+            with process_cache(), _out_folder_lock(args):
                 return int(args.run(args))
     except SystemExit as exc:  # --help and --version; argparse's own errors are ours below
         code = exc.code

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -12,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..outdir import atomic_write
 
 __all__ = ["Result"]
 
@@ -148,20 +150,26 @@ class Result:
 
     # -- files ---------------------------------------------------------------
     def save_npz(self, path: str | Path) -> Path:
+        """Write every series and the metadata to ``path`` (``.npz`` appended if missing),
+        atomically (a reader or a killed run never leaves a part of it); returns the path."""
         p = Path(path)
+        if p.suffix != ".npz":
+            p = p.with_name(p.name + ".npz")  # as numpy names it
         arrays = {k: getattr(self, k) for k in _SERIES}
-        np.savez_compressed(p, meta=np.array(json.dumps(self.meta)), **arrays)
+        with atomic_write(p) as tmp, tmp.open("wb") as fh:
+            np.savez_compressed(fh, meta=np.array(json.dumps(self.meta)), **arrays)
         return p
 
     def save_csv(self, path: str | Path) -> Path:
-        """One row per instant: t, q_i, qdot_i, r_j, r_ref_j, and the scalar series."""
+        """One row per instant: t, q_i, qdot_i, r_j, r_ref_j, and the scalar series
+        (written atomically, as :meth:`save_npz`)."""
         p = Path(path)
         n = self.q.shape[1]
         m = self.r.shape[1]
         header = (["t"] + [f"q{i}" for i in range(n)] + [f"qdot{i}" for i in range(n)]
                   + [f"r{j}" for j in range(m)] + [f"r_ref{j}" for j in range(m)]
                   + list(_SCALARS) + list(_FLAGS))  # fmt: skip
-        with p.open("w", newline="") as fh:
+        with atomic_write(p) as tmp, tmp.open("w", newline="") as fh:
             fh.write("# " + json.dumps(self.meta) + "\n")
             writer = csv.writer(fh)
             writer.writerow(header)
@@ -222,7 +230,7 @@ def _read_npz(p: Path) -> tuple[dict[str, np.ndarray], Any]:
     import zipfile
     import zlib
 
-    from ..memory import require_memory
+    from ..memory import FIXED_BYTES, NPZ_BYTES_FACTOR, require_memory
 
     try:
         with zipfile.ZipFile(p) as zf:
@@ -240,7 +248,8 @@ def _read_npz(p: Path) -> tuple[dict[str, np.ndarray], Any]:
                 if dtype.hasobject:
                     raise _bad(p, f"{k} holds Python objects (pickled data is refused)")
                 total += float(np.prod(shape, dtype=float)) * dtype.itemsize
-            require_memory(total, f"the series in {p}", "this file cannot be loaded here")
+            require_memory(NPZ_BYTES_FACTOR * total + FIXED_BYTES, f"the series in {p}",
+                           "this file cannot be loaded here")  # fmt: skip
         with np.load(p, allow_pickle=False) as data:
             arrays = {k: np.asarray(data[k]) for k in _SERIES}
             meta_text = data["meta"]
@@ -257,10 +266,26 @@ def _read_npz(p: Path) -> tuple[dict[str, np.ndarray], Any]:
     return arrays, meta
 
 
-def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
-    from ..memory import require_text_memory
+# bytes per row of a result CSV that loading allocates besides the table and its copy
+CSV_ROW_BYTES = 40.0
 
-    require_text_memory(p, f"the result file {p}")
+
+def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
+    from ..memory import read_number_rows, require_table_memory
+
+    # besides the table: a copy of every column (the series), and the checks' temporaries
+    # (the flags as integers, the steps of t): measured in tests/test_hardening.py
+    require_table_memory(p, f"the result file {p}", per_value=8.0, per_row=CSV_ROW_BYTES)
+
+    def numbers(row: Sequence[str], line: int) -> list[float]:
+        try:
+            return [float(v) for v in row]
+        except ValueError:
+            raise _bad(p, f"line {line} holds a field that is not a number") from None
+
+    def wrong_width(line: int, fields: int) -> InputError:
+        return _bad(p, f"line {line} has {fields} fields, the header {width}")
+
     try:
         with p.open(newline="") as fh:
             first = fh.readline()
@@ -274,14 +299,10 @@ def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
             header = next(reader, None)
             if not header:
                 raise _bad(p, "no header row")
-            rows: list[list[float]] = []
-            for line, row in enumerate(reader, start=3):
-                if len(row) != len(header):
-                    raise _bad(p, f"line {line} has {len(row)} fields, the header {len(header)}")
-                try:
-                    rows.append([float(v) for v in row])
-                except ValueError:
-                    raise _bad(p, f"line {line} holds a field that is not a number") from None
+            # row by row into one float buffer: no Python float per cell (memory.py)
+            width = len(header)
+            data = read_number_rows(reader, width, numbers, first_line=3,
+                                    on_width=wrong_width)  # fmt: skip
     except (UnicodeDecodeError, csv.Error) as exc:
         raise _bad(p, f"not a CSV text file ({exc})") from None
     col = {h: i for i, h in enumerate(header)}
@@ -295,15 +316,18 @@ def _read_csv(p: Path) -> tuple[dict[str, np.ndarray], Any]:
     missing = [h for h in need if h not in col]
     if missing:
         raise _bad(p, f"missing columns {', '.join(missing[:6])}")
-    data = np.array(rows, dtype=float).reshape(-1, len(header))
 
+    # each series its own contiguous copy, so that the table's buffer is freed on return
     def block(prefix: str, k: int) -> np.ndarray:
         return data[:, [col[f"{prefix}{i}"] for i in range(k)]]
 
-    arrays = {"t": data[:, col["t"]], "q": block("q", n), "qdot": block("qdot", n),
+    def column(name: str) -> np.ndarray:
+        return data[:, col[name]].copy()
+
+    arrays = {"t": column("t"), "q": block("q", n), "qdot": block("qdot", n),
               "r": block("r", m), "r_ref": block("r_ref", m),
-              **{s: data[:, col[s]] for s in _SCALARS},
-              **{s: data[:, col[s]] for s in _FLAGS}}  # fmt: skip
+              **{s: column(s) for s in _SCALARS},
+              **{s: column(s) for s in _FLAGS}}  # fmt: skip
     return arrays, meta
 
 
@@ -344,7 +368,7 @@ def _checked_series(p: Path, arrays: dict[str, np.ndarray]) -> dict[str, np.ndar
             raise _bad(p, f"{k} must hold indices >= -1")
         out[k] = v.astype(np.int64)
     for k in ("t", "q", "qdot", "r", "r_ref", *_SCALARS):
-        out[k] = out[k].astype(float)
+        out[k] = out[k].astype(float, copy=False)  # no second copy of a file's series
     return out
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -111,12 +111,25 @@ class Waypoints(Trajectory):
     _T: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        P = np.array([_vec3(p, "waypoint") for p in np.asarray(self.points, dtype=float)])
+        P = np.asarray(self.points, dtype=float)
+        if P.flags.writeable:
+            P = P.copy()  # the caller's array may change; a read-only one is kept as is
+        if P.ndim == 2 and P.shape[1] == 2:
+            P = np.hstack([P, np.zeros((len(P), 1))])
+        if P.ndim != 2 or P.shape[1] != 3:
+            raise InputError(f"waypoints must be 2 or 3 numbers each [m], got shape {P.shape}")
+        bad = ~(np.isfinite(P[:, 0]) & np.isfinite(P[:, 1]) & np.isfinite(P[:, 2]))
+        if bad.any():
+            _vec3(P[int(np.argmax(bad))], "waypoint")  # raises, naming the point
         T = np.asarray(self.times, dtype=float).reshape(-1)
         if len(P) < 2 or T.shape != (len(P),):
             raise InputError("waypoints need at least 2 points and one time per point")
         if not np.all(np.isfinite(T)) or np.any(np.diff(T) <= 0):
-            raise InputError(f"waypoint times must increase strictly, got {T.tolist()}")
+            k = int(np.argmax(~np.isfinite(T[1:]) | ~np.isfinite(T[:-1]) | (np.diff(T) <= 0)))
+            raise InputError(
+                f"waypoint times must increase strictly, got {T[k]:g} then {T[k + 1]:g} "
+                f"(waypoints {k + 1} and {k + 2})"
+            )
         object.__setattr__(self, "_P", P)
         object.__setattr__(self, "_T", T)
         object.__setattr__(self, "duration", float(T[-1]))
@@ -234,33 +247,71 @@ def task_waypoints(
     V = np.asarray(values, dtype=float)
     if V.ndim != 2:
         raise InputError(f"waypoint values must be a table (K, m), got shape {V.shape}")
-    points = [_task_vector(task, row, f"waypoint {k + 1}", s) for k, row in enumerate(V)]
-    return Waypoints(points=np.array(points), times=np.asarray(times, dtype=float))
+    rows = task.rows
+    # the whole table at once (a file may hold millions of waypoints); a bad row is
+    # reported by _task_vector, as for one vector
+    if V.shape[1] != len(rows):
+        _task_vector(task, V[0] if len(V) else V.reshape(-1), "waypoint 1", s)
+    bad = np.zeros(len(V), dtype=bool)
+    for c, row in enumerate(rows):  # a column at a time: temporaries of K booleans
+        bad |= ~np.isfinite(V[:, c])
+        if row >= 3:
+            bad |= V[:, c] != 0.0
+    if bad.any():
+        k = int(np.argmax(bad))
+        _task_vector(task, V[k], f"waypoint {k + 1}", s)
+    points = np.tile(s, (len(V), 1))
+    for c, row in enumerate(rows):
+        if row < 3:
+            points[:, row] = V[:, c]
+    points.flags.writeable = False  # Waypoints may keep it without a copy
+    return Waypoints(points=points, times=np.array(times, dtype=float))
+
+
+# bytes per waypoint that read_waypoints allocates besides the table it reads: the points
+# (3 doubles), the times (1) and the checks' booleans; measured in tests/test_hardening.py
+WAYPOINT_ROW_BYTES = 40.0
 
 
 def read_waypoints(path: str | Path, task: Task, start: npt.ArrayLike) -> Waypoints:
     """Waypoints from a CSV file with a header ``t`` and the task's components
-    (e.g. ``t,x,y`` for the planar task), one row per waypoint."""
-    from ..memory import require_text_memory
+    (e.g. ``t,x,y`` for the planar task), one row per waypoint.
+
+    The file is read row by row into one float buffer (no Python float per cell), after
+    its fields are counted against the memory budget (:mod:`redundancy.memory`).
+    """
+    from ..memory import read_number_rows, require_table_memory
 
     p = Path(path)
+    want = ["t", *task.components]
+
+    def numbers(row: Sequence[str], line: int) -> list[float]:
+        try:
+            return [float(x) for x in row]
+        except ValueError as exc:
+            raise InputError(f"waypoints file {p.name!r} line {line}: {exc}") from None
+
+    def wrong_width(line: int, fields: int) -> InputError:
+        return InputError(f"waypoints file {p.name!r} line {line} has {fields} fields; "
+                          f"the header has {len(want)} ({','.join(want)})")  # fmt: skip
+
     try:
-        require_text_memory(p, f"waypoints file {str(p)!r}")
-        text = p.read_text(encoding="utf-8")
-        rows = list(csv.reader(text.splitlines()))
+        # besides the table: the (K, 3) points and (K,) times made from it, K booleans
+        require_table_memory(p, f"waypoints file {str(p)!r}", per_row=WAYPOINT_ROW_BYTES)
+        with p.open(encoding="utf-8", newline="") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if header is None or [h.strip() for h in header] != want:
+                got = ",".join(header[:20]) if header is not None else "an empty file"
+                got = got if len(got) <= 80 else got[:77] + "..."
+                raise InputError(
+                    f"waypoints file {p.name!r} needs the header {','.join(want)}, got {got!r}"
+                )
+            table = read_number_rows(reader, len(want), numbers, first_line=2,
+                                     on_width=wrong_width)  # fmt: skip
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"cannot read waypoints file {str(p)!r}: {exc}") from None
-    want = ["t", *task.components]
-    if not rows or [h.strip() for h in rows[0]] != want:
-        got = ",".join(rows[0]) if rows else "an empty file"
-        raise InputError(
-            f"waypoints file {p.name!r} needs the header {','.join(want)}, got {got!r}"
-        )
-    try:
-        table = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
-    except ValueError as exc:
-        raise InputError(f"waypoints file {p.name!r}: {exc}") from None
-    if table.ndim != 2 or table.shape[0] < 2 or table.shape[1] != len(want):
+    if table.shape[0] < 2:
         raise InputError(
             f"waypoints file {p.name!r} needs at least 2 rows of {len(want)} numbers ({','.join(want)})"
         )

@@ -53,6 +53,29 @@ class CurvePlot:
         return img
 
 
+# a curve of more points than this is drawn as its envelope over as many x intervals: each
+# is a small fraction of a pixel wide, so the image is the same, and matplotlib does not
+# hold several copies of a million-point run (about 260 bytes a point)
+ENVELOPE_BINS = 2048
+
+
+def _envelope(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) to draw for the curve Y(X): the curve itself when short (or its x not sorted
+    and finite), else the lowest and highest y of each of ENVELOPE_BINS x intervals."""
+    if X.shape != Y.shape or X.ndim != 1 or X.size <= 2 * ENVELOPE_BINS:
+        return X, Y
+    if not (np.all(np.isfinite(X)) and np.all(X[1:] >= X[:-1])):
+        return X, Y
+    edges = np.searchsorted(X, np.linspace(X[0], X[-1], ENVELOPE_BINS + 1)[1:-1])
+    starts = np.unique(np.concatenate([[0], edges]))
+    starts = starts[starts < X.size]
+    lo = np.fmin.reduceat(Y, starts)  # NaN only where a whole interval is NaN: a gap
+    hi = np.fmax.reduceat(Y, starts)
+    xs = np.repeat(X[starts], 2)
+    ys = np.column_stack([lo, hi]).reshape(-1)
+    return xs, ys
+
+
 def curve_plot(x: npt.ArrayLike, y: npt.ArrayLike, xlabel: str, ylabel: str = "w") -> CurvePlot:
     """Render y(x) (NaN gaps allowed) as a small image with its axis mapping."""
     from matplotlib.figure import Figure
@@ -61,7 +84,7 @@ def curve_plot(x: npt.ArrayLike, y: npt.ArrayLike, xlabel: str, ylabel: str = "w
     Y = np.asarray(y, dtype=float)
     fig = Figure(figsize=(WIDTH_IN, HEIGHT_IN), dpi=DPI, layout="constrained")
     ax = fig.add_subplot()
-    ax.plot(X, Y, color="tab:blue", lw=1.2)
+    ax.plot(*_envelope(X, Y), color="tab:blue", lw=1.2)
     finite = np.isfinite(X)
     lo, hi = (float(X[finite].min()), float(X[finite].max())) if finite.any() else (0.0, 1.0)
     if hi <= lo:
