@@ -472,3 +472,181 @@ def test_huge_text_tables_are_refused_before_reading(
         with f.open("wb") as fh:
             fh.truncate(600 * 2**20)
         assert "GiB" in _one_line_error(capsys, [*argv, str(f)])
+
+
+# -- the memory budget, measured (issue 26, item 7) ----------------------------------------
+
+# Run in a fresh process, so that its peak resident memory (VmHWM, reset by clear_refs
+# before the read) is this read's: read a small file of the same kind first (imports,
+# caches), then the file under test with the budget set to the estimate (at the edge: it
+# must be accepted), and report the peak's growth and the estimate.
+_PEAK_CHILD = r"""
+import json, os, sys
+import numpy as np
+import redundancy as rd
+from redundancy import memory
+from redundancy.simulation import Result, read_waypoints
+from redundancy.simulation.result import CSV_ROW_BYTES
+from redundancy.simulation.trajectory import WAYPOINT_ROW_BYTES
+from redundancy.viewer.plots import curve_plot
+
+kind, path, warm = sys.argv[1:4]
+view = kind == "result-npz"  # then also the curve of w that `view --result` draws
+if kind.startswith("result"):
+    read = Result.load
+else:
+    task = rd.get_model("panda", task=kind).task
+    read = lambda f: read_waypoints(f, task, np.array([0.3, 0.2, 0.5]))
+r = read(warm)
+if view:
+    curve_plot(r.t, r.w, "t [s]")
+if view:
+    with np.load(path) as data:  # the arrays' bytes, as Result.load counts them
+        total = sum(data[k].nbytes for k in data.files)
+    estimate = memory.NPZ_BYTES_FACTOR * total + memory.FIXED_BYTES
+else:
+    per_value, per_row = (8.0, CSV_ROW_BYTES) if kind == "result-csv" else (0.0, WAYPOINT_ROW_BYTES)
+    estimate = memory.table_estimate(path, per_value=per_value, per_row=per_row)[0]
+os.environ["REDUNDANCY_MEMORY_LIMIT"] = str(int(estimate) + 1)
+
+def hwm():
+    with open("/proc/self/status") as fh:
+        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith("VmHWM:"))
+
+with open("/proc/self/clear_refs", "w") as fh:
+    fh.write("5")  # the peak (VmHWM) starts again from the resident memory now
+base = hwm()
+r = read(path)
+got = {"peak": hwm() - base, "estimate": estimate - memory.FIXED_BYTES,
+       "fixed": memory.FIXED_BYTES, "fields": memory.count_fields(path)[0]}
+if view:
+    curve_plot(r.t, r.w, "t [s]")
+    got["peak_view"] = hwm() - base
+print(json.dumps(got))
+"""
+
+
+def _waypoints_csv(path: Path, components: tuple[str, ...], rows: int, short: bool) -> Path:
+    """Waypoints of the task's components: ``short`` numbers (1 or 2 digits: the most
+    numbers per byte of file) or full-precision ones (how a program writes them)."""
+    t = np.arange(1, rows + 1) * (1 if short else 0.001)
+    cols = [t] + [np.zeros(rows) if c.startswith("r") else
+                  (np.full(rows, 1.0) if short else 0.4 + 1e-7 * np.arange(rows))
+                  for c in components]  # fmt: skip
+    fmt = ["%d" if short else "%.17g"] + [
+        "%d" if short or c.startswith("r") else "%.17g" for c in components
+    ]
+    np.savetxt(path, np.column_stack(cols), fmt=fmt, delimiter=",",
+               header=",".join(["t", *components]), comments="")  # fmt: skip
+    return path
+
+
+def _result(rows: int) -> Result:
+    rng = np.random.default_rng(0)
+    n, m = 7, 6
+    return Result(t=np.arange(rows) * 1e-3, q=rng.normal(size=(rows, n)),
+                  qdot=rng.normal(size=(rows, n)), r=rng.normal(size=(rows, m)),
+                  r_ref=rng.normal(size=(rows, m)), tracking_error=rng.random(rows),
+                  w=rng.random(rows), criterion=rng.random(rows), null_speed=rng.random(rows),
+                  k1=np.ones(rows), limit_hit=np.zeros(rows, bool),
+                  velocity_hit=np.zeros(rows, bool), clearance=np.full(rows, np.inf),
+                  clearance_link=np.full(rows, -1), clearance_obstacle=np.full(rows, -1),
+                  meta={"robot": "panda", "controller": "manipulability", "dt": 1e-3})  # fmt: skip
+
+
+def _peak(kind: str, path: Path, warm: Path) -> dict[str, float]:
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _PEAK_CHILD, kind, str(path), str(warm)],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return dict(json.loads(proc.stdout))
+
+
+@pytest.mark.parametrize(
+    ("task", "rows", "short"),
+    [("x", 250_000, True), ("x,y", 200_000, True), ("pose", 100_000, False)],
+)
+def test_reading_waypoints_peaks_within_the_estimate(
+    tmp_path: Path, task: str, rows: int, short: bool
+) -> None:
+    """A waypoints file read with the budget set to its estimate: accepted, and the peak
+    growth of the process's resident memory is within the estimate (and more than half of
+    it: the estimate is measured, not padded). The old reader peaked at 20 to 23 bytes a
+    byte of file (about 300 a number); this one at 22 to 30 bytes a number."""
+    components = rd.get_model("panda", task=task).task.components
+    f = _waypoints_csv(tmp_path / "w.csv", components, rows, short)
+    warm = _waypoints_csv(tmp_path / "warm.csv", components, 20, short)
+    got = _peak(task, f, warm)
+    assert 0.5 * got["estimate"] < got["peak"] <= got["estimate"], got
+    assert got["peak"] < 40 * got["fields"]  # the old reader: about 300 bytes a number
+
+
+@pytest.mark.parametrize("suffix", ["npz", "csv"])
+def test_loading_a_result_peaks_within_the_estimate(tmp_path: Path, suffix: str) -> None:
+    """A result loaded with the budget set to its estimate: accepted, and the peak is
+    within the part of the estimate that grows with the file; with the curve of w that
+    `view --result` draws (for .npz), within the whole estimate. The old loader held every
+    series twice (2.0 x the series for .npz, 7.4 x for CSV; the issue measured +2.70 GB
+    for 1.41 GB), and the curve cost 260 bytes a point; now 1.07 x and 2.1 x, and the
+    curve a fixed 16 to 19 MB."""
+    run = _result(150_000 if suffix == "npz" else 60_000)
+    save = run.save_npz if suffix == "npz" else run.save_csv
+    f, warm = save(tmp_path / f"r.{suffix}"), _result(50).save_npz(tmp_path / "warm.npz")
+    if suffix == "csv":
+        warm = _result(50).save_csv(tmp_path / "warm.csv")
+    got = _peak(f"result-{suffix}", f, warm)
+    assert 0.5 * got["estimate"] < got["peak"] <= got["estimate"], got
+    if suffix == "npz":
+        assert got["peak_view"] <= got["estimate"] + got["fixed"], got
+
+
+def test_the_budget_refuses_a_file_just_past_its_edge(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With REDUNDANCY_MEMORY_LIMIT set just below a file's estimate the command is
+    refused in one line naming the limit; at the estimate it runs."""
+    from redundancy.memory import table_estimate
+    from redundancy.simulation.trajectory import WAYPOINT_ROW_BYTES
+
+    f = tmp_path / "w.csv"
+    p = rd.tool_pose(rd.get_model("yoshikawa-fig3"), [0.3, 0.6, 0.9])[:3, 3]
+    t = np.linspace(0.0, 2.0, 40_000)  # a slow line of 40,000 waypoints from the tool
+    np.savetxt(f, np.column_stack([t, p[0] + 0.01 * t, p[1] + 0.0 * t]), delimiter=",",
+               header="t,x,y", comments="")  # fmt: skip
+    need = table_estimate(f, per_row=WAYPOINT_ROW_BYTES)[0]
+    argv = ["simulate", "yoshikawa-fig3", "--q0", "0.3,0.6,0.9", "--waypoints", str(f),
+            "--dt", "0.01", "--json"]  # fmt: skip
+    monkeypatch.setenv("REDUNDANCY_MEMORY_LIMIT", str(int(need) - 1))
+    err = _one_line_error(capsys, argv)
+    assert "reading waypoints file" in err and "more than the limit of" in err
+    monkeypatch.setenv("REDUNDANCY_MEMORY_LIMIT", str(int(need) + 1))
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)["summary"]
+    assert summary["completed"] is True and summary["duration"] == pytest.approx(2.0)
+    monkeypatch.setenv("REDUNDANCY_MEMORY_LIMIT", "lots")
+    assert "REDUNDANCY_MEMORY_LIMIT must be a size" in _one_line_error(capsys, argv)
+
+
+def test_a_long_curve_is_drawn_as_its_envelope_with_the_same_image(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The replay's curve of w for a long run is drawn from 2 points per x interval (not
+    a million, at 260 bytes each in matplotlib): a subsequence of the curve with every
+    interval's extremes, NaN gaps kept, and an image that differs from the full curve's
+    by antialiasing only."""
+    from redundancy.viewer import plots
+
+    t = np.linspace(0.0, 10.0, 200_000)
+    w = 0.3 + 0.1 * np.sin(t) + 0.01 * np.sin(37 * t)
+    w[50_000:52_000] = np.nan
+    x, y = plots._envelope(t, w)
+    assert x.size <= 2 * plots.ENVELOPE_BINS
+    assert np.all(np.isin(x, t)) and np.all(np.diff(x) >= 0)  # points of the curve, in order
+    assert np.nanmax(y) == np.nanmax(w) and np.nanmin(y) == np.nanmin(w)
+    assert np.isnan(y).any()  # the gap
+    drawn = plots.curve_plot(t, w, "t [s]").base.astype(int)
+    monkeypatch.setattr(plots, "ENVELOPE_BINS", 10**9)  # every point
+    full = plots.curve_plot(t, w, "t [s]").base.astype(int)
+    assert np.abs(drawn - full).max() <= 48

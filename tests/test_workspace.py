@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import multiprocessing
+import multiprocessing.synchronize
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +20,7 @@ from redundancy.analysis.design import compare_designs, parse_grid
 from redundancy.analysis.sweep import run_chunks
 from redundancy.analysis.workspace import PlanarArm3R, _w_planar, planar_best_w_rows, workspace_map
 from redundancy.cli.main import main
+from redundancy.outdir import LOCK_NAME, folder_lock, lock_holder
 
 
 def test_closed_form_planar_w_is_the_measure() -> None:
@@ -139,3 +148,138 @@ def test_planar_rows_in_blocks_give_the_same_map(monkeypatch: pytest.MonkeyPatch
 def test_resolution_out_of_range_is_refused(model: str, resolution: int) -> None:
     with pytest.raises(rd.InputError, match="resolution must be between 2 and 4000"):
         workspace_map(rd.get_model(model), resolution)
+
+
+# -- several processes into one --out folder (issue 26, item 6) --------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+# a sweep of many chunks of almost no work: the processes write chunk files in step,
+# which is when two runs that shared temporary names failed (1 try in 5 at 1000 chunks,
+# 2 in 5 at 2000; test_two_processes_saving_one_chunk_never_collide fails every time)
+RACE = ["workspace", "panda", "--resolution", "12", "--samples", "1000", "--chunks", "1000"]
+
+
+def _cli(argv: list[str]) -> subprocess.Popen[str]:
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    return subprocess.Popen([sys.executable, "-m", "redundancy", *argv], env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+
+
+def _save_many(path: str, start: multiprocessing.synchronize.Event, times: int) -> None:
+    from redundancy.analysis.sweep import _save
+
+    start.wait()
+    for _ in range(times):
+        _save(Path(path), np.arange(2000.0))
+
+
+def test_two_processes_saving_one_chunk_never_collide(tmp_path: Path) -> None:
+    """Two processes writing the same chunk 300 times each at once: no error, and the chunk
+    and its record agree (with one temporary name per chunk this failed within a few tries)."""
+    from redundancy.analysis.sweep import _load
+
+    ctx = multiprocessing.get_context("spawn")
+    start = ctx.Event()
+    path = tmp_path / "k-00000.npy"
+    procs = [ctx.Process(target=_save_many, args=(str(path), start, 300)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    start.set()
+    for p in procs:
+        p.join(timeout=300)
+    assert [p.exitcode for p in procs] == [0, 0]
+    loaded = _load(path)
+    assert loaded is not None
+    np.testing.assert_array_equal(loaded, np.arange(2000.0))
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["k-00000.json", "k-00000.npy"]
+
+
+@pytest.mark.slow
+def test_two_identical_workspace_runs_into_one_out_both_succeed(tmp_path: Path) -> None:
+    """The issue's race, rerun: two identical runs at once into one --out, three times. Both
+    exit 0 with the same summary, and the map on disk is that summary's map."""
+    for attempt in range(3):
+        out = tmp_path / f"w{attempt}"
+        procs = [_cli([*RACE, "--out", str(out), "--json"]) for _ in range(2)]
+        results = [p.communicate(timeout=600) for p in procs]
+        for p, (_, stderr) in zip(procs, results, strict=True):
+            assert p.returncode == 0, stderr
+            assert "error" not in stderr
+        first, second = (json.loads(r[0]) for r in results)
+        assert first == second
+        with np.load(out / "workspace.npz") as m:
+            values = m["values"]
+        assert np.nanmean(values) == pytest.approx(first["average_w"], rel=1e-12)
+        assert not list((out / "chunks").glob("*.tmp"))  # every temporary renamed or removed
+        assert not (out / LOCK_NAME).exists()
+
+
+def test_a_second_run_into_a_held_out_folder_says_so_and_waits(tmp_path: Path) -> None:
+    """While a run holds the folder, another run into it writes nothing and says that it
+    waits (naming the holder); once the holder is done it runs and exits 0."""
+    out = tmp_path / "w"
+    with folder_lock(out):
+        proc = _cli(["workspace", "yoshikawa-fig2", "--resolution", "8", "--out", str(out)])
+        assert proc.stderr is not None
+        line = proc.stderr.readline()  # blocks until the run has found the folder held
+        assert f"another run (pid {os.getpid()}) is writing into {out}; waiting" in line
+        time.sleep(1.0)
+        assert proc.poll() is None  # still waiting
+        assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME]  # nothing written
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+    assert (out / "workspace.npz").is_file() and "wrote" in stdout
+    assert not (out / LOCK_NAME).exists()
+
+
+def test_a_lock_of_a_killed_run_does_not_block(tmp_path: Path) -> None:
+    """A run killed with SIGKILL while it holds the folder leaves its lock file behind; the
+    next run goes ahead at once (the kernel released the lock) without waiting."""
+    out = tmp_path / "w"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\n"
+         "from redundancy.outdir import folder_lock\n"
+         f"with folder_lock({str(out)!r}):\n"
+         "    print('held', flush=True)\n"
+         "    time.sleep(600)\n"],
+        env=dict(os.environ, PYTHONPATH=str(ROOT / "src")), stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert holder.stdout is not None and holder.stdout.readline() == "held\n"
+    holder.send_signal(signal.SIGKILL)
+    holder.wait(timeout=60)
+    assert lock_holder(out) == holder.pid  # its lock file is still there
+    proc = _cli(["workspace", "yoshikawa-fig2", "--resolution", "8", "--out", str(out)])
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0 and "waiting" not in stderr, stderr
+    assert (out / "workspace.npz").is_file() and "wrote" in stdout
+
+
+@pytest.mark.slow
+def test_workspace_resumes_after_sigkill(tmp_path: Path) -> None:
+    """A sweep killed with SIGKILL halfway is resumed by the same command: the chunks it
+    finished are reused (not rewritten), and the map equals an uninterrupted run's."""
+    argv = ["workspace", "panda", "--resolution", "12", "--samples", "4000", "--chunks", "400",
+            "--json"]  # fmt: skip
+    out = tmp_path / "killed"
+    proc = _cli([*argv, "--out", str(out)])
+    chunks = out / "chunks"
+    deadline = time.monotonic() + 300
+    while len(list(chunks.glob("*.json"))) < 40 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    done = {f: f.stat().st_mtime_ns for f in chunks.glob("*.npy")}
+    assert 40 <= len(done) < 400  # killed halfway
+    resumed = _cli([*argv, "--out", str(out)])
+    stdout, stderr = resumed.communicate(timeout=600)
+    assert resumed.returncode == 0, stderr
+    assert all(
+        f.stat().st_mtime_ns == t for f, t in done.items() if f.with_suffix(".json").exists()
+    )
+    clean = _cli([*argv, "--out", str(tmp_path / "clean")])
+    clean_out, _ = clean.communicate(timeout=600)
+    assert clean.returncode == 0
+    with np.load(out / "workspace.npz") as a, np.load(tmp_path / "clean" / "workspace.npz") as b:
+        np.testing.assert_array_equal(a["values"], b["values"])
+        np.testing.assert_array_equal(a["count"], b["count"])
+    assert json.loads(stdout)["average_w"] == json.loads(clean_out)["average_w"]

@@ -39,6 +39,7 @@ __all__ = [
     "read_number_rows",
     "require_memory",
     "require_table_memory",
+    "table_estimate",
 ]
 
 # the most one request may allocate for its results [bytes]; the machines this
@@ -56,7 +57,9 @@ LINE_BYTES_PER_BYTE = 64.0
 # peak bytes per byte of series loaded from a .npz result (numpy reads each array in
 # 16 MiB pieces into its final place; the checks add boolean masks): measured 1.05
 NPZ_BYTES_FACTOR = 1.25
-# what loading anything costs besides its arrays: numpy's read buffer, the zip reader
+# what reading a file costs besides its arrays, whatever its size: the zip and csv
+# readers' buffers, and for `view --result` the rendering of the curve of w (16 to 19 MB
+# measured, the curve being drawn as an envelope of fixed size: viewer/plots.py)
 FIXED_BYTES = 32 * 2**20
 
 _SIZE = re.compile(r"\s*([0-9]+(?:\.[0-9]*)?)\s*([kKmMgGtT]?)i?[bB]?\s*")
@@ -124,20 +127,30 @@ def count_fields(path: str | os.PathLike[str]) -> tuple[int, int, int]:
     return commas + lines, lines, longest
 
 
-def require_table_memory(
-    path: str | os.PathLike[str], what: str, *, per_value: float = 0.0, per_row: float = 0.0
-) -> None:
-    """Refuse a text table whose reading would exceed :func:`memory_limit`, by its fields.
+def table_estimate(
+    path: str | os.PathLike[str], *, per_value: float = 0.0, per_row: float = 0.0
+) -> tuple[float, int, int]:
+    """(peak bytes, fields, lines) of reading the text table at ``path`` with
+    :func:`read_number_rows`, by its fields, lines and longest line (:func:`count_fields`).
 
     Args:
-        per_value, per_row: what the caller allocates besides :func:`read_number_rows`'s
-            buffer, in bytes per number and per row of the file (its copies of the
-            columns, its checks' temporaries), at the moment of its peak.
+        per_value, per_row: what the caller allocates besides the reader's buffer, in bytes
+            per number and per row of the file (its copies of the columns, its checks'
+            temporaries), at the moment of its peak.
     """
     fields, lines, longest = count_fields(path)
     need = ((TABLE_BYTES_PER_VALUE + per_value) * fields
             + (TABLE_BYTES_PER_ROW + per_row) * lines
             + LINE_BYTES_PER_BYTE * longest + FIXED_BYTES)  # fmt: skip
+    return need, fields, lines
+
+
+def require_table_memory(
+    path: str | os.PathLike[str], what: str, *, per_value: float = 0.0, per_row: float = 0.0
+) -> None:
+    """Refuse a text table whose reading would exceed :func:`memory_limit`, by
+    :func:`table_estimate` (same arguments)."""
+    need, fields, lines = table_estimate(path, per_value=per_value, per_row=per_row)
     require_memory(need, f"reading {what} ({fields} fields on {lines} lines)",
                    "give a smaller file")  # fmt: skip
 

@@ -61,7 +61,9 @@ ENVELOPE_BINS = 2048
 
 def _envelope(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(x, y) to draw for the curve Y(X): the curve itself when short (or its x not sorted
-    and finite), else the lowest and highest y of each of ENVELOPE_BINS x intervals."""
+    and finite), else, of each of ENVELOPE_BINS x intervals, the points of lowest and
+    highest y in their order: a subsequence of the curve that looks the same at a
+    fraction of a pixel per interval. An interval all NaN stays a gap."""
     if X.shape != Y.shape or X.ndim != 1 or X.size <= 2 * ENVELOPE_BINS:
         return X, Y
     if not (np.all(np.isfinite(X)) and np.all(X[1:] >= X[:-1])):
@@ -69,11 +71,18 @@ def _envelope(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     edges = np.searchsorted(X, np.linspace(X[0], X[-1], ENVELOPE_BINS + 1)[1:-1])
     starts = np.unique(np.concatenate([[0], edges]))
     starts = starts[starts < X.size]
-    lo = np.fmin.reduceat(Y, starts)  # NaN only where a whole interval is NaN: a gap
-    hi = np.fmax.reduceat(Y, starts)
-    xs = np.repeat(X[starts], 2)
-    ys = np.column_stack([lo, hi]).reshape(-1)
-    return xs, ys
+    counts = np.diff(np.append(starts, X.size))
+    picks = []
+    for reduce in (np.fmin, np.fmax):  # NaN only where a whole interval is NaN
+        best = reduce.reduceat(Y, starts)
+        hits = np.flatnonzero(np.repeat(best, counts) == Y)
+        first = np.searchsorted(hits, starts)  # the first hit at or after each start
+        ok = first < hits.size
+        k = np.where(ok, hits[np.minimum(first, hits.size - 1)], starts)
+        picks.append(np.where(ok & (k < starts + counts), k, starts))  # all NaN: a gap
+    a, b = picks
+    idx = np.column_stack([np.minimum(a, b), np.maximum(a, b)]).reshape(-1)
+    return X[idx], Y[idx]
 
 
 def curve_plot(x: npt.ArrayLike, y: npt.ArrayLike, xlabel: str, ylabel: str = "w") -> CurvePlot:
