@@ -20,7 +20,13 @@ from redundancy.analysis.design import compare_designs, parse_grid
 from redundancy.analysis.sweep import run_chunks
 from redundancy.analysis.workspace import PlanarArm3R, _w_planar, planar_best_w_rows, workspace_map
 from redundancy.cli.main import main
-from redundancy.outdir import LOCK_NAME, folder_lock, lock_holder
+from redundancy.outdir import (
+    LOCK_NAME,
+    STALE_TEMP_AGE_S,
+    folder_lock,
+    lock_holder,
+    remove_stale_temps,
+)
 
 
 def test_closed_form_planar_w_is_the_measure() -> None:
@@ -283,3 +289,34 @@ def test_workspace_resumes_after_sigkill(tmp_path: Path) -> None:
         np.testing.assert_array_equal(a["values"], b["values"])
         np.testing.assert_array_equal(a["count"], b["count"])
     assert json.loads(stdout)["average_w"] == json.loads(clean_out)["average_w"]
+
+
+def test_folder_lock_is_reentrant_and_leaves_no_empty_folders(tmp_path: Path) -> None:
+    out = tmp_path / "a" / "b"
+    with folder_lock(out), folder_lock(out):  # a library call inside the command's lock
+        assert lock_holder(out) == os.getpid()
+    assert not (tmp_path / "a").exists()  # made here, left empty: removed again
+    with folder_lock(out):
+        (out / "kept.txt").write_text("x")
+    assert sorted(p.name for p in out.iterdir()) == ["kept.txt"]
+
+
+def test_temporaries_of_dead_writers_are_removed_and_others_kept(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    dead = int(proc.stdout)
+    old = time.time() - STALE_TEMP_AGE_S - 60
+    files = {
+        "dead-old": tmp_path / f"k-00001.npy.{dead}-0123abcd.tmp",
+        "dead-young": tmp_path / f"k-00002.npy.{dead}-0123abcd.tmp",
+        "alive-old": tmp_path / f"k-00003.npy.{os.getppid()}-0123abcd.tmp",
+        "chunk": tmp_path / "k-00004.npy",
+    }
+    for name, f in files.items():
+        f.write_bytes(b"x")
+        if name != "dead-young":
+            os.utime(f, (old, old))
+    assert remove_stale_temps(tmp_path) == [files["dead-old"]]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        files[k].name for k in ("dead-young", "alive-old", "chunk")
+    )

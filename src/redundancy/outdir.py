@@ -32,6 +32,7 @@ from pathlib import Path
 
 __all__ = [
     "LOCK_NAME",
+    "STALE_TEMP_AGE_S",
     "atomic_write",
     "folder_lock",
     "lock_holder",
@@ -174,10 +175,11 @@ def folder_lock(
     Another process holding it is waited for; ``on_wait(pid)`` is called once first, with
     the holder's pid (None if unknown). The lock is an ``flock`` that the kernel releases
     when its process ends in any way, so a killed holder never blocks. Re-entrant within a
-    process. A folder made here and left empty by the body is removed again.
+    process. Folders made here (the folder and missing parents) that the body left empty
+    are removed again.
     """
     p = Path(folder)
-    made = not p.exists()
+    made = [d for d in (p, *p.parents) if not d.exists()]  # innermost first
     p.mkdir(parents=True, exist_ok=True)
     key = os.path.realpath(p)
     with _held_lock:
@@ -209,6 +211,8 @@ def folder_lock(
             with contextlib.suppress(OSError):
                 lock.unlink()  # before the lock goes: see _acquire
             os.close(fd)
-        if made:
-            with contextlib.suppress(OSError):
-                p.rmdir()  # only if empty: the run failed before writing anything
+        for d in made:  # only while empty: the run failed before writing anything
+            try:
+                d.rmdir()
+            except OSError:
+                break
