@@ -224,3 +224,34 @@ def test_animation_gif(tmp_path: Path) -> None:
     with pytest.raises(rd.InputError, match=r"\.gif or \.mp4"):
         animate(sc.robot(), run, tmp_path / "run.avi")
     assert main(["simulate", "yoshikawa-fig3", "--animate", str(tmp_path / "x.avi")]) == 2
+
+
+@pytest.mark.slow
+def test_two_different_runs_into_one_out_leave_one_whole_result(tmp_path: Path) -> None:
+    """Two different simulations at once into one --out (issue 26, item 6): both exit 0,
+    one says it waited, and result.npz and result.csv are both whole and of the same run,
+    the one that finished last. Before the folder lock, result.npz was a mix of the two
+    writers' bytes (Bad CRC-32) in 3 tries of 4."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    for attempt in range(2):
+        out = tmp_path / f"run{attempt}"
+        argv = ["--q0", "0.3,0.6,0.9", "--velocity", "0.05,0", "--duration", "3",
+                "--dt", "0.0005", "--out", str(out)]  # fmt: skip
+        cmd = [sys.executable, "-m", "redundancy", "simulate"]
+        procs = {
+            model: subprocess.Popen([*cmd, model, *argv], env=env, text=True,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            for model in ("yoshikawa-fig2", "yoshikawa-fig3")
+        }  # fmt: skip
+        errs = {m: p.communicate(timeout=600)[1] for m, p in procs.items()}
+        assert all(p.returncode == 0 for p in procs.values()), errs
+        waited = [m for m, e in errs.items() if "waiting for it to finish" in e]
+        a, b = Result.load(out / "result.npz"), Result.load(out / "result.csv")
+        assert a.meta == b.meta and a.equals(b, tol=1e-12)
+        assert len(a) == 6001
+        if waited:  # the runs overlapped: the one that waited wrote last
+            assert waited == [a.meta["robot"]]
