@@ -274,7 +274,10 @@ def test_workspace_resumes_after_sigkill(tmp_path: Path) -> None:
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
-    done = {f: f.stat().st_mtime_ns for f in chunks.glob("*.npy")}
+    # the chunks finished with their records (one may lack its record: killed between)
+    done = {
+        f: f.stat().st_mtime_ns for f in chunks.glob("*.npy") if f.with_suffix(".json").exists()
+    }
     assert 40 <= len(done) < 400  # killed halfway
     resumed = _cli([*argv, "--out", str(out)])
     stdout, stderr = resumed.communicate(timeout=600)
