@@ -91,6 +91,19 @@ def _dynamic_fields(robot: Robot, q: Any, torque_limits: bool) -> dict[str, Any]
     }
 
 
+def _measures(a: Any) -> dict[str, Any]:
+    """The JSON fields of a manipulability analysis that every form of the output shares."""
+    return {
+        "singular_values": a.singular_values,
+        "ellipsoid_axes": a.axes,
+        "ellipsoid_volume": a.volume,
+        "condition_number": a.condition_number,
+        "sigma_min": a.sigma_min,
+        "gradient": a.gradient,
+        "end_point": a.center,
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     if args.torque_limits and not args.dynamic:
         raise InputError("--torque-limits goes with --dynamic")
@@ -122,13 +135,7 @@ def run(args: argparse.Namespace) -> int:
                 "task": robot.task.name,
                 "q": a.q,
                 "w": a.w,
-                "singular_values": a.singular_values,
-                "ellipsoid_axes": a.axes,
-                "ellipsoid_volume": a.volume,
-                "condition_number": a.condition_number,
-                "sigma_min": a.sigma_min,
-                "gradient": a.gradient,
-                "end_point": a.center,
+                **_measures(a),
                 "w_dynamic": w_dyn,
                 "w_dynamic_note": note,
                 **dyn,
@@ -186,13 +193,7 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q: Any, frames: list[str
                 "q": a.q,
                 "frames": per,
                 "w": a.w,
-                "singular_values": a.singular_values,
-                "ellipsoid_axes": a.axes,
-                "ellipsoid_volume": a.volume,
-                "condition_number": a.condition_number,
-                "sigma_min": a.sigma_min,
-                "gradient": a.gradient,
-                "end_point": a.center,
+                **_measures(a),
                 "w_dynamic": w_dyn,
             }
         )
