@@ -27,6 +27,8 @@ from .compiled import step_loop
 from .dynamics import TARGETS as DYNAMICS_TARGETS
 from .dynamics import bench_dynamics
 from .peers import PinocchioArm, RtbArm
+from .physics import TARGETS as PHYSICS_TARGETS
+from .physics import bench_physics
 from .timing import median_seconds
 from .trees import bench_trees
 
@@ -47,6 +49,7 @@ TARGETS: dict[str, tuple[float, str]] = {
     # with --cpp (issue 20): every frame of tiago_dual, the compiled call against C++
     "tree_frames_compiled_vs_cpp": (1.0, "min"),
     **DYNAMICS_TARGETS,
+    **PHYSICS_TARGETS,
 }
 
 
@@ -235,6 +238,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
 
     dynamics = bench_dynamics(add, scale)  # M(q) against Pinocchio's crba (benchmarks/dynamics.py)
     trees = bench_trees(add, scale, with_cpp)  # every frame of tiago_dual (benchmarks/trees.py)
+    physics = bench_physics(add, scale)  # a control tick against mj_step (benchmarks/physics.py)
 
     _bench_chains(add, scale)
     has_cpp = with_cpp and _bench_cpp(add, scale, Q)
@@ -284,6 +288,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         / 200
         / (med("step/panda", "redundancy-compiled") / 7),
         **trees,
+        **physics,
     }
     if has_cpp:
         ratios["compiled_step_vs_cpp"] = med("step/panda", "pinocchio-cpp-linear") / med(

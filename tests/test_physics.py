@@ -162,3 +162,24 @@ def test_physics_refusals_are_one_line(
     assert main([*base, "--physics", "mujoco"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install 'redundancy[physics]'" in err[0]
+
+
+def test_reproduce_physics_adds_figure8_in_mujoco(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from redundancy.reproduction import figure8_physics
+
+    rows, files, notes = figure8_physics.run(tmp_path)
+    assert [r.agrees for r in rows] == [True, True]  # pinv touches the ball; (6.3) does not
+    assert files[0].exists() and files[0].stat().st_size > 10_000
+    assert any("first contact" in n for n in notes)
+
+
+def test_benchmark_times_a_tick_against_mj_step() -> None:
+    import pathlib
+
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+    from benchmarks.physics import bench_physics
+
+    rows: list[tuple[object, ...]] = []
+    ratios = bench_physics(lambda *a, **k: rows.append(a), 0.01)
+    assert {r[1] for r in rows} == {"redundancy", "mujoco-mj_step"}
+    assert ratios["tick_vs_mj_step"] > 0  # the figure itself is the benchmark's, not a test's

@@ -18,6 +18,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="output folder (default: ./reproduction)",
     )
     p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.add_argument(
+        "--physics",
+        action="store_true",
+        help="add Figure 8 run in MuJoCo at torque level (pip install 'redundancy[physics]')",
+    )
     p.set_defaults(run=run)
 
 
@@ -25,7 +30,11 @@ def run(args: argparse.Namespace) -> int:
     def progress(name: str) -> None:
         print(f"reproducing {name} ...", file=sys.stderr, flush=True)
 
-    result = reproduce(args.out, progress=progress)
+    if args.physics:
+        from ..physics import require_mujoco
+
+        require_mujoco()  # one line naming the extra, before any work
+    result = reproduce(args.out, progress=progress, physics=args.physics)
     if args.json:
         print_json(result.as_json())
     else:

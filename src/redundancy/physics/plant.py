@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba as nb
 import numpy as np
 import numpy.typing as npt
 
@@ -33,6 +34,17 @@ __all__ = ["DEFAULT_KD", "DEFAULT_KP", "MujocoPlant", "PhysicsRecord"]
 DEFAULT_KP = 1600.0
 #: Default derivative gain [1/s]: critically damped with DEFAULT_KP (2 sqrt(Kp)).
 DEFAULT_KD = 80.0
+
+
+@nb.njit(cache=True, nogil=True)
+def pd_torque(M, g, q, v, q_ref, qd_ref, kp, kd, tau):  # type: ignore[no-untyped-def]
+    """tau (n,) = M (kp (q_ref - q) + kd (qd_ref - v)) + g, the computed torque [N m or N]."""
+    n = q.shape[0]
+    for i in range(n):
+        s = g[i]
+        for j in range(n):
+            s += M[i, j] * (kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - v[j]))
+        tau[i] = s
 
 
 def _gains(value: float | npt.ArrayLike, n: int, what: str) -> np.ndarray:
@@ -110,6 +122,7 @@ class MujocoPlant:
         self._frames, _, self._S, self._comp, self._Fc = work[:5]
         self._M = np.empty((n, n))
         self._g = np.empty(n)
+        self._tau = np.empty(n)
         self._fromto = np.empty(6)
         self.q_ref = np.zeros(n)
         self.record = PhysicsRecord()
@@ -132,14 +145,15 @@ class MujocoPlant:
         self._observe(0.0, np.zeros_like(self.q_ref))
 
     def torque(self, q_ref: np.ndarray, qdot_ref: np.ndarray) -> np.ndarray:
-        """Computed torque (n,) [N m or N] at the plant's present state, before clipping."""
+        """Computed torque (n,) [N m or N] at the plant's present state, before clipping
+        (a buffer that the next call overwrites)."""
         c, b = self._chain, self._inertia
-        q = np.ascontiguousarray(self.data.qpos)
+        q, v = self.data.qpos, self.data.qvel
         DK.mass_matrix_gravity(q, c.parents, c.axes, c.types, b.mass, b.com, b.inertia,
                                b.gravity, self._frames, self._S, self._comp, self._Fc,
                                self._M, self._g)  # fmt: skip
-        a = self.kp * (q_ref - q) + self.kd * (qdot_ref - self.data.qvel)
-        return self._M @ a + self._g
+        pd_torque(self._M, self._g, q, v, q_ref, qdot_ref, self.kp, self.kd, self._tau)
+        return self._tau
 
     def advance(self, qdot_ref: np.ndarray, dt: float) -> np.ndarray:
         """One control tick of length dt [s] under q_dot_ref (n,): the true q (n,) after it."""
@@ -149,7 +163,7 @@ class MujocoPlant:
         finite = np.isfinite(self.effort)
         tau = np.zeros_like(self.q_ref)
         for s in range(steps):
-            tau = self.torque(self.q_ref + qdot_ref * (s * h), qdot_ref)
+            tau = self.torque(self.q_ref + qdot_ref * (s * h), qdot_ref).copy()
             if np.any(finite):
                 ratio = float(np.max(np.abs(tau[finite]) / self.effort[finite]))
                 self.peak_torque_ratio = max(self.peak_torque_ratio, ratio)

@@ -53,23 +53,34 @@ class Reproduction:
 Experiment = Callable[[Path], tuple[list[Comparison], list[Path], list[str]]]
 
 
-def _experiments() -> list[tuple[str, Experiment]]:
+def _experiments(physics: bool) -> list[tuple[str, Experiment]]:
     from . import figure2, figure3, figure8
 
-    return [("Figure 2", figure2.run), ("Figures 3 and 4", figure3.run),
-            ("Figures 6 to 8", figure8.run)]  # fmt: skip
+    runs: list[tuple[str, Experiment]] = [("Figure 2", figure2.run),
+                                          ("Figures 3 and 4", figure3.run),
+                                          ("Figures 6 to 8", figure8.run)]  # fmt: skip
+    if physics:
+        from . import figure8_physics
+
+        runs.append(("Figure 8 in MuJoCo", figure8_physics.run))
+    return runs
 
 
 def reproduce(
-    out_dir: str | Path = "reproduction", *, progress: Callable[[str], None] | None = None
+    out_dir: str | Path = "reproduction",
+    *,
+    progress: Callable[[str], None] | None = None,
+    physics: bool = False,
 ) -> Reproduction:
-    """Run every experiment, write its figures and ``results.md``/``results.json`` to ``out_dir``."""
+    """Run every experiment, write its figures and ``results.md``/``results.json`` to ``out_dir``.
+
+    ``physics`` adds Figure 8 run in MuJoCo (needs the ``physics`` extra)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[Comparison] = []
     files: list[Path] = []
     notes: list[str] = []
-    for name, run in _experiments():
+    for name, run in _experiments(physics):
         if progress is not None:
             progress(name)
         r, f, n = run(out)
