@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from redundancy.dynamics.tree import stack_dynamic_manipulability, tree_mass_matrix_and_gravity
+from redundancy.errors import ModelError
 from redundancy.kinematics import tree as KT
 from redundancy.models.urdf import load_urdf
 from robot_data import erd_urdf
@@ -31,6 +32,10 @@ TREES = {  # name: (file, the two hands)
     "romeo": ("romeo_description/urdf/romeo.urdf", ("LWristYawLink", "RWristYawLink")),
     "g1": ("g1_description/urdf/g1_29dof_rev_1_0.urdf", ("left_rubber_hand", "right_rubber_hand")),
 }  # fmt: skip
+# trees whose URDF has inertia that is not a body's (the loader refuses it, issue 26): their
+# kinematics is compared, loaded with inertia=False; pr2.urdf's double_stereo_link has
+# principal moments 0.001, 0.001, 0.01 kg m^2 (breaking the triangle inequality)
+NON_PHYSICAL = {"pr2": "double_stereo_link"}
 
 
 def _pin_q(model: pin.Model, names: tuple[str, ...], q: np.ndarray) -> np.ndarray:
@@ -51,11 +56,15 @@ def _pin_q(model: pin.Model, names: tuple[str, ...], q: np.ndarray) -> np.ndarra
 def test_tree_equals_pinocchio(name: str) -> None:
     path, hands = TREES[name.removesuffix("-hands")]
     urdf = erd_urdf(path)
+    tips = list(hands) if name.endswith("-hands") else None
+    physical = name not in NON_PHYSICAL
+    if not physical:
+        with pytest.raises(ModelError, match=f"{NON_PHYSICAL[name]}.*triangle inequality"):
+            load_urdf(urdf, collision=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # romeo's locked mimic joints
         # "-hands": the subtree that moves both hands (the rest locked at zero)
-        robot = load_urdf(urdf, tips=list(hands) if name.endswith("-hands") else None,
-                          collision=False)  # fmt: skip
+        robot = load_urdf(urdf, tips=tips, collision=False, inertia=physical)
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
     cols = np.array([model.joints[model.getJointId(nm)].idx_v for nm in robot.joint_names])
@@ -79,16 +88,18 @@ def test_tree_equals_pinocchio(name: str) -> None:
             Jp = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:, cols]
             Jpin[robot.frame_names[k]] = Jp
             worst["J"] = max(worst["J"], np.abs(J[k] - Jp).max())
+        Jt = np.vstack([Jpin[hands[0]][:3], Jpin[hands[1]][:3]])
+        w_pin = math.sqrt(np.linalg.det(Jt @ Jt.T))
+        w = KT.stack_manipulability(robot, q, stack)
+        worst["w"] = max(worst["w"], abs(w - w_pin) / w_pin)
+        if not physical:
+            continue
         M, g = tree_mass_matrix_and_gravity(robot, q)
         Mp = pin.crba(model, data, qp)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
         worst["M"] = max(worst["M"], np.abs(M - Mp[np.ix_(cols, cols)]).max())
         gp = pin.computeGeneralizedGravity(model, data, qp)[cols]
         worst["g"] = max(worst["g"], np.abs(g - gp).max())
-        Jt = np.vstack([Jpin[hands[0]][:3], Jpin[hands[1]][:3]])
-        w_pin = math.sqrt(np.linalg.det(Jt @ Jt.T))
-        w = KT.stack_manipulability(robot, q, stack)
-        worst["w"] = max(worst["w"], abs(w - w_pin) / w_pin)
         Msub = Mp[np.ix_(cols, cols)]
         # the two hands' dynamic manipulability, J M^-1 from Pinocchio's (romeo has joints
         # that move no mass: its M(q) is singular and w_d not defined)
@@ -105,6 +116,10 @@ def test_tree_equals_pinocchio(name: str) -> None:
 
 def test_the_tree_benchmark_checks_its_numbers() -> None:
     """benchmarks/trees.py runs (a small scale) and reports its ratios."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the benchmarks package
     from benchmarks.trees import bench_trees
 
     rows: list[tuple[str, str]] = []
