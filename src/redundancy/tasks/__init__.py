@@ -1,0 +1,42 @@
+"""Tasks and limits: compose what a robot must do and solve it in one QP per step.
+
+A task (:class:`Task`) is an error e(q) and its Jacobian with a gain and a weight; a
+limit (:class:`Limit`) is linear inequalities G q_dot <= h; :func:`solve_ik` puts
+them in one weighted QP, over one :class:`KinematicState` (each frame's pose and
+Jacobian computed once per step by the compiled tree kernels). Works on serial chains
+and trees. See ``docs/guide/tasks-and-limits.md``.
+"""
+
+from __future__ import annotations
+
+from .base import Limit, Task
+from .frame import FrameTask
+from .joint import DampingTask, JointTask, PostureTask
+from .limits import (
+    PANDA_ACCELERATION_LIMITS,
+    AccelerationLimit,
+    JointPositionLimit,
+    VelocityLimit,
+    acceleration_limits,
+)
+from .manipulability import ManipulabilityTask
+from .solve import build_qp, solve_ik
+from .state import KinematicState
+
+__all__ = [
+    "PANDA_ACCELERATION_LIMITS",
+    "AccelerationLimit",
+    "DampingTask",
+    "FrameTask",
+    "JointPositionLimit",
+    "JointTask",
+    "KinematicState",
+    "Limit",
+    "ManipulabilityTask",
+    "PostureTask",
+    "Task",
+    "VelocityLimit",
+    "acceleration_limits",
+    "build_qp",
+    "solve_ik",
+]

@@ -1,0 +1,105 @@
+"""The two kinds of term of a step: a task (a cost) and a limit (inequalities).
+
+A :class:`Task` is an error e(q) (k,) and its Jacobian J(q) = de/dq (k, n). With a gain
+alpha in (0, 1] (the fraction of the error removed in one step, as in mink and pink)
+and a weight W (a scalar or k per-row costs), it adds to the step's QP the cost
+
+    1/2 |J q_dot + (alpha / dt) e|_W^2,    i.e.  H += J^T W J,  c += (alpha / dt) J^T W e.
+
+A task that is not a least-squares residual (a criterion such as w) overrides
+:meth:`Task.qp_terms`. A :class:`Limit` gives G (r, n) and h (r,) with G q_dot <= h.
+
+To add your own, subclass in your code and give ``frames`` (the frame names you read
+from the state), ``error`` and ``jacobian`` (for a task) or ``constraint`` (for a limit);
+:func:`~redundancy.tasks.solve_ik` takes them like the built-in ones.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError
+from .state import KinematicState
+
+__all__ = ["Limit", "Task", "check_gain", "check_weight"]
+
+
+def check_gain(gain: float, what: str) -> float:
+    """A task gain alpha in (0, 1]."""
+    if not isinstance(gain, int | float) or not (0 < gain <= 1):
+        raise InputError(f"{what} gain must be a number in (0, 1], got {gain!r}")
+    return float(gain)
+
+
+def check_weight(weight: npt.ArrayLike, what: str) -> np.ndarray:
+    """A weight >= 0: a scalar, or one cost per row (read-only array)."""
+    w = np.array(weight, dtype=float)
+    if w.ndim > 1 or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise InputError(f"{what} weight must be finite and >= 0 (a scalar or one per row), "
+                         f"got {weight!r}")  # fmt: skip
+    w.setflags(write=False)
+    return w
+
+
+class Task:
+    """A least-squares term of a step: subclass and give ``error`` and ``jacobian``.
+
+    Attributes:
+        frames: the frame names the task reads from the :class:`KinematicState`.
+        gain: alpha in (0, 1], the fraction of the error removed per step.
+        weight: a scalar, or (k,) costs of the error's rows.
+    """
+
+    frames: tuple[str, ...] = ()
+    gain: float = 1.0
+    weight: np.ndarray = np.ones(())
+
+    def error(self, state: KinematicState) -> np.ndarray:
+        """The error e(q) (k,) that the task drives to zero."""
+        raise NotImplementedError(f"{type(self).__name__} does not define error(state)")
+
+    def jacobian(self, state: KinematicState) -> np.ndarray:
+        """The error's Jacobian de/dq (k, n)."""
+        raise NotImplementedError(f"{type(self).__name__} does not define jacobian(state)")
+
+    def qp_terms(self, state: KinematicState, dt: float) -> tuple[np.ndarray | None, np.ndarray]:
+        """The task's part of the QP's cost 1/2 x^T H x + c^T x: (H (n, n) or None, c (n,)).
+
+        Raises:
+            InputError: the error and Jacobian do not fit together, or a weight has the
+                wrong length.
+        """
+        e = np.asarray(self.error(state), dtype=float).reshape(-1)
+        J = np.asarray(self.jacobian(state), dtype=float)
+        n = state.n
+        if J.shape != (e.shape[0], n):
+            raise InputError(f"{type(self).__name__}: the Jacobian has shape {J.shape}, "
+                             f"expected ({e.shape[0]}, {n}) for an error of {e.shape[0]} rows")  # fmt: skip
+        w = np.asarray(self.weight, dtype=float)
+        if w.ndim == 1 and w.shape[0] != e.shape[0]:
+            raise InputError(f"{type(self).__name__}: {w.shape[0]} weights for "
+                             f"{e.shape[0]} error rows")  # fmt: skip
+        WJ = (w.reshape(-1, 1) if w.ndim == 1 else w) * J
+        H = J.T @ WJ
+        c = (self.gain / dt) * (WJ.T @ e)
+        return H, c
+
+
+class Limit:
+    """Linear inequalities G q_dot <= h of a step: subclass and give ``constraint``."""
+
+    frames: tuple[str, ...] = ()
+
+    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """G (r, n) and h (r,) with G q_dot <= h (r may be 0)."""
+        raise NotImplementedError(f"{type(self).__name__} does not define constraint(state, dt)")
+
+
+def positive(value: float, what: str) -> float:
+    """A finite number > 0."""
+    if not isinstance(value, int | float) or not math.isfinite(value) or not value > 0:
+        raise InputError(f"{what} must be a finite number > 0, got {value!r}")
+    return float(value)

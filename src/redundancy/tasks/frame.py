@@ -1,0 +1,117 @@
+"""The pose of a frame, any of its six rows, against a target in the world."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError
+from ..task import Task as Mask
+from .base import Task, check_gain, check_weight
+from .state import KinematicState
+
+__all__ = ["FrameTask", "inverse_left_jacobian", "rotation_log"]
+
+
+def rotation_log(R: np.ndarray) -> np.ndarray:
+    """The rotation vector phi (3,) [rad] with exp([phi]x) = R (3, 3), |phi| <= pi."""
+    c = min(1.0, max(-1.0, (np.trace(R) - 1.0) / 2.0))
+    th = float(np.arccos(c))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if th < 1e-9:
+        return 0.5 * v
+    if np.pi - th < 1e-6:
+        # near pi: the axis from the symmetric part
+        B = (R + np.eye(3)) / 2.0
+        k = int(np.argmax(np.diag(B)))
+        axis = B[:, k] / np.sqrt(max(B[k, k], 1e-300))
+        if axis @ v < 0:
+            axis = -axis
+        return th * axis / np.linalg.norm(axis)
+    return th / (2.0 * np.sin(th)) * v
+
+
+def inverse_left_jacobian(phi: npt.ArrayLike) -> np.ndarray:
+    """J_l^{-1}(phi) (3, 3) of SO(3): d(log(R))/dt = J_l^{-1} omega for dR/dt = [omega]x R."""
+    p = np.asarray(phi, dtype=float)
+    th = float(np.linalg.norm(p))
+    K = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+    if th < 1e-6:
+        return np.eye(3) - 0.5 * K + K @ K / 12.0
+    b = 1.0 / th**2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(th))
+    return np.eye(3) - 0.5 * K + b * (K @ K)
+
+
+class FrameTask(Task):
+    """Drive a frame's pose to a world target, on the rows of ``mask``.
+
+    The error is e = [p - p*; log(R R*^T)] (6,) [m; rad], both in world axes, and its
+    Jacobian [J_v; J_l^{-1}(e_r) J_w] (the frame's ``LOCAL_WORLD_ALIGNED`` Jacobian,
+    with the exact rate of the rotation error), restricted to the mask's rows.
+
+    Args:
+        frame: a frame name of the robot.
+        target: (4, 4) world pose, or (3,) world position (then only position rows
+            may be masked in).
+        mask: the rows, as for :class:`redundancy.task.Task` (``"pose"``, ``"position"``,
+            ``"x,y,rz"``, ...).
+        gain: alpha in (0, 1].
+        weight: a scalar, or one cost per masked row.
+    """
+
+    def __init__(
+        self,
+        frame: str,
+        target: npt.ArrayLike,
+        *,
+        mask: str | Mask | tuple[str, ...] = "pose",
+        gain: float = 1.0,
+        weight: npt.ArrayLike = 1.0,
+    ) -> None:
+        if not isinstance(frame, str):
+            raise InputError(f"a frame task names its frame by a string, got {frame!r}")
+        self.frame = frame
+        self.frames = (frame,)
+        self.rows = np.array(Mask.parse(mask).rows, dtype=np.int64)
+        self.gain = check_gain(gain, "frame task")
+        self.weight = check_weight(weight, "frame task")
+        if self.weight.ndim == 1 and self.weight.shape[0] != self.rows.shape[0]:
+            raise InputError(f"frame task: {self.weight.shape[0]} weights for "
+                             f"{self.rows.shape[0]} masked rows")  # fmt: skip
+        self.set_target(target)
+
+    def set_target(self, target: npt.ArrayLike) -> None:
+        """A new target: (4, 4) world pose or (3,) world position."""
+        T = np.array(target, dtype=float)
+        if T.shape == (3,):
+            if np.any(self.rows >= 3):
+                raise InputError("a position target (3,) needs a position mask; give a 4 x 4 "
+                                 "pose for rotation rows")  # fmt: skip
+            full = np.eye(4)
+            full[:3, 3] = T
+            T = full
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise InputError(f"a frame target is a finite (4, 4) pose or (3,) position, "
+                             f"got shape {T.shape}")  # fmt: skip
+        R = T[:3, :3]
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+            raise InputError("a frame target's rotation is not a rotation matrix")
+        T.setflags(write=False)
+        self.target = T
+
+    def full_error(self, state: KinematicState) -> np.ndarray:
+        """The six-row error [p - p*; log(R R*^T)] (6,)."""
+        T = state.pose(self.frame)
+        e = np.empty(6)
+        e[:3] = T[:3, 3] - self.target[:3, 3]
+        e[3:] = rotation_log(T[:3, :3] @ self.target[:3, :3].T)
+        return e
+
+    def error(self, state: KinematicState) -> np.ndarray:
+        return self.full_error(state)[self.rows]
+
+    def jacobian(self, state: KinematicState) -> np.ndarray:
+        J = np.array(state.jacobian(self.frame))
+        if np.any(self.rows >= 3):
+            J[3:] = inverse_left_jacobian(self.full_error(state)[3:]) @ J[3:]
+        return J[self.rows]

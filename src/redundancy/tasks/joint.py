@@ -1,0 +1,104 @@
+"""Tasks on the joints: a posture, one joint's target, and damping."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError
+from .base import Task, check_gain, check_weight
+from .state import KinematicState
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["DampingTask", "JointTask", "PostureTask"]
+
+
+class PostureTask(Task):
+    """Drive q to a posture q* (n,): e = q - q*, J = I.
+
+    Args:
+        robot: the robot (for n and the check of q*).
+        target: (n,) [rad or m]; weight a scalar or one cost per joint.
+    """
+
+    def __init__(
+        self, robot: Robot, target: npt.ArrayLike, *, gain: float = 1.0,
+        weight: npt.ArrayLike = 1.0,
+    ) -> None:  # fmt: skip
+        self.n = robot.n
+        t = np.array(robot.check_q(target, batch=False), dtype=float)
+        t.setflags(write=False)
+        self.target = t
+        self.gain = check_gain(gain, "posture task")
+        self.weight = check_weight(weight, "posture task")
+        if self.weight.ndim == 1 and self.weight.shape[0] != self.n:
+            raise InputError(f"posture task: {self.weight.shape[0]} weights for {self.n} joints")
+
+    def error(self, state: KinematicState) -> np.ndarray:
+        return state.q - self.target
+
+    def jacobian(self, state: KinematicState) -> np.ndarray:
+        return np.eye(state.n)
+
+
+class JointTask(Task):
+    """Drive one joint to a value: e = q_j - target (1,), J = the unit row e_j^T.
+
+    Args:
+        robot: the robot; ``joint`` a joint name or index.
+        target: [rad or m].
+    """
+
+    def __init__(
+        self, robot: Robot, joint: str | int, target: float, *, gain: float = 1.0,
+        weight: float = 1.0,
+    ) -> None:  # fmt: skip
+        names = robot.joint_names
+        if isinstance(joint, str):
+            if joint not in names:
+                raise InputError(f"joint {joint!r} is not one of {', '.join(names)}")
+            j = names.index(joint)
+        elif isinstance(joint, int | np.integer) and 0 <= int(joint) < robot.n:
+            j = int(joint)
+        else:
+            raise InputError(f"a joint task's joint is a name or an index 0..{robot.n - 1}, "
+                             f"got {joint!r}")  # fmt: skip
+        if not np.isfinite(target):
+            raise InputError(f"joint task target must be finite, got {target!r}")
+        self.joint = j
+        self.target = float(target)
+        self.gain = check_gain(gain, "joint task")
+        self.weight = check_weight(weight, "joint task")
+        if self.weight.ndim != 0:
+            raise InputError("a joint task's weight is one number")
+
+    def error(self, state: KinematicState) -> np.ndarray:
+        return np.array([state.q[self.joint] - self.target])
+
+    def jacobian(self, state: KinematicState) -> np.ndarray:
+        J = np.zeros((1, state.n))
+        J[0, self.joint] = 1.0
+        return J
+
+
+class DampingTask(Task):
+    """Damping: the cost 1/2 lambda |q_dot|^2 (lambda = ``weight``; a scalar or per joint)."""
+
+    def __init__(self, weight: npt.ArrayLike = 1e-3) -> None:
+        self.weight = check_weight(weight, "damping task")
+
+    def error(self, state: KinematicState) -> np.ndarray:
+        return np.zeros(state.n)
+
+    def jacobian(self, state: KinematicState) -> np.ndarray:
+        return np.eye(state.n)
+
+    def qp_terms(self, state: KinematicState, dt: float) -> tuple[np.ndarray | None, np.ndarray]:
+        w = np.broadcast_to(np.asarray(self.weight, dtype=float), (state.n,))
+        if w.shape != (state.n,):
+            raise InputError(f"damping task: {w.shape[0]} weights for {state.n} joints")
+        return np.diag(w), np.zeros(state.n)

@@ -1,0 +1,140 @@
+"""Limits of a step, each a set of linear inequalities G q_dot <= h.
+
+- :class:`JointPositionLimit`: velocity dampers (Faverjon & Tournassoud), the same as
+  the box-QP laws' (:mod:`redundancy.control.qp`): within ``influence`` of a limit a
+  joint's speed towards it is bounded by xi_d (d - rho_s) / (rho_i - rho_s), d its
+  distance to the limit, so it stops ``stop`` short of it.
+- :class:`VelocityLimit`: |q_dot_i| <= qdot_max_i.
+- :class:`AccelerationLimit`: |q_dot_i - q_dot_prev_i| <= a_max_i dt.
+
+A joint with an infinite bound gets no row.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError
+from .base import Limit, positive
+from .state import KinematicState
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = [
+    "PANDA_ACCELERATION_LIMITS",
+    "AccelerationLimit",
+    "JointPositionLimit",
+    "VelocityLimit",
+    "acceleration_limits",
+]
+
+#: The Franka Emika Panda's joint acceleration limits [rad/s^2], joints 1..7: libfranka's
+#: ``franka::kMaxJointAcceleration`` (include/franka/rate_limiting.h; Franka's
+#: "Robot and interface specifications", docs.ros.org/.../libfranka), less its kLimitEps.
+PANDA_ACCELERATION_LIMITS: np.ndarray = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+PANDA_ACCELERATION_LIMITS.setflags(write=False)
+
+_DOCUMENTED: dict[tuple[str, ...], np.ndarray] = {
+    ("panda_joint1", "panda_joint2", "panda_joint3", "panda_joint4", "panda_joint5",
+     "panda_joint6", "panda_joint7"): PANDA_ACCELERATION_LIMITS,
+}  # fmt: skip
+
+
+def acceleration_limits(robot: Robot) -> np.ndarray:
+    """The documented joint acceleration limits (n,) [rad/s^2 or m/s^2] of ``robot``.
+
+    Raises:
+        InputError: none are documented for the robot's joints (give ``a_max``).
+    """
+    a = _DOCUMENTED.get(tuple(robot.joint_names))
+    if a is None:
+        raise InputError(f"robot {robot.name!r} has no documented acceleration limits; give "
+                         f"a_max (n = {robot.n} values) to AccelerationLimit")  # fmt: skip
+    return a
+
+
+def _box(n: int, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """G, h of lo <= q_dot <= hi, without the rows of infinite bounds."""
+    eye = np.eye(n)
+    up = np.isfinite(hi)
+    dn = np.isfinite(lo)
+    G = np.concatenate([eye[up], -eye[dn]])
+    h = np.concatenate([hi[up], -lo[dn]])
+    return G, h
+
+
+def _per_joint(value: npt.ArrayLike, n: int, what: str) -> np.ndarray:
+    a = np.broadcast_to(np.array(value, dtype=float), (n,)).copy() if np.ndim(value) == 0 \
+        else np.array(value, dtype=float).reshape(-1)  # fmt: skip
+    if a.shape != (n,) or np.any(np.isnan(a)) or np.any(a <= 0):
+        raise InputError(f"{what} must be {n} numbers > 0 (inf for none), got {value!r}")
+    a.setflags(write=False)
+    return a
+
+
+class JointPositionLimit(Limit):
+    """Velocity dampers on the joint position limits.
+
+    Args:
+        robot: its ``lower`` and ``upper`` [rad or m] are the limits.
+        influence: rho_i, distance from a limit where the damper starts [rad or m].
+        stop: rho_s < rho_i, distance from the limit where the joint stops.
+        gain: xi_d, the damper's speed scale [rad/s or m/s].
+    """
+
+    def __init__(
+        self, robot: Robot, *, influence: float = 0.7, stop: float = 0.01, gain: float = 2.0
+    ) -> None:
+        self.lower = np.asarray(robot.lower, dtype=float)
+        self.upper = np.asarray(robot.upper, dtype=float)
+        self.influence = positive(influence, "joint limit influence")
+        if not isinstance(stop, int | float) or not 0 <= stop < influence:
+            raise InputError(f"joint limit stop must be in [0, influence), got {stop!r}")
+        self.stop = float(stop)
+        self.gain = positive(gain, "joint limit gain")
+
+    def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """lo, hi (n,) of the dampers at q (infinite outside their influence)."""
+        scale = self.gain / (self.influence - self.stop)
+        dl = q - self.lower
+        du = self.upper - q
+        lo = np.where(dl < self.influence, -scale * (dl - self.stop), -np.inf)
+        hi = np.where(du < self.influence, scale * (du - self.stop), np.inf)
+        return lo, hi
+
+    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = self.bounds(state.q)
+        return _box(state.n, lo, hi)
+
+
+class VelocityLimit(Limit):
+    """|q_dot_i| <= qdot_max_i (default: the robot's ``velocity_limits``)."""
+
+    def __init__(self, robot: Robot, limits: npt.ArrayLike | None = None) -> None:
+        v = robot.velocity_limits if limits is None else limits
+        self.limits = _per_joint(v, robot.n, "velocity limits")
+
+    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        return _box(state.n, -self.limits, self.limits)
+
+
+class AccelerationLimit(Limit):
+    """|q_dot_i - q_dot_prev_i| <= a_max_i dt, q_dot_prev the state's ``qdot_prev``.
+
+    Args:
+        robot: the robot.
+        a_max: (n,) [rad/s^2 or m/s^2] (inf for none); default the documented limits
+            (:func:`acceleration_limits`: the Panda's).
+    """
+
+    def __init__(self, robot: Robot, a_max: npt.ArrayLike | None = None) -> None:
+        a = acceleration_limits(robot) if a_max is None else a_max
+        self.a_max = _per_joint(a, robot.n, "acceleration limits")
+
+    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        d = self.a_max * dt
+        return _box(state.n, state.qdot_prev - d, state.qdot_prev + d)
