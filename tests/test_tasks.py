@@ -246,7 +246,7 @@ def test_joint_dampers_stop_short_of_the_limit(panda: rd.Robot) -> None:
     q = np.array([0.0, 0.0, 0.0, -1.5, 0.0, 1.6, 0.0])
     q[0] = panda.upper[0] - 0.01  # at the stop: may not move up
     q[1] = panda.lower[1] + 0.26  # half-way into the influence
-    lo, hi = lim.bounds(q)
+    lo, hi = lim.damper_bounds(q)
     assert hi[0] == pytest.approx(0.0, abs=1e-12)
     assert lo[1] == pytest.approx(-2.0 * 0.25 / 0.49)
     assert np.isinf(lo[0]) and np.isinf(hi[2])
@@ -271,9 +271,18 @@ def test_acceleration_limits_are_documented_for_the_panda_only(
 def test_infeasible_and_non_finite_steps_raise(panda: rd.Robot) -> None:
     q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
     fast = 2.0 * panda.velocity_limits  # from faster than allowed, with little acceleration
-    with pytest.raises(NumericalError, match="infeasible"):
+    with pytest.raises(NumericalError, match=r"infeasible: joint 'panda_joint1'.*Acceleration"):
         solve_ik(panda, q, [DampingTask()], [VelocityLimit(panda), AccelerationLimit(panda)],
                  qdot_prev=fast)  # fmt: skip
+
+    class Cut(Limit):  # two half-spaces that do not meet: x_0 + x_1 <= -1 and >= 1
+        def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+            G = np.zeros((2, state.n))
+            G[0, :2], G[1, :2] = 1.0, -1.0
+            return G, np.array([-1.0, -1.0])
+
+    with pytest.raises(NumericalError, match="infeasible"):
+        solve_ik(panda, q, [DampingTask()], [Cut()])
 
     class Broken(Task):
         def error(self, state: KinematicState) -> np.ndarray:
@@ -320,7 +329,8 @@ def test_a_users_own_task_and_limit(panda: rd.Robot) -> None:
         q = q + x * dt
     assert rd.frame_pose(panda, q, "tool")[2, 3] == pytest.approx(0.5, abs=1e-6)
     st = KinematicState(panda, q, ["tool"])
-    H, c, G, h = build_qp(st, [Height()], [Joint1Forward()], dt, damping=0.0)
+    qp = build_qp(st, [Height()], [Joint1Forward()], dt, damping=0.0)
+    H, c, G, h = qp.H, qp.c, qp.G, qp.h
     Jz = st.jacobian("tool")[2]
     np.testing.assert_allclose(H, np.outer(Jz, Jz), atol=1e-15)
     np.testing.assert_allclose(c, Jz * (st.pose("tool")[2, 3] - 0.5) / dt, atol=1e-12)
@@ -380,3 +390,25 @@ def test_tiago_dual_holds_the_left_hand_while_the_right_moves(tiago: rd.Robot) -
     _, drift, errs = _run(tiago, targets)
     assert errs[HANDS[1]] < 1e-3
     assert drift < 1e-3, drift
+
+
+@pytest.mark.parametrize("mask", ["pose", "position", "x,y,rz", "rx,ry,rz"])
+@pytest.mark.parametrize("angle", [0.0, 0.7, math.pi - 1e-7])
+def test_compiled_frame_terms_equal_the_generic_ones(
+    panda: rd.Robot, mask: str, angle: float
+) -> None:
+    rng = np.random.default_rng(31)
+    for _ in range(5):
+        q = _random_q(panda, rng)
+        T = rd.frame_pose(panda, q, "tool").copy()
+        T[:3, :3] = _rot(rng, angle) @ T[:3, :3]
+        T[:3, 3] += rng.normal(scale=0.1, size=3)
+        k = len(rd.task.Task.parse(mask).rows)
+        task = FrameTask("tool", T, mask=mask, gain=0.3, weight=rng.uniform(0.5, 2, size=k))
+        s = KinematicState(panda, q, ["tool"])
+        H_ref, c_ref = Task.qp_terms(task, s, 0.01)
+        H, c = np.zeros((7, 7)), np.zeros(7)
+        task.add_terms(s, 0.01, H, c)
+        assert H_ref is not None
+        np.testing.assert_allclose(H, H_ref, atol=1e-12)
+        np.testing.assert_allclose(c, c_ref, rtol=1e-10, atol=1e-10)

@@ -24,7 +24,7 @@ import numpy.typing as npt
 from ..errors import InputError
 from .state import KinematicState
 
-__all__ = ["Limit", "Task", "check_gain", "check_weight"]
+__all__ = ["BoxLimit", "Limit", "Task", "check_gain", "check_weight"]
 
 
 def check_gain(gain: float, what: str) -> float:
@@ -87,6 +87,14 @@ class Task:
         c = (self.gain / dt) * (WJ.T @ e)
         return H, c
 
+    def add_terms(self, state: KinematicState, dt: float, H: np.ndarray, c: np.ndarray) -> None:
+        """Add the task's terms to the step's H (n, n) and c (n,) in place (by default
+        from :meth:`qp_terms`; the built-in tasks do it compiled or without copies)."""
+        Ht, ct = self.qp_terms(state, dt)
+        if Ht is not None:
+            H += Ht
+        c += ct
+
 
 class Limit:
     """Linear inequalities G q_dot <= h of a step: subclass and give ``constraint``."""
@@ -96,6 +104,22 @@ class Limit:
     def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """G (r, n) and h (r,) with G q_dot <= h (r may be 0)."""
         raise NotImplementedError(f"{type(self).__name__} does not define constraint(state, dt)")
+
+
+class BoxLimit(Limit):
+    """A limit that bounds each joint rate alone: lo <= q_dot <= hi. Subclass and give
+    ``bounds``; the solver intersects every box limit into the QP's bounds, and a joint
+    whose bounds cross is reported by name."""
+
+    def bounds(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """lo, hi (n,) [rad/s or m/s]; -inf, inf where a joint is free."""
+        raise NotImplementedError(f"{type(self).__name__} does not define bounds(state, dt)")
+
+    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = self.bounds(state, dt)
+        eye = np.eye(state.n)
+        up, dn = np.isfinite(hi), np.isfinite(lo)
+        return np.concatenate([eye[up], -eye[dn]]), np.concatenate([hi[up], -lo[dn]])
 
 
 def positive(value: float, what: str) -> float:

@@ -7,6 +7,7 @@ import numpy.typing as npt
 
 from ..errors import InputError
 from ..task import Task as Mask
+from . import kernels as K
 from .base import Task, check_gain, check_weight
 from .state import KinematicState
 
@@ -78,6 +79,7 @@ class FrameTask(Task):
         if self.weight.ndim == 1 and self.weight.shape[0] != self.rows.shape[0]:
             raise InputError(f"frame task: {self.weight.shape[0]} weights for "
                              f"{self.rows.shape[0]} masked rows")  # fmt: skip
+        self._w = np.ascontiguousarray(np.broadcast_to(self.weight, self.rows.shape), dtype=float)
         self.set_target(target)
 
     def set_target(self, target: npt.ArrayLike) -> None:
@@ -96,6 +98,7 @@ class FrameTask(Task):
         R = T[:3, :3]
         if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
             raise InputError("a frame target's rotation is not a rotation matrix")
+        T = np.ascontiguousarray(T)
         T.setflags(write=False)
         self.target = T
 
@@ -115,3 +118,8 @@ class FrameTask(Task):
         if np.any(self.rows >= 3):
             J[3:] = inverse_left_jacobian(self.full_error(state)[3:]) @ J[3:]
         return J[self.rows]
+
+    def add_terms(self, state: KinematicState, dt: float, H: np.ndarray, c: np.ndarray) -> None:
+        """The terms of :meth:`Task.qp_terms`, compiled (:func:`.kernels.frame_terms`)."""
+        K.frame_terms(state.pose(self.frame), self.target, state.jacobian(self.frame),
+                      self.rows, self._w, self.gain / dt, H, c)  # fmt: skip

@@ -41,6 +41,10 @@ class PostureTask(Task):
     def error(self, state: KinematicState) -> np.ndarray:
         return state.q - self.target
 
+    def add_terms(self, state: KinematicState, dt: float, H: np.ndarray, c: np.ndarray) -> None:
+        H.flat[:: state.n + 1] += self.weight  # the diagonal
+        c += (self.gain / dt) * self.weight * (state.q - self.target)
+
     def jacobian(self, state: KinematicState) -> np.ndarray:
         return np.eye(state.n)
 
@@ -102,3 +106,6 @@ class DampingTask(Task):
         if w.shape != (state.n,):
             raise InputError(f"damping task: {w.shape[0]} weights for {state.n} joints")
         return np.diag(w), np.zeros(state.n)
+
+    def add_terms(self, state: KinematicState, dt: float, H: np.ndarray, c: np.ndarray) -> None:
+        H.flat[:: state.n + 1] += self.weight

@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError
-from .base import Limit, positive
+from .base import BoxLimit, positive
 from .state import KinematicState
 
 if TYPE_CHECKING:
@@ -57,16 +57,6 @@ def acceleration_limits(robot: Robot) -> np.ndarray:
     return a
 
 
-def _box(n: int, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """G, h of lo <= q_dot <= hi, without the rows of infinite bounds."""
-    eye = np.eye(n)
-    up = np.isfinite(hi)
-    dn = np.isfinite(lo)
-    G = np.concatenate([eye[up], -eye[dn]])
-    h = np.concatenate([hi[up], -lo[dn]])
-    return G, h
-
-
 def _per_joint(value: npt.ArrayLike, n: int, what: str) -> np.ndarray:
     a = np.broadcast_to(np.array(value, dtype=float), (n,)).copy() if np.ndim(value) == 0 \
         else np.array(value, dtype=float).reshape(-1)  # fmt: skip
@@ -76,7 +66,7 @@ def _per_joint(value: npt.ArrayLike, n: int, what: str) -> np.ndarray:
     return a
 
 
-class JointPositionLimit(Limit):
+class JointPositionLimit(BoxLimit):
     """Velocity dampers on the joint position limits.
 
     Args:
@@ -97,7 +87,7 @@ class JointPositionLimit(Limit):
         self.stop = float(stop)
         self.gain = positive(gain, "joint limit gain")
 
-    def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def damper_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """lo, hi (n,) of the dampers at q (infinite outside their influence)."""
         scale = self.gain / (self.influence - self.stop)
         dl = q - self.lower
@@ -106,23 +96,22 @@ class JointPositionLimit(Limit):
         hi = np.where(du < self.influence, scale * (du - self.stop), np.inf)
         return lo, hi
 
-    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = self.bounds(state.q)
-        return _box(state.n, lo, hi)
+    def bounds(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.damper_bounds(state.q)
 
 
-class VelocityLimit(Limit):
+class VelocityLimit(BoxLimit):
     """|q_dot_i| <= qdot_max_i (default: the robot's ``velocity_limits``)."""
 
     def __init__(self, robot: Robot, limits: npt.ArrayLike | None = None) -> None:
         v = robot.velocity_limits if limits is None else limits
         self.limits = _per_joint(v, robot.n, "velocity limits")
 
-    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        return _box(state.n, -self.limits, self.limits)
+    def bounds(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        return -self.limits, self.limits
 
 
-class AccelerationLimit(Limit):
+class AccelerationLimit(BoxLimit):
     """|q_dot_i - q_dot_prev_i| <= a_max_i dt, q_dot_prev the state's ``qdot_prev``.
 
     Args:
@@ -135,6 +124,6 @@ class AccelerationLimit(Limit):
         a = acceleration_limits(robot) if a_max is None else a_max
         self.a_max = _per_joint(a, robot.n, "acceleration limits")
 
-    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
         d = self.a_max * dt
-        return _box(state.n, state.qdot_prev - d, state.qdot_prev + d)
+        return state.qdot_prev - d, state.qdot_prev + d

@@ -4,37 +4,73 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError, NumericalError
-from .base import Limit, Task
+from .base import BoxLimit, Limit, Task
 from .state import KinematicState
 
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["build_qp", "solve_ik"]
+__all__ = ["StepQP", "build_qp", "solve_ik"]
+
+_BIG = 1e30  # daqp's infinity: a free bound
+
+
+@dataclass(frozen=True, eq=False)
+class StepQP:
+    """min 1/2 x^T H x + c^T x subject to G x <= h, lb <= x <= ub (G, h None: no rows).
+
+    Shapes: H (n, n), c (n,), G (r, n), h (r,), lb, ub (n,) (+-1e30 where free).
+    """
+
+    H: np.ndarray
+    c: np.ndarray
+    G: np.ndarray | None
+    h: np.ndarray | None
+    lb: np.ndarray
+    ub: np.ndarray
+
+    def objective(self, x: npt.ArrayLike) -> float:
+        """1/2 x^T H x + c^T x."""
+        v = np.asarray(x, dtype=float)
+        return float(0.5 * v @ self.H @ v + self.c @ v)
 
 
 def build_qp(
     state: KinematicState, tasks: Sequence[Task], limits: Sequence[Limit], dt: float,
     damping: float = 1e-12,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:  # fmt: skip
-    """The QP min 1/2 x^T H x + c^T x s.t. G x <= h of one step: H (n, n), c (n,), G, h."""
+) -> StepQP:  # fmt: skip
+    """The QP of one step (see :func:`solve_ik`).
+
+    Raises:
+        InputError: a term has the wrong shape.
+        NumericalError: a joint's bounds cross (the message names the joint and the
+            limits), or a term is not finite.
+    """
     n = state.n
-    H = damping * np.eye(n)
+    H = np.zeros((n, n))
+    H.flat[:: n + 1] = damping
     c = np.zeros(n)
     for t in tasks:
-        Ht, ct = t.qp_terms(state, dt)
-        if Ht is not None:
-            H += Ht
-        c += ct
+        t.add_terms(state, dt, H, c)
+    lb = np.full(n, -_BIG)
+    ub = np.full(n, _BIG)
+    boxes: list[tuple[str, np.ndarray, np.ndarray]] = []
     Gs: list[np.ndarray] = []
     hs: list[np.ndarray] = []
     for lim in limits:
+        if isinstance(lim, BoxLimit):
+            lo, hi = lim.bounds(state, dt)
+            np.maximum(lb, lo, out=lb)  # NaN propagates, and is refused below
+            np.minimum(ub, hi, out=ub)
+            boxes.append((type(lim).__name__, lo, hi))
+            continue
         G, h = lim.constraint(state, dt)
         G = np.asarray(G, dtype=float).reshape(-1, n)
         h = np.asarray(h, dtype=float).reshape(-1)
@@ -42,9 +78,27 @@ def build_qp(
             raise InputError(f"{type(lim).__name__}: G has {G.shape[0]} rows, h {h.shape[0]}")
         Gs.append(G)
         hs.append(h)
-    G_all = np.concatenate(Gs) if Gs and sum(g.shape[0] for g in Gs) else None
-    h_all = np.concatenate(hs) if G_all is not None else None
-    return H, c, G_all, h_all
+    if boxes:
+        if np.isnan(lb).any() or np.isnan(ub).any():
+            bad = [nm for nm, lo, hi in boxes if np.isnan(lo).any() or np.isnan(hi).any()]
+            raise NumericalError(f"robot {state.robot.name!r}: the bounds of "
+                                 f"{', '.join(bad)} are NaN")  # fmt: skip
+        if (lb > ub).any():
+            i = int(np.flatnonzero(lb > ub)[0])
+            who_lo = next(nm for nm, lo, _ in boxes if lo[i] == lb[i])
+            who_hi = next(nm for nm, _, hi in boxes if hi[i] == ub[i])
+            raise NumericalError(
+                f"robot {state.robot.name!r}: the step is infeasible: joint "
+                f"{state.robot.joint_names[i]!r} must have q_dot >= {lb[i]:.6g} ({who_lo}) "
+                f"and <= {ub[i]:.6g} ({who_hi})"
+            )
+    rows = sum(g.shape[0] for g in Gs)
+    G_all = np.concatenate(Gs) if rows else None
+    h_all = np.concatenate(hs) if rows else None
+    for name, a in (("H", H), ("c", c), ("G", G_all), ("h", h_all)):
+        if a is not None and not np.isfinite(a).all():
+            raise NumericalError(f"robot {state.robot.name!r}: the step's QP {name} is not finite")
+    return StepQP(H, c, G_all, h_all, lb, ub)
 
 
 def solve_ik(
@@ -62,14 +116,15 @@ def solve_ik(
 
     Minimises sum over tasks of 1/2 |J_i q_dot + (alpha_i / dt) e_i|^2_{W_i} (plus the
     criteria's linear terms and 1/2 damping |q_dot|^2) subject to every limit's
-    G q_dot <= h, by qpsolvers' ``solver``. The kinematics of every frame the tasks
-    and limits name are computed once (:class:`KinematicState`); give a state
-    instead of q to share it.
+    G q_dot <= h (box limits as bounds), by qpsolvers' ``solver``. The kinematics of
+    every frame the tasks and limits name are computed once (:class:`KinematicState`);
+    give a state instead of q to share it.
 
     Raises:
         InputError: bad dt, damping, solver, q or terms.
         NumericalError: the QP is infeasible (the limits conflict, e.g. an acceleration
-            bound against a joint's damper) or a term or the solution is not finite.
+            bound against a joint's damper: the message names the joint) or a term or
+            the solution is not finite.
     """
     import qpsolvers
 
@@ -93,15 +148,13 @@ def solve_ik(
     else:
         frames = [f for t in tasks for f in t.frames] + [f for lim in limits for f in lim.frames]
         state = KinematicState(robot, q, frames, qdot_prev=qdot_prev)
-    H, c, G, h = build_qp(state, tasks, limits, float(dt), float(damping))
-    for name, a in (("H", H), ("c", c), ("G", G), ("h", h)):
-        if a is not None and not np.all(np.isfinite(a)):
-            raise NumericalError(f"robot {robot.name!r}: the step's QP {name} is not finite")
-    x = qpsolvers.solve_qp(H, c, G, h, solver=solver)
+    qp = build_qp(state, tasks, limits, float(dt), float(damping))
+    x = qpsolvers.solve_qp(qp.H, qp.c, qp.G, qp.h, None, None, qp.lb, qp.ub, solver=solver)
     if x is None:
+        rows = 0 if qp.G is None else qp.G.shape[0]
         raise NumericalError(
             f"robot {robot.name!r}: the step's QP is infeasible (solver {solver}): its "
-            f"{0 if G is None else G.shape[0]} limit rows conflict"
+            f"{rows} limit rows conflict with each other or with the joint bounds"
         )
     x = np.asarray(x, dtype=float)
     if x.shape != (robot.n,) or not np.all(np.isfinite(x)):
