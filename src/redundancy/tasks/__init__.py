@@ -9,7 +9,7 @@ and trees. See ``docs/guide/tasks-and-limits.md``.
 
 from __future__ import annotations
 
-from .base import Limit, Task
+from .base import BoxLimit, Limit, Task
 from .frame import FrameTask
 from .joint import DampingTask, JointTask, PostureTask
 from .limits import (
@@ -20,12 +20,13 @@ from .limits import (
     acceleration_limits,
 )
 from .manipulability import ManipulabilityTask
-from .solve import build_qp, solve_ik
+from .solve import StepQP, build_qp, solve_ik
 from .state import KinematicState
 
 __all__ = [
     "PANDA_ACCELERATION_LIMITS",
     "AccelerationLimit",
+    "BoxLimit",
     "DampingTask",
     "FrameTask",
     "JointPositionLimit",
@@ -34,6 +35,7 @@ __all__ = [
     "Limit",
     "ManipulabilityTask",
     "PostureTask",
+    "StepQP",
     "Task",
     "VelocityLimit",
     "acceleration_limits",

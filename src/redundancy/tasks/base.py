@@ -2,7 +2,7 @@
 
 A :class:`Task` is an error e(q) (k,) and its Jacobian J(q) = de/dq (k, n). With a gain
 alpha in (0, 1] (the fraction of the error removed in one step, as in mink and pink)
-and a weight W (a scalar or k per-row costs), it adds to the step's QP the cost
+and a weight W (a scalar or k per-row costs), it adds to the step's QP the cost::
 
     1/2 |J q_dot + (alpha / dt) e|_W^2,    i.e.  H += J^T W J,  c += (alpha / dt) J^T W e.
 

@@ -15,7 +15,7 @@ __all__ = ["FrameTask", "inverse_left_jacobian", "rotation_log"]
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:
-    """The rotation vector phi (3,) [rad] with exp([phi]x) = R (3, 3), |phi| <= pi."""
+    """The rotation vector phi (3,) [rad] with exp([phi]x) = R (3, 3), ``|phi| <= pi``."""
     c = min(1.0, max(-1.0, (np.trace(R) - 1.0) / 2.0))
     th = float(np.arccos(c))
     v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])

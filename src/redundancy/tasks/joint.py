@@ -90,7 +90,7 @@ class JointTask(Task):
 
 
 class DampingTask(Task):
-    """Damping: the cost 1/2 lambda |q_dot|^2 (lambda = ``weight``; a scalar or per joint)."""
+    """Damping: the cost ``1/2 lambda |q_dot|^2`` (lambda = ``weight``; a scalar or per joint)."""
 
     def __init__(self, weight: npt.ArrayLike = 1e-3) -> None:
         self.weight = check_weight(weight, "damping task")

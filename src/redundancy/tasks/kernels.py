@@ -22,7 +22,7 @@ _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 @_jit
 def rotation_log(R, out):  # type: ignore[no-untyped-def]
-    """out (3,) = log(R) [rad], |out| <= pi (near pi, the axis from R's symmetric part)."""
+    """out (3,) = log(R) [rad], ``|out| <= pi`` (near pi, the axis from R's symmetric part)."""
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     c = min(1.0, max(-1.0, c))
     th = math.acos(c)

@@ -4,8 +4,8 @@
   the box-QP laws' (:mod:`redundancy.control.qp`): within ``influence`` of a limit a
   joint's speed towards it is bounded by xi_d (d - rho_s) / (rho_i - rho_s), d its
   distance to the limit, so it stops ``stop`` short of it.
-- :class:`VelocityLimit`: |q_dot_i| <= qdot_max_i.
-- :class:`AccelerationLimit`: |q_dot_i - q_dot_prev_i| <= a_max_i dt.
+- :class:`VelocityLimit`: ``|q_dot_i| <= qdot_max_i``.
+- :class:`AccelerationLimit`: ``|q_dot_i - q_dot_prev_i| <= a_max_i dt``.
 
 A joint with an infinite bound gets no row.
 """
@@ -101,7 +101,7 @@ class JointPositionLimit(BoxLimit):
 
 
 class VelocityLimit(BoxLimit):
-    """|q_dot_i| <= qdot_max_i (default: the robot's ``velocity_limits``)."""
+    """``|q_dot_i| <= qdot_max_i`` (default: the robot's ``velocity_limits``)."""
 
     def __init__(self, robot: Robot, limits: npt.ArrayLike | None = None) -> None:
         v = robot.velocity_limits if limits is None else limits
@@ -112,7 +112,7 @@ class VelocityLimit(BoxLimit):
 
 
 class AccelerationLimit(BoxLimit):
-    """|q_dot_i - q_dot_prev_i| <= a_max_i dt, q_dot_prev the state's ``qdot_prev``.
+    """``|q_dot_i - q_dot_prev_i| <= a_max_i dt``, q_dot_prev the state's ``qdot_prev``.
 
     Args:
         robot: the robot.

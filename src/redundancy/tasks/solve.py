@@ -114,8 +114,8 @@ def solve_ik(
 ) -> np.ndarray:
     """The joint rates q_dot (n,) [rad/s or m/s] of one step.
 
-    Minimises sum over tasks of 1/2 |J_i q_dot + (alpha_i / dt) e_i|^2_{W_i} (plus the
-    criteria's linear terms and 1/2 damping |q_dot|^2) subject to every limit's
+    Minimises the sum over tasks of ``1/2 |J_i q_dot + (alpha_i / dt) e_i|^2_{W_i}`` (plus
+    the criteria's linear terms and ``1/2 damping |q_dot|^2``) subject to every limit's
     G q_dot <= h (box limits as bounds), by qpsolvers' ``solver``. The kinematics of
     every frame the tasks and limits name are computed once (:class:`KinematicState`);
     give a state instead of q to share it.
