@@ -8,6 +8,7 @@ both hands, or one hand while the other holds its pose.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -412,3 +413,57 @@ def test_compiled_frame_terms_equal_the_generic_ones(
         assert H_ref is not None
         np.testing.assert_allclose(H, H_ref, atol=1e-12)
         np.testing.assert_allclose(c, c_ref, rtol=1e-10, atol=1e-10)
+
+
+# --- reach --goal FRAME=... -------------------------------------------------------------
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    from redundancy.cli.main import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_reach_moves_both_hands_of_tiago_dual(
+    tiago: rd.Robot, capsys: pytest.CaptureFixture[str]
+) -> None:
+    q0 = _tiago_q0()
+    goals, points = [], {}
+    for f, d in zip(HANDS, ([0.1, 0.05, 0.1], [0.1, -0.1, -0.05]), strict=True):
+        p = rd.frame_pose(tiago, q0, f)[:3, 3] + np.array(d) * 0.15 / np.linalg.norm(d)
+        points[f] = p
+        goals += ["--goal", f"{f}=" + ",".join(f"{v:.17g}" for v in p)]
+    code, out, _ = _cli(capsys, "reach", "--urdf", erd_urdf(TIAGO), "--tips", ",".join(HANDS),
+                        "--q0", ",".join(f"{v:g}" for v in q0), *goals, "--json")  # fmt: skip
+    assert code == 0
+    res = json.loads(out)
+    assert res["arrived"] is True and res["within_limits"] is True
+    assert set(res["frames"]) == set(HANDS)
+    for f in HANDS:
+        fr = res["frames"][f]
+        assert fr["arrived"] is True
+        assert fr["position_error"] + fr["rotation_error"] < 1e-3
+        # the reported error is the final pose's
+        T = rd.frame_pose(tiago, np.array(res["q_final"]), f)
+        assert np.linalg.norm(T[:3, 3] - points[f]) == pytest.approx(fr["position_error"],
+                                                                     abs=1e-12)  # fmt: skip
+
+
+def test_reach_frame_goals_refuse_what_they_do_not_read(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    q0 = "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4"
+    code, _, err = _cli(capsys, "reach", "panda", "--q0", q0, "--goal", "tool=0.4,0.1,0.5",
+                        "--controller", "rrmc")  # fmt: skip
+    assert code == 2 and "--controller does not apply" in err
+    code, _, err = _cli(capsys, "reach", "panda", "--q0", q0, "--goal", "tool=0.4,0.1,0.5",
+                        "--goal", "0.4,0.1,0.5")  # fmt: skip
+    assert code == 2 and "every --goal" in err
+    code, _, err = _cli(capsys, "reach", "panda", "--q0", q0, "--goal", "hand=0.4,0.1,0.5")
+    assert code == 2 and "hand" in err
+    code, out, _ = _cli(capsys, "reach", "panda", "--q0", q0, "--goal", "tool=0.4,0.1,0.5,3.14159,0,0",
+                        "--json")  # fmt: skip
+    res = json.loads(out)
+    assert code == 0 and res["acceleration_limits"] is True and res["frames"]["tool"]["arrived"]

@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING, TypeVar
+
+import numpy as np
 
 from ..control import CONTROLLERS, ReachSettings, goal_pose, make_controller, reach
 from ..control.reach import LIMIT_CHECKS
 from ..errors import InputError
+from ..transforms import from_rpy
 from .common import add_model_argument, fmt, parse_floats, print_json, resolve_model
 
+if TYPE_CHECKING:
+    from ..robot import Robot
+
 DEFAULT_LAW = "qp-manipulability"
+_T = TypeVar("_T")
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    defaults = ReachSettings()
     p = sub.add_parser(
         "reach",
         help="servo the tool to a goal position (and orientation) under a control law",
@@ -23,37 +30,66 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     add_model_argument(p)
     p.add_argument("--q0", required=True, help="start joint values, comma-separated [rad or m]")
-    p.add_argument("--goal", required=True, help="X,Y,Z[,ROLL,PITCH,YAW] [m, rad]")
+    p.add_argument(
+        "--goal",
+        required=True,
+        action="append",
+        help="X,Y,Z[,ROLL,PITCH,YAW] [m, rad] for the tool; or FRAME=X,Y,Z[,ROLL,PITCH,YAW] "
+        "(world frame), repeated, to move several frames together with tasks and limits "
+        "(redundancy.tasks: frame tasks, joint, velocity and documented acceleration limits; "
+        "defaults --gain 2, --dt 0.01, --threshold 0.001 on position + rotation error, "
+        "--max-steps 1000)",
+    )
     p.add_argument(
         "--controller",
-        default=DEFAULT_LAW,
+        default=None,
         help=f"control law (default {DEFAULT_LAW}); one of {', '.join(CONTROLLERS)}",
     )
-    p.add_argument("--gain", type=float, default=defaults.gain, help="servo gain [1/s]")
+    p.add_argument("--gain", type=float, default=None, help="servo gain [1/s]")
     p.add_argument(
         "--threshold",
         type=float,
-        default=defaults.threshold,
-        help=f"arrival: sum |e| [m + rad] below this (default {defaults.threshold:g}, the "
+        default=None,
+        help=f"arrival: sum |e| [m + rad] below this (default {ReachSettings().threshold:g}, the "
         "benchmark's, so an arrived tool may be ~0.1 m off; for a close reach give a small "
         "threshold and more --max-steps)",
     )
-    p.add_argument("--dt", type=float, default=defaults.dt, help="Euler step [s]")
-    p.add_argument("--max-steps", type=int, default=defaults.max_steps, help="steps before a miss")
+    p.add_argument("--dt", type=float, default=None, help="Euler step [s]")
+    p.add_argument("--max-steps", type=int, default=None, help="steps before a miss")
     p.add_argument(
         "--limit-check",
         choices=LIMIT_CHECKS,
-        default=defaults.limit_check,
+        default=None,
         help="joints whose limits fail a run: all, or published (1 to n-2, as the original code)",
     )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     p.set_defaults(run=run)
 
 
+def _given(value: _T | None, default: _T) -> _T:
+    return default if value is None else value
+
+
 def run(args: argparse.Namespace) -> int:
     robot = resolve_model(args)
     q0 = robot.check_q(parse_floats(args.q0, "--q0"), batch=False)
-    g = parse_floats(args.goal, "--goal")
+    named = ["=" in g for g in args.goal]
+    if any(named):
+        if not all(named):
+            raise InputError(
+                "give every --goal as FRAME=X,Y,Z[,R,P,Y], or one --goal X,Y,Z[,R,P,Y]"
+            )
+        return _run_frames(args, robot, q0)
+    if len(args.goal) != 1:
+        raise InputError("several --goal need a frame each: FRAME=X,Y,Z[,R,P,Y]")
+    defaults = ReachSettings()
+    args.controller = _given(args.controller, DEFAULT_LAW)
+    args.gain = _given(args.gain, defaults.gain)
+    args.threshold = _given(args.threshold, defaults.threshold)
+    args.dt = _given(args.dt, defaults.dt)
+    args.max_steps = _given(args.max_steps, defaults.max_steps)
+    args.limit_check = _given(args.limit_check, defaults.limit_check)
+    g = parse_floats(args.goal[0], "--goal")
     if g.size not in (3, 6):
         raise InputError(f"--goal needs X,Y,Z or X,Y,Z,ROLL,PITCH,YAW, got {g.size} numbers")
     goal = goal_pose(robot, q0, g[:3], g[3:] if g.size == 6 else None)
@@ -72,6 +108,45 @@ def run(args: argparse.Namespace) -> int:
     print(f"position error  {res.position_error:.4g} m")
     print(f"rotation error  {res.rotation_error:.4g} rad")
     print(f"w               {res.w[0]:.4g} -> {res.w_final:.4g}")
+    print(f"within limits   {res.within_limits}")
+    print(f"q final         {fmt(res.q_final)}")
+    return 0
+
+
+def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray) -> int:
+    """``--goal FRAME=...`` repeated: every frame's goal at once (redundancy.tasks)."""
+    from ..kinematics.tree import frame_pose
+    from ..tasks import reach_frames
+
+    for flag, value in (("--controller", args.controller), ("--limit-check", args.limit_check)):
+        if value is not None:
+            raise InputError(f"{flag} does not apply to frame goals (FRAME=...): they are "
+                             "solved with tasks and limits, not a control law")  # fmt: skip
+    goals: dict[str, np.ndarray] = {}
+    for text in args.goal:
+        name, _, numbers = text.partition("=")
+        name = name.strip()
+        if name in goals:
+            raise InputError(f"--goal names frame {name!r} twice")
+        robot.frame(name)  # the InputError that lists the frames
+        g = parse_floats(numbers, f"--goal {name}")
+        if g.size not in (3, 6):
+            raise InputError(f"--goal {name}= needs X,Y,Z or X,Y,Z,ROLL,PITCH,YAW, "
+                             f"got {g.size} numbers")  # fmt: skip
+        T = frame_pose(robot, q0, name).copy() if g.size == 3 else from_rpy(g[:3], g[3:])
+        T[:3, 3] = g[:3]
+        goals[name] = T
+    res = reach_frames(robot, q0, goals, gain=_given(args.gain, 2.0), dt=_given(args.dt, 0.01),
+                       threshold=_given(args.threshold, 1e-3),
+                       max_steps=_given(args.max_steps, 1000))  # fmt: skip
+    if args.json:
+        print_json({"model": robot.name, "controller": "tasks", **res.as_dict()})
+        return 0
+    print(f"model           {robot.name} ({robot.n} joints)")
+    print(f"outcome         {'arrived' if res.arrived else 'missed'} after {res.steps} steps")
+    for name, f in res.frames.items():
+        print(f"{name}: position error {f['position_error']:.4g} m, rotation error "
+              f"{f['rotation_error']:.4g} rad, arrived {f['arrived']}")  # fmt: skip
     print(f"within limits   {res.within_limits}")
     print(f"q final         {fmt(res.q_final)}")
     return 0

@@ -20,6 +20,7 @@ from .limits import (
     acceleration_limits,
 )
 from .manipulability import ManipulabilityTask
+from .reach import FramesReach, reach_frames
 from .solve import StepQP, build_qp, solve_ik
 from .state import KinematicState
 
@@ -29,6 +30,7 @@ __all__ = [
     "BoxLimit",
     "DampingTask",
     "FrameTask",
+    "FramesReach",
     "JointPositionLimit",
     "JointTask",
     "KinematicState",
@@ -40,5 +42,6 @@ __all__ = [
     "VelocityLimit",
     "acceleration_limits",
     "build_qp",
+    "reach_frames",
     "solve_ik",
 ]
