@@ -467,3 +467,48 @@ def test_reach_frame_goals_refuse_what_they_do_not_read(
                         "--json")  # fmt: skip
     res = json.loads(out)
     assert code == 0 and res["acceleration_limits"] is True and res["frames"]["tool"]["arrived"]
+
+
+@pytest.mark.parametrize("mask", ["pose", "position", "x,ry,rz"])
+def test_relative_frame_task_jacobian_is_the_errors_derivative(tiago: rd.Robot, mask: str) -> None:
+    """The right hand held in the left hand's frame: both hands' motion enters."""
+    rng = np.random.default_rng(41)
+    for _ in range(3):
+        q = _random_q(tiago, rng)
+        rel = np.eye(4)
+        rel[:3, :3] = _rot(rng, 0.6)
+        rel[:3, 3] = rng.normal(scale=0.2, size=3)
+        task = FrameTask(HANDS[1], rel, mask=mask, relative_to=HANDS[0])
+        frames = list(task.frames)
+        J = task.jacobian(KinematicState(tiago, q, frames))
+        assert np.abs(J[:, 1:8]).max() > 1e-3  # the left arm moves the target
+        h = 1e-6
+        num = np.empty_like(J)
+        for j in range(tiago.n):
+            dq = np.zeros(tiago.n)
+            dq[j] = h
+            ep = task.error(KinematicState(tiago, q + dq, frames))
+            em = task.error(KinematicState(tiago, q - dq, frames))
+            num[:, j] = (ep - em) / (2 * h)
+        np.testing.assert_allclose(J, num, atol=1e-7)
+
+
+def test_a_hand_held_relative_to_the_other_follows_it(tiago: rd.Robot) -> None:
+    """Move the left hand 10 cm; the right hand, held in the left's frame, keeps its
+    relative pose (to 1 mm) while both move."""
+    q = _tiago_q0()
+    TL, TR = rd.frame_pose(tiago, q, HANDS[0]), rd.frame_pose(tiago, q, HANDS[1])
+    rel = np.linalg.inv(TL) @ TR
+    goal = TL.copy()
+    goal[:3, 3] += [0.0, 0.0, 0.1]
+    tasks: list[Task] = [FrameTask(HANDS[0], goal, gain=0.1),
+                         FrameTask(HANDS[1], rel, gain=0.5, relative_to=HANDS[0]),
+                         DampingTask(1e-4)]  # fmt: skip
+    limits: list[Limit] = [JointPositionLimit(tiago), VelocityLimit(tiago)]
+    worst = 0.0
+    for _ in range(300):
+        q = q + 0.01 * solve_ik(tiago, q, tasks, limits, dt=0.01)
+        now = np.linalg.inv(rd.frame_pose(tiago, q, HANDS[0])) @ rd.frame_pose(tiago, q, HANDS[1])
+        worst = max(worst, float(np.linalg.norm(now[:3, 3] - rel[:3, 3])))
+    assert np.linalg.norm(rd.frame_pose(tiago, q, HANDS[0])[:3, 3] - goal[:3, 3]) < 1e-3
+    assert worst < 1e-3, worst

@@ -58,6 +58,9 @@ class FrameTask(Task):
             ``"x,y,rz"``, ...).
         gain: alpha in (0, 1].
         weight: a scalar, or one cost per masked row.
+        relative_to: another frame B: the target is then B's pose times ``target``
+            (``target`` is the pose in B), so the task follows B as it moves; the error
+            is still in world axes, and its Jacobian holds B's motion too.
     """
 
     def __init__(
@@ -68,11 +71,15 @@ class FrameTask(Task):
         mask: str | Mask | tuple[str, ...] = "pose",
         gain: float = 1.0,
         weight: npt.ArrayLike = 1.0,
+        relative_to: str | None = None,
     ) -> None:
         if not isinstance(frame, str):
             raise InputError(f"a frame task names its frame by a string, got {frame!r}")
+        if relative_to is not None and (not isinstance(relative_to, str) or relative_to == frame):
+            raise InputError(f"relative_to names another frame than {frame!r}, got {relative_to!r}")
         self.frame = frame
-        self.frames = (frame,)
+        self.relative_to = relative_to
+        self.frames = (frame,) if relative_to is None else (frame, relative_to)
         self.rows = np.array(Mask.parse(mask).rows, dtype=np.int64)
         self.gain = check_gain(gain, "frame task")
         self.weight = check_weight(weight, "frame task")
@@ -102,12 +109,19 @@ class FrameTask(Task):
         T.setflags(write=False)
         self.target = T
 
+    def world_target(self, state: KinematicState) -> np.ndarray:
+        """The target's world pose (4, 4) at the state."""
+        if self.relative_to is None:
+            return self.target
+        return state.pose(self.relative_to) @ self.target
+
     def full_error(self, state: KinematicState) -> np.ndarray:
         """The six-row error [p - p*; log(R R*^T)] (6,)."""
         T = state.pose(self.frame)
+        G = self.world_target(state)
         e = np.empty(6)
-        e[:3] = T[:3, 3] - self.target[:3, 3]
-        e[3:] = rotation_log(T[:3, :3] @ self.target[:3, :3].T)
+        e[:3] = T[:3, 3] - G[:3, 3]
+        e[3:] = rotation_log(T[:3, :3] @ G[:3, :3].T)
         return e
 
     def error(self, state: KinematicState) -> np.ndarray:
@@ -115,11 +129,25 @@ class FrameTask(Task):
 
     def jacobian(self, state: KinematicState) -> np.ndarray:
         J = np.array(state.jacobian(self.frame))
+        if self.relative_to is not None:
+            # d(p - p_B - R_B p_rel) = v - v_B + [R_B p_rel]x w_B; the rotation error's
+            # spatial rate is w - M w_B, M = R R*^T
+            JB = state.jacobian(self.relative_to)
+            TB = state.pose(self.relative_to)
+            r = TB[:3, :3] @ self.target[:3, 3]
+            K = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+            J[:3] += -JB[:3] + K @ JB[3:]
+            M = state.pose(self.frame)[:3, :3] @ self.world_target(state)[:3, :3].T
+            J[3:] -= M @ JB[3:]
         if np.any(self.rows >= 3):
             J[3:] = inverse_left_jacobian(self.full_error(state)[3:]) @ J[3:]
         return J[self.rows]
 
     def add_terms(self, state: KinematicState, dt: float, H: np.ndarray, c: np.ndarray) -> None:
-        """The terms of :meth:`Task.qp_terms`, compiled (:func:`.kernels.frame_terms`)."""
+        """The terms of :meth:`Task.qp_terms`, compiled (:func:`.kernels.frame_terms`) for a
+        world target."""
+        if self.relative_to is not None:
+            super().add_terms(state, dt, H, c)
+            return
         K.frame_terms(state.pose(self.frame), self.target, state.jacobian(self.frame),
                       self.rows, self._w, self.gain / dt, H, c)  # fmt: skip
