@@ -512,3 +512,15 @@ def test_a_hand_held_relative_to_the_other_follows_it(tiago: rd.Robot) -> None:
         worst = max(worst, float(np.linalg.norm(now[:3, 3] - rel[:3, 3])))
     assert np.linalg.norm(rd.frame_pose(tiago, q, HANDS[0])[:3, 3] - goal[:3, 3]) < 1e-3
     assert worst < 1e-3, worst
+
+
+def test_damping_and_posture_weights_per_joint(panda: rd.Robot) -> None:
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    lam = np.linspace(0.1, 0.7, 7)
+    target = q + 0.1
+    x = solve_ik(panda, q, [PostureTask(panda, target, gain=0.5, weight=lam),
+                            DampingTask(lam)], dt=0.1, damping=0.0)  # fmt: skip
+    # each joint alone: (w + w) x = w (0.5 / 0.1) (target - q)  ->  x = 2.5 (target - q)
+    np.testing.assert_allclose(x, 2.5 * (target - q), rtol=1e-12)
+    with pytest.raises(InputError, match="damping task: 3 weights for 7 joints"):
+        solve_ik(panda, q, [DampingTask(np.ones(3))])

@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError
+from . import kernels as K
 from .base import Task, check_gain, check_weight
 from .state import KinematicState
 
@@ -37,13 +38,13 @@ class PostureTask(Task):
         self.weight = check_weight(weight, "posture task")
         if self.weight.ndim == 1 and self.weight.shape[0] != self.n:
             raise InputError(f"posture task: {self.weight.shape[0]} weights for {self.n} joints")
+        self._w = np.ascontiguousarray(np.broadcast_to(self.weight, (self.n,)), dtype=float)
 
     def error(self, state: KinematicState) -> np.ndarray:
         return state.q - self.target
 
     def add_terms(self, state: KinematicState, dt: float, H: np.ndarray, c: np.ndarray) -> None:
-        H.flat[:: state.n + 1] += self.weight  # the diagonal
-        c += (self.gain / dt) * self.weight * (state.q - self.target)
+        K.diagonal_terms(self._w, self.gain / dt, state.q, self.target, H, c)
 
     def jacobian(self, state: KinematicState) -> np.ndarray:
         return np.eye(state.n)
@@ -108,4 +109,7 @@ class DampingTask(Task):
         return np.diag(w), np.zeros(state.n)
 
     def add_terms(self, state: KinematicState, dt: float, H: np.ndarray, c: np.ndarray) -> None:
-        H.flat[:: state.n + 1] += self.weight
+        if self.weight.ndim == 1 and self.weight.shape[0] != state.n:
+            raise InputError(f"damping task: {self.weight.shape[0]} weights for {state.n} joints")
+        w = np.ascontiguousarray(np.broadcast_to(self.weight, (state.n,)), dtype=float)
+        K.diagonal_terms(w, 0.0, state.q, state.q, H, c)

@@ -109,3 +109,23 @@ def frame_terms(T, target, J, rows, w, scale, H, c):  # type: ignore[no-untyped-
             if a != 0.0:
                 for j in range(n):
                     H[i, j] += a * Jr[r, j]
+
+
+@_jit
+def diagonal_terms(w, scale, q, target, H, c):  # type: ignore[no-untyped-def]
+    """H_ii += w_i and c_i += scale w_i (q_i - target_i): a posture (scale 0: damping)."""
+    for i in range(w.shape[0]):
+        H[i, i] += w[i]
+        if scale != 0.0:
+            c[i] += scale * w[i] * (q[i] - target[i])
+
+
+@_jit
+def damper_bounds(q, lower, upper, influence, stop, gain, lo, hi):  # type: ignore[no-untyped-def]
+    """lo, hi (n,) of the joint velocity dampers (-inf, inf outside their influence)."""
+    scale = gain / (influence - stop)
+    for i in range(q.shape[0]):
+        dl = q[i] - lower[i]
+        du = upper[i] - q[i]
+        lo[i] = -scale * (dl - stop) if dl < influence else -np.inf
+        hi[i] = scale * (du - stop) if du < influence else np.inf

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError
+from . import kernels as K
 from .base import BoxLimit, positive
 from .state import KinematicState
 
@@ -79,8 +80,8 @@ class JointPositionLimit(BoxLimit):
     def __init__(
         self, robot: Robot, *, influence: float = 0.7, stop: float = 0.01, gain: float = 2.0
     ) -> None:
-        self.lower = np.asarray(robot.lower, dtype=float)
-        self.upper = np.asarray(robot.upper, dtype=float)
+        self.lower = np.ascontiguousarray(robot.lower, dtype=float)
+        self.upper = np.ascontiguousarray(robot.upper, dtype=float)
         self.influence = positive(influence, "joint limit influence")
         if not isinstance(stop, int | float) or not 0 <= stop < influence:
             raise InputError(f"joint limit stop must be in [0, influence), got {stop!r}")
@@ -89,11 +90,10 @@ class JointPositionLimit(BoxLimit):
 
     def damper_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """lo, hi (n,) of the dampers at q (infinite outside their influence)."""
-        scale = self.gain / (self.influence - self.stop)
-        dl = q - self.lower
-        du = self.upper - q
-        lo = np.where(dl < self.influence, -scale * (dl - self.stop), -np.inf)
-        hi = np.where(du < self.influence, scale * (du - self.stop), np.inf)
+        q = np.ascontiguousarray(q, dtype=float)
+        lo = np.empty(q.shape[0])
+        hi = np.empty(q.shape[0])
+        K.damper_bounds(q, self.lower, self.upper, self.influence, self.stop, self.gain, lo, hi)
         return lo, hi
 
     def bounds(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -54,8 +54,8 @@ def build_qp(
             limits), or a term is not finite.
     """
     n = state.n
-    H = np.zeros((n, n))
-    H.flat[:: n + 1] = damping
+    H = np.eye(n)
+    H *= damping
     c = np.zeros(n)
     for t in tasks:
         t.add_terms(state, dt, H, c)
