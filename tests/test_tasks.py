@@ -296,6 +296,8 @@ def test_infeasible_and_non_finite_steps_raise(panda: rd.Robot) -> None:
         solve_ik(panda, q, [Broken(), DampingTask()])
     with pytest.raises(InputError, match="dt"):
         solve_ik(panda, q, [DampingTask()], dt=0.0)
+    with pytest.raises(InputError, match="qdot_prev to the KinematicState"):
+        solve_ik(panda, KinematicState(panda, q), [DampingTask()], qdot_prev=np.zeros(7))
     with pytest.raises(InputError, match="not installed"):
         solve_ik(panda, q, [DampingTask()], solver="no-such-solver")
     with pytest.raises(InputError, match="gain"):

@@ -44,6 +44,10 @@ def check_weight(weight: npt.ArrayLike, what: str) -> np.ndarray:
     return w
 
 
+_ONE = np.ones(())
+_ONE.setflags(write=False)
+
+
 class Task:
     """A least-squares term of a step: subclass and give ``error`` and ``jacobian``.
 
@@ -55,7 +59,7 @@ class Task:
 
     frames: tuple[str, ...] = ()
     gain: float = 1.0
-    weight: np.ndarray = np.ones(())
+    weight: np.ndarray = _ONE
 
     def error(self, state: KinematicState) -> np.ndarray:
         """The error e(q) (k,) that the task drives to zero."""

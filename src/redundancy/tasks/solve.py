@@ -144,6 +144,8 @@ def solve_ik(
     if isinstance(q, KinematicState):
         if q.robot is not robot:
             raise InputError("the state was computed for another robot")
+        if qdot_prev is not None:
+            raise InputError("give qdot_prev to the KinematicState, not with a state to solve_ik")
         state = q
     else:
         frames = [f for t in tasks for f in t.frames] + [f for lim in limits for f in lim.frames]
