@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..progress import ProgressBar
 from ..reaching import LAWS, Protocol, reaching_benchmark
@@ -22,6 +23,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="joints whose limits count for 'failed': all (default) or published "
         "(joints 1 to n-2, as the original code checks them)",
     )  # fmt: skip
+    r.add_argument(
+        "--peers",
+        help="comma list of peer libraries to run on the same trials: mink, pink, placo "
+        "(the 'peers' extra; one not installed is skipped with a note)",
+    )
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.add_argument("--out", type=output_folder, help="write trials.csv and w.png to this folder")
     r.add_argument(
@@ -34,10 +40,20 @@ def run(args: argparse.Namespace) -> int:
     names = (
         [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
     )
+    peers: list[str] = []
+    if args.peers:
+        from ..reaching.peers import PEERS, available, check_names
+
+        for p in check_names([c.strip() for c in args.peers.split(",") if c.strip()]):
+            if available(p):
+                peers.append(p)
+            else:
+                print(f"redundancy: note: peer {p} skipped: {PEERS[p].distribution} is not "
+                      "installed (pip install 'redundancy[peers]')", file=sys.stderr)  # fmt: skip
     bar = ProgressBar(f"reaching x {args.trials}")
     protocol = Protocol(limit_check=args.limit_check)
     result = reaching_benchmark(args.robot, args.trials, args.seed, names, protocol, progress=bar,
-                                scheduler=args.scheduler)  # fmt: skip
+                                scheduler=args.scheduler, peers=peers)  # fmt: skip
     files = result.write(args.out) if args.out else []
     if args.json:
         print_json(result.as_json())
@@ -49,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"best of this project's laws: {result.best or 'none in this run'}")
     if result.paired is not None:
         print(result.paired_line())
+    for pp in (result.paired_peers or {}).values():
+        print(result.paired_line(pp))
     if files:
         print("wrote " + ", ".join(str(f) for f in files))
     return 0

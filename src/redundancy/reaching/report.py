@@ -139,6 +139,8 @@ class ReachingResult:
     best: str
     paired: PairedStats | None
     limit_check: str = "all"
+    peers: dict[str, dict[str, str]] | None = None
+    paired_peers: dict[str, PairedStats] | None = None
 
     @property
     def outcomes(self) -> dict[str, np.ndarray]:
@@ -166,7 +168,10 @@ class ReachingResult:
             "controllers": {k: v.as_dict() for k, v in self.controllers.items()},
             "best": self.best,
             "paired": self.paired.as_dict() if self.paired is not None else None,
-        }
+            **({"peers": self.peers,
+                "paired_peers": {k: v.as_dict() for k, v in (self.paired_peers or {}).items()}}
+               if self.peers is not None else {}),
+        }  # fmt: skip
 
     def table(self) -> str:
         rows = ["| controller | arrived | failed | missed | not arrived | mean w | final w | "
@@ -181,9 +186,10 @@ class ReachingResult:
                         f"{plan} |")  # fmt: skip
         return "\n".join(rows)
 
-    def paired_line(self) -> str:
-        """One sentence: the best law against the reference, paired (empty without both)."""
-        p = self.paired
+    def paired_line(self, p: PairedStats | None = None) -> str:
+        """One sentence: the best law against the reference (or ``p``), paired (empty
+        without both)."""
+        p = self.paired if p is None else p
         if p is None:
             return ""
         return (f"{p.best} against {p.reference}, paired over the {p.trials_both_arrived} trials "
@@ -263,6 +269,7 @@ def reaching_benchmark(
     progress: Callable[[float], None] | None = None,
     scheduler: str | None = None,
     chunks: int = 8,
+    peers: Sequence[str] = (),
 ) -> ReachingResult:
     """Run every controller on the same seeded trials (Haviland & Corke's protocol).
 
@@ -270,8 +277,20 @@ def reaching_benchmark(
     in ``chunks`` pieces on the cluster; the result is the same as here (but the
     wall times). The best of the project's laws (:func:`best_law`) is compared
     with ``mmc``, trial by trial, when both ran.
+
+    ``peers`` (names from :data:`redundancy.reaching.peers.PEERS`) run on the same trials
+    in this process, after their FK is checked against the project's (see
+    :mod:`redundancy.reaching.peers`); each is then compared with the best law, trial by
+    trial (``paired_peers``). Installing them is the caller's business: an uninstalled
+    one raises InputError here (the CLI skips it with a note).
     """
     names = names_or_default(controllers)
+    peer_laws = []
+    if peers:
+        from .peers import check_names, make_peer
+
+        for p in check_names(list(peers)):
+            peer_laws.append(make_peer(p, benchmark_robot(robot), protocol.dt))
     if trials < 1:
         raise InputError(f"the benchmark needs at least one trial, got {trials}")
     from ..memory import require_memory
@@ -302,12 +321,15 @@ def reaching_benchmark(
                     progress((c * trials + i) / total)
 
             records[name] = trial_records(law, starts, poses, protocol, tick)
+    for law in peer_laws:
+        records[law.peer] = trial_records(law, starts, poses, protocol)
     if progress is not None:
         progress(1.0)
-    all_arrived = np.all([records[n].outcome == ARRIVED for n in names], axis=0)
+    ran = names + [law.peer for law in peer_laws]
+    all_arrived = np.all([records[n].outcome == ARRIVED for n in ran], axis=0)
     stats = {}
     means = {}
-    for name in names:
+    for name in ran:
         rec = records[name]
         o, s, w = rec.outcome, rec.steps, rec.w
         means[name] = time_means(rec)
@@ -332,5 +354,16 @@ def reaching_benchmark(
         paired = paired_stats(best, REFERENCE, means[best], means[REFERENCE],
                               records[best].outcome == ARRIVED,
                               records[REFERENCE].outcome == ARRIVED)  # fmt: skip
+    setups = None
+    paired_peers = None
+    if peer_laws:
+        setups = {law.peer: law.describe() for law in peer_laws}
+        paired_peers = {}
+        if best:
+            for law in peer_laws:
+                paired_peers[law.peer] = paired_stats(
+                    best, law.peer, means[best], means[law.peer],
+                    records[best].outcome == ARRIVED, records[law.peer].outcome == ARRIVED,
+                )  # fmt: skip
     return ReachingResult(r.name, seed, stats, records, all_arrived, best, paired,
-                          protocol.limit_check)  # fmt: skip
+                          protocol.limit_check, setups, paired_peers)  # fmt: skip
