@@ -1,0 +1,126 @@
+"""The peer libraries in the reaching benchmark (issue 23): same model, same servo, CLI.
+
+The peers are optional (the ``peers`` extra); a test of one that is not installed is
+skipped, the ones that need none always run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from redundancy.control.registry import make_controller
+from redundancy.errors import InputError, ModelError
+from redundancy.kinematics import jacobian, tool_pose
+from redundancy.reaching import benchmark_robot
+from redundancy.reaching.peers import (
+    PEERS,
+    available,
+    body_twist_target,
+    check_same_model,
+    make_peer,
+    se3_exp,
+)
+from redundancy.transforms import translation
+
+DT = 0.05
+Q = np.array([0.1, -0.4, 0.2, -2.0, 0.1, 1.7, 0.5])
+NU = np.array([0.05, -0.03, 0.02, 0.1, -0.05, 0.08])
+
+
+def needs(name: str) -> None:
+    if not available(name):
+        pytest.skip(f"{PEERS[name].distribution} is not installed")
+
+
+def test_unknown_peer_lists_the_known_ones() -> None:
+    with pytest.raises(InputError, match="known peers: mink, pink, placo"):
+        make_peer("drake", benchmark_robot("panda"), DT)
+
+
+def test_body_twist_target_is_the_twist_over_dt() -> None:
+    Te = tool_pose(benchmark_robot("panda"), Q)
+    T = body_twist_target(Te, NU, DT)
+    # the world-frame rotation advanced by exp(dt omega), the point by ~dt v
+    W = se3_exp(np.concatenate([np.zeros(3), DT * NU[3:]]))[:3, :3]
+    np.testing.assert_allclose(T[:3, :3], W @ Te[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 3] - Te[:3, 3], DT * NU[:3], atol=DT**2 * 0.2)
+
+
+@pytest.mark.parametrize("name", list(PEERS))
+def test_peer_fk_equals_ours_and_a_wrong_model_is_refused(name: str) -> None:
+    needs(name)
+    robot = benchmark_robot("panda")
+    law = make_peer(name, robot, DT)  # checks the FK itself
+    assert check_same_model(law, robot) <= 1e-9
+    moved = robot.with_tool(np.asarray(robot.tool) @ translation(0.0, 0.0, 1e-3))
+    with pytest.raises(
+        ModelError,
+        match=rf"frame '{law.frame}' differs from panda's tool frame by (0\.000[5-9]|0\.001)",
+    ):
+        check_same_model(law, moved)
+
+
+@pytest.mark.parametrize("name", list(PEERS))
+def test_frame_task_only_step_is_rrmc(name: str) -> None:
+    """With only its frame task, a peer's step is J+ nu (rrmc's) up to its own
+    regularization: the damped least squares of mu = its damping + lm_damping |e|^2."""
+    needs(name)
+    robot = benchmark_robot("panda")
+    rrmc = make_controller("rrmc", robot)
+    ref = np.asarray(rrmc.step(Q, tool_pose(robot, Q), NU.copy())).copy()
+    J = np.asarray(jacobian(robot, Q))
+    np.testing.assert_allclose(ref, np.linalg.pinv(J) @ NU, atol=1e-12)
+    law = make_peer(name, robot, DT)
+    if name != "placo":
+        law.tasks = [law.task]  # type: ignore[attr-defined]
+    v = law.peer_step(Q.copy(), NU)
+    mu = {"mink": 1e-3, "pink": 1e-12, "placo": 0.0}[name] + (
+        DT**2 * float(NU @ NU) if name != "placo" else 0.0
+    )
+    damped = np.linalg.solve(J.T @ J + mu * np.eye(robot.n), J.T @ NU)
+    assert np.linalg.norm(v - damped) <= 1e-3 * np.linalg.norm(damped)
+    if name == "mink":  # its damping off: rrmc's step to 1e-3
+        law.solve_damping = 1e-12  # type: ignore[attr-defined]
+        v = law.peer_step(Q.copy(), NU)
+    assert np.linalg.norm(v - ref) <= 1e-3 * np.linalg.norm(ref)
+
+
+def test_default_run_has_no_peers_key() -> None:
+    from redundancy.reaching import reaching_benchmark
+
+    res = reaching_benchmark("panda", trials=2, seed=0, controllers=["rrmc"])
+    assert "peers" not in res.as_json() and "paired_peers" not in res.as_json()
+
+
+def test_cli_skips_a_peer_not_installed(capsys: pytest.CaptureFixture[str]) -> None:
+    from redundancy.cli.main import main
+
+    missing = [p for p in PEERS if not available(p)]
+    if not missing:
+        pytest.skip("every peer is installed")
+    code = main(["benchmark", "reaching", "--trials", "2", "--controllers", "rrmc",
+                 "--peers", missing[0], "--json"])  # fmt: skip
+    out = capsys.readouterr()
+    assert code == 0
+    assert f"peer {missing[0]} skipped" in out.err
+    assert missing[0] not in out.out.split('"controllers"')[1].split('"best"')[0]
+
+
+@pytest.mark.parametrize("name", ["mink", "pink"])
+def test_peer_runs_in_the_benchmark(name: str) -> None:
+    needs(name)
+    from redundancy.reaching import reaching_benchmark
+
+    res = reaching_benchmark("panda", trials=3, seed=1, controllers=["qp-manipulability"],
+                             peers=[name])  # fmt: skip
+    js = res.as_json()
+    assert set(js["controllers"]) == {"qp-manipulability", name}
+    assert js["peers"][name]["frame"] == res_frame(name)
+    assert js["paired_peers"][name]["reference"] == name
+    s = res.controllers[name]
+    assert abs(s.arrived + s.failed + s.missed - 1.0) < 1e-12 and s.step_time > 0
+
+
+def res_frame(name: str) -> str:
+    return {"mink": "redundancy_tool", "pink": "panda_hand", "placo": "panda_hand"}[name]
