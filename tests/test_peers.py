@@ -78,7 +78,7 @@ def test_frame_task_only_step_is_rrmc(name: str) -> None:
     mu = {"mink": 1e-3, "pink": 1e-12, "placo": 0.0}[name] + (
         DT**2 * float(NU @ NU) if name != "placo" else 0.0
     )
-    damped = np.linalg.solve(J.T @ J + mu * np.eye(robot.n), J.T @ NU)
+    damped = J.T @ np.linalg.solve(J @ J.T + mu * np.eye(6), NU)  # = (J^T J + mu I)^-1 J^T nu
     assert np.linalg.norm(v - damped) <= 1e-3 * np.linalg.norm(damped)
     if name == "mink":  # its damping off: rrmc's step to 1e-3
         law.solve_damping = 1e-12  # type: ignore[attr-defined]

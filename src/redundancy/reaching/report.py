@@ -42,7 +42,8 @@ class ControllerStats:
         final_w: mean over the all-arrived trials of w at arrival.
         mean_steps: mean steps of the trials this law arrived in.
         trials: number of trials.
-        step_time: median over the trials of the wall time per step [s] (planning excluded).
+        step_time: median over the trials of the wall time per step [s] (planning excluded);
+            for a peer, of its own whole step (its FK, target and solve) [s].
         plan_time: median over the trials of the planning time [s] (0 for a reactive law).
         plan_time_mean: its mean [s].
     """
@@ -321,8 +322,12 @@ def reaching_benchmark(
                     progress((c * trials + i) / total)
 
             records[name] = trial_records(law, starts, poses, protocol, tick)
+    peer_step: dict[str, float] = {}
     for law in peer_laws:
         records[law.peer] = trial_records(law, starts, poses, protocol)
+        law.start_trial()  # closes the last trial; the first record is the untimed warm-up
+        own = law.trial_step_seconds[1:]
+        peer_step[law.peer] = float(np.median(own)) if own else math.nan
     if progress is not None:
         progress(1.0)
     ran = names + [law.peer for law in peer_laws]
@@ -344,7 +349,7 @@ def reaching_benchmark(
             final_w=float(finals[sel].mean()) if sel.any() else math.nan,
             mean_steps=float(s[arrived].mean()) if arrived.any() else math.nan,
             trials=trials,
-            step_time=float(np.median(rec.step_seconds)),
+            step_time=peer_step.get(name, float(np.median(rec.step_seconds))),
             plan_time=float(np.median(rec.plan_seconds)),
             plan_time_mean=float(np.mean(rec.plan_seconds)),
         )

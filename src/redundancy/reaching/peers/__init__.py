@@ -28,6 +28,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import math
+import time
 from abc import abstractmethod
 from dataclasses import dataclass
 
@@ -145,6 +146,7 @@ class PeerLaw(Controller):
     """
 
     peer: str = "peer"
+    plans_ahead = True  # prepare() opens each trial (and sets a posture target)
     frame: str = ""
     source: str = ""
     setup: str = ""
@@ -154,6 +156,20 @@ class PeerLaw(Controller):
         self.robot = robot
         self.dt = float(dt)
         self.name = self.peer
+        self._seconds = 0.0  # the peer's own step time in the current trial [s]
+        self._steps = 0
+        self.trial_step_seconds: list[float] = []  # per trial: mean of the peer's own step
+
+    def start_trial(self) -> None:
+        """Close the current trial's record of step times (if it took steps), open a new one."""
+        if self._steps:
+            self.trial_step_seconds.append(self._seconds / self._steps)
+        self._seconds, self._steps = 0.0, 0
+
+    def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: object) -> None:
+        """Called by reach at the start of every trial (``plans_ahead``): opens the
+        trial's record of step times; a peer with a posture task sets its target here."""
+        self.start_trial()
 
     @property
     def version(self) -> str:
@@ -178,7 +194,11 @@ class PeerLaw(Controller):
     def step(
         self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
     ) -> np.ndarray:
-        return self.peer_step(q, velocity)
+        t0 = time.perf_counter()
+        out = self.peer_step(q, velocity)
+        self._seconds += time.perf_counter() - t0
+        self._steps += 1
+        return out
 
     @property
     def info(self) -> ControlInfo:

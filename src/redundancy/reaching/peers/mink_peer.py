@@ -48,7 +48,6 @@ def mujoco_model_with_site(robot: Robot) -> Any:
 class MinkPeer(PeerLaw):
     peer = "mink"
     frame = SITE
-    plans_ahead = True  # the posture target is set from the start of each trial
     source = "mink examples/arm_panda.py"
     setup = ("FrameTask(site, position_cost=1.0, orientation_cost=1.0, lm_damping=1.0, "
              "gain=1.0); PostureTask(cost=1e-2, target = the trial's start); solve_ik(solver="
@@ -75,6 +74,7 @@ class MinkPeer(PeerLaw):
 
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: object) -> None:
         """The posture target: the trial's start, as the example sets it from its start."""
+        super().prepare(q0, goal, settings)
         self.configuration.update(np.asarray(q0, dtype=float))
         self.posture.set_target_from_configuration(self.configuration)
 

@@ -53,7 +53,6 @@ def pinocchio_arm(robot: Robot) -> tuple[Any, str, str]:
 
 class PinkPeer(PeerLaw):
     peer = "pink"
-    plans_ahead = True  # the posture target is set from the start of each trial
     source = "pink examples/arm_panda.py"
     setup = ("FrameTask(frame, position_cost=1.0, orientation_cost=1.0, lm_damping=1.0, "
              "gain=1.0); PostureTask(cost=1e-3, target = the trial's start); DampingTask("
@@ -82,6 +81,7 @@ class PinkPeer(PeerLaw):
         self.posture.set_target(np.zeros(robot.n))
 
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: object) -> None:
+        super().prepare(q0, goal, settings)
         self.configuration.update(np.asarray(q0, dtype=float))
         self.posture.set_target_from_configuration(self.configuration)
 
