@@ -59,6 +59,7 @@ GUIDE_ORDER = [
     "control",
     "simulation",
     "reaching",
+    "peers",
     "viewer",
     "performance",
     "conventions",

@@ -1,0 +1,135 @@
+"""The docs page of the peer benchmark, written from committed ``--json`` results.
+
+``python -m redundancy.reaching.peers.page RESULT.json ... > docs/guide/peers.md``
+(each RESULT the output of ``redundancy benchmark reaching --peers ... --json``); the
+test suite checks that the committed page is this function of the committed results.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["render"]
+
+HEAD = """# Against mink, pink and PlaCo
+
+mink, pink and PlaCo are the differential-IK libraries users pick. None publishes a
+reaching benchmark or a time per step, so `redundancy benchmark reaching --peers` runs
+them on the protocol's own trials ([the reaching benchmark](reaching.md)) beside the
+project's laws, each set up as its own example does. Install them with the `peers`
+extra. PlaCo pins `pin==3.8.0`, which conflicts with the Pinocchio of the `test` extra,
+so give the peers an environment of their own:
+
+```bash
+python -m venv peers-env && peers-env/bin/pip install "redundancy[peers]"
+peers-env/bin/redundancy benchmark reaching --controllers qp-manipulability,qp-lookahead \\
+    --peers mink,pink,placo --json > panda.json
+```
+
+A peer that is not installed is skipped with a one-line note; an unknown name lists the
+known ones.
+
+## How a peer runs the protocol
+
+- **Same model.** Before any trial, the peer's FK of its end frame must equal the
+  project's tool pose at 10 random q to 1e-9, or the run stops with one
+  `redundancy: error:` line naming the frame and the difference. mink runs the project's
+  own MJCF of the same URDF (`redundancy.physics.model.mujoco_xml`) with a site at the
+  tool frame; pink and PlaCo run example-robot-data's Panda URDF with the fingers locked
+  (frame `panda_hand`, the flange turned −π/4 about z, the protocol's end frame).
+- **Same servo.** Each step sets the peer's frame-task target so that, with task gain 1,
+  it commands the protocol's ν: T_e·exp(dt·V) with V the body twist [Rᵀv; Rᵀω] for mink
+  and pink (their errors are in the frame's own frame), and [p_e + dt·v, exp(dt·ω)·R_e]
+  for PlaCo (its errors are in the world). With only its frame task, a peer's step is
+  then rrmc's J⁺ν up to the peer's own regularization, which `tests/test_peers.py`
+  checks (1e-3 relative).
+- **Same rules.** The peer returns q̇ and `redundancy.control.reach.reach` steps it as it
+  steps every law: Euler, clamp, arrival, failure (a peer that raises or finds no
+  solution fails the trial) and `--limit-check`.
+- **Its time** is its own whole step: its FK (configuration update), the target and its
+  solve, timed in the same process as the laws. The laws' time is their whole step in
+  the compiled loop. The "planning" column of a peer is setting its posture target from
+  the trial's start.
+"""
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}%"
+
+
+def _us(x: float) -> str:
+    return "—" if not math.isfinite(x) else f"{1e6 * x:.0f} µs"
+
+
+def _table(res: dict[str, Any]) -> list[str]:
+    ctrl = res["controllers"]
+    peers = set(res.get("peers") or {})
+    best = res["best"]
+    ref = ctrl[best]["step_time"] if best in ctrl else math.nan
+    lines = [
+        "| | arrived | failed (joint limit) | missed | mean w | time per step | × best law's |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, s in ctrl.items():
+        ratio = s["step_time"] / ref if math.isfinite(ref) and ref > 0 else math.nan
+        label = f"{name} (peer)" if name in peers else name
+        lines.append(f"| {label} | {_pct(s['arrived'])} | {_pct(s['failed'])} | "
+                     f"{_pct(s['missed'])} | {s['mean_w']:.4f} | {_us(s['step_time'])} | "
+                     f"{ratio:.0f}× |")  # fmt: skip
+    return lines
+
+
+def render(results: Sequence[dict[str, Any]]) -> str:
+    """The page (Markdown) from benchmark results (the ``--json`` objects)."""
+    out = [HEAD]
+    for res in results:
+        peers = res.get("peers") or {}
+        out += [
+            f"## {res['robot']}: {res['trials']} trials of seed {res['seed']}",
+            "",
+            f"Limit check `{res['limit_check']}`; mean w over the {res['all_arrived_trials']} "
+            "trials in which every controller arrived. Made by:",
+            "",
+            "```bash",
+            f"redundancy benchmark reaching --robot {res['robot']} --trials {res['trials']} "
+            f"--seed {res['seed']} --controllers "
+            + ",".join(n for n in res["controllers"] if n not in peers)
+            + " --peers " + ",".join(peers) + " --json",
+            "```",
+            "",
+            *_table(res),
+            "",
+        ]  # fmt: skip
+        for p in (res.get("paired_peers") or {}).values():
+            out.append(f"- {p['best']} against {p['reference']}, paired over the "
+                       f"{p['trials_both_arrived']} trials both arrived in: mean w "
+                       f"{p['mean_w_difference']:+.4f} (standard error {p['standard_error']:.4f}); "
+                       f"only {p['best']} arrived in {p['only_best_arrived']}, only "
+                       f"{p['reference']} in {p['only_reference_arrived']}.")  # fmt: skip
+        out.append("")
+    if results:
+        peers = results[0].get("peers") or {}
+        out += ["## The peers' setups", ""]
+        for name, d in peers.items():
+            out += [f"### {name} {d['version']}", "",
+                    f"- **From:** {d['source']}", f"- **Frame:** `{d['frame']}`",
+                    f"- **Setup:** {d['setup']}",
+                    f"- **Where it departs from the example, and why:** {d['departures']}",
+                    ""]  # fmt: skip
+    return "\n".join(out).rstrip() + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    paths = list(sys.argv[1:] if argv is None else argv)
+    results = [json.loads(Path(p).read_text()) for p in paths]
+    sys.stdout.write(render(results))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
