@@ -124,3 +124,18 @@ def test_peer_runs_in_the_benchmark(name: str) -> None:
 
 def res_frame(name: str) -> str:
     return {"mink": "redundancy_tool", "pink": "panda_hand", "placo": "panda_hand"}[name]
+
+
+def test_docs_page_is_written_from_the_committed_results() -> None:
+    import json
+    from pathlib import Path
+
+    from redundancy.reaching.peers.page import render
+
+    root = Path(__file__).resolve().parents[1]
+    data = sorted((root / "docs" / "guide" / "data").glob("peers-*.json"))
+    assert data, "no committed peer results"
+    results = [json.loads(p.read_text()) for p in data]
+    assert (root / "docs" / "guide" / "peers.md").read_text() == render(results)
+    for res in results:  # each names its peers' setups and compares them with the best law
+        assert set(res["peers"]) <= set(res["controllers"]) and res["paired_peers"]
