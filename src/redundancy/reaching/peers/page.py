@@ -55,6 +55,11 @@ known ones.
   solve, timed in the same process as the laws. The laws' time is their whole step in
   the compiled loop. The "planning" column of a peer is setting its posture target from
   the trial's start.
+
+The committed runs below were measured on a shared two-core machine with other work
+running (a load near 3 per core), so their times are loose, a peer's more than a law's
+(its Python steps suffer more from a busy machine); the outcomes and w do not depend on
+it. Rerun the command on an idle machine for the times.
 """
 
 
