@@ -360,6 +360,56 @@ def test_sliders_have_names_keys_move_only_the_slider_boxes_fit(browser: Any) ->
         viewer.close()
 
 
+def _number_box(page: Any, joint: str) -> Any:
+    """The number box next to the slider named ``joint``."""
+    return page.locator(f'xpath=//*[@role="slider" and @aria-label="{joint}"]'
+                        '/ancestor::*[.//input[@type="text"]][1]//input[@type="text"]').first  # fmt: skip
+
+
+@pytest.mark.slow
+def test_typed_value_is_clamped(browser: Any, tmp_path: Path) -> None:
+    """Before: 5, 0.5 and -9 typed into the Panda's boxes for joints 1, 4 and 2 were drawn
+    and measured (RobotViewer.q held them, the arm went through the floor). Now each is
+    clamped to its limit before it is drawn, the box shows the value applied, the w
+    read-out is that posture's, and the joints at a limit are marked on the arm."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        page = _open(browser, viewer)
+        typed = {0: 5.0, 3: 0.5, 1: -9.0}
+        for i, value in typed.items():
+            box = _number_box(page, panda.joints[i].name)
+            box.click()
+            box.fill(str(value))
+            box.press("Enter")
+            page.wait_for_timeout(300)
+        expect = np.array(PANDA_Q0)
+        for i, value in typed.items():
+            expect[i] = np.clip(value, panda.lower[i], panda.upper[i])
+        _wait(lambda: np.allclose(viewer.q, expect, atol=1e-9), timeout=20,
+              what=f"q at the clamped values {expect}, got {viewer.q}")  # fmt: skip
+        assert np.all(viewer.q >= panda.lower) and np.all(viewer.q <= panda.upper)
+        for i in typed:  # each box shows the value applied
+            shown = float(_number_box(page, panda.joints[i].name).input_value())
+            assert shown == pytest.approx(expect[i], abs=1e-4)
+        w = rd.manipulability(panda, viewer.q)
+        page.get_by_text(f"w = {w:.4g}").first.wait_for(timeout=10_000)
+        # the three joints at a limit are marked (red spheres on the arm, named in the panel)
+        assert list(np.flatnonzero(viewer.scene.near_limits)) == sorted(typed)
+        page.get_by_text("near a limit").first.wait_for(timeout=10_000)
+        page.wait_for_timeout(800)
+        shot = _shot(page, tmp_path / "limits.png")
+        red = (shot[..., 0] > 170) & (shot[..., 1] < 110) & (shot[..., 2] < 100)
+        assert red[:, : VIEWPORT["width"] - 340].sum() > 50, "no red mark on the arm"
+        if os.environ.get("REDUNDANCY_README_SHOT"):
+            shutil.copy(tmp_path / "limits.png", ROOT / "docs" / "images" / "viewer-limits.png")
+        page.close()
+    finally:
+        viewer.close()
+
+
 def _time_view_command(browser: Any, env: dict[str, str]) -> tuple[float, float, str]:
     """(address line, panel shown) [s] from the spawn of ``view panda`` with ``env``, and the
     command's "page ready" line; the command is then stopped with SIGTERM, as a clean stop.
@@ -751,11 +801,16 @@ def test_bad_messages_are_dropped_and_the_viewer_goes_on(caplog: pytest.LogCaptu
         # a joint slider: a value off its range or not finite changes nothing
         q = viewer.q.copy()
         slider = viewer.joint_sliders[0]
-        for value in (math.nan, math.inf, slider.max + 1.0, -1e300):
+        for value in (math.nan, math.inf):
             slider.value = value
             assert len(_dropped(caplog)) == 1, value
             np.testing.assert_array_equal(viewer.q, q)
             assert slider.value == pytest.approx(round(q[0], 4))
+        # a finite value beyond the range is applied at the limit (issue 25)
+        for value, limit in ((slider.max + 1.0, robot.upper[0]), (-1e300, robot.lower[0])):
+            slider.value = value
+            assert not _dropped(caplog) and viewer.q[0] == limit
+            assert slider.value == pytest.approx(round(limit, 4))
         slider.value = 0.25
         assert viewer.q[0] == 0.25 and not _dropped(caplog)
 

@@ -66,7 +66,7 @@ from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
 from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
 from .page import DRAWN_LABEL, PAGE_HTML
 from .plots import CurvePlot, curve_plot
-from .scene import RobotScene
+from .scene import NEAR_LIMIT, RobotScene
 
 __all__ = ["RobotViewer", "free_port"]
 
@@ -147,6 +147,21 @@ def _finite_in(value: object, lo: float, hi: float) -> float | None:
         return None
     slack = 1e-9 * max(1.0, hi - lo)
     if not (math.isfinite(x) and lo - slack <= x <= hi + slack):
+        return None
+    return min(max(x, lo), hi)
+
+
+def _finite_clamped(value: object, lo: float, hi: float) -> float | None:
+    """``value`` as a float clamped to [lo, hi] when it is a finite real number (a value
+    typed beyond a joint's limit is applied at the limit); None for anything else (NaN,
+    inf, text, bool)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond the floats: clamped by its sign
+        return hi if value > 0 else lo
+    if not math.isfinite(x):
         return None
     return min(max(x, lo), hi)
 
@@ -366,6 +381,17 @@ class RobotViewer:
         :data:`SCENE_WAIT` s for one first)."""
         return self._ready.wait(timeout)
 
+    def near_limits(self, q: npt.ArrayLike) -> np.ndarray:
+        """(n,) bool: the joints of q (n,) within NEAR_LIMIT of their range from a limit
+        (a joint without finite limits never is)."""
+        x = np.asarray(q, dtype=float)
+        lo, hi = self.robot.lower, self.robot.upper
+        span = hi - lo
+        with np.errstate(invalid="ignore"):
+            margin = NEAR_LIMIT * span
+            out = np.isfinite(span) & ((x - lo <= margin) | (hi - x <= margin))
+        return np.asarray(out, dtype=bool)
+
     def set_q(self, q: npt.ArrayLike) -> None:
         """Show joint values q (updates sliders, scene and read-outs)."""
         self.show(q, source="set")
@@ -379,7 +405,10 @@ class RobotViewer:
         puts the target gizmo at the tool unless the arm is following it.
         """
         with self._lock:
-            self.q = self.robot.check_q(q, batch=False).copy()
+            # every posture held is within the joint limits (a typed value, a pasted q or a
+            # replayed run beyond them is shown at the limit)
+            x = self.robot.check_q(q, batch=False)
+            self.q = np.clip(x, self.robot.lower, self.robot.upper)
             if source != "drag":
                 self._follower_stop()
                 T = self._poses(self.q)[-1]
@@ -558,7 +587,9 @@ class RobotViewer:
             self._updating = False
 
     def _on_joint(self, i: int, value: object) -> None:
-        """Joint slider i moved to ``value`` (within the slider's range, finite)."""
+        """Joint slider i moved to ``value``, or it was typed into its box: a finite value
+        is clamped to the joint's range before anything is drawn or measured, and the box
+        then shows the value applied."""
         if self._updating:
             return
         with self._lock:
@@ -566,10 +597,10 @@ class RobotViewer:
                 self._drop("joint slider", value, f"no joint {i + 1}")
                 return
             s = self.joint_sliders[i]
-            x = _finite_in(value, float(s.min), float(s.max))
+            x = _finite_clamped(value, float(s.min), float(s.max))
             if x is None:
                 self._drop(f"joint slider {i + 1}", value,
-                           f"valid: a number from {s.min:g} to {s.max:g}")  # fmt: skip
+                           f"valid: a finite number (applied within {s.min:g} to {s.max:g})")  # fmt: skip
                 self._sync_sliders()
                 return
             q = self.q.copy()
@@ -834,15 +865,19 @@ class RobotViewer:
         block = self._jacobian_block(J6, kind)
         cap = 3.0 * ELLIPSOID_SIZE * self._reach() / self._scales[kind]
         shape = ellipsoid_shape(block, kind, cap=cap)
+        near = self.near_limits(self.q)
         with self.server.atomic():
+            self.scene.set_near_limits(near)
             self.scene.update(frames, shape, self._scales[kind], info.color)
         J = J6[list(r.task.rows)]
         S = np.abs(np.linalg.svd(J, compute_uv=False))
         w = float(np.prod(S)) if S.size == r.m else 0.0
         cond = "inf" if S[-1] <= 1e-12 * max(S[0], 1e-300) else f"{S[0] / S[-1]:.3g}"
         semi = ", ".join(f"{v:.3g}" for v in shape.semi_axes[: block.shape[0]])
+        names = [j.name for j, nr in zip(r.joints, near, strict=True) if nr]
+        at = f"  \nnear a limit (red on the arm): {', '.join(names)}" if names else ""
         self.readout.content = (f"**{r.name}** (n = {r.n}, task {r.task.name})  \n"
-                                f"w = {w:.4g}, condition number {cond}")  # fmt: skip
+                                f"w = {w:.4g}, condition number {cond}{at}")  # fmt: skip
         lines = self._draw_frames(cap)
         self.legend.content = (
             f'<div style="font-size:0.8em;line-height:1.35;padding:0 0.75em">'

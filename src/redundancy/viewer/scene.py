@@ -19,18 +19,23 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ..geometry.clearance import clearances
 from ..geometry.shapes import Capsule, Obstacle, Sphere
 from ..robot import Robot
 from .ellipsoids import EllipsoidShape
 
-__all__ = ["LINK_COLOR", "PEDESTAL_COLOR", "RobotScene", "wxyz"]
+__all__ = ["LIMIT_COLOR", "LINK_COLOR", "NEAR_LIMIT", "PEDESTAL_COLOR", "RobotScene", "wxyz"]
 
 LINK_COLOR = (90, 140, 220)
 JOINT_COLOR = (70, 110, 190)
 PEDESTAL_COLOR = (110, 110, 118)
 PLATE_COLOR = (80, 80, 86)
+#: the ring of a joint within :data:`NEAR_LIMIT` of its range from a limit
+LIMIT_COLOR = (230, 60, 40)
+#: a joint this fraction of its range (or nearer) from a limit is marked on the arm
+NEAR_LIMIT = 0.05
 ELLIPSOID_OPACITY = 0.3  # the wrist stays visible through a 3-D ellipsoid
 ELLIPSE_OPACITY = 0.75  # a planar ellipse lies over the links' plane
 
@@ -147,6 +152,9 @@ class RobotScene:
         # named frames' ellipsoids: (name, mesh, outline) and their last placement
         self._frame_nodes: list[tuple[str, Any, Any]] = []
         self._frame_last: list[tuple[np.ndarray, EllipsoidShape, float]] | None = None
+        # a red sphere at each joint, shown while that joint is near a limit
+        self._limit_nodes: list[Any] = []
+        self._near = np.zeros(robot.n, dtype=bool)
 
     @property
     def visual_handles(self) -> list[tuple[Any, Any]]:
@@ -170,6 +178,7 @@ class RobotScene:
         if self._built:
             return
         self.build_links(with_capsules=with_capsules)
+        self.build_limit_marks()
         self.build_ellipsoid(color)
         self.build_obstacles()
         self._built = True
@@ -243,6 +252,28 @@ class RobotScene:
                                         LINK_COLOR, thickness=2 * r)  # fmt: skip
             joint = sc.add_icosphere(f"/robot/joint{i}", radius=r, color=JOINT_COLOR)
             self._links.append((g.frame, link, (joint, a)))
+
+    def build_limit_marks(self) -> None:
+        """A red sphere at each joint, hidden until the joint comes near a limit."""
+        radii = [float(g.capsule.radius) for g in self.robot.geometry]
+        r = 1.7 * max(radii, default=0.03)
+        for k in range(self.robot.n):
+            self._limit_nodes.append(self.scene.add_icosphere(
+                f"/robot/limit{k}", radius=r, color=LIMIT_COLOR, subdivisions=2,
+                opacity=0.85, visible=bool(self._near[k])))  # fmt: skip
+
+    def set_near_limits(self, near: npt.ArrayLike) -> None:
+        """Mark the joints ``near`` (n,) bool as near a limit (the rest unmarked)."""
+        new = np.asarray(near, dtype=bool).copy()
+        for k, node in enumerate(self._limit_nodes):
+            if new[k] != self._near[k]:
+                node.visible = bool(new[k])
+        self._near = new
+
+    @property
+    def near_limits(self) -> np.ndarray:
+        """(n,) bool: the joints marked as near a limit."""
+        return self._near.copy()
 
     def build_visuals(self) -> int:
         """Add the URDF's visual meshes; the number that could be read."""
@@ -325,6 +356,8 @@ class RobotScene:
             q = wxyz(F[:3, :3])
             link.position, link.wxyz = F[:3, 3], q
             joint.position = F[:3, :3] @ a + F[:3, 3]
+        for k, node in enumerate(self._limit_nodes):
+            node.position = frames[k, :3, 3]
         for vm, handle in self._visuals:
             F = base if vm.frame < 0 else frames[vm.frame]
             handle.position = F[:3, 3]
