@@ -689,6 +689,88 @@ def test_follow_law_steps_stay_within_limits_without_a_browser() -> None:
             assert np.linalg.norm(rd.tool_pose(panda, x)[:3, 3] - goal[:3, 3]) < 1e-3
 
 
+#: the viewer's default Panda posture when issue 25 was filed (the middle of each range
+#: plus 0.3 rad, clipped): its tool 0.76 m from the shoulder
+ISSUE_25_Q0 = [0.3, 0.3, 0.3, -1.2708, 0.3, 2.1675, 0.3]
+
+
+def _follow_to_end(f: Any, q: np.ndarray, trace: list[np.ndarray]) -> tuple[np.ndarray, Any]:
+    x, status = q.copy(), None
+    for _ in range(5000):
+        x, status = f.advance(x, trace=trace)
+        if status.state != "moving":
+            break
+    return x, status
+
+
+def _goal_above(robot: Any, q: Any, d: Any) -> np.ndarray:
+    T = rd.tool_pose(robot, np.asarray(q, float)).copy()
+    T[:3, 3] += np.asarray(d, float)
+    return T
+
+
+def test_follow_reports_stall() -> None:
+    """Before: a pseudoinverse follow that stopped short of a reachable target, a joint
+    at its limit, said "the tool holds the closest point it can within the joint
+    limits". Now it says "stalled at D mm", names the joints at their limits, says that a
+    bounded IK search reaches the target, and keeps the best posture reached."""
+    from redundancy.viewer.follow import Follower, bounded_ik
+
+    panda = rd.get_model("panda")
+    q = np.array(ISSUE_25_Q0)
+    for dz, reachable in ((-0.8, True), (-1.0, False)):
+        f = Follower(panda, "pseudoinverse")
+        goal = _goal_above(panda, q, [0.0, 0.0, dz])
+        f.set_goal(goal)
+        trace: list[np.ndarray] = [q.copy()]
+        x, status = _follow_to_end(f, q, trace)
+        text = status.describe()
+        assert status.state == "stalled", text
+        assert "stalled at" in text and "closest point" not in text
+        assert status.at_limits and all(name in text for name in status.at_limits)
+        lo, hi = panda.lower + 1e-3, panda.upper - 1e-3
+        at = [
+            j.name for j, v, a, b in zip(panda.joints, x, lo, hi, strict=True) if v <= a or v >= b
+        ]
+        assert list(status.at_limits) == at
+        assert status.ik_reaches is reachable
+        _, ik_err = bounded_ik(panda, [x, q], goal)  # from the best posture and the start
+        assert (ik_err < f.settings.tolerance) is reachable
+        # the best posture reached, not the last: no posture of the trace was closer
+        dist = [np.linalg.norm(rd.tool_pose(panda, p)[:3, 3] - goal[:3, 3]) for p in trace]
+        assert status.position_error <= min(dist) + 2e-3
+
+
+def test_follow_reaches_what_ik_reaches() -> None:
+    """Before: under qp-manipulability the 80 mm upward goal from the default posture
+    ended "out of reach" 2.57 mm short (pseudoinverse got there). Now the follow ends at
+    the target to 1 mm, within the limits; and so does every seeded goal that a bounded
+    least-squares search from the start reaches to 1 mm."""
+    from redundancy.viewer.follow import Follower, bounded_ik
+
+    panda = rd.get_model("panda")
+    q = np.array(ISSUE_25_Q0)
+    rng = np.random.default_rng(25)
+    offsets = [np.array([0.0, 0.0, 0.08])]
+    offsets += [d / np.linalg.norm(d) * rng.uniform(0.03, 0.12) for d in rng.normal(size=(11, 3))]
+    checked = 0
+    for d in offsets:
+        goal = _goal_above(panda, q, d)
+        x_ik, _ = bounded_ik(panda, [q], goal)
+        if np.linalg.norm(rd.tool_pose(panda, x_ik)[:3, 3] - goal[:3, 3]) >= 1e-3:
+            continue  # beyond what the search reaches: not a case of this property
+        checked += 1
+        f = Follower(panda)
+        f.set_goal(goal)
+        trace: list[np.ndarray] = []
+        x, status = _follow_to_end(f, q, trace)
+        assert status.state == "arrived", (d, status.describe())
+        assert np.linalg.norm(rd.tool_pose(panda, x)[:3, 3] - goal[:3, 3]) < 1e-3
+        assert "target reached" in status.describe()
+        assert _within_limits(panda, trace)
+    assert checked >= 4
+
+
 def test_self_motion_with_several_redundant_degrees_follows_w() -> None:
     """Panda, position task (4 redundant degrees): the slider's path is the one along
     which w rises (a fixed null vector can be joint 7 alone, where w does not change)."""

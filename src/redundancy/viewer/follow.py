@@ -7,15 +7,27 @@ towards the goal pose: q is clamped to the joint limits after every step, and
 a step at a limit does not end the follow (``stop_at_limit=False``). The
 viewer calls it again and again from a worker thread, drawing after each call,
 so that the arm moves smoothly towards the target while the gizmo is dragged
-and after it is let go. The follow ends when ``reach`` reports arrival (sum of
-the task's |e| below ``tolerance``), or when the error has stopped falling
-for ``stall_steps`` steps: then the target is beyond what the arm can reach
-within its limits, and the tool stays at the closest point it got to
-("out of reach").
+and after it is let go.
+
+The follow ends truthfully (issue 25). It keeps the best posture it reached,
+not the last. It ends "arrived" when ``reach`` reports arrival (sum of the
+task's |e| below ``tolerance``). When the error has stopped falling for
+``stall_steps`` steps, a bounded inverse-kinematics search
+(:func:`bounded_ik`: least squares on the pose error within the joint limits,
+from the best posture and from the follow's start) tells the two cases apart:
+
+* the search gets within ``tolerance``: the target is reachable. Under a law
+  that takes that posture (the default, ``settings.rescue``), the arm moves
+  there along a straight joint-space path (inside the limits' box) and
+  arrives; under another law the follow ends "stalled" at the law's best
+  posture, naming the joints at their limits (the law stopped short);
+* it does not: "out of reach", at the closer of the law's best and the
+  search's posture (under the default law), with both distances.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import MutableSequence, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -25,12 +37,21 @@ import numpy.typing as npt
 
 from ..control.base import Controller
 from ..control.reach import ReachSettings, reach
+from ..control.reach_kernels import servo_command
 from ..control.registry import law_names, make_controller
 from ..errors import InputError, RedundancyError
-from ..kinematics import tool_pose
+from ..kinematics import forward_kinematics, tool_pose
 from ..robot import Robot
 
-__all__ = ["DEFAULT_LAW", "FollowSettings", "FollowStatus", "Follower", "follow_laws"]
+__all__ = [
+    "DEFAULT_LAW",
+    "FollowSettings",
+    "FollowStatus",
+    "Follower",
+    "bounded_ik",
+    "follow_laws",
+    "pose_error",
+]
 
 #: the default: the constrained QP law (velocity dampers at the joint limits)
 DEFAULT_LAW = "qp-manipulability"
@@ -61,6 +82,10 @@ class FollowSettings:
         stall_steps: steps over which the error must fall by ``stall_gain`` [m + rad]
             for the follow to go on.
         stall_gain: see ``stall_steps``.
+        rescue: laws that, when they stall short of a target the bounded IK search
+            reaches, move on to the search's posture (the others end "stalled").
+        path_step: the largest joint change per step of that path [rad or m].
+        limit_band: a joint this close to a limit counts as at it [rad or m].
     """
 
     dt: float = 0.05
@@ -69,6 +94,9 @@ class FollowSettings:
     tolerance: float = 2e-4
     stall_steps: int = 40
     stall_gain: float = 1e-4
+    rescue: tuple[str, ...] = (DEFAULT_LAW,)
+    path_step: float = 0.02
+    limit_band: float = 1e-3
 
     def reach_settings(self) -> ReachSettings:
         return ReachSettings(gain=self.gain, threshold=self.tolerance, dt=self.dt,
@@ -80,29 +108,103 @@ class FollowStatus:
     """Where a follow stands.
 
     Attributes:
-        state: "moving", "arrived", "out of reach" or "failed" (the law gave no finite
-            step).
+        state: "moving", "arrived", "stalled" (the law stopped short of a target the
+            bounded IK search reaches), "out of reach" (the search does not get within
+            the tolerance either) or "failed" (the law gave no finite step).
         position_error: distance tool - target [m].
         rotation_error: angle between the tool's and the goal's orientation [rad].
         steps: servo steps taken since the target was last moved.
+        at_limits: the joints at a limit (within ``limit_band``) at the end.
+        ik_error: the bounded IK search's distance to the target [m] (NaN: not run).
+        tolerance: the arrival tolerance, sum of the task's |e| [m + rad].
+        law: the law followed with.
+        ik_reaches: whether the bounded IK search got within the tolerance.
     """
 
     state: str
     position_error: float
     rotation_error: float
     steps: int
+    at_limits: tuple[str, ...] = ()
+    ik_error: float = math.nan
+    tolerance: float = math.nan
+    law: str = ""
+    ik_reaches: bool = False
 
     def describe(self) -> str:
         """One line for the panel."""
         mm = 1000.0 * self.position_error
+        deg = math.degrees(self.rotation_error)
+        limits = (f"; at their limits: {', '.join(self.at_limits)}" if self.at_limits
+                  else "; no joint at a limit")  # fmt: skip
+        tol = (f" (tolerance: sum of |e| below {self.tolerance:.2g} m + rad)"
+               if self.tolerance > 0 else "")  # fmt: skip
         if self.state == "arrived":
-            return f"target reached: tool {mm:.2f} mm from it"
+            return f"target reached: tool {mm:.2f} mm, {deg:.2f}° from it{tol}"
+        if self.state == "stalled":
+            d = 1000.0 * self.ik_error
+            where = (f"a bounded IK search reaches it ({d:.2f} mm)" if self.ik_reaches
+                     else f"a bounded IK search gets {d:.1f} mm (out of reach within the limits)")  # fmt: skip
+            return (f"**stalled at {mm:.1f} mm**: {self.law or 'the law'} stops short; "
+                    f"{where}{limits}")  # fmt: skip
         if self.state == "out of reach":
-            return (f"**target out of reach**: the tool holds the closest point it can "
-                    f"within the joint limits, {mm:.1f} mm from the target")  # fmt: skip
+            ik = (f"; a bounded IK search gets no closer than {1000.0 * self.ik_error:.1f} mm"
+                  if math.isfinite(self.ik_error) else "")  # fmt: skip
+            return (f"**target out of reach** within the joint limits: the tool stops "
+                    f"{mm:.1f} mm from it{ik}{limits}")  # fmt: skip
         if self.state == "failed":
             return f"the law gave no finite step here; the tool stopped {mm:.1f} mm from the target"
         return f"following: {mm:.1f} mm to go"
+
+
+def pose_error(robot: Robot, q: npt.ArrayLike, goal: np.ndarray) -> tuple[float, np.ndarray]:
+    """The servo's error at q (n,) for the goal pose (4, 4): (sum of the task's |e|
+    [m + rad], the error vector on the task rows (m,), base frame), as ``reach`` measures
+    arrival."""
+    frames = forward_kinematics(robot, np.asarray(q, dtype=float))
+    rows = np.asarray(robot.task.rows, dtype=np.int64)
+    nu = np.zeros(6)
+    err = float(servo_command(frames, goal, rows, 1.0, nu))
+    return err, nu[rows]
+
+
+def bounded_ik(
+    robot: Robot, starts: Sequence[np.ndarray], goal: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """A bounded least-squares IK search for the goal pose (4, 4) from each posture of
+    ``starts`` (each (n,)): ``scipy.optimize.least_squares`` on the servo's error, within
+    the joint limits (its dogbox method: here far faster than trf, which crawls along a
+    bound). The best posture found (n,) and its error sum |e| [m + rad]."""
+    from scipy.optimize import least_squares
+
+    from ..kinematics import kernels as K
+
+    c = robot.chain
+    rows = np.asarray(robot.task.rows, dtype=np.int64)
+    Tg = np.ascontiguousarray(goal, dtype=float)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.inf)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.inf)
+    frames = np.empty((c.n + 1, 4, 4))
+    nu = np.zeros(6)
+
+    def residual(x: np.ndarray) -> np.ndarray:  # the servo's error on the task rows
+        K.forward(np.ascontiguousarray(x, dtype=float), c.parents, c.axes, c.types, frames)
+        servo_command(frames, Tg, rows, 1.0, nu)
+        return nu[rows].copy()
+
+    best_q, best = np.asarray(starts[0], dtype=float).copy(), math.inf
+    for q0 in starts:
+        x0 = np.clip(np.asarray(q0, dtype=float), lo, hi)
+        try:
+            sol = least_squares(residual, x0, bounds=(lo, hi), method="dogbox",
+                                xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=600)  # fmt: skip
+        except (ValueError, FloatingPointError):  # a non-finite residual
+            continue
+        x = np.clip(sol.x, lo, hi)
+        err = pose_error(robot, x, goal)[0]
+        if math.isfinite(err) and err < best:
+            best_q, best = x, err
+    return best_q, best
 
 
 class Follower:
@@ -125,9 +227,7 @@ class Follower:
         self.law = law
         self._controller = self._build(law)
         self._goal: np.ndarray | None = None
-        self._steps = 0
-        self._best = np.inf
-        self._best_step = 0
+        self._reset()
 
     def _build(self, law: str) -> Controller:
         try:
@@ -156,9 +256,16 @@ class Follower:
                 + ("" if T.shape != (4, 4) else " with non-finite values")
             )
         self._goal = T
+        self._reset()
+
+    def _reset(self) -> None:
         self._steps = 0
         self._best = np.inf
         self._best_step = 0
+        self._best_q: np.ndarray | None = None
+        self._start_q: np.ndarray | None = None
+        self._path: list[np.ndarray] = []
+        self._ik_error = math.nan
 
     def clear(self) -> None:
         """No goal: the follow stops."""
@@ -173,6 +280,76 @@ class Follower:
         x = self.robot.check_q(q, batch=False)
         reach(self._controller, x, tool_pose(self.robot, x), self._reach)
 
+    def at_limits(self, q: np.ndarray) -> tuple[str, ...]:
+        """The names of the joints of q (n,) at a limit (within ``limit_band``)."""
+        r, band = self.robot, self.settings.limit_band
+        at = (q <= r.lower + band) | (q >= r.upper - band)
+        return tuple(j.name for j, a in zip(r.joints, at, strict=True) if a)
+
+    def _status(
+        self, state: str, q: np.ndarray, ik_error: float = math.nan, ik_reaches: bool = False
+    ) -> FollowStatus:
+        goal = self._need_goal()
+        T = tool_pose(self.robot, q)
+        pos = float(np.linalg.norm(goal[:3, 3] - T[:3, 3]))
+        R = goal[:3, :3] @ T[:3, :3].T
+        rot = math.acos(max(-1.0, min(1.0, 0.5 * (float(np.trace(R)) - 1.0))))
+        return FollowStatus(state, pos, rot, self._steps, self.at_limits(q), ik_error,
+                            self.settings.tolerance, self.law, ik_reaches)  # fmt: skip
+
+    def _end(self, q: np.ndarray) -> tuple[np.ndarray, FollowStatus]:
+        """The law has stalled: the bounded IK search decides what the follow says."""
+        goal = self._need_goal()
+        s = self.settings
+        best_q = q if self._best_q is None else self._best_q
+        starts = [best_q] + ([self._start_q] if self._start_q is not None else [])
+        q_ik, ik_err = bounded_ik(self.robot, starts, goal)
+        ik = self._status("moving", q_ik)
+        ik_pos = ik.position_error
+        rescue = self.law in s.rescue
+        if ik_err < s.tolerance:
+            if not rescue:
+                return best_q, self._status("stalled", best_q, ik_pos, ik_reaches=True)
+            # the law's own posture falls short: move on to the search's along a
+            # straight joint-space path (inside the box of the limits)
+            self._path_to(q, q_ik)
+            return q, self._status("moving", q)
+        closer = ik.position_error + ik.rotation_error
+        if rescue and closer < self._best:
+            self._path_to(q, q_ik)
+            self._ik_error = ik_pos
+            return q, self._status("moving", q)
+        if not rescue and closer < self._best - max(1e-3, 0.1 * self._best):
+            # beyond reach all the same, but the law stopped well short of what it could get
+            return best_q, self._status("stalled", best_q, ik_pos)
+        return best_q, self._status("out of reach", best_q, ik_pos)
+
+    def _path_to(self, q: np.ndarray, q_ik: np.ndarray) -> None:
+        """A straight joint-space path q -> q_ik (inside the box of the limits), steps of at
+        most ``path_step``."""
+        k = max(1, math.ceil(float(np.max(np.abs(q_ik - q))) / self.settings.path_step))
+        self._path = [q + (q_ik - q) * (i / k) for i in range(1, k + 1)]
+
+    def _walk(self, trace: MutableSequence[np.ndarray] | None) -> tuple[np.ndarray, FollowStatus]:
+        """The next steps along the path to the search's posture."""
+        goal = self._need_goal()
+        s = self.settings
+        take, self._path = self._path[: s.steps], self._path[s.steps :]
+        if trace is not None:
+            trace.extend(p.copy() for p in take)
+        q = take[-1]
+        self._steps += len(take)
+        if self._path:
+            return q, self._status("moving", q)
+        if pose_error(self.robot, q, goal)[0] < s.tolerance:
+            return q, self._status("arrived", q)
+        return q, self._status("out of reach", q, self._ik_error)
+
+    def _need_goal(self) -> np.ndarray:
+        if self._goal is None:
+            raise InputError("the follower has no goal: call set_goal first")
+        return self._goal
+
     def advance(
         self, q: npt.ArrayLike, trace: MutableSequence[np.ndarray] | None = None
     ) -> tuple[np.ndarray, FollowStatus]:
@@ -182,19 +359,28 @@ class Follower:
         """
         if self._goal is None:
             raise InputError("the follower has no goal: call set_goal first")
+        if self._path:
+            return self._walk(trace)
         s = self.settings
-        res = reach(self._controller, q, self._goal, self._reach)
+        x = self.robot.check_q(q, batch=False)
+        if self._start_q is None:
+            self._start_q = x.copy()
+        res = reach(self._controller, x, self._goal, self._reach)
         if trace is not None:
             trace.extend(p.copy() for p in res.path[1:])
         self._steps += res.steps
-        pos, rot = res.position_error, res.rotation_error
+        q_end = res.q_final
         if res.arrived:
-            return res.q_final, FollowStatus("arrived", pos, rot, self._steps)
-        err = pos + rot
-        if err < self._best - s.stall_gain:
-            self._best, self._best_step = err, self._steps
-        elif self._steps - self._best_step >= s.stall_steps:
-            return res.q_final, FollowStatus("out of reach", pos, rot, self._steps)
+            return q_end, self._status("arrived", q_end)
+        err = res.position_error + res.rotation_error
+        if self._best_q is None or err < self._best:
+            if err < self._best - s.stall_gain:
+                self._best_step = self._steps
+            self._best, self._best_q = err, q_end.copy()
+        if self._steps - self._best_step >= s.stall_steps:
+            return self._end(q_end)
         if res.outcome == "failed":  # a step that was not finite, or a singular solve
-            return res.q_final, FollowStatus("failed", pos, rot, self._steps)
-        return res.q_final, FollowStatus("moving", pos, rot, self._steps)
+            best = self._best_q if self._best_q is not None else q_end
+            return best, self._status("failed", best)
+        return q_end, FollowStatus("moving", res.position_error, res.rotation_error,
+                                   self._steps, law=self.law)  # fmt: skip
