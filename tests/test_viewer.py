@@ -410,6 +410,58 @@ def test_typed_value_is_clamped(browser: Any, tmp_path: Path) -> None:
         viewer.close()
 
 
+@pytest.mark.slow
+def test_preparing_message(browser: Any) -> None:
+    """Before: on an empty numba cache the drag was dead for about 25 s and the panel said
+    "drag the gizmo at the tool"; the self-motion slot was empty. Now, until the follow
+    law is ready (held back here as a slow compile would), the panel says "preparing
+    drag-follow…", the self-motion slot says what it computes, and a drag made meanwhile
+    is applied once the law is ready."""
+    import threading
+
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.app import COMPUTING_CURVE
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    follower = viewer._follower
+    gate = threading.Event()
+    warm = follower.warm
+
+    def slow_warm(q: Any) -> None:
+        gate.wait(120)
+        warm(q)
+
+    follower.warm = slow_warm  # type: ignore[method-assign]
+    try:
+        assert viewer.self_motion_note.content == COMPUTING_CURVE
+        assert viewer.self_motion_note.visible
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(viewer.url)
+        page.get_by_text("condition number").first.wait_for(timeout=60_000)
+        page.get_by_text("preparing drag-follow").first.wait_for(timeout=10_000)
+        assert not viewer.follow_ready
+        tool, q = viewer.tool_position, viewer.q.copy()
+        target = tool + np.array([0.0, 0.0, 0.05])
+        _drag_to(viewer, target.tolist())
+        time.sleep(1.0)
+        np.testing.assert_array_equal(viewer.q, q)  # not yet: the law is not ready
+        page.get_by_text("preparing drag-follow").first.wait_for(timeout=10_000)
+        _wait(lambda: viewer.self_motion_plot is not None, what="self-motion plot")
+        assert not viewer.self_motion_note.visible  # the plot took the note's place
+        gate.set()
+        _wait(lambda: viewer.follow_status is not None and viewer.follow_status.state == "arrived",
+              what="the early drag applied")  # fmt: skip
+        assert viewer.follow_ready
+        np.testing.assert_allclose(viewer.tool_position, target, atol=1e-3)
+        page.get_by_text("target reached").first.wait_for(timeout=10_000)
+        assert page.get_by_text("preparing drag-follow").count() == 0
+        page.close()
+    finally:
+        gate.set()
+        viewer.close()
+
+
 def _time_view_command(browser: Any, env: dict[str, str]) -> tuple[float, float, str]:
     """(address line, panel shown) [s] from the spawn of ``view panda`` with ``env``, and the
     command's "page ready" line; the command is then stopped with SIGTERM, as a clean stop.
@@ -769,6 +821,40 @@ def test_follow_reaches_what_ik_reaches() -> None:
         assert "target reached" in status.describe()
         assert _within_limits(panda, trace)
     assert checked >= 4
+
+
+def test_default_panda_posture_has_margin() -> None:
+    """Before: the viewer started the Panda with its tool 0.76 m from the shoulder (reach
+    about 0.86 m), and a first 80 mm move up ended "out of reach". Now it starts at
+    Franka's ready posture, from which the drag-follow reaches a 15 cm move in each of 26
+    directions (the orientation held) to 1 mm, within the limits."""
+    import itertools
+
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.follow import Follower
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port())
+    try:
+        q = viewer.q.copy()
+    finally:
+        viewer.close()
+    shoulder = rd.forward_kinematics(panda, q)[1, :3, 3]
+    assert np.linalg.norm(rd.tool_pose(panda, q)[:3, 3] - shoulder) < 0.6
+    old = np.array(ISSUE_25_Q0)
+    assert np.linalg.norm(rd.tool_pose(panda, old)[:3, 3] - shoulder) > 0.7
+    for d in itertools.product((-1.0, 0.0, 1.0), repeat=3):
+        if not any(d):
+            continue
+        move = 0.15 * np.array(d) / np.linalg.norm(d)
+        goal = _goal_above(panda, q, move)
+        f = Follower(panda)
+        f.set_goal(goal)
+        trace: list[np.ndarray] = []
+        x, status = _follow_to_end(f, q, trace)
+        assert status.state == "arrived", (d, status.describe())
+        assert np.linalg.norm(rd.tool_pose(panda, x)[:3, 3] - goal[:3, 3]) < 1e-3
+        assert _within_limits(panda, trace)
 
 
 def test_self_motion_with_several_redundant_degrees_follows_w() -> None:

@@ -66,6 +66,7 @@ from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
 from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
 from .page import DRAWN_LABEL, PAGE_HTML
 from .plots import CurvePlot, curve_plot
+from .postures import default_posture
 from .scene import NEAR_LIMIT, RobotScene
 
 __all__ = ["RobotViewer", "free_port"]
@@ -78,6 +79,14 @@ DRAWN_WAIT = 5.0
 #: seconds the heavy background work waits after the scene was sent for the page's
 #: "scene drawn" (viser's client builds the scene in 1-7 s here, software WebGL) [s]
 SCENE_DRAWN_WAIT = 12.0
+#: the follow panel's line until the follow law is ready
+PREPARING = ("preparing drag-follow… (loading the follow law; a drag made now is applied "
+             "once it is ready)")  # fmt: skip
+#: the follow panel's line once it is
+READY = "drag the gizmo at the tool"
+#: what the self-motion slot says until its first plot
+COMPUTING_CURVE = ("computing w along the self-motion (the tool held, the arm moved through "
+                   "its null space)…")  # fmt: skip
 
 log = logging.getLogger(__name__)
 
@@ -252,10 +261,8 @@ class RobotViewer:
         self.frames = names
         self._tool_frame = names[0] if self._tree else robot.tips[0]
         self._reach_m: float | None = None
-        if q0 is None:
-            lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
-            hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-            q0 = np.clip(0.5 * (lo + hi) + 0.3, lo, hi)
+        if q0 is None:  # a known model's ready posture, else the middle of the ranges
+            q0 = default_posture(robot)
         try:  # q0 is checked in full (check_q) once the server listens
             q_ref = np.array(q0, dtype=float)
         except (TypeError, ValueError):
@@ -265,6 +272,7 @@ class RobotViewer:
             None if self._tree else Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
         )
         self._ready = threading.Event()
+        self._follow_ready = threading.Event()  # the follow law's kernels are loaded
         self._connected = threading.Event()  # a first browser has connected
         self._drawn = threading.Event()  # a browser has painted the panel
         self._scene_drawn = threading.Event()  # and then built the scene
@@ -375,6 +383,11 @@ class RobotViewer:
         """The last drag-follow's status (None before the first drag)."""
         return self._status
 
+    @property
+    def follow_ready(self) -> bool:
+        """Whether the follow law is ready (its kernels loaded): a drag before that waits."""
+        return self._follow_ready.is_set()
+
     def wait_ready(self, timeout: float = 60.0) -> bool:
         """Wait until the background preparation is done: scene nodes and meshes sent,
         the list of laws, the follow law's kernels (without a browser, the scene waits
@@ -478,6 +491,9 @@ class RobotViewer:
         self.null_slider.on_update(
             self._guard("self-motion slider", lambda: self._on_null(self.null_slider.value))
         )
+        self.self_motion_note = gui.add_markdown(
+            COMPUTING_CURVE, visible=r.redundancy >= 1 and not self._tree
+        )
         self._w_plot = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8),
                                      label="w along the self-motion",
                                      visible=r.redundancy >= 1 and not self._tree)  # fmt: skip
@@ -503,7 +519,7 @@ class RobotViewer:
             if follower is not None:
                 self.law.on_update(self._guard("law menu", self._on_law))
             self.follow_text = gui.add_markdown(
-                "drag the gizmo at the tool"
+                PREPARING
                 if follower is not None
                 else "the drag-follow needs a serial chain (load one with --tip)"
             )
@@ -727,6 +743,7 @@ class RobotViewer:
                 if self._curve_q is q:  # not superseded meanwhile
                     self._curve = plot
                     self._draw_marker()
+                    self.self_motion_note.visible = False
             log.debug("self-motion plot sent")
 
         self._curves.submit(job)
@@ -767,6 +784,8 @@ class RobotViewer:
             goal[:3, 3] = p
             follower.set_goal(goal)
             self._status = FollowStatus("moving", np.nan, np.nan, 0)
+            if not self._follow_ready.is_set():
+                self.follow_text.content = PREPARING
             self._follow_wake.set()
 
     def _put_target(self, p: np.ndarray) -> None:
@@ -797,6 +816,8 @@ class RobotViewer:
             return
         while not self._closed:
             self._follow_wake.wait(0.5)
+            if not self._follow_ready.wait(0.5):  # a drag made now waits for the law
+                continue
             self._follow_wake.clear()
             while not self._closed:
                 try:
@@ -932,8 +953,14 @@ class RobotViewer:
             if not self._closed and follower is not None:
                 follower.warm(q)
                 log.debug("follow law %s ready", follower.law)
+                with self._lock:
+                    self._follow_ready.set()
+                    if follower.goal is None:
+                        self.follow_text.content = READY
+                    self._follow_wake.set()  # a drag made while it was loading
         finally:
             self._page_started.set()
+            self._follow_ready.set()
             self._ready.set()
 
     def _list_laws(self, q: np.ndarray) -> None:
