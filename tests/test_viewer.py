@@ -857,6 +857,47 @@ def test_default_panda_posture_has_margin() -> None:
         assert _within_limits(panda, trace)
 
 
+def test_posture_tools_and_hints(
+    capsys: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
+) -> None:
+    """The posture folder: "copy q" and "copy tool pose" print a line that reads back as
+    the posture and the pose; "paste q" applies n numbers within the limits (a copied line
+    works; a wrong count is dropped); "home" goes back to the start. The law menu's hint
+    is the registry's description of the law chosen."""
+    import ast
+
+    from redundancy.control.registry import CONTROLLERS
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.app import SELF_MOTION_HINT
+
+    caplog.set_level(logging.WARNING, logger="redundancy")
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        line = viewer.copy_q()
+        assert line in capsys.readouterr().out and viewer.copied.value == line
+        np.testing.assert_allclose(ast.literal_eval(line.split("=", 1)[1].strip()), PANDA_Q0)
+        line = viewer.copy_tool_pose()
+        assert line in capsys.readouterr().out
+        T = np.array(ast.literal_eval(line.split("=", 1)[1].strip()))
+        np.testing.assert_allclose(T, rd.tool_pose(panda, viewer.q), atol=1e-5)
+        other = [5.0, 0.1, -0.2, -1.5, 0.3, 1.2, 0.0]  # joint 1 beyond its limit
+        viewer.paste.value = "q = [" + ", ".join(map(str, other)) + "]"
+        expect = np.clip(other, panda.lower, panda.upper)
+        np.testing.assert_allclose(viewer.q, expect)
+        viewer.paste.value = "0.1 0.2"
+        assert any("paste q" in r.getMessage() for r in caplog.records)
+        np.testing.assert_allclose(viewer.q, expect)
+        viewer.home()
+        np.testing.assert_allclose(viewer.q, PANDA_Q0)
+        law = viewer._follower.law
+        assert CONTROLLERS[law] in viewer.law.hint
+        assert viewer.null_slider.hint == SELF_MOTION_HINT
+        assert "singularity" in viewer.hints.content
+    finally:
+        viewer.close()
+
+
 def test_self_motion_with_several_redundant_degrees_follows_w() -> None:
     """Panda, position task (4 redundant degrees): the slider's path is the one along
     which w rises (a fixed null vector can be joint 7 alone, where w does not change)."""

@@ -88,7 +88,24 @@ READY = "drag the gizmo at the tool"
 COMPUTING_CURVE = ("computing w along the self-motion (the tool held, the arm moved through "
                    "its null space)…")  # fmt: skip
 
+#: one-line hints under the read-outs
+HINTS = ('<div style="font-size:0.75em;opacity:0.75;padding:0 0.75em">'
+         "w = √det(J Jᵀ), Yoshikawa's manipulability: 0 at a singularity, larger is "
+         "farther from one · condition number σmax/σmin: 1 is isotropic, ∞ singular</div>")  # fmt: skip
+SELF_MOTION_HINT = ("moves the arm through its null space, the tool held; one unit is "
+                    "π rad along the self-motion")  # fmt: skip
+
 log = logging.getLogger(__name__)
+
+
+def _law_hint(name: str) -> str:
+    """The registry's one-line description of the law ``name`` (the menu's hint)."""
+    from ..control.registry import CONTROLLERS
+
+    try:
+        return f"{name}: {CONTROLLERS[name]}"
+    except KeyError:
+        return "the control law the arm follows with"
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -291,6 +308,8 @@ class RobotViewer:
             if on_listening is not None:
                 on_listening(self.url)
             self.q = robot.check_q(q0, batch=False).copy()
+            self.q = np.clip(self.q, robot.lower, robot.upper)
+            self._home = self.q.copy()
             self._build(robot)
         except BaseException:
             self.server.stop()
@@ -482,12 +501,14 @@ class RobotViewer:
         gui = self.server.gui
         r = self.robot
         self.readout = gui.add_markdown("")
+        self.hints = gui.add_html(HINTS)
         self.legend = gui.add_html("")
         self.ellipsoid = gui.add_dropdown("ellipsoid", tuple(self._kinds),
                                           initial_value=self._kinds[0])  # fmt: skip
         self.ellipsoid.on_update(self._guard("ellipsoid menu", lambda: self._redraw(None)))
         self.null_slider = gui.add_slider("self-motion", -1.0, 1.0, 0.02, 0.0,
-                                          disabled=r.redundancy < 1 or self._tree)  # fmt: skip
+                                          disabled=r.redundancy < 1 or self._tree,
+                                          hint=SELF_MOTION_HINT)  # fmt: skip
         self.null_slider.on_update(
             self._guard("self-motion slider", lambda: self._on_null(self.null_slider.value))
         )
@@ -515,7 +536,7 @@ class RobotViewer:
             name = follower.law if follower is not None else "none (a tree)"
             self.law = gui.add_dropdown("law", (name,), initial_value=name,
                                         disabled=follower is None,
-                                        hint="the control law the arm follows with")  # fmt: skip
+                                        hint=_law_hint(name))  # fmt: skip
             if follower is not None:
                 self.law.on_update(self._guard("law menu", self._on_law))
             self.follow_text = gui.add_markdown(
@@ -523,6 +544,7 @@ class RobotViewer:
                 if follower is not None
                 else "the drag-follow needs a serial chain (load one with --tip)"
             )
+        self._build_posture_tools()
         self.page = gui.add_html(PAGE_HTML)
         self._drawn_button = gui.add_button(DRAWN_LABEL)  # hidden; clicked by the page
         self._drawn_button.on_click(self._on_drawn)
@@ -533,6 +555,66 @@ class RobotViewer:
             disable_rotations=True,
         )  # fmt: skip
         self.target.on_update(self._guard("target", self._on_target))
+
+    def _build_posture_tools(self) -> None:
+        """The *posture* folder: copy q, copy the tool pose (printed to the server's console
+        and shown in the box, to select and copy), paste q, home."""
+        gui = self.server.gui
+        with gui.add_folder("posture", expand_by_default=False):
+            copy_q = gui.add_button("copy q", hint="print q [rad] to the console and below")
+            copy_T = gui.add_button("copy tool pose",
+                                    hint="print the tool's pose (4 x 4, base frame, m) to the "
+                                    "console and below")  # fmt: skip
+            self.copied = gui.add_text("copied", "", disabled=True)
+            self.paste = gui.add_text("paste q", "",
+                                      hint=f"{self.robot.n} numbers [rad or m], commas or "
+                                      "spaces; applied within the limits, Enter")  # fmt: skip
+            home = gui.add_button("home", hint="back to the start posture")
+        copy_q.on_click(self._guard("copy q", self.copy_q))
+        copy_T.on_click(self._guard("copy tool pose", self.copy_tool_pose))
+        self.paste.on_update(self._guard("paste q", self._on_paste))
+        home.on_click(self._guard("home", self.home))
+
+    def copy_q(self) -> str:
+        """q as one line ``q = [...]``, printed to the console and shown in the panel."""
+        with self._lock:
+            line = "q = [" + ", ".join(f"{v:.6g}" for v in self.q) + "]"
+        print(line, flush=True)
+        self.copied.value = line  # type: ignore[misc]
+        return line
+
+    def copy_tool_pose(self) -> str:
+        """The tool pose (4, 4) as one line ``T = [[...], ...]``, printed and shown."""
+        with self._lock:
+            T = self._poses(self.q)[-1]
+        line = "T = [" + ", ".join("[" + ", ".join(f"{v:.6g}" for v in row) + "]"
+                                   for row in T) + "]"  # fmt: skip
+        print(line, flush=True)
+        self.copied.value = line  # type: ignore[misc]
+        return line
+
+    def home(self) -> None:
+        """Show the start posture again."""
+        self.show(self._home, source="set")
+
+    def _on_paste(self) -> None:
+        """The paste box: n finite numbers (a ``q = [...]`` line as copied works too),
+        applied within the limits; anything else is dropped and the box cleared."""
+        if self._updating:
+            return
+        text = str(self.paste.value)
+        if not text.strip():
+            return
+        body = text.split("=", 1)[-1].strip().strip("[]()")
+        try:
+            q = np.array([float(t) for t in body.replace(",", " ").split()], dtype=float)
+        except ValueError:
+            q = np.empty(0)
+        if q.shape != (self.robot.n,) or not np.all(np.isfinite(q)):
+            self._drop("paste q box", text, f"valid: {self.robot.n} finite numbers")
+            self._set_quietly(self.paste, "")
+            return
+        self.show(q, source="set")
 
     def _joint_callback(self, i: int, slider: Any) -> Any:
         return self._guard(f"joint slider {i + 1}", lambda: self._on_joint(i, slider.value))
@@ -545,7 +627,7 @@ class RobotViewer:
     def _drop(self, what: str, value: object, why: str) -> None:
         log.warning("viewer: dropped the %s's value %s: %s", what, _shown(value), why)
 
-    def _guard(self, what: str, action: Callable[[], None]) -> Callable[[object], None]:
+    def _guard(self, what: str, action: Callable[[], object]) -> Callable[[object], None]:
         """A viser callback that runs ``action`` and logs (does not raise) what fails."""
 
         def callback(_event: object) -> None:
@@ -586,6 +668,8 @@ class RobotViewer:
             except InputError as exc:
                 self._drop("law menu", law, str(exc))
                 self._set_quietly(self.law, follower.law)
+                return
+            self.law.hint = _law_hint(str(law))
 
     def _set_quietly(self, handle: Any, value: float | str) -> None:
         self._updating = True
