@@ -399,12 +399,28 @@ def test_typed_value_is_clamped(browser: Any, tmp_path: Path) -> None:
         # the three joints at a limit are marked (red spheres on the arm, named in the panel)
         assert list(np.flatnonzero(viewer.scene.near_limits)) == sorted(typed)
         page.get_by_text("near a limit").first.wait_for(timeout=10_000)
+        close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice
+        for k in range(close.count()):
+            close.nth(k).click()
         page.wait_for_timeout(800)
         shot = _shot(page, tmp_path / "limits.png")
         red = (shot[..., 0] > 170) & (shot[..., 1] < 110) & (shot[..., 2] < 100)
         assert red[:, : VIEWPORT["width"] - 340].sum() > 50, "no red mark on the arm"
         if os.environ.get("REDUNDANCY_README_SHOT"):
             shutil.copy(tmp_path / "limits.png", ROOT / "docs" / "images" / "viewer-limits.png")
+        # the posture folder: "copy q" shows the posture applied, ready to copy
+        page.get_by_text("posture", exact=True).first.click()
+        page.get_by_role("button", name="copy q").click()
+        _wait(lambda: viewer.copied.value.startswith("q = ["), timeout=10, what="q copied")
+        line = viewer.copied.value
+        page.wait_for_function(
+            "t => [...document.querySelectorAll('input')].some(e => e.value === t)", arg=line
+        )
+        page.get_by_role("button", name="home").scroll_into_view_if_needed()
+        page.wait_for_timeout(500)
+        _shot(page, tmp_path / "posture.png")
+        if os.environ.get("REDUNDANCY_README_SHOT"):
+            shutil.copy(tmp_path / "posture.png", ROOT / "docs" / "images" / "viewer-posture.png")
         page.close()
     finally:
         viewer.close()

@@ -255,12 +255,14 @@ class RobotScene:
 
     def build_limit_marks(self) -> None:
         """A red sphere at each joint, hidden until the joint comes near a limit."""
-        radii = [float(g.capsule.radius) for g in self.robot.geometry]
-        r = 1.7 * max(radii, default=0.03)
-        for k in range(self.robot.n):
+        moving = [g for g in self.robot.geometry if g.frame >= 0]
+        common = float(np.median([g.capsule.radius for g in moving])) if moving else 0.03
+        for k in range(self.robot.n):  # a little larger than the link at the joint
+            own = [float(g.capsule.radius) for g in moving if g.frame == k]
+            r = 1.2 * min(max(own, default=common), 1.5 * common)
             self._limit_nodes.append(self.scene.add_icosphere(
                 f"/robot/limit{k}", radius=r, color=LIMIT_COLOR, subdivisions=2,
-                opacity=0.85, visible=bool(self._near[k])))  # fmt: skip
+                opacity=0.8, visible=bool(self._near[k])))  # fmt: skip
 
     def set_near_limits(self, near: npt.ArrayLike) -> None:
         """Mark the joints ``near`` (n,) bool as near a limit (the rest unmarked)."""
