@@ -360,6 +360,124 @@ def test_sliders_have_names_keys_move_only_the_slider_boxes_fit(browser: Any) ->
         viewer.close()
 
 
+def _number_box(page: Any, joint: str) -> Any:
+    """The number box next to the slider named ``joint``."""
+    return page.locator(f'xpath=//*[@role="slider" and @aria-label="{joint}"]'
+                        '/ancestor::*[.//input[@type="text"]][1]//input[@type="text"]').first  # fmt: skip
+
+
+@pytest.mark.slow
+def test_typed_value_is_clamped(browser: Any, tmp_path: Path) -> None:
+    """Before: 5, 0.5 and -9 typed into the Panda's boxes for joints 1, 4 and 2 were drawn
+    and measured (RobotViewer.q held them, the arm went through the floor). Now each is
+    clamped to its limit before it is drawn, the box shows the value applied, the w
+    read-out is that posture's, and the joints at a limit are marked on the arm."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        page = _open(browser, viewer)
+        typed = {0: 5.0, 3: 0.5, 1: -9.0}
+        for i, value in typed.items():
+            box = _number_box(page, panda.joints[i].name)
+            box.click()
+            box.fill(str(value))
+            box.press("Enter")
+            page.wait_for_timeout(300)
+        expect = np.array(PANDA_Q0)
+        for i, value in typed.items():
+            expect[i] = np.clip(value, panda.lower[i], panda.upper[i])
+        _wait(lambda: np.allclose(viewer.q, expect, atol=1e-9), timeout=20,
+              what=f"q at the clamped values {expect}, got {viewer.q}")  # fmt: skip
+        assert np.all(viewer.q >= panda.lower) and np.all(viewer.q <= panda.upper)
+        for i in typed:  # each box shows the value applied
+            shown = float(_number_box(page, panda.joints[i].name).input_value())
+            assert shown == pytest.approx(expect[i], abs=1e-4)
+        w = rd.manipulability(panda, viewer.q)
+        page.get_by_text(f"w = {w:.4g}").first.wait_for(timeout=10_000)
+        # the three joints at a limit are marked (red spheres on the arm, named in the panel)
+        assert list(np.flatnonzero(viewer.scene.near_limits)) == sorted(typed)
+        page.get_by_text("near a limit").first.wait_for(timeout=10_000)
+        close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice
+        for k in range(close.count()):
+            close.nth(k).click()
+        page.wait_for_timeout(800)
+        shot = _shot(page, tmp_path / "limits.png")
+        red = (shot[..., 0] > 170) & (shot[..., 1] < 110) & (shot[..., 2] < 100)
+        assert red[:, : VIEWPORT["width"] - 340].sum() > 50, "no red mark on the arm"
+        if os.environ.get("REDUNDANCY_README_SHOT"):
+            shutil.copy(tmp_path / "limits.png", ROOT / "docs" / "images" / "viewer-limits.png")
+        # the posture folder: "copy q" shows the posture applied, ready to copy
+        page.get_by_text("posture", exact=True).first.click()
+        page.get_by_role("button", name="copy q").click()
+        _wait(lambda: viewer.copied.value.startswith("q = ["), timeout=10, what="q copied")
+        line = viewer.copied.value
+        page.wait_for_function(
+            "t => [...document.querySelectorAll('input')].some(e => e.value === t)", arg=line
+        )
+        page.get_by_role("button", name="home").scroll_into_view_if_needed()
+        page.wait_for_timeout(500)
+        _shot(page, tmp_path / "posture.png")
+        if os.environ.get("REDUNDANCY_README_SHOT"):
+            shutil.copy(tmp_path / "posture.png", ROOT / "docs" / "images" / "viewer-posture.png")
+        page.close()
+    finally:
+        viewer.close()
+
+
+@pytest.mark.slow
+def test_preparing_message(browser: Any) -> None:
+    """Before: on an empty numba cache the drag was dead for about 25 s and the panel said
+    "drag the gizmo at the tool"; the self-motion slot was empty. Now, until the follow
+    law is ready (held back here as a slow compile would), the panel says "preparing
+    drag-follow…", the self-motion slot says what it computes, and a drag made meanwhile
+    is applied once the law is ready."""
+    import threading
+
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.app import COMPUTING_CURVE
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    follower = viewer._follower
+    gate = threading.Event()
+    warm = follower.warm
+
+    def slow_warm(q: Any) -> None:
+        gate.wait(120)
+        warm(q)
+
+    follower.warm = slow_warm  # type: ignore[method-assign]
+    try:
+        assert viewer.self_motion_note.content == COMPUTING_CURVE
+        assert viewer.self_motion_note.visible
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(viewer.url)
+        page.get_by_text("condition number").first.wait_for(timeout=60_000)
+        page.get_by_text("preparing drag-follow").first.wait_for(timeout=10_000)
+        assert not viewer.follow_ready
+        tool, q = viewer.tool_position, viewer.q.copy()
+        target = tool + np.array([0.0, 0.0, 0.05])
+        _drag_to(viewer, target.tolist())
+        time.sleep(1.0)
+        np.testing.assert_array_equal(viewer.q, q)  # not yet: the law is not ready
+        page.get_by_text("preparing drag-follow").first.wait_for(timeout=10_000)
+        _wait(lambda: viewer.self_motion_plot is not None, what="self-motion plot")
+        assert not viewer.self_motion_note.visible  # the plot took the note's place
+        gate.set()
+        _wait(lambda: viewer.follow_status is not None and viewer.follow_status.state == "arrived",
+              what="the early drag applied")  # fmt: skip
+        assert viewer.follow_ready
+        np.testing.assert_allclose(viewer.tool_position, target, atol=1e-3)
+        page.get_by_text("target reached").first.wait_for(timeout=10_000)
+        assert page.get_by_text("preparing drag-follow").count() == 0
+        page.close()
+    finally:
+        gate.set()
+        viewer.close()
+
+
 def _time_view_command(browser: Any, env: dict[str, str]) -> tuple[float, float, str]:
     """(address line, panel shown) [s] from the spawn of ``view panda`` with ``env``, and the
     command's "page ready" line; the command is then stopped with SIGTERM, as a clean stop.
@@ -639,6 +757,163 @@ def test_follow_law_steps_stay_within_limits_without_a_browser() -> None:
             assert np.linalg.norm(rd.tool_pose(panda, x)[:3, 3] - goal[:3, 3]) < 1e-3
 
 
+#: the viewer's default Panda posture when issue 25 was filed (the middle of each range
+#: plus 0.3 rad, clipped): its tool 0.76 m from the shoulder
+ISSUE_25_Q0 = [0.3, 0.3, 0.3, -1.2708, 0.3, 2.1675, 0.3]
+
+
+def _follow_to_end(f: Any, q: np.ndarray, trace: list[np.ndarray]) -> tuple[np.ndarray, Any]:
+    x, status = q.copy(), None
+    for _ in range(5000):
+        x, status = f.advance(x, trace=trace)
+        if status.state != "moving":
+            break
+    return x, status
+
+
+def _goal_above(robot: Any, q: Any, d: Any) -> np.ndarray:
+    T = rd.tool_pose(robot, np.asarray(q, float)).copy()
+    T[:3, 3] += np.asarray(d, float)
+    return T
+
+
+def test_follow_reports_stall() -> None:
+    """Before: a pseudoinverse follow that stopped short of a reachable target, a joint
+    at its limit, said "the tool holds the closest point it can within the joint
+    limits". Now it says "stalled at D mm", names the joints at their limits, says that a
+    bounded IK search reaches the target, and keeps the best posture reached."""
+    from redundancy.viewer.follow import Follower, bounded_ik
+
+    panda = rd.get_model("panda")
+    q = np.array(ISSUE_25_Q0)
+    for dz, reachable in ((-0.8, True), (-1.0, False)):
+        f = Follower(panda, "pseudoinverse")
+        goal = _goal_above(panda, q, [0.0, 0.0, dz])
+        f.set_goal(goal)
+        trace: list[np.ndarray] = [q.copy()]
+        x, status = _follow_to_end(f, q, trace)
+        text = status.describe()
+        assert status.state == "stalled", text
+        assert "stalled at" in text and "closest point" not in text
+        assert status.at_limits and all(name in text for name in status.at_limits)
+        lo, hi = panda.lower + 1e-3, panda.upper - 1e-3
+        at = [
+            j.name for j, v, a, b in zip(panda.joints, x, lo, hi, strict=True) if v <= a or v >= b
+        ]
+        assert list(status.at_limits) == at
+        assert status.ik_reaches is reachable
+        _, ik_err = bounded_ik(panda, [x, q], goal)  # from the best posture and the start
+        assert (ik_err < f.settings.tolerance) is reachable
+        # the best posture reached, not the last: no posture of the trace was closer
+        dist = [np.linalg.norm(rd.tool_pose(panda, p)[:3, 3] - goal[:3, 3]) for p in trace]
+        assert status.position_error <= min(dist) + 2e-3
+
+
+def test_follow_reaches_what_ik_reaches() -> None:
+    """Before: under qp-manipulability the 80 mm upward goal from the default posture
+    ended "out of reach" 2.57 mm short (pseudoinverse got there). Now the follow ends at
+    the target to 1 mm, within the limits; and so does every seeded goal that a bounded
+    least-squares search from the start reaches to 1 mm."""
+    from redundancy.viewer.follow import Follower, bounded_ik
+
+    panda = rd.get_model("panda")
+    q = np.array(ISSUE_25_Q0)
+    rng = np.random.default_rng(25)
+    offsets = [np.array([0.0, 0.0, 0.08])]
+    offsets += [d / np.linalg.norm(d) * rng.uniform(0.03, 0.12) for d in rng.normal(size=(11, 3))]
+    checked = 0
+    for d in offsets:
+        goal = _goal_above(panda, q, d)
+        x_ik, _ = bounded_ik(panda, [q], goal)
+        if np.linalg.norm(rd.tool_pose(panda, x_ik)[:3, 3] - goal[:3, 3]) >= 1e-3:
+            continue  # beyond what the search reaches: not a case of this property
+        checked += 1
+        f = Follower(panda)
+        f.set_goal(goal)
+        trace: list[np.ndarray] = []
+        x, status = _follow_to_end(f, q, trace)
+        assert status.state == "arrived", (d, status.describe())
+        assert np.linalg.norm(rd.tool_pose(panda, x)[:3, 3] - goal[:3, 3]) < 1e-3
+        assert "target reached" in status.describe()
+        assert _within_limits(panda, trace)
+    assert checked >= 4
+
+
+def test_default_panda_posture_has_margin() -> None:
+    """Before: the viewer started the Panda with its tool 0.76 m from the shoulder (reach
+    about 0.86 m), and a first 80 mm move up ended "out of reach". Now it starts at
+    Franka's ready posture, from which the drag-follow reaches a 15 cm move in each of 26
+    directions (the orientation held) to 1 mm, within the limits."""
+    import itertools
+
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.follow import Follower
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port())
+    try:
+        q = viewer.q.copy()
+    finally:
+        viewer.close()
+    shoulder = rd.forward_kinematics(panda, q)[1, :3, 3]
+    assert np.linalg.norm(rd.tool_pose(panda, q)[:3, 3] - shoulder) < 0.6
+    old = np.array(ISSUE_25_Q0)
+    assert np.linalg.norm(rd.tool_pose(panda, old)[:3, 3] - shoulder) > 0.7
+    for d in itertools.product((-1.0, 0.0, 1.0), repeat=3):
+        if not any(d):
+            continue
+        move = 0.15 * np.array(d) / np.linalg.norm(d)
+        goal = _goal_above(panda, q, move)
+        f = Follower(panda)
+        f.set_goal(goal)
+        trace: list[np.ndarray] = []
+        x, status = _follow_to_end(f, q, trace)
+        assert status.state == "arrived", (d, status.describe())
+        assert np.linalg.norm(rd.tool_pose(panda, x)[:3, 3] - goal[:3, 3]) < 1e-3
+        assert _within_limits(panda, trace)
+
+
+def test_posture_tools_and_hints(
+    capsys: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
+) -> None:
+    """The posture folder: "copy q" and "copy tool pose" print a line that reads back as
+    the posture and the pose; "paste q" applies n numbers within the limits (a copied line
+    works; a wrong count is dropped); "home" goes back to the start. The law menu's hint
+    is the registry's description of the law chosen."""
+    import ast
+
+    from redundancy.control.registry import CONTROLLERS
+    from redundancy.viewer import RobotViewer, free_port
+    from redundancy.viewer.app import SELF_MOTION_HINT
+
+    caplog.set_level(logging.WARNING, logger="redundancy")
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        line = viewer.copy_q()
+        assert line in capsys.readouterr().out and viewer.copied.value == line
+        np.testing.assert_allclose(ast.literal_eval(line.split("=", 1)[1].strip()), PANDA_Q0)
+        line = viewer.copy_tool_pose()
+        assert line in capsys.readouterr().out
+        T = np.array(ast.literal_eval(line.split("=", 1)[1].strip()))
+        np.testing.assert_allclose(T, rd.tool_pose(panda, viewer.q), atol=1e-5)
+        other = [5.0, 0.1, -0.2, -1.5, 0.3, 1.2, 0.0]  # joint 1 beyond its limit
+        viewer.paste.value = "q = [" + ", ".join(map(str, other)) + "]"
+        expect = np.clip(other, panda.lower, panda.upper)
+        np.testing.assert_allclose(viewer.q, expect)
+        viewer.paste.value = "0.1 0.2"
+        assert any("paste q" in r.getMessage() for r in caplog.records)
+        np.testing.assert_allclose(viewer.q, expect)
+        viewer.home()
+        np.testing.assert_allclose(viewer.q, PANDA_Q0)
+        law = viewer._follower.law
+        assert CONTROLLERS[law] in viewer.law.hint
+        assert viewer.null_slider.hint == SELF_MOTION_HINT
+        assert "singularity" in viewer.hints.content
+    finally:
+        viewer.close()
+
+
 def test_self_motion_with_several_redundant_degrees_follows_w() -> None:
     """Panda, position task (4 redundant degrees): the slider's path is the one along
     which w rises (a fixed null vector can be joint 7 alone, where w does not change)."""
@@ -751,11 +1026,16 @@ def test_bad_messages_are_dropped_and_the_viewer_goes_on(caplog: pytest.LogCaptu
         # a joint slider: a value off its range or not finite changes nothing
         q = viewer.q.copy()
         slider = viewer.joint_sliders[0]
-        for value in (math.nan, math.inf, slider.max + 1.0, -1e300):
+        for value in (math.nan, math.inf):
             slider.value = value
             assert len(_dropped(caplog)) == 1, value
             np.testing.assert_array_equal(viewer.q, q)
             assert slider.value == pytest.approx(round(q[0], 4))
+        # a finite value beyond the range is applied at the limit (issue 25)
+        for value, limit in ((slider.max + 1.0, robot.upper[0]), (-1e300, robot.lower[0])):
+            slider.value = value
+            assert not _dropped(caplog) and viewer.q[0] == limit
+            assert slider.value == pytest.approx(round(limit, 4))
         slider.value = 0.25
         assert viewer.q[0] == 0.25 and not _dropped(caplog)
 

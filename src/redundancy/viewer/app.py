@@ -66,7 +66,8 @@ from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
 from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
 from .page import DRAWN_LABEL, PAGE_HTML
 from .plots import CurvePlot, curve_plot
-from .scene import RobotScene
+from .postures import default_posture
+from .scene import NEAR_LIMIT, RobotScene
 
 __all__ = ["RobotViewer", "free_port"]
 
@@ -78,8 +79,33 @@ DRAWN_WAIT = 5.0
 #: seconds the heavy background work waits after the scene was sent for the page's
 #: "scene drawn" (viser's client builds the scene in 1-7 s here, software WebGL) [s]
 SCENE_DRAWN_WAIT = 12.0
+#: the follow panel's line until the follow law is ready
+PREPARING = ("preparing drag-follow… (loading the follow law; a drag made now is applied "
+             "once it is ready)")  # fmt: skip
+#: the follow panel's line once it is
+READY = "drag the gizmo at the tool"
+#: what the self-motion slot says until its first plot
+COMPUTING_CURVE = ("computing w along the self-motion (the tool held, the arm moved through "
+                   "its null space)…")  # fmt: skip
+
+#: one-line hints under the read-outs
+HINTS = ('<div style="font-size:0.75em;opacity:0.75;padding:0 0.75em">'
+         "w = √det(J Jᵀ), Yoshikawa's manipulability: 0 at a singularity, larger is "
+         "farther from one · condition number σmax/σmin: 1 is isotropic, ∞ singular</div>")  # fmt: skip
+SELF_MOTION_HINT = ("moves the arm through its null space, the tool held; one unit is "
+                    "π rad along the self-motion")  # fmt: skip
 
 log = logging.getLogger(__name__)
+
+
+def _law_hint(name: str) -> str:
+    """The registry's one-line description of the law ``name`` (the menu's hint)."""
+    from ..control.registry import CONTROLLERS
+
+    try:
+        return f"{name}: {CONTROLLERS[name]}"
+    except KeyError:
+        return "the control law the arm follows with"
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -147,6 +173,21 @@ def _finite_in(value: object, lo: float, hi: float) -> float | None:
         return None
     slack = 1e-9 * max(1.0, hi - lo)
     if not (math.isfinite(x) and lo - slack <= x <= hi + slack):
+        return None
+    return min(max(x, lo), hi)
+
+
+def _finite_clamped(value: object, lo: float, hi: float) -> float | None:
+    """``value`` as a float clamped to [lo, hi] when it is a finite real number (a value
+    typed beyond a joint's limit is applied at the limit); None for anything else (NaN,
+    inf, text, bool)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond the floats: clamped by its sign
+        return hi if value > 0 else lo
+    if not math.isfinite(x):
         return None
     return min(max(x, lo), hi)
 
@@ -237,10 +278,8 @@ class RobotViewer:
         self.frames = names
         self._tool_frame = names[0] if self._tree else robot.tips[0]
         self._reach_m: float | None = None
-        if q0 is None:
-            lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
-            hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-            q0 = np.clip(0.5 * (lo + hi) + 0.3, lo, hi)
+        if q0 is None:  # a known model's ready posture, else the middle of the ranges
+            q0 = default_posture(robot)
         try:  # q0 is checked in full (check_q) once the server listens
             q_ref = np.array(q0, dtype=float)
         except (TypeError, ValueError):
@@ -250,6 +289,7 @@ class RobotViewer:
             None if self._tree else Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
         )
         self._ready = threading.Event()
+        self._follow_ready = threading.Event()  # the follow law's kernels are loaded
         self._connected = threading.Event()  # a first browser has connected
         self._drawn = threading.Event()  # a browser has painted the panel
         self._scene_drawn = threading.Event()  # and then built the scene
@@ -268,6 +308,8 @@ class RobotViewer:
             if on_listening is not None:
                 on_listening(self.url)
             self.q = robot.check_q(q0, batch=False).copy()
+            self.q = np.clip(self.q, robot.lower, robot.upper)
+            self._home = self.q.copy()
             self._build(robot)
         except BaseException:
             self.server.stop()
@@ -360,11 +402,27 @@ class RobotViewer:
         """The last drag-follow's status (None before the first drag)."""
         return self._status
 
+    @property
+    def follow_ready(self) -> bool:
+        """Whether the follow law is ready (its kernels loaded): a drag before that waits."""
+        return self._follow_ready.is_set()
+
     def wait_ready(self, timeout: float = 60.0) -> bool:
         """Wait until the background preparation is done: scene nodes and meshes sent,
         the list of laws, the follow law's kernels (without a browser, the scene waits
         :data:`SCENE_WAIT` s for one first)."""
         return self._ready.wait(timeout)
+
+    def near_limits(self, q: npt.ArrayLike) -> np.ndarray:
+        """(n,) bool: the joints of q (n,) within NEAR_LIMIT of their range from a limit
+        (a joint without finite limits never is)."""
+        x = np.asarray(q, dtype=float)
+        lo, hi = self.robot.lower, self.robot.upper
+        span = hi - lo
+        with np.errstate(invalid="ignore"):
+            margin = NEAR_LIMIT * span
+            out = np.isfinite(span) & ((x - lo <= margin) | (hi - x <= margin))
+        return np.asarray(out, dtype=bool)
 
     def set_q(self, q: npt.ArrayLike) -> None:
         """Show joint values q (updates sliders, scene and read-outs)."""
@@ -379,7 +437,10 @@ class RobotViewer:
         puts the target gizmo at the tool unless the arm is following it.
         """
         with self._lock:
-            self.q = self.robot.check_q(q, batch=False).copy()
+            # every posture held is within the joint limits (a typed value, a pasted q or a
+            # replayed run beyond them is shown at the limit)
+            x = self.robot.check_q(q, batch=False)
+            self.q = np.clip(x, self.robot.lower, self.robot.upper)
             if source != "drag":
                 self._follower_stop()
                 T = self._poses(self.q)[-1]
@@ -440,14 +501,19 @@ class RobotViewer:
         gui = self.server.gui
         r = self.robot
         self.readout = gui.add_markdown("")
+        self.hints = gui.add_html(HINTS)
         self.legend = gui.add_html("")
         self.ellipsoid = gui.add_dropdown("ellipsoid", tuple(self._kinds),
                                           initial_value=self._kinds[0])  # fmt: skip
         self.ellipsoid.on_update(self._guard("ellipsoid menu", lambda: self._redraw(None)))
         self.null_slider = gui.add_slider("self-motion", -1.0, 1.0, 0.02, 0.0,
-                                          disabled=r.redundancy < 1 or self._tree)  # fmt: skip
+                                          disabled=r.redundancy < 1 or self._tree,
+                                          hint=SELF_MOTION_HINT)  # fmt: skip
         self.null_slider.on_update(
             self._guard("self-motion slider", lambda: self._on_null(self.null_slider.value))
+        )
+        self.self_motion_note = gui.add_markdown(
+            COMPUTING_CURVE, visible=r.redundancy >= 1 and not self._tree
         )
         self._w_plot = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8),
                                      label="w along the self-motion",
@@ -470,14 +536,15 @@ class RobotViewer:
             name = follower.law if follower is not None else "none (a tree)"
             self.law = gui.add_dropdown("law", (name,), initial_value=name,
                                         disabled=follower is None,
-                                        hint="the control law the arm follows with")  # fmt: skip
+                                        hint=_law_hint(name))  # fmt: skip
             if follower is not None:
                 self.law.on_update(self._guard("law menu", self._on_law))
             self.follow_text = gui.add_markdown(
-                "drag the gizmo at the tool"
+                PREPARING
                 if follower is not None
                 else "the drag-follow needs a serial chain (load one with --tip)"
             )
+        self._build_posture_tools()
         self.page = gui.add_html(PAGE_HTML)
         self._drawn_button = gui.add_button(DRAWN_LABEL)  # hidden; clicked by the page
         self._drawn_button.on_click(self._on_drawn)
@@ -488,6 +555,66 @@ class RobotViewer:
             disable_rotations=True,
         )  # fmt: skip
         self.target.on_update(self._guard("target", self._on_target))
+
+    def _build_posture_tools(self) -> None:
+        """The *posture* folder: copy q, copy the tool pose (printed to the server's console
+        and shown in the box, to select and copy), paste q, home."""
+        gui = self.server.gui
+        with gui.add_folder("posture", expand_by_default=False):
+            copy_q = gui.add_button("copy q", hint="print q [rad] to the console and below")
+            copy_T = gui.add_button("copy tool pose",
+                                    hint="print the tool's pose (4 x 4, base frame, m) to the "
+                                    "console and below")  # fmt: skip
+            self.copied = gui.add_text("copied", "", disabled=True)
+            self.paste = gui.add_text("paste q", "",
+                                      hint=f"{self.robot.n} numbers [rad or m], commas or "
+                                      "spaces; applied within the limits, Enter")  # fmt: skip
+            home = gui.add_button("home", hint="back to the start posture")
+        copy_q.on_click(self._guard("copy q", self.copy_q))
+        copy_T.on_click(self._guard("copy tool pose", self.copy_tool_pose))
+        self.paste.on_update(self._guard("paste q", self._on_paste))
+        home.on_click(self._guard("home", self.home))
+
+    def copy_q(self) -> str:
+        """q as one line ``q = [...]``, printed to the console and shown in the panel."""
+        with self._lock:
+            line = "q = [" + ", ".join(f"{v:.6g}" for v in self.q) + "]"
+        print(line, flush=True)
+        self.copied.value = line  # type: ignore[misc]
+        return line
+
+    def copy_tool_pose(self) -> str:
+        """The tool pose (4, 4) as one line ``T = [[...], ...]``, printed and shown."""
+        with self._lock:
+            T = self._poses(self.q)[-1]
+        line = "T = [" + ", ".join("[" + ", ".join(f"{v:.6g}" for v in row) + "]"
+                                   for row in T) + "]"  # fmt: skip
+        print(line, flush=True)
+        self.copied.value = line  # type: ignore[misc]
+        return line
+
+    def home(self) -> None:
+        """Show the start posture again."""
+        self.show(self._home, source="set")
+
+    def _on_paste(self) -> None:
+        """The paste box: n finite numbers (a ``q = [...]`` line as copied works too),
+        applied within the limits; anything else is dropped and the box cleared."""
+        if self._updating:
+            return
+        text = str(self.paste.value)
+        if not text.strip():
+            return
+        body = text.split("=", 1)[-1].strip().strip("[]()")
+        try:
+            q = np.array([float(t) for t in body.replace(",", " ").split()], dtype=float)
+        except ValueError:
+            q = np.empty(0)
+        if q.shape != (self.robot.n,) or not np.all(np.isfinite(q)):
+            self._drop("paste q box", text, f"valid: {self.robot.n} finite numbers")
+            self._set_quietly(self.paste, "")
+            return
+        self.show(q, source="set")
 
     def _joint_callback(self, i: int, slider: Any) -> Any:
         return self._guard(f"joint slider {i + 1}", lambda: self._on_joint(i, slider.value))
@@ -500,7 +627,7 @@ class RobotViewer:
     def _drop(self, what: str, value: object, why: str) -> None:
         log.warning("viewer: dropped the %s's value %s: %s", what, _shown(value), why)
 
-    def _guard(self, what: str, action: Callable[[], None]) -> Callable[[object], None]:
+    def _guard(self, what: str, action: Callable[[], object]) -> Callable[[object], None]:
         """A viser callback that runs ``action`` and logs (does not raise) what fails."""
 
         def callback(_event: object) -> None:
@@ -541,6 +668,8 @@ class RobotViewer:
             except InputError as exc:
                 self._drop("law menu", law, str(exc))
                 self._set_quietly(self.law, follower.law)
+                return
+            self.law.hint = _law_hint(str(law))
 
     def _set_quietly(self, handle: Any, value: float | str) -> None:
         self._updating = True
@@ -558,7 +687,9 @@ class RobotViewer:
             self._updating = False
 
     def _on_joint(self, i: int, value: object) -> None:
-        """Joint slider i moved to ``value`` (within the slider's range, finite)."""
+        """Joint slider i moved to ``value``, or it was typed into its box: a finite value
+        is clamped to the joint's range before anything is drawn or measured, and the box
+        then shows the value applied."""
         if self._updating:
             return
         with self._lock:
@@ -566,10 +697,10 @@ class RobotViewer:
                 self._drop("joint slider", value, f"no joint {i + 1}")
                 return
             s = self.joint_sliders[i]
-            x = _finite_in(value, float(s.min), float(s.max))
+            x = _finite_clamped(value, float(s.min), float(s.max))
             if x is None:
                 self._drop(f"joint slider {i + 1}", value,
-                           f"valid: a number from {s.min:g} to {s.max:g}")  # fmt: skip
+                           f"valid: a finite number (applied within {s.min:g} to {s.max:g})")  # fmt: skip
                 self._sync_sliders()
                 return
             q = self.q.copy()
@@ -696,6 +827,7 @@ class RobotViewer:
                 if self._curve_q is q:  # not superseded meanwhile
                     self._curve = plot
                     self._draw_marker()
+                    self.self_motion_note.visible = False
             log.debug("self-motion plot sent")
 
         self._curves.submit(job)
@@ -736,6 +868,8 @@ class RobotViewer:
             goal[:3, 3] = p
             follower.set_goal(goal)
             self._status = FollowStatus("moving", np.nan, np.nan, 0)
+            if not self._follow_ready.is_set():
+                self.follow_text.content = PREPARING
             self._follow_wake.set()
 
     def _put_target(self, p: np.ndarray) -> None:
@@ -766,6 +900,8 @@ class RobotViewer:
             return
         while not self._closed:
             self._follow_wake.wait(0.5)
+            if not self._follow_ready.wait(0.5):  # a drag made now waits for the law
+                continue
             self._follow_wake.clear()
             while not self._closed:
                 try:
@@ -834,15 +970,19 @@ class RobotViewer:
         block = self._jacobian_block(J6, kind)
         cap = 3.0 * ELLIPSOID_SIZE * self._reach() / self._scales[kind]
         shape = ellipsoid_shape(block, kind, cap=cap)
+        near = self.near_limits(self.q)
         with self.server.atomic():
+            self.scene.set_near_limits(near)
             self.scene.update(frames, shape, self._scales[kind], info.color)
         J = J6[list(r.task.rows)]
         S = np.abs(np.linalg.svd(J, compute_uv=False))
         w = float(np.prod(S)) if S.size == r.m else 0.0
         cond = "inf" if S[-1] <= 1e-12 * max(S[0], 1e-300) else f"{S[0] / S[-1]:.3g}"
         semi = ", ".join(f"{v:.3g}" for v in shape.semi_axes[: block.shape[0]])
+        names = [j.name for j, nr in zip(r.joints, near, strict=True) if nr]
+        at = f"  \nnear a limit (red on the arm): {', '.join(names)}" if names else ""
         self.readout.content = (f"**{r.name}** (n = {r.n}, task {r.task.name})  \n"
-                                f"w = {w:.4g}, condition number {cond}")  # fmt: skip
+                                f"w = {w:.4g}, condition number {cond}{at}")  # fmt: skip
         lines = self._draw_frames(cap)
         self.legend.content = (
             f'<div style="font-size:0.8em;line-height:1.35;padding:0 0.75em">'
@@ -897,8 +1037,14 @@ class RobotViewer:
             if not self._closed and follower is not None:
                 follower.warm(q)
                 log.debug("follow law %s ready", follower.law)
+                with self._lock:
+                    self._follow_ready.set()
+                    if follower.goal is None:
+                        self.follow_text.content = READY
+                    self._follow_wake.set()  # a drag made while it was loading
         finally:
             self._page_started.set()
+            self._follow_ready.set()
             self._ready.set()
 
     def _list_laws(self, q: np.ndarray) -> None:
