@@ -51,10 +51,10 @@ _ONE.setflags(write=False)
 class Task:
     """A least-squares term of a step: subclass and give ``error`` and ``jacobian``.
 
-    Attributes:
-        frames: the frame names the task reads from the :class:`KinematicState`.
-        gain: alpha in (0, 1], the fraction of the error removed per step.
-        weight: a scalar, or (k,) costs of the error's rows.
+    A subclass sets (or inherits) three class or instance attributes: ``frames``, the
+    frame names the task reads from the :class:`KinematicState`; ``gain``, alpha in
+    (0, 1], the fraction of the error removed per step; and ``weight``, a scalar or (k,)
+    costs of the error's rows.
     """
 
     frames: tuple[str, ...] = ()
