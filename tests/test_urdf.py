@@ -61,7 +61,11 @@ def test_urdf_limits_and_geometry() -> None:
     np.testing.assert_allclose(robot.upper, catalog.upper)
     np.testing.assert_allclose(robot.velocity_limits, catalog.velocity_limits)
     assert {g.name for g in robot.geometry} >= {f"panda_link{i}" for i in range(8)}
-    assert all(g.capsule.radius > 0.01 for g in robot.geometry)
+    assert all(g.capsule.radius > 0.01 for g in robot.geometry if g.name.startswith("panda_link"))
+    # past the tip: the hand and the fingers (small boxes) at their locked position
+    assert {"panda_hand", "panda_leftfinger", "panda_rightfinger"} <= {
+        g.name for g in robot.geometry
+    }
 
 
 def test_mesh_bounding_capsule_encloses_the_mesh() -> None:

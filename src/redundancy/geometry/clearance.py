@@ -1,4 +1,10 @@
-"""Clearances between a robot's link capsules and obstacles [m]."""
+"""Clearances between a robot's links and obstacles [m].
+
+Two modes: ``"exact"`` measures each link's own collision shape (its URDF primitive or
+its mesh's convex hull, through coal; a catalog link is its capsule) and ``"capsules"``
+the link capsules, which enclose those shapes, so that their clearance is never above
+the exact one (the fast path of the compiled control laws).
+"""
 
 from __future__ import annotations
 
@@ -6,12 +12,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
+from ..errors import InputError, NumericalError
 from ..robot import Robot
 from .distance import separating_normal, signed_distance
 from .shapes import Capsule, Obstacle
 
-__all__ = ["Clearance", "clearances", "frame_pose", "link_capsules"]
+__all__ = ["MODES", "Clearance", "clearance", "clearances", "frame_pose", "link_capsules"]
+
+#: The clearance modes: the links' exact shapes (coal), or their enclosing capsules.
+MODES = ("exact", "capsules")
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,8 +54,15 @@ def link_capsules(robot: Robot, frames: np.ndarray) -> list[Capsule]:
     return [g.capsule.transformed(frame_pose(robot, frames, g.frame)) for g in robot.geometry]
 
 
-def clearances(robot: Robot, frames: np.ndarray, obstacles: Sequence[Obstacle]) -> list[Clearance]:
-    """Every link-obstacle pair's signed distance."""
+def clearances(
+    robot: Robot, frames: np.ndarray, obstacles: Sequence[Obstacle], mode: str = "capsules"
+) -> list[Clearance]:
+    """Every link-obstacle pair's signed distance, from the frames (n + 1, 4, 4) of
+    forward kinematics, in ``mode`` ("capsules" or "exact")."""
+    if mode not in MODES:
+        raise InputError(f"clearance mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if mode == "exact":
+        return _exact_clearances(robot, frames, obstacles)
     out = []
     for li, (g, cap) in enumerate(zip(robot.geometry, link_capsules(robot, frames), strict=True)):
         for oi, ob in enumerate(obstacles):
@@ -52,3 +70,49 @@ def clearances(robot: Robot, frames: np.ndarray, obstacles: Sequence[Obstacle]) 
             out.append(Clearance(prox.distance, g.name, li, ob.name, oi, prox.point_a, prox.point_b,
                                  g.frame))  # fmt: skip
     return out
+
+
+def _exact_clearances(
+    robot: Robot, frames: np.ndarray, obstacles: Sequence[Obstacle]
+) -> list[Clearance]:
+    from .exact import coal_shape, obstacle_shape, pair_distance
+
+    obs = [obstacle_shape(ob.shape) for ob in obstacles]
+    out = []
+    for li, g in enumerate(robot.geometry):
+        shape, local = coal_shape(g)
+        T = frame_pose(robot, frames, g.frame) @ local
+        for oi, (ob, (osh, oT)) in enumerate(zip(obstacles, obs, strict=True)):
+            d, pa, pb = pair_distance(shape, T, osh, oT)
+            out.append(Clearance(d, g.name, li, ob.name, oi, pa, pb, g.frame))
+    return out
+
+
+def clearance(
+    robot: Robot, q: npt.ArrayLike, obstacles: Sequence[Obstacle], mode: str = "exact"
+) -> Clearance | None:
+    """The smallest signed distance [m] between the robot's links at joint values q (n,)
+    and the obstacles (negative: minus the deepest penetration), with its link, obstacle
+    and witness points; None without obstacles or link geometry.
+
+    ``mode``: "exact" (default; the links' own shapes through coal, to about 1e-9 m) or
+    "capsules" (the enclosing link capsules: never above the exact value).
+
+    Raises:
+        InputError: an unknown mode, bad q, or "exact" without coal installed.
+        NumericalError: a distance that is not finite.
+    """
+    from ..kinematics import forward_kinematics
+
+    if mode not in MODES:
+        raise InputError(f"clearance mode must be one of {', '.join(MODES)}, got {mode!r}")
+    frames = forward_kinematics(robot, np.asarray(q, dtype=float).reshape(-1))
+    cs = clearances(robot, frames, obstacles, mode)
+    if not cs:
+        return None
+    best = min(cs, key=lambda c: c.distance)
+    if not np.isfinite(best.distance):
+        raise NumericalError(
+            f"clearance is not finite ({best.distance}) at q = {np.asarray(q).tolist()}"
+        )
+    return best

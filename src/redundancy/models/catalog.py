@@ -109,6 +109,28 @@ _PANDA_BODIES = (
 )  # fmt: skip
 
 
+# The Panda's link capsules [m]: (link, frame, end a, end b, radius) in the frame of
+# joint i (-1 = base), which are the link frames of example-robot-data's
+# panda_description/urdf/panda.urdf (modified DH). Each encloses the convex hull of that
+# link's collision mesh (meshes/collision/link0..7.stl, hand.stl); "panda_fingers"
+# encloses both fingers' collision boxes at q_finger = 0 together. Fitted by
+# geometry.links.enclosing_capsule (400 directions, 300 refinements), ends rounded to
+# 0.1 mm and the radius rounded up; tests/test_collision.py re-derives the enclosure
+# from the meshes.
+_PANDA_CAPSULES = (
+    ("panda_link0", -1, (-0.0566, -0.0002, 0.0191), (-0.0016, 0.0001, 0.0514), 0.1053),
+    ("panda_link1", 0, (-0.0011, -0.0005, -0.141), (-0.0004, -0.0541, 0.0041), 0.0762),
+    ("panda_link2", 1, (-0.0017, -0.1434, 0.0013), (0.0001, 0.0007, 0.0535), 0.0765),
+    ("panda_link3", 2, (0.0016, 0.0015, -0.0821), (0.083, 0.0428, 0.001), 0.0695),
+    ("panda_link4", 3, (-0.0815, 0.0828, 0.0004), (-0.0004, 0.0, 0.0421), 0.0698),
+    ("panda_link5", 4, (-0.0006, 0.0105, -0.2442), (0.0002, 0.0638, 0.0032), 0.0675),
+    ("panda_link6", 5, (0.0228, 0.0065, 0.0045), (0.0872, 0.0088, 0.0003), 0.0752),
+    ("panda_link7", 6, (-0.005, -0.0049, 0.0737), (0.0335, 0.0336, 0.0784), 0.0494),
+    ("panda_hand", 6, (-0.0598, -0.06, 0.1268), (0.0442, 0.0442, 0.1374), 0.0485),
+    ("panda_fingers", 6, (0.0, -0.0, 0.1664), (0.0, 0.0, 0.1978), 0.0283),
+)
+
+
 def _panda_inertia() -> Inertia:
     bodies = []
     for mass, com, (xx, xy, xz, yy, yz, zz) in _PANDA_BODIES:
@@ -145,15 +167,18 @@ def _panda() -> Robot:
             "Franka Emika Panda: modified DH parameters, joint position and velocity limits "
             "from the Franka Control Interface documentation (robot and interface "
             "specifications), with its joint torque limits; tool point at the flange, "
-            "d = 0.107 m; inertia of example-robot-data's panda.urdf; link capsules sized "
-            "here to enclose the links"
+            "d = 0.107 m; inertia of example-robot-data's panda.urdf; link capsules "
+            "fitted to enclose the convex hulls of its collision meshes, the hand and "
+            "fingers included"
         ),
     )
     joints = tuple(
         replace(j, effort_limit=e) for j, e in zip(robot.joints, _PANDA_EFFORT, strict=True)
     )
     robot = replace(robot, joints=joints, inertia=_panda_inertia())
-    return capsules_along_links(robot, (0.08, 0.07, 0.07, 0.07, 0.065, 0.06, 0.055, 0.05))
+    return robot.with_geometry(
+        [LinkGeometry(name, f, Capsule(a, b, r)) for name, f, a, b, r in _PANDA_CAPSULES]
+    )
 
 
 def _iiwa14() -> Robot:

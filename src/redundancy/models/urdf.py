@@ -5,8 +5,9 @@ moving joint below the base but those below a gripper joint, or with ``tips=`` (
 ``tip=``) the joints on the paths to those links. Fixed joints are folded into the next
 joint's origin (or the frames); revolute, continuous and prismatic joints become the
 robot's joints with the file's limits, in depth-first order. Every link below the base
-is a named frame. Collision geometry (boxes, cylinders, spheres; meshes by their
-bounding capsule) of the links on the tips' paths becomes the link capsules.
+is a named frame. Every placed link's collision geometry (boxes, cylinders, spheres;
+meshes as their convex hull), those past the tips at their locked position included,
+becomes the link geometry: the exact shape, and an enclosing capsule for the fast path.
 
 The links' inertial elements become the chain's bodies (:class:`Inertia`): a
 link fixed to joint i's link is lumped into body i, and so are the links
@@ -29,7 +30,7 @@ from xml.etree import ElementTree
 import numpy as np
 
 from ..errors import InputError, ModelError
-from ..geometry.links import LinkGeometry, VisualMesh, bounding_capsule
+from ..geometry.links import ExactShape, LinkGeometry, VisualMesh, enclosing_capsule
 from ..geometry.shapes import Capsule
 from ..inertia import Inertia, RigidBody
 from ..parsing import parse_number, parse_numbers
@@ -77,22 +78,31 @@ def _box_corners(size: np.ndarray) -> np.ndarray:
     return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
 
 
-def _collision_capsules(path: Path, link: Any, frame_T: np.ndarray) -> list[Capsule]:
-    """Capsules (in the moving frame) of one link's collision elements."""
+def _collision_capsules(
+    path: Path, link: Any, frame_T: np.ndarray
+) -> list[tuple[Capsule, ExactShape]]:
+    """One link's collision elements in the moving frame: each as its exact shape (a
+    primitive, or a mesh's convex hull) and a capsule that encloses it (the fast path)."""
     import trimesh
     import yourdfpy
 
-    out: list[Capsule] = []
+    out: list[tuple[Capsule, ExactShape]] = []
     for col in getattr(link, "collisions", []) or []:
         T = frame_T @ _origin(col.origin)
         g = col.geometry
         if g.sphere is not None:
-            cap = Capsule((0, 0, 0), (0, 0, 0), float(g.sphere.radius))
+            r = float(g.sphere.radius)
+            cap = Capsule((0, 0, 0), (0, 0, 0), r)
+            exact = ExactShape("sphere", T, (r,))
         elif g.cylinder is not None:
             half = 0.5 * float(g.cylinder.length)
-            cap = Capsule((0, 0, -half), (0, 0, half), float(g.cylinder.radius))
+            r = float(g.cylinder.radius)
+            cap = Capsule((0, 0, -half), (0, 0, half), r)
+            exact = ExactShape("cylinder", T, (r, 2 * half))
         elif g.box is not None:
-            cap = bounding_capsule(_box_corners(np.asarray(g.box.size)))
+            size = np.asarray(g.box.size, dtype=float)
+            cap = enclosing_capsule(_box_corners(size))
+            exact = ExactShape("box", T, tuple(float(x) for x in 0.5 * size))
         elif g.mesh is not None:
             # one message whether the file is missing, unreadable or empty, so that
             # an error never tells which paths exist on this machine
@@ -112,11 +122,29 @@ def _collision_capsules(path: Path, link: Any, frame_T: np.ndarray) -> list[Caps
             if verts.size == 0 or not np.all(np.isfinite(verts)):
                 raise unreadable
             scale = np.asarray(g.mesh.scale if g.mesh.scale is not None else 1.0, dtype=float)
-            cap = bounding_capsule(verts * scale)
+            hull = _hull_vertices(verts.reshape(-1, 3) * scale)
+            world = hull @ T[:3, :3].T + T[:3, 3]
+            exact = ExactShape("convex", np.eye(4), (), world)
+            # the capsule is fitted in the frame, so that it encloses the hull exactly
+            out.append((enclosing_capsule(world), exact))
+            continue
         else:
             continue
-        out.append(cap.transformed(T))
+        out.append((cap.transformed(T), exact))
     return out
+
+
+def _hull_vertices(points: np.ndarray) -> np.ndarray:
+    """The vertices (K, 3) of the convex hull of points (all of them when they are
+    degenerate, flat or fewer than four)."""
+    import trimesh
+
+    try:
+        hull = trimesh.convex.convex_hull(points)
+        v = np.asarray(hull.vertices, dtype=np.float64)
+    except Exception:  # qhull refuses flat or tiny sets
+        return points
+    return v if v.shape[0] >= 4 else points
 
 
 def _visual_meshes(path: Path, link: Any, frame: int, frame_T: np.ndarray) -> list[VisualMesh]:
@@ -543,10 +571,15 @@ def _walk_tree(
     on_path = needed | {j.child for t in tips for j in path_joints(t)}
     core = {nm: placed[nm] for nm in order if nm == base_link or nm in on_path}
     for name, (frame, T) in core.items():
-        if collision:
-            for cap in _collision_capsules(p, links[name], T):
-                geometry.append(LinkGeometry(name, frame, cap))
         visuals += _visual_meshes(p, links[name], frame, T)
+    if collision:
+        # every link placed on the robot carries its geometry: those past the tip or off
+        # the chain (a hand, fingers) at their locked position
+        for name in order:
+            if name in placed:
+                frame, T = placed[name]
+                for cap, exact in _collision_capsules(p, links[name], T):
+                    geometry.append(LinkGeometry(name, frame, cap, exact))
     bodies = _lumped_inertia(p, links, child_joints, core, n) if inertia else None
     if task is None:
         task_obj = Task.parse("pose" if n >= 6 else "position" if n >= 3 else "x")

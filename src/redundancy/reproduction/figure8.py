@@ -37,6 +37,13 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
         f"tracking error {runs['clearance'].tracking_error.max():.1e} m.",
         f"Joint-limit law on the same run: joints inside the limits throughout: "
         f"{not bool(limits.limit_hit.any())}.",
+        "Geometry: the catalog Panda's link capsules, which enclose the convex hulls of "
+        "example-robot-data's Panda collision meshes, the hand and fingers included "
+        "(issue 22). Before them the capsules ran joint to joint with radii of 5-8 cm, "
+        "did not enclose the links and had no hand; with them the minimum clearances "
+        "read -0.115 m (pseudo-inverse), 0.040 m (taught posture) and 0.030 m "
+        "(clearance law). The fitted capsules are thinner about several links, so these "
+        "read higher now; who hits the ball is unchanged.",
     ]
     fig = out / "figure8.png"
     plot_stroboscopic(robot, [(label, runs[name]) for name, label in LAWS], every=1.0,

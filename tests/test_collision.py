@@ -1,0 +1,182 @@
+"""Issue 22: collision geometry a user can trust.
+
+The oracle is built here straight from example-robot-data's Panda URDF, independently
+of the project's loader: yourdfpy's own forward kinematics, the collision meshes read
+with trimesh and taken as their convex hulls, the fingers' boxes, and coal's signed
+distance. The project's clearance must never be above it.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import pytest
+
+from redundancy.geometry import Obstacle, Sphere
+from redundancy.geometry.clearance import clearance
+from redundancy.geometry.links import enclosing_capsule
+from redundancy.kinematics import forward_kinematics
+from redundancy.models import get_model, load_urdf
+from robot_data import erd_urdf
+
+coal = pytest.importorskip("coal")
+trimesh = pytest.importorskip("trimesh")
+yourdfpy = pytest.importorskip("yourdfpy")
+
+PANDA = "panda_description/urdf/panda.urdf"
+#: random postures of the "never optimistic" test (the issue asks for 1,000: the default)
+SAMPLES = int(os.environ.get("REDUNDANCY_COLLISION_SAMPLES", "1000"))
+HAND = ("panda_hand", "panda_leftfinger", "panda_rightfinger")
+
+
+class MeshOracle:
+    """The true signed distance from the Panda's collision hulls to a sphere."""
+
+    def __init__(self) -> None:
+        p = erd_urdf(PANDA)
+        self.urdf = yourdfpy.URDF.load(p, build_scene_graph=True, load_meshes=False,
+                                       load_collision_meshes=False)  # fmt: skip
+        self.shapes: list[tuple[str, np.ndarray, Any, np.ndarray]] = []
+        for name, link in self.urdf.link_map.items():
+            for col in link.collisions:
+                g = col.geometry
+                origin = np.eye(4) if col.origin is None else np.asarray(col.origin)
+                if g.mesh is not None:
+                    f = yourdfpy.filename_handler_magic(g.mesh.filename, dir=os.path.dirname(p))
+                    hull = trimesh.load(f, force="mesh").convex_hull
+                    verts = np.asarray(hull.vertices, dtype=float)
+                    v = coal.StdVec_Vec3s()
+                    for x in verts:
+                        v.append(x)
+                    self.shapes.append((name, origin, coal.Convex.convexHull(v, False, ""), verts))
+                elif g.box is not None:
+                    h = 0.5 * np.asarray(g.box.size, dtype=float)
+                    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1)
+                                        for z in (-1, 1)]) * h  # fmt: skip
+                    self.shapes.append((name, origin, coal.Box(*g.box.size), corners))
+
+    def poses(self, q: np.ndarray) -> list[np.ndarray]:
+        cfg = {f"panda_joint{i + 1}": float(q[i]) for i in range(7)}
+        cfg.update(panda_finger_joint1=0.0, panda_finger_joint2=0.0)
+        self.urdf.update_cfg(cfg)
+        return [self.urdf.get_transform(nm, "panda_link0") @ o for nm, o, _, _ in self.shapes]
+
+    def distance(self, q: np.ndarray, center: np.ndarray, radius: float) -> float:
+        s, ts = coal.Sphere(radius), coal.Transform3s(np.eye(3), center)
+        best = np.inf
+        for (_, _, g, _), T in zip(self.shapes, self.poses(q), strict=True):
+            req = coal.DistanceRequest()
+            req.enable_signed_distance = True
+            req.gjk_tolerance = 1e-9
+            res = coal.DistanceResult()
+            tf = coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())
+            best = min(best, coal.distance(g, tf, s, ts, req, res))
+        return float(best)
+
+
+@pytest.fixture(scope="module")
+def oracle() -> MeshOracle:
+    return MeshOracle()
+
+
+@pytest.fixture(scope="module")
+def urdf_panda():  # type: ignore[no-untyped-def]
+    return load_urdf(erd_urdf(PANDA), tip="panda_link8")
+
+
+def _within(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point to segment a-b."""
+    ab = b - a
+    L2 = float(ab @ ab)
+    t = np.clip((points - a) @ ab / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(points))
+    return np.linalg.norm(points - (a + np.outer(t, ab)), axis=1)
+
+
+def test_catalog_panda_capsules_enclose_the_mesh_hulls(oracle: MeshOracle) -> None:
+    """Every hull vertex (and finger-box corner) lies inside a capsule on its link's frame.
+    Rigid per link: checked once in the link frames, which the catalog shares with the
+    URDF (checked at random q below)."""
+    robot = get_model("panda")
+    zero = np.zeros(7)
+    frames = forward_kinematics(robot, zero)
+    for (name, _, _, verts), T in zip(oracle.shapes, oracle.poses(zero), strict=True):
+        world = verts @ T[:3, :3].T + T[:3, 3]
+        frame = -1 if name == "panda_link0" else (6 if name in HAND else int(name[-1]) - 1)
+        F = np.asarray(robot.base) if frame < 0 else frames[frame]
+        local = (world - F[:3, 3]) @ F[:3, :3]
+        caps = [g.capsule for g in robot.geometry if g.frame == frame]
+        worst = np.min([_within(local, np.asarray(c.a), np.asarray(c.b)) - c.radius
+                        for c in caps], axis=0)  # fmt: skip
+        assert worst.max() <= 1e-9, f"{name}: a vertex {worst.max():.4f} m outside"
+
+
+def test_catalog_frames_are_the_urdf_link_frames(oracle: MeshOracle) -> None:
+    robot = get_model("panda")
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = rng.uniform(-2.5, 2.5, 7)
+        frames = forward_kinematics(robot, q)
+        oracle.poses(q)
+        for i in range(7):
+            T = oracle.urdf.get_transform(f"panda_link{i + 1}", "panda_link0")
+            np.testing.assert_allclose(frames[i], T, atol=1e-9)
+
+
+def test_urdf_tip_link8_carries_the_hand_and_fingers(urdf_panda) -> None:  # type: ignore[no-untyped-def]
+    names = {g.name for g in urdf_panda.geometry}
+    assert set(HAND) <= names
+    for g in urdf_panda.geometry:
+        assert g.exact is not None
+        P = g.exact.points()
+        d = _within(P, np.asarray(g.capsule.a), np.asarray(g.capsule.b)) - g.capsule.radius
+        assert d.max() <= 1e-9, f"{g.name}: its capsule misses the shape by {d.max()} m"
+        if g.name.startswith("panda_link") and g.name != "panda_link0":
+            assert g.exact.kind == "convex"
+
+
+def test_enclosing_capsule_encloses_random_clouds() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        P = rng.normal(size=(50, 3)) * rng.uniform(0.01, 0.3, 3)
+        c = enclosing_capsule(P)
+        d = _within(P, np.asarray(c.a), np.asarray(c.b))
+        assert d.max() <= c.radius + 1e-12
+        # and it is tight: some point touches the surface
+        assert d.max() >= c.radius - 1e-9
+
+
+def _placements(robot, n: int, seed: int):  # type: ignore[no-untyped-def]
+    rng = np.random.default_rng(seed)
+    lo = np.array([j.lower for j in robot.joints])
+    hi = np.array([j.upper for j in robot.joints])
+    for _ in range(n):
+        q = rng.uniform(lo, hi)
+        F = forward_kinematics(robot, q)
+        li = int(rng.integers(-1, 7))
+        base = np.eye(4) if li < 0 else F[li]
+        d = rng.normal(size=3)
+        center = base[:3, 3] + d / np.linalg.norm(d) * 0.4 * rng.uniform() ** (1 / 3)
+        yield q, center, float(rng.uniform(0.03, 0.15))
+
+
+def test_never_optimistic_on_the_panda(oracle: MeshOracle, urdf_panda) -> None:  # type: ignore[no-untyped-def]
+    """The issue's 'what must hold', at SAMPLES random q within the limits."""
+    cat = get_model("panda")
+    rows = []
+    for q, c, r in _placements(cat, SAMPLES, seed=22):
+        ob = [Obstacle("ball", Sphere(c, r))]
+        truth = oracle.distance(q, c, r)
+        got = [clearance(cat, q, ob, "capsules"), clearance(cat, q, ob, "exact"),
+               clearance(urdf_panda, q, ob, "capsules"), clearance(urdf_panda, q, ob, "exact")]  # fmt: skip
+        rows.append([truth, *(g.distance for g in got if g is not None)])
+    A = np.array(rows)
+    truth, reported = A[:, :1], A[:, 1:]
+    assert np.all(reported <= truth + 1e-6), (reported - truth).max(axis=0)
+    inside = truth[:, 0] < 0
+    assert inside.sum() > 10  # the placements do reach into the links
+    assert np.all(reported[inside] < 0)
+    np.testing.assert_allclose(A[:, 4], A[:, 0], atol=1e-6)  # URDF exact = the hulls
+    shortfall = np.median(truth - reported, axis=0)
+    assert shortfall[0] <= 0.015 and shortfall[2] <= 0.015, shortfall
