@@ -8,17 +8,22 @@ distance. The project's clearance must never be above it.
 
 from __future__ import annotations
 
+import json
 import os
 from typing import Any
 
 import numpy as np
 import pytest
 
-from redundancy.geometry import Obstacle, Sphere
-from redundancy.geometry.clearance import clearance
+from redundancy.cli.main import main
+from redundancy.errors import InputError
+from redundancy.geometry import Box, Capsule, Obstacle, Sphere, signed_distance
+from redundancy.geometry.clearance import clearance, clearances, frame_pose
 from redundancy.geometry.links import enclosing_capsule
+from redundancy.geometry.spec import parse_obstacle
 from redundancy.kinematics import forward_kinematics
 from redundancy.models import get_model, load_urdf
+from redundancy.transforms import from_rpy
 from robot_data import erd_urdf
 
 coal = pytest.importorskip("coal")
@@ -180,3 +185,99 @@ def test_never_optimistic_on_the_panda(oracle: MeshOracle, urdf_panda) -> None: 
     np.testing.assert_allclose(A[:, 4], A[:, 0], atol=1e-6)  # URDF exact = the hulls
     shortfall = np.median(truth - reported, axis=0)
     assert shortfall[0] <= 0.015 and shortfall[2] <= 0.015, shortfall
+
+
+def _analyze(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
+    code = main(["analyze", *argv, "--json"])
+    assert code == 0
+    out: dict[str, Any] = json.loads(capsys.readouterr().out)
+    return out
+
+
+def test_analyze_json_clearance_is_never_optimistic(oracle: MeshOracle, capsys) -> None:  # type: ignore[no-untyped-def]
+    """The issue's wording: `analyze --obstacle ... --json`'s clearance, on the catalog
+    Panda and the URDF Panda with --tip panda_link8 (a few placements: the CLI is slow)."""
+    cat = get_model("panda")
+    urdf = ["--urdf", erd_urdf(PANDA), "--tip", "panda_link8"]
+    for q, c, r in _placements(cat, 8, seed=5):
+        truth = oracle.distance(q, c, r)
+        args = ["--q", ",".join(repr(float(x)) for x in q),
+                "--obstacle", "sphere:" + ",".join(repr(float(x)) for x in (*c, r))]  # fmt: skip
+        d_cat = _analyze(["panda", *args], capsys)
+        assert d_cat["clearance_mode"] == "capsules"
+        assert d_cat["clearance"] <= truth + 1e-6
+        d_ex = _analyze([*urdf, *args], capsys)
+        assert d_ex["clearance_mode"] == "exact"
+        assert d_ex["clearance"] == pytest.approx(truth, abs=1e-6)
+        assert d_ex["nearest_link"] in {g.name for g in load_urdf(erd_urdf(PANDA),
+                                                                   tip="panda_link8").geometry}  # fmt: skip
+        d_cap = _analyze([*urdf, *args, "--clearance-mode", "capsules"], capsys)
+        assert d_cap["clearance"] <= d_ex["clearance"] + 1e-9
+    data = _analyze(["panda", "--q", "0,0,0,-1.5,0,1.5,0"], capsys)
+    assert data["clearance"] is None and data["clearance_mode"] is None
+
+
+@pytest.mark.parametrize(
+    "spec",
+    ["sphere:1,2,3,-1", "sphere:1,2,nan,1", "sphere:1,2,3,inf", "cone:1,2,3", "box:1,2,3,1,1",
+     "box:0,0,0,1,0,1", "sphere:1,2,3,4,5", "sphere", "capsule:0,0,0,1,1,1,0", "sphere:1,2,x,1",
+     "box:0,0,0,1,1,1,0,nan,0"],
+)  # fmt: skip
+def test_bad_obstacle_specs_get_one_error_line(spec: str, capsys) -> None:  # type: ignore[no-untyped-def]
+    code = main(["analyze", "panda", "--q", "0,0,0,-1.5,0,1.5,0", "--obstacle", spec])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("redundancy: error: ") and err.count("\n") == 1, err
+
+
+def test_obstacle_specs_build_the_shapes() -> None:
+    s = parse_obstacle("sphere: 0.1, 0.2, 0.3, 0.05").shape
+    assert isinstance(s, Sphere) and s.radius == 0.05
+    np.testing.assert_allclose(np.asarray(s.center), [0.1, 0.2, 0.3])
+    b = parse_obstacle("box:1,2,3,0.2,0.4,0.6,0,0,1.5707963267948966").shape
+    assert isinstance(b, Box)
+    np.testing.assert_allclose(np.asarray(b.half_extents), [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(np.asarray(b.rotation)[:, 0], [0, 1, 0], atol=1e-12)
+    c = parse_obstacle("capsule:0,0,0,0,0,1,0.1").shape
+    assert isinstance(c, Capsule) and c.length == pytest.approx(1.0)
+
+
+def test_compiled_python_and_coal_capsules_agree() -> None:
+    """The three ways of measuring the catalog capsules give one number: the compiled
+    kernel, the Python closed forms (spheres, capsules, boxes) and coal."""
+    robot = get_model("panda")
+    rng = np.random.default_rng(8)
+    for _ in range(30):
+        q = rng.uniform(robot.lower, robot.upper)
+        frames = forward_kinematics(robot, q)
+        c = rng.uniform(-0.6, 0.6, 3) + np.array([0, 0, 0.5])
+        R = from_rpy((0, 0, 0), rng.uniform(-3, 3, 3))[:3, :3]
+        for ob in (Obstacle("s", Sphere(c, rng.uniform(0.03, 0.15))),
+                   Obstacle("c", Capsule(c, c + rng.normal(size=3) * 0.2, 0.05)),
+                   Obstacle("b", Box(c, rng.uniform(0.02, 0.2, 3), R))):  # fmt: skip
+            fast = clearances(robot, frames, [ob], "capsules")
+            ref = [signed_distance(g.capsule.transformed(frame_pose(robot, frames, g.frame)),
+                                   ob.shape).distance for g in robot.geometry]  # fmt: skip
+            exact = clearances(robot, frames, [ob], "exact")
+            got = np.array([x.distance for x in fast])
+            np.testing.assert_allclose(got, ref, atol=1e-6)
+            np.testing.assert_allclose([x.distance for x in exact], ref, atol=1e-6)
+
+
+def test_exact_witness_points_lie_on_the_shapes(urdf_panda) -> None:  # type: ignore[no-untyped-def]
+    """The witness points are the distance apart (their gap is the separating normal)."""
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        q = rng.uniform(urdf_panda.lower, urdf_panda.upper)
+        ob = Obstacle("b", Sphere(rng.uniform(-0.5, 0.5, 3) + np.array([0, 0, 0.5]), 0.05))
+        c = clearance(urdf_panda, q, [ob], "exact")
+        assert c is not None
+        gap = float(np.linalg.norm(c.point_link - c.point_obstacle))
+        assert gap == pytest.approx(abs(c.distance), abs=1e-6)
+        center = np.asarray(ob.shape.center)  # type: ignore[union-attr]
+        assert np.linalg.norm(c.point_obstacle - center) == pytest.approx(0.05, abs=1e-6)
+
+
+def test_unknown_mode_is_refused() -> None:
+    with pytest.raises(InputError, match="clearance mode"):
+        clearance(get_model("panda"), np.zeros(7), [Obstacle("s", Sphere((1, 0, 0), 0.1))], "mesh")

@@ -15,7 +15,16 @@ from ..errors import InputError, NumericalError
 from ..kinematics import frame_poses, stack_manipulability, stacked_jacobian
 from ..memory import require_memory
 from ..robot import Robot
-from .common import add_model_argument, fmt, joint_values, print_json, resolve_model
+from .common import (
+    add_model_argument,
+    add_obstacle_arguments,
+    clearance_mode,
+    fmt,
+    joint_values,
+    obstacles_from_args,
+    print_json,
+    resolve_model,
+)
 
 #: plain ``analyze`` (without --dynamic) also prints w_dynamic for a model with inertia of at
 #: most this many joints, where it is cheap; it is O(n^3) (measured on a loaded 2-core
@@ -47,8 +56,48 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="a named frame (a link; see `redundancy models --urdf PATH`) whose manipulability "
         "to measure, with --task's rows; repeat it for a stack of frames (e.g. both hands)",
     )
+    add_obstacle_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
+
+
+def _clearance_fields(args: argparse.Namespace, robot: Robot, q: Any) -> dict[str, Any]:
+    """The JSON fields of the clearance to ``--obstacle``'s obstacles (None without any):
+    the smallest signed distance [m] (negative inside), its link and obstacle, the
+    witness points and the mode."""
+    from ..geometry.clearance import clearance
+
+    obstacles = obstacles_from_args(args)
+    empty: dict[str, Any] = {"clearance": None, "nearest_link": None,
+                             "nearest_obstacle": None, "clearance_mode": None}  # fmt: skip
+    if not obstacles:
+        return empty
+    if not robot.geometry:
+        raise InputError(
+            f"model {robot.name!r} has no link geometry, so no clearance to --obstacle "
+            "(a URDF's collision elements, or a catalog model, carry it)"
+        )
+    mode = clearance_mode(args)
+    if all(g.exact is None for g in robot.geometry):
+        mode = "capsules"  # the model's own shapes are its capsules (the catalog)
+    c = clearance(robot, q, obstacles, mode)
+    if c is None:  # pragma: no cover - geometry and obstacles are both present
+        return empty
+    return {
+        "clearance": c.distance,
+        "nearest_link": c.link,
+        "nearest_obstacle": c.obstacle,
+        "clearance_mode": mode,
+        "clearance_points": {"link": c.point_link, "obstacle": c.point_obstacle},
+    }
+
+
+def _print_clearance(fields: dict[str, Any]) -> None:
+    if fields["clearance"] is None:
+        return
+    inside = " (penetration)" if fields["clearance"] < 0 else ""
+    print(f"clearance   {fields['clearance']:.6g} m{inside}: {fields['nearest_link']} to "
+          f"{fields['nearest_obstacle']} ({fields['clearance_mode']} geometry)")  # fmt: skip
 
 
 def _require_dynamics_memory(robot: Robot) -> None:
@@ -120,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
     if args.dynamic and not at_tool:
         raise InputError(f"--dynamic measures the tool frame {robot.tips[0]!r}; drop --frame")
     a = analyze(robot, q) if at_tool else analyze(robot, q, frames=frames)
+    clear = _clearance_fields(args, robot, q)
     dyn: dict[str, Any] = {}
     if args.dynamic:
         dyn = _dynamic_fields(robot, q, args.torque_limits)
@@ -139,6 +189,7 @@ def run(args: argparse.Namespace) -> int:
                 "w_dynamic": w_dyn,
                 "w_dynamic_note": note,
                 **dyn,
+                **clear,
             }
         )
         return 0
@@ -164,6 +215,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"dyn axis {i:<2} {fmt(axis)}  ({unit})")
         print(f"gravity     {fmt(dyn['gravity_offset'])}  (-J M^-1 g, the centre)")
         print(f"dw_d/dq     {fmt(dyn['dynamic_gradient'])}")
+    _print_clearance(clear)
     return 0
 
 
@@ -175,6 +227,7 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q: Any, frames: list[str
         robot.frame(name)  # an unknown name is refused with the list of frames
     stack = [(name, robot.task) for name in frames]
     a = analyze(robot, q, frames=stack)
+    clear = _clearance_fields(args, robot, q)
     poses = frame_poses(robot, q, frames)
     per: dict[str, dict[str, Any]] = {}
     for name, T in zip(frames, poses, strict=True):
@@ -195,6 +248,7 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q: Any, frames: list[str
                 "w": a.w,
                 **_measures(a),
                 "w_dynamic": w_dyn,
+                **clear,
             }
         )
         return 0
@@ -209,4 +263,5 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q: Any, frames: list[str
     print(f"cond        {a.condition_number:.6g}")
     print(f"dw/dq       {fmt(a.gradient)}")
     print(f"w_dynamic   {'none (no inertia in the model)' if w_dyn is None else f'{w_dyn:.6g}'}")
+    _print_clearance(clear)
     return 0

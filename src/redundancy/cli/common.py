@@ -207,3 +207,47 @@ def print_json(obj: Any) -> None:
 
 def fmt(values: np.ndarray, digits: int = 6) -> str:
     return "[" + ", ".join(f"{v:.{digits}g}" for v in np.asarray(values).ravel()) + "]"
+
+
+def add_obstacle_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--obstacle SPEC`` (repeatable) and ``--clearance-mode``."""
+    from ..geometry.spec import OBSTACLE_FORMS
+
+    parser.add_argument(
+        "--obstacle",
+        action="append",
+        metavar="SPEC",
+        help="an obstacle in the world frame [m, rad], repeatable: " + ", ".join(OBSTACLE_FORMS),
+    )
+    parser.add_argument(
+        "--clearance-mode",
+        choices=("exact", "capsules"),
+        default=None,
+        help="the links' shapes for the clearance: exact (the URDF's primitives and mesh "
+        "hulls, through coal; the default when coal is installed) or capsules (the "
+        "enclosing capsules: fast, never above the exact value, a few cm below it); a "
+        "catalog model's shapes are its capsules, which enclose the real links",
+    )
+
+
+def obstacles_from_args(args: argparse.Namespace) -> list[Any]:
+    """The obstacles of ``--obstacle`` (named obstacle1, obstacle2, ...)."""
+    from ..geometry.spec import parse_obstacle
+
+    specs = getattr(args, "obstacle", None) or []
+    return [parse_obstacle(s, f"obstacle{k}") for k, s in enumerate(specs, start=1)]
+
+
+def clearance_mode(args: argparse.Namespace) -> str:
+    """``--clearance-mode``, or its default: exact when coal can be imported."""
+    from ..geometry.exact import available
+
+    mode = getattr(args, "clearance_mode", None)
+    if mode is None:
+        return "exact" if available() else "capsules"
+    if mode == "exact" and not available():
+        raise InputError(
+            "--clearance-mode exact needs coal: pip install 'redundancy[geometry]' (or use "
+            "--clearance-mode capsules)"
+        )
+    return str(mode)

@@ -63,6 +63,9 @@ def clearances(
         raise InputError(f"clearance mode must be one of {', '.join(MODES)}, got {mode!r}")
     if mode == "exact":
         return _exact_clearances(robot, frames, obstacles)
+    compiled = _compiled_clearances(robot, frames, obstacles)
+    if compiled is not None:
+        return compiled
     out = []
     for li, (g, cap) in enumerate(zip(robot.geometry, link_capsules(robot, frames), strict=True)):
         for oi, ob in enumerate(obstacles):
@@ -116,3 +119,25 @@ def clearance(
             f"clearance is not finite ({best.distance}) at q = {np.asarray(q).tolist()}"
         )
     return best
+
+
+def _compiled_clearances(
+    robot: Robot, frames: np.ndarray, obstacles: Sequence[Obstacle]
+) -> list[Clearance] | None:
+    """The capsule clearances through the compiled kernel of the control laws (None when
+    an obstacle is a box, which the Python path measures)."""
+    from . import kernels
+
+    obs = kernels.pack_obstacles(obstacles)
+    if obs is None or not robot.geometry or not obstacles:
+        return None
+    geo, geo_frame = kernels.pack_geometry(robot)
+    L, n_obs = geo.shape[0], obs.shape[0]
+    D = np.empty((L, n_obs))
+    PA = np.empty((L, n_obs, 3))
+    PB = np.empty((L, n_obs, 3))
+    kernels.clearances(np.ascontiguousarray(frames), np.asarray(robot.base, dtype=float), geo,
+                       geo_frame, obs, D, PA, PB)  # fmt: skip
+    return [Clearance(float(D[li, oi]), g.name, li, ob.name, oi, PA[li, oi].copy(),
+                      PB[li, oi].copy(), g.frame)
+            for li, g in enumerate(robot.geometry) for oi, ob in enumerate(obstacles)]  # fmt: skip
