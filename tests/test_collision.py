@@ -281,3 +281,22 @@ def test_exact_witness_points_lie_on_the_shapes(urdf_panda) -> None:  # type: ig
 def test_unknown_mode_is_refused() -> None:
     with pytest.raises(InputError, match="clearance mode"):
         clearance(get_model("panda"), np.zeros(7), [Obstacle("s", Sphere((1, 0, 0), 0.1))], "mesh")
+
+
+def test_simulate_measures_obstacles_from_the_command_line(capsys) -> None:  # type: ignore[no-untyped-def]
+    """A model run with --obstacle reports the run's smallest capsule clearance, which
+    matches the clearance of the postures it passed through."""
+    spec = "sphere:0.5,0.1,0.5,0.05"
+    code = main(["simulate", "panda", "--q0", "0,0,0,-1.5,0,1.5,0", "--velocity",
+                 "0,0.05,0,0,0,0", "--duration", "1", "--obstacle", spec, "--json"])  # fmt: skip
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    robot = get_model("panda")
+    ob = [parse_obstacle(spec)]
+    qs = np.asarray(data["series"]["q"])
+    per = [c.distance for q in qs if (c := clearance(robot, q, ob, "capsules")) is not None]
+    # the series is 100 Hz, the run's own steps may fall between its samples
+    assert data["summary"]["min_clearance"] <= min(per) + 1e-9
+    assert data["summary"]["min_clearance"] == pytest.approx(min(per), abs=2e-3)
+    code = main(["simulate", "yoshikawa-fig8", "--obstacle", "box:0,0,0,1,1"])
+    assert code == 2

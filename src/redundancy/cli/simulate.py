@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,7 @@ from ..simulation.trajectory import Trajectory
 from .common import (
     add_tree_arguments,
     animation_file,
+    obstacles_from_args,
     output_folder,
     parse_floats,
     print_json,
@@ -78,6 +80,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--k3", type=float, help="rate limit ||q_dot_0|| <= k3 q_dot_H (paper, sec. 4)")
     p.add_argument(
         "--out", type=output_folder, help="write result.npz, result.csv and plots to this folder"
+    )
+    p.add_argument(
+        "--obstacle",
+        action="append",
+        metavar="SPEC",
+        help="an obstacle whose clearance to the links (their enclosing capsules) is "
+        "measured, repeatable: sphere:X,Y,Z,R, box:X,Y,Z,SX,SY,SZ[,ROLL,PITCH,YAW], "
+        "capsule:X1,Y1,Z1,X2,Y2,Z2,R [m, rad]; with a scenario, added to its obstacles",
     )
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
@@ -233,6 +243,11 @@ def run(args: argparse.Namespace) -> int:
                 )  # fmt: skip
         sc = get_scenario(args.target)
         robot, title = sc.robot(), sc.name
+    extra = tuple(obstacles_from_args(args))
+    if extra and not robot.geometry:
+        raise InputError(f"model {robot.name!r} has no link geometry to measure --obstacle by")
+    if sc is not None and extra:
+        sc = replace(sc, obstacles=(*sc.obstacles, *extra))
     physics_opts = _physics_options(args)
     physics: dict[str, Any] | None = None
     bar = ProgressBar(f"simulate {title}")
@@ -241,7 +256,7 @@ def run(args: argparse.Namespace) -> int:
             dt = 0.01 if args.dt is None else args.dt
             if sc is None:
                 result, physics = _run_physics(ctrl, trajectory, q0, physics_opts,
-                                               duration=args.duration, dt=dt, obstacles=(),
+                                               duration=args.duration, dt=dt, obstacles=extra,
                                                progress=bar, meta={"model": robot.name})  # fmt: skip
             else:
                 law = sc.controller(args.controller, k1=args.k1, feedback=feedback,
@@ -253,7 +268,7 @@ def run(args: argparse.Namespace) -> int:
                     progress=bar, meta={"scenario": sc.name},
                 )  # fmt: skip
         elif sc is None:
-            result = simulate(ctrl, trajectory, q0, duration=args.duration,
+            result = simulate(ctrl, trajectory, q0, duration=args.duration, obstacles=extra,
                               dt=0.01 if args.dt is None else args.dt, method=args.method or "rk4",
                               progress=bar, meta={"model": robot.name})  # fmt: skip
         else:
@@ -272,7 +287,7 @@ def run(args: argparse.Namespace) -> int:
     if args.animate:
         from ..plotting.animation import animate
 
-        obstacles = sc.obstacles if sc is not None else ()
+        obstacles = sc.obstacles if sc is not None else extra
         files.append(animate(robot, result, args.animate, obstacles=obstacles))
     head = {"scenario": sc.name} if sc is not None else {"model": robot.name}
     if args.json:
