@@ -20,6 +20,12 @@ from redundancy.errors import InputError
 from redundancy.geometry import Box, Capsule, Obstacle, Sphere, signed_distance
 from redundancy.geometry.clearance import clearance, clearances, frame_pose
 from redundancy.geometry.links import enclosing_capsule
+from redundancy.geometry.selfcollision import (
+    collision_pairs,
+    disabled_pairs,
+    self_clearance,
+    srdf_beside,
+)
 from redundancy.geometry.spec import parse_obstacle
 from redundancy.kinematics import forward_kinematics
 from redundancy.models import get_model, load_urdf
@@ -300,3 +306,64 @@ def test_simulate_measures_obstacles_from_the_command_line(capsys) -> None:  # t
     assert data["summary"]["min_clearance"] == pytest.approx(min(per), abs=2e-3)
     code = main(["simulate", "yoshikawa-fig8", "--obstacle", "box:0,0,0,1,1"])
     assert code == 2
+
+
+def test_self_clearance_is_coal_over_the_srdf_pairs(oracle: MeshOracle, urdf_panda) -> None:  # type: ignore[no-untyped-def]
+    """At 100 random q, the self-clearance equals the meshes' hulls' minimum over the
+    pairs the SRDF leaves enabled (the oracle's own shapes and poses)."""
+    srdf = srdf_beside(erd_urdf(PANDA))
+    assert srdf is not None
+    off = disabled_pairs(srdf)
+    assert frozenset(("panda_link0", "panda_link1")) in off
+    pairs = collision_pairs(urdf_panda, off)
+    names = {nm for nm, _, _, _ in oracle.shapes}
+    want = {frozenset((a, b)) for a in names for b in names if a != b} - off
+    assert {frozenset(p) for p in pairs} == want
+    rng = np.random.default_rng(11)
+    req = coal.DistanceRequest()
+    req.enable_signed_distance = True
+    req.gjk_tolerance = 1e-9
+    for _ in range(100):
+        q = rng.uniform(urdf_panda.lower, urdf_panda.upper)
+        poses = oracle.poses(q)
+        best = np.inf
+        for i, (na, _, ga, _) in enumerate(oracle.shapes):
+            for j, (nb, _, gb, _) in enumerate(oracle.shapes):
+                if j <= i or frozenset((na, nb)) not in want:
+                    continue
+                Ta, Tb = poses[i], poses[j]
+                res = coal.DistanceResult()
+                d = coal.distance(ga, coal.Transform3s(Ta[:3, :3].copy(), Ta[:3, 3].copy()),
+                                  gb, coal.Transform3s(Tb[:3, :3].copy(), Tb[:3, 3].copy()),
+                                  req, res)  # fmt: skip
+                best = min(best, d)
+        sc = self_clearance(urdf_panda, q, pairs)
+        assert sc is not None
+        assert sc.distance == pytest.approx(best, abs=1e-6)
+
+
+def test_a_folded_posture_is_a_negative_self_clearance(urdf_panda, capsys) -> None:  # type: ignore[no-untyped-def]
+    """The hand folded back into link 2 (found by a random search within the limits)."""
+    q = [1.87, -0.3, 1.91, -3.04, -0.78, 0.28, 0.88]
+    sc = self_clearance(urdf_panda, q, [("panda_link2", "panda_hand")])
+    assert sc is not None and sc.distance < -0.01
+    code = main(["analyze", "--urdf", erd_urdf(PANDA), "--tip", "panda_link8", "--q",
+                 ",".join(map(str, q)), "--self-collision", "--json"])  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["self_clearance"] <= sc.distance + 1e-9
+    assert data["self_collision_pairs"].startswith("SRDF")
+    # a posture at rest is clear of itself
+    rest = [0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0]
+    rest_sc = self_clearance(urdf_panda, rest, collision_pairs(urdf_panda, disabled_pairs(
+        srdf_beside(erd_urdf(PANDA)) or "")))  # fmt: skip
+    assert rest_sc is not None and rest_sc.distance > 0
+
+
+def test_srdf_needs_self_collision_and_a_readable_file(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    q = "0,0,0,-1.5,0,1.5,0"
+    assert main(["analyze", "panda", "--q", q, "--srdf", "x.srdf"]) == 2
+    bad = tmp_path / "bad.srdf"
+    bad.write_text("<robot><disable_collisions link1=")
+    assert main(["analyze", "panda", "--q", q, "--self-collision", "--srdf", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("redundancy: error: ") == 2 and err.count("\n") == 2, err

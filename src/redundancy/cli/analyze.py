@@ -57,6 +57,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "to measure, with --task's rows; repeat it for a stack of frames (e.g. both hands)",
     )
     add_obstacle_arguments(p)
+    p.add_argument(
+        "--self-collision",
+        action="store_true",
+        help="also the self-clearance [m]: the smallest signed distance between the link "
+        "pairs of the robot's SRDF (--srdf, or the one beside --urdf), else every pair of "
+        "non-adjacent links; exact shapes, needs coal",
+    )
+    p.add_argument("--srdf", metavar="PATH", help="with --self-collision: the SRDF file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 
@@ -92,7 +100,37 @@ def _clearance_fields(args: argparse.Namespace, robot: Robot, q: Any) -> dict[st
     }
 
 
+def _self_fields(args: argparse.Namespace, robot: Robot, q: Any) -> dict[str, Any]:
+    """``self_clearance`` [m], its pair and the pairs' source (with --self-collision)."""
+    from ..geometry.exact import available
+    from ..geometry.selfcollision import (
+        collision_pairs,
+        disabled_pairs,
+        self_clearance,
+        srdf_beside,
+    )
+
+    if not args.self_collision:
+        if args.srdf:
+            raise InputError("--srdf goes with --self-collision")
+        return {}
+    if not available():
+        raise InputError("--self-collision needs coal: pip install 'redundancy[geometry]'")
+    srdf = args.srdf or (srdf_beside(args.urdf) if getattr(args, "urdf", None) else None)
+    pairs = collision_pairs(robot, disabled_pairs(srdf) if srdf else None)
+    sc = self_clearance(robot, q, pairs)
+    return {
+        "self_clearance": None if sc is None else sc.distance,
+        "self_clearance_pair": None if sc is None else [sc.link_a, sc.link_b],
+        "self_collision_pairs": f"SRDF {srdf}" if srdf else "non-adjacent links",
+    }
+
+
 def _print_clearance(fields: dict[str, Any]) -> None:
+    if fields.get("self_clearance") is not None:
+        a, b = fields["self_clearance_pair"]
+        print(f"self        {fields['self_clearance']:.6g} m: {a} to {b} "
+              f"({fields['self_collision_pairs']})")  # fmt: skip
     if fields["clearance"] is None:
         return
     inside = " (penetration)" if fields["clearance"] < 0 else ""
@@ -169,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
     if args.dynamic and not at_tool:
         raise InputError(f"--dynamic measures the tool frame {robot.tips[0]!r}; drop --frame")
     a = analyze(robot, q) if at_tool else analyze(robot, q, frames=frames)
-    clear = _clearance_fields(args, robot, q)
+    clear = {**_clearance_fields(args, robot, q), **_self_fields(args, robot, q)}
     dyn: dict[str, Any] = {}
     if args.dynamic:
         dyn = _dynamic_fields(robot, q, args.torque_limits)
@@ -227,7 +265,7 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q: Any, frames: list[str
         robot.frame(name)  # an unknown name is refused with the list of frames
     stack = [(name, robot.task) for name in frames]
     a = analyze(robot, q, frames=stack)
-    clear = _clearance_fields(args, robot, q)
+    clear = {**_clearance_fields(args, robot, q), **_self_fields(args, robot, q)}
     poses = frame_poses(robot, q, frames)
     per: dict[str, dict[str, Any]] = {}
     for name, T in zip(frames, poses, strict=True):
