@@ -31,6 +31,9 @@ TREES = {  # name: (file, the two hands)
     "pr2": ("pr2_description/urdf/pr2.urdf", ("l_gripper_palm_link", "r_gripper_palm_link")),
     "romeo": ("romeo_description/urdf/romeo.urdf", ("LWristYawLink", "RWristYawLink")),
     "g1": ("g1_description/urdf/g1_29dof_rev_1_0.urdf", ("left_rubber_hand", "right_rubber_hand")),
+    "tiago_pro": ("tiago_pro_description/robots/tiago_pro.urdf",
+                  ("gripper_left_base_link", "gripper_right_base_link")),
+    "centauro": ("centauro_description/urdf/centauro.urdf", ("ball1_tip", "ball2_tip")),
 }  # fmt: skip
 # trees whose URDF has inertia that is not a body's (the loader refuses it, issue 26): their
 # kinematics is compared, loaded with inertia=False; pr2.urdf's double_stereo_link has
