@@ -314,6 +314,8 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
             measured[key] = ratios[key]
     if "tree_frames_compiled_vs_cpp" in ratios:
         measured["tree_frames_compiled_vs_cpp"] = ratios["tree_frames_compiled_vs_cpp"]
+    if "tick_vs_mj_step" in ratios:  # MuJoCo installed
+        measured["tick_vs_mj_step"] = ratios["tick_vs_mj_step"]
     if not skip_cold:
         measured["cold_start_s"] = med("cold_start", "redundancy")
         measured["warm_reproduce_s"] = med("warm_reproduce", "redundancy")
