@@ -65,4 +65,7 @@ def test_extras_are_split_by_role() -> None:
     assert not {"ruff", "mypy", "pre-commit"} & names("test")
     everything = re.search(r"\[(.*)\]", extras["all"][0])
     assert everything is not None
-    assert set(everything.group(1).split(",")) == set(extras) - {"all"}
+    # every extra but `peers`, whose PlaCo pins a Pinocchio that the test extra's cannot be
+    # (pyproject.toml says so; it is installed in an environment of its own)
+    assert set(everything.group(1).split(",")) == set(extras) - {"all", "peers"}
+    assert "placo" in names("peers")
