@@ -61,8 +61,15 @@ def check_listen_address(host: str) -> None:
     check_listen_host(listen_host(host))
 
 
+# set by a stop signal: the serving loop checks it too, since the KeyboardInterrupt the
+# handler raises is lost when it lands in a finalizer ("Exception ignored in: ..."), and the
+# viewer then served on after a SIGTERM (seen once in the --host test)
+_STOP = threading.Event()
+
+
 def _interrupt(signum: int, _frame: FrameType | None) -> None:
     signal.signal(signum, signal.SIG_DFL)  # a second one ends the process at once
+    _STOP.set()
     raise KeyboardInterrupt(f"signal {signum}")
 
 
@@ -88,6 +95,7 @@ def stop_signals_interrupt() -> Iterator[None]:
         yield
         return
     kinds = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+    _STOP.clear()
     old = {k: signal.signal(k, _interrupt) for k in kinds}
     try:
         yield
@@ -175,8 +183,9 @@ def _serve(args: argparse.Namespace) -> int:
         print(f"page ready: panel queued {time.perf_counter() - t0:.2f} s after the arguments "
               "were read (the 3-D scene is sent once a browser has drawn the panel)",
               flush=True)  # fmt: skip
-        while True:
-            time.sleep(1.0)
+        while not _STOP.wait(1.0):
+            pass
+        raise KeyboardInterrupt("stop signal")
     except KeyboardInterrupt:
         if not viewer.close(wait=1.0):  # a kernel still compiling (see _end_process_now)
             atexit.register(_end_process_now, 0)
