@@ -2,8 +2,8 @@
 
 The project's share of a tick is what a physics run calls of it per MuJoCo step of 1 ms:
 the law's step (``law.step`` of qp-manipulability, from Python) and the computed torque
-(:meth:`redundancy.physics.MujocoPlant.torque`: M(q) and g(q) in one compiled call, then
-the PD law in NumPy), each with its Python call. MuJoCo's share is ``mj_step`` at 1 ms on
+(:meth:`redundancy.physics.MujocoPlant.torque`: M(q), g(q), the PD law and the clip to
+the effort limits in one compiled call), each with its Python call. MuJoCo's share is ``mj_step`` at 1 ms on
 the same model. Both are timed in this process, on the same state.
 """
 

@@ -183,3 +183,28 @@ def test_benchmark_times_a_tick_against_mj_step() -> None:
     ratios = bench_physics(lambda *a, **k: rows.append(a), 0.01)
     assert {r[1] for r in rows} == {"redundancy", "mujoco-mj_step"}
     assert ratios["tick_vs_mj_step"] > 0  # the figure itself is the benchmark's, not a test's
+
+
+def test_plant_torque_is_the_computed_torque_clipped_to_the_effort_limits() -> None:
+    """The plant's one compiled call equals M(q) (Kp e + Kd e_dot) + g(q) from the dynamics
+    API, clipped per joint, with the ratio before the clip; wrong sizes are refused."""
+    from redundancy.physics import MujocoPlant
+
+    panda = rd.get_model("panda")
+    plant = MujocoPlant(mujoco_model(panda), kp=[400, 900, 1600, 400, 900, 1600, 400], kd=40.0)
+    rng = np.random.default_rng(7)
+    effort = np.array([j.effort_limit for j in panda.joints])
+    for q in _random_q(panda, 5, seed=3):
+        plant.start(q)
+        plant.data.qvel[:] = rng.normal(0.0, 0.5, panda.n)
+        for scale in (0.01, 1.0):  # inside the limits, and far beyond them
+            q_ref = q + scale * rng.normal(size=panda.n)
+            qd_ref = scale * rng.normal(size=panda.n)
+            tau = plant.torque(q_ref, qd_ref)
+            raw = mass_matrix(panda, q) @ (plant.kp * (q_ref - q) + plant.kd * (
+                qd_ref - plant.data.qvel)) + gravity_torque(panda, q)  # fmt: skip
+            np.testing.assert_allclose(tau, np.clip(raw, -effort, effort), rtol=1e-12, atol=1e-9)
+            assert plant.torque_ratio == pytest.approx(np.max(np.abs(raw) / effort), rel=1e-12)
+    assert plant.torque_ratio > 1.0  # the far references were clipped
+    with pytest.raises(rd.ShapeError, match="need 7 values"):
+        plant.torque(np.zeros(6), np.zeros(7))

@@ -19,13 +19,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba as nb
 import numpy as np
 import numpy.typing as npt
 
-from ..dynamics import kernels as DK
-from ..errors import InputError
+from ..errors import InputError, ShapeError
 from ..robot import Robot
+from . import kernels as PK
 from .model import PhysicsModel, require_mujoco
 
 __all__ = ["DEFAULT_KD", "DEFAULT_KP", "MujocoPlant", "PhysicsRecord"]
@@ -34,17 +33,6 @@ __all__ = ["DEFAULT_KD", "DEFAULT_KP", "MujocoPlant", "PhysicsRecord"]
 DEFAULT_KP = 1600.0
 #: Default derivative gain [1/s]: critically damped with DEFAULT_KP (2 sqrt(Kp)).
 DEFAULT_KD = 80.0
-
-
-@nb.njit(cache=True, nogil=True)
-def pd_torque(M, g, q, v, q_ref, qd_ref, kp, kd, tau):  # type: ignore[no-untyped-def]
-    """tau (n,) = M (kp (q_ref - q) + kd (qd_ref - v)) + g, the computed torque [N m or N]."""
-    n = q.shape[0]
-    for i in range(n):
-        s = g[i]
-        for j in range(n):
-            s += M[i, j] * (kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - v[j]))
-        tau[i] = s
 
 
 def _gains(value: float | npt.ArrayLike, n: int, what: str) -> np.ndarray:
@@ -115,14 +103,16 @@ class MujocoPlant:
         inertia = robot.inertia
         if inertia is None:  # a PhysicsModel is only built for a robot with inertia
             raise InputError(f"robot {robot.name!r} has no inertia")
-        self._inertia = inertia
         c = robot.chain
-        self._chain = c
-        work = DK.work_arrays(c.n, c.m)
-        self._frames, _, self._S, self._comp, self._Fc = work[:5]
-        self._M = np.empty((n, n))
-        self._g = np.empty(n)
-        self._tau = np.empty(n)
+        self._floats = PK.PLANT_FLOATS.pack(
+            n, 0, parents=c.parents, axes=c.axes, mass=inertia.mass, com=inertia.com,
+            inertia=inertia.inertia, gravity=inertia.gravity, kp=self.kp, kd=self.kd,
+            effort=self.effort,
+        )  # fmt: skip
+        self._ints = PK.PLANT_INTS.pack(n, 0, types=c.types)
+        self._work = np.zeros(PK.PLANT_WORK.size(n, 0))
+        self._tau = PK.PLANT_WORK.view(self._work, "tau", n, 0)
+        self._ratio = PK.PLANT_WORK["ratio"].index(n, 0)
         self._fromto = np.empty(6)
         self.q_ref = np.zeros(n)
         self.record = PhysicsRecord()
@@ -144,32 +134,42 @@ class MujocoPlant:
         self._time = 0.0
         self._observe(0.0, np.zeros_like(self.q_ref))
 
-    def torque(self, q_ref: np.ndarray, qdot_ref: np.ndarray) -> np.ndarray:
-        """Computed torque (n,) [N m or N] at the plant's present state, before clipping
-        (a buffer that the next call overwrites)."""
-        c, b = self._chain, self._inertia
-        q, v = self.data.qpos, self.data.qvel
-        DK.mass_matrix_gravity(q, c.parents, c.axes, c.types, b.mass, b.com, b.inertia,
-                               b.gravity, self._frames, self._S, self._comp, self._Fc,
-                               self._M, self._g)  # fmt: skip
-        pd_torque(self._M, self._g, q, v, q_ref, qdot_ref, self.kp, self.kd, self._tau)
+    def torque(self, q_ref: npt.ArrayLike, qdot_ref: npt.ArrayLike) -> np.ndarray:
+        """Computed torque (n,) [N m or N] at the plant's present state, clipped to the
+        effort limits (a buffer that the next call overwrites); :attr:`torque_ratio` is
+        the largest |tau_i| / effort_i before the clip.
+
+        Raises:
+            ShapeError: q_ref or qdot_ref is not n values.
+        """
+        qr = np.asarray(q_ref, dtype=float)
+        qd = np.asarray(qdot_ref, dtype=float)
+        if not PK.computed_torque(self.data.qpos, self.data.qvel, qr, qd, self._floats,
+                                  self._ints, self._work):  # fmt: skip
+            raise ShapeError(f"torque: q_ref and qdot_ref need {self.robot.n} values each, "
+                             f"got shapes {qr.shape} and {qd.shape}")  # fmt: skip
         return self._tau
+
+    @property
+    def torque_ratio(self) -> float:
+        """max |tau_i| / effort_i of the last :meth:`torque`, before the clip (0 when no
+        joint has an effort limit)."""
+        return float(self._work[self._ratio])
 
     def advance(self, qdot_ref: np.ndarray, dt: float) -> np.ndarray:
         """One control tick of length dt [s] under q_dot_ref (n,): the true q (n,) after it."""
         mj, model, d = self._mj, self.physics.model, self.data
         steps = max(1, round(dt / self.timestep))
         h = self.timestep
-        finite = np.isfinite(self.effort)
-        tau = np.zeros_like(self.q_ref)
+        qdot_ref = np.ascontiguousarray(qdot_ref, dtype=float)
+        tau = self._tau
         for s in range(steps):
-            tau = self.torque(self.q_ref + qdot_ref * (s * h), qdot_ref).copy()
-            if np.any(finite):
-                ratio = float(np.max(np.abs(tau[finite]) / self.effort[finite]))
-                self.peak_torque_ratio = max(self.peak_torque_ratio, ratio)
-                if ratio > 1.0:
-                    self.torque_clipped_steps += 1
-                    tau = np.clip(tau, -self.effort, self.effort)
+            tau = self.torque(self.q_ref + qdot_ref * (s * h) if s else self.q_ref, qdot_ref)
+            ratio = float(self._work[self._ratio])
+            if ratio > self.peak_torque_ratio:
+                self.peak_torque_ratio = ratio
+            if ratio > 1.0:
+                self.torque_clipped_steps += 1
             d.qfrc_applied[:] = tau
             mj.mj_step(model, d)
             self._time += h
