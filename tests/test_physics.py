@@ -208,3 +208,26 @@ def test_plant_torque_is_the_computed_torque_clipped_to_the_effort_limits() -> N
     assert plant.torque_ratio > 1.0  # the far references were clipped
     with pytest.raises(rd.ShapeError, match="need 7 values"):
         plant.torque(np.zeros(6), np.zeros(7))
+
+
+def test_view_result_replays_a_physics_run_as_the_true_motion() -> None:
+    """``view --result`` of a physics run shows MuJoCo's true q and says it is physics."""
+    from redundancy.simulation import Line
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    q0 = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    law = rd.make_controller("qp-manipulability", panda)
+    run = simulate_physics(law, Line(velocity=[0, 0.05, 0]), q0, duration=0.3, dt=0.01)
+    true_q = run.series()["q"]  # what MuJoCo integrated, per control tick
+    viewer = RobotViewer(panda, port=free_port(), q0=q0)
+    try:
+        viewer.replay(run.result)
+        viewer.show_time(0.2)
+        k = int(np.searchsorted(run.result.t, 0.2))
+        np.testing.assert_allclose(viewer.q, run.result.q[k])
+        np.testing.assert_allclose(viewer.q, true_q[k], atol=1e-12)
+        assert not np.allclose(true_q[k], q0)  # the arm moved
+        assert "MuJoCo physics: the true joint values" in viewer.replay_info.content
+    finally:
+        viewer.close()

@@ -1059,9 +1059,13 @@ class RobotViewer:
     # -- replay ----------------------------------------------------------------
     def replay(self, result: Result) -> None:
         """Add play, pause and a time slider that show a saved run, with the run's own
-        w against time and a cursor at the frame shown."""
+        w against time and a cursor at the frame shown. A physics run (``simulate
+        --physics mujoco``) replays the true joint values that MuJoCo integrated, and says so."""
         gui = self.server.gui
         T = result.t
+        engine = result.meta.get("physics")
+        source = (f"{'MuJoCo' if engine == 'mujoco' else engine} physics: the true joint values"
+                  if engine else "run")  # fmt: skip
         self.joints_folder.expand_by_default = False
         with gui.add_folder("replay"):
             step = float(max(T[1] - T[0], 1e-3)) if len(T) > 1 else 0.01
@@ -1081,7 +1085,7 @@ class RobotViewer:
             k = int(np.clip(np.searchsorted(T, t), 0, len(T) - 1))
             with self._lock:
                 self.show(result.q[k], source="replay")
-                info.content = f"t = {T[k]:.2f} s, w = {result.w[k]:.4g} (run)"
+                info.content = f"t = {T[k]:.2f} s, w = {result.w[k]:.4g} ({source})"
                 curve.image = plot.with_cursor(float(T[k]))
 
         def clicked(_e: object) -> None:
@@ -1108,6 +1112,7 @@ class RobotViewer:
         threading.Thread(target=loop, daemon=True).start()
         self._replay_state = state
         self.replay_slider = slider
+        self.replay_info = info
         self.replay_plot = plot
         self.replay_image = curve
         self.show_time = show
