@@ -22,6 +22,7 @@ from .limits import (
 from .manipulability import ManipulabilityTask
 from .reach import FramesReach, reach_frames
 from .solve import StepQP, build_qp, solve_ik
+from .solver import IKSolver
 from .state import KinematicState
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "DampingTask",
     "FrameTask",
     "FramesReach",
+    "IKSolver",
     "JointPositionLimit",
     "JointTask",
     "KinematicState",

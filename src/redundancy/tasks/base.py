@@ -17,6 +17,7 @@ from the state), ``error`` and ``jacobian`` (for a task) or ``constraint`` (for 
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 import numpy.typing as npt
@@ -60,6 +61,29 @@ class Task:
     frames: tuple[str, ...] = ()
     gain: float = 1.0
     weight: np.ndarray = _ONE
+
+    _target_views: list[weakref.ref[np.ndarray]] | None = None
+
+    def _bind_target(self, view: np.ndarray) -> None:
+        """Write the target into ``view`` now and at every later target (an
+        :class:`~redundancy.tasks.IKSolver`'s packed record; held weakly, so a solver that
+        is gone is forgotten)."""
+        views = [r for r in (self._target_views or []) if r() is not None]
+        view[...] = np.reshape(getattr(self, "target"), view.shape)  # noqa: B009
+        views.append(weakref.ref(view))
+        self._target_views = views
+
+    def _write_target(self, value: np.ndarray) -> None:
+        """The new target into every bound view (see :meth:`_bind_target`)."""
+        if not self._target_views:
+            return
+        live = []
+        for r in self._target_views:
+            v = r()
+            if v is not None:
+                v[...] = np.reshape(value, v.shape)
+                live.append(r)
+        self._target_views = live
 
     def error(self, state: KinematicState) -> np.ndarray:
         """The error e(q) (k,) that the task drives to zero."""

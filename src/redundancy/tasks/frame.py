@@ -107,7 +107,18 @@ class FrameTask(Task):
             raise InputError("a frame target's rotation is not a rotation matrix")
         T = np.ascontiguousarray(T)
         T.setflags(write=False)
-        self.target = T
+        self._target = T
+        self._write_target(T)
+
+    @property
+    def target(self) -> np.ndarray:
+        """The target (4, 4) (in ``relative_to``'s frame if given; read-only); assigning
+        it is :meth:`set_target`."""
+        return self._target
+
+    @target.setter
+    def target(self, value: npt.ArrayLike) -> None:
+        self.set_target(value)
 
     def world_target(self, state: KinematicState) -> np.ndarray:
         """The target's world pose (4, 4) at the state."""

@@ -31,14 +31,29 @@ class PostureTask(Task):
         weight: npt.ArrayLike = 1.0,
     ) -> None:  # fmt: skip
         self.n = robot.n
-        t = np.array(robot.check_q(target, batch=False), dtype=float)
-        t.setflags(write=False)
-        self.target = t
+        self._robot = robot
+        self.set_target(target)
         self.gain = check_gain(gain, "posture task")
         self.weight = check_weight(weight, "posture task")
         if self.weight.ndim == 1 and self.weight.shape[0] != self.n:
             raise InputError(f"posture task: {self.weight.shape[0]} weights for {self.n} joints")
         self._w = np.ascontiguousarray(np.broadcast_to(self.weight, (self.n,)), dtype=float)
+
+    def set_target(self, target: npt.ArrayLike) -> None:
+        """A new posture (n,) [rad or m] (seen by the next step of a solver)."""
+        t = np.array(self._robot.check_q(target, batch=False), dtype=float)
+        t.setflags(write=False)
+        self._target = t
+        self._write_target(t)
+
+    @property
+    def target(self) -> np.ndarray:
+        """The posture q* (n,) (read-only); assigning it is :meth:`set_target`."""
+        return self._target
+
+    @target.setter
+    def target(self, value: npt.ArrayLike) -> None:
+        self.set_target(value)
 
     def error(self, state: KinematicState) -> np.ndarray:
         return state.q - self.target
@@ -72,14 +87,29 @@ class JointTask(Task):
         else:
             raise InputError(f"a joint task's joint is a name or an index 0..{robot.n - 1}, "
                              f"got {joint!r}")  # fmt: skip
-        if not np.isfinite(target):
-            raise InputError(f"joint task target must be finite, got {target!r}")
         self.joint = j
-        self.target = float(target)
+        self.set_target(target)
         self.gain = check_gain(gain, "joint task")
         self.weight = check_weight(weight, "joint task")
         if self.weight.ndim != 0:
             raise InputError("a joint task's weight is one number")
+
+    def set_target(self, target: float) -> None:
+        """A new target [rad or m] (seen by the next step of a solver)."""
+        if not isinstance(target, int | float | np.floating | np.integer) \
+                or not np.isfinite(target):  # fmt: skip
+            raise InputError(f"joint task target must be a finite number, got {target!r}")
+        self._target = float(target)
+        self._write_target(np.array(self._target))
+
+    @property
+    def target(self) -> float:
+        """The joint's target [rad or m]; assigning it is :meth:`set_target`."""
+        return self._target
+
+    @target.setter
+    def target(self, value: float) -> None:
+        self.set_target(value)
 
     def error(self, state: KinematicState) -> np.ndarray:
         return np.array([state.q[self.joint] - self.target])

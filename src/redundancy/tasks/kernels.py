@@ -8,6 +8,9 @@ with e = [p - p*; log(R R*^T)] (world axes), J' = [J_v; J_l^{-1}(e_r) J_w] on th
 
 It is the same as :meth:`redundancy.tasks.Task.qp_terms` on
 :meth:`~redundancy.tasks.FrameTask.error` and ``jacobian`` (tested to 1e-12).
+
+``ik_step`` is the whole compiled step of :class:`~redundancy.tasks.IKSolver`: the tree
+pass, every term, the bounds and the box QP, over the buffers of :mod:`.layout`.
 """
 
 from __future__ import annotations
@@ -16,6 +19,29 @@ import math
 
 import numba as nb
 import numpy as np
+
+from ..control.kernels import require_float64
+from ..control.qp_kernels import box_qp
+from ..errors import ShapeError
+from ..kinematics import tree_kernels as TK
+from ..kinematics.layout import at, carve
+from .layout import (
+    DAMPER_RECORD,
+    DIAGONAL_RECORD,
+    FRAME_RECORD,
+    IK_FLOATS,
+    IK_INTS,
+    JOINT_RECORD,
+    KIND_ACCELERATION,
+    KIND_DAMPER,
+    KIND_DIAGONAL,
+    KIND_FRAME,
+    KIND_JOINT,
+    KIND_VELOCITY,
+    RATE_RECORD,
+    TERM,
+    VELOCITY_RECORD,
+)
 
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
@@ -129,3 +155,219 @@ def damper_bounds(q, lower, upper, influence, stop, gain, lo, hi):  # type: igno
         du = upper[i] - q[i]
         lo[i] = -scale * (dl - stop) if dl < influence else -np.inf
         hi[i] = scale * (du - stop) if du < influence else np.inf
+
+
+# -- the compiled step of IKSolver ----------------------------------------------
+# Its buffers are laid out by .layout (names, not offsets, here).
+
+_N = IK_INTS["n"].key
+_M = IK_INTS["m"].key
+_TERMS = IK_INTS["terms"].key
+_PARENT = IK_INTS["parent"].key
+_TYPES = IK_INTS["types"].key
+_FJOINT = IK_INTS["fjoint"].key
+_SEL = IK_INTS["sel"].key
+_INTS_END = IK_INTS.total.coeffs
+_TERM_SIZE = TERM.total.coeffs
+_T_KIND = TERM["kind"].key
+_T_RECORD = TERM["record"].key
+_T_FRAME = TERM["frame"].key
+_T_RELATIVE = TERM["relative"].key
+_T_ROWS = TERM["rows"].key
+_T_ROW = TERM["row"].key
+_DAMPING = IK_FLOATS["damping"].key
+_ORIGINS = IK_FLOATS["origins"].key
+_AXES = IK_FLOATS["axes"].key
+_FOFFSET = IK_FLOATS["foffset"].key
+_JOINT_POSES = IK_FLOATS["joint_poses"].key
+_POSES = IK_FLOATS["poses"].key
+_JACOBIANS = IK_FLOATS["jacobians"].key
+_H = IK_FLOATS["H"].key
+_C = IK_FLOATS["c"].key
+_LB = IK_FLOATS["lb"].key
+_UB = IK_FLOATS["ub"].key
+_FR_SCALE = FRAME_RECORD["scale"].key
+_FR_TARGET = FRAME_RECORD["target"].key
+_FR_WEIGHT = FRAME_RECORD["weight"].key
+_FR_SIZE = FRAME_RECORD.total.coeffs
+_DG_SCALE = DIAGONAL_RECORD["scale"].key
+_DG_WEIGHT = DIAGONAL_RECORD["weight"].key
+_DG_TARGET = DIAGONAL_RECORD["target"].key
+_DG_SIZE = DIAGONAL_RECORD.total.coeffs
+_JT_SCALE = JOINT_RECORD["scale"].key
+_JT_WEIGHT = JOINT_RECORD["weight"].key
+_JT_TARGET = JOINT_RECORD["target"].key
+_JT_SIZE = JOINT_RECORD.total.coeffs
+_DP_INFLUENCE = DAMPER_RECORD["influence"].key
+_DP_STOP = DAMPER_RECORD["stop"].key
+_DP_GAIN = DAMPER_RECORD["gain"].key
+_DP_LOWER = DAMPER_RECORD["lower"].key
+_DP_UPPER = DAMPER_RECORD["upper"].key
+_DP_SIZE = DAMPER_RECORD.total.coeffs
+_VL_LO = VELOCITY_RECORD["lo"].key
+_VL_HI = VELOCITY_RECORD["hi"].key
+_VL_SIZE = VELOCITY_RECORD.total.coeffs
+_RT_STEP = RATE_RECORD["step"].key
+_RT_SIZE = RATE_RECORD.total.coeffs
+
+_BIG = 1e30  # a free bound (daqp's infinity, as in .solve)
+
+#: ik_step's return values
+OK = 0
+BAD_INPUT = 1  #: q or q_dot_prev not finite
+CROSSED = 2  #: a joint's bounds cross
+NOT_FINITE = 3  #: a term or the solution is not finite
+
+
+@_jit
+def relative_frame_terms(T, J, TB, JB, target, rows, w, scale, H, c):  # type: ignore[no-untyped-def]
+    """:func:`frame_terms` for a target ``target`` (4, 4) in frame B (pose TB, Jacobian JB):
+    the world target TB target, and the Jacobian of :meth:`FrameTask.jacobian` (B's motion)."""
+    n = J.shape[1]
+    G = np.empty((4, 4))
+    for i in range(4):
+        for j in range(4):
+            s = 0.0
+            for k in range(4):
+                s += TB[i, k] * target[k, j]
+            G[i, j] = s
+    r = np.empty(3)
+    for i in range(3):
+        r[i] = TB[i, 0] * target[0, 3] + TB[i, 1] * target[1, 3] + TB[i, 2] * target[2, 3]
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = T[i, 0] * G[j, 0] + T[i, 1] * G[j, 1] + T[i, 2] * G[j, 2]
+    Jm = np.empty((6, n))
+    for j in range(n):
+        wx, wy, wz = JB[3, j], JB[4, j], JB[5, j]
+        # d(p - p_B - R_B p_rel) = v - v_B + [r]x w_B
+        Jm[0, j] = J[0, j] - JB[0, j] + (-r[2] * wy + r[1] * wz)
+        Jm[1, j] = J[1, j] - JB[1, j] + (r[2] * wx - r[0] * wz)
+        Jm[2, j] = J[2, j] - JB[2, j] + (-r[1] * wx + r[0] * wy)
+        for i in range(3):
+            Jm[3 + i, j] = J[3 + i, j] - (M[i, 0] * wx + M[i, 1] * wy + M[i, 2] * wz)
+    frame_terms(T, G, Jm, rows, w, scale, H, c)
+
+
+@_jit
+def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
+    """One IK step: the kinematics of the step's frames, every term's H and c and bounds,
+    and the box QP min 1/2 x'Hx + c'x, lb <= x <= ub (:func:`~redundancy.control.qp_kernels.box_qp`),
+    into x (n,). ``fb`` and ``ib`` are laid out by :mod:`.layout`.
+
+    Returns OK, or BAD_INPUT / CROSSED / NOT_FINITE (the caller then words the error).
+    Raises ShapeError for arrays of the wrong rank or length (nothing is read out of bounds).
+    """
+    require_float64(q, 1)
+    require_float64(qdot_prev, 1)
+    require_float64(x, 1)
+    n = carve(ib, _N, 0, 0)  # the head's scalars sit before any sized field
+    m = carve(ib, _M, 0, 0)
+    if q.shape[0] != n:
+        raise ShapeError("q values", q.shape[0], n)
+    if qdot_prev.shape[0] != n:
+        raise ShapeError("q_dot_prev values", qdot_prev.shape[0], n)
+    if x.shape[0] != n:
+        raise ShapeError("q_dot values", x.shape[0], n)
+    for i in range(n):
+        if not (math.isfinite(q[i]) and math.isfinite(qdot_prev[i])):
+            return BAD_INPUT
+    nterms = carve(ib, _TERMS, n, m)
+    parent = carve(ib, _PARENT, n, m)
+    types = carve(ib, _TYPES, n, m)
+    fjoint = carve(ib, _FJOINT, n, m)
+    sel = carve(ib, _SEL, n, m)
+    origins = carve(fb, _ORIGINS, n, m)
+    axes = carve(fb, _AXES, n, m)
+    foffset = carve(fb, _FOFFSET, n, m)
+    joint_poses = carve(fb, _JOINT_POSES, n, m)
+    poses = carve(fb, _POSES, n, m)
+    jac = carve(fb, _JACOBIANS, n, m)
+    H = carve(fb, _H, n, m)
+    c = carve(fb, _C, n, m)
+    lb = carve(fb, _LB, n, m)
+    ub = carve(fb, _UB, n, m)
+    damping = carve(fb, _DAMPING, n, m)
+    if m > 0:
+        TK.frames_kinematics(q, parent, origins, axes, types, fjoint, foffset, sel,
+                             joint_poses, poses, jac)  # fmt: skip
+    for i in range(n):
+        for j in range(n):
+            H[i, j] = 0.0
+        H[i, i] = damping
+        c[i] = 0.0
+        lb[i] = -_BIG
+        ub[i] = _BIG
+    base = at(_INTS_END, n, m)
+    tsize = at(_TERM_SIZE, n, m)
+    for k in range(nterms):
+        row = ib[base + k * tsize : base + (k + 1) * tsize]
+        kind = carve(row, _T_KIND, n, m)
+        o = carve(row, _T_RECORD, n, m)
+        if kind == KIND_FRAME:
+            rec = fb[o : o + at(_FR_SIZE, n, m)]
+            f = carve(row, _T_FRAME, n, m)
+            b = carve(row, _T_RELATIVE, n, m)
+            nr = carve(row, _T_ROWS, n, m)
+            rows = carve(row, _T_ROW, n, m)[:nr]
+            w = carve(rec, _FR_WEIGHT, n, m)[:nr]
+            target = carve(rec, _FR_TARGET, n, m)
+            scale = carve(rec, _FR_SCALE, n, m)
+            if b < 0:
+                frame_terms(poses[f], target, jac[f], rows, w, scale, H, c)
+            else:
+                relative_frame_terms(poses[f], jac[f], poses[b], jac[b], target, rows, w,
+                                     scale, H, c)  # fmt: skip
+        elif kind == KIND_DIAGONAL:
+            rec = fb[o : o + at(_DG_SIZE, n, m)]
+            diagonal_terms(carve(rec, _DG_WEIGHT, n, m), carve(rec, _DG_SCALE, n, m), q,
+                           carve(rec, _DG_TARGET, n, m), H, c)  # fmt: skip
+        elif kind == KIND_JOINT:
+            rec = fb[o : o + at(_JT_SIZE, n, m)]
+            j = carve(row, _T_FRAME, n, m)
+            wj = carve(rec, _JT_WEIGHT, n, m)
+            H[j, j] += wj
+            c[j] += carve(rec, _JT_SCALE, n, m) * wj * (q[j] - carve(rec, _JT_TARGET, n, m))
+        elif kind == KIND_DAMPER:
+            rec = fb[o : o + at(_DP_SIZE, n, m)]
+            lower = carve(rec, _DP_LOWER, n, m)
+            upper = carve(rec, _DP_UPPER, n, m)
+            influence = carve(rec, _DP_INFLUENCE, n, m)
+            stop = carve(rec, _DP_STOP, n, m)
+            s = carve(rec, _DP_GAIN, n, m) / (influence - stop)
+            for i in range(n):
+                dl = q[i] - lower[i]
+                du = upper[i] - q[i]
+                if dl < influence:
+                    lb[i] = max(lb[i], -s * (dl - stop))
+                if du < influence:
+                    ub[i] = min(ub[i], s * (du - stop))
+        elif kind == KIND_VELOCITY:
+            rec = fb[o : o + at(_VL_SIZE, n, m)]
+            lo = carve(rec, _VL_LO, n, m)
+            hi = carve(rec, _VL_HI, n, m)
+            for i in range(n):
+                lb[i] = max(lb[i], lo[i])
+                ub[i] = min(ub[i], hi[i])
+        elif kind == KIND_ACCELERATION:
+            rec = fb[o : o + at(_RT_SIZE, n, m)]
+            d = carve(rec, _RT_STEP, n, m)
+            for i in range(n):
+                lb[i] = max(lb[i], qdot_prev[i] - d[i])
+                ub[i] = min(ub[i], qdot_prev[i] + d[i])
+    for i in range(n):
+        if lb[i] > ub[i]:
+            return CROSSED
+        if not (math.isfinite(c[i]) and lb[i] == lb[i] and ub[i] == ub[i]):
+            return NOT_FINITE
+        for j in range(n):
+            if not math.isfinite(H[i, j]):
+                return NOT_FINITE
+    for i in range(n):
+        x[i] = 0.0
+    box_qp(H, c, lb, ub, x)
+    for i in range(n):
+        if not math.isfinite(x[i]):
+            return NOT_FINITE
+    return OK

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -107,7 +106,7 @@ def solve_ik(
     tasks: Sequence[Task],
     limits: Sequence[Limit] = (),
     dt: float = 0.01,
-    solver: str = "daqp",
+    solver: str = "auto",
     *,
     damping: float = 1e-12,
     qdot_prev: npt.ArrayLike | None = None,
@@ -116,9 +115,12 @@ def solve_ik(
 
     Minimises the sum over tasks of ``1/2 |J_i q_dot + (alpha_i / dt) e_i|^2_{W_i}`` (plus
     the criteria's linear terms and ``1/2 damping |q_dot|^2``) subject to every limit's
-    G q_dot <= h (box limits as bounds), by qpsolvers' ``solver``. The kinematics of
-    every frame the tasks and limits name are computed once (:class:`KinematicState`);
-    give a state instead of q to share it.
+    G q_dot <= h (box limits as bounds). The kinematics of every frame the tasks and
+    limits name are computed once (:class:`KinematicState`); give a state instead of q
+    to share it. ``solver`` is ``"auto"`` (the compiled path of
+    :class:`~redundancy.tasks.IKSolver` where every term has one, else daqp),
+    ``"compiled"``, or a qpsolvers backend. For a loop, build an
+    :class:`~redundancy.tasks.IKSolver` once and call its ``solve``.
 
     Raises:
         InputError: bad dt, damping, solver, q or terms.
@@ -126,39 +128,16 @@ def solve_ik(
             bound against a joint's damper: the message names the joint) or a term or
             the solution is not finite.
     """
-    import qpsolvers
+    from .solver import IKSolver
 
-    if not isinstance(dt, int | float) or not math.isfinite(dt) or not dt > 0:
-        raise InputError(f"dt must be a finite number > 0 [s], got {dt!r}")
-    if not isinstance(damping, int | float) or not math.isfinite(damping) or damping < 0:
-        raise InputError(f"damping must be a finite number >= 0, got {damping!r}")
-    if solver not in qpsolvers.available_solvers:
-        raise InputError(f"QP solver {solver!r} is not installed; available: "
-                         f"{', '.join(qpsolvers.available_solvers)}")  # fmt: skip
-    for t in tasks:
-        if not isinstance(t, Task):
-            raise InputError(f"tasks must be Task instances, got {type(t).__name__}")
-    for lim in limits:
-        if not isinstance(lim, Limit):
-            raise InputError(f"limits must be Limit instances, got {type(lim).__name__}")
     if isinstance(q, KinematicState):
         if q.robot is not robot:
             raise InputError("the state was computed for another robot")
         if qdot_prev is not None:
             raise InputError("give qdot_prev to the KinematicState, not with a state to solve_ik")
-        state = q
-    else:
-        frames = [f for t in tasks for f in t.frames] + [f for lim in limits for f in lim.frames]
-        state = KinematicState(robot, q, frames, qdot_prev=qdot_prev)
-    qp = build_qp(state, tasks, limits, float(dt), float(damping))
-    x = qpsolvers.solve_qp(qp.H, qp.c, qp.G, qp.h, None, None, qp.lb, qp.ub, solver=solver)
-    if x is None:
-        rows = 0 if qp.G is None else qp.G.shape[0]
-        raise NumericalError(
-            f"robot {robot.name!r}: the step's QP is infeasible (solver {solver}): its "
-            f"{rows} limit rows conflict with each other or with the joint bounds"
-        )
-    x = np.asarray(x, dtype=float)
-    if x.shape != (robot.n,) or not np.all(np.isfinite(x)):
-        raise NumericalError(f"robot {robot.name!r}: the QP solution is not finite")
-    return x
+        ik = IKSolver(robot, tasks, limits, dt=dt,
+                      solver="daqp" if solver in ("auto", "compiled") else solver,
+                      damping=damping)  # fmt: skip
+        return ik.solve_state(q)
+    ik = IKSolver(robot, tasks, limits, dt=dt, solver=solver, damping=damping)
+    return ik.solve(q, qdot_prev)

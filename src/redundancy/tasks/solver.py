@@ -1,0 +1,280 @@
+"""The IK solver object: built once from robot + tasks + limits + dt, then one call a step.
+
+:class:`IKSolver` looks at the terms once, at construction. When every task has a
+compiled form (:class:`FrameTask` with any mask, world or relative; :class:`PostureTask`;
+:class:`JointTask`; :class:`DampingTask`) and every limit is a box on q_dot with compiled
+bounds (:class:`JointPositionLimit`, :class:`VelocityLimit`, :class:`AccelerationLimit`),
+the step's QP is ``min 1/2 x'Hx + c'x, lb <= x <= ub`` with H positive definite, and one
+compiled kernel (:func:`.kernels.ik_step`) computes the kinematics, the terms and the
+bounds, and solves it exactly by the primal active-set method on the Cholesky factor of
+H (:func:`redundancy.control.qp_kernels.box_qp`). Otherwise (a user's own task or limit,
+a subclass of a built-in one, a :class:`ManipulabilityTask`, general rows G x <= h) each
+step goes through :func:`.solve.build_qp` and qpsolvers, unchanged.
+
+The compiled path reads its data from packed buffers (:mod:`.layout`) written at
+construction; a target set later through the task's ``set_target`` (or by assigning
+``task.target``) is written into them too, so the next :meth:`IKSolver.solve` sees it.
+A task's gain, weight or mask are read at construction: build a new solver after
+changing them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InputError, NumericalError
+from ..kinematics.layout import Layout
+from ..kinematics.tree import _select
+from . import kernels as K
+from . import layout as L
+from .base import Limit, Task
+from .frame import FrameTask
+from .joint import DampingTask, JointTask, PostureTask
+from .limits import AccelerationLimit, JointPositionLimit, VelocityLimit
+from .solve import build_qp
+from .state import KinematicState
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["IKSolver"]
+
+#: the solver names besides qpsolvers' backends
+AUTO = "auto"
+COMPILED = "compiled"
+
+
+def _check_solver(solver: str) -> str:
+    import qpsolvers
+
+    if solver in (AUTO, COMPILED) or solver in qpsolvers.available_solvers:
+        return solver
+    raise InputError(
+        f"QP solver {solver!r} is not installed or not known; give 'auto' (compiled where the terms allow, "
+        f"else daqp), 'compiled', or an installed qpsolvers backend: "
+        f"{', '.join(qpsolvers.available_solvers)}"
+    )
+
+
+def _no_compiled_form(term: Task | Limit) -> str | None:
+    """Why a term has no compiled form (None: it has one)."""
+    kind = type(term)
+    if kind in (FrameTask, PostureTask, JointTask, DampingTask):
+        return None
+    if kind in (JointPositionLimit, VelocityLimit, AccelerationLimit):
+        return None
+    return f"{kind.__name__} has no compiled form"
+
+
+class IKSolver:
+    """One step of differential IK for fixed tasks and limits, built once.
+
+    Args:
+        robot: a serial chain or a tree.
+        tasks: the step's tasks (costs).
+        limits: the step's limits (inequalities on q_dot).
+        dt: the step [s]: a task removes ``gain`` of its error per step.
+        solver: ``"auto"`` (the compiled path where every term has a compiled form, else
+            qpsolvers' daqp), ``"compiled"`` (the compiled path, InputError naming the
+            term that has none), or a qpsolvers backend name (always through qpsolvers).
+        damping: the Tikhonov term ``1/2 damping |q_dot|^2`` that keeps H positive
+            definite (> 0 on the compiled path).
+
+    Attributes:
+        compiled: True where each step runs the compiled kernel.
+        reason: why the compiled path was not taken (None where it was).
+
+    Raises:
+        InputError: bad dt, damping, solver or terms (a frame that the robot lacks, a
+            weight of the wrong length).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        tasks: Sequence[Task],
+        limits: Sequence[Limit] = (),
+        *,
+        dt: float = 0.01,
+        solver: str = AUTO,
+        damping: float = 1e-12,
+    ) -> None:
+        if not isinstance(dt, int | float) or not math.isfinite(dt) or not dt > 0:
+            raise InputError(f"dt must be a finite number > 0 [s], got {dt!r}")
+        if not isinstance(damping, int | float) or not math.isfinite(damping) or damping < 0:
+            raise InputError(f"damping must be a finite number >= 0, got {damping!r}")
+        self.solver = _check_solver(solver)
+        tasks = list(tasks)
+        limits = list(limits)
+        for t in tasks:
+            if not isinstance(t, Task):
+                raise InputError(f"tasks must be Task instances, got {type(t).__name__}")
+        for lim in limits:
+            if not isinstance(lim, Limit):
+                raise InputError(f"limits must be Limit instances, got {type(lim).__name__}")
+        self.robot = robot
+        self.tasks: tuple[Task, ...] = tuple(tasks)
+        self.limits: tuple[Limit, ...] = tuple(limits)
+        self.dt = float(dt)
+        self.damping = float(damping)
+        frames = [f for t in tasks for f in t.frames] + [f for lim in limits for f in lim.frames]
+        self.frames: tuple[str, ...] = tuple(dict.fromkeys(frames))
+        _select(robot, list(self.frames))  # InputError naming a frame the robot lacks
+        for t in tasks:
+            if isinstance(t, DampingTask | PostureTask) and t.weight.ndim == 1 \
+                    and t.weight.shape[0] != robot.n:  # fmt: skip
+                what = "damping task" if isinstance(t, DampingTask) else "posture task"
+                raise InputError(f"{what}: {t.weight.shape[0]} weights for {robot.n} joints")
+        reason = None
+        if self.solver not in (AUTO, COMPILED):
+            reason = f"the solver {self.solver!r} was asked for"
+        elif self.damping <= 0:
+            reason = "damping is 0 (the compiled path needs H positive definite)"
+        else:
+            terms: list[Task | Limit] = [*tasks, *limits]
+            reason = next((r for r in map(_no_compiled_form, terms) if r is not None), None)
+        if reason is not None and self.solver == COMPILED:
+            raise InputError(f"no compiled path for this step: {reason}")
+        self.reason: str | None = reason
+        self.compiled: bool = reason is None
+        self._backend = "daqp" if self.solver in (AUTO, COMPILED) else self.solver
+        self._zeros = np.zeros(robot.n)
+        self._zeros.setflags(write=False)
+        if self.compiled:
+            self._pack()
+
+    # -- the compiled path's buffers -------------------------------------------------
+
+    def _pack(self) -> None:
+        robot = self.robot
+        n = robot.n
+        t = robot.tree
+        slot = {nm: k for k, nm in enumerate(self.frames)}
+        sel = _select(robot, list(self.frames)) if self.frames else np.empty(0, np.int64)
+        m = int(sel.shape[0])
+        records: list[tuple[int, Layout, dict[str, Any], dict[str, Any], Any]] = []
+        for task in self.tasks:
+            if isinstance(task, FrameTask):
+                rows = np.zeros(6, dtype=np.int64)
+                rows[: task.rows.shape[0]] = task.rows
+                weight = np.zeros(6)
+                weight[: task.rows.shape[0]] = task._w
+                ints = {"frame": slot[task.frame], "rows": task.rows.shape[0], "row": rows,
+                        "relative": -1 if task.relative_to is None else slot[task.relative_to]}  # fmt: skip
+                floats = {"scale": task.gain / self.dt, "target": task.target, "weight": weight}
+                records.append((L.KIND_FRAME, L.FRAME_RECORD, ints, floats, task))
+            elif isinstance(task, PostureTask):
+                floats = {"scale": task.gain / self.dt, "weight": task._w, "target": task.target}
+                records.append((L.KIND_DIAGONAL, L.DIAGONAL_RECORD, {}, floats, task))
+            elif isinstance(task, DampingTask):
+                w = np.broadcast_to(task.weight, (n,))
+                floats = {"scale": 0.0, "weight": w, "target": np.zeros(n)}
+                records.append((L.KIND_DIAGONAL, L.DIAGONAL_RECORD, {}, floats, None))
+            elif isinstance(task, JointTask):
+                floats = {"scale": task.gain / self.dt, "weight": float(task.weight),
+                          "target": task.target}  # fmt: skip
+                records.append((L.KIND_JOINT, L.JOINT_RECORD, {"frame": task.joint}, floats,
+                                task))  # fmt: skip
+        for lim in self.limits:
+            if isinstance(lim, JointPositionLimit):
+                floats = {"influence": lim.influence, "stop": lim.stop, "gain": lim.gain,
+                          "lower": lim.lower, "upper": lim.upper}  # fmt: skip
+                records.append((L.KIND_DAMPER, L.DAMPER_RECORD, {}, floats, None))
+            elif isinstance(lim, VelocityLimit):
+                floats = {"lo": -lim.limits, "hi": lim.limits}
+                records.append((L.KIND_VELOCITY, L.VELOCITY_RECORD, {}, floats, None))
+            elif isinstance(lim, AccelerationLimit):
+                floats = {"step": lim.a_max * self.dt}
+                records.append((L.KIND_ACCELERATION, L.RATE_RECORD, {}, floats, None))
+        head_f = L.IK_FLOATS.size(n, m)
+        head_i = L.IK_INTS.size(n, m)
+        tsize = L.TERM.size(n, m)
+        sizes = [lay.size(n, m) for _, lay, _, _, _ in records]
+        fb = np.zeros(head_f + sum(sizes))
+        ib = np.zeros(head_i + tsize * len(records), dtype=np.int64)
+        fb[:head_f] = L.IK_FLOATS.pack(
+            n, m, damping=self.damping, origins=t.origins, axes=t.axes, foffset=t.foffset[sel]
+        )
+        ib[:head_i] = L.IK_INTS.pack(
+            n, m, n=n, m=m, terms=len(records), parent=t.parent, types=t.types,
+            fjoint=t.fjoint[sel], sel=np.arange(m, dtype=np.int64),
+        )  # fmt: skip
+        self._views: list[np.ndarray] = []  # the targets' views (held here, weakly by tasks)
+        o = head_f
+        for k, ((kind, lay, ints, floats, task), size) in enumerate(zip(records, sizes,
+                                                                        strict=True)):  # fmt: skip
+            row = {"kind": kind, "record": o, "relative": -1, **ints}
+            ib[head_i + k * tsize : head_i + (k + 1) * tsize] = L.TERM.pack(n, m, **row)
+            fb[o : o + size] = lay.pack(n, m, **floats)
+            if task is not None:  # the task writes later targets into its record
+                view = lay.view(fb[o : o + size], "target", n, m)
+                self._views.append(view)
+                task._bind_target(view)
+            o += size
+        self._fb = fb
+        self._ib = ib
+
+    # -- a step ------------------------------------------------------------------------
+
+    def solve(self, q: npt.ArrayLike, qdot_prev: npt.ArrayLike | None = None) -> np.ndarray:
+        """The joint rates q_dot (n,) [rad/s or m/s] of one step at q (n,) [rad or m].
+
+        ``qdot_prev`` (n,) is the previous step's q_dot (default zeros: from rest), read
+        by an :class:`AccelerationLimit`. The QP is the one of :func:`.solve.solve_ik`.
+
+        Raises:
+            ShapeError: q or qdot_prev of the wrong length (compiled path).
+            InputError: q or qdot_prev not finite, or of the wrong length.
+            NumericalError: the limits cross (the message names the joint and the
+                limits), or the QP is infeasible or not finite.
+        """
+        if not self.compiled:
+            return self._solve_qp(q, qdot_prev)
+        qa = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, float)
+        if qdot_prev is None:
+            qd: Any = self._zeros
+        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype == np.float64:
+            qd = qdot_prev
+        else:
+            qd = np.asarray(qdot_prev, dtype=float)
+        x = np.empty(self.robot.n)
+        status = K.ik_step(qa, qd, self._fb, self._ib, x)
+        if status != K.OK:
+            # the library path words the error (the joint, the limits, the bad input)
+            self._solve_qp(qa, None if qdot_prev is None else qd)
+            raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
+                                 f"(status {status}) where the QP library did not")  # fmt: skip
+        return x
+
+    def _solve_qp(self, q: npt.ArrayLike, qdot_prev: npt.ArrayLike | None) -> np.ndarray:
+        return self.solve_state(KinematicState(self.robot, q, self.frames, qdot_prev=qdot_prev))
+
+    def solve_state(self, state: KinematicState) -> np.ndarray:
+        """The step from a :class:`KinematicState` that holds this solver's frames, by
+        qpsolvers (the library path, whatever ``compiled`` says)."""
+        import qpsolvers
+
+        robot = self.robot
+        qp = build_qp(state, self.tasks, self.limits, self.dt, self.damping)
+        x = qpsolvers.solve_qp(qp.H, qp.c, qp.G, qp.h, None, None, qp.lb, qp.ub,
+                               solver=self._backend)  # fmt: skip
+        if x is None:
+            rows = 0 if qp.G is None else qp.G.shape[0]
+            raise NumericalError(
+                f"robot {robot.name!r}: the step's QP is infeasible (solver {self._backend}): "
+                f"its {rows} limit rows conflict with each other or with the joint bounds"
+            )
+        x = np.asarray(x, dtype=float)
+        if x.shape != (robot.n,) or not np.all(np.isfinite(x)):
+            raise NumericalError(f"robot {robot.name!r}: the QP solution is not finite")
+        return x
+
+    def __repr__(self) -> str:
+        path = "compiled" if self.compiled else f"qpsolvers {self._backend} ({self.reason})"
+        return (f"IKSolver({self.robot.name!r}, {len(self.tasks)} tasks, "
+                f"{len(self.limits)} limits, dt={self.dt:g}: {path})")  # fmt: skip
