@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import InputError, NumericalError
+from ..errors import InputError, NumericalError, ShapeError
 from ..kinematics.layout import Layout
 from ..kinematics.tree import _select
 from . import kernels as K
@@ -206,11 +206,11 @@ class IKSolver:
         )  # fmt: skip
         self._views: list[np.ndarray] = []  # the targets' views (held here, weakly by tasks)
         o = head_f
-        for k, ((kind, lay, ints, floats, task), size) in enumerate(zip(records, sizes,
+        for k, ((kind, lay, ints, values, task), size) in enumerate(zip(records, sizes,
                                                                         strict=True)):  # fmt: skip
-            row = {"kind": kind, "record": o, "relative": -1, **ints}
+            row: dict[str, Any] = {"kind": kind, "record": o, "relative": -1, **ints}
             ib[head_i + k * tsize : head_i + (k + 1) * tsize] = L.TERM.pack(n, m, **row)
-            fb[o : o + size] = lay.pack(n, m, **floats)
+            fb[o : o + size] = lay.pack(n, m, **values)
             if task is not None:  # the task writes later targets into its record
                 view = lay.view(fb[o : o + size], "target", n, m)
                 self._views.append(view)
@@ -242,6 +242,8 @@ class IKSolver:
             qd = qdot_prev
         else:
             qd = np.asarray(qdot_prev, dtype=float)
+        if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
+            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
         x = np.empty(self.robot.n)
         status = K.ik_step(qa, qd, self._fb, self._ib, x)
         if status != K.OK:

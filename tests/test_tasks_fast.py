@@ -1,0 +1,286 @@
+"""The compiled IK step (issue 21): IKSolver's fast path against the QP library.
+
+On hypothesis-random problems (catalog arms and TIAGo dual's two arms, random q,
+targets, masks, weights, relative frame tasks, limits active and inactive) the compiled
+step's solution and objective equal daqp's and quadprog's through qpsolvers to 1e-8.
+A term with no compiled form falls back to the library; targets set after the solver is
+built are seen by its next step; bad input is refused.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import redundancy as rd
+from redundancy.errors import InputError, NumericalError, ShapeError
+from redundancy.models.urdf import load_urdf
+from redundancy.tasks import (
+    AccelerationLimit,
+    DampingTask,
+    FrameTask,
+    IKSolver,
+    JointPositionLimit,
+    JointTask,
+    KinematicState,
+    Limit,
+    ManipulabilityTask,
+    PostureTask,
+    Task,
+    VelocityLimit,
+    build_qp,
+)
+from robot_data import erd_urdf
+
+TIAGO = "tiago_description/robots/tiago_dual.urdf"
+HANDS = ("arm_left_tool_link", "arm_right_tool_link")
+MASKS = ("pose", "position", "x,y,rz", "rx,ry,rz", "z", "x,z,ry,rz")
+BACKENDS = ("daqp", "quadprog")
+
+_ROBOTS: dict[str, rd.Robot] = {}
+
+
+def _robot(name: str) -> rd.Robot:
+    if name not in _ROBOTS:
+        _ROBOTS[name] = (
+            load_urdf(erd_urdf(TIAGO), tips=list(HANDS), collision=False)
+            if name == "tiago_dual"
+            else rd.get_model(name)
+        )
+    return _ROBOTS[name]
+
+
+def _rot(rng: np.random.Generator, angle: float) -> np.ndarray:
+    a = rng.normal(size=3)
+    a /= np.linalg.norm(a)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def _problem(
+    name: str, seed: int
+) -> tuple[rd.Robot, np.ndarray, np.ndarray, list[Task], list[Limit], float]:
+    """A random step: tasks, limits, q, qdot_prev and dt (the limits active or not)."""
+    robot = _robot(name)
+    rng = np.random.default_rng(seed)
+    n = robot.n
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
+    q = lo + (0.02 + 0.96 * rng.random(n)) * (hi - lo)  # near the limits at times
+    dt = float(rng.choice([0.001, 0.01, 0.05]))
+    frames = list(HANDS) if name == "tiago_dual" else [robot.frame_names[-1]]
+    tasks: list[Task] = []
+    for k, f in enumerate(frames):
+        mask = str(rng.choice(MASKS))
+        k_rows = len(rd.task.Task.parse(mask).rows)
+        weight = (
+            float(rng.uniform(0.1, 10.0)) if rng.random() < 0.5 else rng.uniform(0.1, 10, k_rows)
+        )
+        relative = k == 1 and rng.random() < 0.5
+        T = rd.frame_pose(robot, q, f)
+        if relative:
+            T = np.linalg.inv(rd.frame_pose(robot, q, frames[0])) @ T
+        goal = np.eye(4)
+        goal[:3, :3] = _rot(rng, float(rng.uniform(0, 0.8))) @ T[:3, :3]
+        goal[:3, 3] = T[:3, 3] + rng.uniform(-0.15, 0.15, 3)
+        tasks.append(FrameTask(f, goal, mask=mask, gain=float(rng.uniform(0.05, 1.0)),
+                               weight=weight, relative_to=frames[0] if relative else None))  # fmt: skip
+    posture = q + rng.uniform(-0.3, 0.3, n)
+    pw = float(rng.uniform(1e-3, 1e-1)) if rng.random() < 0.5 else rng.uniform(1e-3, 1e-1, n)
+    tasks.append(PostureTask(robot, posture, gain=float(rng.uniform(0.1, 1.0)), weight=pw))
+    if rng.random() < 0.5:
+        tasks.append(JointTask(robot, int(rng.integers(n)), float(rng.uniform(-1, 1)),
+                               gain=float(rng.uniform(0.1, 1.0)), weight=float(rng.uniform(0.1, 2))))  # fmt: skip
+    if rng.random() < 0.5:
+        tasks.append(DampingTask(float(rng.uniform(1e-4, 1e-2))))
+    limits: list[Limit] = []
+    if rng.random() < 0.8:
+        limits.append(JointPositionLimit(robot, influence=float(rng.uniform(0.2, 1.0)),
+                                         stop=0.01, gain=float(rng.uniform(0.5, 3.0))))  # fmt: skip
+    if rng.random() < 0.8:
+        limits.append(VelocityLimit(robot, rng.uniform(0.2, 2.5, n)))
+    qdot_prev = rng.uniform(-0.5, 0.5, n)
+    if rng.random() < 0.5:
+        limits.append(AccelerationLimit(robot, rng.uniform(5.0, 100.0, n)))
+    rng.shuffle(limits)  # type: ignore[arg-type]
+    return robot, q, qdot_prev, tasks, limits, dt
+
+
+def _objective(robot: rd.Robot, q: np.ndarray, qdot_prev: np.ndarray, tasks: list[Task],
+               limits: list[Limit], dt: float, x: np.ndarray) -> float:  # fmt: skip
+    frames = [f for t in tasks for f in t.frames]
+    qp = build_qp(KinematicState(robot, q, frames, qdot_prev=qdot_prev), tasks, limits, dt)
+    return qp.objective(x)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    name=st.sampled_from(["panda", "iiwa14", "ur5", "puma560", "tiago_dual"]),
+    seed=st.integers(0, 2**31 - 1),
+    backend=st.sampled_from(BACKENDS),
+)
+def test_compiled_step_equals_the_qp_library(name: str, seed: int, backend: str) -> None:
+    robot, q, qdot_prev, tasks, limits, dt = _problem(name, seed)
+    fast = IKSolver(robot, tasks, limits, dt=dt)
+    slow = IKSolver(robot, tasks, limits, dt=dt, solver=backend)
+    assert fast.compiled and not slow.compiled
+    try:
+        y = slow.solve(q, qdot_prev)
+    except NumericalError:  # the limits cross: the compiled path says so too
+        with pytest.raises(NumericalError, match=r"infeasible|must have q_dot"):
+            fast.solve(q, qdot_prev)
+        return
+    x = fast.solve(q, qdot_prev)
+    scale = max(1.0, float(np.abs(y).max()))
+    np.testing.assert_allclose(x, y, rtol=0, atol=1e-8 * scale)
+    fx = _objective(robot, q, qdot_prev, tasks, limits, dt, x)
+    fy = _objective(robot, q, qdot_prev, tasks, limits, dt, y)
+    assert abs(fx - fy) <= 1e-8 * max(1.0, abs(fy))
+
+
+def test_some_random_problems_have_active_bounds() -> None:
+    """The random problems above do exercise the box: some solutions sit on a bound."""
+    active = 0
+    for seed in range(40):
+        robot, q, qdot_prev, tasks, limits, dt = _problem("panda", seed)
+        ik = IKSolver(robot, tasks, limits, dt=dt)
+        try:
+            x = ik.solve(q, qdot_prev)
+        except NumericalError:
+            continue
+        st_ = KinematicState(robot, q, ik.frames, qdot_prev=qdot_prev)
+        qp = build_qp(st_, tasks, limits, dt)
+        active += int(np.any(np.isclose(x, qp.lb, atol=1e-9) | np.isclose(x, qp.ub, atol=1e-9)))
+    assert active >= 10, active
+
+
+class _UserTask(Task):
+    """A user's task with no compiled form: joint 0 to 0.3."""
+
+    def error(self, state: KinematicState) -> np.ndarray:
+        return np.array([state.q[0] - 0.3])
+
+    def jacobian(self, state: KinematicState) -> np.ndarray:
+        J = np.zeros((1, state.n))
+        J[0, 0] = 1.0
+        return J
+
+
+class _Subclass(FrameTask):
+    """A subclass of a built-in task is the user's code: no compiled form assumed."""
+
+
+def test_a_term_with_no_compiled_form_falls_back() -> None:
+    robot, q, qdot_prev, tasks, limits, dt = _problem("panda", 7)
+    f = robot.frame_names[-1]
+    T = rd.frame_pose(robot, q, f)
+    for extra, name in ((_UserTask(), "_UserTask"), (_Subclass(f, T), "_Subclass"),
+                        (ManipulabilityTask(f, weight=0.1), "ManipulabilityTask")):  # fmt: skip
+        ik = IKSolver(robot, [*tasks, extra], limits, dt=dt)
+        assert not ik.compiled and name in str(ik.reason)
+        x = ik.solve(q, qdot_prev)
+        ref = IKSolver(robot, [*tasks, extra], limits, dt=dt, solver="quadprog").solve(q, qdot_prev)
+        np.testing.assert_allclose(x, ref, atol=1e-8)
+        with pytest.raises(InputError, match=f"no compiled path.*{name}"):
+            IKSolver(robot, [*tasks, extra], limits, dt=dt, solver="compiled")
+
+
+def test_targets_set_later_are_seen_by_the_next_step() -> None:
+    robot = _robot("tiago_dual")
+    q = np.array([0.2, *[0.2, 0.3, -0.4, 1.5, 0.3, 0.2, 0.1] * 2])
+    rng = np.random.default_rng(1)
+    left = FrameTask(HANDS[0], rd.frame_pose(robot, q, HANDS[0]))
+    right = FrameTask(HANDS[1], np.eye(4), relative_to=HANDS[0])
+    posture = PostureTask(robot, q, weight=1e-2)
+    joint = JointTask(robot, 0, 0.1)
+    tasks: list[Task] = [left, right, posture, joint]
+    limits: list[Limit] = [JointPositionLimit(robot), VelocityLimit(robot)]
+    ik = IKSolver(robot, tasks, limits, dt=0.01)
+    first = ik.solve(q)
+    T = rd.frame_pose(robot, q, HANDS[0]).copy()
+    T[:3, :3] = _rot(rng, 0.3) @ T[:3, :3]
+    T[:3, 3] += [0.05, -0.02, 0.03]
+    left.set_target(T)
+    right.target = np.linalg.inv(rd.frame_pose(robot, q, HANDS[0])) @ rd.frame_pose(
+        robot, q, HANDS[1]
+    )
+    posture.set_target(q + 0.1)
+    joint.target = -0.2
+    second = ik.solve(q)
+    fresh = IKSolver(robot, tasks, limits, dt=0.01).solve(q)
+    ref = IKSolver(robot, tasks, limits, dt=0.01, solver="daqp").solve(q)
+    assert np.abs(second - first).max() > 1e-3
+    np.testing.assert_allclose(second, fresh, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(second, ref, rtol=0, atol=1e-8)
+
+
+def test_a_solver_that_is_gone_is_forgotten_by_its_tasks() -> None:
+    robot = _robot("panda")
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    task = PostureTask(robot, q)
+    for _ in range(5):
+        IKSolver(robot, [task], dt=0.01).solve(q)
+    keep = IKSolver(robot, [task], dt=0.01)
+    task.set_target(q + 0.1)
+    assert task._target_views is not None and len(task._target_views) == 1
+    np.testing.assert_allclose(keep.solve(q), 0.1 / 0.01 * np.ones(7), rtol=1e-9)
+
+
+def test_bad_input_is_refused_without_reading_out_of_bounds() -> None:
+    robot = _robot("panda")
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    ik = IKSolver(robot, [FrameTask("tool", rd.frame_pose(robot, q, "tool")),
+                          PostureTask(robot, q, weight=1e-3)],
+                  [JointPositionLimit(robot), AccelerationLimit(robot)], dt=0.01)  # fmt: skip
+    assert ik.compiled
+    with pytest.raises(ShapeError, match="q values: 6 given, 7 expected"):
+        ik.solve(q[:6])
+    with pytest.raises(ShapeError, match="q values: 9 given, 7 expected"):
+        ik.solve(np.zeros(9))
+    with pytest.raises(ShapeError, match="q_dot_prev values: 3 given, 7 expected"):
+        ik.solve(q, np.zeros(3))
+    with pytest.raises(ShapeError):
+        ik.solve(np.zeros((7, 1)))
+    bad = q.copy()
+    bad[2] = np.nan
+    with pytest.raises(InputError, match=r"NaN|finite"):
+        ik.solve(bad)
+    # an acceleration bound against a damper: the message names the joint
+    near = q.copy()
+    near[3] = robot.lower[3] + 0.005  # inside the damper's stop distance: it pushes away
+    with pytest.raises(NumericalError, match="panda_joint4"):
+        ik.solve(near, np.full(7, -1.0))
+    with pytest.raises(InputError, match="no_such_frame"):
+        IKSolver(robot, [FrameTask("no_such_frame", np.eye(4))])
+    with pytest.raises(InputError, match="not installed or not known"):
+        IKSolver(robot, [DampingTask()], solver="nope")
+    assert not IKSolver(robot, [DampingTask()], damping=0.0).compiled
+
+
+def test_the_compiled_step_runs_without_jit() -> None:
+    code = (
+        "import numpy as np, redundancy as rd\n"
+        "from redundancy.tasks import *\n"
+        "r = rd.get_model('panda')\n"
+        "q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])\n"
+        "T = rd.frame_pose(r, q, 'tool').copy(); T[:3, 3] += [0.1, 0.05, -0.05]\n"
+        "ts = [FrameTask('tool', T, mask='x,y,z,rz'), PostureTask(r, q, weight=1e-3)]\n"
+        "ls = [JointPositionLimit(r), VelocityLimit(r, 0.5)]\n"
+        "a = IKSolver(r, ts, ls, dt=0.01); assert a.compiled\n"
+        "x = a.solve(q); y = IKSolver(r, ts, ls, dt=0.01, solver='daqp').solve(q)\n"
+        "assert np.abs(x - y).max() < 1e-8, (x, y)\n"
+        "assert np.isclose(np.abs(x).max(), 0.5)\n"
+        "print('ok')\n"
+    )
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=300)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
