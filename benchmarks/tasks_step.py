@@ -1,87 +1,310 @@
-"""One step of the tasks package against pink's, on the same Panda URDF (issue 21).
+"""One IK step built with our tasks and with mink's, pink's and PlaCo's (issue 21).
 
-The problem, as pink's Panda examples write it: a frame task on ``panda_link8`` (full
-pose, cost 1), a posture task (cost 1e-3), the joint position limits and the velocity
-limits, one QP by daqp. Ours is :func:`redundancy.tasks.solve_ik` on the URDF loaded by
-:func:`redundancy.models.load_urdf`; pink's is ``pink.solve_ik`` on Pinocchio's model of
-the same file (the FK is checked equal to 1e-12 first). Run it alone:
+The same problem in each library: a frame task per hand (full pose, position and
+orientation cost 1), a posture task (cost 1e-3, target the configuration q), the joint
+position limits and the joint velocity limits, one QP by daqp (PlaCo: its own solver),
+dt = 0.01 s. On the Panda (example-robot-data's URDF, frame ``panda_link8``) and on
+TIAGo dual (example-robot-data's URDF, the torso and both 7-joint arms, frames
+``arm_left_tool_link`` and ``arm_right_tool_link``; the other joints locked at zero).
 
-    python -m benchmarks.tasks_step
+- ours: :class:`redundancy.tasks.IKSolver` built once, then ``ik.solve(q)``: the whole
+  step (the kinematic state of the frames, every term, the bounds and the QP);
+- mink: ``configuration.update(q)`` + ``mink.solve_ik(configuration, tasks, dt, "daqp",
+  limits=[ConfigurationLimit, VelocityLimit])``, on a MuJoCo model written from the same
+  URDF's tree (:func:`mujoco_model`: a body per joint, a site per frame);
+- pink: ``pink.Configuration(model, data, q)`` + ``pink.solve_ik(configuration, tasks, dt,
+  solver="daqp", limits=[ConfigurationLimit, VelocityLimit])``, on Pinocchio's model of
+  the URDF with the other joints locked;
+- PlaCo: in a subprocess of its own environment (it pins its Pinocchio): see
+  ``benchmarks/placo_step.py``.
 
-It prints the median time of each step [us] and the ratio. mink is not timed here: it
-needs a MuJoCo model of the arm, which benchmarks/peers.py (another branch) sets up.
+Before any timing, every peer's world pose of every frame at q is checked equal to ours
+to 1e-12. Times are the thread CPU time per step (median of 7). Run it alone with
+``python -m benchmarks.tasks_step``; ``python -m benchmarks`` reports the ratios
+``tasks_vs_mink``, ``tasks_vs_pink``, ``tasks_vs_placo`` (the Panda) and the same ending
+in ``_tiago_dual``.
 """
 
 from __future__ import annotations
 
-import time
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from redundancy.models import example_urdf
+from redundancy.models.urdf import load_urdf
+from redundancy.robot import Robot
 
-URDF = "panda_description/urdf/panda.urdf"
-FRAME = "panda_link8"
-Q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+from .timing import median_seconds
+
+#: (target, "min"): our step against the peers' (20x the faster of mink and pink, 2x PlaCo)
+TARGETS: dict[str, tuple[float, str]] = {
+    f"tasks_vs_{peer}{suffix}": (2.0 if peer == "placo" else 20.0, "min")
+    for peer in ("mink", "pink", "placo")
+    for suffix in ("", "_tiago_dual")
+}
+
+PROBLEMS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "panda": ("panda_description/urdf/panda.urdf", ("panda_link8",)),
+    "tiago_dual": (
+        "tiago_description/robots/tiago_dual.urdf",
+        ("arm_left_tool_link", "arm_right_tool_link"),
+    ),
+}
+DT = 0.01
+POSTURE_COST = 1e-3
+FK_TOL = 1e-12
+PLACO_PYTHON = os.environ.get("REDUNDANCY_PLACO_PYTHON", "/work/venv-placo/bin/python")
 
 
-def _median_us(fn: object, repeat: int = 7, number: int = 300) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()  # type: ignore[operator]
-        times.append((time.perf_counter() - t0) / number)
-    return 1e6 * float(np.median(times))
+class UnavailableError(Exception):
+    """A peer cannot be timed here (the reason is printed, the ratio left out)."""
+
+
+def _config(robot: Robot) -> np.ndarray:
+    if robot.n == 7:
+        return np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    arm = [0.2, 0.3, -0.4, 1.5, 0.3, 0.2, 0.1]
+    return np.array([0.2, *arm, *arm])
+
+
+def _goals(robot: Robot, q: np.ndarray, frames: tuple[str, ...]) -> list[np.ndarray]:
+    import redundancy as rd
+
+    out = []
+    for k, f in enumerate(frames):
+        T = rd.frame_pose(robot, q, f).copy()
+        T[:3, 3] += [0.1, 0.05 * (-1) ** k, -0.05]
+        c, s = math.cos(0.2), math.sin(0.2)
+        T[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ T[:3, :3]
+        out.append(T)
+    return out
+
+
+def _check_fk(ours: list[np.ndarray], theirs: list[np.ndarray], peer: str,
+              frames: tuple[str, ...]) -> None:  # fmt: skip
+    for f, a, b in zip(frames, ours, theirs, strict=True):
+        d = float(np.abs(np.asarray(a) - np.asarray(b)).max())
+        if not d < FK_TOL:
+            raise SystemExit(
+                f"benchmark aborted: {peer}'s pose of {f} differs from ours by {d:.3g}"
+            )
+
+
+# -- the models ------------------------------------------------------------------------
+
+
+def mujoco_model(robot: Robot, frames: tuple[str, ...]) -> Any:
+    """A kinematic ``mujoco.MjModel`` of ``robot``'s tree: a body per joint (its origin,
+    the joint about its axis, limits from the robot's), a site per frame, unit masses."""
+    import mujoco
+
+    t = robot.tree
+
+    def pose(T: np.ndarray) -> str:
+        q = np.empty(4)
+        mujoco.mju_mat2Quat(q, np.ascontiguousarray(T[:3, :3]).ravel())
+        return f'pos="{" ".join(map(repr, T[:3, 3].tolist()))}" quat="{" ".join(map(repr, q.tolist()))}"'
+
+    sites: dict[int, list[str]] = {}
+    for f in frames:
+        k = t.index[f]
+        sites.setdefault(int(t.fjoint[k]), []).append(f'<site name="{f}" {pose(t.foffset[k])}/>')
+    children: dict[int, list[int]] = {}
+    for i, p in enumerate(t.parent.tolist()):
+        children.setdefault(int(p), []).append(i)
+
+    def body(i: int) -> str:
+        j = robot.joints[i]
+        kind = "hinge" if j.is_revolute else "slide"
+        axis = " ".join(map(repr, t.axes[i].tolist()))
+        limited = math.isfinite(robot.lower[i]) and math.isfinite(robot.upper[i])
+        rng = f' range="{float(robot.lower[i])!r} {float(robot.upper[i])!r}"' if limited else ""
+        inner = "".join(body(c) for c in children.get(i, []))
+        return (f'<body name="b{i}" {pose(t.origins[i])}><inertial pos="0 0 0" mass="1" '
+                f'diaginertia="0.01 0.01 0.01"/><joint name="{j.name}" type="{kind}" '
+                f'axis="{axis}" limited="{"true" if limited else "false"}"{rng}/>'
+                f'{"".join(sites.get(i, []))}{inner}</body>')  # fmt: skip
+
+    xml = ('<mujoco><compiler angle="radian" autolimits="true"/><worldbody>'
+           + "".join(sites.get(-1, [])) + "".join(body(c) for c in children.get(-1, []))
+           + "</worldbody></mujoco>")  # fmt: skip
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def _pinocchio_model(path: str, robot: Robot) -> Any:
+    import pinocchio as pin
+
+    full = pin.buildModelFromUrdf(path)
+    keep = set(robot.joint_names)
+    lock = [i for i in range(1, full.njoints) if full.names[i] not in keep]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full))
+    names = [model.names[i] for i in range(1, model.njoints)]
+    if sorted(names) != sorted(robot.joint_names):
+        raise SystemExit(f"benchmark aborted: Pinocchio's joints {names} are not ours")
+    return model
+
+
+# -- the steps -------------------------------------------------------------------------
+
+
+def _ours(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray]) -> Any:
+    from redundancy.tasks import FrameTask, IKSolver, JointPositionLimit, PostureTask, VelocityLimit
+
+    tasks = [FrameTask(f, T) for f, T in zip(frames, goals, strict=True)]
+    ik = IKSolver(robot, [*tasks, PostureTask(robot, q, weight=POSTURE_COST)],
+                  [JointPositionLimit(robot), VelocityLimit(robot)], dt=DT)  # fmt: skip
+    if not ik.compiled:
+        raise SystemExit(f"benchmark aborted: the tasks step is not compiled: {ik.reason}")
+    return lambda: ik.solve(q)
+
+
+def _mink(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray],
+          ours: list[np.ndarray]) -> Any:  # fmt: skip
+    try:
+        import mink
+        import mujoco
+    except ImportError as exc:
+        raise UnavailableError(f"mink not installed ({exc})") from None
+    model = mujoco_model(robot, frames)
+    adr = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, nm)]
+                    for nm in robot.joint_names])  # fmt: skip
+    qm = np.zeros(model.nq)
+    qm[adr] = q
+    conf = mink.Configuration(model)
+    conf.update(qm)
+    _check_fk(ours, [conf.get_transform_frame_to_world(f, "site").as_matrix() for f in frames],
+              "mink", frames)  # fmt: skip
+    tasks: list[Any] = []
+    for f, T in zip(frames, goals, strict=True):
+        task = mink.FrameTask(frame_name=f, frame_type="site", position_cost=1.0,
+                              orientation_cost=1.0)  # fmt: skip
+        task.set_target(mink.SE3.from_matrix(T))
+        tasks.append(task)
+    posture = mink.PostureTask(model=model, cost=POSTURE_COST)
+    posture.set_target(qm)
+    tasks.append(posture)
+    vmax = dict(zip(robot.joint_names, robot.velocity_limits.tolist(), strict=True))
+    limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, vmax)]
+
+    def step() -> np.ndarray:
+        conf.update(qm)
+        return mink.solve_ik(conf, tasks, DT, "daqp", limits=limits)
+
+    return step
+
+
+def _pink(robot: Robot, path: str, q: np.ndarray, frames: tuple[str, ...],
+          goals: list[np.ndarray], ours: list[np.ndarray]) -> Any:  # fmt: skip
+    try:
+        import pink
+        import pinocchio as pin
+        from pink.limits import ConfigurationLimit, VelocityLimit
+    except ImportError as exc:
+        raise UnavailableError(f"pink not installed ({exc})") from None
+    model = _pinocchio_model(path, robot)
+    data = model.createData()
+    qp = np.zeros(model.nq)
+    for nm, v in zip(robot.joint_names, q, strict=True):
+        qp[model.joints[model.getJointId(nm)].idx_q] = v
+    conf = pink.Configuration(model, data, qp)
+    _check_fk(ours, [conf.get_transform_frame_to_world(f).homogeneous for f in frames], "pink",
+              frames)  # fmt: skip
+    tasks: list[Any] = []
+    for f, T in zip(frames, goals, strict=True):
+        task = pink.tasks.FrameTask(f, position_cost=1.0, orientation_cost=1.0)
+        task.set_target(pin.SE3(T[:3, :3], T[:3, 3]))
+        tasks.append(task)
+    posture = pink.tasks.PostureTask(cost=POSTURE_COST)
+    posture.set_target(qp)
+    tasks.append(posture)
+    limits = [ConfigurationLimit(model), VelocityLimit(model)]
+
+    def step() -> np.ndarray:
+        c = pink.Configuration(model, data, qp)
+        return np.asarray(pink.solve_ik(c, tasks, DT, solver="daqp", limits=limits))
+
+    return step
+
+
+def _placo(robot: Robot, path: str, q: np.ndarray, frames: tuple[str, ...],
+           goals: list[np.ndarray], ours: list[np.ndarray], number: int) -> float:  # fmt: skip
+    if not Path(PLACO_PYTHON).exists():
+        raise UnavailableError(
+            f"no PlaCo environment at {PLACO_PYTHON} (set REDUNDANCY_PLACO_PYTHON)"
+        )
+    problem = {"urdf": path, "joints": list(robot.joint_names), "q": q.tolist(),
+               "frames": list(frames), "goals": [g.tolist() for g in goals],
+               "posture": POSTURE_COST, "dt": DT, "number": number, "repeat": 7}  # fmt: skip
+    script = str(Path(__file__).with_name("placo_step.py"))
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    out = subprocess.run([PLACO_PYTHON, script], input=json.dumps(problem), text=True,
+                         capture_output=True, env=env, timeout=600)  # fmt: skip
+    if out.returncode != 0:
+        last = (out.stderr.strip().splitlines() or ["no output"])[-1]
+        raise UnavailableError(f"PlaCo's run failed: {last}")
+    res = json.loads(out.stdout)
+    _check_fk(ours, [np.array(p) for p in res["poses"]], "PlaCo", frames)
+    return float(res["median_s"])
+
+
+def bench_tasks(add: Any, scale: float) -> dict[str, float]:
+    """Time the step of each library on each robot; returns the ratios (peer / ours)."""
+    import redundancy as rd
+
+    ratios: dict[str, float] = {}
+    for name, (suffix, frames) in PROBLEMS.items():
+        path = str(example_urdf(suffix))
+        robot = (load_urdf(path, tip=frames[0], collision=False) if len(frames) == 1
+                 else load_urdf(path, tips=list(frames), collision=False))  # fmt: skip
+        q = _config(robot)
+        goals = _goals(robot, q, frames)
+        ours_fk = [rd.frame_pose(robot, q, f) for f in frames]
+        key = "" if name == "panda" else f"_{name}"
+        work = f"tasks_step/{name}"
+        t_ours = median_seconds(_ours(robot, q, frames, goals), number=max(200, int(5000 * scale)))
+        add(work, "redundancy", t_ours, n=robot.n, frames=len(frames))
+        slow = max(20, int(300 * scale))
+        for peer in ("mink", "pink"):
+            try:
+                if peer == "mink":
+                    step = _mink(robot, q, frames, goals, ours_fk)
+                else:
+                    step = _pink(robot, path, q, frames, goals, ours_fk)
+            except UnavailableError as exc:
+                print(f"benchmarks: tasks_vs_{peer}{key} left out: {exc}", file=sys.stderr)
+                continue
+            t = median_seconds(step, number=slow)
+            add(work, peer, t)
+            ratios[f"tasks_vs_{peer}{key}"] = t / t_ours
+        try:
+            t = _placo(robot, path, q, frames, goals, ours_fk, slow)
+        except UnavailableError as exc:
+            print(f"benchmarks: tasks_vs_placo{key} left out: {exc}", file=sys.stderr)
+        else:
+            add(work, "placo", t)
+            ratios[f"tasks_vs_placo{key}"] = t / t_ours
+    return ratios
 
 
 def main() -> None:
-    import pink
-    import pinocchio as pin
-    from pink.limits import ConfigurationLimit, VelocityLimit
+    results: list[tuple[str, str, float]] = []
 
-    import redundancy as rd
-    from redundancy.models.urdf import load_urdf
-    from redundancy.tasks import FrameTask, JointPositionLimit, PostureTask, solve_ik
-    from redundancy.tasks import VelocityLimit as OurVelocityLimit
+    def add(work: str, impl: str, seconds: float, **extra: Any) -> None:
+        results.append((work, impl, seconds))
+        print(f"  {work:<22} {impl:<11} {1e6 * seconds:9.1f} us", flush=True)
 
-    path = str(example_urdf(URDF))
-    robot = load_urdf(path, tip=FRAME, collision=False)
-    full = pin.buildModelFromUrdf(path)
-    model = pin.buildReducedModel(full, [full.getJointId(n) for n in ("panda_finger_joint1",
-                                                                      "panda_finger_joint2")],
-                                  pin.neutral(full))  # fmt: skip
-    data = model.createData()
-    conf = pink.Configuration(model, data, Q)
-    T0 = rd.frame_pose(robot, Q, FRAME)
-    T_pin = conf.get_transform_frame_to_world(FRAME).homogeneous
-    if not np.abs(T0 - T_pin).max() < 1e-12:
-        raise RuntimeError(f"the two models' FK differ by {np.abs(T0 - T_pin).max():.3g}")
-
-    goal = T0.copy()
-    goal[:3, 3] += [0.1, 0.05, -0.05]
-    dt = 0.01
-    ours_tasks = [FrameTask(FRAME, goal), PostureTask(robot, Q, weight=1e-3)]
-    ours_limits = [JointPositionLimit(robot), OurVelocityLimit(robot)]
-
-    ptask = pink.tasks.FrameTask(FRAME, position_cost=1.0, orientation_cost=1.0)
-    ptask.set_target(pin.SE3(goal[:3, :3], goal[:3, 3]))
-    posture = pink.tasks.PostureTask(cost=1e-3)
-    posture.set_target(Q)
-    plimits = [ConfigurationLimit(model), VelocityLimit(model)]
-
-    def ours() -> np.ndarray:
-        return solve_ik(robot, Q, ours_tasks, ours_limits, dt=dt)
-
-    def theirs() -> np.ndarray:
-        c = pink.Configuration(model, data, Q)
-        return np.asarray(pink.solve_ik(c, [ptask, posture], dt, solver="daqp", limits=plimits))
-
-    ours(), theirs()
-    t_ours, t_pink = _median_us(ours), _median_us(theirs)
-    print(f"tasks.solve_ik  {t_ours:8.1f} us")
-    print(f"pink.solve_ik   {t_pink:8.1f} us")
-    print(f"pink / ours     {t_pink / t_ours:8.2f}x")
+    quick = "--quick" in sys.argv[1:]
+    ratios = bench_tasks(add, 0.2 if quick else 1.0)
+    for k, v in ratios.items():
+        want = TARGETS[k][0]
+        print(f"  {k:<28} {v:8.2f}x  (target >= {want:g}: {'met' if v >= want else 'NOT met'})")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import numba as nb
 import numpy as np
 
 from ..control.kernels import require_float64
-from ..control.qp_kernels import box_qp
+from ..control.qp_kernels import box_qp_feasible
 from ..errors import ShapeError
 from ..kinematics import tree_kernels as TK
 from ..kinematics.layout import at, carve
@@ -251,9 +251,121 @@ def relative_frame_terms(T, J, TB, JB, target, rows, w, scale, H, c):  # type: i
 
 
 @_jit
+def _solve_free(H, f, state, x, A, b, free):  # type: ignore[no-untyped-def]
+    """x_F = -H_FF^-1 (f_F + H_FB x_B) on the free variables F (state 0), the others at
+    x, by a Cholesky factor of H_FF in A (scratch); False where a pivot is not positive."""
+    n = f.shape[0]
+    nf = 0
+    for i in range(n):
+        if state[i] == 0:
+            free[nf] = i
+            nf += 1
+    for a in range(nf):
+        ia = free[a]
+        s = -f[ia]
+        for j in range(n):
+            if state[j] != 0:
+                s -= H[ia, j] * x[j]
+        b[a] = s
+        for c in range(a + 1):
+            A[a, c] = H[ia, free[c]]
+    for j in range(nf):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        A[j, j] = d
+        for i in range(j + 1, nf):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(nf):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * b[k]
+        b[i] = s / A[i, i]
+    for i in range(nf - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, nf):
+            s -= A[k, i] * b[k]
+        b[i] = s / A[i, i]
+    for a in range(nf):
+        x[free[a]] = b[a]
+    return True
+
+
+@_jit
+def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
+    """min 1/2 x'Hx + f'x subject to lo <= x <= hi (H positive definite), exactly.
+
+    The primal-dual active-set method (Hintermueller, Ito & Kunisch 2003, a semismooth
+    Newton method): with the multipliers mu = Hx + f on the bounds held, the next sets
+    are L = {mu + (lo - x) > 0}, U = {mu + (hi - x) < 0}, and the free variables are
+    solved for on the Cholesky factor of H_FF. Every bound can change at once, so it
+    ends in a few solves; it ends only when the sets repeat, where x and mu satisfy the
+    KKT conditions. Where H is not an M-matrix it may cycle: on a set that comes back
+    after two solves (or 2 n + 10 solves, or a pivot that fails) the primal active-set
+    method with feasible iterates (:func:`redundancy.control.qp_kernels.box_qp_feasible`,
+    Nocedal & Wright's Algorithm 16.3, whose objective falls at every step) ends the
+    solve from the last point, clipped into the box. Returns the number of solves
+    (negative: the fallback's count, which ended it).
+    """
+    n = f.shape[0]
+    state = np.zeros(n, dtype=np.int64)
+    new = np.empty(n, dtype=np.int64)
+    free = np.empty(n, dtype=np.int64)
+    A = np.empty((n, n))
+    b = np.empty(n)
+    prev = np.full(n, 2, dtype=np.int64)  # the sets two solves ago (a 2-cycle's mark)
+    cap = 2 * n + 10
+    for it in range(cap):
+        for i in range(n):
+            if state[i] < 0:
+                x[i] = lo[i]
+            elif state[i] > 0:
+                x[i] = hi[i]
+        if not _solve_free(H, f, state, x, A, b, free):
+            break
+        changed = False
+        for i in range(n):
+            mu = 0.0
+            if state[i] != 0:
+                mu = f[i]
+                for j in range(n):
+                    mu += H[i, j] * x[j]
+            if mu + (lo[i] - x[i]) > 0.0:
+                new[i] = -1
+            elif mu + (hi[i] - x[i]) < 0.0:
+                new[i] = 1
+            else:
+                new[i] = 0
+            if new[i] != state[i]:
+                changed = True
+        if not changed:
+            return it + 1
+        cycle = True
+        for i in range(n):
+            if new[i] != prev[i]:
+                cycle = False
+            prev[i] = state[i]
+            state[i] = new[i]
+        if cycle:
+            break
+    # from the last point, clipped into the box: the primal active-set method with
+    # feasible iterates, whose objective falls at every step (so it ends, exactly)
+    for i in range(n):
+        if not math.isfinite(x[i]):
+            x[i] = 0.0
+    return -box_qp_feasible(H, f, lo, hi, x)
+
+
+@_jit
 def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     """One IK step: the kinematics of the step's frames, every term's H and c and bounds,
-    and the box QP min 1/2 x'Hx + c'x, lb <= x <= ub (:func:`~redundancy.control.qp_kernels.box_qp`),
+    and the box QP min 1/2 x'Hx + c'x, lb <= x <= ub (:func:`box_qp_pdas`),
     into x (n,). ``fb`` and ``ib`` are laid out by :mod:`.layout`.
 
     Returns OK, or BAD_INPUT / CROSSED / NOT_FINITE (the caller then words the error).
@@ -364,9 +476,7 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
         for j in range(n):
             if not math.isfinite(H[i, j]):
                 return NOT_FINITE
-    for i in range(n):
-        x[i] = 0.0
-    box_qp(H, c, lb, ub, x)
+    box_qp_pdas(H, c, lb, ub, x)
     for i in range(n):
         if not math.isfinite(x[i]):
             return NOT_FINITE
