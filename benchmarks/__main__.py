@@ -29,6 +29,8 @@ from .dynamics import bench_dynamics
 from .peers import PinocchioArm, RtbArm
 from .physics import TARGETS as PHYSICS_TARGETS
 from .physics import bench_physics
+from .tasks_step import TARGETS as TASKS_TARGETS
+from .tasks_step import bench_tasks
 from .timing import median_seconds
 from .trees import bench_trees
 
@@ -50,6 +52,8 @@ TARGETS: dict[str, tuple[float, str]] = {
     "tree_frames_compiled_vs_cpp": (1.0, "min"),
     **DYNAMICS_TARGETS,
     **PHYSICS_TARGETS,
+    # issue 21: the tasks step against mink, pink (20x the faster) and PlaCo (2x)
+    **TASKS_TARGETS,
 }
 
 
@@ -239,6 +243,9 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     dynamics = bench_dynamics(add, scale)  # M(q) against Pinocchio's crba (benchmarks/dynamics.py)
     trees = bench_trees(add, scale, with_cpp)  # every frame of tiago_dual (benchmarks/trees.py)
     physics = bench_physics(add, scale)  # a control tick against mj_step (benchmarks/physics.py)
+    tasks = bench_tasks(
+        add, scale
+    )  # the IK step against mink, pink, PlaCo (benchmarks/tasks_step.py)
 
     _bench_chains(add, scale)
     has_cpp = with_cpp and _bench_cpp(add, scale, Q)
@@ -289,6 +296,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         / (med("step/panda", "redundancy-compiled") / 7),
         **trees,
         **physics,
+        **tasks,
     }
     if has_cpp:
         ratios["compiled_step_vs_cpp"] = med("step/panda", "pinocchio-cpp-linear") / med(
@@ -316,6 +324,9 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         measured["tree_frames_compiled_vs_cpp"] = ratios["tree_frames_compiled_vs_cpp"]
     if "tick_vs_mj_step" in ratios:  # MuJoCo installed
         measured["tick_vs_mj_step"] = ratios["tick_vs_mj_step"]
+    for key in TASKS_TARGETS:  # where the peer is installed
+        if key in ratios:
+            measured[key] = ratios[key]
     if not skip_cold:
         measured["cold_start_s"] = med("cold_start", "redundancy")
         measured["warm_reproduce_s"] = med("warm_reproduce", "redundancy")
@@ -324,7 +335,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         for k, v in measured.items()
     }
     versions = {}
-    for pkg in ("numpy", "numba", "pin", "roboticstoolbox-python"):
+    for pkg in ("numpy", "numba", "pin", "roboticstoolbox-python", "mink", "pin-pink", "mujoco"):
         try:
             versions[pkg] = importlib_version(pkg)
         except Exception:  # pragma: no cover - a peer not installed

@@ -284,3 +284,17 @@ def test_the_compiled_step_runs_without_jit() -> None:
                          timeout=300)  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_the_peers_of_the_step_benchmark_are_in_the_bench_extra() -> None:
+    import re
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    bench = {re.split(r"[<>=\[; ]", r, maxsplit=1)[0] for r in extras["bench"]}
+    assert {"mink", "pin-pink", "mujoco"} <= bench
+    assert "placo" not in bench  # its pinned Pinocchio: the `peers` extra, on its own
