@@ -3,7 +3,7 @@
 On hypothesis-random problems (catalog arms and TIAGo dual's two arms, random q,
 targets, masks, weights, relative frame tasks, limits active and inactive) the compiled
 step's solution and objective equal daqp's and quadprog's through qpsolvers to 1e-8.
-A term with no compiled form falls back to the library; targets set after the solver is
+A term with no compiled form (a user's own) falls back to the library; targets set after the solver is
 built are seen by its next step; bad input is refused.
 """
 
@@ -100,6 +100,13 @@ def _problem(
                                gain=float(rng.uniform(0.1, 1.0)), weight=float(rng.uniform(0.1, 2))))  # fmt: skip
     if rng.random() < 0.5:
         tasks.append(DampingTask(float(rng.uniform(1e-4, 1e-2))))
+    if rng.random() < 0.4:  # a manipulability criterion: one hand's or both hands' positions
+        stack = [(f, str(rng.choice(["pose", "position"]))) for f in frames] \
+            if name == "tiago_dual" else frames[0]  # fmt: skip
+        if name == "tiago_dual" and rng.random() < 0.5:
+            stack = [(f, "position") for f in frames]
+        tasks.append(ManipulabilityTask(stack, weight=float(rng.uniform(0.01, 1.0)),
+                                        log=bool(rng.random() < 0.5)))  # fmt: skip
     limits: list[Limit] = []
     if rng.random() < 0.8:
         limits.append(JointPositionLimit(robot, influence=float(rng.uniform(0.2, 1.0)),
@@ -181,8 +188,7 @@ def test_a_term_with_no_compiled_form_falls_back() -> None:
     robot, q, qdot_prev, tasks, limits, dt = _problem("panda", 7)
     f = robot.frame_names[-1]
     T = rd.frame_pose(robot, q, f)
-    for extra, name in ((_UserTask(), "_UserTask"), (_Subclass(f, T), "_Subclass"),
-                        (ManipulabilityTask(f, weight=0.1), "ManipulabilityTask")):  # fmt: skip
+    for extra, name in ((_UserTask(), "_UserTask"), (_Subclass(f, T), "_Subclass")):
         ik = IKSolver(robot, [*tasks, extra], limits, dt=dt)
         assert not ik.compiled and name in str(ik.reason)
         x = ik.solve(q, qdot_prev)

@@ -37,8 +37,11 @@ from .layout import (
     KIND_DIAGONAL,
     KIND_FRAME,
     KIND_JOINT,
+    KIND_MANIPULABILITY,
     KIND_VELOCITY,
+    MANIPULABILITY_RECORD,
     RATE_RECORD,
+    STACK,
     TERM,
     VELOCITY_RECORD,
 )
@@ -175,6 +178,17 @@ _T_FRAME = TERM["frame"].key
 _T_RELATIVE = TERM["relative"].key
 _T_ROWS = TERM["rows"].key
 _T_ROW = TERM["row"].key
+_T_DATA = TERM["data"].key
+_ST_FRAMES = STACK["frames"].key
+_ST_ROWS = STACK["rows"].key
+_ST_SLOTS = STACK["slots"].key
+_ST_FJOINT = STACK["fjoint"].key
+_ST_SLOT = STACK["slot"].key
+_ST_COMP = STACK["comp"].key
+_ST_SIZE = STACK.total.coeffs
+_MN_WEIGHT = MANIPULABILITY_RECORD["weight"].key
+_MN_LOG = MANIPULABILITY_RECORD["log"].key
+_MN_SIZE = MANIPULABILITY_RECORD.total.coeffs
 _DAMPING = IK_FLOATS["damping"].key
 _ORIGINS = IK_FLOATS["origins"].key
 _AXES = IK_FLOATS["axes"].key
@@ -441,6 +455,27 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             wj = carve(rec, _JT_WEIGHT, n, m)
             H[j, j] += wj
             c[j] += carve(rec, _JT_SCALE, n, m) * wj * (q[j] - carve(rec, _JT_TARGET, n, m))
+        elif kind == KIND_MANIPULABILITY:
+            rec = fb[o : o + at(_MN_SIZE, n, m)]
+            d = carve(row, _T_DATA, n, m)
+            kf = carve(ib[d:], _ST_FRAMES, 0, 0)  # the stack's scalars come first
+            kr = carve(ib[d:], _ST_ROWS, 0, 0)
+            stack = ib[d : d + at(_ST_SIZE, kf, kr)]
+            slots = carve(stack, _ST_SLOTS, kf, kr)
+            Js = np.empty((kf, 6, n))
+            for a in range(kf):
+                Js[a] = jac[slots[a]]
+            grad = np.empty(n)
+            w = TK.stack_w_gradient(Js, carve(stack, _ST_FJOINT, kf, kr), parent, types,
+                                    carve(stack, _ST_SLOT, kf, kr),
+                                    carve(stack, _ST_COMP, kf, kr), grad)  # fmt: skip
+            gain = carve(rec, _MN_WEIGHT, n, m)
+            if carve(rec, _MN_LOG, n, m) != 0.0:
+                if not w > 0.0:
+                    return NOT_FINITE
+                gain = gain / w
+            for i in range(n):
+                c[i] -= gain * grad[i]
         elif kind == KIND_DAMPER:
             rec = fb[o : o + at(_DP_SIZE, n, m)]
             lower = carve(rec, _DP_LOWER, n, m)

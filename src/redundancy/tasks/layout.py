@@ -7,7 +7,7 @@ field of them is declared here once, with the house's :class:`~redundancy.kinema
 nobody else spells an offset.
 
 The int buffer is :data:`IK_INTS` (a header, the tree's ints), then one :data:`TERM` row
-per task or limit. The float buffer is :data:`IK_FLOATS` (the tree's floats and the
+per task or limit, then the terms' own ints (a manipulability task's :data:`STACK`). The float buffer is :data:`IK_FLOATS` (the tree's floats and the
 step's scratch), then each term's record, laid out by the record of its kind
 (:data:`FRAME_RECORD`, :data:`DIAGONAL_RECORD`, ...). A term row holds its kind (one of
 the ``KIND_*`` numbers below) and the offset of its record in the float buffer.
@@ -31,8 +31,11 @@ __all__ = [
     "KIND_DIAGONAL",
     "KIND_FRAME",
     "KIND_JOINT",
+    "KIND_MANIPULABILITY",
     "KIND_VELOCITY",
+    "MANIPULABILITY_RECORD",
     "RATE_RECORD",
+    "STACK",
     "TERM",
     "VELOCITY_RECORD",
 ]
@@ -46,6 +49,7 @@ KIND_JOINT = 3  #: one joint's target (JOINT_RECORD)
 KIND_DAMPER = 4  #: joint position limits by velocity dampers (DAMPER_RECORD)
 KIND_VELOCITY = 5  #: constant bounds on q_dot (VELOCITY_RECORD)
 KIND_ACCELERATION = 6  #: q_dot_prev -+ a_max dt (RATE_RECORD)
+KIND_MANIPULABILITY = 7  #: -k grad w (or grad log w) of a stack (MANIPULABILITY_RECORD, STACK)
 
 #: the int buffer's head: sizes, then the tree's ints (m = the frames the step computes)
 IK_INTS: Layout = Layout.of(
@@ -73,6 +77,22 @@ TERM: Layout = Layout.of(
         "relative": (),  # a frame task's reference frame slot, -1 for the world
         "rows": (),  # a frame task's masked rows (1 .. 6)
         "row": (6,),  # ... and which (0 .. 5: vx, vy, vz, wx, wy, wz)
+        "data": (),  # offset in the int buffer of the term's own ints (STACK), -1 for none
+    },
+)
+
+#: a manipulability task's stack, in the int buffer after the term rows; its shapes are
+#: written in n = the stack's frames and m = its rows (carve it with those)
+STACK: Layout = Layout.of(
+    "ik manipulability stack",
+    np.int64,
+    {
+        "frames": (),  # k, the stack's frames
+        "rows": (),  # r, its rows
+        "slots": (n,),  # each frame's slot among the computed frames
+        "fjoint": (n,),  # the joint carrying each frame
+        "slot": (m,),  # row a of the stack is row comp[a] of frame slot[a] (0 .. k - 1)
+        "comp": (m,),
     },
 )
 
@@ -120,6 +140,11 @@ DAMPER_RECORD: Layout = Layout.of(
 
 #: constant bounds lo <= q_dot <= hi
 VELOCITY_RECORD: Layout = Layout.of("ik velocity limit", np.float64, {"lo": (n,), "hi": (n,)})
+
+#: a manipulability task: c -= weight grad w, or weight grad w / w with log = 1
+MANIPULABILITY_RECORD: Layout = Layout.of(
+    "ik manipulability task", np.float64, {"weight": (), "log": ()}
+)
 
 #: |q_dot - q_dot_prev| <= step (= a_max dt)
 RATE_RECORD: Layout = Layout.of("ik acceleration limit", np.float64, {"step": (n,)})

@@ -2,14 +2,14 @@
 
 :class:`IKSolver` looks at the terms once, at construction. When every task has a
 compiled form (:class:`FrameTask` with any mask, world or relative; :class:`PostureTask`;
-:class:`JointTask`; :class:`DampingTask`) and every limit is a box on q_dot with compiled
-bounds (:class:`JointPositionLimit`, :class:`VelocityLimit`, :class:`AccelerationLimit`),
-the step's QP is ``min 1/2 x'Hx + c'x, lb <= x <= ub`` with H positive definite, and one
-compiled kernel (:func:`.kernels.ik_step`) computes the kinematics, the terms and the
-bounds, and solves it exactly by the primal active-set method on the Cholesky factor of
-H (:func:`redundancy.control.qp_kernels.box_qp`). Otherwise (a user's own task or limit,
-a subclass of a built-in one, a :class:`ManipulabilityTask`, general rows G x <= h) each
-step goes through :func:`.solve.build_qp` and qpsolvers, unchanged.
+:class:`JointTask`; :class:`DampingTask`; :class:`ManipulabilityTask`, w or log w) and
+every limit is a box on q_dot with compiled bounds (:class:`JointPositionLimit`,
+:class:`VelocityLimit`, :class:`AccelerationLimit`), the step's QP is
+``min 1/2 x'Hx + c'x, lb <= x <= ub`` with H positive definite, and one compiled kernel
+(:func:`.kernels.ik_step`) computes the kinematics, the terms and the bounds, and solves
+it exactly by active sets on the Cholesky factor of H (:func:`.kernels.box_qp_pdas`).
+Otherwise (a user's own task or limit, a subclass of a built-in one, general rows
+G x <= h) each step goes through :func:`.solve.build_qp` and qpsolvers, unchanged.
 
 The compiled path reads its data from packed buffers (:mod:`.layout`) written at
 construction; a target set later through the task's ``set_target`` (or by assigning
@@ -29,13 +29,14 @@ import numpy.typing as npt
 
 from ..errors import InputError, NumericalError, ShapeError
 from ..kinematics.layout import Layout
-from ..kinematics.tree import _select
+from ..kinematics.tree import _select, parse_stack
 from . import kernels as K
 from . import layout as L
 from .base import Limit, Task
 from .frame import FrameTask
 from .joint import DampingTask, JointTask, PostureTask
 from .limits import AccelerationLimit, JointPositionLimit, VelocityLimit
+from .manipulability import ManipulabilityTask
 from .solve import build_qp
 from .state import KinematicState
 
@@ -64,7 +65,7 @@ def _check_solver(solver: str) -> str:
 def _no_compiled_form(term: Task | Limit) -> str | None:
     """Why a term has no compiled form (None: it has one)."""
     kind = type(term)
-    if kind in (FrameTask, PostureTask, JointTask, DampingTask):
+    if kind in (FrameTask, PostureTask, JointTask, DampingTask, ManipulabilityTask):
         return None
     if kind in (JointPositionLimit, VelocityLimit, AccelerationLimit):
         return None
@@ -157,7 +158,9 @@ class IKSolver:
         slot = {nm: k for k, nm in enumerate(self.frames)}
         sel = _select(robot, list(self.frames)) if self.frames else np.empty(0, np.int64)
         m = int(sel.shape[0])
+        # (kind, record layout, term-row ints, record floats, task bound to its target)
         records: list[tuple[int, Layout, dict[str, Any], dict[str, Any], Any]] = []
+        stacks: dict[int, np.ndarray] = {}  # record index -> its STACK ints
         for task in self.tasks:
             if isinstance(task, FrameTask):
                 rows = np.zeros(6, dtype=np.int64)
@@ -180,6 +183,16 @@ class IKSolver:
                           "target": task.target}  # fmt: skip
                 records.append((L.KIND_JOINT, L.JOINT_RECORD, {"frame": task.joint}, floats,
                                 task))  # fmt: skip
+            elif isinstance(task, ManipulabilityTask):
+                st = parse_stack(robot, list(task.stack))
+                kf, kr = len(st.names), int(st.comp.shape[0])
+                stacks[len(records)] = L.STACK.pack(
+                    kf, kr, frames=kf, rows=kr, slots=[slot[nm] for nm in st.names],
+                    fjoint=t.fjoint[st.sel], slot=st.slot, comp=st.comp,
+                )  # fmt: skip
+                floats = {"weight": task.k, "log": 1.0 if task.log else 0.0}
+                records.append((L.KIND_MANIPULABILITY, L.MANIPULABILITY_RECORD, {}, floats,
+                                None))  # fmt: skip
         for lim in self.limits:
             if isinstance(lim, JointPositionLimit):
                 floats = {"influence": lim.influence, "stop": lim.stop, "gain": lim.gain,
@@ -196,7 +209,8 @@ class IKSolver:
         tsize = L.TERM.size(n, m)
         sizes = [lay.size(n, m) for _, lay, _, _, _ in records]
         fb = np.zeros(head_f + sum(sizes))
-        ib = np.zeros(head_i + tsize * len(records), dtype=np.int64)
+        data = head_i + tsize * len(records)  # the terms' own ints start here
+        ib = np.zeros(data + sum(a.shape[0] for a in stacks.values()), dtype=np.int64)
         fb[:head_f] = L.IK_FLOATS.pack(
             n, m, damping=self.damping, origins=t.origins, axes=t.axes, foffset=t.foffset[sel]
         )
@@ -208,7 +222,11 @@ class IKSolver:
         o = head_f
         for k, ((kind, lay, ints, values, task), size) in enumerate(zip(records, sizes,
                                                                         strict=True)):  # fmt: skip
-            row: dict[str, Any] = {"kind": kind, "record": o, "relative": -1, **ints}
+            row: dict[str, Any] = {"kind": kind, "record": o, "relative": -1, "data": -1, **ints}
+            if k in stacks:
+                row["data"] = data
+                ib[data : data + stacks[k].shape[0]] = stacks[k]
+                data += stacks[k].shape[0]
             ib[head_i + k * tsize : head_i + (k + 1) * tsize] = L.TERM.pack(n, m, **row)
             fb[o : o + size] = lay.pack(n, m, **values)
             if task is not None:  # the task writes later targets into its record
