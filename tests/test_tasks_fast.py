@@ -13,6 +13,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -295,7 +296,6 @@ def test_the_compiled_step_runs_without_jit() -> None:
 def test_the_peers_of_the_step_benchmark_are_in_the_bench_extra() -> None:
     import re
     import tomllib
-    from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     extras = tomllib.loads((root / "pyproject.toml").read_text())["project"][
@@ -304,3 +304,35 @@ def test_the_peers_of_the_step_benchmark_are_in_the_bench_extra() -> None:
     bench = {re.split(r"[<>=\[; ]", r, maxsplit=1)[0] for r in extras["bench"]}
     assert {"mink", "pin-pink", "mujoco"} <= bench
     assert "placo" not in bench  # its pinned Pinocchio: the `peers` extra, on its own
+
+
+@pytest.mark.parametrize("name", ["panda", "tiago_dual"])
+def test_the_step_benchmark_builds_the_same_robot_for_each_peer(name: str) -> None:
+    """benchmarks/tasks_step.py's MuJoCo model (for mink) and reduced Pinocchio model (for
+    pink) of the URDF give our FK to 1e-12 at random q (the benchmark refuses otherwise),
+    and one step of each runs."""
+    pytest.importorskip("mink")
+    pytest.importorskip("pink")
+    root = str(Path(__file__).resolve().parents[1])  # the benchmarks package
+    if root not in sys.path:
+        sys.path.insert(0, root)
+    from benchmarks import tasks_step as B
+
+    suffix, frames = B.PROBLEMS[name]
+    path = erd_urdf(suffix)
+    robot = (load_urdf(path, tip=frames[0], collision=False) if len(frames) == 1
+             else load_urdf(path, tips=list(frames), collision=False))  # fmt: skip
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        lo, hi = robot.lower, robot.upper
+        q = lo + (0.1 + 0.8 * rng.random(robot.n)) * (hi - lo)
+        goals = B._goals(robot, q, frames)
+        ours = [rd.frame_pose(robot, q, f) for f in frames]
+        for step in (B._mink(robot, q, frames, goals, ours),
+                     B._pink(robot, str(path), q, frames, goals, ours), B._ours(robot, q, frames, goals)):  # fmt: skip
+            assert np.all(np.isfinite(step()))
+    # a model that differs is refused, naming the frame
+    bad = [T.copy() for T in ours]
+    bad[-1][0, 3] += 1e-9
+    with pytest.raises(SystemExit, match=f"mink's pose of {frames[-1]}"):
+        B._mink(robot, q, frames, goals, bad)

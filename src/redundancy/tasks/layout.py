@@ -11,6 +11,11 @@ per task or limit, then the terms' own ints (a manipulability task's :data:`STAC
 step's scratch), then each term's record, laid out by the record of its kind
 (:data:`FRAME_RECORD`, :data:`DIAGONAL_RECORD`, ...). A term row holds its kind (one of
 the ``KIND_*`` numbers below) and the offset of its record in the float buffer.
+
+Note: numba caches :mod:`.kernels` against its own source file only, and the offsets
+read here are compile-time constants there. After an edit of this file, clear the
+``__pycache__`` ``*.nbi``/``*.nbc`` files of ``tasks/kernels.py`` (as for
+:mod:`redundancy.kinematics.layout`; a fresh install or CI always starts clean).
 """
 
 from __future__ import annotations
