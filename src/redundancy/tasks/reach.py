@@ -1,4 +1,4 @@
-"""Reach goals for several frames at once: a loop of :func:`~redundancy.tasks.solve_ik`.
+"""Reach goals for several frames at once: a loop of :class:`~redundancy.tasks.IKSolver` steps.
 
 Each named frame gets a :class:`~redundancy.tasks.FrameTask` (its full pose) with gain
 alpha = ``gain`` dt, so the frame's commanded rate is ``gain`` times its error [1/s];
@@ -23,7 +23,7 @@ from .base import Limit, Task
 from .frame import FrameTask, rotation_log
 from .joint import DampingTask
 from .limits import AccelerationLimit, JointPositionLimit, VelocityLimit, acceleration_limits
-from .solve import solve_ik
+from .solver import IKSolver
 from .state import KinematicState
 
 if TYPE_CHECKING:
@@ -118,10 +118,11 @@ def reach_frames(
     qdot = np.zeros(robot.n)
     within = True
     steps = 0
+    ik = IKSolver(robot, tasks, limits, dt=dt)  # built once: the compiled step
     state = KinematicState(robot, q, frames, qdot_prev=qdot)
     errs = _errors(state, targets)
     while steps < max_steps and not all(p + r < threshold for p, r in errs.values()):
-        qdot = solve_ik(robot, state, tasks, limits, dt=dt)
+        qdot = ik.solve(q, qdot)
         q = q + qdot * dt
         steps += 1
         within &= bool(np.all(q >= robot.lower) and np.all(q <= robot.upper))
