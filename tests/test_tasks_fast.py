@@ -240,6 +240,25 @@ def test_a_solver_that_is_gone_is_forgotten_by_its_tasks() -> None:
     np.testing.assert_allclose(keep.solve(q), 0.1 / 0.01 * np.ones(7), rtol=1e-9)
 
 
+def test_a_task_bound_to_a_solver_still_pickles() -> None:
+    import pickle
+
+    robot = _robot("panda")
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    frame, posture = FrameTask("tool", rd.frame_pose(robot, q, "tool")), PostureTask(robot, q)
+    ik = IKSolver(robot, [frame, posture], dt=0.01)
+    for task in (frame, posture):
+        copy = pickle.loads(pickle.dumps(task))
+        np.testing.assert_array_equal(copy.target, task.target)
+        copy.set_target(task.target + 0.0)  # unbound: reaches no solver
+    T = frame.target.copy()
+    T[0, 3] += 0.01
+    pickle.loads(pickle.dumps(frame)).set_target(T)
+    np.testing.assert_array_equal(ik._views[0], frame.target)  # the original's solver unmoved
+    with pytest.raises(InputError, match="posture of robot 'panda' is 7 finite joint values"):
+        posture.set_target(np.zeros(6))
+
+
 def test_bad_input_is_refused_without_reading_out_of_bounds() -> None:
     robot = _robot("panda")
     q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])

@@ -73,6 +73,12 @@ class Task:
         views.append(weakref.ref(view))
         self._target_views = views
 
+    def __getstate__(self) -> dict[str, object]:
+        """Pickled without the solvers' views (a copy is bound by its own solver)."""
+        state = dict(self.__dict__)
+        state.pop("_target_views", None)
+        return state
+
     def _write_target(self, value: np.ndarray) -> None:
         """The new target into every bound view (see :meth:`_bind_target`)."""
         if not self._target_views:

@@ -31,8 +31,8 @@ class PostureTask(Task):
         weight: npt.ArrayLike = 1.0,
     ) -> None:  # fmt: skip
         self.n = robot.n
-        self._robot = robot
-        self.set_target(target)
+        self._robot_name = robot.name
+        self.set_target(robot.check_q(target, batch=False))
         self.gain = check_gain(gain, "posture task")
         self.weight = check_weight(weight, "posture task")
         if self.weight.ndim == 1 and self.weight.shape[0] != self.n:
@@ -41,7 +41,10 @@ class PostureTask(Task):
 
     def set_target(self, target: npt.ArrayLike) -> None:
         """A new posture (n,) [rad or m] (seen by the next step of a solver)."""
-        t = np.array(self._robot.check_q(target, batch=False), dtype=float)
+        t = np.array(target, dtype=float).reshape(-1)
+        if t.shape != (self.n,) or not np.all(np.isfinite(t)):
+            raise InputError(f"a posture of robot {self._robot_name!r} is {self.n} finite joint "
+                             f"values, got shape {np.shape(target)}")  # fmt: skip
         t.setflags(write=False)
         self._target = t
         self._write_target(t)

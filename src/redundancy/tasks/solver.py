@@ -86,6 +86,9 @@ class IKSolver:
         damping: the Tikhonov term ``1/2 damping |q_dot|^2`` that keeps H positive
             definite (> 0 on the compiled path).
 
+    A solver's compiled step works in scratch buffers of its own: use one solver per
+    thread.
+
     Attributes:
         compiled: True where each step runs the compiled kernel.
         reason: why the compiled path was not taken (None where it was).
