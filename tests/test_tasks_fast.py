@@ -288,6 +288,14 @@ def test_bad_input_is_refused_without_reading_out_of_bounds() -> None:
     with pytest.raises(InputError, match="not installed or not known"):
         IKSolver(robot, [DampingTask()], solver="nope")
     assert not IKSolver(robot, [DampingTask()], damping=0.0).compiled
+    # terms built for another robot
+    tiago = _robot("tiago_dual")
+    with pytest.raises(InputError, match="joint task on joint 12 in a step of robot 'panda'"):
+        IKSolver(robot, [JointTask(tiago, 12, 0.0)])
+    with pytest.raises(InputError, match="posture task of 15 joints"):
+        IKSolver(robot, [PostureTask(tiago, np.zeros(15))])
+    with pytest.raises(InputError, match="VelocityLimit of 15 joints"):
+        IKSolver(robot, [DampingTask()], [VelocityLimit(tiago)])
 
 
 def test_the_compiled_step_runs_without_jit() -> None:

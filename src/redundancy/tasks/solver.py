@@ -134,6 +134,17 @@ class IKSolver:
                     and t.weight.shape[0] != robot.n:  # fmt: skip
                 what = "damping task" if isinstance(t, DampingTask) else "posture task"
                 raise InputError(f"{what}: {t.weight.shape[0]} weights for {robot.n} joints")
+            if isinstance(t, PostureTask) and t.n != robot.n:
+                raise InputError(f"a posture task of {t.n} joints in a step of robot "
+                                 f"{robot.name!r} ({robot.n} joints)")  # fmt: skip
+            if isinstance(t, JointTask) and not t.joint < robot.n:
+                raise InputError(f"a joint task on joint {t.joint} in a step of robot "
+                                 f"{robot.name!r} ({robot.n} joints)")  # fmt: skip
+        for lim in limits:
+            size = getattr(lim, "lower", getattr(lim, "limits", getattr(lim, "a_max", None)))
+            if isinstance(size, np.ndarray) and size.shape != (robot.n,):
+                raise InputError(f"{type(lim).__name__} of {size.shape[0]} joints in a step "
+                                 f"of robot {robot.name!r} ({robot.n} joints)")  # fmt: skip
         reason = None
         if self.solver not in (AUTO, COMPILED):
             reason = f"the solver {self.solver!r} was asked for"
