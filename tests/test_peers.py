@@ -6,13 +6,16 @@ skipped, the ones that need none always run.
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from redundancy.control.registry import make_controller
 from redundancy.errors import InputError, ModelError
 from redundancy.kinematics import jacobian, tool_pose
-from redundancy.reaching import benchmark_robot
+from redundancy.reaching import benchmark_robot, sampling_bounds
 from redundancy.reaching.peers import (
     PEERS,
     available,
@@ -26,6 +29,19 @@ from redundancy.transforms import translation
 DT = 0.05
 Q = np.array([0.1, -0.4, 0.2, -2.0, 0.1, 1.7, 0.5])
 NU = np.array([0.05, -0.03, 0.02, 0.1, -0.05, 0.08])
+ROBOTS = ["panda", "ur5", "iiwa14"]  # the single-arm protocol's robots with the peers
+
+
+def q_of(robot_name: str) -> np.ndarray:
+    """A configuration inside the sampling bounds far from a singularity (the largest
+    smallest singular value of J among 200 draws), where the peers' lm damping is small."""
+    if robot_name == "panda":
+        return Q.copy()
+    robot = benchmark_robot(robot_name)
+    a, b = sampling_bounds(robot)
+    Qs = np.random.default_rng(4).uniform(a, b, size=(200, robot.n))
+    smallest = [np.linalg.svd(np.asarray(jacobian(robot, q)), compute_uv=False)[-1] for q in Qs]
+    return np.ascontiguousarray(Qs[int(np.argmax(smallest))])
 
 
 def needs(name: str) -> None:
@@ -47,26 +63,30 @@ def test_body_twist_target_is_the_twist_over_dt() -> None:
     np.testing.assert_allclose(T[:3, 3] - Te[:3, 3], DT * NU[:3], atol=DT**2 * 0.2)
 
 
+@pytest.mark.parametrize("robot_name", ROBOTS)
 @pytest.mark.parametrize("name", list(PEERS))
-def test_peer_fk_equals_ours_and_a_wrong_model_is_refused(name: str) -> None:
+def test_peer_fk_equals_ours_and_a_wrong_model_is_refused(name: str, robot_name: str) -> None:
     needs(name)
-    robot = benchmark_robot("panda")
+    robot = benchmark_robot(robot_name)
     law = make_peer(name, robot, DT)  # checks the FK itself
-    assert check_same_model(law, robot) <= 1e-9
+    assert check_same_model(law, robot, samples=30, seed=7) <= 1e-9
     moved = robot.with_tool(np.asarray(robot.tool) @ translation(0.0, 0.0, 1e-3))
     with pytest.raises(
         ModelError,
-        match=rf"frame '{law.frame}' differs from panda's tool frame by (0\.000[5-9]|0\.001)",
+        match=rf"frame '{law.frame}' differs from {robot_name}'s tool frame by "
+        r"(0\.000[5-9]|0\.001)",
     ):
         check_same_model(law, moved)
 
 
+@pytest.mark.parametrize("robot_name", ROBOTS)
 @pytest.mark.parametrize("name", list(PEERS))
-def test_frame_task_only_step_is_rrmc(name: str) -> None:
+def test_frame_task_only_step_is_rrmc(name: str, robot_name: str) -> None:
     """With only its frame task, a peer's step is J+ nu (rrmc's) up to its own
     regularization: the damped least squares of mu = its damping + lm_damping |e|^2."""
     needs(name)
-    robot = benchmark_robot("panda")
+    robot = benchmark_robot(robot_name)
+    Q = q_of(robot_name)
     rrmc = make_controller("rrmc", robot)
     ref = np.asarray(rrmc.step(Q, tool_pose(robot, Q), NU.copy())).copy()
     J = np.asarray(jacobian(robot, Q))
@@ -80,10 +100,40 @@ def test_frame_task_only_step_is_rrmc(name: str) -> None:
     )
     damped = J.T @ np.linalg.solve(J @ J.T + mu * np.eye(6), NU)  # = (J^T J + mu I)^-1 J^T nu
     assert np.linalg.norm(v - damped) <= 1e-3 * np.linalg.norm(damped)
-    if name == "mink":  # its damping off: rrmc's step to 1e-3
-        law.solve_damping = 1e-12  # type: ignore[attr-defined]
+    if name != "placo":  # its regularization off (damping, lm_damping): rrmc's step to 1e-3
+        law.task.lm_damping = 0.0  # type: ignore[attr-defined]
+        if name == "mink":
+            law.solve_damping = 1e-12  # type: ignore[attr-defined]
         v = law.peer_step(Q.copy(), NU)
     assert np.linalg.norm(v - ref) <= 1e-3 * np.linalg.norm(ref)
+
+
+@pytest.mark.parametrize("robot_name", ["ur5", "iiwa14"])
+def test_the_peers_urdf_of_our_model_has_our_fk(robot_name: str) -> None:
+    """urdf_text (the pink and PlaCo model of an arm example-robot-data lacks) read back
+    by the project's own URDF loader is the same chain: FK to 1e-12 at 20 random q."""
+    from redundancy.models.urdf import load_urdf
+    from redundancy.reaching.peers.arms import TOOL_FRAME, urdf_text
+
+    robot = benchmark_robot(robot_name)
+    path = Path(tempfile.mkdtemp()) / "arm.urdf"
+    path.write_text(urdf_text(robot))
+    back = load_urdf(path, tip=TOOL_FRAME, task="pose", collision=False, inertia=False)
+    assert [j.name for j in back.joints] == [j.name for j in robot.joints]
+    np.testing.assert_allclose(back.lower, robot.lower, atol=1e-15)
+    np.testing.assert_allclose(back.upper, robot.upper, atol=1e-15)
+    a, b = np.asarray(robot.lower), np.asarray(robot.upper)
+    Qs = np.random.default_rng(2).uniform(a, b, size=(20, robot.n))
+    np.testing.assert_allclose(tool_pose(back, Qs), tool_pose(robot, Qs), atol=1e-12)
+
+
+def test_peer_arm_of_ur5_is_example_robot_data_in_ur_base_coordinates() -> None:
+    """The UR5 is read from example-robot-data (an independent model), in its base frame."""
+    from redundancy.reaching.peers.arms import peer_arm
+
+    arm = peer_arm(benchmark_robot("ur5"))
+    assert arm.urdf.endswith("ur_description/urdf/ur5_robot.urdf")
+    assert (arm.frame, arm.base_frame, arm.locked) == ("tool0", "base", ())
 
 
 def test_default_run_has_no_peers_key() -> None:

@@ -8,8 +8,10 @@ they start from): ``RobotWrapper(urdf, Flags.ignore_collisions)``, a
 solver's defaults otherwise (its joint limits on, its velocity limits off, its own
 regularization).
 
-The model is example-robot-data's Panda URDF; the fingers are masked (PlaCo's way of
-locking a joint, at 0 as in the reduced model of the other Pinocchio peer).
+The model is the URDF of :func:`~redundancy.reaching.peers.arms.peer_arm`
+(example-robot-data's Panda and UR5, the project's own model written as URDF otherwise)
+with the project's joint limits; the Panda's fingers are masked (PlaCo's way of locking a
+joint, at 0 as in the reduced model of the other Pinocchio peer).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from ...errors import ModelError, NumericalError
 from ...robot import Robot
 from . import PeerLaw, se3_exp
-from .pink_peer import PINOCCHIO_ROBOTS
+from .arms import peer_arm, ros_package_share
 
 
 class PlacoPeer(PeerLaw):
@@ -30,49 +32,56 @@ class PlacoPeer(PeerLaw):
     setup = ("RobotWrapper(urdf, Flags.ignore_collisions); KinematicsSolver with "
              "mask_fbase(True); add_frame_task(frame).configure(frame, 'soft', 1.0, 1.0); "
              "solver.dt = the step; the solver's default joint limits and regularization")  # fmt: skip
-    departures = ("model: example-robot-data's Panda URDF with the fingers masked (the "
-                  "example is a 6-axis arm); solve(False) and q_dot = dq / dt, stepped by the "
-                  "protocol's Euler step (the example applies solve(True)); the frame task's "
-                  "errors are in the world frame, so its target is [p_e + dt v, "
-                  "exp(dt omega) R_e]")  # fmt: skip
 
     def __init__(self, robot: Robot, dt: float) -> None:
         super().__init__(robot, dt)
         import placo
 
-        from ...models import example_urdf
-
-        if robot.name not in PINOCCHIO_ROBOTS:
-            raise ModelError(
-                f"no example-robot-data model of {robot.name!r} for PlaCo; "
-                f"known: {', '.join(PINOCCHIO_ROBOTS)}"
-            )
-        path, self.frame, locked = PINOCCHIO_ROBOTS[robot.name]
-        urdf = str(example_urdf(path))
-        # the URDF names its meshes package://example-robot-data/...: say where that is
-        share = urdf.split(os.sep + "example-robot-data" + os.sep)[0]
+        arm = peer_arm(robot)
+        self.frame = arm.frame
+        urdf = arm.urdf
+        # an example-robot-data URDF names its meshes package://example-robot-data/...
+        share = ros_package_share(urdf)
         old = os.environ.get("ROS_PACKAGE_PATH")
-        os.environ["ROS_PACKAGE_PATH"] = share
+        if share is not None:
+            os.environ["ROS_PACKAGE_PATH"] = share
         try:
             self.wrapper = placo.RobotWrapper(urdf, placo.Flags.ignore_collisions)
         finally:
             if old is None:
-                del os.environ["ROS_PACKAGE_PATH"]
+                os.environ.pop("ROS_PACKAGE_PATH", None)
             else:
                 os.environ["ROS_PACKAGE_PATH"] = old
         self.joints = [j.name for j in robot.joints]
         names = list(self.wrapper.joint_names())
         if names[: robot.n] != self.joints:
             raise ModelError(f"PlaCo's joints {names} do not start with {robot.name}'s")
+        for j in robot.joints:  # the project's limits (the UR5 URDF's elbow is +-pi)
+            self.wrapper.set_joint_limits(j.name, float(j.lower), float(j.upper))
         self.solver = placo.KinematicsSolver(self.wrapper)
         self.solver.mask_fbase(True)
-        for j in locked:
-            self.solver.mask_dof(j)
+        for name in arm.locked:
+            self.solver.mask_dof(name)
         self.task = self.solver.add_frame_task(self.frame, np.eye(4))
         self.task.configure(self.frame, "soft", 1.0, 1.0)
         self.solver.dt = self.dt
         # the joints' velocity offsets after the floating base's 6
         self._v = np.array([self.wrapper.get_joint_v_offset(j) for j in self.joints])
+        self._update(np.zeros(robot.n))
+        self.base = (np.asarray(self.wrapper.get_T_world_frame(arm.base_frame))
+                     if arm.base_frame else np.eye(4))  # fmt: skip
+        self.base_inv = np.linalg.inv(self.base)
+        self._rotated = bool(arm.base_frame)
+        servo = ("solve(False) and q_dot = dq / dt, stepped by the protocol's Euler step "
+                 "(the example applies solve(True)); the frame task's errors are in the "
+                 "world frame, so its target is [p_e + dt v, exp(dt omega) R_e]")  # fmt: skip
+        if robot.name == "panda":
+            self.departures = ("model: example-robot-data's Panda URDF with the fingers masked "
+                               f"(the example is a 6-axis arm); {servo}")  # fmt: skip
+        else:
+            where = f", read in its {arm.base_frame} frame" if arm.base_frame else ""
+            self.departures = (f"model: {arm.origin}{where}, frame {arm.frame}, the project's "
+                               f"joint limits; {servo}")  # fmt: skip
 
     def _update(self, q: np.ndarray) -> None:
         w = self.wrapper
@@ -82,11 +91,14 @@ class PlacoPeer(PeerLaw):
 
     def frame_pose(self, q: np.ndarray) -> np.ndarray:
         self._update(q)
-        return np.asarray(self.wrapper.get_T_world_frame(self.frame))
+        return np.asarray(self.base_inv @ np.asarray(self.wrapper.get_T_world_frame(self.frame)))
 
     def peer_step(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
         self._update(q)
         Te = np.asarray(self.wrapper.get_T_world_frame(self.frame))
+        if self._rotated:  # nu (the project's base frame) written in PlaCo's world
+            Rb = self.base[:3, :3]
+            nu = np.concatenate([Rb @ nu[:3], Rb @ nu[3:]])
         T = np.eye(4)
         T[:3, 3] = Te[:3, 3] + self.dt * nu[:3]
         T[:3, :3] = se3_exp(np.concatenate([np.zeros(3), self.dt * nu[3:]]))[:3, :3] @ Te[:3, :3]
