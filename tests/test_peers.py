@@ -189,3 +189,24 @@ def test_docs_page_is_written_from_the_committed_results() -> None:
     assert (root / "docs" / "guide" / "peers.md").read_text() == render(results)
     for res in results:  # each names its peers' setups and compares them with the best law
         assert set(res["peers"]) <= set(res["controllers"]) and res["paired_peers"]
+
+
+def test_docs_page_marks_a_count_the_best_law_loses() -> None:
+    """The page's line of the four counts says "no" where the best law does not lead."""
+    from redundancy.reaching.peers.page import _claims
+
+    def stats(arrived: float, failed: float, w: float, t: float) -> dict[str, float]:
+        return {"arrived": arrived, "failed": failed, "missed": 1 - arrived - failed,
+                "mean_w": w, "step_time": t}  # fmt: skip
+
+    res = {"best": "qp-lookahead", "peers": {"mink": {}, "placo": {}},
+           "controllers": {"qp-lookahead": stats(0.9, 0.0, 0.10, 1e-5),
+                           "mink": stats(0.95, 0.05, 0.07, 1e-3),
+                           "placo": stats(0.8, 0.2, 0.07, 1e-4)}}  # fmt: skip
+    line = _claims(res)
+    assert "more trials than every peer: **no**" in line
+    assert "no joint-limit failures: yes" in line and "higher mean w than every peer: yes" in line
+    assert "20× faster than mink: yes" in line
+    res["controllers"]["qp-lookahead"] = stats(0.99, 0.0, 0.10, 1e-4)  # 10x faster only
+    line = _claims(res)
+    assert "more trials than every peer: yes" in line and "20× faster than mink: **no**" in line

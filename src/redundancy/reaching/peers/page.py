@@ -32,16 +32,25 @@ peers-env/bin/redundancy benchmark reaching --controllers qp-manipulability,qp-l
 ```
 
 A peer that is not installed is skipped with a one-line note; an unknown name lists the
-known ones.
+known ones. The other arms run the same way, e.g. `--robot ur5` and `--robot iiwa14`
+below. Each peer is set up as its own example of that arm where it has one (mink's
+`arm_ur5e.py` and `arm_iiwa.py`, pink's `arm_ur5.py`), else as its Panda example; the
+setups are listed per robot at the end of the page.
 
 ## How a peer runs the protocol
 
 - **Same model.** Before any trial, the peer's FK of its end frame must equal the
   project's tool pose at 10 random q to 1e-9, or the run stops with one
   `redundancy: error:` line naming the frame and the difference. mink runs the project's
-  own MJCF of the same URDF (`redundancy.physics.model.mujoco_xml`) with a site at the
-  tool frame; pink and PlaCo run example-robot-data's Panda URDF with the fingers locked
-  (frame `panda_hand`, the flange turned −π/4 about z, the protocol's end frame).
+  own MJCF of the same model (`redundancy.physics.model.mujoco_xml`) with a site at the
+  tool frame. pink and PlaCo run example-robot-data's URDF where it has the arm: the
+  Panda with the fingers locked (frame `panda_hand`, the flange turned −π/4 about z, the
+  protocol's end frame) and the UR5 (`ur5_robot.urdf`, frame `tool0`, read in the file's
+  `base` frame: UR's base coordinates, in which the catalog's DH model is written).
+  example-robot-data has no iiwa, so for the `iiwa14` they run the project's own model
+  written as URDF (`redundancy.reaching.peers.arms.urdf_text`), as mink runs its MJCF.
+  Every peer runs the project's joint limits (the UR5 file limits its elbow to ±π where
+  the catalog's UR5 has ±2π; the Panda file's limits are the project's).
 - **Same servo.** Each step sets the peer's frame-task target so that, with task gain 1,
   it commands the protocol's ν: T_e·exp(dt·V) with V the body twist [Rᵀv; Rᵀω] for mink
   and pink (their errors are in the frame's own frame), and [p_e + dt·v, exp(dt·ω)·R_e]
@@ -89,8 +98,39 @@ def _table(res: dict[str, Any]) -> list[str]:
     return lines
 
 
+ORDER = ("panda", "ur5", "iiwa14")  # the robots' sections in this order, then others
+
+
+def _order(res: dict[str, Any]) -> tuple[int, str, int]:
+    r = str(res["robot"])
+    return (ORDER.index(r) if r in ORDER else len(ORDER), r, int(res["seed"]))
+
+
+def _claims(res: dict[str, Any]) -> str:
+    """The issue's four counts of the best law against the peers, each held or not."""
+    ctrl, peers, best = res["controllers"], list(res.get("peers") or {}), res["best"]
+    if best not in ctrl or not peers:
+        return ""
+    b = ctrl[best]
+    slow = [p for p in peers if p in ("mink", "pink")]
+
+    def mark(ok: bool) -> str:
+        return "yes" if ok else "**no**"
+
+    arr = mark(all(b["arrived"] > ctrl[p]["arrived"] for p in peers))
+    fail = mark(b["failed"] == 0.0)
+    w = mark(all(b["mean_w"] > ctrl[p]["mean_w"] for p in peers))
+    fast = mark(all(ctrl[p]["step_time"] >= 20 * b["step_time"] for p in slow))
+    return (f"- The best law ({best}) against the peers: arrives in more trials than every "
+            f"peer: {arr}; no joint-limit failures: {fail}; higher mean w than every peer: "
+            f"{w}; a step at least 20× faster than {' and '.join(slow) or 'mink and pink'}: "
+            f"{fast}.")  # fmt: skip
+
+
 def render(results: Sequence[dict[str, Any]]) -> str:
-    """The page (Markdown) from benchmark results (the ``--json`` objects)."""
+    """The page (Markdown) from benchmark results (the ``--json`` objects), the robots in
+    the order of :data:`ORDER`, each robot's seeds in order."""
+    results = sorted(results, key=_order)
     out = [HEAD]
     for res in results:
         peers = res.get("peers") or {}
@@ -110,6 +150,9 @@ def render(results: Sequence[dict[str, Any]]) -> str:
             *_table(res),
             "",
         ]  # fmt: skip
+        claims = _claims(res)
+        if claims:
+            out.append(claims)
         for p in (res.get("paired_peers") or {}).values():
             out.append(f"- {p['best']} against {p['reference']}, paired over the "
                        f"{p['trials_both_arrived']} trials both arrived in: mean w "
@@ -118,10 +161,14 @@ def render(results: Sequence[dict[str, Any]]) -> str:
                        f"{p['reference']} in {p['only_reference_arrived']}.")  # fmt: skip
         out.append("")
     if results:
-        peers = results[0].get("peers") or {}
         out += ["## The peers' setups", ""]
-        for name, d in peers.items():
-            out += [f"### {name} {d['version']}", "",
+    seen: set[str] = set()
+    for res in results:  # each robot's setups once, from its first seed
+        if res["robot"] in seen:
+            continue
+        seen.add(res["robot"])
+        for name, d in (res.get("peers") or {}).items():
+            out += [f"### {res['robot']}: {name} {d['version']}", "",
                     f"- **From:** {d['source']}", f"- **Frame:** `{d['frame']}`",
                     f"- **Setup:** {d['setup']}",
                     f"- **Where it departs from the example, and why:** {d['departures']}",
