@@ -65,6 +65,11 @@ setups are listed per robot at the end of the page.
   the compiled loop. The "planning" column of a peer is setting its posture target from
   the trial's start.
 
+Under each table, one line says for the best of the project's laws in that run whether
+it leads every peer on the issue's four counts (arrivals, no joint-limit failures, mean w
+on the trials all arrived in, a step 20× faster than mink and pink); a **no** is a count
+it does not lead, and the table shows by how much.
+
 The committed runs below were measured on a shared two-core machine with other work
 running (a load near 3 per core), so their times are loose, a peer's more than a law's
 (its Python steps suffer more from a busy machine); the outcomes and w do not depend on
