@@ -2,7 +2,7 @@
 
 A task (:class:`Task`) is an error e(q) and its Jacobian with a gain and a weight; a
 limit (:class:`Limit`) is linear inequalities G q_dot <= h; :func:`solve_ik` puts
-them in one weighted QP, over one :class:`KinematicState` (each frame's pose and
+them in one weighted QP (:func:`solve_hierarchy`: in strict priorities), over one :class:`KinematicState` (each frame's pose and
 Jacobian computed once per step by the compiled tree kernels). Works on serial chains
 and trees. See ``docs/guide/tasks-and-limits.md``.
 """
@@ -20,6 +20,7 @@ from .limits import (
     acceleration_limits,
 )
 from .manipulability import ManipulabilityTask
+from .priority import solve_hierarchy
 from .reach import FramesReach, reach_frames
 from .solve import StepQP, build_qp, solve_ik
 from .state import KinematicState
@@ -43,5 +44,6 @@ __all__ = [
     "acceleration_limits",
     "build_qp",
     "reach_frames",
+    "solve_hierarchy",
     "solve_ik",
 ]
