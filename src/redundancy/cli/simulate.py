@@ -55,7 +55,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--task", help="with a robot: planar, position, pose or a list like x,y,rz")
     p.add_argument("--q0", help="with a robot: initial joint values, comma-separated [rad or m]")
     p.add_argument(
-        "--velocity", help="with a robot: tool velocity, one value per task row [m/s; rad/s = 0]"
+        "--velocity",
+        action="append",
+        help="with a robot: tool velocity, one value per task row [m/s; rad/s = 0]; or "
+        "FRAME=VX,VY,VZ[,WX,WY,WZ] (world axes [m/s, rad/s]; without angular rates the "
+        "frame's start orientation is held), repeated, to move several frames along their "
+        "lines together with tasks and limits (redundancy.tasks: a frame task per frame "
+        "with the line's velocity fed forward, joint, velocity and documented acceleration "
+        "limits; explicit Euler, --dt default 0.01, --feedback the frames' gain [1/s], "
+        "default 10; the JSON adds frames, within_limits and acceleration_limits)",
     )
     p.add_argument(
         "--waypoints",
@@ -216,7 +224,8 @@ def _robot_setup(
     if args.velocity is not None:
         if args.duration is None:
             raise InputError("--velocity needs --duration [s]")
-        trajectory = task_line(robot.task, parse_floats(args.velocity, "--velocity"), args.duration)
+        trajectory = task_line(robot.task, parse_floats(args.velocity[0], "--velocity"),
+                               args.duration)  # fmt: skip
     else:
         trajectory = read_waypoints(args.waypoints, robot.task, tool_pose(robot, q0)[:3, 3])
     ctrl = make_controller(args.controller or "manipulability", robot, k1=args.k1,
@@ -224,7 +233,106 @@ def _robot_setup(
     return robot, ctrl, trajectory, q0
 
 
+_NOT_FOR_FRAMES = ("waypoints", "controller", "k1", "damping", "k3", "physics", "kp", "kd",
+                   "contacts", "timestep", "animate", "obstacle", "task")  # fmt: skip
+
+
+def _frame_velocities(args: argparse.Namespace) -> dict[str, np.ndarray] | None:
+    """The FRAME=VX,... forms of --velocity (None for the tool's --velocity VX,...)."""
+    named = ["=" in v for v in args.velocity or ()]
+    if not any(named):
+        if len(named) > 1:
+            raise InputError("several --velocity need a frame each: FRAME=VX,VY,VZ[,WX,WY,WZ]")
+        return None
+    if not all(named):
+        raise InputError("give every --velocity as FRAME=VX,VY,VZ[,WX,WY,WZ], or one "
+                         "--velocity with one value per task row")  # fmt: skip
+    out: dict[str, np.ndarray] = {}
+    for text in args.velocity:
+        name, _, numbers = text.partition("=")
+        name = name.strip()
+        if name in out:
+            raise InputError(f"--velocity names frame {name!r} twice")
+        v = parse_floats(numbers, f"--velocity {name}")
+        if v.size not in (3, 6):
+            raise InputError(f"--velocity {name}= needs VX,VY,VZ or VX,VY,VZ,WX,WY,WZ, "
+                             f"got {v.size} numbers")  # fmt: skip
+        out[name] = v
+    return out
+
+
+def _run_frames(args: argparse.Namespace, velocities: dict[str, np.ndarray]) -> int:
+    """``--velocity FRAME=...`` repeated: every frame along its line (redundancy.tasks)."""
+    from ..tasks import follow_frames
+
+    given = [f"--{f}" for f in _NOT_FOR_FRAMES if getattr(args, f, None) is not None]
+    if args.method not in (None, "euler"):
+        given.append("--method rk4")
+    if given:
+        raise InputError(f"{', '.join(given)} {'does' if len(given) == 1 else 'do'} not apply to frame velocities (FRAME=...): "
+                         "they are followed with tasks and limits, one solve per step "
+                         "(explicit Euler), not a control law")  # fmt: skip
+    args.model = None if args.urdf else args.target
+    robot = resolve_model(args)
+    if args.q0 is None:
+        raise InputError(
+            f"give the initial joint values --q0 ({robot.n} values for {robot.name!r})"
+        )
+    q0 = robot.check_q(parse_floats(args.q0, "--q0"), batch=False)
+    for name in velocities:
+        robot.frame(name)  # the InputError that lists the frames
+    if args.duration is None:
+        raise InputError("--velocity needs --duration [s]")
+    gain = 10.0
+    if args.feedback is not None:
+        g = parse_floats(args.feedback, "--feedback")
+        if g.size != 1:
+            raise InputError(f"with frame velocities --feedback is one gain [1/s], got {g.size}")
+        gain = float(g[0])
+    try:
+        run = follow_frames(robot, q0, velocities, args.duration, gain=gain,
+                            dt=0.01 if args.dt is None else args.dt,
+                            meta={"model": robot.name})  # fmt: skip
+    except SimulationError as exc:
+        if args.out and exc.result is not None:
+            out = Path(args.out)
+            out.mkdir(parents=True, exist_ok=True)
+            path = exc.result.save_npz(out / "result.npz")
+            print(f"redundancy: error: {exc} (the run so far is in {path})", file=sys.stderr)
+        else:
+            print(f"redundancy: error: {exc}", file=sys.stderr)
+        return 2
+    result = run.result
+    files: list[Path] = []
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        files = [result.save_npz(out / "result.npz"), result.save_csv(out / "result.csv")]
+    if args.json:
+        print_json({"model": robot.name, "summary": result.summary(), "series": _series(result),
+                    "frames": run.frames, "within_limits": run.within_limits,
+                    "acceleration_limits": run.acceleration_limits})  # fmt: skip
+        return 0
+    s = result.summary()
+    print(f"model         {robot.name} ({robot.n} joints)")
+    print(f"controller    tasks (frame tasks and limits), euler, dt = {result.meta['dt']:g} s, "
+          f"acceleration limits {'on' if run.acceleration_limits else 'none documented'}")  # fmt: skip
+    for name, f in run.frames.items():
+        print(f"{name}: position error max {f['position_error']['max']:.3g} m "
+              f"(final {f['position_error']['final']:.3g}), rotation error max "
+              f"{f['rotation_error']['max']:.3g} rad")  # fmt: skip
+    print(f"w             {s['w_initial']:.4g} -> {s['w_final']:.4g} (min {s['w_min']:.4g})")
+    print(f"within limits {run.within_limits}")
+    print(f"q final       [{', '.join(f'{v:.4f}' for v in s['q_final'])}]")
+    if files:
+        print("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    velocities = _frame_velocities(args)
+    if velocities is not None:
+        return _run_frames(args, velocities)
     feedback = parse_floats(args.feedback, "--feedback") if args.feedback else None
     damping = Damping(threshold=args.damping) if args.damping is not None else None
     rate = RateLimit(k3=args.k3) if args.k3 is not None else None

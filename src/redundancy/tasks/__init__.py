@@ -21,9 +21,10 @@ from .limits import (
 )
 from .manipulability import ManipulabilityTask
 from .priority import solve_hierarchy
-from .reach import FramesReach, reach_frames
+from .reach import FramesFollow, FramesReach, follow_frames, frame_limits, reach_frames
 from .solve import StepQP, build_qp, solve_ik
 from .state import KinematicState
+from .track import FrameTrackTask
 
 __all__ = [
     "PANDA_ACCELERATION_LIMITS",
@@ -31,6 +32,8 @@ __all__ = [
     "BoxLimit",
     "DampingTask",
     "FrameTask",
+    "FrameTrackTask",
+    "FramesFollow",
     "FramesReach",
     "JointPositionLimit",
     "JointTask",
@@ -43,6 +46,8 @@ __all__ = [
     "VelocityLimit",
     "acceleration_limits",
     "build_qp",
+    "follow_frames",
+    "frame_limits",
     "reach_frames",
     "solve_hierarchy",
     "solve_ik",

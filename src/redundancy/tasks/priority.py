@@ -55,8 +55,11 @@ _REG = 1e-12  # the curvature given to directions a level leaves free (QP method
 
 
 def _is_criterion(task: Task) -> bool:
-    """Whether the task gives its cost by ``qp_terms`` instead of a residual."""
-    return type(task).qp_terms is not Task.qp_terms
+    """Whether the task gives its cost by ``qp_terms`` instead of a residual (a task with
+    a ``feedforward(state)`` method is the residual ``J x + (alpha / dt) e - f``)."""
+    return type(task).qp_terms is not Task.qp_terms and not callable(
+        getattr(task, "feedforward", None)
+    )
 
 
 def _residual_rows(state: KinematicState, task: Task, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -75,6 +78,14 @@ def _residual_rows(state: KinematicState, task: Task, dt: float) -> tuple[np.nda
     s = np.sqrt(np.broadcast_to(w, e.shape))
     A = s[:, None] * J
     b = -(task.gain / dt) * (s * e)
+    ff = getattr(task, "feedforward", None)
+    if callable(ff):
+        f = np.asarray(ff(state), dtype=float).reshape(-1)
+        if f.shape != e.shape:
+            raise InputError(
+                f"{name}: a feedforward of {f.shape[0]} rows for {e.shape[0]} error rows"
+            )
+        b = b + s * f
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
         raise NumericalError(f"{name}: its error or Jacobian is not finite")
     return A, b

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,7 +29,7 @@ from .state import KinematicState
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["FramesReach", "reach_frames"]
+__all__ = ["FramesFollow", "FramesReach", "follow_frames", "frame_limits", "reach_frames"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,8 @@ class FramesReach:
         arrived: every frame arrived; ``within_limits``: q stayed within the joint limits
             at every step; ``steps``: the steps taken; ``q_final`` (n,).
         acceleration_limits: whether the robot's acceleration limits were applied.
+        position_errors, rotation_errors: per frame, the error at the start and after
+            every step, (steps + 1,) [m] and [rad] (not in :meth:`as_dict`).
     """
 
     frames: dict[str, dict[str, Any]]
@@ -49,6 +51,8 @@ class FramesReach:
     steps: int
     q_final: np.ndarray
     acceleration_limits: bool
+    position_errors: dict[str, np.ndarray] = field(default_factory=dict)
+    rotation_errors: dict[str, np.ndarray] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON form (``position_error`` and ``rotation_error``: the frames' largest)."""
@@ -74,6 +78,18 @@ def _errors(
         out[f] = (float(np.linalg.norm(P[:3, 3] - T[:3, 3])),
                   float(np.linalg.norm(rotation_log(P[:3, :3] @ T[:3, :3].T))))  # fmt: skip
     return out
+
+
+def frame_limits(robot: Robot) -> tuple[list[Limit], bool]:
+    """The limits of a frames servo: joint position (dampers) and velocity, and the
+    documented acceleration limits where the robot has them; and whether it has."""
+    limits: list[Limit] = [JointPositionLimit(robot), VelocityLimit(robot)]
+    try:
+        acceleration_limits(robot)
+    except InputError:
+        return limits, False
+    limits.append(AccelerationLimit(robot))
+    return limits, True
 
 
 def reach_frames(
@@ -107,19 +123,14 @@ def reach_frames(
     tasks: list[Task] = [FrameTask(f, T, gain=gain * dt) for f, T in goals.items()]
     targets = {t.frame: t.target for t in tasks if isinstance(t, FrameTask)}
     tasks.append(DampingTask(damping))
-    limits: list[Limit] = [JointPositionLimit(robot), VelocityLimit(robot)]
-    try:
-        acceleration_limits(robot)
-        limits.append(AccelerationLimit(robot))
-        accel = True
-    except InputError:
-        accel = False
+    limits, accel = frame_limits(robot)
     frames = list(targets)
     qdot = np.zeros(robot.n)
     within = True
     steps = 0
     state = KinematicState(robot, q, frames, qdot_prev=qdot)
     errs = _errors(state, targets)
+    series = [errs]
     while steps < max_steps and not all(p + r < threshold for p, r in errs.values()):
         qdot = solve_ik(robot, state, tasks, limits, dt=dt)
         q = q + qdot * dt
@@ -127,7 +138,173 @@ def reach_frames(
         within &= bool(np.all(q >= robot.lower) and np.all(q <= robot.upper))
         state = KinematicState(robot, q, frames, qdot_prev=qdot)
         errs = _errors(state, targets)
+        series.append(errs)
     out = {f: {"position_error": p, "rotation_error": r, "arrived": bool(p + r < threshold)}
            for f, (p, r) in errs.items()}  # fmt: skip
     arrived = all(v["arrived"] for v in out.values())
-    return FramesReach(out, arrived, within, steps, q, accel)
+    pos = {f: np.array([e[f][0] for e in series]) for f in frames}
+    rot = {f: np.array([e[f][1] for e in series]) for f in frames}
+    return FramesReach(out, arrived, within, steps, q, accel, pos, rot)
+
+
+@dataclass(frozen=True)
+class FramesFollow:
+    """The outcome of :func:`follow_frames`.
+
+    Attributes:
+        result: the run as a :class:`~redundancy.simulation.Result` (one row per step:
+            ``r`` and ``r_ref`` hold each frame's position and rotation vector from its
+            start orientation, 6 per frame in the order of ``frames``;
+            ``tracking_error`` the largest frame error |e| [m + rad]; ``w`` the
+            manipulability of the stack of the frames' poses).
+        frames: per frame: ``position_error`` and ``rotation_error``, each
+            ``{"max", "final"}`` [m] and [rad].
+        within_limits: q stayed within the joint limits and q_dot within the velocity
+            limits at every step.
+        acceleration_limits: whether the robot's acceleration limits were applied.
+    """
+
+    result: Any
+    frames: dict[str, dict[str, dict[str, float]]]
+    within_limits: bool
+    acceleration_limits: bool
+
+
+def _exp_so3(phi: np.ndarray) -> np.ndarray:
+    """exp([phi]x) (3, 3) (Rodrigues)."""
+    th = float(np.linalg.norm(phi))
+    K = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
+    if th < 1e-12:
+        return np.eye(3) + K
+    return np.eye(3) + (np.sin(th) / th) * K + ((1.0 - np.cos(th)) / th**2) * (K @ K)
+
+
+def follow_frames(
+    robot: Robot,
+    q0: npt.ArrayLike,
+    velocities: Mapping[str, npt.ArrayLike],
+    duration: float,
+    *,
+    gain: float = 10.0,
+    dt: float = 0.01,
+    damping: float = 1e-4,
+    meta: Mapping[str, Any] | None = None,
+) -> FramesFollow:
+    """Move every frame of ``velocities`` along its line from its start pose, together.
+
+    Frame f's target at time t is its start pose moved at its velocity: position
+    p_f(0) + v_f t and orientation exp([omega_f t]) R_f(0) (world axes; a velocity of
+    3 values holds the start orientation). Each frame has a :class:`FrameTrackTask` (its
+    full pose, gain alpha = ``gain`` dt, the target's velocity fed forward); the step
+    holds a small damping and the limits of :func:`frame_limits`; one
+    :func:`~redundancy.tasks.solve_ik` per step, q advanced by explicit Euler, starting
+    from rest.
+
+    Raises:
+        InputError: no frames, an unknown frame, a bad velocity, bad numbers, or
+            gain dt > 1.
+        SimulationError: a step's QP failed; its ``result`` holds the run so far.
+    """
+    from ..errors import NumericalError, SimulationError
+    from ..simulation.result import Result
+    from .track import FrameTrackTask
+
+    if not velocities:
+        raise InputError("follow_frames needs at least one frame velocity")
+    for name, v in (("gain", gain), ("dt", dt), ("duration", duration)):
+        if not isinstance(v, int | float) or not math.isfinite(v) or not v > 0:
+            raise InputError(f"follow {name} must be a finite number > 0, got {v!r}")
+    if not gain * dt <= 1:
+        raise InputError(f"follow gain x dt must be <= 1 (the fraction of the error removed "
+                         f"per step), got {gain} x {dt}")  # fmt: skip
+    if dt > duration:
+        raise InputError(f"dt = {dt:g} s is longer than the duration {duration:g} s")
+    steps = round(duration / dt)
+    if steps > 10_000_000:
+        raise InputError(f"{steps} steps (duration / dt) is too many; use a larger dt")
+    q = np.array(robot.check_q(q0, batch=False), dtype=float)
+    frames = list(velocities)
+    for f in frames:
+        robot.frame(f)  # the InputError that lists the frames
+    state = KinematicState(robot, q, frames)
+    start = {f: np.array(state.pose(f)) for f in frames}
+    vel = {}
+    for f, spec in velocities.items():
+        a = np.array(spec, dtype=float).reshape(-1)
+        if a.shape not in ((3,), (6,)) or not np.all(np.isfinite(a)):
+            raise InputError(f"the velocity of frame {f!r} is VX,VY,VZ[,WX,WY,WZ] (6 or 3 "
+                             f"finite numbers [m/s, rad/s]), got {spec!r}")  # fmt: skip
+        full = np.zeros(6)
+        full[: a.shape[0]] = a
+        vel[f] = full
+
+    def target(f: str, t: float) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = _exp_so3(vel[f][3:] * t) @ start[f][:3, :3]
+        T[:3, 3] = start[f][:3, 3] + vel[f][:3] * t
+        return T
+
+    tracks = {f: FrameTrackTask(f, start[f], vel[f], gain=gain * dt) for f in frames}
+    tasks: list[Task] = [*tracks.values(), DampingTask(damping)]
+    limits, accel = frame_limits(robot)
+    stack = [(f, "pose") for f in frames]
+    n, m = robot.n, 6 * len(frames)
+    T_ = steps + 1
+    ts, qs, qds = np.zeros(T_), np.zeros((T_, n)), np.zeros((T_, n))
+    r, r_ref, err, w = np.zeros((T_, m)), np.zeros((T_, m)), np.zeros(T_), np.zeros(T_)
+    lim, velhit = np.zeros(T_, dtype=bool), np.zeros(T_, dtype=bool)
+    pe = {f: np.zeros(T_) for f in frames}
+    re = {f: np.zeros(T_) for f in frames}
+    info: dict[str, Any] = {
+        "robot": robot.name, "controller": "tasks", "dt": float(dt), "method": "euler",
+        "task": "frames", "frames": frames, "links": [], "obstacles": [], **(meta or {}),
+    }  # fmt: skip
+
+    def result(k: int, extra: dict[str, Any]) -> Result:
+        z = np.zeros(k)
+        return Result(t=ts[:k].copy(), q=qs[:k].copy(), qdot=qds[:k].copy(), r=r[:k].copy(),
+                      r_ref=r_ref[:k].copy(), tracking_error=err[:k].copy(), w=w[:k].copy(),
+                      criterion=w[:k].copy(), null_speed=z, k1=z.copy(),
+                      limit_hit=lim[:k].copy(), velocity_hit=velhit[:k].copy(),
+                      clearance=np.full(k, np.inf), clearance_link=np.full(k, -1, dtype=np.int64),
+                      clearance_obstacle=np.full(k, -1, dtype=np.int64),
+                      meta=info | extra)  # fmt: skip
+
+    qdot = np.zeros(n)
+    for k in range(T_):
+        t = k * dt
+        try:
+            for f in frames:
+                tracks[f].set_reference(target(f, t), vel[f])
+            if k < steps:
+                qdot = solve_ik(robot, state, tasks, limits, dt=dt)
+            w[k], _ = state.manipulability_and_gradient(stack)
+        except NumericalError as exc:
+            msg = str(exc)
+            raise SimulationError(f"simulation stopped at t = {t:.4g} s: {msg}", t=t,
+                                  result=result(k, {"completed": False, "error": msg,
+                                                    "t_stop": t})) from None  # fmt: skip
+        worst = 0.0
+        for j, f in enumerate(frames):
+            P, G = state.pose(f), tracks[f].target
+            dp = P[:3, 3] - G[:3, 3]
+            dr = rotation_log(P[:3, :3] @ G[:3, :3].T)
+            pe[f][k], re[f][k] = float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
+            worst = max(worst, float(np.linalg.norm(np.concatenate([dp, dr]))))
+            R0t = start[f][:3, :3].T
+            r[k, 6 * j : 6 * j + 3] = P[:3, 3]
+            r[k, 6 * j + 3 : 6 * j + 6] = rotation_log(P[:3, :3] @ R0t)
+            r_ref[k, 6 * j : 6 * j + 3] = G[:3, 3]
+            r_ref[k, 6 * j + 3 : 6 * j + 6] = rotation_log(G[:3, :3] @ R0t)
+        ts[k], qs[k], err[k] = t, q, worst
+        qds[k] = qdot if k < steps else 0.0
+        lim[k] = bool(np.any(q < robot.lower) or np.any(q > robot.upper))
+        velhit[k] = bool(np.any(np.abs(qds[k]) > robot.velocity_limits + 1e-9))
+        if k < steps:
+            q = q + qdot * dt
+            state = KinematicState(robot, q, frames, qdot_prev=qdot)
+    out = {f: {"position_error": {"max": float(pe[f].max()), "final": float(pe[f][-1])},
+               "rotation_error": {"max": float(re[f].max()), "final": float(re[f][-1])}}
+           for f in frames}  # fmt: skip
+    within = not (bool(lim.any()) or bool(velhit.any()))
+    return FramesFollow(result(T_, {"completed": True}), out, within, accel)
