@@ -308,3 +308,21 @@ def test_hierarchy_refuses_what_it_cannot_solve(panda: rd.Robot) -> None:
 
     with pytest.raises(NumericalError, match="level 1"):
         solve_hierarchy(panda, Q_PANDA, [[t]], [Contradiction()])
+
+
+def test_a_moving_target_is_met_with_its_feedforward(tiago: rd.Robot) -> None:
+    """A FrameTrackTask at level 1 is the residual J x + (alpha/dt) e - f: met exactly by
+    both methods, with the posture below it."""
+    from redundancy.tasks import FrameTrackTask
+
+    q = _tiago_q()
+    T = rd.frame_pose(tiago, q, HANDS[1]).copy()
+    T[:3, 3] += [0.01, 0.0, -0.01]
+    track = FrameTrackTask(HANDS[1], T, [0.05, 0.0, 0.02, 0.0, 0.1, 0.0], gain=0.2)
+    levels = [[track], [PostureTask(tiago, q, gain=0.1)]]
+    x_qp = solve_hierarchy(tiago, q, levels, dt=DT)
+    x_ns = solve_hierarchy(tiago, q, levels, dt=DT, method="nullspace")
+    np.testing.assert_allclose(x_qp, x_ns, rtol=0, atol=1e-9 * max(1.0, np.abs(x_ns).max()))
+    s = KinematicState(tiago, q, [HANDS[1]])
+    np.testing.assert_allclose(track.jacobian(s) @ x_qp,
+                               -0.2 / DT * track.error(s) + track.feedforward(s), atol=1e-9)  # fmt: skip
