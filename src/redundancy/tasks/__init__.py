@@ -2,9 +2,11 @@
 
 A task (:class:`Task`) is an error e(q) and its Jacobian with a gain and a weight; a
 limit (:class:`Limit`) is linear inequalities G q_dot <= h; :func:`solve_ik` puts
-them in one weighted QP (:func:`solve_hierarchy`: in strict priorities), over one :class:`KinematicState` (each frame's pose and
-Jacobian computed once per step by the compiled tree kernels). Works on serial chains
-and trees. See ``docs/guide/tasks-and-limits.md``.
+them in one weighted QP, and :func:`solve_hierarchy` in strict priorities, over one
+:class:`KinematicState` (each frame's pose and Jacobian computed once per step by the
+compiled tree kernels). :func:`reach_frames` and :func:`follow_frames` step several
+frames to goals or along lines. Works on serial chains and trees. See
+``docs/guide/tasks-and-limits.md``.
 """
 
 from __future__ import annotations
