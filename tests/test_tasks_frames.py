@@ -256,3 +256,20 @@ def test_holding_the_left_hand_through_the_command_line(
     assert res["arrived"] is True and res["within_limits"] is True
     P = rd.frame_pose(tiago, np.array(res["q_final"]), HANDS[0])
     assert np.linalg.norm(P[:3, 3] - left) < 1e-3
+
+
+def test_simulate_frame_velocities_write_a_result_that_loads(
+    capsys: pytest.CaptureFixture[str], tmp_path: object
+) -> None:
+    from pathlib import Path
+
+    out = Path(str(tmp_path)) / "run"
+    code, text, err = _cli(capsys, "simulate", "panda", "--q0", PANDA_Q0, "--velocity",
+                           "tool=0,0.05,0", "--duration", "0.5", "--out", str(out))  # fmt: skip
+    assert code == 0, err
+    assert "tool: position error max" in text and "within limits True" in text
+    run = rd.Result.load(out / "result.npz")
+    assert len(run) == 51 and run.r.shape == (51, 6) and run.meta["controller"] == "tasks"
+    assert rd.Result.load(out / "result.csv").equals(run, 1e-12)
+    # r_ref is the line: 5 cm/s along y from the start
+    np.testing.assert_allclose(run.r_ref[-1, :3] - run.r_ref[0, :3], [0, 0.025, 0], atol=1e-12)

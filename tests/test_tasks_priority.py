@@ -163,13 +163,37 @@ def _qp_value(
     return float(np.linalg.norm(A @ x - b) ** 2), x
 
 
+def _kkt_residual(
+    g: np.ndarray, x: np.ndarray, vmax: np.ndarray, Z: np.ndarray, slack: float = 1e-7
+) -> float:
+    """How far x is from optimal for a cost of gradient g over x + span Z under
+    |x| <= vmax: min over mu >= 0 of |Z^T (g + G_act^T mu)|, relative to |g| (KKT, by
+    NNLS)."""
+    from scipy.optimize import nnls
+
+    n = x.shape[0]
+    rows = [np.eye(n)[i] for i in range(n) if x[i] >= vmax[i] - slack]
+    rows += [-np.eye(n)[i] for i in range(n) if x[i] <= -vmax[i] + slack]
+    ref = max(1.0, float(np.linalg.norm(g)))
+    if not rows:
+        return float(np.linalg.norm(Z.T @ g)) / ref
+    Ga = np.array(rows)
+    _, res = nnls(Z.T @ Ga.T, -(Z.T @ g))
+    return float(res) / ref
+
+
 @settings(
     max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(seed=st.integers(0, 2**32 - 1))
 def test_lexicographic_optimum_under_limits(panda: rd.Robot, seed: int) -> None:
-    """With velocity bounds that bind: each level reaches the optimum of a QP that holds
-    the levels above as equalities (computed independently), and the bounds hold."""
+    """With velocity bounds that bind: the bounds hold; level 1 reaches the optimum of one
+    QP over the bounds (qpsolvers, independently); and each level meets the optimality
+    (KKT) conditions of its cost over what the levels above leave (an explicit null-space
+    basis of their rows, the singular level 2 by its row space), with multipliers >= 0
+    on the active bounds. (A QP holding the levels above as equalities is no reference
+    here: with two bounds active in the two directions left to level 3, easing the
+    bounds by 1e-8 changes its optimum by 1e-3.)"""
     rng = np.random.default_rng(seed)
     n = panda.n
     J1 = _of_rank(rng, 3, 3, n)
@@ -185,18 +209,11 @@ def test_lexicographic_optimum_under_limits(panda: rd.Robot, seed: int) -> None:
     A2, b2 = _rows(t2)
     A3, b3 = _rows(t3)
     f1, _ = _qp_value(A1, b1, -vmax, vmax)
-    scale = 1.0 + float(np.linalg.norm(b1) ** 2 + np.linalg.norm(b2) ** 2 + np.linalg.norm(b3) ** 2)
-    assert float(np.linalg.norm(A1 @ x - b1) ** 2) == pytest.approx(f1, abs=1e-7 * scale)
-    # a level's optimal set is {A x = A x*}: the reference holds the levels above at the
-    # values found (just checked optimal), with the bounds eased by the solvers' tolerance
-    box = vmax + 1e-8
-    f2, _ = _qp_value(A2, b2, -box, box, A1, A1 @ x)
-    assert float(np.linalg.norm(A2 @ x - b2) ** 2) == pytest.approx(f2, abs=1e-6 * scale)
-    # level 2 is singular: hold it by its row space only (rank 2)
-    R2 = np.linalg.svd(A2)[2][:2]
-    f3, _ = _qp_value(A3, b3, -box, box, np.concatenate([A1, R2]),
-                      np.concatenate([A1 @ x, R2 @ x]))  # fmt: skip
-    assert float(np.linalg.norm(A3 @ x - b3) ** 2) == pytest.approx(f3, abs=1e-6 * scale)
+    assert float(np.linalg.norm(A1 @ x - b1) ** 2) == pytest.approx(f1, abs=1e-7 * (1 + f1))
+    R2 = np.linalg.svd(A2)[2][:2]  # level 2's row space (rank 2)
+    Z3 = _null(np.concatenate([A1, R2]))
+    for A, b, Z in ((A1, b1, np.eye(n)), (A2, b2, _null(A1)), (A3, b3, Z3)):
+        assert _kkt_residual(A.T @ (A @ x - b), x, vmax, Z) < 1e-5
 
 
 def _tiago_q() -> np.ndarray:
@@ -326,3 +343,17 @@ def test_a_moving_target_is_met_with_its_feedforward(tiago: rd.Robot) -> None:
     s = KinematicState(tiago, q, [HANDS[1]])
     np.testing.assert_allclose(track.jacobian(s) @ x_qp,
                                -0.2 / DT * track.error(s) + track.feedforward(s), atol=1e-9)  # fmt: skip
+
+
+def test_an_unbounded_criterion_level_is_refused(panda: rd.Robot) -> None:
+    """w alone has no curvature: with nothing to bound it the step is refused; with a
+    damping in the level, or velocity limits, it is solved."""
+    t = Linear(np.eye(3, 7), 1e-3 * np.ones(3))  # 0.1 rad/s: inside the limits
+    w = ManipulabilityTask("tool")
+    with pytest.raises(InputError, match="add a DampingTask"):
+        solve_hierarchy(panda, Q_PANDA, [[t], [w]])
+    x = solve_hierarchy(panda, Q_PANDA, [[t], [w, DampingTask(1.0)]])
+    x_lim = solve_hierarchy(panda, Q_PANDA, [[t], [w]], [VelocityLimit(panda)])
+    for v in (x, x_lim):
+        np.testing.assert_allclose(v[:3], -1e-3 * np.ones(3) / DT, atol=1e-9)  # level 1 exact
+    assert np.all(np.abs(x_lim) <= panda.velocity_limits + 1e-9)

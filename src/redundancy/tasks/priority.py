@@ -297,7 +297,12 @@ def _solve_reduced(
         return -c / P
     import qpsolvers
 
-    y = qpsolvers.solve_qp(np.diag(P), c, G, h, solver=solver)
+    # daqp's default primal tolerance (1e-6) shows on a level that is nearly a linear
+    # program (a criterion's free directions): ask it for the limits to 1e-10
+    if solver == "daqp":
+        y = qpsolvers.solve_qp(np.diag(P), c, G, h, solver=solver, primal_tol=1e-10)
+    else:
+        y = qpsolvers.solve_qp(np.diag(P), c, G, h, solver=solver)
     if y is None:
         raise NumericalError(f"robot {robot_name!r}: the QP of {what} failed (solver {solver}): "
                              f"its {G.shape[0]} limit rows conflict")  # fmt: skip
@@ -347,6 +352,10 @@ def _lexicographic(
         cfree = V[:, r:].T @ (Z.T @ lev.cc)
         cy[r:] = cfree
         Gy, hy = rows_in(Z @ V, k == 1)
+        if lam2 == 0 and Gy.shape[0] == 0 and np.any(cfree):
+            raise InputError(f"level {k} has a linear cost (a criterion) in directions with no "
+                             "curvature and no limit: its step is unbounded; add a "
+                             "DampingTask to the level, or give damping")  # fmt: skip
         y = _solve_reduced(P, cy, Gy, hy, solver, f"level {k}", name)
         x = x + Z @ (V @ y)
         # what is left: the free directions, less the criterion's linear direction there
