@@ -273,3 +273,27 @@ def test_simulate_frame_velocities_write_a_result_that_loads(
     assert rd.Result.load(out / "result.csv").equals(run, 1e-12)
     # r_ref is the line: 5 cm/s along y from the start
     np.testing.assert_allclose(run.r_ref[-1, :3] - run.r_ref[0, :3], [0, 0.025, 0], atol=1e-12)
+
+
+def test_simulate_the_panda_tool_line_from_rest_within_its_acceleration_limits(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The issue's acceleration bar, with the frame form: `simulate panda --velocity
+    tool=0,0.05,0,0,0,0 --duration 4 --json` starts from rest; along the series (100 Hz,
+    every step at dt = 0.01) every joint's |dq_dot|/dt is within its limit and the tool
+    is on its line to 1 mm after the first 0.5 s."""
+    code, out, err = _cli(capsys, "simulate", "panda", "--q0", PANDA_Q0, "--velocity",
+                          "tool=0,0.05,0,0,0,0", "--duration", "4", "--json")  # fmt: skip
+    assert code == 0, err
+    res = json.loads(out)
+    assert res["acceleration_limits"] is True and res["within_limits"] is True
+    s = res["series"]
+    t, q = np.array(s["t"]), np.array(s["q"])
+    np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-12)
+    qdot = np.vstack([np.zeros((1, 7)), np.diff(q, axis=0) / 0.01])  # rest before t = 0
+    acc = np.abs(np.diff(qdot, axis=0)) / 0.01
+    assert np.all(acc <= PANDA_ACCELERATION_LIMITS + 1e-9)  # joint 2 runs at its 7.5
+    assert acc.max() > 5.0  # it does accelerate
+    err_t = np.array(s["tracking_error"])
+    assert err_t[t >= 0.5].max() < 1e-3
+    assert res["frames"]["tool"]["position_error"]["max"] < 1e-3
