@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import redundancy as rd
 from redundancy.models.urdf import load_urdf
@@ -297,3 +299,31 @@ def test_simulate_the_panda_tool_line_from_rest_within_its_acceleration_limits(
     err_t = np.array(s["tracking_error"])
     assert err_t[t >= 0.5].max() < 1e-3
     assert res["frames"]["tool"]["position_error"]["max"] < 1e-3
+
+
+_TOKENS = ["0", "0.05", "-1", "1e308", "-1e308", "nan", "inf", "x", "", "1e-300", "100"]
+
+
+@settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    names=st.lists(st.sampled_from(["tool", "link7", "hand", "", " tool", "tool="]), min_size=1,
+                   max_size=3),
+    numbers=st.lists(st.lists(st.sampled_from(_TOKENS), min_size=0, max_size=7), min_size=3,
+                     max_size=3),
+    duration=st.sampled_from(["0.05", "0", "-1", "1e308", "nan"]),
+)  # fmt: skip
+def test_simulate_frame_velocities_succeed_or_fail_in_one_line(
+    capsys: pytest.CaptureFixture[str], names: list[str], numbers: list[list[str]],
+    duration: str,
+) -> None:  # fmt: skip
+    argv = ["simulate", "panda", "--q0", PANDA_Q0, "--duration", duration, "--json"]
+    for name, nums in zip(names, numbers, strict=False):
+        argv += ["--velocity", f"{name}=" + ",".join(nums)]
+    code, out, err = _cli(capsys, *argv)
+    if code == 0:
+        res = json.loads(out)
+        assert set(res["frames"]) == {n.strip() for n in names}
+    else:
+        assert code == 2 and err.startswith("redundancy: error: ") and err.count("\n") == 1, err

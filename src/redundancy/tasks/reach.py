@@ -219,11 +219,18 @@ def follow_frames(
                          f"per step), got {gain} x {dt}")  # fmt: skip
     if dt > duration:
         raise InputError(f"dt = {dt:g} s is longer than the duration {duration:g} s")
-    steps = round(duration / dt)
-    if steps > 10_000_000:
-        raise InputError(f"{steps} steps (duration / dt) is too many; use a larger dt")
-    q = np.array(robot.check_q(q0, batch=False), dtype=float)
+    from ..simulation.simulator import MAX_RECORD_BYTES
+
     frames = list(velocities)
+    ratio = duration / dt  # a float: inf for 1e308 s / 1e-300 s, which round() refuses
+    need = (ratio + 1.0) * 8.0 * (3 * robot.n + 12 * len(frames) + 8)
+    if not need <= MAX_RECORD_BYTES:
+        raise InputError(f"{ratio:.4g} steps (duration {duration:g} s / dt {dt:g} s) would need "
+                         f"{need / 2**30:.4g} GiB for the time series, more than "
+                         f"{MAX_RECORD_BYTES / 2**30:.0f} GiB; use a larger dt or a shorter "
+                         "duration")  # fmt: skip
+    steps = round(ratio)
+    q = np.array(robot.check_q(q0, batch=False), dtype=float)
     for f in frames:
         robot.frame(f)  # the InputError that lists the frames
     state = KinematicState(robot, q, frames)
