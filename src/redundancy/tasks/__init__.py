@@ -25,6 +25,7 @@ from .manipulability import ManipulabilityTask
 from .priority import solve_hierarchy
 from .reach import FramesFollow, FramesReach, follow_frames, frame_limits, reach_frames
 from .solve import StepQP, build_qp, solve_ik
+from .solver import IKSolver
 from .state import KinematicState
 from .track import FrameTrackTask
 
@@ -37,6 +38,7 @@ __all__ = [
     "FrameTrackTask",
     "FramesFollow",
     "FramesReach",
+    "IKSolver",
     "JointPositionLimit",
     "JointTask",
     "KinematicState",

@@ -1,4 +1,4 @@
-"""Reach goals for several frames at once: a loop of :func:`~redundancy.tasks.solve_ik`.
+"""Reach goals for several frames at once: a loop of :class:`~redundancy.tasks.IKSolver` steps.
 
 Each named frame gets a :class:`~redundancy.tasks.FrameTask` (its full pose) with gain
 alpha = ``gain`` dt, so the frame's commanded rate is ``gain`` times its error [1/s];
@@ -23,7 +23,7 @@ from .base import Limit, Task
 from .frame import FrameTask, rotation_log
 from .joint import DampingTask
 from .limits import AccelerationLimit, JointPositionLimit, VelocityLimit, acceleration_limits
-from .solve import solve_ik
+from .solver import IKSolver
 from .state import KinematicState
 
 if TYPE_CHECKING:
@@ -128,11 +128,12 @@ def reach_frames(
     qdot = np.zeros(robot.n)
     within = True
     steps = 0
+    ik = IKSolver(robot, tasks, limits, dt=dt)  # built once: the compiled step
     state = KinematicState(robot, q, frames, qdot_prev=qdot)
     errs = _errors(state, targets)
     series = [errs]
     while steps < max_steps and not all(p + r < threshold for p, r in errs.values()):
-        qdot = solve_ik(robot, state, tasks, limits, dt=dt)
+        qdot = ik.solve(q, qdot)
         q = q + qdot * dt
         steps += 1
         within &= bool(np.all(q >= robot.lower) and np.all(q <= robot.upper))
@@ -196,9 +197,9 @@ def follow_frames(
     p_f(0) + v_f t and orientation exp([omega_f t]) R_f(0) (world axes; a velocity of
     3 values holds the start orientation). Each frame has a :class:`FrameTrackTask` (its
     full pose, gain alpha = ``gain`` dt, the target's velocity fed forward); the step
-    holds a small damping and the limits of :func:`frame_limits`; one
-    :func:`~redundancy.tasks.solve_ik` per step, q advanced by explicit Euler, starting
-    from rest.
+    holds a small damping and the limits of :func:`frame_limits`; one solve per step
+    (an :class:`~redundancy.tasks.IKSolver` built once), q advanced by explicit Euler,
+    starting from rest.
 
     Raises:
         InputError: no frames, an unknown frame, a bad velocity, bad numbers, or
@@ -277,6 +278,8 @@ def follow_frames(
                       clearance_obstacle=np.full(k, -1, dtype=np.int64),
                       meta=info | extra)  # fmt: skip
 
+    # built once; FrameTrackTask has no compiled form: each step is build_qp and daqp
+    ik = IKSolver(robot, tasks, limits, dt=dt)
     qdot = np.zeros(n)
     for k in range(T_):
         t = k * dt
@@ -284,7 +287,7 @@ def follow_frames(
             for f in frames:
                 tracks[f].set_reference(target(f, t), vel[f])
             if k < steps:
-                qdot = solve_ik(robot, state, tasks, limits, dt=dt)
+                qdot = ik.solve_state(state)
             w[k], _ = state.manipulability_and_gradient(stack)
         except NumericalError as exc:
             msg = str(exc)
