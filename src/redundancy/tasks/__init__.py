@@ -2,9 +2,11 @@
 
 A task (:class:`Task`) is an error e(q) and its Jacobian with a gain and a weight; a
 limit (:class:`Limit`) is linear inequalities G q_dot <= h; :func:`solve_ik` puts
-them in one weighted QP, over one :class:`KinematicState` (each frame's pose and
-Jacobian computed once per step by the compiled tree kernels). Works on serial chains
-and trees. See ``docs/guide/tasks-and-limits.md``.
+them in one weighted QP, and :func:`solve_hierarchy` in strict priorities, over one
+:class:`KinematicState` (each frame's pose and Jacobian computed once per step by the
+compiled tree kernels). :func:`reach_frames` and :func:`follow_frames` step several
+frames to goals or along lines. Works on serial chains and trees. See
+``docs/guide/tasks-and-limits.md``.
 """
 
 from __future__ import annotations
@@ -20,10 +22,12 @@ from .limits import (
     acceleration_limits,
 )
 from .manipulability import ManipulabilityTask
-from .reach import FramesReach, reach_frames
+from .priority import solve_hierarchy
+from .reach import FramesFollow, FramesReach, follow_frames, frame_limits, reach_frames
 from .solve import StepQP, build_qp, solve_ik
 from .solver import IKSolver
 from .state import KinematicState
+from .track import FrameTrackTask
 
 __all__ = [
     "PANDA_ACCELERATION_LIMITS",
@@ -31,6 +35,8 @@ __all__ = [
     "BoxLimit",
     "DampingTask",
     "FrameTask",
+    "FrameTrackTask",
+    "FramesFollow",
     "FramesReach",
     "IKSolver",
     "JointPositionLimit",
@@ -44,6 +50,9 @@ __all__ = [
     "VelocityLimit",
     "acceleration_limits",
     "build_qp",
+    "follow_frames",
+    "frame_limits",
     "reach_frames",
+    "solve_hierarchy",
     "solve_ik",
 ]
