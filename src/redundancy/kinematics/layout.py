@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numba as nb
@@ -106,8 +107,9 @@ class Size:
     __rmul__ = __mul__
 
     def __call__(self, n: int, m: int) -> int:
-        """The size for n joints and m task rows."""
-        return sum(c * n**a * m**b for c, (a, b) in zip(self.coeffs, _MONOMIALS, strict=True))
+        """The size for n joints and m task rows (as :func:`at`, in the order of _MONOMIALS)."""
+        c = self.coeffs
+        return int(c[0] + c[1] * n + c[2] * m + c[3] * n * n + c[4] * n * m + c[5] * m * m)
 
     def __str__(self) -> str:
         names = ("", "n", "m", "n^2", "n m", "m^2")
@@ -141,7 +143,7 @@ class Field:
     offset: Size
     readonly: bool = False
 
-    @property
+    @cached_property
     def size(self) -> Size:
         return _product(self.shape)
 
@@ -199,9 +201,10 @@ class Layout:
             o = o + _product(dims)
         return Layout(name, self.dtype, tuple(fields))
 
-    @property
+    @cached_property
     def total(self) -> Size:
-        """The buffer's length as an expression in n and m."""
+        """The buffer's length as an expression in n and m (computed once: a layout is
+        immutable, and packers ask for it at every buffer they make)."""
         out = Size.of(0)
         for f in self.fields:
             out = out + f.size
@@ -210,11 +213,15 @@ class Layout:
     def size(self, n: int, m: int) -> int:
         return self.total(n, m)
 
+    @cached_property
+    def _by_name(self) -> dict[str, Field]:
+        return {f.name: f for f in self.fields}
+
     def __getitem__(self, name: str) -> Field:
-        for f in self.fields:
-            if f.name == name:
-                return f
-        raise KeyError(f"layout {self.name!r} has no field {name!r}")
+        f = self._by_name.get(name)
+        if f is None:
+            raise KeyError(f"layout {self.name!r} has no field {name!r}")
+        return f
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -244,15 +251,34 @@ class Layout:
 
         Raises InputError for an unknown field or a value of the wrong shape.
         """
-        buf: np.ndarray = np.zeros(self.size(n, m), dtype=self.dtype)
+        size, placed = self._placed(n, m)
+        buf: np.ndarray = np.zeros(size, dtype=self.dtype)
         for key, value in values.items():
-            f = self.field(key)
+            where = placed.get(key)
+            if where is None:
+                self.field(key)  # raises, listing the fields
+            sl, want = where  # type: ignore[misc]
             a = np.asarray(value)
-            want = f.shape_at(n, m)
             if a.shape != want and not (want == () and a.size == 1):
                 raise InputError(f"{self.name} field {key!r}: shape {a.shape}, expected {want}")
-            buf[f.slice(n, m)] = a.ravel()
+            buf[sl] = a.ravel()
         return buf
+
+    @cached_property
+    def _placements(
+        self,
+    ) -> dict[tuple[int, int], tuple[int, dict[str, tuple[slice, tuple[int, ...]]]]]:
+        return {}
+
+    def _placed(self, n: int, m: int) -> tuple[int, dict[str, tuple[slice, tuple[int, ...]]]]:
+        """The buffer's length and each field's (slice, shape) for n and m, computed once
+        per size (builders pack many small buffers)."""
+        hit = self._placements.get((n, m))
+        if hit is None:
+            hit = (self.total(n, m),
+                   {f.name: (f.slice(n, m), f.shape_at(n, m)) for f in self.fields})  # fmt: skip
+            self._placements[(n, m)] = hit
+        return hit
 
     def describe(self) -> str:
         """One line per field: name, shape and offset in n and m."""
