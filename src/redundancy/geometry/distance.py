@@ -10,7 +10,6 @@ Distances are negative when the shapes overlap: minus the penetration depth.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,97 +76,19 @@ def segment_segment(
     return p1 + s * d1, p2 + t * d2
 
 
-def _point_box(p: np.ndarray, box: Box) -> tuple[float, np.ndarray]:
-    """Signed distance of a point to a box and the nearest point of the box surface."""
-    R = np.asarray(box.rotation)
-    h = np.asarray(box.half_extents)
-    c = np.asarray(box.center)
-    local = R.T @ (p - c)
-    excess = np.abs(local) - h
-    if np.any(excess > 0):
-        nearest = np.clip(local, -h, h)
-        return float(np.linalg.norm(local - nearest)), R @ nearest + c
-    k = int(np.argmax(excess))
-    nearest = local.copy()
-    nearest[k] = math.copysign(h[k], local[k]) if local[k] != 0 else h[k]
-    return float(excess[k]), R @ nearest + c
-
-
-def _segment_hits_box(p: np.ndarray, q: np.ndarray, box: Box) -> bool:
-    R = np.asarray(box.rotation)
-    h = np.asarray(box.half_extents)
-    a = R.T @ (p - np.asarray(box.center))
-    d = R.T @ (q - p)
-    t0, t1 = 0.0, 1.0
-    for k in range(3):
-        if abs(d[k]) < 1e-300:
-            if abs(a[k]) > h[k]:
-                return False
-            continue
-        u = (-h[k] - a[k]) / d[k]
-        v = (h[k] - a[k]) / d[k]
-        if u > v:
-            u, v = v, u
-        t0, t1 = max(t0, u), min(t1, v)
-        if t0 > t1:
-            return False
-    return True
-
-
 def _capsule_box(cap: Capsule, box: Box) -> Proximity:
-    p = np.asarray(cap.a)
-    q = np.asarray(cap.b)
-    r = cap.radius
-    if not _segment_hits_box(p, q, box):
-        # f(t) = distance from p + t (q - p) to the box: convex, minimized by golden section
-        def f(t: float) -> float:
-            return _point_box(p + t * (q - p), box)[0]
+    """Capsule-box distance (compiled: :func:`.kernels.capsule_box`). Outside, the
+    point-box distance minimised along the core segment (a convex function of the
+    segment parameter); core segment inside, the separating-axis penetration depth."""
+    from .kernels import capsule_box
 
-        lo, hi = 0.0, 1.0
-        g = (math.sqrt(5) - 1) / 2
-        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-        f1, f2 = f(x1), f(x2)
-        for _ in range(80):
-            if f1 <= f2:
-                hi, x2, f2 = x2, x1, f1
-                x1 = hi - g * (hi - lo)
-                f1 = f(x1)
-            else:
-                lo, x1, f1 = x1, x2, f2
-                x2 = lo + g * (hi - lo)
-                f2 = f(x2)
-        best = min(
-            (0.0, f(0.0)), (1.0, f(1.0)), ((lo + hi) / 2, f((lo + hi) / 2)), key=lambda z: z[1]
-        )
-        s = p + best[0] * (q - p)
-        d, on_box = _point_box(s, box)
-        nrm = (s - on_box) / d if d > 0 else np.zeros(3)
-        return Proximity(d - r, s - r * nrm, on_box)
-    # core segment inside the box: separating-axis penetration depth
-    R = np.asarray(box.rotation)
-    h = np.asarray(box.half_extents)
-    c = np.asarray(box.center)
-    seg = q - p
-    axes = [R[:, k] for k in range(3)]
-    for k in range(3):
-        cr = np.cross(seg, R[:, k])
-        nrm = float(np.linalg.norm(cr))
-        if nrm > 1e-9 * max(float(np.linalg.norm(seg)), 1e-300):
-            axes.append(cr / nrm)
-    best_depth, best_axis = math.inf, axes[0]
-    for u in axes:
-        rb = float(np.sum(h * np.abs(R.T @ u)))
-        cb = float(c @ u)
-        sp, sq = float(p @ u), float(q @ u)
-        smin, smax = min(sp, sq), max(sp, sq)
-        up = cb + rb - smin  # push the segment along +u
-        down = smax - (cb - rb)  # along -u
-        depth, direction = (up, u) if up <= down else (down, -u)
-        if depth < best_depth:
-            best_depth, best_axis = depth, direction
-    # witness: the segment point deepest along the push direction
-    s = p if float(p @ best_axis) <= float(q @ best_axis) else q
-    return Proximity(-(best_depth + r), s - r * best_axis, s + best_depth * best_axis)
+    pa = np.empty(3)
+    pb = np.empty(3)
+    d = capsule_box(np.asarray(cap.a, dtype=float), np.asarray(cap.b, dtype=float),
+                    float(cap.radius), np.asarray(box.rotation, dtype=float),
+                    np.asarray(box.half_extents, dtype=float),
+                    np.asarray(box.center, dtype=float), pa, pb)  # fmt: skip
+    return Proximity(float(d), pa, pb)
 
 
 def _as_capsule(s: Sphere | Capsule) -> Capsule:

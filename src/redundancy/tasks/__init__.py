@@ -10,6 +10,7 @@ and trees. See ``docs/guide/tasks-and-limits.md``.
 from __future__ import annotations
 
 from .base import BoxLimit, Limit, Task
+from .collision import CollisionRow, ObstacleLimit, SelfCollisionLimit
 from .frame import FrameTask
 from .joint import DampingTask, JointTask, PostureTask
 from .limits import (
@@ -28,6 +29,7 @@ __all__ = [
     "PANDA_ACCELERATION_LIMITS",
     "AccelerationLimit",
     "BoxLimit",
+    "CollisionRow",
     "DampingTask",
     "FrameTask",
     "FramesReach",
@@ -36,7 +38,9 @@ __all__ = [
     "KinematicState",
     "Limit",
     "ManipulabilityTask",
+    "ObstacleLimit",
     "PostureTask",
+    "SelfCollisionLimit",
     "StepQP",
     "Task",
     "VelocityLimit",
