@@ -367,3 +367,113 @@ def test_srdf_needs_self_collision_and_a_readable_file(tmp_path, capsys) -> None
     assert main(["analyze", "panda", "--q", q, "--self-collision", "--srdf", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.count("redundancy: error: ") == 2 and err.count("\n") == 2, err
+
+
+# -- scenes from a file, mesh obstacles, reach --obstacle (the rest of issue 22 item 4) --
+
+
+def _scene(tmp_path: Any, obstacles: list[Any]) -> str:
+    p = tmp_path / "scene.json"
+    p.write_text(json.dumps({"obstacles": obstacles}))
+    return str(p)
+
+
+def test_a_mesh_obstacle_measures_as_its_box(tmp_path: Any) -> None:
+    """A box written as an STL mesh (placed by xyz and rpy) gives the clearance of the same
+    box given as a box, in both modes, on the catalog and the URDF Panda."""
+    from redundancy.geometry.scene import load_scene
+
+    trimesh.creation.box(extents=[0.2, 0.3, 0.1]).export(tmp_path / "blk.stl")
+    rpy = [0.1, -0.2, 0.3]
+    scene = _scene(tmp_path, [{"type": "mesh", "name": "blk", "file": "blk.stl",
+                               "xyz": [0.4, 0.2, 0.5], "rpy": rpy}])  # fmt: skip
+    (mesh,) = load_scene(scene)
+    assert mesh.name == "blk" and mesh.shape.faces.shape[1] == 3
+    box = Obstacle("blk", Box([0.4, 0.2, 0.5], [0.1, 0.15, 0.05], from_rpy((0, 0, 0), rpy)[:3, :3]))
+    rng = np.random.default_rng(8)
+    for robot in (get_model("panda"), load_urdf(erd_urdf(PANDA), tip="panda_link8")):
+        for _ in range(10):
+            q = robot.lower + rng.random(robot.n) * (robot.upper - robot.lower)
+            for mode in ("capsules", "exact"):
+                a, b = clearance(robot, q, [mesh], mode), clearance(robot, q, [box], mode)
+                assert a is not None and b is not None
+                assert a.distance == pytest.approx(b.distance, abs=1e-6)
+
+
+def test_a_scene_file_gives_the_obstacles_of_its_specs(tmp_path: Any, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Every type of entry, and a spec string, equal the --obstacle specs they write."""
+    from redundancy.geometry.scene import load_scene
+
+    scene = _scene(tmp_path, [
+        {"type": "sphere", "name": "ball", "center": [0.5, 0.1, 0.5], "radius": 0.05},
+        {"type": "box", "center": [0.5, 0, 0.2], "size": [0.6, 0.8, 0.2], "rpy": [0, 0, 0.4]},
+        {"type": "capsule", "a": [0.2, 0.2, 0.8], "b": [0.4, 0.2, 0.8], "radius": 0.03},
+        "sphere:0.3,-0.3,0.6,0.05",
+    ])  # fmt: skip
+    obs = load_scene(scene)
+    assert [o.name for o in obs] == ["ball", "scene2", "scene3", "scene4"]
+    specs = ["sphere:0.5,0.1,0.5,0.05", "box:0.5,0,0.2,0.6,0.8,0.2,0,0,0.4",
+             "capsule:0.2,0.2,0.8,0.4,0.2,0.8,0.03", "sphere:0.3,-0.3,0.6,0.05"]  # fmt: skip
+    q = "0,-0.785,0,-2.356,0,1.571,0.785"
+    for ob, spec in zip(obs, specs, strict=True):
+        one = _scene(tmp_path, [{"type": "sphere", "center": [9, 9, 9], "radius": 0.1}])
+        with_file = _analyze(["panda", "--q", q, "--scene", one, "--obstacle", spec], capsys)
+        alone = _analyze(["panda", "--q", q, "--obstacle", spec], capsys)
+        assert with_file["clearance"] == pytest.approx(alone["clearance"], abs=1e-12)
+        c = clearance(get_model("panda"), [float(x) for x in q.split(",")], [ob], "capsules")
+        assert c is not None and c.distance == pytest.approx(alone["clearance"], abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        '{"obstacles": [{"type": "sphere", "center": [0, 0, 1], "radius": 0.1, "colour": 1}]}',
+        '{"obstacles": [{"type": "cone", "center": [0, 0, 1]}]}',
+        '{"obstacles": [{"type": "sphere", "center": [0, 0], "radius": 0.1}]}',
+        '{"obstacles": [{"type": "sphere", "center": [0, 0, 1], "radius": -0.1}]}',
+        '{"obstacles": [{"type": "sphere", "center": [0, NaN, 1], "radius": 0.1}]}',
+        '{"obstacles": [{"type": "box", "center": [0, 0, 1]}]}',
+        '{"obstacles": [{"type": "mesh", "file": "nowhere.stl"}]}',
+        '{"obstacles": [{"type": "mesh", "file": "junk.stl"}]}',
+        '{"obstacles": ["sphere:1,2,3"]}',
+        '{"obstacle": []}',
+        '{"obstacles": [{"type": "sphere", "name": "a", "center": [0, 0, 1], "radius": 0.1},'
+        ' {"type": "sphere", "name": "a", "center": [0, 0, 2], "radius": 0.1}]}',
+        "not json",
+        None,
+    ],
+)
+def test_bad_scene_files_get_one_error_line(tmp_path: Any, content: str | None, capsys) -> None:  # type: ignore[no-untyped-def]
+    (tmp_path / "junk.stl").write_text("solid junk\nendsolid junk\n")
+    path = tmp_path / "scene.json"
+    if content is not None:
+        path.write_text(content)
+    for cmd in (["analyze", "panda", "--q", "0,0,0,-1.5,0,1.5,0"],
+                ["reach", "panda", "--q0", "0,0,0,-1.5,0,1.5,0", "--goal", "0.4,0,0.5"]):  # fmt: skip
+        code = main([*cmd, "--scene", str(path)])
+        err = capsys.readouterr().err
+        assert code == 2
+        assert err.startswith("redundancy: error: ") and err.count("\n") == 1, err
+
+
+def test_reach_with_obstacles_keeps_d_safe_or_reports_the_path(capsys) -> None:  # type: ignore[no-untyped-def]
+    """reach --goal FRAME=... --obstacle: the ObstacleLimit holds the links d_safe from a
+    table the goal lies under; a law's reach reports the smallest clearance of its path."""
+    q0 = "0,-0.785,0,-2.356,0,1.571,0.785"
+    table = "box:0.5,0,0.2,0.6,0.8,0.2"
+    assert main(["reach", "panda", "--q0", q0, "--goal", "tool=0.45,0,0.15", "--obstacle", table,
+                 "--d-safe", "0.03", "--max-steps", "150", "--json"]) == 0  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    assert data["outcome"] == "missed" and data["clearance_mode"] == "capsules"
+    assert 0.03 - 1e-3 < data["clearance"] <= 0.03 + 1e-3
+    assert main(["reach", "panda", "--q0", q0, "--goal", "0.45,0,0.15", "--obstacle", table,
+                 "--controller", "rrmc", "--max-steps", "60", "--json"]) == 0  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    robot = get_model("panda")
+    ob = [parse_obstacle(table)]
+    assert data["clearance"] < 0  # rrmc does not know about obstacles: it goes through
+    assert data["nearest_obstacle"] == "obstacle1"
+    final = clearance(robot, data["q_final"], ob, "capsules")
+    assert final is not None and data["clearance"] <= final.distance + 1e-12
+    assert main(["reach", "panda", "--q0", q0, "--goal", "0.45,0,0.15", "--d-safe", "0.1"]) == 2
+    assert "--d-safe goes with" in capsys.readouterr().err

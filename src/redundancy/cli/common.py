@@ -209,8 +209,9 @@ def fmt(values: np.ndarray, digits: int = 6) -> str:
     return "[" + ", ".join(f"{v:.{digits}g}" for v in np.asarray(values).ravel()) + "]"
 
 
-def add_obstacle_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--obstacle SPEC`` (repeatable) and ``--clearance-mode``."""
+def add_obstacle_arguments(parser: argparse.ArgumentParser, *, mode: bool = True) -> None:
+    """``--obstacle SPEC`` (repeatable), ``--scene FILE.json`` and (with ``mode``)
+    ``--clearance-mode``."""
     from ..geometry.spec import OBSTACLE_FORMS
 
     parser.add_argument(
@@ -219,6 +220,9 @@ def add_obstacle_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="SPEC",
         help="an obstacle in the world frame [m, rad], repeatable: " + ", ".join(OBSTACLE_FORMS),
     )
+    add_scene_argument(parser)
+    if not mode:
+        return
     parser.add_argument(
         "--clearance-mode",
         choices=("exact", "capsules"),
@@ -230,12 +234,38 @@ def add_obstacle_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_scene_argument(parser: argparse.ArgumentParser) -> None:
+    """``--scene FILE.json``: obstacles from a file (redundancy.geometry.scene)."""
+    parser.add_argument(
+        "--scene",
+        metavar="FILE.json",
+        help='obstacles from a JSON file: {"obstacles": [...]}, each an --obstacle spec '
+        'string or an object such as {"type": "box", "center": [X, Y, Z], "size": [SX, SY, '
+        'SZ], "rpy": [R, P, Y]}; types sphere (center, radius), box, capsule (a, b, '
+        "radius) and mesh (file: STL/OBJ beside the scene, scale, xyz, rpy; measured as "
+        "its convex hull, through coal); added to --obstacle's",
+    )
+
+
 def obstacles_from_args(args: argparse.Namespace) -> list[Any]:
-    """The obstacles of ``--obstacle`` (named obstacle1, obstacle2, ...)."""
+    """The obstacles of ``--scene`` (named as in the file, default scene1, scene2, ...)
+    and of ``--obstacle`` (named obstacle1, obstacle2, ...).
+
+    Raises:
+        InputError: a malformed spec or scene file, or two obstacles of one name.
+    """
+    from ..geometry.scene import load_scene
     from ..geometry.spec import parse_obstacle
 
+    scene = getattr(args, "scene", None)
+    out = load_scene(scene) if scene else []
     specs = getattr(args, "obstacle", None) or []
-    return [parse_obstacle(s, f"obstacle{k}") for k, s in enumerate(specs, start=1)]
+    out += [parse_obstacle(s, f"obstacle{k}") for k, s in enumerate(specs, start=1)]
+    names = [o.name for o in out]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise InputError(f"obstacle names repeat (--scene and --obstacle): {', '.join(dupes)}")
+    return out
 
 
 def clearance_mode(args: argparse.Namespace) -> str:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -11,7 +11,16 @@ from ..control import CONTROLLERS, ReachSettings, goal_pose, make_controller, re
 from ..control.reach import LIMIT_CHECKS
 from ..errors import InputError
 from ..transforms import from_rpy
-from .common import add_model_argument, fmt, parse_floats, print_json, resolve_model
+from .common import (
+    add_model_argument,
+    add_obstacle_arguments,
+    clearance_mode,
+    fmt,
+    obstacles_from_args,
+    parse_floats,
+    print_json,
+    resolve_model,
+)
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -62,8 +71,49 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="joints whose limits fail a run: all, or published (1 to n-2, as the original code)",
     )
+    add_obstacle_arguments(p)
+    p.add_argument(
+        "--d-safe",
+        type=float,
+        default=None,
+        help="with frame goals and obstacles: the clearance [m] the links stop at (default "
+        "0.02; an ObstacleLimit); a law's reach passes the obstacles to the law (the "
+        "clearance and QP laws avoid them) and reports the smallest clearance on its path",
+    )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     p.set_defaults(run=run)
+
+
+def _obstacles(args: argparse.Namespace, robot: Robot) -> tuple[list[Any], str]:
+    """``--scene`` and ``--obstacle``'s obstacles and the clearance mode (capsules for a
+    model whose shapes are its capsules)."""
+    obstacles = obstacles_from_args(args)
+    if not obstacles:
+        if args.d_safe is not None:
+            raise InputError("--d-safe goes with --obstacle or --scene")
+        return [], "capsules"
+    if not robot.geometry:
+        raise InputError(f"model {robot.name!r} has no link geometry to keep clear of "
+                         "--obstacle (a URDF's collision elements, or a catalog model)")  # fmt: skip
+    mode = clearance_mode(args)
+    if all(g.exact is None for g in robot.geometry):
+        mode = "capsules"
+    return obstacles, mode
+
+
+def _path_clearance(robot: Robot, path: np.ndarray, obstacles: list[Any], mode: str
+                    ) -> dict[str, Any]:  # fmt: skip
+    """The smallest clearance [m] over a path's postures, with its link and obstacle."""
+    from ..geometry.clearance import clearance
+
+    best = None
+    for q in np.asarray(path):
+        c = clearance(robot, q, obstacles, mode)
+        if c is not None and (best is None or c.distance < best.distance):
+            best = c
+    assert best is not None  # geometry and obstacles are both present
+    return {"clearance": best.distance, "nearest_link": best.link,
+            "nearest_obstacle": best.obstacle, "clearance_mode": mode}  # fmt: skip
 
 
 def _given(value: _T | None, default: _T) -> _T:
@@ -73,15 +123,19 @@ def _given(value: _T | None, default: _T) -> _T:
 def run(args: argparse.Namespace) -> int:
     robot = resolve_model(args)
     q0 = robot.check_q(parse_floats(args.q0, "--q0"), batch=False)
+    obstacles, mode = _obstacles(args, robot)
     named = ["=" in g for g in args.goal]
     if any(named):
         if not all(named):
             raise InputError(
                 "give every --goal as FRAME=X,Y,Z[,R,P,Y], or one --goal X,Y,Z[,R,P,Y]"
             )
-        return _run_frames(args, robot, q0)
+        return _run_frames(args, robot, q0, obstacles, mode)
     if len(args.goal) != 1:
         raise InputError("several --goal need a frame each: FRAME=X,Y,Z[,R,P,Y]")
+    if args.d_safe is not None:
+        raise InputError("--d-safe goes with frame goals (FRAME=...): a law keeps its own "
+                         "clearance margin")  # fmt: skip
     defaults = ReachSettings()
     args.controller = _given(args.controller, DEFAULT_LAW)
     args.gain = _given(args.gain, defaults.gain)
@@ -96,10 +150,11 @@ def run(args: argparse.Namespace) -> int:
     settings = ReachSettings(gain=args.gain, threshold=args.threshold, dt=args.dt,
                              max_steps=args.max_steps, limit_check=args.limit_check)  # fmt: skip
     # as in `simulate`: the reference-posture law holds the start posture
-    ctrl = make_controller(args.controller, robot, q_ref=q0)
+    ctrl = make_controller(args.controller, robot, q_ref=q0, obstacles=obstacles)
     res = reach(ctrl, q0, goal, settings)
+    clr = _path_clearance(robot, res.path, obstacles, mode) if obstacles else {}
     if args.json:
-        print_json({"model": robot.name, "controller": ctrl.name, **res.as_dict()})
+        print_json({"model": robot.name, "controller": ctrl.name, **res.as_dict(), **clr})
         return 0
     print(f"model           {robot.name} ({robot.n} joints, task {robot.task.name})")
     print(f"controller      {ctrl.name}")
@@ -109,11 +164,21 @@ def run(args: argparse.Namespace) -> int:
     print(f"rotation error  {res.rotation_error:.4g} rad")
     print(f"w               {res.w[0]:.4g} -> {res.w_final:.4g}")
     print(f"within limits   {res.within_limits}")
+    _print_clearance(clr)
     print(f"q final         {fmt(res.q_final)}")
     return 0
 
 
-def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray) -> int:
+def _print_clearance(clr: dict[str, Any]) -> None:
+    if clr:
+        d = clr["clearance"]
+        print(f"clearance       {d:.6g} m{' (penetration)' if d < 0 else ''}, smallest on the "
+              f"path: {clr['nearest_link']} to {clr['nearest_obstacle']} "
+              f"({clr['clearance_mode']} geometry)")  # fmt: skip
+
+
+def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
+                obstacles: list[Any], mode: str) -> int:  # fmt: skip
     """``--goal FRAME=...`` repeated: every frame's goal at once (redundancy.tasks)."""
     from ..kinematics.tree import frame_pose
     from ..tasks import reach_frames
@@ -138,7 +203,8 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray) -> int:
         goals[name] = T
     res = reach_frames(robot, q0, goals, gain=_given(args.gain, 2.0), dt=_given(args.dt, 0.01),
                        threshold=_given(args.threshold, 1e-3),
-                       max_steps=_given(args.max_steps, 1000))  # fmt: skip
+                       max_steps=_given(args.max_steps, 1000), obstacles=obstacles,
+                       clearance_mode=mode, d_safe=_given(args.d_safe, 0.02))  # fmt: skip
     if args.json:
         print_json({"model": robot.name, "controller": "tasks", **res.as_dict()})
         return 0
@@ -148,5 +214,6 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray) -> int:
         print(f"{name}: position error {f['position_error']:.4g} m, rotation error "
               f"{f['rotation_error']:.4g} rad, arrived {f['arrived']}")  # fmt: skip
     print(f"within limits   {res.within_limits}")
+    _print_clearance(res.clearance or {})
     print(f"q final         {fmt(res.q_final)}")
     return 0

@@ -28,6 +28,7 @@ from ..simulation import (
 from ..simulation.scenarios import Scenario
 from ..simulation.trajectory import Trajectory
 from .common import (
+    add_scene_argument,
     add_tree_arguments,
     animation_file,
     obstacles_from_args,
@@ -89,6 +90,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "measured, repeatable: sphere:X,Y,Z,R, box:X,Y,Z,SX,SY,SZ[,ROLL,PITCH,YAW], "
         "capsule:X1,Y1,Z1,X2,Y2,Z2,R [m, rad]; with a scenario, added to its obstacles",
     )
+    add_scene_argument(p)
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
         "--physics",

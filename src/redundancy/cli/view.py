@@ -21,7 +21,7 @@ from ..parsing import parse_whole
 from ..simulation import Result, get_scenario
 from ..viewer.address import check_listen_host, is_loopback_host, listen_host
 from ..viewer.follow import DEFAULT_LAW
-from .common import add_model_argument, resolve_model
+from .common import add_model_argument, add_obstacle_arguments, obstacles_from_args, resolve_model
 
 log = logging.getLogger(__name__)
 
@@ -131,6 +131,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="a named frame that gets its own velocity ellipsoid (repeatable; a tree's "
         "default: its tips)",
     )
+    add_obstacle_arguments(p, mode=False)
     p.set_defaults(run=run)
 
 
@@ -155,6 +156,7 @@ def _serve(args: argparse.Namespace) -> int:
         obstacles = get_scenario(scenario).obstacles if scenario else ()
     else:
         robot = resolve_model(args)
+    obstacles = (*obstacles, *obstacles_from_args(args))
     if result is not None and result.q.shape[1] != robot.n:
         raise InputError(
             f"{args.result} holds a run of {result.q.shape[1]} joints, {robot.name} has {robot.n}"

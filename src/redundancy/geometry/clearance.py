@@ -17,7 +17,7 @@ import numpy.typing as npt
 from ..errors import InputError, NumericalError
 from ..robot import Robot
 from .distance import separating_normal, signed_distance
-from .shapes import Capsule, Obstacle
+from .shapes import Capsule, Mesh, Obstacle
 
 __all__ = ["MODES", "Clearance", "clearance", "clearances", "frame_pose", "link_capsules"]
 
@@ -67,12 +67,28 @@ def clearances(
     if compiled is not None:
         return compiled
     out = []
+    meshes = {
+        oi: _coal_obstacle(ob) for oi, ob in enumerate(obstacles) if isinstance(ob.shape, Mesh)
+    }
     for li, (g, cap) in enumerate(zip(robot.geometry, link_capsules(robot, frames), strict=True)):
         for oi, ob in enumerate(obstacles):
+            if oi in meshes:
+                from .exact import _capsule_geometry, _coal, pair_distance
+
+                sh, T = _capsule_geometry(_coal(), cap)
+                d, pa, pb = pair_distance(sh, T, *meshes[oi])
+                out.append(Clearance(d, g.name, li, ob.name, oi, pa, pb, g.frame))
+                continue
             prox = signed_distance(cap, ob.shape)
             out.append(Clearance(prox.distance, g.name, li, ob.name, oi, prox.point_a, prox.point_b,
                                  g.frame))  # fmt: skip
     return out
+
+
+def _coal_obstacle(ob: Obstacle) -> tuple[object, np.ndarray]:
+    from .exact import obstacle_shape
+
+    return obstacle_shape(ob.shape)
 
 
 def _exact_clearances(

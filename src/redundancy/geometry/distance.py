@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .shapes import Box, Capsule, Shape, Sphere
+from .shapes import Box, Capsule, Mesh, Shape, Sphere
 
 __all__ = ["Proximity", "segment_segment", "signed_distance"]
 
@@ -103,6 +103,9 @@ def signed_distance(a: Shape, b: Shape) -> Proximity:
     Raises:
         InputError: two boxes (not supported).
     """
+    if isinstance(a, Mesh) or isinstance(b, Mesh):
+        raise InputError("a mesh obstacle is measured through coal (the clearance functions "
+                         "do it): pip install 'redundancy[geometry]'")  # fmt: skip
     if isinstance(a, Box) and isinstance(b, Box):
         raise InputError("box-box distance is not supported; approximate one box by capsules")
     if isinstance(a, Box):

@@ -15,9 +15,9 @@ import numpy as np
 
 from ..errors import InputError
 from .links import ExactShape, LinkGeometry
-from .shapes import Box, Capsule, Shape, Sphere
+from .shapes import Box, Capsule, Mesh, Shape, Sphere
 
-__all__ = ["available", "coal_shape", "obstacle_shape", "pair_distance"]
+__all__ = ["available", "coal_shape", "obstacle_shape", "pair_distance", "sphere_shape"]
 
 #: GJK/EPA tolerance [m]: well below the 1e-6 m the clearance is stated to.
 TOLERANCE = 1e-9
@@ -64,7 +64,7 @@ def _capsule_geometry(coal: Any, cap: Capsule) -> tuple[Any, np.ndarray]:
     return coal.Capsule(cap.radius, L), T
 
 
-_CACHE: dict[int, tuple[LinkGeometry, Any, np.ndarray]] = {}
+_CACHE: dict[int, tuple[LinkGeometry | Mesh, Any, np.ndarray]] = {}
 
 
 def coal_shape(geo: LinkGeometry) -> tuple[Any, np.ndarray]:
@@ -78,10 +78,7 @@ def coal_shape(geo: LinkGeometry) -> tuple[Any, np.ndarray]:
     if ex is None:
         g, T = _capsule_geometry(coal, geo.capsule)
     elif ex.kind == "convex":
-        v = coal.StdVec_Vec3s()
-        for p in np.asarray(ex.vertices, dtype=np.float64).reshape(-1, 3):
-            v.append(p)
-        g, T = coal.Convex.convexHull(v, False, ""), np.eye(4)
+        g, T = _convex(coal, np.asarray(ex.vertices)), np.eye(4)
     elif ex.kind == "box":
         g, T = coal.Box(*(2.0 * np.asarray(ex.size))), np.asarray(ex.pose)
     elif ex.kind == "cylinder":
@@ -108,7 +105,30 @@ def obstacle_shape(shape: Shape) -> tuple[Any, np.ndarray]:
         T[:3, :3] = np.asarray(shape.rotation)
         T[:3, 3] = np.asarray(shape.center)
         return coal.Box(*(2.0 * np.asarray(shape.half_extents))), T
+    if isinstance(shape, Mesh):
+        hit = _CACHE.get(id(shape))
+        if hit is not None and hit[0] is shape:
+            return hit[1], hit[2]
+        g = _convex(coal, np.asarray(shape.vertices))
+        if len(_CACHE) > 4096:
+            _CACHE.clear()
+        _CACHE[id(shape)] = (shape, g, np.eye(4))
+        return g, np.eye(4)
     raise InputError(f"unsupported obstacle shape {type(shape).__name__}")
+
+
+def _convex(coal: Any, vertices: np.ndarray) -> Any:
+    v = coal.StdVec_Vec3s()
+    for p in np.asarray(vertices, dtype=np.float64).reshape(-1, 3):
+        v.append(p)
+    return coal.Convex.convexHull(v, False, "")
+
+
+def sphere_shape(center: np.ndarray, radius: float) -> tuple[Any, np.ndarray]:
+    """coal's ball of ``radius`` [m] about ``center`` (3,) and its pose (4, 4)."""
+    T = np.eye(4)
+    T[:3, 3] = np.asarray(center, dtype=float)
+    return _coal().Sphere(float(radius)), T
 
 
 def _tf(coal: Any, T: np.ndarray) -> Any:

@@ -1,4 +1,5 @@
-"""Convex shapes for link geometry and obstacles: spheres, capsules and boxes [m]."""
+"""Convex shapes for link geometry and obstacles: spheres, capsules, boxes and mesh
+hulls [m]."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy.typing as npt
 
 from ..errors import InputError
 
-__all__ = ["Box", "Capsule", "Obstacle", "Shape", "Sphere"]
+__all__ = ["Box", "Capsule", "Mesh", "Obstacle", "Shape", "Sphere"]
 
 
 def _vec(v: npt.ArrayLike, what: str, size: int = 3) -> np.ndarray:
@@ -95,7 +96,36 @@ class Box:
         return Box(T[:3, :3] @ np.asarray(self.center) + T[:3, 3], self.half_extents, T[:3, :3] @ R)
 
 
-Shape = Sphere | Capsule | Box
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """A mesh obstacle as its convex hull: ``vertices`` (K, 3) [m] and the hull's
+    triangles ``faces`` (F, 3) (vertex indices; may be empty). Measured through coal
+    (either clearance mode); a hull encloses its mesh, so a clearance to it is never
+    above the distance to the mesh itself. ``source``: the file it came from."""
+
+    vertices: npt.ArrayLike
+    faces: npt.ArrayLike = ()
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        v = np.array(self.vertices, dtype=float)
+        if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] < 4 or not np.all(np.isfinite(v)):
+            raise InputError(f"a mesh needs 4 or more finite vertices (K, 3), got shape "
+                             f"{np.shape(self.vertices)}")  # fmt: skip
+        f = np.array(self.faces, dtype=np.int64).reshape(-1, 3)
+        if f.size and (f.min() < 0 or f.max() >= v.shape[0]):
+            raise InputError("mesh faces must index its vertices")
+        v.setflags(write=False)
+        f.setflags(write=False)
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "faces", f)
+
+    def transformed(self, T: np.ndarray) -> Mesh:
+        v = np.asarray(self.vertices)
+        return Mesh(v @ T[:3, :3].T + T[:3, 3], self.faces, self.source)
+
+
+Shape = Sphere | Capsule | Box | Mesh
 
 
 @dataclass(frozen=True, eq=False)

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..geometry.shapes import Capsule, Obstacle, Sphere
+from ..geometry.shapes import Capsule, Mesh, Obstacle, Sphere
 from ..kinematics import forward_kinematics
 from ..robot import Robot
 from ..simulation.result import Result
@@ -38,6 +38,12 @@ def draw_obstacles(ax: Axes, obstacles: Sequence[Obstacle], *, planar: bool) -> 
                     ax.plot_wireframe(x, y, z, color="tab:red", lw=0.4, alpha=0.6)  # type: ignore[attr-defined]
                 if np.linalg.norm(b - a) > 0:
                     ax.plot(*np.stack([a, b]).T, color="tab:red", lw=2)
+        elif isinstance(sh, Mesh):
+            v = np.asarray(sh.vertices)
+            if planar:
+                ax.scatter(v[:, 0], v[:, 1], s=2, color="tab:red", alpha=0.5)
+            else:
+                ax.scatter(v[:, 0], v[:, 1], v[:, 2], s=2, color="tab:red", alpha=0.5)  # type: ignore[misc]
         else:
             R, h, c = np.asarray(sh.rotation), np.asarray(sh.half_extents), np.asarray(sh.center)
             corners = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)]) * h

@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import InputError, NumericalError
 from ..geometry.clearance import MODES, Clearance, clearances
 from ..geometry.distance import separating_normal, signed_distance
-from ..geometry.shapes import Capsule, Obstacle, Sphere
+from ..geometry.shapes import Capsule, Mesh, Obstacle, Sphere
 from .base import Limit, positive
 from .state import KinematicState
 
@@ -184,7 +184,10 @@ class ObstacleLimit(_DamperLimit):
         obstacles: the obstacles (world frame, static).
         d_safe: the clearance the links stop at [m] (< influence).
         influence: pairs farther than this get no row [m].
-        gain: in (0, 1], the fraction of (d - d_safe) that one step may close.
+        gain: in (0, 1], the fraction of (d - d_safe) that one step may close (default
+            0.1: at dt = 0.01 s the approach decays at 10/s, which the Panda's
+            acceleration limits can follow from about 0.5 m/s; a larger gain with
+            acceleration limits can make a fast approach's step infeasible).
         mode: "capsules" (default) or "exact" (coal).
 
     Raises:
@@ -199,7 +202,7 @@ class ObstacleLimit(_DamperLimit):
         *,
         d_safe: float = 0.02,
         influence: float = 0.15,
-        gain: float = 0.5,
+        gain: float = 0.1,
         mode: str = "capsules",
     ) -> None:
         obs = list(obstacles)
@@ -246,12 +249,21 @@ class ObstacleLimit(_DamperLimit):
         g = self.robot.geometry[c.link_index]
         cap = g.capsule.transformed(frame_pose(self.robot, frames, g.frame))
         out = []
+        shape = self.obstacles[c.obstacle_index].shape
         for end in (cap.a, cap.b):
-            p = signed_distance(Sphere(end, cap.radius), self.obstacles[c.obstacle_index].shape)
-            nrm = p.normal
-            if p.distance < self.influence and nrm.any():
-                grad = nrm @ point_jacobian(state, g.frame, p.point_a, axes)
-                out.append(CollisionRow(p.distance, grad, c.link, c.obstacle))
+            if isinstance(shape, Mesh):
+                from ..geometry.exact import obstacle_shape, pair_distance, sphere_shape
+
+                d, pa, pb = pair_distance(
+                    *sphere_shape(np.asarray(end), cap.radius), *obstacle_shape(shape)
+                )
+            else:
+                p = signed_distance(Sphere(end, cap.radius), shape)
+                d, pa, pb = p.distance, p.point_a, p.point_b
+            nrm = separating_normal(pa, pb, d)
+            if d < self.influence and nrm.any():
+                grad = nrm @ point_jacobian(state, g.frame, pa, axes)
+                out.append(CollisionRow(d, grad, c.link, c.obstacle))
         return out
 
 
@@ -268,7 +280,7 @@ class SelfCollisionLimit(_DamperLimit):
         pairs: (link_a, link_b) names to check; default from the SRDF or adjacency.
         srdf: an SRDF file whose ``<disable_collisions>`` pairs are left out.
         d_safe, influence, gain, mode: as for :class:`ObstacleLimit` (defaults 5 mm,
-            5 cm, 0.5 and "capsules").
+            5 cm, 0.1 and "capsules").
 
     Raises:
         InputError: bad numbers, pairs naming links without geometry, an unknown mode.
@@ -283,7 +295,7 @@ class SelfCollisionLimit(_DamperLimit):
         srdf: str | Path | None = None,
         d_safe: float = 0.005,
         influence: float = 0.05,
-        gain: float = 0.5,
+        gain: float = 0.1,
         mode: str = "capsules",
     ) -> None:
         from ..geometry.selfcollision import collision_pairs, disabled_pairs

@@ -11,7 +11,7 @@ has arrived when its position error [m] plus its rotation error [rad] is below
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -27,6 +27,7 @@ from .solve import solve_ik
 from .state import KinematicState
 
 if TYPE_CHECKING:
+    from ..geometry.shapes import Obstacle
     from ..robot import Robot
 
 __all__ = ["FramesReach", "reach_frames"]
@@ -49,10 +50,14 @@ class FramesReach:
     steps: int
     q_final: np.ndarray
     acceleration_limits: bool
+    clearance: dict[str, Any] | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        """The JSON form (``position_error`` and ``rotation_error``: the frames' largest)."""
+        """The JSON form (``position_error`` and ``rotation_error``: the frames' largest;
+        with obstacles also ``clearance`` [m], the smallest over the run, its
+        ``nearest_link``, ``nearest_obstacle`` and ``clearance_mode``)."""
         return {
+            **(self.clearance or {}),
             "outcome": "arrived" if self.arrived else "missed",
             "arrived": self.arrived,
             "within_limits": self.within_limits,
@@ -86,8 +91,15 @@ def reach_frames(
     threshold: float = 1e-3,
     max_steps: int = 1000,
     damping: float = 1e-4,
+    obstacles: Sequence[Obstacle] = (),
+    clearance_mode: str = "capsules",
+    d_safe: float = 0.02,
 ) -> FramesReach:
     """Move every frame of ``goals`` (name -> (4, 4) world pose) to its goal together.
+
+    With ``obstacles``, the links keep ``d_safe`` [m] from them (an
+    :class:`~redundancy.tasks.ObstacleLimit` with ``clearance_mode``'s shapes), and the
+    outcome holds the smallest clearance over the run.
 
     Raises:
         InputError: no goals, bad numbers, gain dt > 1, or an unknown frame.
@@ -114,12 +126,33 @@ def reach_frames(
         accel = True
     except InputError:
         accel = False
+    obstacle_limit = None
+    if obstacles:
+        from .collision import ObstacleLimit
+
+        obstacle_limit = ObstacleLimit(robot, obstacles, d_safe=d_safe, mode=clearance_mode)
+        limits.append(obstacle_limit)
+    nearest: tuple[float, str, str] | None = None
+
+    def measure(state: KinematicState) -> None:
+        nonlocal nearest
+        if obstacle_limit is None:
+            return
+        from ..geometry.clearance import clearances
+        from .collision import geometry_frames
+
+        c = min(clearances(robot, geometry_frames(state), obstacle_limit.obstacles,
+                           clearance_mode), key=lambda c: c.distance)  # fmt: skip
+        if nearest is None or c.distance < nearest[0]:
+            nearest = (c.distance, c.link, c.obstacle)
+
     frames = list(targets)
     qdot = np.zeros(robot.n)
     within = True
     steps = 0
     state = KinematicState(robot, q, frames, qdot_prev=qdot)
     errs = _errors(state, targets)
+    measure(state)
     while steps < max_steps and not all(p + r < threshold for p, r in errs.values()):
         qdot = solve_ik(robot, state, tasks, limits, dt=dt)
         q = q + qdot * dt
@@ -127,7 +160,12 @@ def reach_frames(
         within &= bool(np.all(q >= robot.lower) and np.all(q <= robot.upper))
         state = KinematicState(robot, q, frames, qdot_prev=qdot)
         errs = _errors(state, targets)
+        measure(state)
     out = {f: {"position_error": p, "rotation_error": r, "arrived": bool(p + r < threshold)}
            for f, (p, r) in errs.items()}  # fmt: skip
     arrived = all(v["arrived"] for v in out.values())
-    return FramesReach(out, arrived, within, steps, q, accel)
+    clr = None
+    if nearest is not None:
+        clr = {"clearance": nearest[0], "nearest_link": nearest[1], "nearest_obstacle": nearest[2],
+               "clearance_mode": clearance_mode}  # fmt: skip
+    return FramesReach(out, arrived, within, steps, q, accel, clr)

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..geometry.clearance import clearances
-from ..geometry.shapes import Capsule, Obstacle, Sphere
+from ..geometry.shapes import Capsule, Mesh, Obstacle, Sphere
 from ..robot import Robot
 from .ellipsoids import EllipsoidShape
 
@@ -337,6 +337,9 @@ class RobotScene:
             elif isinstance(sh, Capsule):
                 h = sc.add_line_segments(f"/obstacles/{k}", np.stack([sh.a, sh.b])[None], col,
                                          thickness=2 * sh.radius)  # fmt: skip
+            elif isinstance(sh, Mesh):
+                h = sc.add_mesh_simple(f"/obstacles/{k}", np.asarray(sh.vertices, np.float32),
+                                       np.asarray(sh.faces, np.uint32), color=col)  # fmt: skip
             else:
                 h = sc.add_box(f"/obstacles/{k}", color=col, dimensions=2 * np.asarray(sh.half_extents),
                                position=np.asarray(sh.center))  # fmt: skip
