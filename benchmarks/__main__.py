@@ -23,6 +23,8 @@ import redundancy as rd
 from redundancy.models.dh import DHRow, from_dh
 
 from . import cpp
+from .clearance import TARGETS as CLEARANCE_TARGETS
+from .clearance import bench_clearance
 from .compiled import step_loop
 from .dynamics import TARGETS as DYNAMICS_TARGETS
 from .dynamics import bench_dynamics
@@ -50,6 +52,7 @@ TARGETS: dict[str, tuple[float, str]] = {
     "tree_frames_compiled_vs_cpp": (1.0, "min"),
     **DYNAMICS_TARGETS,
     **PHYSICS_TARGETS,
+    **CLEARANCE_TARGETS,
 }
 
 
@@ -239,6 +242,9 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     dynamics = bench_dynamics(add, scale)  # M(q) against Pinocchio's crba (benchmarks/dynamics.py)
     trees = bench_trees(add, scale, with_cpp)  # every frame of tiago_dual (benchmarks/trees.py)
     physics = bench_physics(add, scale)  # a control tick against mj_step (benchmarks/physics.py)
+    clearance = bench_clearance(
+        add, scale
+    )  # both clearance modes, Figure 8 (benchmarks/clearance.py)
 
     _bench_chains(add, scale)
     has_cpp = with_cpp and _bench_cpp(add, scale, Q)
@@ -289,6 +295,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         / (med("step/panda", "redundancy-compiled") / 7),
         **trees,
         **physics,
+        **clearance,
     }
     if has_cpp:
         ratios["compiled_step_vs_cpp"] = med("step/panda", "pinocchio-cpp-linear") / med(
