@@ -477,3 +477,32 @@ def test_reach_with_obstacles_keeps_d_safe_or_reports_the_path(capsys) -> None: 
     assert final is not None and data["clearance"] <= final.distance + 1e-12
     assert main(["reach", "panda", "--q0", q0, "--goal", "0.45,0,0.15", "--d-safe", "0.1"]) == 2
     assert "--d-safe goes with" in capsys.readouterr().err
+
+
+def test_catalog_ur5_capsules_enclose_the_mesh_hulls() -> None:
+    """The catalog UR5's capsules enclose the convex hulls of example-robot-data's UR5
+    collision meshes, carried into the DH frames (the URDF's base turned by pi about z),
+    at random q: every hull vertex lies within its capsule."""
+    urdf = load_urdf(erd_urdf("ur_description/urdf/ur5_robot.urdf"))
+    cat = get_model("ur5")
+    by_name = {g.name: g for g in cat.geometry}
+    assert set(by_name) == {g.name for g in urdf.geometry}
+    Rz = np.diag([-1.0, -1.0, 1.0, 1.0])
+    rng = np.random.default_rng(11)
+    worst = -np.inf
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        Fu, Fc = forward_kinematics(urdf, q), forward_kinematics(cat, q)
+        assert np.allclose(Rz @ Fu[-1][:, 3], Fc[-1][:, 3], atol=1e-9)  # the same tool point
+        for g in urdf.geometry:
+            assert g.exact is not None
+            Tu = frame_pose(urdf, Fu, g.frame)
+            P = (Rz[:3, :3] @ (g.exact.points() @ Tu[:3, :3].T + Tu[:3, 3]).T).T
+            c = by_name[g.name]
+            cap = c.capsule.transformed(frame_pose(cat, Fc, c.frame))
+            a, b = np.asarray(cap.a), np.asarray(cap.b)
+            ab = b - a
+            t = np.clip((P - a) @ ab / max(float(ab @ ab), 1e-24), 0.0, 1.0)
+            out = np.linalg.norm(P - (a + np.outer(t, ab)), axis=1) - cap.radius
+            worst = max(worst, float(out.max()))
+    assert worst <= 1e-9

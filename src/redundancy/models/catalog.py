@@ -238,6 +238,27 @@ def _puma560() -> Robot:
     return capsules_along_links(robot, (0.1, 0.09, 0.08, 0.06, 0.05, 0.05, 0.04))
 
 
+# The UR5's link capsules [m]: (link, frame, end a, end b, radius) in the frame of joint i
+# (-1 = base) of the standard DH model below. Each encloses the convex hull of that
+# link's collision mesh in example-robot-data's ur_description/urdf/ur5_robot.urdf
+# (meshes/ur5/collision/*.stl; ee_link: its collision box), carried into the DH frames:
+# the URDF's base_link is the DH base turned by pi about z, and with that the two
+# models' joint frames carry each link rigidly (checked to 1e-11 m at random q). Fitted
+# by geometry.links.enclosing_capsule (400 directions, 300 refinements), ends rounded to
+# 0.1 mm, the radius then recomputed from the rounded ends and rounded up;
+# tests/test_collision.py re-derives the enclosure from the meshes.
+_UR5_CAPSULES = (
+    ("base_link", -1, (-0.0022, 0.0365, 0.0019), (0.0, -0.0004, 0.0054), 0.0741),
+    ("shoulder_link", 0, (0.0001, -0.0036, -0.011), (0.0001, -0.0123, -0.0003), 0.0825),
+    ("upper_arm_link", 1, (0.0002, 0.0004, 0.1314), (-0.4245, 0.0007, 0.1309), 0.0846),
+    ("forearm_link", 2, (-0.0002, 0.0, 0.0447), (-0.3899, 0.0007, 0.0139), 0.0643),
+    ("wrist_1_link", 3, (-0.0007, 0.0131, -0.0086), (0.0001, -0.0051, -0.0004), 0.057),
+    ("wrist_2_link", 4, (0.001, -0.0122, -0.0085), (0.0001, 0.0052, -0.0004), 0.057),
+    ("wrist_3_link", 5, (-0.0004, -0.0033, -0.0218), (0.0, 0.0002, -0.0212), 0.0401),
+    ("ee_link", 5, (0.0, 0.0, -0.01), (0.0, 0.0, -0.01), 0.0087),
+)
+
+
 def _ur5() -> Robot:
     a = (0.0, -0.425, -0.39225, 0.0, 0.0, 0.0)
     d = (0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823)
@@ -261,10 +282,13 @@ def _ur5() -> Robot:
         source=(
             "Universal Robots UR5 (CB3): standard DH parameters published by Universal "
             "Robots; ranges +-360 deg and 180 deg/s from its technical specification; "
-            "tool point at the tool flange; link capsules sized here"
+            "tool point at the tool flange; link capsules fitted to enclose the convex "
+            "hulls of example-robot-data's ur5_robot.urdf collision meshes"
         ),
     )
-    return capsules_along_links(robot, (0.08, 0.07, 0.06, 0.05, 0.045, 0.045, 0.04))
+    return robot.with_geometry(
+        [LinkGeometry(name, f, Capsule(a, b, r)) for name, f, a, b, r in _UR5_CAPSULES]
+    )
 
 
 CATALOG: dict[str, ModelSpec] = {
