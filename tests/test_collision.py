@@ -449,7 +449,8 @@ def test_bad_scene_files_get_one_error_line(tmp_path: Any, content: str | None, 
     if content is not None:
         path.write_text(content)
     for cmd in (["analyze", "panda", "--q", "0,0,0,-1.5,0,1.5,0"],
-                ["reach", "panda", "--q0", "0,0,0,-1.5,0,1.5,0", "--goal", "0.4,0,0.5"]):  # fmt: skip
+                ["reach", "panda", "--q0", "0,0,0,-1.5,0,1.5,0", "--goal", "0.4,0,0.5"],
+                ["view", "panda", "--port", "0"]):  # fmt: skip
         code = main([*cmd, "--scene", str(path)])
         err = capsys.readouterr().err
         assert code == 2

@@ -209,3 +209,31 @@ def test_compiled_capsule_box_equals_coal() -> None:
         assert ours == pytest.approx(pair_distance(g1, T1, g2, T2)[0], abs=1e-6)
         inside += ours < 0
     assert inside > 20
+
+
+def test_a_fold_into_itself_stops_at_d_safe(panda_urdf: rd.Robot) -> None:
+    """A posture task that folds the hand back into link 2 (a posture that analyze reads
+    as a self-penetration) goes through without the limit; with SelfCollisionLimit over the
+    SRDF's pairs the smallest self-clearance stays at d_safe."""
+    from redundancy.tasks import PostureTask
+
+    srdf = srdf_beside(erd_urdf(PANDA))
+    folded = np.array([1.87, -0.3, 1.91, -3.04, -0.78, 0.28, 0.88])
+    start = np.array([0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0])
+    measure = SelfCollisionLimit(panda_urdf, srdf=srdf, influence=10.0)
+    d_safe = 0.01
+
+    def run(limit: SelfCollisionLimit | None) -> float:
+        q, qd, dt, low = start.copy(), np.zeros(7), 0.01, np.inf
+        tasks = [PostureTask(panda_urdf, folded, gain=0.02), DampingTask(1e-3)]
+        limits = [JointPositionLimit(panda_urdf), VelocityLimit(panda_urdf)]
+        limits += [limit] if limit is not None else []
+        for _ in range(200):
+            qd = solve_ik(panda_urdf, q, tasks, limits, dt=dt, qdot_prev=qd)
+            q = q + dt * qd
+            low = min(low, measure.smallest(KinematicState(panda_urdf, q)))
+        return low
+
+    assert run(None) < 0
+    held = run(SelfCollisionLimit(panda_urdf, srdf=srdf, d_safe=d_safe, influence=0.06))
+    assert d_safe - 5e-4 < held < d_safe + 5e-3
