@@ -76,6 +76,30 @@ tasks.append(DampingTask(1e-3))
 clear = ObstacleLimit(tiago, [table], d_safe=d_safe, influence=0.2, gain=0.05)
 limits = [JointPositionLimit(tiago), VelocityLimit(tiago), AccelerationLimit(tiago, a_max), clear]
 
+
+def outline(cap: Capsule, a: int = 0, b: int = 2) -> np.ndarray:
+    """The outline (K, 2) of a capsule projected on world axes a, b (its convex hull)."""
+    t = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    ring = cap.radius * np.column_stack([np.cos(t), np.sin(t)])
+    pts = np.vstack([np.asarray(e)[[a, b]] + ring for e in (cap.a, cap.b)])
+    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+
+    def half(points: np.ndarray) -> list[np.ndarray]:
+        h: list[np.ndarray] = []
+        for p in points:
+            while len(h) >= 2 and np.cross(h[-1] - h[-2], p - h[-2]) <= 0:
+                h.pop()
+            h.append(p)
+        return h
+
+    return np.array(half(pts)[:-1] + half(pts[::-1])[:-1])
+
+
+def capsules_at(q: np.ndarray) -> list[tuple[str, Capsule]]:
+    frames = geometry_frames(KinematicState(tiago, q))
+    return [(g.name, g.capsule.transformed(frames[g.frame])) for g in tiago.geometry]
+
+
 q, qdot = q0.copy(), np.zeros(tiago.n)
 paths = {h: [start.pose(h)[:3, 3]] for h in hands}
 hand_clearance: dict[str, list[float]] = {"hand_left": [], "hand_right": []}
@@ -106,20 +130,26 @@ grid = fig.add_gridspec(2, 2, width_ratios=(1.25, 1.0))
 side = fig.add_subplot(grid[:, 0])
 colors = {"arm_left_tool_link": "tab:blue", "arm_right_tool_link": "tab:red"}
 labels = {"arm_left_tool_link": "left hand", "arm_right_tool_link": "right hand"}
-side.fill_between([0.35, 0.95], top - 0.04, top, color="0.75", label="table")
+side.fill_between([0.35, 0.95], top - 0.04, top, color="0.55", label="table")
 side.axhline(top + d_safe, xmin=0.0, xmax=1.0, color="0.5", ls=":", lw=1)
 side.text(0.36, top + d_safe + 0.004, "d_safe above the top", fontsize=8, color="0.4")
+for qq, alpha in ((q0, 0.15), (q, 0.35)):  # start, end
+    for name, cap in capsules_at(qq):
+        if "left" in name:  # the left arm, nearest the viewer of this side view
+            side.fill(*outline(cap).T, color="tab:blue", alpha=alpha, lw=0)
+side.plot([], [], color="tab:blue", alpha=0.35, lw=6, label="left arm's capsules, start and end")
 for h, P in paths.items():
     P = np.asarray(P)
     side.plot(P[:, 0], P[:, 2], color=colors[h], lw=2, label=f"{labels[h]} (tool frame)")
     side.plot(*P[0, [0, 2]], "o", color=colors[h], mfc="white")
     side.plot(*goals[h][[0, 2], 3], "x", color=colors[h], ms=9, mew=2)
 side.set_aspect("equal")
-side.set_xlim(0.3, 1.0)
+side.set_xlim(-0.1, 1.0)
 side.set_xlabel("x (forward) [m]")
 side.set_ylabel("z (up) [m]")
 side.set_title("hand paths, side view: start (o), goal (x)")
-side.legend(loc="upper right", fontsize=8)
+side.set_ylim(0.25, 1.12)
+side.legend(loc="lower left", fontsize=8)
 
 t = dt * np.arange(1, steps + 1)
 ax = fig.add_subplot(grid[0, 1])
