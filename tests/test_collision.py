@@ -507,3 +507,33 @@ def test_catalog_ur5_capsules_enclose_the_mesh_hulls() -> None:
             out = np.linalg.norm(P - (a + np.outer(t, ab)), axis=1) - cap.radius
             worst = max(worst, float(out.max()))
     assert worst <= 1e-9
+
+
+def test_the_viewer_draws_mesh_and_turned_box_obstacles() -> None:
+    """RobotScene.build_obstacles: a mesh obstacle as its hull's triangles, a box turned
+    as its rotation (a recording stand-in for viser's scene)."""
+    from types import SimpleNamespace
+
+    from redundancy.geometry import Mesh
+    from redundancy.viewer.scene import RobotScene
+
+    calls: list[tuple[str, tuple[Any, ...], dict[str, Any]]] = []
+
+    class Scene:
+        def __getattr__(self, name: str) -> Any:
+            def add(*args: Any, **kw: Any) -> object:
+                calls.append((name, args, kw))
+                return object()
+
+            return add
+
+    hull = trimesh.creation.box(extents=[0.1, 0.2, 0.3])
+    R = from_rpy((0, 0, 0), (0.0, 0.0, np.pi / 2))[:3, :3]
+    obs = [Obstacle("m", Mesh(hull.vertices, hull.faces)),
+           Obstacle("b", Box([0.5, 0, 0.2], [0.1, 0.2, 0.05], R))]  # fmt: skip
+    RobotScene(SimpleNamespace(scene=Scene()), get_model("panda"), obs).build_obstacles()
+    (mesh_call,) = [c for c in calls if c[0] == "add_mesh_simple"]
+    assert mesh_call[1][1].shape == (8, 3) and mesh_call[1][2].shape == (12, 3)
+    (box_call,) = [c for c in calls if c[0] == "add_box"]
+    w = box_call[2]["wxyz"]
+    assert np.allclose(np.abs(w), [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)], atol=1e-12)

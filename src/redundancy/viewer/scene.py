@@ -342,7 +342,8 @@ class RobotScene:
                                        np.asarray(sh.faces, np.uint32), color=col)  # fmt: skip
             else:
                 h = sc.add_box(f"/obstacles/{k}", color=col, dimensions=2 * np.asarray(sh.half_extents),
-                               position=np.asarray(sh.center))  # fmt: skip
+                               position=np.asarray(sh.center),
+                               wxyz=wxyz(np.asarray(sh.rotation)))  # fmt: skip
             self._obstacles.append((ob, h))
 
     # -- moved with the posture ------------------------------------------------------
