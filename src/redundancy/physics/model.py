@@ -107,7 +107,8 @@ def _shape_geom(name: str, shape: object, masks: tuple[int, int]) -> str:
             f'<geom name={quoteattr(name)} type="box" {_pose(T)} '
             f'size="{_vec(np.asarray(shape.half_extents))}" {bits}/>'
         )
-    raise ModelError(f"obstacle {name!r}: MuJoCo has no geom for a {type(shape).__name__}")
+    raise ModelError(f"obstacle {name!r}: MuJoCo has no geom for a {type(shape).__name__} "
+                     "here; a physics run takes sphere, capsule and box obstacles")  # fmt: skip
 
 
 def mujoco_xml(
