@@ -84,10 +84,13 @@ def outline(cap: Capsule, a: int = 0, b: int = 2) -> np.ndarray:
     pts = np.vstack([np.asarray(e)[[a, b]] + ring for e in (cap.a, cap.b)])
     pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
 
+    def turns_left(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+        return bool((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]) > 0)
+
     def half(points: np.ndarray) -> list[np.ndarray]:
         h: list[np.ndarray] = []
         for p in points:
-            while len(h) >= 2 and np.cross(h[-1] - h[-2], p - h[-2]) <= 0:
+            while len(h) >= 2 and not turns_left(h[-2], h[-1], p):
                 h.pop()
             h.append(p)
         return h
