@@ -23,6 +23,8 @@ import redundancy as rd
 from redundancy.models.dh import DHRow, from_dh
 
 from . import cpp
+from .clearance import TARGETS as CLEARANCE_TARGETS
+from .clearance import bench_clearance
 from .compiled import step_loop
 from .dynamics import TARGETS as DYNAMICS_TARGETS
 from .dynamics import bench_dynamics
@@ -54,6 +56,7 @@ TARGETS: dict[str, tuple[float, str]] = {
     **PHYSICS_TARGETS,
     # issue 21: the tasks step against mink, pink (20x the faster) and PlaCo (2x)
     **TASKS_TARGETS,
+    **CLEARANCE_TARGETS,
 }
 
 
@@ -246,6 +249,9 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     tasks = bench_tasks(
         add, scale
     )  # the IK step against mink, pink, PlaCo (benchmarks/tasks_step.py)
+    clearance = bench_clearance(
+        add, scale
+    )  # both clearance modes, Figure 8 (benchmarks/clearance.py)
 
     _bench_chains(add, scale)
     has_cpp = with_cpp and _bench_cpp(add, scale, Q)
@@ -297,6 +303,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         **trees,
         **physics,
         **tasks,
+        **clearance,
     }
     if has_cpp:
         ratios["compiled_step_vs_cpp"] = med("step/panda", "pinocchio-cpp-linear") / med(

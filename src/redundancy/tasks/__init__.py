@@ -12,6 +12,7 @@ frames to goals or along lines. Works on serial chains and trees. See
 from __future__ import annotations
 
 from .base import BoxLimit, Limit, Task
+from .collision import CollisionRow, ObstacleLimit, SelfCollisionLimit
 from .frame import FrameTask
 from .joint import DampingTask, JointTask, PostureTask
 from .limits import (
@@ -33,6 +34,7 @@ __all__ = [
     "PANDA_ACCELERATION_LIMITS",
     "AccelerationLimit",
     "BoxLimit",
+    "CollisionRow",
     "DampingTask",
     "FrameTask",
     "FrameTrackTask",
@@ -44,7 +46,9 @@ __all__ = [
     "KinematicState",
     "Limit",
     "ManipulabilityTask",
+    "ObstacleLimit",
     "PostureTask",
+    "SelfCollisionLimit",
     "StepQP",
     "Task",
     "VelocityLimit",
