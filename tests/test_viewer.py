@@ -1117,3 +1117,40 @@ def test_follower_refuses_a_goal_that_is_not_a_pose() -> None:
         with pytest.raises(rd.InputError, match="goal"):
             f.set_goal(bad)
         np.testing.assert_array_equal(f.goal, T)  # the follow goes on as it was
+
+
+# -- two tabs -------------------------------------------------------------------------
+@pytest.mark.slow
+def test_two_tabs_agree(browser: Any) -> None:
+    """Before: two tabs pressing arrow keys on the same slider at once drifted apart
+    (0.304 against 0.302) and stayed apart, as each tab kept the value it sent last while
+    the server had taken the other's. Now the server's state wins: after both tabs pressed,
+    every tab's box shows the joint value the viewer holds, and so do the other controls."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        a = _open(browser, viewer)
+        b = browser.new_page(viewport=VIEWPORT)
+        b.goto(viewer.url)
+        b.get_by_text("condition number").first.wait_for(timeout=60_000)
+        name = panda.joints[0].name
+        for page in (a, b):
+            page.get_by_role("slider", name=name).focus()
+        for k in range(30):  # both tabs at once: no wait between the two key presses
+            a.keyboard.press("ArrowRight")
+            b.keyboard.press("ArrowRight" if k % 3 else "ArrowLeft")
+        a.wait_for_timeout(1500)
+
+        def shown(page: Any) -> float:
+            return float(_number_box(page, name).input_value())
+
+        _wait(lambda: abs(shown(a) - shown(b)) < 1e-9 and abs(shown(a) - viewer.q[0]) < 1e-4,
+              timeout=20, what="both tabs at the viewer's value")  # fmt: skip
+        assert abs(viewer.q[0] - PANDA_Q0[0]) > 0.005  # the keys moved the joint
+        assert viewer.joint_sliders[0].value == pytest.approx(viewer.q[0], abs=1e-4)
+        a.close()
+        b.close()
+    finally:
+        viewer.close()

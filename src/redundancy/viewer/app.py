@@ -217,6 +217,24 @@ def _shown(value: object) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
+def _broadcast(handle: Any) -> None:
+    """Send a control's value as the server holds it to every tab, the one that changed it
+    too: the server's state wins.
+
+    viser sends a value a tab changed to the other tabs only, and skips a value set again
+    unchanged; so two tabs moving one slider at once each kept the value they sent last
+    (0.304 against 0.302) while the server held one of them (issue 25).
+    """
+    from viser._messages import GuiUpdateMessage
+
+    impl = getattr(handle, "_impl", None)
+    if impl is None or getattr(impl, "removed", False):
+        return
+    impl.gui_api._websock_interface.queue_message(
+        GuiUpdateMessage(impl.uuid, {"value": impl.value})
+    )
+
+
 def _swatch(color: tuple[int, int, int]) -> str:
     r, g, b = color
     return (f'<span style="display:inline-block;width:0.9em;height:0.9em;border-radius:50%;'
@@ -539,6 +557,8 @@ class RobotViewer:
                                         hint=_law_hint(name))  # fmt: skip
             if follower is not None:
                 self.law.on_update(self._guard("law menu", self._on_law))
+                self.follow.on_update(self._guard("follow checkbox",
+                                                  lambda: _broadcast(self.follow)))  # fmt: skip
             self.follow_text = gui.add_markdown(
                 PREPARING
                 if follower is not None
@@ -649,6 +669,7 @@ class RobotViewer:
                 return
             self._kind = str(kind)
             self._draw()
+        _broadcast(self.ellipsoid)
 
     def _on_law(self) -> None:
         """The law menu changed: follow with that law (one the menu offers)."""
@@ -670,21 +691,27 @@ class RobotViewer:
                 self._set_quietly(self.law, follower.law)
                 return
             self.law.hint = _law_hint(str(law))
+        _broadcast(self.law)
 
     def _set_quietly(self, handle: Any, value: float | str) -> None:
+        """Set a control without running its callback; every tab shows the value."""
         self._updating = True
         try:
             handle.value = value
         finally:
             self._updating = False
+        _broadcast(handle)
 
     def _sync_sliders(self) -> None:
+        """Set the joint sliders and the self-motion slider to the state held, in every tab."""
         self._updating = True
         try:
             for s, v in zip(self.joint_sliders, self.q, strict=True):
                 s.value = round(float(np.clip(v, s.min, s.max)), 4)  # type: ignore[misc]
         finally:
             self._updating = False
+        for s in (*self.joint_sliders, self.null_slider):
+            _broadcast(s)
 
     def _on_joint(self, i: int, value: object) -> None:
         """Joint slider i moved to ``value``, or it was typed into its box: a finite value
