@@ -636,8 +636,30 @@ def test_urdf_visual_meshes_follow_their_frames() -> None:
         for vm, handle in handles:
             F = np.asarray(robot.base) if vm.frame < 0 else frames[vm.frame]
             np.testing.assert_allclose(handle.position, F[:3, 3], atol=1e-6)
+        # issue 25: the meshes' own colours (the Panda's white shells, dark joint caps),
+        # and no pedestal slab over link 0, whose own mesh is drawn
+        colours = {c for parts in viewer.scene.visual_colors for c in parts}
+        assert {(255, 255, 255), (64, 64, 64)} <= colours
+        assert viewer.scene.pedestals == []
     finally:
         viewer.close()
+
+
+def test_urdf_material_colours() -> None:
+    """A URDF's <material> colours (TIAGo dual's, given by name) are read with its visuals,
+    and the viewer draws each visual in its own (the wheels dark, the base white)."""
+    from redundancy.models import load_urdf
+    from redundancy.viewer.scene import coloured_parts
+    from robot_data import erd_urdf
+
+    robot = load_urdf(erd_urdf("tiago_description/robots/tiago_dual.urdf"))
+    by_name = {vm.name: vm for vm in robot.visuals}
+    assert by_name["wheel_left_link"].rgba == (0.1, 0.1, 0.1, 1.0)
+    assert by_name["base_link"].rgba == (1.0, 1.0, 1.0, 1.0)
+    parts = coloured_parts(by_name["wheel_left_link"])
+    assert parts and {p[2] for p in parts} == {(26, 26, 26)}
+    verts = parts[0][0]
+    assert verts.shape[1] == 3 and np.all(np.isfinite(verts))
 
 
 def test_replay_follows_the_time_slider() -> None:

@@ -23,6 +23,7 @@ import logging
 import math
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
@@ -147,11 +148,45 @@ def _hull_vertices(points: np.ndarray) -> np.ndarray:
     return v if v.shape[0] >= 4 else points
 
 
-def _visual_meshes(path: Path, link: Any, frame: int, frame_T: np.ndarray) -> list[VisualMesh]:
-    """The link's visual mesh files that exist (others are left to the capsules)."""
+@dataclass(frozen=True, eq=False)
+class URDFVisualMesh(VisualMesh):
+    """A :class:`~redundancy.geometry.links.VisualMesh` with the colour its URDF gives it.
+
+    Attributes:
+        rgba: the ``<material>`` colour of the visual (red, green, blue, alpha in [0, 1]),
+            its own or the robot's material of that name; None where it has none (a
+            viewer then uses the mesh file's own materials, else a grey).
+    """
+
+    rgba: tuple[float, float, float, float] | None = None
+
+
+def _rgba(vis: Any, materials: dict[str, Any]) -> tuple[float, float, float, float] | None:
+    """A visual's ``<material>`` colour: its own, else the robot's material of its name."""
+    mat = getattr(vis, "material", None)
+    if mat is None:
+        return None
+    color = getattr(mat, "color", None)
+    if color is None and getattr(mat, "name", None) in materials:
+        color = getattr(materials[mat.name], "color", None)
+    rgba = getattr(color, "rgba", None)
+    if rgba is None:
+        return None
+    v = np.asarray(rgba, dtype=float).ravel()
+    if v.shape != (4,) or not np.all(np.isfinite(v)):
+        return None
+    v = np.clip(v, 0.0, 1.0)
+    return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
+
+
+def _visual_meshes(
+    path: Path, link: Any, frame: int, frame_T: np.ndarray, materials: dict[str, Any]
+) -> list[VisualMesh]:
+    """The link's visual mesh files that exist (others are left to the capsules), each
+    with its ``<material>`` colour (:class:`URDFVisualMesh`)."""
     import yourdfpy
 
-    out = []
+    out: list[VisualMesh] = []
     for vis in getattr(link, "visuals", []) or []:
         g = vis.geometry
         if g is None or g.mesh is None:
@@ -162,8 +197,9 @@ def _visual_meshes(path: Path, link: Any, frame: int, frame_T: np.ndarray) -> li
         scale = np.broadcast_to(
             np.asarray(g.mesh.scale if g.mesh.scale is not None else 1.0, float), (3,)
         )
-        out.append(VisualMesh(link.name, frame, str(fname), frame_T @ _origin(vis.origin),
-                              (float(scale[0]), float(scale[1]), float(scale[2]))))  # fmt: skip
+        out.append(URDFVisualMesh(link.name, frame, str(fname), frame_T @ _origin(vis.origin),
+                                  (float(scale[0]), float(scale[1]), float(scale[2])),
+                                  _rgba(vis, materials)))  # fmt: skip
     return out
 
 
@@ -416,6 +452,7 @@ def _load_urdf(
         raise ModelError(f"{p}: does not parse as URDF ({type(exc).__name__}: {exc})") from None
     model = urdf.robot
     links = {lk.name: lk for lk in model.links}
+    materials = {mt.name: mt for mt in (getattr(model, "materials", None) or []) if mt.name}
     if not links:
         raise _err(p, "has no links")
     child_of: dict[str, Any] = {}
@@ -438,7 +475,17 @@ def _load_urdf(
     if base_link not in links:
         raise _err(p, f"base link {base_link!r} does not exist; links: {', '.join(links)}")
     return _walk_tree(
-        p, links, child_of, child_joints, base_link, tips, task, collision, inertia, limits
+        p,
+        links,
+        child_of,
+        child_joints,
+        base_link,
+        tips,
+        task,
+        collision,
+        inertia,
+        limits,
+        materials,
     )
 
 
@@ -466,6 +513,7 @@ def _walk_tree(
     collision: bool,
     inertia: bool,
     limits: dict[str, dict[str, float]],
+    materials: dict[str, Any] | None = None,
 ) -> Robot:
     """The robot below ``base_link``: its moving joints (parents before children), every
     link as a frame, the tips as tool frames. ``limits``: the joints' checked
@@ -571,7 +619,7 @@ def _walk_tree(
     on_path = needed | {j.child for t in tips for j in path_joints(t)}
     core = {nm: placed[nm] for nm in order if nm == base_link or nm in on_path}
     for name, (frame, T) in core.items():
-        visuals += _visual_meshes(p, links[name], frame, T)
+        visuals += _visual_meshes(p, links[name], frame, T, materials or {})
     if collision:
         # every link placed on the robot carries its geometry: those past the tip or off
         # the chain (a hand, fingers) at their locked position

@@ -126,6 +126,70 @@ def _box_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, fl
     return 0.5 * (a + b), R, L
 
 
+#: a visual mesh's colour when neither its file nor its URDF gives one
+VISUAL_COLOR = (210, 210, 215)
+
+
+def _rgb(color: Any) -> tuple[int, int, int] | None:
+    """An RGB(A) colour of 0-255 integers as (r, g, b); None if it is not one."""
+    try:
+        c = np.asarray(color, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return None
+    if c.size < 3 or not np.all(np.isfinite(c[:3])):
+        return None
+    r, g, b = np.clip(np.round(c[:3]), 0, 255).astype(int)
+    return (int(r), int(g), int(b))
+
+
+def coloured_parts(vm: Any) -> list[tuple[np.ndarray, np.ndarray, tuple[int, int, int], float]]:
+    """A URDF visual mesh ``vm`` as (vertices (V, 3) float32 in its frame [m], faces (F, 3)
+    uint32, colour (r, g, b), opacity) per colour, as a robot viewer draws it (RViz,
+    MeshCat): the URDF's ``<material>`` colour where the visual has one (``vm.rgba``), else
+    each part in its mesh file's own material (a COLLADA file's), else a light grey.
+    An unreadable file gives no part."""
+    import trimesh
+
+    try:
+        loaded = trimesh.load(vm.path)
+    except Exception:  # an unreadable visual mesh: the capsules still show the link
+        return []
+    meshes = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
+    urdf = getattr(vm, "rgba", None)
+    groups: dict[tuple[int, int, int], tuple[list[np.ndarray], list[np.ndarray], int]] = {}
+    opacity = 1.0
+    for mesh in meshes:
+        verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64).reshape(-1, 3)
+        faces = np.asarray(getattr(mesh, "faces", ()), dtype=np.int64).reshape(-1, 3)
+        if not len(verts) or not len(faces):
+            continue
+        color: tuple[int, int, int] | None = None
+        if urdf is not None:
+            color = _rgb(255.0 * np.asarray(urdf))
+            opacity = float(urdf[3])
+        else:
+            vis = getattr(mesh, "visual", None)
+            try:
+                if getattr(vis, "kind", None) == "texture":
+                    color = _rgb(vis.material.main_color)  # type: ignore[union-attr]
+                elif getattr(vis, "kind", None) in ("vertex", "face"):
+                    color = _rgb(vis.main_color)  # type: ignore[union-attr]
+            except Exception:  # a material trimesh cannot read: the default colour
+                color = None
+        key = color or VISUAL_COLOR
+        vs, fs, count = groups.get(key, ([], [], 0))
+        vs.append(verts)
+        fs.append(faces + count)
+        groups[key] = (vs, fs, count + len(verts))
+    out = []
+    for key, (vs, fs, _) in groups.items():
+        verts = np.concatenate(vs) * np.asarray(vm.scale)
+        verts = verts @ vm.origin[:3, :3].T + vm.origin[:3, 3]
+        out.append((verts.astype(np.float32), np.concatenate(fs).astype(np.uint32), key,
+                    min(max(opacity, 0.05), 1.0)))  # fmt: skip
+    return out
+
+
 #: colours of the named frames' ellipsoids (``view --frame``), in turn
 FRAME_COLORS: tuple[tuple[int, int, int], ...] = (
     (30, 120, 220), (220, 50, 50), (40, 160, 60), (200, 140, 0), (150, 60, 200),
@@ -142,6 +206,9 @@ class RobotScene:
         self.scene = server.scene
         self._links: list[tuple[int, Any, Any]] = []
         self._visuals: list[tuple[Any, Any]] = []
+        self._visual_colors: list[tuple[tuple[int, int, int], ...]] = []
+        #: the pedestal boxes drawn for the fixed base geometry (none under a base mesh)
+        self.pedestals: list[Any] = []
         self._obstacles: list[Any] = []
         self._ellipsoid: Any = None
         self._outline: Any = None
@@ -231,16 +298,19 @@ class RobotScene:
     def build_links(self, with_capsules: bool) -> None:
         """The pedestal (fixed base geometry) and, if asked, the moving link capsules."""
         sc = self.scene
+        base_mesh = any(vm.frame < 0 for vm in self.robot.visuals)
         for i, g in enumerate(self.robot.geometry):
             a, b = np.asarray(g.capsule.a, float), np.asarray(g.capsule.b, float)
             r = float(g.capsule.radius)
+            if g.frame < 0 and base_mesh:  # the base's own mesh is drawn (no slab over it)
+                continue
             if g.frame < 0:  # fixed to the base: a pedestal on a plate, not a link
                 c, R, length = _box_frame(a, b)
                 B = np.asarray(self.robot.base)
                 quat = wxyz(B[:3, :3] @ R)
-                sc.add_box(f"/base/pedestal{i}", color=PEDESTAL_COLOR,
+                self.pedestals.append(sc.add_box(f"/base/pedestal{i}", color=PEDESTAL_COLOR,
                            dimensions=(2.4 * r, 2.4 * r, max(length, 1e-3)),
-                           position=B[:3, :3] @ c + B[:3, 3], wxyz=quat)  # fmt: skip
+                           position=B[:3, :3] @ c + B[:3, 3], wxyz=quat))  # fmt: skip
                 foot = a - 0.75 * r * R[:, 2]  # the plate under the pedestal's foot
                 sc.add_box(f"/base/plate{i}", color=PLATE_COLOR,
                            dimensions=(4.5 * r, 4.5 * r, 1.5 * r),
@@ -278,26 +348,27 @@ class RobotScene:
         return self._near.copy()
 
     def build_visuals(self) -> int:
-        """Add the URDF's visual meshes; the number that could be read."""
+        """Add the URDF's visual meshes, each in its own colours (see :func:`coloured_parts`)
+        under a frame node that follows its link; the number that could be read."""
         if not self.robot.visuals:
             return 0
-        import trimesh
-
         for k, vm in enumerate(self.robot.visuals):
-            try:
-                mesh = trimesh.load(vm.path, force="mesh")
-            except Exception:  # an unreadable visual mesh: the capsules still show the link
+            parts = coloured_parts(vm)
+            if not parts:  # an unreadable visual mesh
                 continue
-            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64) * np.asarray(
-                vm.scale
-            )
-            verts = verts @ vm.origin[:3, :3].T + vm.origin[:3, 3]
-            handle = self.scene.add_mesh_simple(
-                f"/visual/{k}_{vm.name}", verts.astype(np.float32),
-                np.asarray(getattr(mesh, "faces", ()), dtype=np.uint32), color=(210, 210, 215),
-            )  # fmt: skip
+            name = f"/visual/{k}_{vm.name}"
+            handle = self.scene.add_frame(name, show_axes=False)
+            for j, (verts, faces, color, opacity) in enumerate(parts):
+                self.scene.add_mesh_simple(f"{name}/{j}", verts, faces, color=color,
+                                           opacity=opacity)  # fmt: skip
             self._visuals.append((vm, handle))
+            self._visual_colors.append(tuple(p[2] for p in parts))
         return len(self._visuals)
+
+    @property
+    def visual_colors(self) -> list[tuple[tuple[int, int, int], ...]]:
+        """The colours each visual mesh read is drawn in (one per part), as ``visual_handles``."""
+        return list(self._visual_colors)
 
     def build_ellipsoid(self, color: tuple[int, int, int]) -> None:
         """The ellipsoid nodes: a unit sphere (3-D) or a unit disc with its outline (planar)."""
