@@ -1176,3 +1176,62 @@ def test_two_tabs_agree(browser: Any) -> None:
         b.close()
     finally:
         viewer.close()
+
+
+def _overlap(a: Any, b: Any) -> bool:
+    """Whether two bounding boxes (playwright's dicts) overlap."""
+    return bool(a["x"] < b["x"] + b["width"] and b["x"] < a["x"] + a["width"]
+                and a["y"] < b["y"] + b["height"] and b["y"] < a["y"] + a["height"])  # fmt: skip
+
+
+@pytest.mark.slow
+def test_hints_cover_no_control(browser: Any, tmp_path: Path) -> None:
+    """Before: the law menu's hint covered the follow checkbox above it, and the
+    self-motion slider's bubble the ellipsoid menu. Now a hint shows beside the panel,
+    level with its control, and a dragged slider draws no bubble (its box has the value)."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        page = _open(browser, viewer)
+        close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice
+        for k in range(close.count()):
+            close.nth(k).click()
+        panel = page.get_by_text("condition number").first.bounding_box()
+        checkbox = page.get_by_text("follow the target").first.bounding_box()
+        menu = page.get_by_text("ellipsoid", exact=True).first.bounding_box()
+        tip = page.locator(".mantine-Tooltip-tooltip")
+        law = page.get_by_text("law", exact=True).first
+        law_row = law.locator("xpath=ancestor::*[.//input][1]").first
+        law_row.hover()
+        tip.first.wait_for(state="visible", timeout=10_000)
+        box = tip.first.bounding_box()
+        assert box is not None and checkbox is not None and panel is not None
+        assert not _overlap(box, checkbox), (box, checkbox)
+        assert box["x"] + box["width"] <= panel["x"]  # beside the panel, over the 3-D view
+        row = law_row.bounding_box()
+        assert box["y"] < row["y"] + row["height"] and row["y"] < box["y"] + box["height"]
+        assert box["y"] + box["height"] <= VIEWPORT["height"]  # level with its row, in view
+        page.wait_for_timeout(300)
+        _shot(page, tmp_path / "hint.png")
+        if os.environ.get("REDUNDANCY_README_SHOT"):
+            shutil.copy(tmp_path / "hint.png", ROOT / "docs" / "images" / "viewer-hint.png")
+        page.mouse.move(300, 300)
+        tip.first.wait_for(state="hidden", timeout=10_000)
+        # the self-motion slider: its hint on hover, then its thumb dragged
+        thumb = page.get_by_role("slider", name="self-motion")
+        thumb.hover()
+        tip.first.wait_for(state="visible", timeout=10_000)
+        box = tip.first.bounding_box()
+        assert box is not None and menu is not None and not _overlap(box, menu), (box, menu)
+        t = thumb.bounding_box()
+        page.mouse.move(t["x"] + t["width"] / 2, t["y"] + t["height"] / 2)
+        page.mouse.down()
+        page.mouse.move(t["x"] + t["width"] / 2 + 20, t["y"] + t["height"] / 2, steps=5)
+        bubbles = page.locator(".mantine-Slider-label")
+        assert all(not bubbles.nth(i).is_visible() for i in range(bubbles.count()))
+        page.mouse.up()
+        page.close()
+    finally:
+        viewer.close()

@@ -57,8 +57,20 @@ _SCRIPT = (
 # with innerHTML does not run; an element's load handler does)
 _PIXEL = "data:image/gif;base64,R0lGODlhAQABAIAAAAAAAP///yH5BAEAAAAALAAAAAABAAEAAAIBRAA7"
 
+#: the hints (viser's tooltips, above their control and over the row above it: the law's
+#: over the follow checkbox, the self-motion slider's over the ellipsoid menu) are put
+#: beside the panel, centred on their control's row, on a window wide enough for the side
+#: panel (viser's medium panel is 320 px wide, 15 px from the edge); a slider's value bubble while dragged (over the row above too) is not drawn:
+#: the number box beside the slider shows the value
+_HINTS_CSS = (
+    "@media (min-width:700px){.mantine-Tooltip-tooltip{left:auto!important;"
+    "right:345px!important;translate:0 calc(50% + 20px)}"
+    ".mantine-Tooltip-arrow{display:none!important}}"
+    ".mantine-Slider-label{display:none!important}"
+)
+
 PAGE_HTML = (
-    "<style>.mantine-NumberInput-root{width:4.4rem!important}"
+    f"<style>{_HINTS_CSS}.mantine-NumberInput-root{{width:4.4rem!important}}"
     ".mantine-NumberInput-input{font-size:0.72rem!important}"
     "div:has(> button .mantine-Button-label:empty){display:none!important}</style>"
     f'<img alt="" width="1" height="1" style="position:absolute" src="{_PIXEL}" '

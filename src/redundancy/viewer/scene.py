@@ -115,6 +115,18 @@ def _clearance_color(d: float) -> tuple[int, int, int]:
     return (60, 170, 90)
 
 
+#: a base capsule whose axis is more than this from the base's z is not drawn as an
+#: upright pedestal [rad]
+PEDESTAL_TILT = math.radians(20.0)
+
+
+def _tilt(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle of the segment a -> b (3,) from the z axis [rad] (0 for a point)."""
+    d = np.asarray(b, float) - np.asarray(a, float)
+    L = float(np.linalg.norm(d))
+    return 0.0 if L < 1e-12 else math.acos(min(1.0, abs(float(d[2])) / L))
+
+
 def _box_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(centre (3,), rotation (3, 3), length) of a box whose local z runs from a to b."""
     d = b - a
@@ -303,6 +315,18 @@ class RobotScene:
             a, b = np.asarray(g.capsule.a, float), np.asarray(g.capsule.b, float)
             r = float(g.capsule.radius)
             if g.frame < 0 and base_mesh:  # the base's own mesh is drawn (no slab over it)
+                continue
+            if g.frame < 0 and not self.robot.planar and _tilt(a, b) > PEDESTAL_TILT:
+                # a base capsule fitted along a link that is not upright (the catalog
+                # Panda's link 0): drawn as that capsule, grey, not as a tilted slab
+                B = np.asarray(self.robot.base)
+                ends = np.stack([a, b]) @ B[:3, :3].T + B[:3, 3]
+                self.pedestals.append(sc.add_line_segments(
+                    f"/base/pedestal{i}", ends[None].astype(np.float32), PEDESTAL_COLOR,
+                    thickness=2 * r))  # fmt: skip
+                for k, end in enumerate(ends):
+                    sc.add_icosphere(f"/base/pedestal{i}_end{k}", radius=r,
+                                     color=PEDESTAL_COLOR, position=end)  # fmt: skip
                 continue
             if g.frame < 0:  # fixed to the base: a pedestal on a plate, not a link
                 c, R, length = _box_frame(a, b)
