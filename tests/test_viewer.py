@@ -1235,3 +1235,47 @@ def test_hints_cover_no_control(browser: Any, tmp_path: Path) -> None:
         page.close()
     finally:
         viewer.close()
+
+
+@pytest.mark.filterwarnings("ignore:.*does not match annotation")
+def test_collision_geometry_toggle(caplog: pytest.LogCaptureFixture) -> None:
+    """The *collision* folder shows the robot's collision geometry: the capsules
+    (robot.geometry) or, from a URDF, its own shapes (here the Panda's mesh hulls and the
+    fingers' boxes), each following its link; "off" hides them; a choice the menu does
+    not offer is dropped."""
+    from redundancy.models import load_urdf
+    from redundancy.viewer import RobotViewer, free_port
+    from robot_data import erd_urdf
+
+    caplog.set_level(logging.WARNING, logger="redundancy")
+    catalog = RobotViewer(rd.get_model("panda"), port=free_port(), q0=PANDA_Q0)
+    try:
+        assert tuple(catalog.collision.options) == ("off", "capsules")
+    finally:
+        catalog.close()
+    robot = load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8")
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        viewer.wait_ready()
+        assert tuple(viewer.collision.options) == ("off", "capsules", "exact")
+        assert viewer.scene.collision_nodes("capsules") == []  # made when first shown
+        viewer.collision.value = "capsules"
+        caps = viewer.scene.collision_nodes("capsules")
+        assert len(caps) == len(robot.geometry) and all(node.visible for _, node in caps)
+        q = np.array([0.3, -0.4, 0.2, -1.8, 0.1, 1.5, 0.2])
+        viewer.set_q(q)
+        frames = rd.forward_kinematics(robot, q)
+        for frame, node in caps:
+            F = np.asarray(robot.base) if frame < 0 else frames[frame]
+            np.testing.assert_allclose(node.position, F[:3, 3], atol=1e-6)
+        viewer.collision.value = "exact"
+        exact = viewer.scene.collision_nodes("exact")
+        assert len(exact) == sum(g.exact is not None for g in robot.geometry) > 8
+        assert all(node.visible for _, node in exact) and not any(n.visible for _, n in caps)
+        viewer.collision.value = "bogus"
+        assert any("collision menu" in r.getMessage() for r in caplog.records)
+        assert viewer.collision.value == "exact" and viewer.scene.collision_mode == "exact"
+        viewer.collision.value = "off"
+        assert not any(n.visible for _, n in exact + caps)
+    finally:
+        viewer.close()

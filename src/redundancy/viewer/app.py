@@ -565,6 +565,15 @@ class RobotViewer:
                 else "the drag-follow needs a serial chain (load one with --tip)"
             )
         self._build_posture_tools()
+        with gui.add_folder("collision", expand_by_default=False):
+            modes = self.scene.collision_modes()
+            self.collision = gui.add_dropdown(
+                "geometry", modes, initial_value="off", disabled=len(modes) < 2,
+                hint="show the robot's collision geometry: the capsules the clearance and "
+                "self-collision checks use, or the URDF's own shapes (primitives, meshes' "
+                "convex hulls) that they enclose",
+            )  # fmt: skip
+        self.collision.on_update(self._guard("collision menu", self._on_collision))
         self.page = gui.add_html(PAGE_HTML)
         self._drawn_button = gui.add_button(DRAWN_LABEL)  # hidden; clicked by the page
         self._drawn_button.on_click(self._on_drawn)
@@ -670,6 +679,18 @@ class RobotViewer:
             self._kind = str(kind)
             self._draw()
         _broadcast(self.ellipsoid)
+
+    def _on_collision(self) -> None:
+        """The collision menu changed: show that geometry (one the menu offers)."""
+        with self._lock:
+            mode = self.collision.value
+            if mode not in self.collision.options:
+                self._drop("collision menu", mode,
+                           f"valid: {', '.join(map(str, self.collision.options))}")  # fmt: skip
+                self._set_quietly(self.collision, self.scene.collision_mode)
+                return
+            self.scene.show_collision(str(mode))
+        _broadcast(self.collision)
 
     def _on_law(self) -> None:
         """The law menu changed: follow with that law (one the menu offers)."""

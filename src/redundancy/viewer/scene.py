@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..errors import InputError
 from ..geometry.clearance import clearances
 from ..geometry.shapes import Capsule, Obstacle, Sphere
 from ..robot import Robot
@@ -138,6 +139,56 @@ def _box_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, fl
     return 0.5 * (a + b), R, L
 
 
+#: the collision geometry's colours, by mode, and their opacity
+COLLISION_COLORS = {"capsules": (240, 150, 30), "exact": (150, 60, 200)}
+COLLISION_OPACITY = 0.4
+
+
+def _placed(verts: np.ndarray, faces: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    v = np.asarray(verts, dtype=float) @ T[:3, :3].T + T[:3, 3]
+    return v.astype(np.float32), np.asarray(faces, dtype=np.uint32)
+
+
+def _capsule_mesh(cap: Capsule) -> tuple[np.ndarray, np.ndarray]:
+    """A capsule's surface (vertices (V, 3) in its frame [m], faces (F, 3))."""
+    import trimesh
+
+    a, b = np.asarray(cap.a, float), np.asarray(cap.b, float)
+    c, R, length = _box_frame(a, b)
+    m = trimesh.creation.capsule(height=max(length, 1e-9), radius=float(cap.radius),
+                                 count=[16, 16])  # fmt: skip
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, c
+    return _placed(m.vertices, m.faces, T)
+
+
+def _exact_mesh(g: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The URDF's collision shape of a link geometry as a surface in its frame (a
+    primitive, or a mesh's convex hull); None where it has none."""
+    import trimesh
+
+    ex = g.exact
+    if ex is None:
+        return None
+    pose = np.asarray(ex.pose, dtype=float)
+    try:
+        if ex.kind == "sphere":
+            m = trimesh.creation.icosphere(subdivisions=2, radius=float(ex.size[0]))
+        elif ex.kind == "box":
+            m = trimesh.creation.box(extents=2.0 * np.asarray(ex.size, dtype=float))
+        elif ex.kind == "cylinder":
+            m = trimesh.creation.cylinder(radius=float(ex.size[0]), height=float(ex.size[1]),
+                                          sections=24)  # fmt: skip
+        elif ex.kind == "convex":
+            m = trimesh.convex.convex_hull(np.asarray(ex.vertices, dtype=float).reshape(-1, 3))
+            pose = np.eye(4)
+        else:
+            return None
+    except Exception:  # a hull qhull refuses (flat or tiny): the capsule still shows it
+        return None
+    return _placed(m.vertices, m.faces, pose)
+
+
 #: a visual mesh's colour when neither its file nor its URDF gives one
 VISUAL_COLOR = (210, 210, 215)
 
@@ -221,6 +272,9 @@ class RobotScene:
         self._visual_colors: list[tuple[tuple[int, int, int], ...]] = []
         #: the pedestal boxes drawn for the fixed base geometry (none under a base mesh)
         self.pedestals: list[Any] = []
+        # the collision geometry shown (COLLISION_MODES), its nodes by mode: (frame, node)
+        self._collision_mode = "off"
+        self._collision: dict[str, list[tuple[int, Any]]] = {}
         self._obstacles: list[Any] = []
         self._ellipsoid: Any = None
         self._outline: Any = None
@@ -265,6 +319,8 @@ class RobotScene:
             self.update(*self._last)
         if self._frame_last is not None:
             self.update_frames(self._frame_last)
+        if self._collision_mode != "off":  # chosen before the scene was made
+            self.show_collision(self._collision_mode)
 
     def set_frames(self, names: Sequence[str]) -> None:
         """The named frames that get an ellipsoid of their own (velocity, position rows),
@@ -437,6 +493,70 @@ class RobotScene:
                                position=np.asarray(sh.center))  # fmt: skip
             self._obstacles.append((ob, h))
 
+    # -- collision geometry (robot.geometry) -------------------------------------------
+    def collision_modes(self) -> tuple[str, ...]:
+        """The collision geometry this robot can show: "off", "capsules" (the fast path's
+        shapes, robot.geometry) and, where the URDF gives them, "exact" (its primitives
+        and meshes' convex hulls, which the capsules enclose)."""
+        if not self.robot.geometry:
+            return ("off",)
+        exact = any(g.exact is not None for g in self.robot.geometry)
+        return ("off", "capsules", "exact") if exact else ("off", "capsules")
+
+    @property
+    def collision_mode(self) -> str:
+        """The collision geometry shown ("off", "capsules" or "exact")."""
+        return self._collision_mode
+
+    def collision_nodes(self, mode: str) -> list[tuple[int, Any]]:
+        """(frame, scene handle) of each shape of ``mode`` made so far (each handle a frame
+        node that follows its link, the shape's mesh below it)."""
+        return list(self._collision.get(mode, ()))
+
+    def show_collision(self, mode: str) -> None:
+        """Show the collision geometry ``mode`` (one of :meth:`collision_modes`), hide the
+        other; the nodes are made the first time a mode is shown.
+
+        Raises:
+            InputError: ``mode`` is not one of :meth:`collision_modes`.
+        """
+        modes = self.collision_modes()
+        if mode not in modes:
+            raise InputError(f"collision geometry {mode!r}: valid: {', '.join(modes)}")
+        if mode != "off" and mode not in self._collision and self._built:
+            self._collision[mode] = self._build_collision(mode)
+        for m, nodes in self._collision.items():
+            for _, node in nodes:
+                node.visible = m == mode
+        self._collision_mode = mode
+        if self._last is not None and self._built:
+            self._place_collision(self._last[0])
+
+    def _build_collision(self, mode: str) -> list[tuple[int, Any]]:
+        sc = self.scene
+        out = []
+        color = COLLISION_COLORS[mode]
+        for i, g in enumerate(self.robot.geometry):
+            mesh = _capsule_mesh(g.capsule) if mode == "capsules" else _exact_mesh(g)
+            if mesh is None:
+                continue
+            verts, faces = mesh
+            name = f"/collision/{mode}/{i}"
+            node = sc.add_frame(name, show_axes=False)
+            sc.add_mesh_simple(f"{name}/shape", verts, faces, color=color,
+                               opacity=COLLISION_OPACITY, side="double",
+                               cast_shadow=False)  # fmt: skip
+            out.append((g.frame, node))
+        return out
+
+    def _place_collision(self, frames: np.ndarray) -> None:
+        nodes = self._collision.get(self._collision_mode, ())
+        base = np.asarray(self.robot.base)
+        for frame, node in nodes:
+            F = base if frame < 0 else frames[frame]
+            node.position = F[:3, 3]
+            node.wxyz = wxyz(F[:3, :3])
+
     # -- moved with the posture ------------------------------------------------------
     def update(self, frames: np.ndarray, shape: EllipsoidShape, scale: float,
                color: tuple[int, int, int]) -> None:  # fmt: skip
@@ -459,6 +579,7 @@ class RobotScene:
             F = base if vm.frame < 0 else frames[vm.frame]
             handle.position = F[:3, 3]
             handle.wxyz = wxyz(F[:3, :3])
+        self._place_collision(frames)
         tool = frames[-1, :3, 3]
         axes = np.maximum(scale * shape.semi_axes, 1e-5)
         # a planar ellipse just over the links' plane, towards the camera
