@@ -1279,3 +1279,54 @@ def test_collision_geometry_toggle(caplog: pytest.LogCaptureFixture) -> None:
         assert not any(n.visible for _, n in exact + caps)
     finally:
         viewer.close()
+
+
+@pytest.mark.slow
+def test_each_named_frame_of_a_tree_has_a_target() -> None:
+    """Issue 21 item 6: on TIAGo dual each hand (robot.tips) has its own gizmo. Dragging
+    one moves that hand to its target (to 1 mm) while the other holds its pose (to 1 mm),
+    solved by redundancy.tasks (a frame task per hand, joint position and velocity
+    limits) in the follow thread, within the limits; then the other hand is dragged and
+    the first holds where it went."""
+    from redundancy.models import example_urdf, load_urdf
+    from redundancy.viewer import RobotViewer, free_port
+
+    left, right = "arm_left_tool_link", "arm_right_tool_link"
+    robot = load_urdf(example_urdf("tiago_description/robots/tiago_dual.urdf"), tips=[left, right])
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        assert viewer.wait_ready(timeout=600)
+        assert set(viewer.targets) == {left, right} and viewer.target is viewer.targets[left]
+        for name, handle in viewer.targets.items():  # each gizmo at its frame
+            np.testing.assert_allclose(handle.position, rd.frame_pose(robot, viewer.q, name)[:3, 3],
+                                       atol=1e-9)  # fmt: skip
+        for moved, held, d in (
+            (right, left, [0.05, -0.04, 0.06]),
+            (left, right, [0.04, 0.05, -0.05]),
+        ):
+            start = {f: rd.frame_pose(robot, viewer.q, f) for f in (left, right)}
+            goal = start[moved][:3, 3] + np.array(d)
+            steps = len(viewer.follow_trace)
+            before = viewer.follow_status
+            viewer.set_frame_target(moved, goal)
+            status = _follow_done(viewer, before, timeout=120)
+            assert status.state == "arrived", status.describe()
+            assert "target reached" in status.describe() and held in status.describe()
+            now = {f: rd.frame_pose(robot, viewer.q, f) for f in (left, right)}
+            assert np.linalg.norm(now[moved][:3, 3] - goal) < 1e-3
+            assert np.linalg.norm(now[held][:3, 3] - start[held][:3, 3]) < 1e-3
+            R = now[held][:3, :3] @ start[held][:3, :3].T
+            assert math.acos(min(1.0, 0.5 * (np.trace(R) - 1.0))) < 2e-3  # its orientation too
+            trace = list(viewer.follow_trace)[steps:]
+            assert len(trace) > 3 and _within_limits(robot, trace)
+            np.testing.assert_allclose(viewer.targets[moved].position, goal, atol=1e-9)
+        # a bad target is dropped and the gizmo put back on its goal
+        q = viewer.q.copy()
+        viewer.set_frame_target(right, [math.nan, 0.0, 0.0])
+        time.sleep(0.5)
+        np.testing.assert_array_equal(viewer.q, q)
+        assert np.all(np.isfinite(viewer.targets[right].position))
+        with pytest.raises(rd.InputError, match="no target for frame"):
+            viewer.set_frame_target("base_link", [0.0, 0.0, 1.0])
+    finally:
+        viewer.close()

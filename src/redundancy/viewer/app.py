@@ -63,7 +63,7 @@ from ..robot import Robot
 from ..simulation.result import Result
 from .address import check_listen_host, listen_host, url_host
 from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
-from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
+from .follow import DEFAULT_LAW, Follower, FollowStatus, FramesFollower, follow_laws
 from .page import DRAWN_LABEL, PAGE_HTML
 from .plots import CurvePlot, curve_plot
 from .postures import default_posture
@@ -84,6 +84,8 @@ PREPARING = ("preparing drag-follow… (loading the follow law; a drag made now 
              "once it is ready)")  # fmt: skip
 #: the follow panel's line once it is
 READY = "drag the gizmo at the tool"
+#: the follow panel's line on a tree once the frame tasks are ready
+READY_FRAMES = "drag a frame's gizmo: that frame follows it, the others hold their poses"
 #: what the self-motion slot says until its first plot
 COMPUTING_CURVE = ("computing w along the self-motion (the tool held, the arm moved through "
                    "its null space)…")  # fmt: skip
@@ -306,6 +308,10 @@ class RobotViewer:
         self._follower: Follower | None = (
             None if self._tree else Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
         )
+        # a tree: each named frame has its own target, followed by the tasks package
+        self._frames_follower: FramesFollower | None = (
+            FramesFollower(robot, names) if self._tree and names else None
+        )
         self._ready = threading.Event()
         self._follow_ready = threading.Event()  # the follow law's kernels are loaded
         self._connected = threading.Event()  # a first browser has connected
@@ -464,6 +470,12 @@ class RobotViewer:
                 T = self._poses(self.q)[-1]
                 self._hold = T.copy()
                 self._put_target(T[:3, 3])
+                ff = self._frames_follower
+                if ff is not None:  # every frame holds its pose there, its gizmo on it
+                    ff.hold(self.q)
+                    for name, handle in self.targets.items():
+                        if handle is not self.target:
+                            self._put_target(ff.goal(name)[:3, 3], handle)
             if source != "self-motion":
                 self._null_dir = None
                 self._null_value = 0.0
@@ -547,23 +559,26 @@ class RobotViewer:
                 self.joint_sliders.append(s)
         with gui.add_folder("drag the target"):
             follower = self._follower
-            self.follow = gui.add_checkbox("follow the target", follower is not None,
-                                           disabled=follower is None,
-                                           hint="the arm servoes its tool to the gizmo")  # fmt: skip
+            ff = self._frames_follower
+            can = follower is not None or ff is not None
+            self.follow = gui.add_checkbox(
+                "follow the target", can, disabled=not can,
+                hint="the arm servoes its tool to the gizmo" if ff is None else
+                "the dragged frame follows its gizmo, the other frames hold their poses",
+            )  # fmt: skip
             # the other usable laws are listed by the background preparation
-            name = follower.law if follower is not None else "none (a tree)"
+            name = (follower.law if follower is not None
+                    else "frame tasks" if ff is not None else "none")  # fmt: skip
             self.law = gui.add_dropdown("law", (name,), initial_value=name,
                                         disabled=follower is None,
-                                        hint=_law_hint(name))  # fmt: skip
+                                        hint=_law_hint(name) if ff is None else
+                                        f"{FramesFollower.law}: one QP per step")  # fmt: skip
             if follower is not None:
                 self.law.on_update(self._guard("law menu", self._on_law))
-                self.follow.on_update(self._guard("follow checkbox",
-                                                  lambda: _broadcast(self.follow)))  # fmt: skip
             self.follow_text = gui.add_markdown(
-                PREPARING
-                if follower is not None
-                else "the drag-follow needs a serial chain (load one with --tip)"
+                PREPARING if can else "the drag-follow needs a serial chain or named frames"
             )
+        self.follow.on_update(self._guard("follow checkbox", lambda: _broadcast(self.follow)))
         self._build_posture_tools()
         with gui.add_folder("collision", expand_by_default=False):
             modes = self.scene.collision_modes()
@@ -583,7 +598,23 @@ class RobotViewer:
             "/target", scale=0.09 * max(self._reach(), 0.5), position=T[:3, 3],
             disable_rotations=True,
         )  # fmt: skip
-        self.target.on_update(self._guard("target", self._on_target))
+        #: each named frame's gizmo, by frame name (a tree's; the first is ``target``)
+        self.targets: dict[str, Any] = {}
+        ff = self._frames_follower
+        if ff is None:
+            self.target.on_update(self._guard("target", self._on_target))
+            return
+        ff.hold(self.q)
+        for k, name in enumerate(ff.frames):
+            handle = self.target if k == 0 else self.server.scene.add_transform_controls(
+                f"/targets/{k}", scale=0.09 * max(self._reach(), 0.5),
+                position=ff.goal(name)[:3, 3], disable_rotations=True,
+            )  # fmt: skip
+            self.targets[name] = handle
+            handle.on_update(self._guard(f"target of {name}", self._frame_target_callback(name)))
+
+    def _frame_target_callback(self, name: str) -> Callable[[], None]:
+        return lambda: self._on_frame_target(name)
 
     def _build_posture_tools(self) -> None:
         """The *posture* folder: copy q, copy the tool pose (printed to the server's console
@@ -920,11 +951,13 @@ class RobotViewer:
                 self.follow_text.content = PREPARING
             self._follow_wake.set()
 
-    def _put_target(self, p: np.ndarray) -> None:
-        """Move the gizmo to p (3,) [m]. viser stores a message's position and
-        orientation unchecked; after a malformed one (a wrong length, text) its arrays
-        are replaced with good ones here, or every later move of the gizmo would fail."""
-        impl = getattr(self.target, "_impl", None)
+    def _put_target(self, p: np.ndarray, handle: Any = None) -> None:
+        """Move the gizmo (default: ``target``) to p (3,) [m]. viser stores a message's
+        position and orientation unchecked; after a malformed one (a wrong length, text)
+        its arrays are replaced with good ones here, or every later move of the gizmo
+        would fail."""
+        target = self.target if handle is None else handle
+        impl = getattr(target, "_impl", None)
         for attr, size in (("position", 3), ("wxyz", 4)):
             cur = getattr(impl, attr, None)
             good = (isinstance(cur, np.ndarray) and cur.shape == (size,)
@@ -932,19 +965,54 @@ class RobotViewer:
             if impl is not None and not good:
                 setattr(impl, attr, np.full(size, np.nan))  # differs from any value: re-sent
         if impl is not None and not np.all(np.isfinite(impl.wxyz)):
-            self.target.wxyz = (1.0, 0.0, 0.0, 0.0)
-        self.target.position = np.array(p, dtype=float)
+            target.wxyz = (1.0, 0.0, 0.0, 0.0)
+        target.position = np.array(p, dtype=float)
+
+    def _on_frame_target(self, name: str) -> None:
+        """A tree's gizmo of frame ``name`` was moved: that frame follows it, the others
+        hold (a finite position within :meth:`target_bound`; another is dropped and the
+        gizmo put back)."""
+        ff = self._frames_follower
+        if ff is None:
+            return
+        with self._lock:
+            handle = self.targets[name]
+            raw = handle.position
+            p, why = _checked_position(raw, np.asarray(self.robot.base)[:3, 3], self.target_bound())
+            if why is not None:
+                self._drop(f"target of {name}", raw, why)
+                self._put_target(ff.goal(name)[:3, 3], handle)
+                return
+            if not self.follow.value:
+                return
+            ff.set_target(name, p)
+            self._status = FollowStatus("moving", np.nan, np.nan, 0)
+            if not self._follow_ready.is_set():
+                self.follow_text.content = PREPARING
+            self._follow_wake.set()
+
+    def set_frame_target(self, name: str, position: npt.ArrayLike) -> None:
+        """Put the gizmo of frame ``name`` at ``position`` (3,) [m], as a drag does: that
+        frame follows it, the others hold their poses (a tree's named frames only)."""
+        if name not in self.targets:
+            raise InputError(f"no target for frame {name!r}; the frames with targets: "
+                             f"{', '.join(self.targets) or 'none (a serial chain)'}")  # fmt: skip
+        self.targets[name].position = np.array(position, dtype=float)
+        self._on_frame_target(name)
 
     def _follower_stop(self) -> None:
         if self._follower is not None:
             self._follower.clear()
+        if self._frames_follower is not None:
+            self._frames_follower.clear()
 
     def _follow_loop(self) -> None:
         """The drag-follow thread: steps towards the goal while there is one. It outlives
         any exception of a step (logged; that follow ends "failed", the next drag starts
         a new one)."""
         follower = self._follower
-        if follower is None:
+        ff = self._frames_follower
+        if follower is None and ff is None:
             return
         while not self._closed:
             self._follow_wake.wait(0.5)
@@ -959,10 +1027,14 @@ class RobotViewer:
                     log.warning("viewer: a drag-follow step failed: %s: %s",
                                 type(exc).__name__, exc)  # fmt: skip
                     with self._lock:
-                        goal = follower.goal
-                        follower.clear()
-                        err = math.nan if goal is None else float(
-                            np.linalg.norm(goal[:3, 3] - self.tool_position))  # fmt: skip
+                        err = math.nan
+                        if follower is not None:
+                            goal = follower.goal
+                            follower.clear()
+                            if goal is not None:
+                                err = float(np.linalg.norm(goal[:3, 3] - self.tool_position))
+                        if ff is not None:
+                            ff.clear()
                         self._status = FollowStatus("failed", err, math.nan, 0)
                         self.follow_text.content = self._status.describe()
                     break
@@ -970,10 +1042,12 @@ class RobotViewer:
 
     def _follow_step(self) -> bool:
         """One call of the follower and the redraw; whether the follow goes on."""
-        follower = self._follower
+        follower: Follower | FramesFollower | None = self._follower
         with self._lock:
             if follower is None or follower.goal is None:
-                return False
+                follower = self._frames_follower
+                if follower is None or follower.active is None:
+                    return False
             q, status = follower.advance(self.q, trace=self.follow_trace)
             self._status = status
             self.show(q, source="drag")
@@ -1082,6 +1156,15 @@ class RobotViewer:
             follower = self._follower
             if not self._closed and follower is not None:
                 self._list_laws(q)
+            ff = self._frames_follower
+            if not self._closed and ff is not None:
+                ff.warm(q)
+                log.debug("frame tasks ready")
+                with self._lock:
+                    self._follow_ready.set()
+                    if ff.active is None:
+                        self.follow_text.content = READY_FRAMES
+                    self._follow_wake.set()  # a drag made while they were loading
             if not self._closed and follower is not None:
                 follower.warm(q)
                 log.debug("follow law %s ready", follower.law)

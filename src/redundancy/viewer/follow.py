@@ -27,6 +27,7 @@ from the best posture and from the follow's start) tells the two cases apart:
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import MutableSequence, Sequence
 from dataclasses import dataclass
@@ -39,7 +40,7 @@ from ..control.base import Controller
 from ..control.reach import ReachSettings, reach
 from ..control.reach_kernels import servo_command
 from ..control.registry import law_names, make_controller
-from ..errors import InputError, RedundancyError
+from ..errors import InputError, NumericalError, RedundancyError
 from ..kinematics import forward_kinematics, tool_pose
 from ..robot import Robot
 
@@ -48,6 +49,7 @@ __all__ = [
     "FollowSettings",
     "FollowStatus",
     "Follower",
+    "FramesFollower",
     "bounded_ik",
     "follow_laws",
     "pose_error",
@@ -119,6 +121,8 @@ class FollowStatus:
         tolerance: the arrival tolerance, sum of the task's |e| [m + rad].
         law: the law followed with.
         ik_reaches: whether the bounded IK search got within the tolerance.
+        frames: on a tree, per named frame (name, position error [m], rotation error
+            [rad]) to its goal (the dragged frame's target, the others' held poses).
     """
 
     state: str
@@ -130,9 +134,12 @@ class FollowStatus:
     tolerance: float = math.nan
     law: str = ""
     ik_reaches: bool = False
+    frames: tuple[tuple[str, float, float], ...] = ()
 
     def describe(self) -> str:
         """One line for the panel."""
+        if self.frames:
+            return self._describe_frames()
         mm = 1000.0 * self.position_error
         deg = math.degrees(self.rotation_error)
         limits = (f"; at their limits: {', '.join(self.at_limits)}" if self.at_limits
@@ -155,6 +162,23 @@ class FollowStatus:
         if self.state == "failed":
             return f"the law gave no finite step here; the tool stopped {mm:.1f} mm from the target"
         return f"following: {mm:.1f} mm to go"
+
+    def _describe_frames(self) -> str:
+        """The line for a tree's frames: the dragged frame (the first) and the others held."""
+        name, pos, rot = self.frames[0]
+        mm, deg = 1000.0 * pos, math.degrees(rot)
+        others = self.frames[1:]
+        held = (f"; the others held within {1000.0 * max(p for _, p, _ in others):.2f} mm "
+                f"({', '.join(n for n, _, _ in others)})" if others else "")  # fmt: skip
+        limits = f"; at their limits: {', '.join(self.at_limits)}" if self.at_limits else ""
+        if self.state == "arrived":
+            return f"target reached: {name} {mm:.2f} mm, {deg:.2f}° from it{held}"
+        if self.state == "stalled":
+            return (f"**stalled at {mm:.1f} mm**: {name} stops short (the joint limits, or "
+                    f"the other frames held){held}{limits}")  # fmt: skip
+        if self.state == "failed":
+            return f"the frame tasks gave no step here; {name} stopped {mm:.1f} mm from its target"
+        return f"following: {name} {mm:.1f} mm to go{held}"
 
 
 def pose_error(robot: Robot, q: npt.ArrayLike, goal: np.ndarray) -> tuple[float, np.ndarray]:
@@ -384,3 +408,178 @@ class Follower:
             return best, self._status("failed", best)
         return q_end, FollowStatus("moving", res.position_error, res.rotation_error,
                                    self._steps, law=self.law)  # fmt: skip
+
+
+class FramesFollower:
+    """The drag-follow of a tree's named frames: each frame has a goal pose; a drag moves one
+    frame's goal, and every step solves one QP of :mod:`redundancy.tasks` (a
+    :class:`~redundancy.tasks.FrameTask` per frame, full pose, plus a small damping task,
+    under :class:`~redundancy.tasks.JointPositionLimit` and
+    :class:`~redundancy.tasks.VelocityLimit`), so the dragged frame moves while the others
+    hold their poses.
+
+    Args:
+        robot: the robot (a tree or a chain).
+        frames: the frames that have a goal (at least one).
+        dt: step [s]; gain: the tasks' gain [1/s] (each step removes gain x dt of the error).
+        steps: QP steps per :meth:`advance`.
+        tolerance: arrival when every frame's position + rotation error is below this
+            [m + rad].
+        stall_steps: steps over which the largest error must fall by ``stall_gain`` [m + rad]
+            for the follow to go on.
+    """
+
+    law = "frame tasks + joint position and velocity limits (redundancy.tasks)"
+
+    def __init__(
+        self,
+        robot: Robot,
+        frames: Sequence[str],
+        *,
+        dt: float = 0.05,
+        gain: float = 2.0,
+        steps: int = 4,
+        tolerance: float = 2e-4,
+        stall_steps: int = 60,
+        stall_gain: float = 1e-5,
+        damping: float = 1e-4,
+    ) -> None:
+        from ..tasks import DampingTask, FrameTask, JointPositionLimit, VelocityLimit
+
+        if not frames:
+            raise InputError("a frames follower needs at least one frame")
+        for name in frames:
+            robot.frame(name)  # an unknown frame is refused with the list of frames
+        if not gain * dt <= 1:
+            raise InputError(f"gain x dt must be <= 1, got {gain} x {dt}")
+        self.robot = robot
+        self.frames = tuple(frames)
+        self.dt, self.steps, self.tolerance = float(dt), int(steps), float(tolerance)
+        self.stall_steps, self.stall_gain = int(stall_steps), float(stall_gain)
+        self._tasks = [FrameTask(f, np.eye(4), gain=gain * dt) for f in self.frames]
+        self._damping = DampingTask(damping)
+        self._limits: list[Any] = [JointPositionLimit(robot)]
+        # a robot without velocity limits: the position limits only
+        with contextlib.suppress(InputError):
+            self._limits.append(VelocityLimit(robot))
+        self._active: str | None = None
+        self._reset()
+
+    def _reset(self) -> None:
+        self._steps = 0
+        self._best = math.inf
+        self._best_step = 0
+        self._best_q: np.ndarray | None = None
+        self._qdot = np.zeros(self.robot.n)
+
+    def hold(self, q: npt.ArrayLike) -> None:
+        """Every frame's goal becomes its pose at q (n,); no follow is active."""
+        from ..kinematics import frame_poses
+
+        x = self.robot.check_q(q, batch=False)
+        poses = frame_poses(self.robot, x, list(self.frames))
+        for task, T in zip(self._tasks, poses, strict=True):
+            task.set_target(T)
+        self._active = None
+
+    def goal(self, frame: str) -> np.ndarray:
+        """The goal pose (4, 4) of ``frame``."""
+        return np.array(self._tasks[self._index(frame)].target)
+
+    def _index(self, frame: str) -> int:
+        try:
+            return self.frames.index(frame)
+        except ValueError:
+            raise InputError(f"no target for frame {frame!r}; the frames with targets: "
+                             f"{', '.join(self.frames)}") from None  # fmt: skip
+
+    def set_target(self, frame: str, position: npt.ArrayLike) -> None:
+        """Move ``frame``'s goal to ``position`` (3,) [m], its orientation kept; the other
+        frames keep their goals. The follow starts over, for that frame.
+
+        Raises:
+            InputError: an unknown frame, or a position that is not 3 finite numbers.
+        """
+        k = self._index(frame)
+        p = np.array(position, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise InputError(f"a frame's target is 3 finite numbers, got {position!r}")
+        T = self.goal(frame)
+        T[:3, 3] = p
+        self._tasks[k].set_target(T)
+        self._active = frame
+        self._reset()
+
+    @property
+    def active(self) -> str | None:
+        """The frame being followed (None: no follow)."""
+        return self._active
+
+    def clear(self) -> None:
+        """The follow stops (the goals are kept)."""
+        self._active = None
+
+    def errors(self, q: npt.ArrayLike) -> list[tuple[str, float, float]]:
+        """Per frame (name, position error [m], rotation error [rad]) to its goal at q."""
+        from ..kinematics import frame_poses
+        from ..tasks.frame import rotation_log
+
+        poses = frame_poses(self.robot, np.asarray(q, dtype=float), list(self.frames))
+        out = []
+        for task, P in zip(self._tasks, poses, strict=True):
+            G = task.target
+            out.append((task.frame, float(np.linalg.norm(P[:3, 3] - G[:3, 3])),
+                        float(np.linalg.norm(rotation_log(P[:3, :3] @ G[:3, :3].T)))))  # fmt: skip
+        return out
+
+    def warm(self, q: npt.ArrayLike) -> None:
+        """One solve at q (loads the tasks' compiled kernels and the QP solver)."""
+        from ..tasks import solve_ik
+
+        x = self.robot.check_q(q, batch=False)
+        self.hold(x)
+        solve_ik(self.robot, x, [*self._tasks, self._damping], self._limits, dt=self.dt)
+
+    def _status(self, state: str, q: np.ndarray) -> FollowStatus:
+        errs = self.errors(q)
+        k = self.frames.index(self._active) if self._active in self.frames else 0
+        ordered = (errs[k], *errs[:k], *errs[k + 1 :])
+        r, band = self.robot, 1e-3
+        at = (q <= r.lower + band) | (q >= r.upper - band)
+        names = tuple(j.name for j, a in zip(r.joints, at, strict=True) if a)
+        return FollowStatus(state, ordered[0][1], ordered[0][2], self._steps, names,
+                            tolerance=self.tolerance, law=self.law, frames=ordered)  # fmt: skip
+
+    def advance(
+        self, q: npt.ArrayLike, trace: MutableSequence[np.ndarray] | None = None
+    ) -> tuple[np.ndarray, FollowStatus]:
+        """Up to ``steps`` QP steps from q (n,) (q kept within the joint limits); the new q
+        and the status ("moving", "arrived", "stalled" or "failed")."""
+        from ..tasks import solve_ik
+
+        if self._active is None:
+            raise InputError("the frames follower has no target: call set_target first")
+        r = self.robot
+        x = r.check_q(q, batch=False).copy()
+        tasks = [*self._tasks, self._damping]
+        for _ in range(self.steps):
+            try:
+                qdot = solve_ik(r, x, tasks, self._limits, dt=self.dt)
+            except NumericalError:
+                best = self._best_q if self._best_q is not None else x
+                return best, self._status("failed", best)
+            x = np.clip(x + qdot * self.dt, r.lower, r.upper)
+            self._steps += 1
+            if trace is not None:
+                trace.append(x.copy())
+            err = max(p + a for _, p, a in self.errors(x))
+            if err < self._best:
+                if err < self._best - self.stall_gain:
+                    self._best_step = self._steps
+                self._best, self._best_q = err, x.copy()
+            if err < self.tolerance:
+                return x, self._status("arrived", x)
+        if self._steps - self._best_step >= self.stall_steps:
+            best = self._best_q if self._best_q is not None else x
+            return best, self._status("stalled", best)
+        return x, self._status("moving", x)
