@@ -1330,3 +1330,41 @@ def test_each_named_frame_of_a_tree_has_a_target() -> None:
             viewer.set_frame_target("base_link", [0.0, 0.0, 1.0])
     finally:
         viewer.close()
+
+
+@pytest.mark.slow
+def test_copy_buttons_fill_the_clipboard(browser: Any) -> None:
+    """Before: "copy q" and "copy tool pose" only printed the line and showed it in a box
+    (viser 1.1.1, the newest on PyPI, gives the server no clipboard). Now the page's script
+    puts the line the server shows into the page's clipboard, each time (the same line
+    twice too)."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    context = browser.new_context(viewport=VIEWPORT,
+                                  permissions=["clipboard-read", "clipboard-write"])  # fmt: skip
+    try:
+        page = context.new_page()
+        page.goto(viewer.url)
+        page.get_by_text("condition number").first.wait_for(timeout=60_000)
+        page.get_by_text("posture", exact=True).first.click()
+        clipboard = "() => navigator.clipboard.readText()"
+        for button, prefix in (
+            ("copy q", "q = ["),
+            ("copy tool pose", "T = ["),
+            ("copy q", "q = ["),
+        ):
+            page.evaluate("() => navigator.clipboard.writeText('')")
+            page.get_by_role("button", name=button).click()
+            _wait(lambda prefix=prefix: page.evaluate(clipboard).startswith(prefix), timeout=15,
+                  what=f"{button} in the clipboard")  # fmt: skip
+            assert page.evaluate(clipboard) == viewer.copied.value
+        line = page.evaluate(clipboard)
+        np.testing.assert_allclose(
+            [float(v) for v in line.split("[", 1)[1].rstrip("]").split(",")], PANDA_Q0
+        )
+        page.close()
+    finally:
+        context.close()
+        viewer.close()

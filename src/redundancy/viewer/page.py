@@ -1,7 +1,7 @@
 """What the viewer adds to viser's page: slider names for screen readers, keys, widths,
 and a report that the panel has been drawn.
 
-viser 1.1 has no option for four things the viewer needs, so the panel
+viser 1.1 has no option for five things the viewer needs, so the panel
 carries one small HTML element (:data:`PAGE_HTML`, added with
 ``gui.add_html``) with a style sheet and a script. Once per page:
 
@@ -11,7 +11,9 @@ carries one small HTML element (:data:`PAGE_HTML`, added with
   event stops at the page body, before viser's camera listener on the
   document, which would also orbit the camera;
 - the number box beside each slider is wide enough for a value such as
-  -2.55395 (viser fixes it at 3 rem, which clips it).
+  -2.55395 (viser fixes it at 3 rem, which clips it);
+- "copy q" and "copy tool pose" put the line the server shows in the page's
+  clipboard (viser gives the server no access to it).
 
 Each time the panel is built (a first load, a reconnection), once the browser
 has painted it (two animation frames later), the script clicks the panel's one
@@ -30,6 +32,31 @@ __all__ = ["DRAWN_LABEL", "PAGE_HTML"]
 
 #: the label of the hidden button the page clicks once it has drawn the panel
 DRAWN_LABEL = ""
+
+# "copy q" and "copy tool pose": once the server has put the line in the "copied" box
+# (starting "q = [" or "T = ["; or 1.5 s after the click, the box unchanged when the same
+# line is copied again), the page writes it to the clipboard: the Clipboard API in a
+# secure context (loopback), else a selected text area and execCommand('copy'), both
+# within the click's user activation. window.__redundancyCopied holds the last line.
+_COPY = (
+    "function copiedBox(){var l=[...document.querySelectorAll('label')].find(function(e){"
+    "return e.textContent.trim()==='copied';});var e=l;"
+    "while(e&&!(e.querySelector&&e.querySelector('input')))e=e.parentElement;"
+    "return e?e.querySelector('input'):null;}"
+    "function put(v){window.__redundancyCopied=v;function old(){var a=document.createElement"
+    "('textarea');a.value=v;a.style.position='fixed';a.style.opacity='0';"
+    "document.body.appendChild(a);a.select();try{document.execCommand('copy');}catch(e){}"
+    "a.remove();}"
+    "if(navigator.clipboard&&window.isSecureContext)navigator.clipboard.writeText(v)"
+    ".catch(old);else old();}"
+    "document.addEventListener('click',function(ev){var b=ev.target&&ev.target.closest&&"
+    "ev.target.closest('button');if(!b)return;var t=b.textContent.trim();"
+    "var pre=t==='copy q'?'q = [':t==='copy tool pose'?'T = [':null;if(!pre)return;"
+    "var bx=copiedBox(),before=bx?bx.value:'',t0=performance.now();"
+    "(function poll(){var x=copiedBox(),v=x?x.value:'',late=performance.now()-t0>1500;"
+    "if(v.indexOf(pre)===0&&(v!==before||late))put(v);"
+    "else if(!late)setTimeout(poll,30);})();},true);"
+)
 
 _SCRIPT = (
     "(function(){function drawn(k){var b=null;"
@@ -50,7 +77,8 @@ _SCRIPT = (
     "new MutationObserver(name).observe(document.body,{childList:true,subtree:true});name();"
     "document.body.addEventListener('keydown',function(ev){var t=ev.target;"
     "if(t&&t.getAttribute&&t.getAttribute('role')==='slider'&&ev.key.indexOf('Arrow')===0)"
-    "ev.stopPropagation();});})();"
+    "ev.stopPropagation();});"
+    f"{_COPY}}})();"
 )
 
 # a 1 x 1 transparent GIF whose onload runs the script (a <script> element put in
