@@ -253,6 +253,8 @@ class RobotViewer:
         started: seconds from the constructor's start to the panel queued for the
             browser (the scene is sent once a browser has drawn the panel).
         follow_trace: every posture the drag-follow stepped through (for checks).
+        targets: on a tree, each named frame's gizmo by frame name (empty on a chain,
+            whose one gizmo is ``target``).
     """
 
     def __init__(
@@ -277,8 +279,10 @@ class RobotViewer:
 
         ``frames`` names frames that get a velocity ellipsoid of their own (position rows of
         their Jacobian). A tree is shown with its joint sliders, links and these ellipsoids
-        (default: its tips), the main ellipsoid at the first of them; the drag-follow and the
-        self-motion, which need a serial chain, are off there.
+        (default: its tips), the main ellipsoid at the first of them, and a gizmo per frame
+        (:attr:`targets`): dragging one moves that frame while the others hold their poses
+        (:class:`~redundancy.viewer.follow.FramesFollower`); the self-motion, which needs a
+        serial chain, is off there.
         """
         t0 = time.perf_counter()
         try:
