@@ -219,14 +219,15 @@ def _shown(value: object) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def _broadcast(handle: Any) -> None:
-    """Send a control's value as the server holds it to every tab, the one that changed it
-    too: the server's state wins.
+#: seconds without a change to a control before every tab is sent its value [s]
+SETTLE = 0.25
+#: two tabs changing one control this close in time [s] may disagree on it after
+CONFLICT = 2.0
 
-    viser sends a value a tab changed to the other tabs only, and skips a value set again
-    unchanged; so two tabs moving one slider at once each kept the value they sent last
-    (0.304 against 0.302) while the server held one of them (issue 25).
-    """
+
+def _send_value(handle: Any) -> None:
+    """Send a control's value as the server holds it to every tab, the one that changed it
+    too."""
     from viser._messages import GuiUpdateMessage
 
     impl = getattr(handle, "_impl", None)
@@ -235,6 +236,67 @@ def _broadcast(handle: Any) -> None:
     impl.gui_api._websock_interface.queue_message(
         GuiUpdateMessage(impl.uuid, {"value": impl.value})
     )
+
+
+class _Settle:
+    """Tabs stay in agreement: the server's state wins and every tab shows it.
+
+    viser sends a value a tab changed to the other tabs only, and skips a value set again
+    unchanged; so two tabs moving one slider at once each kept the value they sent last
+    (0.304 against 0.302) while the server held one of them (issue 25). Each control
+    changed by two tabs within :data:`CONFLICT` s is sent, as the server holds it, to every
+    tab once the controls have been quiet for :data:`SETTLE` s (at once, or after a change
+    from one tab alone, it would overwrite the keys that tab is still pressing, or a number
+    half typed, with a stale echo; a value the server changes itself, viser sends to every
+    tab).
+    """
+
+    def __init__(self, delay: float = SETTLE) -> None:
+        self._delay = delay
+        self._pending: dict[int, Any] = {}
+        self._last: dict[int, tuple[object, float]] = {}  # the last tab to change each
+        self._due = 0.0
+        self._cv = threading.Condition()
+        self._closed = False
+        self.thread = threading.Thread(target=self._run, name="viewer tabs", daemon=True)
+        self.thread.start()
+
+    def touch(self, handle: Any, client: object) -> None:
+        """The tab ``client`` changed the control ``handle``."""
+        impl = getattr(handle, "_impl", None)
+        if getattr(impl, "gui_api", None) is None or getattr(impl, "is_button", True):
+            return  # a button, or a scene node (a gizmo): nothing to agree on
+        now = time.monotonic()
+        with self._cv:
+            last, when = self._last.get(id(handle), (client, -math.inf))
+            self._last[id(handle)] = (client, now)
+            # another tab changed it a moment ago (perhaps before the last settle): the two
+            # may each show their own value, so every tab is sent the server's
+            if last != client and now - when < CONFLICT:
+                self._pending[id(handle)] = handle
+            if self._pending:
+                self._due = now + self._delay
+                self._cv.notify()
+
+    def close(self) -> None:
+        with self._cv:
+            self._closed = True
+            self._cv.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._closed and (not self._pending or time.monotonic() < self._due):
+                    wait = None if not self._pending else max(self._due - time.monotonic(), 0.0)
+                    self._cv.wait(wait)
+                if self._closed:
+                    return
+                pending, self._pending = list(self._pending.values()), {}
+            for h in pending:
+                try:
+                    _send_value(h)
+                except Exception as exc:  # a control removed meanwhile: the next one
+                    log.debug("a control's value was not sent: %s: %s", type(exc).__name__, exc)
 
 
 def _swatch(color: tuple[int, int, int]) -> str:
@@ -360,6 +422,7 @@ class RobotViewer:
         self._curve: CurvePlot | None = None
         self._curve_q: np.ndarray | None = None
         self._curves = _Latest("self-motion curve")
+        self._settle = _Settle()
         self._follow_wake = threading.Event()
         self._closed = False
         self._status: FollowStatus | None = None
@@ -582,7 +645,8 @@ class RobotViewer:
             self.follow_text = gui.add_markdown(
                 PREPARING if can else "the drag-follow needs a serial chain or named frames"
             )
-        self.follow.on_update(self._guard("follow checkbox", lambda: _broadcast(self.follow)))
+        # the checkbox has no action; its guard keeps the tabs in agreement on it
+        self.follow.on_update(self._guard("follow checkbox", lambda: None))
         self._build_posture_tools()
         with gui.add_folder("collision", expand_by_default=False):
             modes = self.scene.collision_modes()
@@ -694,12 +758,15 @@ class RobotViewer:
     def _guard(self, what: str, action: Callable[[], object]) -> Callable[[object], None]:
         """A viser callback that runs ``action`` and logs (does not raise) what fails."""
 
-        def callback(_event: object) -> None:
+        def callback(event: object) -> None:
             try:
                 action()
             except Exception as exc:  # a message must never break the viewer
                 log.warning("viewer: the %s's message failed: %s: %s", what,
                             type(exc).__name__, exc)  # fmt: skip
+            client = getattr(event, "client_id", None)
+            if client is not None:  # a tab's change: the tabs must agree on it
+                self._settle.touch(getattr(event, "target", None), client)
 
         return callback
 
@@ -713,7 +780,6 @@ class RobotViewer:
                 return
             self._kind = str(kind)
             self._draw()
-        _broadcast(self.ellipsoid)
 
     def _on_collision(self) -> None:
         """The collision menu changed: show that geometry (one the menu offers)."""
@@ -725,7 +791,6 @@ class RobotViewer:
                 self._set_quietly(self.collision, self.scene.collision_mode)
                 return
             self.scene.show_collision(str(mode))
-        _broadcast(self.collision)
 
     def _on_law(self) -> None:
         """The law menu changed: follow with that law (one the menu offers)."""
@@ -747,27 +812,21 @@ class RobotViewer:
                 self._set_quietly(self.law, follower.law)
                 return
             self.law.hint = _law_hint(str(law))
-        _broadcast(self.law)
 
     def _set_quietly(self, handle: Any, value: float | str) -> None:
-        """Set a control without running its callback; every tab shows the value."""
         self._updating = True
         try:
             handle.value = value
         finally:
             self._updating = False
-        _broadcast(handle)
 
     def _sync_sliders(self) -> None:
-        """Set the joint sliders and the self-motion slider to the state held, in every tab."""
         self._updating = True
         try:
             for s, v in zip(self.joint_sliders, self.q, strict=True):
                 s.value = round(float(np.clip(v, s.min, s.max)), 4)  # type: ignore[misc]
         finally:
             self._updating = False
-        for s in (*self.joint_sliders, self.null_slider):
-            _broadcast(s)
 
     def _on_joint(self, i: int, value: object) -> None:
         """Joint slider i moved to ``value``, or it was typed into its box: a finite value
@@ -1258,6 +1317,7 @@ class RobotViewer:
         self._closed = True
         self._follow_wake.set()
         self._curves.close()
+        self._settle.close()
         self._connected.set()  # the preparation stops waiting for a browser
         self._drawn.set()
         self._scene_drawn.set()
@@ -1265,7 +1325,7 @@ class RobotViewer:
         if hasattr(self, "_replay_state"):
             self._replay_state["closed"] = True
         deadline = time.monotonic() + wait
-        threads = [*self._threads, self._curves.thread]
+        threads = [*self._threads, self._curves.thread, self._settle.thread]
         for th in threads:
             th.join(timeout=max(0.0, deadline - time.monotonic()))
         self.server.stop()
