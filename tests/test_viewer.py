@@ -289,7 +289,9 @@ def test_replay_plots_change_and_the_panel_fits(browser: Any) -> None:
     from redundancy.viewer import RobotViewer, free_port
 
     sc = rd.get_scenario("yoshikawa-fig3")
-    run = sc.run("manipulability", duration=4.0)
+    # 12 s, so that the replay does not wrap round to t = 0 before the pause is clicked:
+    # on this loaded machine that click took 3.4-5.3 s while the page redraws each frame
+    run = sc.run("manipulability", duration=12.0)
     viewer = RobotViewer(sc.robot(), port=free_port(), q0=sc.q0)
     try:
         viewer.replay(run)
