@@ -289,7 +289,9 @@ def test_replay_plots_change_and_the_panel_fits(browser: Any) -> None:
     from redundancy.viewer import RobotViewer, free_port
 
     sc = rd.get_scenario("yoshikawa-fig3")
-    run = sc.run("manipulability", duration=4.0)
+    # 12 s, so that the replay does not wrap round to t = 0 before the pause is clicked:
+    # on this loaded machine that click took 3.4-5.3 s while the page redraws each frame
+    run = sc.run("manipulability", duration=12.0)
     viewer = RobotViewer(sc.robot(), port=free_port(), q0=sc.q0)
     try:
         viewer.replay(run)
@@ -636,8 +638,30 @@ def test_urdf_visual_meshes_follow_their_frames() -> None:
         for vm, handle in handles:
             F = np.asarray(robot.base) if vm.frame < 0 else frames[vm.frame]
             np.testing.assert_allclose(handle.position, F[:3, 3], atol=1e-6)
+        # issue 25: the meshes' own colours (the Panda's white shells, dark joint caps),
+        # and no pedestal slab over link 0, whose own mesh is drawn
+        colours = {c for parts in viewer.scene.visual_colors for c in parts}
+        assert {(255, 255, 255), (64, 64, 64)} <= colours
+        assert viewer.scene.pedestals == []
     finally:
         viewer.close()
+
+
+def test_urdf_material_colours() -> None:
+    """A URDF's <material> colours (TIAGo dual's, given by name) are read with its visuals,
+    and the viewer draws each visual in its own (the wheels dark, the base white)."""
+    from redundancy.models import load_urdf
+    from redundancy.viewer.scene import coloured_parts
+    from robot_data import erd_urdf
+
+    robot = load_urdf(erd_urdf("tiago_description/robots/tiago_dual.urdf"))
+    by_name = {vm.name: vm for vm in robot.visuals}
+    assert by_name["wheel_left_link"].rgba == (0.1, 0.1, 0.1, 1.0)
+    assert by_name["base_link"].rgba == (1.0, 1.0, 1.0, 1.0)
+    parts = coloured_parts(by_name["wheel_left_link"])
+    assert parts and {p[2] for p in parts} == {(26, 26, 26)}
+    verts = parts[0][0]
+    assert verts.shape[1] == 3 and np.all(np.isfinite(verts))
 
 
 def test_replay_follows_the_time_slider() -> None:
@@ -1117,3 +1141,232 @@ def test_follower_refuses_a_goal_that_is_not_a_pose() -> None:
         with pytest.raises(rd.InputError, match="goal"):
             f.set_goal(bad)
         np.testing.assert_array_equal(f.goal, T)  # the follow goes on as it was
+
+
+# -- two tabs -------------------------------------------------------------------------
+@pytest.mark.slow
+def test_two_tabs_agree(browser: Any) -> None:
+    """Before: two tabs pressing arrow keys on the same slider at once drifted apart
+    (0.304 against 0.302) and stayed apart, as each tab kept the value it sent last while
+    the server had taken the other's. Now the server's state wins: after both tabs pressed,
+    every tab's box shows the joint value the viewer holds, and so do the other controls."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        a = _open(browser, viewer)
+        b = browser.new_page(viewport=VIEWPORT)
+        b.goto(viewer.url)
+        b.get_by_text("condition number").first.wait_for(timeout=60_000)
+        name = panda.joints[0].name
+        for page in (a, b):
+            page.get_by_role("slider", name=name).focus()
+        for k in range(30):  # both tabs at once: no wait between the two key presses
+            a.keyboard.press("ArrowRight")
+            b.keyboard.press("ArrowRight" if k % 3 else "ArrowLeft")
+        a.wait_for_timeout(1500)
+
+        def shown(page: Any) -> float:
+            return float(_number_box(page, name).input_value())
+
+        _wait(lambda: abs(shown(a) - shown(b)) < 1e-9 and abs(shown(a) - viewer.q[0]) < 1e-4,
+              timeout=20, what="both tabs at the viewer's value")  # fmt: skip
+        assert abs(viewer.q[0] - PANDA_Q0[0]) > 0.005  # the keys moved the joint
+        assert viewer.joint_sliders[0].value == pytest.approx(viewer.q[0], abs=1e-4)
+        a.close()
+        b.close()
+    finally:
+        viewer.close()
+
+
+def _overlap(a: Any, b: Any) -> bool:
+    """Whether two bounding boxes (playwright's dicts) overlap."""
+    return bool(a["x"] < b["x"] + b["width"] and b["x"] < a["x"] + a["width"]
+                and a["y"] < b["y"] + b["height"] and b["y"] < a["y"] + a["height"])  # fmt: skip
+
+
+@pytest.mark.slow
+def test_hints_cover_no_control(browser: Any, tmp_path: Path) -> None:
+    """Before: the law menu's hint covered the follow checkbox above it, and the
+    self-motion slider's bubble the ellipsoid menu. Now a hint shows beside the panel,
+    level with its control, and a dragged slider draws no bubble (its box has the value)."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    try:
+        page = _open(browser, viewer)
+        close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice
+        for k in range(close.count()):
+            close.nth(k).click()
+        panel = page.get_by_text("condition number").first.bounding_box()
+        checkbox = page.get_by_text("follow the target").first.bounding_box()
+        menu = page.get_by_text("ellipsoid", exact=True).first.bounding_box()
+        tip = page.locator(".mantine-Tooltip-tooltip")
+        law = page.get_by_text("law", exact=True).first
+        law_row = law.locator("xpath=ancestor::*[.//input][1]").first
+        law_row.hover()
+        tip.first.wait_for(state="visible", timeout=10_000)
+        box = tip.first.bounding_box()
+        assert box is not None and checkbox is not None and panel is not None
+        assert not _overlap(box, checkbox), (box, checkbox)
+        assert box["x"] + box["width"] <= panel["x"]  # beside the panel, over the 3-D view
+        row = law_row.bounding_box()
+        assert box["y"] < row["y"] + row["height"] and row["y"] < box["y"] + box["height"]
+        assert box["y"] + box["height"] <= VIEWPORT["height"]  # level with its row, in view
+        page.wait_for_timeout(300)
+        _shot(page, tmp_path / "hint.png")
+        if os.environ.get("REDUNDANCY_README_SHOT"):
+            shutil.copy(tmp_path / "hint.png", ROOT / "docs" / "images" / "viewer-hint.png")
+        page.mouse.move(300, 300)
+        tip.first.wait_for(state="hidden", timeout=10_000)
+        # the self-motion slider: its hint on hover, then its thumb dragged
+        thumb = page.get_by_role("slider", name="self-motion")
+        thumb.hover()
+        tip.first.wait_for(state="visible", timeout=10_000)
+        box = tip.first.bounding_box()
+        assert box is not None and menu is not None and not _overlap(box, menu), (box, menu)
+        t = thumb.bounding_box()
+        page.mouse.move(t["x"] + t["width"] / 2, t["y"] + t["height"] / 2)
+        page.mouse.down()
+        page.mouse.move(t["x"] + t["width"] / 2 + 20, t["y"] + t["height"] / 2, steps=5)
+        bubbles = page.locator(".mantine-Slider-label")
+        assert all(not bubbles.nth(i).is_visible() for i in range(bubbles.count()))
+        page.mouse.up()
+        page.close()
+    finally:
+        viewer.close()
+
+
+@pytest.mark.filterwarnings("ignore:.*does not match annotation")
+def test_collision_geometry_toggle(caplog: pytest.LogCaptureFixture) -> None:
+    """The *collision* folder shows the robot's collision geometry: the capsules
+    (robot.geometry) or, from a URDF, its own shapes (here the Panda's mesh hulls and the
+    fingers' boxes), each following its link; "off" hides them; a choice the menu does
+    not offer is dropped."""
+    from redundancy.models import load_urdf
+    from redundancy.viewer import RobotViewer, free_port
+    from robot_data import erd_urdf
+
+    caplog.set_level(logging.WARNING, logger="redundancy")
+    catalog = RobotViewer(rd.get_model("panda"), port=free_port(), q0=PANDA_Q0)
+    try:
+        assert tuple(catalog.collision.options) == ("off", "capsules")
+    finally:
+        catalog.close()
+    robot = load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8")
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        viewer.wait_ready()
+        assert tuple(viewer.collision.options) == ("off", "capsules", "exact")
+        assert viewer.scene.collision_nodes("capsules") == []  # made when first shown
+        viewer.collision.value = "capsules"
+        caps = viewer.scene.collision_nodes("capsules")
+        assert len(caps) == len(robot.geometry) and all(node.visible for _, node in caps)
+        q = np.array([0.3, -0.4, 0.2, -1.8, 0.1, 1.5, 0.2])
+        viewer.set_q(q)
+        frames = rd.forward_kinematics(robot, q)
+        for frame, node in caps:
+            F = np.asarray(robot.base) if frame < 0 else frames[frame]
+            np.testing.assert_allclose(node.position, F[:3, 3], atol=1e-6)
+        viewer.collision.value = "exact"
+        exact = viewer.scene.collision_nodes("exact")
+        assert len(exact) == sum(g.exact is not None for g in robot.geometry) > 8
+        assert all(node.visible for _, node in exact) and not any(n.visible for _, n in caps)
+        viewer.collision.value = "bogus"
+        assert any("collision menu" in r.getMessage() for r in caplog.records)
+        assert viewer.collision.value == "exact" and viewer.scene.collision_mode == "exact"
+        viewer.collision.value = "off"
+        assert not any(n.visible for _, n in exact + caps)
+    finally:
+        viewer.close()
+
+
+@pytest.mark.slow
+def test_each_named_frame_of_a_tree_has_a_target() -> None:
+    """Issue 21 item 6: on TIAGo dual each hand (robot.tips) has its own gizmo. Dragging
+    one moves that hand to its target (to 1 mm) while the other holds its pose (to 1 mm),
+    solved by redundancy.tasks (a frame task per hand, joint position and velocity
+    limits) in the follow thread, within the limits; then the other hand is dragged and
+    the first holds where it went."""
+    from redundancy.models import example_urdf, load_urdf
+    from redundancy.viewer import RobotViewer, free_port
+
+    left, right = "arm_left_tool_link", "arm_right_tool_link"
+    robot = load_urdf(example_urdf("tiago_description/robots/tiago_dual.urdf"), tips=[left, right])
+    viewer = RobotViewer(robot, port=free_port())
+    try:
+        assert viewer.wait_ready(timeout=600)
+        assert set(viewer.targets) == {left, right} and viewer.target is viewer.targets[left]
+        for name, handle in viewer.targets.items():  # each gizmo at its frame
+            np.testing.assert_allclose(handle.position, rd.frame_pose(robot, viewer.q, name)[:3, 3],
+                                       atol=1e-9)  # fmt: skip
+        for moved, held, d in (
+            (right, left, [0.05, -0.04, 0.06]),
+            (left, right, [0.04, 0.05, -0.05]),
+        ):
+            start = {f: rd.frame_pose(robot, viewer.q, f) for f in (left, right)}
+            goal = start[moved][:3, 3] + np.array(d)
+            steps = len(viewer.follow_trace)
+            before = viewer.follow_status
+            viewer.set_frame_target(moved, goal)
+            status = _follow_done(viewer, before, timeout=120)
+            assert status.state == "arrived", status.describe()
+            assert "target reached" in status.describe() and held in status.describe()
+            now = {f: rd.frame_pose(robot, viewer.q, f) for f in (left, right)}
+            assert np.linalg.norm(now[moved][:3, 3] - goal) < 1e-3
+            assert np.linalg.norm(now[held][:3, 3] - start[held][:3, 3]) < 1e-3
+            R = now[held][:3, :3] @ start[held][:3, :3].T
+            assert math.acos(min(1.0, 0.5 * (np.trace(R) - 1.0))) < 2e-3  # its orientation too
+            trace = list(viewer.follow_trace)[steps:]
+            assert len(trace) > 3 and _within_limits(robot, trace)
+            np.testing.assert_allclose(viewer.targets[moved].position, goal, atol=1e-9)
+        # a bad target is dropped and the gizmo put back on its goal
+        q = viewer.q.copy()
+        viewer.set_frame_target(right, [math.nan, 0.0, 0.0])
+        time.sleep(0.5)
+        np.testing.assert_array_equal(viewer.q, q)
+        assert np.all(np.isfinite(viewer.targets[right].position))
+        with pytest.raises(rd.InputError, match="no target for frame"):
+            viewer.set_frame_target("base_link", [0.0, 0.0, 1.0])
+    finally:
+        viewer.close()
+
+
+@pytest.mark.slow
+def test_copy_buttons_fill_the_clipboard(browser: Any) -> None:
+    """Before: "copy q" and "copy tool pose" only printed the line and showed it in a box
+    (viser 1.1.1, the newest on PyPI, gives the server no clipboard). Now the page's script
+    puts the line the server shows into the page's clipboard, each time (the same line
+    twice too)."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=PANDA_Q0)
+    context = browser.new_context(viewport=VIEWPORT,
+                                  permissions=["clipboard-read", "clipboard-write"])  # fmt: skip
+    try:
+        page = context.new_page()
+        page.goto(viewer.url)
+        page.get_by_text("condition number").first.wait_for(timeout=60_000)
+        page.get_by_text("posture", exact=True).first.click()
+        clipboard = "() => navigator.clipboard.readText()"
+        for button, prefix in (
+            ("copy q", "q = ["),
+            ("copy tool pose", "T = ["),
+            ("copy q", "q = ["),
+        ):
+            page.evaluate("() => navigator.clipboard.writeText('')")
+            page.get_by_role("button", name=button).click()
+            _wait(lambda prefix=prefix: page.evaluate(clipboard).startswith(prefix), timeout=15,
+                  what=f"{button} in the clipboard")  # fmt: skip
+            assert page.evaluate(clipboard) == viewer.copied.value
+        line = page.evaluate(clipboard)
+        np.testing.assert_allclose(
+            [float(v) for v in line.split("[", 1)[1].rstrip("]").split(",")], PANDA_Q0
+        )
+        page.close()
+    finally:
+        context.close()
+        viewer.close()

@@ -63,7 +63,7 @@ from ..robot import Robot
 from ..simulation.result import Result
 from .address import check_listen_host, listen_host, url_host
 from .ellipsoids import KINDS, ellipsoid_shape, nice_scale, scale_line
-from .follow import DEFAULT_LAW, Follower, FollowStatus, follow_laws
+from .follow import DEFAULT_LAW, Follower, FollowStatus, FramesFollower, follow_laws
 from .page import DRAWN_LABEL, PAGE_HTML
 from .plots import CurvePlot, curve_plot
 from .postures import default_posture
@@ -84,6 +84,8 @@ PREPARING = ("preparing drag-follow… (loading the follow law; a drag made now 
              "once it is ready)")  # fmt: skip
 #: the follow panel's line once it is
 READY = "drag the gizmo at the tool"
+#: the follow panel's line on a tree once the frame tasks are ready
+READY_FRAMES = "drag a frame's gizmo: that frame follows it, the others hold their poses"
 #: what the self-motion slot says until its first plot
 COMPUTING_CURVE = ("computing w along the self-motion (the tool held, the arm moved through "
                    "its null space)…")  # fmt: skip
@@ -217,6 +219,86 @@ def _shown(value: object) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
+#: seconds without a change to a control before every tab is sent its value [s]
+SETTLE = 0.25
+#: two tabs changing one control this close in time [s] may disagree on it after
+CONFLICT = 2.0
+
+
+def _send_value(handle: Any) -> None:
+    """Send a control's value as the server holds it to every tab, the one that changed it
+    too."""
+    from viser._messages import GuiUpdateMessage
+
+    impl = getattr(handle, "_impl", None)
+    if impl is None or getattr(impl, "removed", False):
+        return
+    impl.gui_api._websock_interface.queue_message(
+        GuiUpdateMessage(impl.uuid, {"value": impl.value})
+    )
+
+
+class _Settle:
+    """Tabs stay in agreement: the server's state wins and every tab shows it.
+
+    viser sends a value a tab changed to the other tabs only, and skips a value set again
+    unchanged; so two tabs moving one slider at once each kept the value they sent last
+    (0.304 against 0.302) while the server held one of them (issue 25). Each control
+    changed by two tabs within :data:`CONFLICT` s is sent, as the server holds it, to every
+    tab once the controls have been quiet for :data:`SETTLE` s (at once, or after a change
+    from one tab alone, it would overwrite the keys that tab is still pressing, or a number
+    half typed, with a stale echo; a value the server changes itself, viser sends to every
+    tab).
+    """
+
+    def __init__(self, delay: float = SETTLE) -> None:
+        self._delay = delay
+        self._pending: dict[int, Any] = {}
+        self._last: dict[int, tuple[object, float]] = {}  # the last tab to change each
+        self._due = 0.0
+        self._cv = threading.Condition()
+        self._closed = False
+        self.thread = threading.Thread(target=self._run, name="viewer tabs", daemon=True)
+        self.thread.start()
+
+    def touch(self, handle: Any, client: object) -> None:
+        """The tab ``client`` changed the control ``handle``."""
+        impl = getattr(handle, "_impl", None)
+        if getattr(impl, "gui_api", None) is None or getattr(impl, "is_button", True):
+            return  # a button, or a scene node (a gizmo): nothing to agree on
+        now = time.monotonic()
+        with self._cv:
+            last, when = self._last.get(id(handle), (client, -math.inf))
+            self._last[id(handle)] = (client, now)
+            # another tab changed it a moment ago (perhaps before the last settle): the two
+            # may each show their own value, so every tab is sent the server's
+            if last != client and now - when < CONFLICT:
+                self._pending[id(handle)] = handle
+            if self._pending:
+                self._due = now + self._delay
+                self._cv.notify()
+
+    def close(self) -> None:
+        with self._cv:
+            self._closed = True
+            self._cv.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._closed and (not self._pending or time.monotonic() < self._due):
+                    wait = None if not self._pending else max(self._due - time.monotonic(), 0.0)
+                    self._cv.wait(wait)
+                if self._closed:
+                    return
+                pending, self._pending = list(self._pending.values()), {}
+            for h in pending:
+                try:
+                    _send_value(h)
+                except Exception as exc:  # a control removed meanwhile: the next one
+                    log.debug("a control's value was not sent: %s: %s", type(exc).__name__, exc)
+
+
 def _swatch(color: tuple[int, int, int]) -> str:
     r, g, b = color
     return (f'<span style="display:inline-block;width:0.9em;height:0.9em;border-radius:50%;'
@@ -233,6 +315,8 @@ class RobotViewer:
         started: seconds from the constructor's start to the panel queued for the
             browser (the scene is sent once a browser has drawn the panel).
         follow_trace: every posture the drag-follow stepped through (for checks).
+        targets: on a tree, each named frame's gizmo by frame name (empty on a chain,
+            whose one gizmo is ``target``).
     """
 
     def __init__(
@@ -257,8 +341,10 @@ class RobotViewer:
 
         ``frames`` names frames that get a velocity ellipsoid of their own (position rows of
         their Jacobian). A tree is shown with its joint sliders, links and these ellipsoids
-        (default: its tips), the main ellipsoid at the first of them; the drag-follow and the
-        self-motion, which need a serial chain, are off there.
+        (default: its tips), the main ellipsoid at the first of them, and a gizmo per frame
+        (:attr:`targets`): dragging one moves that frame while the others hold their poses
+        (:class:`~redundancy.viewer.follow.FramesFollower`); the self-motion, which needs a
+        serial chain, is off there.
         """
         t0 = time.perf_counter()
         try:
@@ -287,6 +373,10 @@ class RobotViewer:
         # the law is checked before the server starts (a wrong name prints no address)
         self._follower: Follower | None = (
             None if self._tree else Follower(robot, law, q_ref=q_ref, obstacles=self.obstacles)
+        )
+        # a tree: each named frame has its own target, followed by the tasks package
+        self._frames_follower: FramesFollower | None = (
+            FramesFollower(robot, names) if self._tree and names else None
         )
         self._ready = threading.Event()
         self._follow_ready = threading.Event()  # the follow law's kernels are loaded
@@ -332,6 +422,7 @@ class RobotViewer:
         self._curve: CurvePlot | None = None
         self._curve_q: np.ndarray | None = None
         self._curves = _Latest("self-motion curve")
+        self._settle = _Settle()
         self._follow_wake = threading.Event()
         self._closed = False
         self._status: FollowStatus | None = None
@@ -446,6 +537,12 @@ class RobotViewer:
                 T = self._poses(self.q)[-1]
                 self._hold = T.copy()
                 self._put_target(T[:3, 3])
+                ff = self._frames_follower
+                if ff is not None:  # every frame holds its pose there, its gizmo on it
+                    ff.hold(self.q)
+                    for name, handle in self.targets.items():
+                        if handle is not self.target:
+                            self._put_target(ff.goal(name)[:3, 3], handle)
             if source != "self-motion":
                 self._null_dir = None
                 self._null_value = 0.0
@@ -529,22 +626,37 @@ class RobotViewer:
                 self.joint_sliders.append(s)
         with gui.add_folder("drag the target"):
             follower = self._follower
-            self.follow = gui.add_checkbox("follow the target", follower is not None,
-                                           disabled=follower is None,
-                                           hint="the arm servoes its tool to the gizmo")  # fmt: skip
+            ff = self._frames_follower
+            can = follower is not None or ff is not None
+            self.follow = gui.add_checkbox(
+                "follow the target", can, disabled=not can,
+                hint="the arm servoes its tool to the gizmo" if ff is None else
+                "the dragged frame follows its gizmo, the other frames hold their poses",
+            )  # fmt: skip
             # the other usable laws are listed by the background preparation
-            name = follower.law if follower is not None else "none (a tree)"
+            name = (follower.law if follower is not None
+                    else "frame tasks" if ff is not None else "none")  # fmt: skip
             self.law = gui.add_dropdown("law", (name,), initial_value=name,
                                         disabled=follower is None,
-                                        hint=_law_hint(name))  # fmt: skip
+                                        hint=_law_hint(name) if ff is None else
+                                        f"{FramesFollower.law}: one QP per step")  # fmt: skip
             if follower is not None:
                 self.law.on_update(self._guard("law menu", self._on_law))
             self.follow_text = gui.add_markdown(
-                PREPARING
-                if follower is not None
-                else "the drag-follow needs a serial chain (load one with --tip)"
+                PREPARING if can else "the drag-follow needs a serial chain or named frames"
             )
+        # the checkbox has no action; its guard keeps the tabs in agreement on it
+        self.follow.on_update(self._guard("follow checkbox", lambda: None))
         self._build_posture_tools()
+        with gui.add_folder("collision", expand_by_default=False):
+            modes = self.scene.collision_modes()
+            self.collision = gui.add_dropdown(
+                "geometry", modes, initial_value="off", disabled=len(modes) < 2,
+                hint="show the robot's collision geometry: the capsules the clearance and "
+                "self-collision checks use, or the URDF's own shapes (primitives, meshes' "
+                "convex hulls) that they enclose",
+            )  # fmt: skip
+        self.collision.on_update(self._guard("collision menu", self._on_collision))
         self.page = gui.add_html(PAGE_HTML)
         self._drawn_button = gui.add_button(DRAWN_LABEL)  # hidden; clicked by the page
         self._drawn_button.on_click(self._on_drawn)
@@ -554,7 +666,23 @@ class RobotViewer:
             "/target", scale=0.09 * max(self._reach(), 0.5), position=T[:3, 3],
             disable_rotations=True,
         )  # fmt: skip
-        self.target.on_update(self._guard("target", self._on_target))
+        #: each named frame's gizmo, by frame name (a tree's; the first is ``target``)
+        self.targets: dict[str, Any] = {}
+        ff = self._frames_follower
+        if ff is None:
+            self.target.on_update(self._guard("target", self._on_target))
+            return
+        ff.hold(self.q)
+        for k, name in enumerate(ff.frames):
+            handle = self.target if k == 0 else self.server.scene.add_transform_controls(
+                f"/targets/{k}", scale=0.09 * max(self._reach(), 0.5),
+                position=ff.goal(name)[:3, 3], disable_rotations=True,
+            )  # fmt: skip
+            self.targets[name] = handle
+            handle.on_update(self._guard(f"target of {name}", self._frame_target_callback(name)))
+
+    def _frame_target_callback(self, name: str) -> Callable[[], None]:
+        return lambda: self._on_frame_target(name)
 
     def _build_posture_tools(self) -> None:
         """The *posture* folder: copy q, copy the tool pose (printed to the server's console
@@ -630,12 +758,15 @@ class RobotViewer:
     def _guard(self, what: str, action: Callable[[], object]) -> Callable[[object], None]:
         """A viser callback that runs ``action`` and logs (does not raise) what fails."""
 
-        def callback(_event: object) -> None:
+        def callback(event: object) -> None:
             try:
                 action()
             except Exception as exc:  # a message must never break the viewer
                 log.warning("viewer: the %s's message failed: %s: %s", what,
                             type(exc).__name__, exc)  # fmt: skip
+            client = getattr(event, "client_id", None)
+            if client is not None:  # a tab's change: the tabs must agree on it
+                self._settle.touch(getattr(event, "target", None), client)
 
         return callback
 
@@ -649,6 +780,17 @@ class RobotViewer:
                 return
             self._kind = str(kind)
             self._draw()
+
+    def _on_collision(self) -> None:
+        """The collision menu changed: show that geometry (one the menu offers)."""
+        with self._lock:
+            mode = self.collision.value
+            if mode not in self.collision.options:
+                self._drop("collision menu", mode,
+                           f"valid: {', '.join(map(str, self.collision.options))}")  # fmt: skip
+                self._set_quietly(self.collision, self.scene.collision_mode)
+                return
+            self.scene.show_collision(str(mode))
 
     def _on_law(self) -> None:
         """The law menu changed: follow with that law (one the menu offers)."""
@@ -872,11 +1014,13 @@ class RobotViewer:
                 self.follow_text.content = PREPARING
             self._follow_wake.set()
 
-    def _put_target(self, p: np.ndarray) -> None:
-        """Move the gizmo to p (3,) [m]. viser stores a message's position and
-        orientation unchecked; after a malformed one (a wrong length, text) its arrays
-        are replaced with good ones here, or every later move of the gizmo would fail."""
-        impl = getattr(self.target, "_impl", None)
+    def _put_target(self, p: np.ndarray, handle: Any = None) -> None:
+        """Move the gizmo (default: ``target``) to p (3,) [m]. viser stores a message's
+        position and orientation unchecked; after a malformed one (a wrong length, text)
+        its arrays are replaced with good ones here, or every later move of the gizmo
+        would fail."""
+        target = self.target if handle is None else handle
+        impl = getattr(target, "_impl", None)
         for attr, size in (("position", 3), ("wxyz", 4)):
             cur = getattr(impl, attr, None)
             good = (isinstance(cur, np.ndarray) and cur.shape == (size,)
@@ -884,19 +1028,54 @@ class RobotViewer:
             if impl is not None and not good:
                 setattr(impl, attr, np.full(size, np.nan))  # differs from any value: re-sent
         if impl is not None and not np.all(np.isfinite(impl.wxyz)):
-            self.target.wxyz = (1.0, 0.0, 0.0, 0.0)
-        self.target.position = np.array(p, dtype=float)
+            target.wxyz = (1.0, 0.0, 0.0, 0.0)
+        target.position = np.array(p, dtype=float)
+
+    def _on_frame_target(self, name: str) -> None:
+        """A tree's gizmo of frame ``name`` was moved: that frame follows it, the others
+        hold (a finite position within :meth:`target_bound`; another is dropped and the
+        gizmo put back)."""
+        ff = self._frames_follower
+        if ff is None:
+            return
+        with self._lock:
+            handle = self.targets[name]
+            raw = handle.position
+            p, why = _checked_position(raw, np.asarray(self.robot.base)[:3, 3], self.target_bound())
+            if why is not None:
+                self._drop(f"target of {name}", raw, why)
+                self._put_target(ff.goal(name)[:3, 3], handle)
+                return
+            if not self.follow.value:
+                return
+            ff.set_target(name, p)
+            self._status = FollowStatus("moving", np.nan, np.nan, 0)
+            if not self._follow_ready.is_set():
+                self.follow_text.content = PREPARING
+            self._follow_wake.set()
+
+    def set_frame_target(self, name: str, position: npt.ArrayLike) -> None:
+        """Put the gizmo of frame ``name`` at ``position`` (3,) [m], as a drag does: that
+        frame follows it, the others hold their poses (a tree's named frames only)."""
+        if name not in self.targets:
+            raise InputError(f"no target for frame {name!r}; the frames with targets: "
+                             f"{', '.join(self.targets) or 'none (a serial chain)'}")  # fmt: skip
+        self.targets[name].position = np.array(position, dtype=float)
+        self._on_frame_target(name)
 
     def _follower_stop(self) -> None:
         if self._follower is not None:
             self._follower.clear()
+        if self._frames_follower is not None:
+            self._frames_follower.clear()
 
     def _follow_loop(self) -> None:
         """The drag-follow thread: steps towards the goal while there is one. It outlives
         any exception of a step (logged; that follow ends "failed", the next drag starts
         a new one)."""
         follower = self._follower
-        if follower is None:
+        ff = self._frames_follower
+        if follower is None and ff is None:
             return
         while not self._closed:
             self._follow_wake.wait(0.5)
@@ -911,10 +1090,14 @@ class RobotViewer:
                     log.warning("viewer: a drag-follow step failed: %s: %s",
                                 type(exc).__name__, exc)  # fmt: skip
                     with self._lock:
-                        goal = follower.goal
-                        follower.clear()
-                        err = math.nan if goal is None else float(
-                            np.linalg.norm(goal[:3, 3] - self.tool_position))  # fmt: skip
+                        err = math.nan
+                        if follower is not None:
+                            goal = follower.goal
+                            follower.clear()
+                            if goal is not None:
+                                err = float(np.linalg.norm(goal[:3, 3] - self.tool_position))
+                        if ff is not None:
+                            ff.clear()
                         self._status = FollowStatus("failed", err, math.nan, 0)
                         self.follow_text.content = self._status.describe()
                     break
@@ -922,10 +1105,12 @@ class RobotViewer:
 
     def _follow_step(self) -> bool:
         """One call of the follower and the redraw; whether the follow goes on."""
-        follower = self._follower
+        follower: Follower | FramesFollower | None = self._follower
         with self._lock:
             if follower is None or follower.goal is None:
-                return False
+                follower = self._frames_follower
+                if follower is None or follower.active is None:
+                    return False
             q, status = follower.advance(self.q, trace=self.follow_trace)
             self._status = status
             self.show(q, source="drag")
@@ -1034,6 +1219,15 @@ class RobotViewer:
             follower = self._follower
             if not self._closed and follower is not None:
                 self._list_laws(q)
+            ff = self._frames_follower
+            if not self._closed and ff is not None:
+                ff.warm(q)
+                log.debug("frame tasks ready")
+                with self._lock:
+                    self._follow_ready.set()
+                    if ff.active is None:
+                        self.follow_text.content = READY_FRAMES
+                    self._follow_wake.set()  # a drag made while they were loading
             if not self._closed and follower is not None:
                 follower.warm(q)
                 log.debug("follow law %s ready", follower.law)
@@ -1128,6 +1322,7 @@ class RobotViewer:
         self._closed = True
         self._follow_wake.set()
         self._curves.close()
+        self._settle.close()
         self._connected.set()  # the preparation stops waiting for a browser
         self._drawn.set()
         self._scene_drawn.set()
@@ -1135,7 +1330,7 @@ class RobotViewer:
         if hasattr(self, "_replay_state"):
             self._replay_state["closed"] = True
         deadline = time.monotonic() + wait
-        threads = [*self._threads, self._curves.thread]
+        threads = [*self._threads, self._curves.thread, self._settle.thread]
         for th in threads:
             th.join(timeout=max(0.0, deadline - time.monotonic()))
         self.server.stop()

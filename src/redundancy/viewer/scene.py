@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..errors import InputError
 from ..geometry.clearance import clearances
 from ..geometry.shapes import Capsule, Mesh, Obstacle, Sphere
 from ..robot import Robot
@@ -115,6 +116,18 @@ def _clearance_color(d: float) -> tuple[int, int, int]:
     return (60, 170, 90)
 
 
+#: a base capsule whose axis is more than this from the base's z is not drawn as an
+#: upright pedestal [rad]
+PEDESTAL_TILT = math.radians(20.0)
+
+
+def _tilt(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle of the segment a -> b (3,) from the z axis [rad] (0 for a point)."""
+    d = np.asarray(b, float) - np.asarray(a, float)
+    L = float(np.linalg.norm(d))
+    return 0.0 if L < 1e-12 else math.acos(min(1.0, abs(float(d[2])) / L))
+
+
 def _box_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(centre (3,), rotation (3, 3), length) of a box whose local z runs from a to b."""
     d = b - a
@@ -124,6 +137,120 @@ def _box_frame(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, fl
     x /= np.linalg.norm(x)
     R = np.stack([x, np.cross(z, x), z], axis=1)
     return 0.5 * (a + b), R, L
+
+
+#: the collision geometry's colours, by mode, and their opacity
+COLLISION_COLORS = {"capsules": (240, 150, 30), "exact": (150, 60, 200)}
+COLLISION_OPACITY = 0.4
+
+
+def _placed(verts: np.ndarray, faces: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    v = np.asarray(verts, dtype=float) @ T[:3, :3].T + T[:3, 3]
+    return v.astype(np.float32), np.asarray(faces, dtype=np.uint32)
+
+
+def _capsule_mesh(cap: Capsule) -> tuple[np.ndarray, np.ndarray]:
+    """A capsule's surface (vertices (V, 3) in its frame [m], faces (F, 3))."""
+    import trimesh
+
+    a, b = np.asarray(cap.a, float), np.asarray(cap.b, float)
+    c, R, length = _box_frame(a, b)
+    m = trimesh.creation.capsule(height=max(length, 1e-9), radius=float(cap.radius),
+                                 count=[16, 16])  # fmt: skip
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, c
+    return _placed(m.vertices, m.faces, T)
+
+
+def _exact_mesh(g: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The URDF's collision shape of a link geometry as a surface in its frame (a
+    primitive, or a mesh's convex hull); None where it has none."""
+    import trimesh
+
+    ex = g.exact
+    if ex is None:
+        return None
+    pose = np.asarray(ex.pose, dtype=float)
+    try:
+        if ex.kind == "sphere":
+            m = trimesh.creation.icosphere(subdivisions=2, radius=float(ex.size[0]))
+        elif ex.kind == "box":
+            m = trimesh.creation.box(extents=2.0 * np.asarray(ex.size, dtype=float))
+        elif ex.kind == "cylinder":
+            m = trimesh.creation.cylinder(radius=float(ex.size[0]), height=float(ex.size[1]),
+                                          sections=24)  # fmt: skip
+        elif ex.kind == "convex":
+            m = trimesh.convex.convex_hull(np.asarray(ex.vertices, dtype=float).reshape(-1, 3))
+            pose = np.eye(4)
+        else:
+            return None
+    except Exception:  # a hull qhull refuses (flat or tiny): the capsule still shows it
+        return None
+    return _placed(m.vertices, m.faces, pose)
+
+
+#: a visual mesh's colour when neither its file nor its URDF gives one
+VISUAL_COLOR = (210, 210, 215)
+
+
+def _rgb(color: Any) -> tuple[int, int, int] | None:
+    """An RGB(A) colour of 0-255 integers as (r, g, b); None if it is not one."""
+    try:
+        c = np.asarray(color, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return None
+    if c.size < 3 or not np.all(np.isfinite(c[:3])):
+        return None
+    r, g, b = np.clip(np.round(c[:3]), 0, 255).astype(int)
+    return (int(r), int(g), int(b))
+
+
+def coloured_parts(vm: Any) -> list[tuple[np.ndarray, np.ndarray, tuple[int, int, int], float]]:
+    """A URDF visual mesh ``vm`` as (vertices (V, 3) float32 in its frame [m], faces (F, 3)
+    uint32, colour (r, g, b), opacity) per colour, as a robot viewer draws it (RViz,
+    MeshCat): the URDF's ``<material>`` colour where the visual has one (``vm.rgba``), else
+    each part in its mesh file's own material (a COLLADA file's), else a light grey.
+    An unreadable file gives no part."""
+    import trimesh
+
+    try:
+        loaded = trimesh.load(vm.path)
+    except Exception:  # an unreadable visual mesh: the capsules still show the link
+        return []
+    meshes = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
+    urdf = getattr(vm, "rgba", None)
+    groups: dict[tuple[int, int, int], tuple[list[np.ndarray], list[np.ndarray], int]] = {}
+    opacity = 1.0
+    for mesh in meshes:
+        verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64).reshape(-1, 3)
+        faces = np.asarray(getattr(mesh, "faces", ()), dtype=np.int64).reshape(-1, 3)
+        if not len(verts) or not len(faces):
+            continue
+        color: tuple[int, int, int] | None = None
+        if urdf is not None:
+            color = _rgb(255.0 * np.asarray(urdf))
+            opacity = float(urdf[3])
+        else:
+            vis = getattr(mesh, "visual", None)
+            try:
+                if getattr(vis, "kind", None) == "texture":
+                    color = _rgb(vis.material.main_color)  # type: ignore[union-attr]
+                elif getattr(vis, "kind", None) in ("vertex", "face"):
+                    color = _rgb(vis.main_color)  # type: ignore[union-attr]
+            except Exception:  # a material trimesh cannot read: the default colour
+                color = None
+        key = color or VISUAL_COLOR
+        vs, fs, count = groups.get(key, ([], [], 0))
+        vs.append(verts)
+        fs.append(faces + count)
+        groups[key] = (vs, fs, count + len(verts))
+    out = []
+    for key, (vs, fs, _) in groups.items():
+        verts = np.concatenate(vs) * np.asarray(vm.scale)
+        verts = verts @ vm.origin[:3, :3].T + vm.origin[:3, 3]
+        out.append((verts.astype(np.float32), np.concatenate(fs).astype(np.uint32), key,
+                    min(max(opacity, 0.05), 1.0)))  # fmt: skip
+    return out
 
 
 #: colours of the named frames' ellipsoids (``view --frame``), in turn
@@ -142,6 +269,12 @@ class RobotScene:
         self.scene = server.scene
         self._links: list[tuple[int, Any, Any]] = []
         self._visuals: list[tuple[Any, Any]] = []
+        self._visual_colors: list[tuple[tuple[int, int, int], ...]] = []
+        #: the pedestal boxes drawn for the fixed base geometry (none under a base mesh)
+        self.pedestals: list[Any] = []
+        # the collision geometry shown (COLLISION_MODES), its nodes by mode: (frame, node)
+        self._collision_mode = "off"
+        self._collision: dict[str, list[tuple[int, Any]]] = {}
         self._obstacles: list[Any] = []
         self._ellipsoid: Any = None
         self._outline: Any = None
@@ -186,6 +319,8 @@ class RobotScene:
             self.update(*self._last)
         if self._frame_last is not None:
             self.update_frames(self._frame_last)
+        if self._collision_mode != "off":  # chosen before the scene was made
+            self.show_collision(self._collision_mode)
 
     def set_frames(self, names: Sequence[str]) -> None:
         """The named frames that get an ellipsoid of their own (velocity, position rows),
@@ -231,16 +366,31 @@ class RobotScene:
     def build_links(self, with_capsules: bool) -> None:
         """The pedestal (fixed base geometry) and, if asked, the moving link capsules."""
         sc = self.scene
+        base_mesh = any(vm.frame < 0 for vm in self.robot.visuals)
         for i, g in enumerate(self.robot.geometry):
             a, b = np.asarray(g.capsule.a, float), np.asarray(g.capsule.b, float)
             r = float(g.capsule.radius)
+            if g.frame < 0 and base_mesh:  # the base's own mesh is drawn (no slab over it)
+                continue
+            if g.frame < 0 and not self.robot.planar and _tilt(a, b) > PEDESTAL_TILT:
+                # a base capsule fitted along a link that is not upright (the catalog
+                # Panda's link 0): drawn as that capsule, grey, not as a tilted slab
+                B = np.asarray(self.robot.base)
+                ends = np.stack([a, b]) @ B[:3, :3].T + B[:3, 3]
+                self.pedestals.append(sc.add_line_segments(
+                    f"/base/pedestal{i}", ends[None].astype(np.float32), PEDESTAL_COLOR,
+                    thickness=2 * r))  # fmt: skip
+                for k, end in enumerate(ends):
+                    sc.add_icosphere(f"/base/pedestal{i}_end{k}", radius=r,
+                                     color=PEDESTAL_COLOR, position=end)  # fmt: skip
+                continue
             if g.frame < 0:  # fixed to the base: a pedestal on a plate, not a link
                 c, R, length = _box_frame(a, b)
                 B = np.asarray(self.robot.base)
                 quat = wxyz(B[:3, :3] @ R)
-                sc.add_box(f"/base/pedestal{i}", color=PEDESTAL_COLOR,
+                self.pedestals.append(sc.add_box(f"/base/pedestal{i}", color=PEDESTAL_COLOR,
                            dimensions=(2.4 * r, 2.4 * r, max(length, 1e-3)),
-                           position=B[:3, :3] @ c + B[:3, 3], wxyz=quat)  # fmt: skip
+                           position=B[:3, :3] @ c + B[:3, 3], wxyz=quat))  # fmt: skip
                 foot = a - 0.75 * r * R[:, 2]  # the plate under the pedestal's foot
                 sc.add_box(f"/base/plate{i}", color=PLATE_COLOR,
                            dimensions=(4.5 * r, 4.5 * r, 1.5 * r),
@@ -278,26 +428,27 @@ class RobotScene:
         return self._near.copy()
 
     def build_visuals(self) -> int:
-        """Add the URDF's visual meshes; the number that could be read."""
+        """Add the URDF's visual meshes, each in its own colours (see :func:`coloured_parts`)
+        under a frame node that follows its link; the number that could be read."""
         if not self.robot.visuals:
             return 0
-        import trimesh
-
         for k, vm in enumerate(self.robot.visuals):
-            try:
-                mesh = trimesh.load(vm.path, force="mesh")
-            except Exception:  # an unreadable visual mesh: the capsules still show the link
+            parts = coloured_parts(vm)
+            if not parts:  # an unreadable visual mesh
                 continue
-            verts = np.asarray(getattr(mesh, "vertices", ()), dtype=np.float64) * np.asarray(
-                vm.scale
-            )
-            verts = verts @ vm.origin[:3, :3].T + vm.origin[:3, 3]
-            handle = self.scene.add_mesh_simple(
-                f"/visual/{k}_{vm.name}", verts.astype(np.float32),
-                np.asarray(getattr(mesh, "faces", ()), dtype=np.uint32), color=(210, 210, 215),
-            )  # fmt: skip
+            name = f"/visual/{k}_{vm.name}"
+            handle = self.scene.add_frame(name, show_axes=False)
+            for j, (verts, faces, color, opacity) in enumerate(parts):
+                self.scene.add_mesh_simple(f"{name}/{j}", verts, faces, color=color,
+                                           opacity=opacity)  # fmt: skip
             self._visuals.append((vm, handle))
+            self._visual_colors.append(tuple(p[2] for p in parts))
         return len(self._visuals)
+
+    @property
+    def visual_colors(self) -> list[tuple[tuple[int, int, int], ...]]:
+        """The colours each visual mesh read is drawn in (one per part), as ``visual_handles``."""
+        return list(self._visual_colors)
 
     def build_ellipsoid(self, color: tuple[int, int, int]) -> None:
         """The ellipsoid nodes: a unit sphere (3-D) or a unit disc with its outline (planar)."""
@@ -346,6 +497,70 @@ class RobotScene:
                                wxyz=wxyz(np.asarray(sh.rotation)))  # fmt: skip
             self._obstacles.append((ob, h))
 
+    # -- collision geometry (robot.geometry) -------------------------------------------
+    def collision_modes(self) -> tuple[str, ...]:
+        """The collision geometry this robot can show: "off", "capsules" (the fast path's
+        shapes, robot.geometry) and, where the URDF gives them, "exact" (its primitives
+        and meshes' convex hulls, which the capsules enclose)."""
+        if not self.robot.geometry:
+            return ("off",)
+        exact = any(g.exact is not None for g in self.robot.geometry)
+        return ("off", "capsules", "exact") if exact else ("off", "capsules")
+
+    @property
+    def collision_mode(self) -> str:
+        """The collision geometry shown ("off", "capsules" or "exact")."""
+        return self._collision_mode
+
+    def collision_nodes(self, mode: str) -> list[tuple[int, Any]]:
+        """(frame, scene handle) of each shape of ``mode`` made so far (each handle a frame
+        node that follows its link, the shape's mesh below it)."""
+        return list(self._collision.get(mode, ()))
+
+    def show_collision(self, mode: str) -> None:
+        """Show the collision geometry ``mode`` (one of :meth:`collision_modes`), hide the
+        other; the nodes are made the first time a mode is shown.
+
+        Raises:
+            InputError: ``mode`` is not one of :meth:`collision_modes`.
+        """
+        modes = self.collision_modes()
+        if mode not in modes:
+            raise InputError(f"collision geometry {mode!r}: valid: {', '.join(modes)}")
+        if mode != "off" and mode not in self._collision and self._built:
+            self._collision[mode] = self._build_collision(mode)
+        for m, nodes in self._collision.items():
+            for _, node in nodes:
+                node.visible = m == mode
+        self._collision_mode = mode
+        if self._last is not None and self._built:
+            self._place_collision(self._last[0])
+
+    def _build_collision(self, mode: str) -> list[tuple[int, Any]]:
+        sc = self.scene
+        out = []
+        color = COLLISION_COLORS[mode]
+        for i, g in enumerate(self.robot.geometry):
+            mesh = _capsule_mesh(g.capsule) if mode == "capsules" else _exact_mesh(g)
+            if mesh is None:
+                continue
+            verts, faces = mesh
+            name = f"/collision/{mode}/{i}"
+            node = sc.add_frame(name, show_axes=False)
+            sc.add_mesh_simple(f"{name}/shape", verts, faces, color=color,
+                               opacity=COLLISION_OPACITY, side="double",
+                               cast_shadow=False)  # fmt: skip
+            out.append((g.frame, node))
+        return out
+
+    def _place_collision(self, frames: np.ndarray) -> None:
+        nodes = self._collision.get(self._collision_mode, ())
+        base = np.asarray(self.robot.base)
+        for frame, node in nodes:
+            F = base if frame < 0 else frames[frame]
+            node.position = F[:3, 3]
+            node.wxyz = wxyz(F[:3, :3])
+
     # -- moved with the posture ------------------------------------------------------
     def update(self, frames: np.ndarray, shape: EllipsoidShape, scale: float,
                color: tuple[int, int, int]) -> None:  # fmt: skip
@@ -368,6 +583,7 @@ class RobotScene:
             F = base if vm.frame < 0 else frames[vm.frame]
             handle.position = F[:3, 3]
             handle.wxyz = wxyz(F[:3, :3])
+        self._place_collision(frames)
         tool = frames[-1, :3, 3]
         axes = np.maximum(scale * shape.semi_axes, 1e-5)
         # a planar ellipse just over the links' plane, towards the camera
