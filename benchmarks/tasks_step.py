@@ -11,7 +11,8 @@ TIAGo dual (example-robot-data's URDF, the torso and both 7-joint arms, frames
   step (the kinematic state of the frames, every term, the bounds and the QP);
 - mink: ``configuration.update(q)`` + ``mink.solve_ik(configuration, tasks, dt, "daqp",
   limits=[ConfigurationLimit, VelocityLimit])``, on a MuJoCo model written from the same
-  URDF's tree (:func:`mujoco_model`: a body per joint, a site per frame);
+  URDF's tree (:func:`mujoco_model`: the library's kinematic MJCF writer, a body per
+  joint, a site per frame);
 - pink: ``pink.Configuration(model, data, q)`` + ``pink.solve_ik(configuration, tasks, dt,
   solver="daqp", limits=[ConfigurationLimit, VelocityLimit])``, on Pinocchio's model of
   the URDF with the other joints locked;
@@ -101,41 +102,13 @@ def _check_fk(ours: list[np.ndarray], theirs: list[np.ndarray], peer: str,
 
 
 def mujoco_model(robot: Robot, frames: tuple[str, ...]) -> Any:
-    """A kinematic ``mujoco.MjModel`` of ``robot``'s tree: a body per joint (its origin,
-    the joint about its axis, limits from the robot's), a site per frame, unit masses."""
+    """A kinematic ``mujoco.MjModel`` of ``robot``'s tree, a site per frame: the library's
+    writer (:func:`redundancy.physics.model.tree_xml`)."""
     import mujoco
 
-    t = robot.tree
+    from redundancy.physics.model import mujoco_xml
 
-    def pose(T: np.ndarray) -> str:
-        q = np.empty(4)
-        mujoco.mju_mat2Quat(q, np.ascontiguousarray(T[:3, :3]).ravel())
-        return f'pos="{" ".join(map(repr, T[:3, 3].tolist()))}" quat="{" ".join(map(repr, q.tolist()))}"'
-
-    sites: dict[int, list[str]] = {}
-    for f in frames:
-        k = t.index[f]
-        sites.setdefault(int(t.fjoint[k]), []).append(f'<site name="{f}" {pose(t.foffset[k])}/>')
-    children: dict[int, list[int]] = {}
-    for i, p in enumerate(t.parent.tolist()):
-        children.setdefault(int(p), []).append(i)
-
-    def body(i: int) -> str:
-        j = robot.joints[i]
-        kind = "hinge" if j.is_revolute else "slide"
-        axis = " ".join(map(repr, t.axes[i].tolist()))
-        limited = math.isfinite(robot.lower[i]) and math.isfinite(robot.upper[i])
-        rng = f' range="{float(robot.lower[i])!r} {float(robot.upper[i])!r}"' if limited else ""
-        inner = "".join(body(c) for c in children.get(i, []))
-        return (f'<body name="b{i}" {pose(t.origins[i])}><inertial pos="0 0 0" mass="1" '
-                f'diaginertia="0.01 0.01 0.01"/><joint name="{j.name}" type="{kind}" '
-                f'axis="{axis}" limited="{"true" if limited else "false"}"{rng}/>'
-                f'{"".join(sites.get(i, []))}{inner}</body>')  # fmt: skip
-
-    xml = ('<mujoco><compiler angle="radian" autolimits="true"/><worldbody>'
-           + "".join(sites.get(-1, [])) + "".join(body(c) for c in children.get(-1, []))
-           + "</worldbody></mujoco>")  # fmt: skip
-    return mujoco.MjModel.from_xml_string(xml)
+    return mujoco.MjModel.from_xml_string(mujoco_xml(robot, sites=frames, kinematic=True))
 
 
 def _pinocchio_model(path: str, robot: Robot) -> Any:

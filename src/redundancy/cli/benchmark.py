@@ -7,6 +7,7 @@ import sys
 
 from ..progress import ProgressBar
 from ..reaching import LAWS, Protocol, reaching_benchmark
+from ..reaching.two_hands import TWO_HAND_LAWS, TWO_HAND_ROBOTS
 from .common import output_folder, print_json
 
 
@@ -14,10 +15,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("benchmark", help="controller benchmarks")
     kinds = p.add_subparsers(dest="kind", metavar="KIND", required=True)
     r = kinds.add_parser("reaching", help="random reaching tasks (Haviland & Corke 2020)")
-    r.add_argument("--robot", default="panda", help="catalog model (default panda)")
+    r.add_argument(
+        "--robot", default="panda",
+        help="catalog model (default panda); tiago_dual runs the two-hand protocol "
+        "(needs example-robot-data)",
+    )  # fmt: skip
     r.add_argument("--trials", type=int, default=2000, help="number of trials (default 2000)")
     r.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
-    r.add_argument("--controllers", help=f"comma list from: {', '.join(LAWS)}")
+    r.add_argument(
+        "--controllers",
+        help=f"comma list from: {', '.join(LAWS)}; on tiago_dual from: {', '.join(TWO_HAND_LAWS)}",
+    )
     r.add_argument(
         "--limit-check", choices=("all", "published"), default="all",
         help="joints whose limits count for 'failed': all (default) or published "
@@ -43,9 +51,13 @@ def run(args: argparse.Namespace) -> int:
     peers: list[str] = []
     if args.peers:
         from ..reaching.peers import PEERS, available, check_names
+        from ..reaching.peers.two_hands import TWO_HAND_PEERS
 
         for p in check_names([c.strip() for c in args.peers.split(",") if c.strip()]):
-            if available(p):
+            if args.robot in TWO_HAND_ROBOTS and p not in TWO_HAND_PEERS:
+                print(f"redundancy: note: peer {p} skipped: it has no two-hand adapter "
+                      f"(two-hand peers: {', '.join(TWO_HAND_PEERS)})", file=sys.stderr)  # fmt: skip
+            elif available(p):
                 peers.append(p)
             else:
                 print(f"redundancy: note: peer {p} skipped: {PEERS[p].distribution} is not "

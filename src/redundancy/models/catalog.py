@@ -19,7 +19,16 @@ from ..transforms import translation
 from .dh import DHRow, from_dh
 from .planar import planar_arm
 
-__all__ = ["CATALOG", "ModelSpec", "get_model", "model_names"]
+__all__ = [
+    "CATALOG",
+    "TIAGO_DUAL_HANDS",
+    "TIAGO_DUAL_URDF",
+    "WHOLE_ROBOTS",
+    "ModelSpec",
+    "get_model",
+    "model_names",
+    "whole_robot_names",
+]
 
 _PI2 = math.pi / 2
 _DEG = math.pi / 180
@@ -292,6 +301,41 @@ CATALOG: dict[str, ModelSpec] = {
 }
 
 
+#: example-robot-data's file of TIAGo dual, and its two hands (the robot's tips)
+TIAGO_DUAL_URDF = "tiago_description/robots/tiago_dual.urdf"
+TIAGO_DUAL_HANDS = ("arm_left_tool_link", "arm_right_tool_link")
+
+
+def _tiago_dual() -> Robot:
+    """TIAGo dual from example-robot-data's URDF: the torso lift and both 7-joint arms
+    (15 joints, one tree), tips at the two tool links; the mobile base, the head and
+    the grippers are not moved (locked at zero)."""
+    from .urdf import example_urdf, load_urdf
+
+    path = example_urdf(TIAGO_DUAL_URDF)
+    robot = load_urdf(path, tips=list(TIAGO_DUAL_HANDS), collision=False)
+    return replace(robot, name="tiago_dual",
+                   source=f"PAL Robotics TIAGo dual: example-robot-data's {TIAGO_DUAL_URDF} "
+                          f"({robot.source})")  # fmt: skip
+
+
+#: whole robots (trees) built from files of another package, loaded when first asked
+#: for: not in :data:`CATALOG` (its models are the project's own numbers, serial chains)
+WHOLE_ROBOTS: dict[str, ModelSpec] = {
+    "tiago_dual": ModelSpec(
+        "tiago_dual",
+        "PAL Robotics TIAGo dual: torso lift and two 7-DOF arms (15 joints, a tree)",
+        "example-robot-data (pip install example-robot-data)",
+        _tiago_dual,
+    ),
+}
+
+
+def whole_robot_names() -> tuple[str, ...]:
+    """Names of the whole robots (trees) that :func:`get_model` also knows."""
+    return tuple(WHOLE_ROBOTS)
+
+
 def model_names() -> tuple[str, ...]:
     """Names of the catalog's models."""
     return tuple(CATALOG)
@@ -299,17 +343,22 @@ def model_names() -> tuple[str, ...]:
 
 @cache
 def _build(name: str) -> Robot:
-    return CATALOG[name].build()
+    return (CATALOG[name] if name in CATALOG else WHOLE_ROBOTS[name]).build()
 
 
 def get_model(name: str, task: Task | str | None = None) -> Robot:
     """A catalog model by name, optionally with another task.
 
+    The catalog's models, and the whole robots of :data:`WHOLE_ROBOTS` (``tiago_dual``,
+    which needs the ``example-robot-data`` package).
+
     Raises:
-        ModelError: the name is not in the catalog (the message lists the known ones).
+        ModelError: the name is not in the catalog (the message lists the known ones), or
+            a whole robot's package is not installed (the message names it).
     """
     key = name.strip().lower()
-    if key not in CATALOG:
-        raise ModelError(f"unknown model {name!r}; known models: {', '.join(CATALOG)}")
+    if key not in CATALOG and key not in WHOLE_ROBOTS:
+        raise ModelError(f"unknown model {name!r}; known models: "
+                         f"{', '.join([*CATALOG, *WHOLE_ROBOTS])}")  # fmt: skip
     robot = _build(key)
     return robot if task is None else robot.with_task(task)

@@ -29,7 +29,14 @@ from ..errors import InputError, ModelError
 from ..geometry.shapes import Box, Capsule, Obstacle, Sphere
 from ..robot import Robot
 
-__all__ = ["DEFAULT_TIMESTEP", "PhysicsModel", "mujoco_model", "mujoco_xml", "require_mujoco"]
+__all__ = [
+    "DEFAULT_TIMESTEP",
+    "PhysicsModel",
+    "mujoco_model",
+    "mujoco_xml",
+    "require_mujoco",
+    "tree_xml",
+]
 
 #: MuJoCo's integration step [s] unless another is given.
 DEFAULT_TIMESTEP = 1e-3
@@ -116,6 +123,8 @@ def mujoco_xml(
     *,
     timestep: float = DEFAULT_TIMESTEP,
     contacts: bool = True,
+    sites: Sequence[str] = (),
+    kinematic: bool = False,
 ) -> str:
     """The MJCF text of ``robot`` with ``obstacles`` (see the module docstring).
 
@@ -124,11 +133,20 @@ def mujoco_xml(
         obstacles: world obstacles (spheres, boxes, capsules) as collision geoms.
         timestep: MuJoCo's integration step [s].
         contacts: False turns every contact off (distances are still measured).
+        sites: frame names of the robot (kinematic models only): each gets a site of
+            that name at the frame's pose, on the body of the joint that moves it.
+        kinematic: write a kinematic-only model (see :func:`tree_xml`): for a tree, or
+            a robot without inertia, whose model serves forward kinematics and IK only.
 
     Raises:
-        ModelError: the robot has no inertia, or a body has no mass and no inertia.
-        InputError: a bad time step.
+        ModelError: the robot has no inertia (and ``kinematic`` is False), is a tree
+            (and ``kinematic`` is False), or a body has no mass and no inertia.
+        InputError: a bad time step, or ``sites`` without ``kinematic``.
     """
+    if kinematic:
+        return tree_xml(robot, sites, obstacles, timestep=timestep, contacts=contacts)
+    if sites:
+        raise InputError("sites are written on kinematic models only: give kinematic=True")
     if robot.inertia is None:
         raise ModelError(
             f"robot {robot.name!r} has no inertial data, so it cannot be simulated in "
@@ -136,7 +154,8 @@ def mujoco_xml(
         )
     if not robot.is_serial:
         raise ModelError(
-            f"robot {robot.name!r} is a tree; physics runs a serial chain (load it with tip=)"
+            f"robot {robot.name!r} is a tree; physics runs a serial chain (load it with tip=), "
+            "and a tree's MJCF is kinematic-only (kinematic=True)"
         )
     if not (math.isfinite(timestep) and 0 < timestep <= 0.1):
         raise InputError(f"MuJoCo time step must be in (0, 0.1] s, got {timestep}")
@@ -198,6 +217,85 @@ def mujoco_xml(
     for c in children[0]:
         out += body(c, 3)
     out.append("    </body>")
+    for ob in obstacles:
+        out.append("    " + _shape_geom(ob.name, ob.shape, (_OBSTACLE_TYPE, _OBSTACLE_AFFINITY)))
+    out += ["  </worldbody>", "</mujoco>"]
+    return "\n".join(out) + "\n"
+
+
+#: the placeholder body of a kinematic-only model [kg] and [kg m^2] (read by no IK)
+KINEMATIC_MASS = 1.0
+KINEMATIC_INERTIA = 0.01
+
+
+def tree_xml(
+    robot: Robot,
+    sites: Sequence[str] = (),
+    obstacles: Sequence[Obstacle] = (),
+    *,
+    timestep: float = DEFAULT_TIMESTEP,
+    contacts: bool = True,
+) -> str:
+    """The kinematic-only MJCF text of ``robot`` (a tree or a serial chain).
+
+    One body per joint, placed by the tree's joint origin in its parent joint's body
+    (a root joint in the world), the joint about its axis with the robot's limits, and
+    a site per frame of ``sites`` (named as the frame, at its pose). Every body carries
+    the placeholder inertia :data:`KINEMATIC_MASS`, :data:`KINEMATIC_INERTIA` (MuJoCo
+    needs a mass; forward kinematics and differential IK never read it), and no link
+    geometry, so the model is for kinematics only (mink's IK), not for simulation.
+    Body ``i`` is named after joint ``i``, so ``qpos`` follows the robot's joint order.
+
+    Raises:
+        ModelError: a frame of ``sites`` is not one of the robot's.
+        InputError: a bad time step.
+    """
+    if not (math.isfinite(timestep) and 0 < timestep <= 0.1):
+        raise InputError(f"MuJoCo time step must be in (0, 0.1] s, got {timestep}")
+    t = robot.tree
+    at: dict[int, list[str]] = {}
+    for f in sites:
+        if f not in t.index:
+            raise ModelError(f"robot {robot.name!r} has no frame {f!r} for a site")
+        k = t.index[f]
+        at.setdefault(int(t.fjoint[k]), []).append(
+            f"<site name={quoteattr(f)} {_pose(np.asarray(t.foffset[k]))}/>"
+        )
+    children: dict[int, list[int]] = {}
+    for i, p in enumerate(t.parent.tolist()):
+        children.setdefault(int(p), []).append(i)
+    inertial = (f'<inertial pos="0 0 0" mass="{_f(KINEMATIC_MASS)}" '
+                f'diaginertia="{_vec(np.full(3, KINEMATIC_INERTIA))}"/>')  # fmt: skip
+
+    def body(i: int, depth: int) -> list[str]:
+        j = robot.joints[i]
+        pad = "  " * depth
+        kind = "hinge" if j.is_revolute else "slide"
+        lo, hi = float(robot.lower[i]), float(robot.upper[i])
+        limited = math.isfinite(lo) and math.isfinite(hi)
+        rng = f' range="{_f(lo)} {_f(hi)}"' if limited else ""
+        lines = [
+            f"{pad}<body name={quoteattr(j.name)} {_pose(np.asarray(t.origins[i]))}>",
+            f"{pad}  {inertial}",
+            f'{pad}  <joint name={quoteattr(j.name)} type="{kind}" '
+            f'axis="{_vec(np.asarray(t.axes[i]))}" limited="{"true" if limited else "false"}"{rng}/>',
+        ]
+        lines += [f"{pad}  {s}" for s in at.get(i, [])]
+        for c in children.get(i, []):
+            lines += body(c, depth + 1)
+        lines.append(f"{pad}</body>")
+        return lines
+
+    flag = "" if contacts else '<flag contact="disable"/>'
+    out = [
+        f"<mujoco model={quoteattr(robot.name)}>",
+        '  <compiler angle="radian" autolimits="false"/>',
+        f'  <option timestep="{_f(timestep)}">{flag}</option>',
+        "  <worldbody>",
+    ]
+    out += [f"    {s}" for s in at.get(-1, [])]
+    for c in children.get(-1, []):
+        out += body(c, 2)
     for ob in obstacles:
         out.append("    " + _shape_geom(ob.name, ob.shape, (_OBSTACLE_TYPE, _OBSTACLE_AFFINITY)))
     out += ["  </worldbody>", "</mujoco>"]

@@ -26,7 +26,15 @@ from .protocol import (
     trial_records,
 )
 
-__all__ = ["ControllerStats", "PairedStats", "ReachingResult", "paired_stats", "reaching_benchmark"]
+__all__ = [
+    "ControllerStats",
+    "PairedStats",
+    "ReachingResult",
+    "paired_stats",
+    "reaching_benchmark",
+    "summarize",
+    "two_hand_benchmark",
+]
 
 OUTCOMES = {ARRIVED: "arrived", FAILED: "failed", MISSED: "missed"}
 
@@ -261,6 +269,98 @@ def best_law(names: Sequence[str], stats: dict[str, ControllerStats]) -> str:
     return min(ours, key=lambda n: (stats[n].failed, -stats[n].arrived, -stats[n].mean_w))
 
 
+def summarize(
+    ran: Sequence[str],
+    records: dict[str, TrialRecords],
+    step_times: dict[str, float],
+    trials: int,
+) -> tuple[np.ndarray, dict[str, ControllerStats], dict[str, np.ndarray]]:
+    """(all-arrived mask (N,), each law's :class:`ControllerStats`, each law's per-trial
+    time-mean w (N,)); ``step_times`` overrides a law's step time (a peer's own)."""
+    all_arrived = np.all([records[n].outcome == ARRIVED for n in ran], axis=0)
+    stats = {}
+    means = {}
+    for name in ran:
+        rec = records[name]
+        o, s, w = rec.outcome, rec.steps, rec.w
+        means[name] = time_means(rec)
+        finals = np.array([w[i, s[i]] for i in range(trials)])
+        arrived = o == ARRIVED
+        sel = all_arrived
+        stats[name] = ControllerStats(
+            arrived=float(arrived.mean()),
+            failed=float((o == FAILED).mean()),
+            missed=float((o == MISSED).mean()),
+            mean_w=float(means[name][sel].mean()) if sel.any() else math.nan,
+            final_w=float(finals[sel].mean()) if sel.any() else math.nan,
+            mean_steps=float(s[arrived].mean()) if arrived.any() else math.nan,
+            trials=trials,
+            step_time=step_times.get(name, float(np.median(rec.step_seconds))),
+            plan_time=float(np.median(rec.plan_seconds)),
+            plan_time_mean=float(np.mean(rec.plan_seconds)),
+        )
+    return all_arrived, stats, means
+
+
+def two_hand_benchmark(
+    robot: str = "tiago_dual",
+    trials: int = 2000,
+    seed: int = 0,
+    controllers: Sequence[str] | None = None,
+    protocol: Protocol = PROTOCOL,
+    progress: Callable[[float], None] | None = None,
+    peers: Sequence[str] = (),
+) -> ReachingResult:
+    """The two-hand protocol (:mod:`redundancy.reaching.two_hands`) on a two-arm robot:
+    the project's two-hand laws and the ``peers`` on the same seeded trials, summarized
+    as :func:`reaching_benchmark` summarizes the single-arm one (the best law: the
+    fewest failures, then the most arrivals, then the highest mean w; each peer paired
+    with it). The step time of every law is its own step (the peers' whole step: FK,
+    targets, solve), median over the trials of each trial's mean."""
+    from . import two_hands as TH
+
+    names = TH.names_or_default(controllers)
+    r = TH.two_hand_robot(robot)
+    peer_laws = []
+    if peers:
+        from .peers import check_names
+        from .peers.two_hands import make_two_hand_peer
+
+        for p in check_names(list(peers)):
+            peer_laws.append(make_two_hand_peer(p, r, protocol.dt))
+    if trials < 1:
+        raise InputError(f"the benchmark needs at least one trial, got {trials}")
+    starts, _, poses = TH.sample_two_hand_trials(r, trials, seed, protocol.k)
+    laws = [TH.make_two_hand_law(n, r, protocol.dt) for n in names] + peer_laws
+    records: dict[str, TrialRecords] = {}
+    own: dict[str, float] = {}
+    total = len(laws) * trials
+    for c, law in enumerate(laws):
+
+        def tick(i: int, c: int = c) -> None:
+            if progress is not None and i % 50 == 0:
+                progress((c * trials + i) / total)
+
+        records[law.name], per_trial = TH.two_hand_records(law, starts, poses, protocol, tick)
+        ok = per_trial[np.isfinite(per_trial)]
+        own[law.name] = float(np.median(ok)) if ok.size else math.nan
+    if progress is not None:
+        progress(1.0)
+    ran = [law.name for law in laws]
+    all_arrived, stats, means = summarize(ran, records, own, trials)
+    best = min(names, key=lambda n: (stats[n].failed, -stats[n].arrived, -stats[n].mean_w))
+    setups = None
+    paired_peers = None
+    if peer_laws:
+        setups = {law.peer: law.describe() for law in peer_laws}
+        paired_peers = {law.peer: paired_stats(best, law.peer, means[best], means[law.peer],
+                                               records[best].outcome == ARRIVED,
+                                               records[law.peer].outcome == ARRIVED)
+                        for law in peer_laws}  # fmt: skip
+    return ReachingResult(r.name, seed, stats, records, all_arrived, best, None,
+                          protocol.limit_check, setups, paired_peers)  # fmt: skip
+
+
 def reaching_benchmark(
     robot: str = "panda",
     trials: int = 2000,
@@ -282,9 +382,16 @@ def reaching_benchmark(
     ``peers`` (names from :data:`redundancy.reaching.peers.PEERS`) run on the same trials
     in this process, after their FK is checked against the project's (see
     :mod:`redundancy.reaching.peers`); each is then compared with the best law, trial by
-    trial (``paired_peers``). Installing them is the caller's business: an uninstalled
+    trial (``paired_peers``). A two-arm robot (``tiago_dual``) runs the two-hand protocol
+    (:func:`two_hand_benchmark`). Installing them is the caller's business: an uninstalled
     one raises InputError here (the CLI skips it with a note).
     """
+    from .two_hands import TWO_HAND_ROBOTS
+
+    if robot in TWO_HAND_ROBOTS:
+        if scheduler:
+            raise InputError(f"the two-hand protocol of {robot!r} runs here only; drop --scheduler")
+        return two_hand_benchmark(robot, trials, seed, controllers, protocol, progress, peers)
     names = names_or_default(controllers)
     peer_laws = []
     if peers:
@@ -331,28 +438,7 @@ def reaching_benchmark(
     if progress is not None:
         progress(1.0)
     ran = names + [law.peer for law in peer_laws]
-    all_arrived = np.all([records[n].outcome == ARRIVED for n in ran], axis=0)
-    stats = {}
-    means = {}
-    for name in ran:
-        rec = records[name]
-        o, s, w = rec.outcome, rec.steps, rec.w
-        means[name] = time_means(rec)
-        finals = np.array([w[i, s[i]] for i in range(trials)])
-        arrived = o == ARRIVED
-        sel = all_arrived
-        stats[name] = ControllerStats(
-            arrived=float(arrived.mean()),
-            failed=float((o == FAILED).mean()),
-            missed=float((o == MISSED).mean()),
-            mean_w=float(means[name][sel].mean()) if sel.any() else math.nan,
-            final_w=float(finals[sel].mean()) if sel.any() else math.nan,
-            mean_steps=float(s[arrived].mean()) if arrived.any() else math.nan,
-            trials=trials,
-            step_time=peer_step.get(name, float(np.median(rec.step_seconds))),
-            plan_time=float(np.median(rec.plan_seconds)),
-            plan_time_mean=float(np.mean(rec.plan_seconds)),
-        )
+    all_arrived, stats, means = summarize(ran, records, peer_step, trials)
     best = best_law(names, stats)
     paired = None
     if best and REFERENCE in names:
