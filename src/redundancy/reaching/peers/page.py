@@ -70,6 +70,36 @@ it leads every peer on the issue's four counts (arrivals, no joint-limit failure
 on the trials all arrived in, a step 20× faster than mink and pink); a **no** is a count
 it does not lead, and the table shows by how much.
 
+## The two-hand protocol on TIAGo dual
+
+`redundancy benchmark reaching --robot tiago_dual` runs the protocol on both hands of
+TIAGo dual at once (`redundancy.reaching.two_hands`; the model is the catalog's
+`tiago_dual`, example-robot-data's `tiago_dual.urdf`: the torso lift and both 7-joint
+arms, 15 joints, one tree). Each trial draws a start and a goal configuration as above
+over all 15 joints (the torso included; the mobile base is not a joint of the model);
+the goal poses of both hands (`arm_left_tool_link`, `arm_right_tool_link`) are the FK of
+the goal configuration; each hand gets the single-arm servo's command ν_h; the trial
+arrives when both hands are within the threshold and fails when any joint reaches its
+limit. w is sqrt(det(J Jᵀ)) of both hands' stacked 12 × 15 Jacobian. The project's laws
+are compositions of the tasks package, one `IKSolver` QP per step:
+
+- `tasks-two-hands`: a `FrameTask` per hand (full pose, weight 1, gain 1) whose target
+  [p_h + dt·v_h, exp(dt·ω_h)·R_h] commands the hand's ν_h (its error is in world axes),
+  a `DampingTask(1e-3)`, `JointPositionLimit` velocity dampers and the model's
+  `VelocityLimit`;
+- `tasks-two-hands-manipulability`: the same with a `ManipulabilityTask` of both hands'
+  stack (log w, weight 1e-3), which climbs w with what the frame tasks leave free.
+
+mink and pink run their Panda examples' setups with a frame task per hand (neither has
+a TIAGo example of differential IK), their targets T_h·exp(dt·V_h); the FK of both hands
+is checked equal to the project's at 10 random q (1e-9) before any trial. mink's MuJoCo
+model is the project's tree written as kinematic MJCF (`mujoco_xml(robot,
+sites=hands, kinematic=True)`, the writer `benchmarks/tasks_step.py` uses too); pink's
+is example-robot-data's URDF with the joints the model does not move locked. PlaCo has
+no two-hand adapter yet and is skipped with a note. Every law's time per step here is
+its own step: the target update and the solve (the peers' whole step: their FK, the
+targets and their solve).
+
 The committed runs below were measured on a shared two-core machine with other work
 running (a load near 3 per core), so their times are loose, a peer's more than a law's
 (its Python steps suffer more from a busy machine); the outcomes and w do not depend on
@@ -103,7 +133,7 @@ def _table(res: dict[str, Any]) -> list[str]:
     return lines
 
 
-ORDER = ("panda", "ur5", "iiwa14")  # the robots' sections in this order, then others
+ORDER = ("panda", "ur5", "iiwa14", "tiago_dual")  # the robots' sections in this order, then others
 
 
 def _order(res: dict[str, Any]) -> tuple[int, str, int]:
