@@ -368,3 +368,27 @@ def test_the_step_benchmark_builds_the_same_robot_for_each_peer(name: str) -> No
     bad[-1][0, 3] += 1e-9
     with pytest.raises(SystemExit, match=f"mink's pose of {frames[-1]}"):
         B._mink(robot, q, frames, goals, bad)
+
+
+def test_set_target_fast_check_refuses_what_the_general_check_refuses() -> None:
+    """A (4, 4) float64 target takes one compiled check (tasks.kernels.pose_defect); it
+    accepts the poses and refuses the non-finite ones and the non-rotations as before."""
+    from scipy.spatial.transform import Rotation
+
+    from redundancy.tasks import FrameTask
+    from redundancy.tasks import kernels as K
+
+    rng = np.random.default_rng(5)
+    task = FrameTask("tool", np.eye(4))
+    for R in Rotation.random(20, random_state=3).as_matrix():
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, rng.normal(size=3)
+        task.set_target(T)
+        np.testing.assert_array_equal(task.target, T)
+        assert K.pose_defect(T) == pytest.approx(np.abs(R.T @ R - np.eye(3)).max(), abs=1e-15)
+    bad = {"finite": np.full((4, 4), np.nan), "rotation": np.diag([1.0, 1.0, -1.0, 1.0])}
+    bad["scaled"] = 2.0 * np.eye(4)
+    for what, T in bad.items():
+        with pytest.raises(rd.InputError, match=r"finite|rotation"):
+            task.set_target(T)
+        assert K.pose_defect(T) > 1e-6, what

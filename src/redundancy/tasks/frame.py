@@ -91,6 +91,15 @@ class FrameTask(Task):
 
     def set_target(self, target: npt.ArrayLike) -> None:
         """A new target: (4, 4) world pose or (3,) world position."""
+        if (isinstance(target, np.ndarray) and target.shape == (4, 4)
+                and target.dtype == np.float64):  # fmt: skip
+            # the servo's path, every step: one compiled check of the whole pose
+            T = np.array(target, order="C")
+            if K.pose_defect(T) <= 1e-6:
+                T.setflags(write=False)
+                self._target = T
+                self._write_target(T)
+                return
         T = np.array(target, dtype=float)
         if T.shape == (3,):
             if np.any(self.rows >= 3):

@@ -516,3 +516,26 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
         if not math.isfinite(x[i]):
             return NOT_FINITE
     return OK
+
+
+@_jit
+def pose_defect(T):  # type: ignore[no-untyped-def]
+    """max |R^T R - I| of a (4, 4) pose's rotation R, or inf when T is not finite or R
+    is a reflection (det R <= 0): the whole check of a frame target in one call."""
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(T[i, j]):
+                return math.inf
+    worst = 0.0
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += T[k, i] * T[k, j]
+            d = abs(s - (1.0 if i == j else 0.0))
+            if d > worst:
+                worst = d
+    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+           - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))  # fmt: skip
+    return worst if det > 0.0 else math.inf
