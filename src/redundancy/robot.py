@@ -88,6 +88,9 @@ class Joint:
         lower, upper: position limits [rad or m]; infinite when unlimited.
         velocity_limit: rate limit [rad/s or m/s]; infinite when unknown.
         effort_limit: torque or force limit [N m or N]; infinite when unknown.
+        acceleration_limit: |q_ddot| limit [rad/s^2 or m/s^2]; infinite when unknown (a
+            URDF has no field for it: the catalog names its source, or give it with
+            :meth:`Robot.with_acceleration_limits`).
     """
 
     name: str
@@ -98,6 +101,7 @@ class Joint:
     upper: float = math.inf
     velocity_limit: float = math.inf
     effort_limit: float = math.inf
+    acceleration_limit: float = math.inf
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "type", JointType(self.type))
@@ -123,6 +127,16 @@ class Joint:
         if not effort > 0:
             raise ModelError(f"joint {self.name!r} effort limit must be > 0, got {effort}")
         object.__setattr__(self, "effort_limit", effort)
+        try:
+            acc = float(self.acceleration_limit)
+        except (TypeError, ValueError):
+            acc = math.nan
+        if not acc > 0:
+            raise ModelError(
+                f"joint {self.name!r} acceleration limit must be > 0 (inf for none), "
+                f"got {self.acceleration_limit!r}"
+            )
+        object.__setattr__(self, "acceleration_limit", acc)
 
     @property
     def is_revolute(self) -> bool:
@@ -367,6 +381,16 @@ class Robot:
         return _readonly(np.array([j.effort_limit for j in self.joints]))
 
     @cached_property
+    def acceleration_limits(self) -> np.ndarray:
+        """(n,) joint acceleration limits [rad/s^2 or m/s^2]; infinite when unknown."""
+        return _readonly(np.array([j.acceleration_limit for j in self.joints]))
+
+    @property
+    def has_acceleration_limits(self) -> bool:
+        """Whether any joint has a finite acceleration limit."""
+        return bool(np.any(np.isfinite(self.acceleration_limits)))
+
+    @cached_property
     def revolute(self) -> np.ndarray:
         """(n,) boolean mask of revolute joints."""
         return _readonly(np.array([j.is_revolute for j in self.joints]))
@@ -512,6 +536,35 @@ class Robot:
             inertia=inertia,
             source=f"{self.source}; on a planar mobile base ({', '.join(names)})",
         )
+
+    def with_acceleration_limits(self, limits: npt.ArrayLike | None) -> Robot:
+        """The same robot with joint acceleration limits (n,) [rad/s^2 or m/s^2] (one value
+        for every joint; inf for a joint without one; None: none at all).
+
+        Raises:
+            InputError: not 1 or n numbers > 0.
+        """
+        n = self.n
+        if limits is None:
+            a = np.full(n, math.inf)
+        else:
+            try:
+                a = np.array(limits, dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                raise InputError(
+                    f"acceleration limits must be numbers [rad/s^2 or m/s^2], got {limits!r}"
+                ) from None
+            if a.size == 1:
+                a = np.full(n, a[0])
+            if a.shape != (n,) or np.any(np.isnan(a)) or np.any(a <= 0):
+                raise InputError(
+                    f"acceleration limits need 1 or n = {n} numbers > 0 (inf for none) "
+                    f"[rad/s^2 or m/s^2], got {np.asarray(limits).tolist()}"
+                )
+        joints = tuple(
+            replace(j, acceleration_limit=float(x)) for j, x in zip(self.joints, a, strict=True)
+        )
+        return replace(self, joints=joints)
 
     def with_inertia(self, inertia: Inertia | None) -> Robot:
         """The same chain with another inertia model (None: none)."""

@@ -135,6 +135,41 @@ def add_tree_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_acceleration_arguments(parser: argparse.ArgumentParser) -> None:
+    """--acceleration-limits / --no-acceleration-limits (on by default where the model has
+    them): every step's |q_dot - q_dot_prev| <= a_max dt, from rest."""
+    parser.add_argument(
+        "--acceleration-limits",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="bound every step of the law by the joints' acceleration limits, |q_dot - "
+        "q_dot_prev| <= a_max dt, from rest (default: on where the model has them, as the "
+        "catalog panda's, libfranka's)",
+    )
+
+
+def acceleration_limits_from_args(args: argparse.Namespace, robot: Robot) -> np.ndarray | None:
+    """a_max (n,) [rad/s^2] to step the law with, or None: the robot's own acceleration
+    limits (or the documented ones for its joint names, as a URDF Panda's) unless
+    --no-acceleration-limits; InputError for --acceleration-limits on a model without any."""
+    from ..models.catalog import documented_acceleration_limits
+
+    flag = getattr(args, "acceleration_limits", None)
+    if flag is False:
+        return None
+    a: np.ndarray | None = None
+    if robot.has_acceleration_limits:
+        a = robot.acceleration_limits
+    else:
+        a = documented_acceleration_limits(robot.joint_names)
+    if a is None and flag:
+        raise InputError(
+            f"model {robot.name!r} has no joint acceleration limits (the catalog panda has "
+            "libfranka's); leave out --acceleration-limits"
+        )
+    return a
+
+
 def resolve_model(args: argparse.Namespace) -> Robot:
     """The robot named by MODEL or --urdf (with --base, --tip or --tips, --task), on a
     mobile base with --mobile-base."""

@@ -11,7 +11,15 @@ from ..control import CONTROLLERS, ReachSettings, goal_pose, make_controller, re
 from ..control.reach import LIMIT_CHECKS
 from ..errors import InputError
 from ..transforms import from_rpy
-from .common import add_model_argument, fmt, parse_floats, print_json, resolve_model
+from .common import (
+    acceleration_limits_from_args,
+    add_acceleration_arguments,
+    add_model_argument,
+    fmt,
+    parse_floats,
+    print_json,
+    resolve_model,
+)
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -62,6 +70,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="joints whose limits fail a run: all, or published (1 to n-2, as the original code)",
     )
+    add_acceleration_arguments(p)
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     p.set_defaults(run=run)
 
@@ -93,8 +102,10 @@ def run(args: argparse.Namespace) -> int:
     if g.size not in (3, 6):
         raise InputError(f"--goal needs X,Y,Z or X,Y,Z,ROLL,PITCH,YAW, got {g.size} numbers")
     goal = goal_pose(robot, q0, g[:3], g[3:] if g.size == 6 else None)
+    accel = acceleration_limits_from_args(args, robot)
     settings = ReachSettings(gain=args.gain, threshold=args.threshold, dt=args.dt,
-                             max_steps=args.max_steps, limit_check=args.limit_check)  # fmt: skip
+                             max_steps=args.max_steps, limit_check=args.limit_check,
+                             acceleration_limits=None if accel is None else tuple(accel))  # fmt: skip
     # as in `simulate`: the reference-posture law holds the start posture
     ctrl = make_controller(args.controller, robot, q_ref=q0)
     res = reach(ctrl, q0, goal, settings)
@@ -109,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"rotation error  {res.rotation_error:.4g} rad")
     print(f"w               {res.w[0]:.4g} -> {res.w_final:.4g}")
     print(f"within limits   {res.within_limits}")
+    bounded = "bounded by the joints' limits" if res.acceleration_limits else "not bounded"
+    print(f"acceleration    {bounded}")
     print(f"q final         {fmt(res.q_final)}")
     return 0
 
@@ -118,6 +131,9 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray) -> int:
     from ..kinematics.tree import frame_pose
     from ..tasks import reach_frames
 
+    if args.acceleration_limits is not None:
+        raise InputError("--acceleration-limits does not apply to frame goals (FRAME=...): "
+                         "their solve applies the documented acceleration limits itself")  # fmt: skip
     for flag, value in (("--controller", args.controller), ("--limit-check", args.limit_check)):
         if value is not None:
             raise InputError(f"{flag} does not apply to frame goals (FRAME=...): they are "

@@ -28,6 +28,8 @@ from ..simulation import (
 from ..simulation.scenarios import Scenario
 from ..simulation.trajectory import Trajectory
 from .common import (
+    acceleration_limits_from_args,
+    add_acceleration_arguments,
     add_tree_arguments,
     animation_file,
     obstacles_from_args,
@@ -89,6 +91,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "measured, repeatable: sphere:X,Y,Z,R, box:X,Y,Z,SX,SY,SZ[,ROLL,PITCH,YAW], "
         "capsule:X1,Y1,Z1,X2,Y2,Z2,R [m, rad]; with a scenario, added to its obstacles",
     )
+    add_acceleration_arguments(p)
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
         "--physics",
@@ -117,7 +120,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def _series(result: Result) -> dict[str, Any]:
     s = result.sample(100.0)
-    return {"t": s.t, "w": s.w, "q": s.q, "r": s.r, "r_ref": s.r_ref,
+    return {"t": s.t, "w": s.w, "q": s.q, "qdot": s.qdot, "r": s.r, "r_ref": s.r_ref,
             "tracking_error": s.tracking_error, "criterion": s.criterion, "clearance": s.clearance}  # fmt: skip
 
 
@@ -153,11 +156,13 @@ def _run_physics(
     obstacles: tuple[Any, ...],
     progress: ProgressBar,
     meta: dict[str, Any],
+    acceleration_limits: np.ndarray | None,
 ) -> tuple[Result, dict[str, Any]]:
     from ..physics import simulate_physics  # MuJoCo: only with --physics
 
     run = simulate_physics(ctrl, trajectory, q0, duration=duration, dt=dt, obstacles=obstacles,
-                           progress=progress, meta=meta, **opts)  # fmt: skip
+                           progress=progress, meta=meta, acceleration_limits=acceleration_limits,
+                           **opts)  # fmt: skip
     return run.result, run.physics
 
 
@@ -249,6 +254,7 @@ def run(args: argparse.Namespace) -> int:
     if sc is not None and extra:
         sc = replace(sc, obstacles=(*sc.obstacles, *extra))
     physics_opts = _physics_options(args)
+    accel = acceleration_limits_from_args(args, robot)
     physics: dict[str, Any] | None = None
     bar = ProgressBar(f"simulate {title}")
     try:
@@ -257,7 +263,8 @@ def run(args: argparse.Namespace) -> int:
             if sc is None:
                 result, physics = _run_physics(ctrl, trajectory, q0, physics_opts,
                                                duration=args.duration, dt=dt, obstacles=extra,
-                                               progress=bar, meta={"model": robot.name})  # fmt: skip
+                                               progress=bar, meta={"model": robot.name},
+                                               acceleration_limits=accel)  # fmt: skip
             else:
                 law = sc.controller(args.controller, k1=args.k1, feedback=feedback,
                                     damping=damping, rate_limit=rate)  # fmt: skip
@@ -265,16 +272,18 @@ def run(args: argparse.Namespace) -> int:
                     law, sc.trajectory, np.asarray(sc.q0), physics_opts,
                     duration=sc.duration if args.duration is None else args.duration,
                     dt=sc.dt if args.dt is None else args.dt, obstacles=sc.obstacles,
-                    progress=bar, meta={"scenario": sc.name},
+                    progress=bar, meta={"scenario": sc.name}, acceleration_limits=accel,
                 )  # fmt: skip
         elif sc is None:
             result = simulate(ctrl, trajectory, q0, duration=args.duration, obstacles=extra,
                               dt=0.01 if args.dt is None else args.dt, method=args.method or "rk4",
-                              progress=bar, meta={"model": robot.name})  # fmt: skip
+                              progress=bar, meta={"model": robot.name},
+                              acceleration_limits=accel)  # fmt: skip
         else:
             result = sc.run(args.controller, k1=args.k1, feedback=feedback, damping=damping,
                             rate_limit=rate, dt=args.dt, method=args.method or "rk4",
-                            duration=args.duration, progress=bar)  # fmt: skip
+                            duration=args.duration, progress=bar,
+                            acceleration_limits=accel)  # fmt: skip
     except SimulationError as exc:
         if args.out and exc.result is not None:
             files = _write(exc.result, Path(args.out), robot, title, "stopped early")
@@ -292,7 +301,8 @@ def run(args: argparse.Namespace) -> int:
     head = {"scenario": sc.name} if sc is not None else {"model": robot.name}
     if args.json:
         series = _series(result)
-        out: dict[str, Any] = {**head, "summary": result.summary(), "series": series}
+        out: dict[str, Any] = {**head, "summary": result.summary(), "series": series,
+                               "acceleration_limits": accel is not None}  # fmt: skip
         if physics is not None:
             series["true_q"] = series["q"]
             series["true_tool_error"] = series["tracking_error"]
@@ -308,6 +318,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"w             {s['w_initial']:.4g} -> {s['w_final']:.4g} (min {s['w_min']:.4g}, "
           f"max {s['w_max']:.4g})")  # fmt: skip
     print(f"tracking      max error {s['max_tracking_error']:.3g} m")
+    if accel is not None:
+        print("acceleration  every step bounded by the joints' acceleration limits, from rest")
     print(f"q final       [{', '.join(f'{v:.4f}' for v in s['q_final'])}]")
     print(
         f"limits        joint limit hit: {s['limit_hit']}, rate limit hit: {s['velocity_limit_hit']}"

@@ -13,6 +13,7 @@ import numpy.typing as npt
 from ..errors import InputError, ModelError, NumericalError, ShapeError
 from ..parsing import parse_number
 from ..robot import Robot
+from . import kernels as CK
 
 if TYPE_CHECKING:
     from .plan import CompiledPlan
@@ -175,6 +176,142 @@ class Controller(ABC):
     def plan(self) -> CompiledPlan | None:
         """The compiled form of this law, or None when it has none."""
         return None
+
+    # -- the acceleration bound -------------------------------------------------
+    # |q_dot - q_dot_prev| <= a_max dt on every step. A compiled law keeps the bound in its
+    # float buffer (the ``acc_*`` fields of PLAN_FLOATS, read by plan_step and by the
+    # fused step); a law stepped in Python keeps it in ``_acc_own`` [on, dv (n), prev (n)].
+
+    def _acceleration_buffer(self) -> np.ndarray | None:
+        """The float buffer (``PLAN_FLOATS``) whose ``acc_*`` fields the law's compiled step
+        reads, or None for a law stepped in Python."""
+        return None
+
+    def _acceleration_views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(on (1,), dv (n,), prev (n,)): writeable views of the law's acceleration bound."""
+        n = self.robot.n
+        fb = self._acceleration_buffer()
+        if fb is not None:
+            return CK.acceleration_views(fb, n, self.robot.m)
+        own: np.ndarray | None = self.__dict__.get("_acc_own")
+        if own is None:
+            own = np.zeros(1 + 2 * n)
+            own[1 : 1 + n] = math.inf
+            self._acc_own = own
+        return own[:1], own[1 : 1 + n], own[1 + n :]
+
+    def limit_acceleration(
+        self,
+        limits: npt.ArrayLike | None,
+        dt: float | None = None,
+        qdot_prev: npt.ArrayLike | None = None,
+    ) -> None:
+        """Bound every step's change of q_dot: |q_dot_i - q_dot_prev_i| <= a_max_i dt.
+
+        The QP laws make it part of their box (intersected with the joint rate bounds;
+        where the two do not meet, the acceleration bound wins, since it is physical: the
+        joint brakes as hard as allowed, see :func:`~redundancy.control.qp_kernels.acceleration_box`).
+        The closed-form laws (pseudo-inverse, gradient projection, priorities) scale the
+        change q_dot - q_dot_prev uniformly, so that the worst joint meets its bound and
+        the direction of the change is kept. After each step q_dot_prev is that step's
+        q_dot; the stepping loops (:func:`~redundancy.control.reach.reach`,
+        :func:`~redundancy.simulation.simulate`) set the bound and start from rest.
+
+        Args:
+            limits: a_max (n,) or one value [rad/s^2 or m/s^2], inf for a joint without
+                one (e.g. ``robot.acceleration_limits``); None turns the bound off.
+            dt: the loop's step [s] (> 0; needed when ``limits`` is given).
+            qdot_prev: (n,) q_dot before the first step [rad/s or m/s]; default rest (0).
+
+        Raises:
+            InputError: limits not 1 or n numbers > 0, dt not > 0, or a bad qdot_prev.
+        """
+        on, dv, _ = self._acceleration_views()
+        if limits is None:
+            on[0] = 0.0
+            dv[:] = math.inf
+            self._acc_limits: np.ndarray | None = None
+            self._acc_dt = math.nan
+            self.reset_motion(qdot_prev)
+            return
+        n = self.robot.n
+        try:
+            a = np.array(limits, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError(f"acceleration limits must be numbers, got {limits!r}") from None
+        if a.size == 1:
+            a = np.full(n, a[0])
+        if a.shape != (n,) or np.any(np.isnan(a)) or np.any(a <= 0):
+            raise InputError(
+                f"acceleration limits need 1 or n = {n} numbers > 0 (inf for none) "
+                f"[rad/s^2 or m/s^2], got {np.asarray(limits).tolist()}"
+            )
+        step = positive_number(dt, "acceleration-limit time step dt") if dt is not None else None
+        if step is None or not math.isfinite(step):
+            raise InputError(f"acceleration limits need the loop's time step dt > 0, got {dt!r}")
+        self.reset_motion(qdot_prev)
+        dv[:] = a * step
+        on[0] = 1.0 if bool(np.any(np.isfinite(a))) else 0.0
+        self._acc_limits = a
+        self._acc_dt = step
+
+    @property
+    def acceleration_limits(self) -> np.ndarray | None:
+        """a_max (n,) [rad/s^2 or m/s^2] of the bound on, or None when it is off."""
+        a: np.ndarray | None = self.__dict__.get("_acc_limits")
+        return None if a is None else a.copy()
+
+    @property
+    def acceleration_limited(self) -> bool:
+        """Whether the acceleration bound is on (some joint has a finite a_max)."""
+        return bool(self._acceleration_views()[0][0] != 0.0)
+
+    def reset_motion(self, qdot_prev: npt.ArrayLike | None = None) -> None:
+        """Set q_dot_prev, the q_dot the next step's acceleration bound is against:
+        ``qdot_prev`` (n,) [rad/s or m/s], or rest (0) by default."""
+        prev = self._acceleration_views()[2]
+        if qdot_prev is None:
+            prev[:] = 0.0
+            return
+        try:
+            v = np.array(qdot_prev, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError(f"q_dot_prev must be numbers, got {qdot_prev!r}") from None
+        if v.shape != prev.shape or not np.all(np.isfinite(v)):
+            raise InputError(
+                f"q_dot_prev must be n = {prev.shape[0]} finite numbers [rad/s or m/s], "
+                f"got {np.asarray(qdot_prev).tolist()}"
+            )
+        prev[:] = v
+
+    @property
+    def qdot_prev(self) -> np.ndarray:
+        """(n,) the q_dot the next step's acceleration bound is against (a copy)."""
+        return self._acceleration_views()[2].copy()
+
+    def _limit_change(self, qdot: np.ndarray) -> np.ndarray:
+        """The bound of a closed-form law stepped in Python: q_dot (n,) scaled in place
+        (:func:`~redundancy.control.kernels.scale_change`) when on; it becomes q_dot_prev."""
+        on, dv, prev = self._acceleration_views()
+        if on[0] != 0.0:
+            CK.scale_change(qdot, prev, dv)
+            prev[:] = qdot
+        return qdot
+
+    def _acceleration_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """The bound of a QP law stepped in Python: its box lo, hi (n,) intersected in place
+        (:func:`~redundancy.control.qp_kernels.acceleration_box`) when on."""
+        on, dv, prev = self._acceleration_views()
+        if on[0] != 0.0:
+            from .qp_kernels import acceleration_box
+
+            acceleration_box(lo, hi, prev, dv)
+
+    def _step_done(self, qdot: np.ndarray) -> None:
+        """After a QP law's step in Python: q_dot_prev becomes q_dot when the bound is on."""
+        on, _, prev = self._acceleration_views()
+        if on[0] != 0.0:
+            prev[:] = qdot
 
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: ReachSettings) -> None:
         """Called by :func:`~redundancy.control.reach.reach` before its loop with the start

@@ -213,6 +213,9 @@ _RATE_CAP = PLAN_FLOATS["rate_cap"].key
 _DAMP_EPS = PLAN_FLOATS["damp_eps"].key
 _DAMP_LMAX2 = PLAN_FLOATS["damp_lmax2"].key
 _C_B = PLAN_FLOATS["c_b"].key
+_ACC_ON = PLAN_FLOATS["acc_on"].key
+_ACC_DV = PLAN_FLOATS["acc_dv"].key
+_ACC_PREV = PLAN_FLOATS["acc_prev"].key
 _XI = STEP_SCRATCH["xi"].key
 _E6 = STEP_SCRATCH["e6"].key
 _B = STEP_SCRATCH["B"].key
@@ -399,15 +402,45 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
 
 
 @_jit
-def step_state(q, T_ref, v_ref, st, ib):  # type: ignore[no-untyped-def]
-    """:func:`step_packed` with the floats, scratch and q_dot in one ``STEP_STATE`` buffer
-    ``st``: the entry point of a Python call (five arrays to unbox, not seven)."""
+def scale_change(qdot, prev, dv):  # type: ignore[no-untyped-def]
+    """q_dot <- q_dot_prev + s (q_dot - q_dot_prev), s in (0, 1] the largest with every
+    |change_i| <= dv_i: the change scaled uniformly so the worst joint meets its bound
+    (its direction kept). A non-finite q_dot is left as it is."""
+    n = qdot.shape[0]
+    s = 1.0
+    for i in range(n):
+        d = abs(qdot[i] - prev[i])
+        if d > dv[i]:
+            s = min(s, dv[i] / d)
+    if s < 1.0:
+        for i in range(n):
+            qdot[i] = prev[i] + s * (qdot[i] - prev[i])
+
+
+@_jit
+def limit_change(fb, ib, qdot):  # type: ignore[no-untyped-def]
+    """The acceleration bound of a closed-form step (``acc_*`` of ``PLAN_FLOATS``): when
+    on, :func:`scale_change` against q_dot_prev, which then becomes this q_dot."""
     n = carve(ib, _N, 0, 0)
     m = carve(ib, _M, 0, 0)
-    step_packed(
-        q, T_ref, v_ref, carve(st, _ST_FLOATS, n, m), ib, carve(st, _ST_SCRATCH, n, m),
-        carve(st, _ST_QDOT, n, m),
-    )  # fmt: skip
+    if carve(fb, _ACC_ON, n, m) != 0.0:
+        prev = carve(fb, _ACC_PREV, n, m)
+        scale_change(qdot, prev, carve(fb, _ACC_DV, n, m))
+        for i in range(n):
+            prev[i] = qdot[i]
+
+
+@_jit
+def step_state(q, T_ref, v_ref, st, ib):  # type: ignore[no-untyped-def]
+    """:func:`step_packed` with the floats, scratch and q_dot in one ``STEP_STATE`` buffer
+    ``st``: the entry point of a Python call (five arrays to unbox, not seven). The
+    acceleration bound applies (:func:`limit_change`)."""
+    n = carve(ib, _N, 0, 0)
+    m = carve(ib, _M, 0, 0)
+    fb = carve(st, _ST_FLOATS, n, m)
+    qdot = carve(st, _ST_QDOT, n, m)
+    step_packed(q, T_ref, v_ref, fb, ib, carve(st, _ST_SCRATCH, n, m), qdot)
+    limit_change(fb, ib, qdot)
 
 
 def pack_plan(
@@ -465,6 +498,16 @@ def scratch_view(sc: np.ndarray, name: str, n: int, m: int) -> np.ndarray:
     InputError, listing the fields, for an unknown name."""
     out: np.ndarray = STEP_SCRATCH.view(sc, name, n, m)
     return out
+
+
+def acceleration_views(fb: np.ndarray, n: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(acc_on (1,), acc_dv (n,), acc_prev (n,)): Python-side views of a float buffer's
+    acceleration bound (``PLAN_FLOATS``)."""
+    return (
+        PLAN_FLOATS.view(fb, "acc_on", n, m),
+        PLAN_FLOATS.view(fb, "acc_dv", n, m),
+        PLAN_FLOATS.view(fb, "acc_prev", n, m),
+    )
 
 
 def xi_extra_slice(n: int) -> slice:

@@ -93,6 +93,9 @@ class _FusedLaw(Controller):
         self._frames = self._compiled.frames
         self._e6 = self._compiled.task_error
 
+    def _acceleration_buffer(self) -> np.ndarray | None:
+        return self._fb  # the fused step's floats: step_state and plan_step read acc_*
+
     def scratch_view(self, name: str) -> np.ndarray:
         """A view of the step's scratch field ``name`` (``J``, ``X``, ``xi``, ``frames``, ...;
         see ``STEP_SCRATCH``), as the last step left it."""

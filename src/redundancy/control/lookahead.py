@@ -171,6 +171,9 @@ class LookaheadQP(Controller):
         if self._posture_law is not None:
             self._plan = CompiledPlan(rp.floats, rp.ints, rp.scratch, self._posture_law, rp.n, rp.m)
 
+    def _acceleration_buffer(self) -> np.ndarray | None:
+        return self._reactive._acceleration_buffer()  # every plan steps these floats
+
     # -- the plan -----------------------------------------------------------
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: ReachSettings) -> None:
         """Plan the reach from q0 (n,) to the goal pose (4, 4) under ``settings``: look
@@ -186,10 +189,12 @@ class LookaheadQP(Controller):
         self._settings = s
         W = np.empty(s.max_steps + 2)
         path = np.empty((s.max_steps + 2, self.robot.n))
+        prev = self.qdot_prev  # the look-ahead run starts where the reach does
         code, _ = RK.reach_plan(np.array(q0, dtype=float), Tg, rp.floats, rp.ints, rp.scratch,
                                 rp.law, self._lo, self._hi, s.checked(self.robot.n),
                                 s.stop_at_limit, s.dt, s.max_steps, s.gain, s.threshold, W,
                                 path)  # fmt: skip
+        self.reset_motion(prev)
         self._goal = Tg.copy()
         self._plan, self._kind, self._q_goal = rp, REACTIVE, None
         self._posture_law = None

@@ -177,8 +177,11 @@ class MMC(Controller):
         self._kin.step(q, pose, self._zero)
         e = float(QK.pose_error_sum(self._frames, pose, self._rows, self._e6))
         self._J[:] = self._task_jacobian6[self._rows]
-        return mmc_problem(self._J, velocity[self._rows], self._grad, q, self._lower,
+        prob = mmc_problem(self._J, velocity[self._rows], self._grad, q, self._lower,
                            self._upper, e, self.params, self._problem)  # fmt: skip
+        n = self.robot.n
+        self._acceleration_box(prob.lb[:n], prob.ub[:n])  # when on: part of the box
+        return prob
 
     def step(
         self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
@@ -192,6 +195,7 @@ class MMC(Controller):
             )
         n = self.robot.n
         self._qdot[:] = x[:n]
+        self._step_done(self._qdot)
         self._slack = float(np.linalg.norm(x[n:]))
         return self._qdot
 

@@ -84,8 +84,14 @@ class CompiledPlan:
 
 @nb.njit(cache=True, nogil=True)
 def plan_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-untyped-def]
-    """q_dot (n,) of the plan's law at q for the desired pose T_ref (4, 4) and velocity v_ref (6,)."""
+    """q_dot (n,) of the plan's law at q for the desired pose T_ref (4, 4) and velocity v_ref (6,).
+
+    With the plan's acceleration bound on (``acc_*`` of the float buffer, set by
+    :meth:`~redundancy.control.base.Controller.limit_acceleration`), |q_dot - q_dot_prev|
+    <= a_max dt: part of the box of a box-QP plan, the change scaled uniformly for a fused
+    one; q_dot_prev then becomes this q_dot."""
     if law[0] == BOX_QP:
         QK.box_qp_step(q, T_ref, v_ref, fb, ib, sc, law, qdot)
     else:
         CK.step_packed(q, T_ref, v_ref, fb, ib, sc, qdot)
+        CK.limit_change(fb, ib, qdot)

@@ -191,7 +191,7 @@ class PriorityStack(Controller):
             p = self.criterion.value(self.robot, q)
             null = float(np.linalg.norm(q0))
         self._info = ControlInfo(w=w, p=p, k1=self.k1, null_speed=null)
-        return qdot
+        return self._limit_change(np.ascontiguousarray(qdot, dtype=float))
 
     @property
     def null_projector(self) -> np.ndarray:

@@ -4,6 +4,7 @@ The QP law (after Faverjon & Tournassoud 1987 and Kanoun, Lamiraux & Wieber 2011
 
     minimise   1/2 beta |J q_dot - nu|^2 + 1/2 lambda |q_dot|^2 - k_w xi_g^T q_dot
     subject to lo_i(q) <= q_dot_i <= hi_i(q)                    (joint dampers, velocity limits)
+               |q_dot_i - q_dot_prev_i| <= a_max_i dt          (when the acceleration bound is on)
                -n_k^T J_k q_dot <= xi_o (d_k - d_s) / (d_i - d_s) (each link-obstacle pair, d_k < d_i)
                J q_dot = nu                                     (only with task="equality")
 
@@ -249,6 +250,11 @@ class QPLaw(Controller):
                 fused.floats, fused.ints, fused.scratch, self._law, c.n, c.m
             )
 
+    def _acceleration_buffer(self) -> np.ndarray | None:
+        # the compiled plan reads the bound from the inner law's floats; the library path
+        # keeps its own (the inner law's step must not be bounded: its q_dot is not used)
+        return self._kin._fb if self._use_plan else None
+
     @property
     def plan(self) -> CompiledPlan | None:
         """The compiled box-QP plan, or None when the QP needs the library."""
@@ -291,6 +297,7 @@ class QPLaw(Controller):
             beta = 1.0
             xg = xi - X.T @ (Jt @ xi)
         QK.joint_bounds(q, self._law, self._lo, self._hi)
+        self._acceleration_box(self._lo, self._hi)
         equality = pr.task == "equality"
         P = pr.damping * np.eye(n) + (0.0 if equality else beta) * (Jt.T @ Jt)
         c = -(pr.gradient_gain * xg) - (0.0 if equality else beta) * (Jt.T @ nu[rows])
@@ -327,6 +334,7 @@ class QPLaw(Controller):
                 f"(solver {self.solver}; an equality task may conflict with the joint dampers)"
             )
         self._qdot[:] = x
+        self._step_done(self._qdot)
         kin = self._kin
         J = kin.scratch_view("J")
         X = kin.scratch_view("X")

@@ -36,6 +36,9 @@ _LOWER = BOX_QP_LAW["lower"].key
 _UPPER = BOX_QP_LAW["upper"].key
 _VLIM = BOX_QP_LAW["vlim"].key
 _H1 = PLAN_FLOATS["h1"].key
+_ACC_ON = PLAN_FLOATS["acc_on"].key
+_ACC_DV = PLAN_FLOATS["acc_dv"].key
+_ACC_PREV = PLAN_FLOATS["acc_prev"].key
 # a law with the posture term of qp_velocity: BOX_QP_LAW, then posture_gain and q_goal (n,)
 _POSTURE_GAIN = POSTURE_QP_LAW["posture_gain"].key
 _Q_GOAL = POSTURE_QP_LAW["q_goal"].key
@@ -311,7 +314,36 @@ def joint_bounds(q, law, lo, hi):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def acceleration_box(lo, hi, prev, dv):  # type: ignore[no-untyped-def]
+    """Intersect the rate box lo <= q_dot <= hi with |q_dot - q_dot_prev| <= dv (dv = a_max
+    dt). Where the two do not meet (a joint moving faster than a damper or a velocity limit
+    now allows, more than it can brake in one step), the acceleration bound wins: it is
+    physical, the joint cannot stop sooner. q_dot_i is then pinned to the end of
+    [prev_i - dv_i, prev_i + dv_i] nearest the rate box (braking as hard as allowed)."""
+    n = lo.shape[0]
+    for i in range(n):
+        a = prev[i] - dv[i]
+        b = prev[i] + dv[i]
+        if hi[i] < a:
+            lo[i] = a
+            hi[i] = a
+        elif lo[i] > b:
+            lo[i] = b
+            hi[i] = b
+        else:
+            lo[i] = max(lo[i], a)
+            hi[i] = min(hi[i], b)
+
+
+@_jit
 def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped-def]
+    """:func:`qp_velocity_bounded` without an acceleration bound."""
+    e = np.empty(0)
+    qp_velocity_bounded(q, nu, J, rows, xi, X, law, err, False, e, e, qd)
+
+
+@_jit
+def qp_velocity_bounded(q, nu, J, rows, xi, X, law, err, acc_on, prev, dv, qd):  # type: ignore[no-untyped-def]
     """The weighted-task QP with bounds: the step of :class:`~redundancy.control.qp.QPLaw`.
 
     min 1/2 beta |J_t q_dot - nu_t|^2 + 1/2 lambda |q_dot|^2 - k_w xi_g' q_dot
@@ -324,6 +356,9 @@ def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped
 
     A law vector extended by :func:`with_posture` adds 1/2 k_p |q_dot - (q_g - q)|^2:
     the joints are also drawn towards a goal posture q_g at the rate k_p [1/s].
+
+    With ``acc_on``, the box is intersected with |q_dot - prev| <= dv (prev, dv (n,);
+    :func:`acceleration_box`).
     """
     n = q.shape[0]
     m = rows.shape[0]
@@ -367,6 +402,8 @@ def qp_velocity(q, nu, J, rows, xi, X, law, err, qd):  # type: ignore[no-untyped
             H[i, i] += kp
             f[i] -= kp * (q_goal[i] - q[i])
     joint_bounds(q, law, lo, hi)
+    if acc_on:
+        acceleration_box(lo, hi, prev, dv)
     box_qp(H, f, lo, hi, qd)
 
 
@@ -392,7 +429,8 @@ def pose_error_sum(frames, T_ref, rows, e6):  # type: ignore[no-untyped-def]
 @_jit
 def box_qp_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-untyped-def]
     """One step of the box-QP plan: the fused step gives J, J+ and xi at q (its own
-    q_dot is discarded), then :func:`qp_velocity` with nu = v_ref - H1 e (6.4)."""
+    q_dot is discarded), then :func:`qp_velocity_bounded` with nu = v_ref - H1 e (6.4)
+    and the float buffer's acceleration bound (q_dot_prev then becomes this q_dot)."""
     n, m, _, _, _, rows = K.chain_views(fb, ib)
     CK.step_packed(q, T_ref, v_ref, fb, ib, sc, qdot)
     frames, J, _, _, X, _, xi, e6, _, _, _, info = CK.unpack_scratch(sc, n, m)
@@ -407,7 +445,13 @@ def box_qp_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-unty
     err = 0.0
     if law[L_TASK_WEIGHT] > 0.0:
         err = pose_error_sum(frames, T_ref, rows, e6)
-    qp_velocity(q, nu, J, rows, xi, X, law, err, qdot)
+    acc_prev = carve(fb, _ACC_PREV, n, m)
+    acc_on = carve(fb, _ACC_ON, n, m) != 0.0
+    qp_velocity_bounded(q, nu, J, rows, xi, X, law, err, acc_on, acc_prev,
+                        carve(fb, _ACC_DV, n, m), qdot)  # fmt: skip
+    if acc_on:
+        for i in range(n):
+            acc_prev[i] = qdot[i]
     # info: the null-space speed of this q_dot, and the gradient gain in place of k1
     null2 = 0.0
     for i in range(n):

@@ -47,6 +47,10 @@ class ReachSettings:
             joints 1 to n - 2 only, as the original benchmark code checks them.
         stop_at_limit: end the run as failed when a checked joint reaches its limit
             (else clamp and go on).
+        acceleration_limits: a_max (n,) [rad/s^2 or m/s^2] of the bound |q_dot -
+            q_dot_prev| <= a_max dt on every step of the law
+            (:meth:`~redundancy.control.base.Controller.limit_acceleration`), inf for a
+            joint without one; None (the default, and the reaching protocol's): no bound.
     """
 
     gain: float = 1.0
@@ -55,8 +59,21 @@ class ReachSettings:
     max_steps: int = 101
     limit_check: str = "all"
     stop_at_limit: bool = True
+    acceleration_limits: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
+        acc: object = self.acceleration_limits
+        if acc is not None:
+            try:
+                a = tuple(float(x) for x in np.asarray(acc, dtype=float).reshape(-1))
+            except (TypeError, ValueError):
+                a = (math.nan,)
+            if not a or any(not x > 0 for x in a):
+                raise InputError(
+                    f"reach acceleration limits must be numbers > 0 (inf for none) "
+                    f"[rad/s^2 or m/s^2], got {acc!r}"
+                )
+            object.__setattr__(self, "acceleration_limits", a)
         for name in ("gain", "threshold", "dt"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -101,6 +118,9 @@ class ReachResult:
         path: (steps + 1, n) joint values at each configuration.
         plan_time: wall time the law spent planning before the first step [s]
             (:meth:`~redundancy.control.base.Controller.prepare`; 0 for a reactive law).
+        acceleration_limits: whether the law's steps were acceleration-bounded.
+        qdot_final: (n,) the last step's q_dot [rad/s or m/s] (zeros before any step, or
+            the q_dot_prev the reach was given): where a reach that goes on starts from.
     """
 
     outcome: str
@@ -113,6 +133,8 @@ class ReachResult:
     w: np.ndarray
     path: np.ndarray
     plan_time: float = 0.0
+    acceleration_limits: bool = False
+    qdot_final: np.ndarray | None = None
 
     @property
     def arrived(self) -> bool:
@@ -126,6 +148,7 @@ class ReachResult:
             "position_error": self.position_error, "rotation_error": self.rotation_error,
             "q_final": self.q_final.tolist(), "within_limits": self.within_limits,
             "w_final": self.w_final, "plan_time": self.plan_time,
+            "acceleration_limits": self.acceleration_limits,
         }  # fmt: skip
 
 
@@ -169,6 +192,7 @@ def reach(
     q0: npt.ArrayLike,
     goal: npt.ArrayLike,
     settings: ReachSettings | None = None,
+    qdot_prev: npt.ArrayLike | None = None,
 ) -> ReachResult:
     """Servo the tool of ``controller.robot`` from q0 to the goal pose under the law.
 
@@ -176,7 +200,11 @@ def reach(
         controller: any law (a compiled plan runs the whole loop compiled).
         q0: (n,) start joint values [rad or m].
         goal: (4, 4) goal tool pose (see :func:`goal_pose`).
-        settings: the servo's numbers (default: the reaching benchmark's).
+        settings: the servo's numbers (default: the reaching benchmark's). Its
+            ``acceleration_limits`` set the law's acceleration bound for this reach
+            (None turns it off).
+        qdot_prev: (n,) q_dot before the first step, for the acceleration bound
+            [rad/s or m/s]; default rest (0).
 
     Returns:
         A :class:`ReachResult`; a goal beyond reach is ``"missed"`` (or ``"failed"``),
@@ -199,6 +227,8 @@ def reach(
     W = np.full(s.max_steps + 2, np.nan)
     path = np.empty((s.max_steps + 2, robot.n))
     plan_time = 0.0
+    controller.limit_acceleration(s.acceleration_limits, s.dt, qdot_prev)
+    limited = controller.acceleration_limited
     if controller.plans_ahead:
         t0 = time.perf_counter()
         controller.prepare(q.copy(), Tg, s)
@@ -225,8 +255,18 @@ def reach(
         outcome=RK.OUTCOMES[int(code)], steps=steps,
         position_error=float(np.linalg.norm(Tg[:3, 3] - T[:3, 3])), rotation_error=angle,
         q_final=q_end, within_limits=inside, w_final=w_end,
-        w=w, path=P.copy(), plan_time=plan_time,
+        w=w, path=P.copy(), plan_time=plan_time, acceleration_limits=limited,
+        qdot_final=controller.qdot_prev if limited else _last_rate(P, s.dt, qdot_prev, robot.n),
     )  # fmt: skip
+
+
+def _last_rate(P: np.ndarray, dt: float, qdot_prev: npt.ArrayLike | None, n: int) -> np.ndarray:
+    """The last step's q_dot (n,) from the path without the bound (the law keeps none):
+    (q_k - q_{k-1}) / dt, which is q_dot unless the step was clamped at a limit."""
+    if P.shape[0] >= 2:
+        out: np.ndarray = (P[-1] - P[-2]) / dt
+        return out
+    return np.zeros(n) if qdot_prev is None else np.array(qdot_prev, dtype=float).reshape(-1)
 
 
 def _reach_python(

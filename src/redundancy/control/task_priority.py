@@ -193,7 +193,7 @@ class TaskPriority(Controller):
             p = self.criterion.value(robot, Q)
             null = float(np.linalg.norm(q0))
         self._info = ControlInfo(w=w, p=p, k1=self.k1, null_speed=null)
-        return qdot
+        return self._limit_change(np.ascontiguousarray(qdot, dtype=float))
 
     @property
     def info(self) -> ControlInfo:

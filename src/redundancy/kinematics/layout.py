@@ -418,6 +418,11 @@ PLAN_FLOATS = CHAIN_FLOATS.extend(
         "damp_eps": (),
         "damp_lmax2": (),
         "c_b": (),
+        # the acceleration bound |q_dot - q_dot_prev| <= a_max dt of every law's step
+        # (control.kernels.limit_change, qp_kernels.acceleration_box): on when acc_on != 0
+        "acc_on": (),
+        "acc_dv": (n,),  # a_max dt per joint [rad/s or m/s] (inf: none)
+        "acc_prev": (n,),  # q_dot_prev, rewritten by each limited step
     },
 )
 #: the control plan's integers

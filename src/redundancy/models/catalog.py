@@ -19,7 +19,14 @@ from ..transforms import translation
 from .dh import DHRow, from_dh
 from .planar import planar_arm
 
-__all__ = ["CATALOG", "ModelSpec", "get_model", "model_names"]
+__all__ = [
+    "CATALOG",
+    "PANDA_ACCELERATION_LIMITS",
+    "ModelSpec",
+    "documented_acceleration_limits",
+    "get_model",
+    "model_names",
+]
 
 _PI2 = math.pi / 2
 _DEG = math.pi / 180
@@ -84,6 +91,27 @@ _PANDA_LIMITS = (
 # Joint torque limits [N m] of the Franka Control Interface documentation (robot and
 # interface specifications: tau_max).
 _PANDA_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+
+#: The Franka Emika Panda's joint acceleration limits [rad/s^2], joints 1..7: libfranka's
+#: ``franka::kMaxJointAcceleration`` (include/franka/rate_limiting.h; Franka's
+#: "Robot and interface specifications", docs.ros.org/.../libfranka), less its kLimitEps.
+#: The one place for these numbers (the catalog ``panda`` and :mod:`redundancy.tasks` read
+#: them here).
+PANDA_ACCELERATION_LIMITS: np.ndarray = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+PANDA_ACCELERATION_LIMITS.setflags(write=False)
+
+# documented acceleration limits by joint names (a URDF has no field for them): a Panda
+# loaded from its URDF has the catalog Panda's joint names
+_DOCUMENTED_ACCELERATION: dict[tuple[str, ...], np.ndarray] = {
+    tuple(f"panda_joint{i}" for i in range(1, 8)): PANDA_ACCELERATION_LIMITS,
+}
+
+
+def documented_acceleration_limits(joint_names: tuple[str, ...]) -> np.ndarray | None:
+    """The documented joint acceleration limits (n,) [rad/s^2] of a robot with these joint
+    names (the Panda's, by libfranka), or None when none are documented."""
+    return _DOCUMENTED_ACCELERATION.get(tuple(joint_names))
+
 
 # The Panda's bodies: mass [kg], centre of mass [m] and rotational inertia about it
 # (xx, xy, xz, yy, yz, zz) [kg m^2] in each joint's frame, from the <inertial> elements
@@ -167,13 +195,16 @@ def _panda() -> Robot:
             "Franka Emika Panda: modified DH parameters, joint position and velocity limits "
             "from the Franka Control Interface documentation (robot and interface "
             "specifications), with its joint torque limits; tool point at the flange, "
-            "d = 0.107 m; inertia of example-robot-data's panda.urdf; link capsules "
+            "d = 0.107 m; joint acceleration limits of libfranka (kMaxJointAcceleration, "
+            "include/franka/rate_limiting.h); inertia of example-robot-data's panda.urdf; "
+            "link capsules "
             "fitted to enclose the convex hulls of its collision meshes, the hand and "
             "fingers included"
         ),
     )
     joints = tuple(
-        replace(j, effort_limit=e) for j, e in zip(robot.joints, _PANDA_EFFORT, strict=True)
+        replace(j, effort_limit=e, acceleration_limit=float(a))
+        for j, e, a in zip(robot.joints, _PANDA_EFFORT, PANDA_ACCELERATION_LIMITS, strict=True)
     )
     robot = replace(robot, joints=joints, inertia=_panda_inertia())
     return robot.with_geometry(

@@ -66,6 +66,7 @@ def simulate_physics(
     max_tracking_error: float = math.inf,
     progress: Callable[[float], None] | None = None,
     meta: dict[str, Any] | None = None,
+    acceleration_limits: npt.ArrayLike | None = None,
 ) -> PhysicsRun:
     """Run ``controller`` on its robot in MuJoCo along ``trajectory`` from rest at q0.
 
@@ -74,7 +75,8 @@ def simulate_physics(
     tracks at every MuJoCo step ``timestep`` [s]. ``contacts`` turns the arm-obstacle
     contacts on or off (distances are measured either way). A run does not stop on its
     tracking error unless ``max_tracking_error`` [m] is given: an arm held back by an
-    obstacle is what a physics run is there to show. The other arguments are those of
+    obstacle is what a physics run is there to show. ``acceleration_limits`` bound the
+    law's change of q_dot per tick (from rest at t = 0). The other arguments are those of
     :func:`~redundancy.simulation.simulate`.
 
     Raises:
@@ -88,6 +90,6 @@ def simulate_physics(
     result = simulate(
         controller, trajectory, q0, duration=duration, dt=dt, method="euler",
         max_tracking_error=max_tracking_error, obstacles=obstacles, progress=progress,
-        meta=info, plant=plant,
+        meta=info, plant=plant, acceleration_limits=acceleration_limits,
     )  # fmt: skip
     return PhysicsRun(result, plant.record, plant.summary())

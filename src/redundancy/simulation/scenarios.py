@@ -107,8 +107,10 @@ class Scenario:
         method: str = "rk4",
         duration: float | None = None,
         progress: Callable[[float], None] | None = None,
+        acceleration_limits: npt.ArrayLike | None = None,
     ) -> Result:
-        """Simulate this scenario with a controller (a name or an object)."""
+        """Simulate this scenario with a controller (a name or an object); with
+        ``acceleration_limits`` (n,) [rad/s^2] the law's steps are bounded by them."""
         ctrl = (controller if isinstance(controller, Controller) else
                 self.controller(controller, k1=k1, feedback=feedback, damping=damping,
                                 rate_limit=rate_limit))  # fmt: skip
@@ -116,6 +118,7 @@ class Scenario:
             ctrl, self.trajectory, self.q0, duration=self.duration if duration is None else duration,
             dt=self.dt if dt is None else dt, method=method, progress=progress,
             obstacles=self.obstacles, meta={"scenario": self.name},
+            acceleration_limits=acceleration_limits,
         )  # fmt: skip
 
 

@@ -100,6 +100,8 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     meta: dict[str, Any] | None = None,
     plant: Plant | None = None,
+    acceleration_limits: npt.ArrayLike | None = None,
+    qdot_prev: npt.ArrayLike | None = None,
 ) -> Result:
     """Integrate the controller's q_dot from q0 along the trajectory with a fixed step.
 
@@ -123,6 +125,14 @@ def simulate(
             ``method``). With a plant the law is sampled once per step at the plant's
             true q (zero-order hold), so ``method`` must be ``"euler"``, and the plant
             keeps the joints where its physics puts them (no ``clamp_to_limits``).
+        acceleration_limits: a_max (n,) [rad/s^2 or m/s^2] (e.g.
+            ``robot.acceleration_limits``; inf for a joint without one): every step's
+            q_dot then changes from the last by at most a_max dt
+            (:meth:`~redundancy.control.base.Controller.limit_acceleration`); None (the
+            default): no bound. With ``rk4`` the stages of a step are bounded against the
+            step's q_dot_prev too, and the step's recorded q_dot (its first stage) becomes
+            the next step's q_dot_prev.
+        qdot_prev: (n,) q_dot before t = 0 [rad/s or m/s] for the bound; default rest.
 
     Raises:
         InputError: bad step, method, duration or q0.
@@ -176,6 +186,10 @@ def simulate(
     # a law that plans per goal (qp-lookahead) hands out the plan of its last goal, which a
     # moving reference is not: its step() then runs its reactive law, so the run goes there
     plan = None if controller.plans_ahead else controller.plan
+    controller.limit_acceleration(acceleration_limits, dt, qdot_prev)
+    limited = controller.acceleration_limited
+    if limited:  # (a run without the bound keeps the meta it always had)
+        info_meta["acceleration_limits"] = True
     packed_obs = GK.pack_obstacles(obstacles) if obstacles else None
     geo, gframe = GK.pack_geometry(robot)
     base = np.ascontiguousarray(robot.base)
@@ -183,7 +197,7 @@ def simulate(
     PA = np.empty((len(geo), len(obstacles), 3))
     PB = np.empty((len(geo), len(obstacles), 3))
     if (plan is not None and plan.kind == FUSED and not obstacles and not clamp_to_limits
-            and plant is None and isinstance(traj, Line | Hold)):  # fmt: skip
+            and plant is None and not limited and isinstance(traj, Line | Hold)):  # fmt: skip
         return _simulate_compiled(robot, plan, traj, q, R0, dt, steps, method,
                                   max_tracking_error, max_joint_speed, rec, info_meta, progress)  # fmt: skip
 
@@ -272,10 +286,18 @@ def simulate(
                     raise NumericalError("the plant's joint values are not finite")
             elif method == "euler":
                 q = q + dt * k1
-            else:
+            elif not limited:
                 k2 = rate(q + 0.5 * dt * k1, t + 0.5 * dt)
                 k3 = rate(q + 0.5 * dt * k2, t + 0.5 * dt)
                 k4 = rate(q + dt * k3, t + dt)
+                q = q + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            else:  # each stage bounded against k1, which stays the next step's q_dot_prev
+                k2 = rate(q + 0.5 * dt * k1, t + 0.5 * dt)
+                controller.reset_motion(k1)
+                k3 = rate(q + 0.5 * dt * k2, t + 0.5 * dt)
+                controller.reset_motion(k1)
+                k4 = rate(q + dt * k3, t + dt)
+                controller.reset_motion(k1)
                 q = q + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         except _StopError as stop:
             raise fail(t, stop_message(stop.code, stop.w, max_joint_speed)) from None

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InputError
+from ..models.catalog import PANDA_ACCELERATION_LIMITS, documented_acceleration_limits
 from . import kernels as K
 from .base import BoxLimit, positive
 from .state import KinematicState
@@ -33,25 +34,18 @@ __all__ = [
     "acceleration_limits",
 ]
 
-#: The Franka Emika Panda's joint acceleration limits [rad/s^2], joints 1..7: libfranka's
-#: ``franka::kMaxJointAcceleration`` (include/franka/rate_limiting.h; Franka's
-#: "Robot and interface specifications", docs.ros.org/.../libfranka), less its kLimitEps.
-PANDA_ACCELERATION_LIMITS: np.ndarray = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
-PANDA_ACCELERATION_LIMITS.setflags(write=False)
-
-_DOCUMENTED: dict[tuple[str, ...], np.ndarray] = {
-    ("panda_joint1", "panda_joint2", "panda_joint3", "panda_joint4", "panda_joint5",
-     "panda_joint6", "panda_joint7"): PANDA_ACCELERATION_LIMITS,
-}  # fmt: skip
-
 
 def acceleration_limits(robot: Robot) -> np.ndarray:
-    """The documented joint acceleration limits (n,) [rad/s^2 or m/s^2] of ``robot``.
+    """The joint acceleration limits (n,) [rad/s^2 or m/s^2] of ``robot``: its own
+    (:attr:`~redundancy.robot.Robot.acceleration_limits`) where it has any, else the
+    catalog's documented ones for its joint names (the Panda's, for its URDF).
 
     Raises:
-        InputError: none are documented for the robot's joints (give ``a_max``).
+        InputError: none are given or documented for the robot's joints (give ``a_max``).
     """
-    a = _DOCUMENTED.get(tuple(robot.joint_names))
+    if robot.has_acceleration_limits:
+        return robot.acceleration_limits
+    a = documented_acceleration_limits(robot.joint_names)
     if a is None:
         raise InputError(f"robot {robot.name!r} has no documented acceleration limits; give "
                          f"a_max (n = {robot.n} values) to AccelerationLimit")  # fmt: skip
