@@ -28,6 +28,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="comma list of peer libraries to run on the same trials: mink, pink, placo "
         "(the 'peers' extra; one not installed is skipped with a note)",
     )
+    r.add_argument(
+        "--acceleration-limits",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="step every law under the robot's joint acceleration limits (the panda's, "
+        "libfranka's); off by default: the published protocol has none",
+    )
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.add_argument("--out", type=output_folder, help="write trials.csv and w.png to this folder")
     r.add_argument(
@@ -51,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"redundancy: note: peer {p} skipped: {PEERS[p].distribution} is not "
                       "installed (pip install 'redundancy[peers]')", file=sys.stderr)  # fmt: skip
     bar = ProgressBar(f"reaching x {args.trials}")
-    protocol = Protocol(limit_check=args.limit_check)
+    protocol = Protocol(limit_check=args.limit_check, acceleration_limits=args.acceleration_limits)
     result = reaching_benchmark(args.robot, args.trials, args.seed, names, protocol, progress=bar,
                                 scheduler=args.scheduler, peers=peers)  # fmt: skip
     files = result.write(args.out) if args.out else []
@@ -59,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(result.as_json())
         return 0
     print(f"robot {result.robot}, {args.trials} trials of seed {args.seed}, limit check "
-          f"{args.limit_check}; mean and final w over the {int(result.all_arrived.sum())} trials "
+          f"{args.limit_check}{', acceleration limits on' if args.acceleration_limits else ''}; "
+          f"mean and final w over the {int(result.all_arrived.sum())} trials "
           f"every controller arrived in")  # fmt: skip
     print(result.table())
     print(f"best of this project's laws: {result.best or 'none in this run'}")

@@ -14,10 +14,10 @@ from ..errors import InputError, ModelError, NumericalError, ShapeError
 from ..parsing import parse_number
 from ..robot import Robot
 from . import kernels as CK
+from .settings import ReachSettings
 
 if TYPE_CHECKING:
     from .plan import CompiledPlan
-    from .reach import ReachSettings
 
 __all__ = ["ControlInfo", "Controller", "Damping", "RateLimit", "Reference"]
 

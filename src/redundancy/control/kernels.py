@@ -28,15 +28,8 @@ from ..kinematics.kernels import (
     w_scratch,
     weighted_inverse,
 )
-from ..kinematics.layout import (
-    INFO,
-    PLAN_FLOATS,
-    PLAN_INTS,
-    STEP_SCRATCH,
-    STEP_STATE,
-    carve,
-    carve_readonly,
-)
+from ..kinematics.layout import carve, carve_readonly
+from .buffers import INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, STEP_STATE
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -185,7 +178,7 @@ def check_step_arrays(q, T_ref, v_ref, qdot, n):  # type: ignore[no-untyped-def]
 # -- the packed entry point -------------------------------------------------
 # A Python call into numba costs about 0.1 us per array argument, so the fused
 # step takes its fixed data in two flat buffers laid out by ``PLAN_FLOATS`` and
-# ``PLAN_INTS`` and its scratch in ``STEP_SCRATCH`` (kinematics.layout).
+# ``PLAN_INTS`` and its scratch in ``STEP_SCRATCH`` (control.buffers).
 
 # the fields the compiled side carves (names, not offsets)
 _N = PLAN_INTS["n"].key
@@ -255,41 +248,19 @@ def _unpack_scratch_compiled(sc: np.ndarray, n: int, m: int) -> Any:
 
 
 @_jit
-def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-def]
-    """One step of (4.8) with feedback (6.4): q_dot = J# v + k1 (I - J# J) xi.
+def kinematic_state(q, T_ref, fb, ib, sc):  # type: ignore[no-untyped-def]
+    """One step's kinematic state into the scratch ``sc``, computed once for every term
+    that reads it: the frames, J, w (``info``), X = (J_t^+)^T (damped near a singularity
+    when damping is on), the task error e6 where feedback is on, and, when k1 > 0, the
+    built-in criteria's gradient xi and value p (``info``). No q_dot: the fused step
+    (:func:`step_packed`) and the box-QP step each build theirs from this state.
 
-    The data sit in the buffers of :func:`pack_plan`: ``fb`` holds the chain's
-    float arrays, the gains and the scalars, ``ib`` the sizes, joint types and
-    task rows, ``sc`` the scratch and ``info``. One function, not a wrapper
-    around a kernel with every array as an argument: passing some thirty
-    arrays between compiled functions cost about 0.25 us a step.
-
-    Args (as carved from the buffers):
-        q: (n,) joint values.
-        parents, axes, types, rows: the chain (see :class:`Chain`).
-        T_ref: (4, 4) desired tool pose at this instant (6.4); used only where h1 > 0.
-        v_ref: (6,) desired tool velocity [m/s, rad/s]; the task uses v_ref[rows].
-        h1: (6,) feedback gains of (6.4) per component [1/s].
-        k1: gain of the null-space term [> 0], 0 for the pseudo-inverse law (5.3).
-        c_w: weight of the manipulability criterion (5.2).
-        h2, q_r: (n,) weights and taught posture of p = -1/2 (q - q_r)^T H2 (q - q_r) (6.1).
-        c_l: weight of the joint-limit criterion p = -1/2 sum ((q - mid) / range)^2 / n.
-        c_b: weight of the joint-limit barrier p = -sum (r^2/4) / ((q - lo)(hi - q)).
-        mid, inv_range2: (n,) limit mid-points and 1 / range^2 (0 for unlimited joints).
-        xi_extra: (n,) gradient of further criteria computed outside.
-        rate_cap: k3 q_dot_H of the paper's k1 limit, or <= 0 for none.
-        damp_eps, damp_lmax2: damped least squares; lambda^2 = lmax2 (1 - (sigma_min /
-            eps)^2) when sigma_min < eps, else 0. eps <= 0 turns damping off.
-        frames, J, G, L, X, Y, xi, e6, B, U, S: scratch, shapes (n+1,4,4), (6,n),
-            (m,m), (m,m), (m,n), (6,n), (n,), (6,), (m,n), (m,m), (m,).
-        info: (INFO_SIZE,) receives w, p, k1 used, ||q_dot_0||, sigma_min, lambda^2.
-        qdot: (n,) output joint velocity.
+    Unchecked: the caller has checked the sizes (:func:`check_step_arrays`).
     """
     # every view carved here, not through a helper returning a tuple of views: a returned
     # tuple's reference counting cost 0.22 us a step, direct views cost nothing
     n = carve(ib, _N, 0, 0)
     m = carve(ib, _M, 0, 0)
-    check_step_arrays(q, T_ref, v_ref, qdot, n)
     parents = carve_readonly(fb, _PARENTS, n, m)
     axes = carve_readonly(fb, _AXES, n, m)
     types = carve(ib, _TYPES, n, m)
@@ -303,7 +274,6 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
     k1 = carve(fb, _K1, n, m)
     c_w = carve(fb, _C_W, n, m)
     c_l = carve(fb, _C_L, n, m)
-    rate_cap = carve(fb, _RATE_CAP, n, m)
     damp_eps = carve(fb, _DAMP_EPS, n, m)
     damp_lmax2 = carve(fb, _DAMP_LMAX2, n, m)
     c_b = carve(fb, _C_B, n, m)
@@ -363,6 +333,54 @@ def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-d
                 xi[i] -= c_b * h * 2.0 * d / (gap * gap)
                 p -= c_b * h / gap
     info[INFO_P] = p
+
+
+@_jit
+def step_packed(q, T_ref, v_ref, fb, ib, sc, qdot):  # type: ignore[no-untyped-def]
+    """One step of (4.8) with feedback (6.4): q_dot = J# v + k1 (I - J# J) xi.
+
+    The data sit in the buffers of :func:`pack_plan`: ``fb`` holds the chain's
+    float arrays, the gains and the scalars, ``ib`` the sizes, joint types and
+    task rows, ``sc`` the scratch and ``info``. One function, not a wrapper
+    around a kernel with every array as an argument: passing some thirty
+    arrays between compiled functions cost about 0.25 us a step.
+
+    Args (as carved from the buffers):
+        q: (n,) joint values.
+        parents, axes, types, rows: the chain (see :class:`Chain`).
+        T_ref: (4, 4) desired tool pose at this instant (6.4); used only where h1 > 0.
+        v_ref: (6,) desired tool velocity [m/s, rad/s]; the task uses v_ref[rows].
+        h1: (6,) feedback gains of (6.4) per component [1/s].
+        k1: gain of the null-space term [> 0], 0 for the pseudo-inverse law (5.3).
+        c_w: weight of the manipulability criterion (5.2).
+        h2, q_r: (n,) weights and taught posture of p = -1/2 (q - q_r)^T H2 (q - q_r) (6.1).
+        c_l: weight of the joint-limit criterion p = -1/2 sum ((q - mid) / range)^2 / n.
+        c_b: weight of the joint-limit barrier p = -sum (r^2/4) / ((q - lo)(hi - q)).
+        mid, inv_range2: (n,) limit mid-points and 1 / range^2 (0 for unlimited joints).
+        xi_extra: (n,) gradient of further criteria computed outside.
+        rate_cap: k3 q_dot_H of the paper's k1 limit, or <= 0 for none.
+        damp_eps, damp_lmax2: damped least squares; lambda^2 = lmax2 (1 - (sigma_min /
+            eps)^2) when sigma_min < eps, else 0. eps <= 0 turns damping off.
+        frames, J, G, L, X, Y, xi, e6, B, U, S: scratch, shapes (n+1,4,4), (6,n),
+            (m,m), (m,m), (m,n), (6,n), (n,), (6,), (m,n), (m,m), (m,).
+        info: (INFO_SIZE,) receives w, p, k1 used, ||q_dot_0||, sigma_min, lambda^2.
+        qdot: (n,) output joint velocity.
+    """
+    n = carve(ib, _N, 0, 0)
+    m = carve(ib, _M, 0, 0)
+    check_step_arrays(q, T_ref, v_ref, qdot, n)
+    kinematic_state(q, T_ref, fb, ib, sc)
+    rows = carve(ib, _ROWS, n, m)
+    h1 = carve(fb, _H1, n, m)
+    k1 = carve(fb, _K1, n, m)
+    rate_cap = carve(fb, _RATE_CAP, n, m)
+    J = carve(sc, _J, n, m)
+    G = carve(sc, _G, n, m)
+    X = carve(sc, _X, n, m)
+    xi = carve(sc, _XI, n, m)
+    e6 = carve(sc, _E6, n, m)
+    info = carve(sc, _INFO, n, m)
+    use_null = k1 > 0.0
     # s = v - k1 J_t xi ; q_dot = X^T s + k1 xi  (J# = X^T)
     # null-space term alone: q_dot_0 = k1 (xi - X^T J_t xi)
     null2 = 0.0

@@ -52,12 +52,12 @@ from . import qp_kernels as QK
 from . import reach_kernels as RK
 from .base import ControlInfo, Controller, check_step_inputs
 from .criteria import Manipulability
-from .laws import GradientProjection
+from .kinematic_step import KinematicStep
 from .plan import BOX_QP, CompiledPlan, plan_step
-from .qp import QPLaw, QPParameters
+from .qp import QPParameters
 
 if TYPE_CHECKING:
-    from .reach import ReachSettings
+    from .settings import ReachSettings
 
 __all__ = ["LookaheadParameters", "LookaheadQP"]
 
@@ -139,40 +139,39 @@ class LookaheadQP(Controller):
         lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
         self.robot = robot
         self.params = p = params if params is not None else LookaheadParameters()
-        self._reactive = QPLaw(robot, Manipulability(), p.reactive)
         vlim = np.asarray(robot.velocity_limits, float)
+        # the kinematic state (J, J+, w, dw/dq) that every plan's step computes and reads,
+        # and the law vectors of the reactive and the posture QP (no law inside this one)
+        self._state = KinematicStep(robot, Manipulability())
+        self._reactive_law = QK.pack_law(BOX_QP, p.reactive.scalars(), lo, hi, vlim)
         self._posture_base = QK.pack_law(BOX_QP, p.posture.scalars(), lo, hi, vlim)
         self._lo, self._hi = lo, hi
         # the planner's own kinematics buffers: xi = dw/dq
-        self._kin_law = GradientProjection(robot, Manipulability(), 1.0)
+        self._kin = KinematicStep(robot, Manipulability())
         rng = np.random.default_rng(p.ik_seed)
         span = (np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
         self._starts = rng.uniform(*span, size=(p.ik_starts, robot.n))
         self._posture_law: np.ndarray | None = None  # the posture QP's law vector, if planned
-        self._bind()  # checks that both inner laws have compiled plans
+        self._bind()
         self._goal: np.ndarray | None = None
         self._settings: ReachSettings | None = None
         self._kind = REACTIVE
         self._q_goal: np.ndarray | None = None
         self._qdot = np.empty(robot.n)
 
-    # the plans step the inner laws' buffers (see Controller._VIEWS)
-    _VIEWS = ("_reactive_plan", "_kin", "_plan")
+    # the plans step the kinematic state's buffers (see Controller._VIEWS)
+    _VIEWS = ("_reactive_plan", "_plan")
 
     def _bind(self) -> None:
-        rp, kin = self._reactive.plan, self._kin_law.plan
-        # not reached: a weighted task without obstacles is compiled, and w is fused
-        if rp is None:
-            raise InputError("qp-lookahead needs the compiled box-QP law")
-        if kin is None:
-            raise InputError("qp-lookahead needs the fused kinematics")
-        self._reactive_plan, self._kin = rp, kin
+        st = self._state
+        rp = CompiledPlan(st.floats, st.ints, st.scratch, self._reactive_law, st.n, st.m)
+        self._reactive_plan = rp
         self._plan = rp
         if self._posture_law is not None:
             self._plan = CompiledPlan(rp.floats, rp.ints, rp.scratch, self._posture_law, rp.n, rp.m)
 
     def _acceleration_buffer(self) -> np.ndarray | None:
-        return self._reactive._acceleration_buffer()  # every plan steps these floats
+        return self._state.floats  # every plan steps these floats
 
     # -- the plan -----------------------------------------------------------
     def prepare(self, q0: np.ndarray, goal: np.ndarray, settings: ReachSettings) -> None:
@@ -260,4 +259,4 @@ class LookaheadQP(Controller):
 
     @property
     def info(self) -> ControlInfo:
-        return self._reactive.info
+        return self._state.step_info

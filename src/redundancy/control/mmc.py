@@ -34,7 +34,7 @@ from ..robot import Robot
 from . import qp_kernels as QK
 from .base import ControlInfo, Controller, check_step_inputs
 from .criteria import Manipulability
-from .laws import GradientProjection
+from .kinematic_step import KinematicStep
 from .qp import QPProblem
 
 __all__ = ["MMC", "MMCParameters", "mmc_problem"]
@@ -143,7 +143,7 @@ class MMC(Controller):
         self.robot = robot
         self.params = params if params is not None else MMCParameters()
         self.solver = solver
-        self._kin = GradientProjection(robot, Manipulability(), 1.0)  # J, w and dw/dq at q
+        self._kin = KinematicStep(robot, Manipulability())  # J, w and dw/dq at q, once a step
         n, m = robot.n, robot.m
         self._rows = np.asarray(robot.task.rows, dtype=np.int64)
         self._J = np.empty((m, n))
@@ -157,24 +157,24 @@ class MMC(Controller):
         self._problem = mmc_problem(self._J, self._zero[:m], self._grad, np.zeros(n), self._lower,
                                     self._upper, 1.0, self.params)  # fmt: skip
 
-    # views of the inner law's scratch, taken when used (a view kept as an attribute would
-    # be pickled as a copy)
+    # views of the kinematic state's scratch, taken when used (a view kept as an attribute
+    # would be pickled as a copy)
     @property
     def _frames(self) -> np.ndarray:
-        return self._kin.scratch_view("frames")
+        return self._kin.frames
 
     @property
     def _task_jacobian6(self) -> np.ndarray:
-        return self._kin.scratch_view("J")
+        return self._kin.J
 
     @property
     def _grad(self) -> np.ndarray:
-        return self._kin.scratch_view("xi")
+        return self._kin.xi
 
     def problem(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> QPProblem:
         """The QP of one step at q (unchecked inputs, as :meth:`step`); its arrays are the
         controller's buffers, rewritten by the next step."""
-        self._kin.step(q, pose, self._zero)
+        self._kin.compute(q, pose)
         e = float(QK.pose_error_sum(self._frames, pose, self._rows, self._e6))
         self._J[:] = self._task_jacobian6[self._rows]
         prob = mmc_problem(self._J, velocity[self._rows], self._grad, q, self._lower,
@@ -206,8 +206,8 @@ class MMC(Controller):
 
     @property
     def info(self) -> ControlInfo:
-        i = self._kin.info
-        return ControlInfo(w=i.w, p=i.w, k1=1.0, null_speed=math.nan)
+        w = self._kin.w
+        return ControlInfo(w=w, p=w, k1=1.0, null_speed=math.nan)
 
     @property
     def tool_frame(self) -> np.ndarray:

@@ -5,7 +5,7 @@ A :class:`CompiledPlan` holds four flat arrays. ``floats``, ``ints`` and
 :mod:`redundancy.control.kernels`): the chain, the gains of (4.8)/(6.4) and
 the built-in criteria, and the scratch every step writes (frames, J, w, the
 criterion gradient xi, ``info``). ``law`` says which law the plan steps
-(``law[0]`` is one of :data:`KINDS`) and carries that law's own parameters.
+(its ``kind`` field, first, is one of :data:`KINDS`) and carries that law's own parameters.
 
 One compiled entry point steps any plan::
 
@@ -23,14 +23,17 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from ..kinematics.layout import carve
 from . import kernels as CK
 from . import qp_kernels as QK
+from .buffers import LAW
 
 __all__ = ["BOX_QP", "FUSED", "KINDS", "CompiledPlan", "plan_step"]
 
 FUSED = 0  # gradient projection (4.8) / pseudo-inverse (5.3) with feedback (6.4): step_packed
 BOX_QP = 1  # the weighted-task QP with bounds only (and maybe a posture term): box_qp_step
 KINDS = {FUSED: "fused gradient projection", BOX_QP: "box-constrained QP"}
+_KIND = LAW["kind"].key  # the law vector's first field (control.buffers.LAW)
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,7 +44,7 @@ class CompiledPlan:
         floats: float64 buffer of the fused step (chain, gains, criteria weights).
         ints: int64 buffer (n, m, joint types, task rows).
         scratch: float64 scratch written by every step (frames, J, xi, info).
-        law: float64 law data; ``law[0]`` is the kind (:data:`FUSED` or :data:`BOX_QP`).
+        law: float64 law data; its ``kind`` field is the kind (:data:`FUSED` or :data:`BOX_QP`).
         n: joints; m: task rows.
     """
 
@@ -55,7 +58,7 @@ class CompiledPlan:
     @property
     def kind(self) -> int:
         """:data:`FUSED` or :data:`BOX_QP`."""
-        return int(self.law[0])
+        return int(self.law[LAW["kind"].index()])
 
     @property
     def info(self) -> np.ndarray:
@@ -90,7 +93,7 @@ def plan_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-untype
     :meth:`~redundancy.control.base.Controller.limit_acceleration`), |q_dot - q_dot_prev|
     <= a_max dt: part of the box of a box-QP plan, the change scaled uniformly for a fused
     one; q_dot_prev then becomes this q_dot."""
-    if law[0] == BOX_QP:
+    if carve(law, _KIND, 0, 0) == BOX_QP:
         QK.box_qp_step(q, T_ref, v_ref, fb, ib, sc, law, qdot)
     else:
         CK.step_packed(q, T_ref, v_ref, fb, ib, sc, qdot)

@@ -44,12 +44,12 @@ from numba.core.errors import TypingError
 
 from ..errors import InputError, NumericalError
 from ..geometry.shapes import Obstacle
-from ..kinematics.layout import PLAN_FLOATS
 from ..robot import Robot
 from . import qp_kernels as QK
 from .base import ControlInfo, Controller, check_step_inputs
+from .buffers import BOX_QP_GAINS
 from .criteria import Criterion, Manipulability, point_jacobian
-from .laws import GradientProjection
+from .kinematic_step import KinematicStep
 from .plan import BOX_QP, CompiledPlan, plan_step
 
 __all__ = ["TASK_MODES", "QPLaw", "QPParameters", "QPProblem", "solve_box_qp"]
@@ -121,10 +121,9 @@ class QPParameters:
                 f"{self.obstacle_influence}"
             )
 
-    def scalars(self) -> tuple[float, float, float, float, float, float, float]:
-        """The law vector's scalars, in the order of :data:`qp_kernels.LAW_FIELDS`."""
-        return (self.damping, self.gradient_gain, self.influence, self.stop, self.damper_gain,
-                self.task_weight, self.free_speed)  # fmt: skip
+    def scalars(self) -> tuple[float, ...]:
+        """The law vector's scalars, in the order of :data:`~redundancy.control.buffers.BOX_QP_GAINS`."""
+        return tuple(float(getattr(self, name)) for name in BOX_QP_GAINS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,8 +207,8 @@ class QPLaw(Controller):
         if self.obstacles and not robot.geometry:
             raise InputError(f"robot {robot.name!r} has no link geometry for obstacle constraints")
         self.solver = solver
-        # the fused step gives J, J+, w and xi at q (its own q_dot is not used)
-        self._kin = GradientProjection(robot, self.criterion, 1.0, feedback=feedback)
+        # one step's kinematics (J, J+, w, xi) shared by the terms; the plan steps its buffers
+        self._kin = KinematicStep(robot, self.criterion, feedback)
         c = robot.chain
         law = QK.pack_law(
             BOX_QP, self.params.scalars(), np.asarray(robot.lower, float),
@@ -217,10 +216,7 @@ class QPLaw(Controller):
         )  # fmt: skip
         self._law = law
         self._use_plan = (
-            compiled
-            and self._kin.plan is not None
-            and not self.obstacles
-            and self.params.task == "weighted"
+            compiled and self._kin.fused and not self.obstacles and self.params.task == "weighted"
         )
         self._bind()
         if self._compiled is None:  # the QP goes to the library: its solver must be there
@@ -239,21 +235,16 @@ class QPLaw(Controller):
         self._null = 0.0
         self._geo = None
 
-    _VIEWS = ("_compiled",)  # the box-QP plan steps the inner law's buffers
-
     def _bind(self) -> None:
-        fused = self._kin.plan
+        k = self._kin
         self._compiled: CompiledPlan | None = None
-        if self._use_plan and fused is not None:
-            c = self.robot.chain
-            self._compiled = CompiledPlan(
-                fused.floats, fused.ints, fused.scratch, self._law, c.n, c.m
-            )
+        if self._use_plan:
+            self._compiled = CompiledPlan(k.floats, k.ints, k.scratch, self._law, k.n, k.m)
 
     def _acceleration_buffer(self) -> np.ndarray | None:
-        # the compiled plan reads the bound from the inner law's floats; the library path
-        # keeps its own (the inner law's step must not be bounded: its q_dot is not used)
-        return self._kin._fb if self._use_plan else None
+        # the compiled plan reads the bound from the kinematic state's floats; the library
+        # path keeps its own
+        return self._kin.floats if self._use_plan else None
 
     @property
     def plan(self) -> CompiledPlan | None:
@@ -277,13 +268,11 @@ class QPLaw(Controller):
     def problem(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> QPProblem:
         """The QP of one step at q (unchecked inputs, as :meth:`step`)."""
         kin = self._kin
-        kin.step(q, pose, velocity)
+        kin.compute(q, pose)
         n = self.robot.n
         rows = self._rows
-        m = rows.shape[0]
-        frames, J, X = kin.scratch_view("frames"), kin.scratch_view("J"), kin.scratch_view("X")
-        xi, e6 = kin.scratch_view("xi"), kin.scratch_view("e6")
-        h1 = PLAN_FLOATS.view(kin._fb, "h1", n, m)
+        frames, J, X, xi, e6 = kin.frames, kin.J, kin.X, kin.xi, kin.e6
+        h1 = kin.h1
         nu = np.array(velocity, dtype=float)
         nu[rows] -= h1[rows] * e6[rows]
         Jt = J[rows]
@@ -336,20 +325,18 @@ class QPLaw(Controller):
         self._qdot[:] = x
         self._step_done(self._qdot)
         kin = self._kin
-        J = kin.scratch_view("J")
-        X = kin.scratch_view("X")
+        J, X = kin.J, kin.X
         Jt = J[self._rows]
         self._null = float(np.linalg.norm(x - X.T @ (Jt @ x)))
         return self._qdot
 
     @property
     def info(self) -> ControlInfo:
-        i = self._kin.info
         if self._compiled is not None:
-            return i
-        return ControlInfo(w=i.w, p=i.p, k1=self.params.gradient_gain, null_speed=self._null)
+            return self._kin.step_info
+        return self._kin.info(k1=self.params.gradient_gain, null_speed=self._null)
 
     @property
     def tool_frame(self) -> np.ndarray:
         """(4, 4) tool pose computed by the last step."""
-        return self._kin.tool_frame
+        return self._kin.frames[-1]

@@ -7,7 +7,7 @@ least-squares problem, solved here by a small primal active-set method.
 ``tests/test_controller_system.py`` holds it against a QP library on random problems.
 
 The law's data sit in the plan's ``law`` vector, laid out by
-:data:`redundancy.kinematics.layout.BOX_QP_LAW` (:func:`pack_law` writes it).
+:data:`redundancy.control.buffers.BOX_QP_LAW` (:func:`pack_law` writes it).
 """
 
 from __future__ import annotations
@@ -18,12 +18,13 @@ import numba as nb
 import numpy as np
 
 from ..kinematics import kernels as K
-from ..kinematics.layout import BOX_QP_LAW, PLAN_FLOATS, POSTURE_QP_LAW, at, carve
+from ..kinematics.layout import at, carve
 from . import kernels as CK
+from .buffers import BOX_QP_GAINS, BOX_QP_LAW, PLAN_FLOATS, POSTURE_QP_LAW
 
 _jit = nb.njit(cache=True, nogil=True)
 
-# the law vector of a box-QP plan: laid out by kinematics.layout.BOX_QP_LAW
+# the law vector of a box-QP plan: laid out by control.buffers.BOX_QP_LAW
 LAW_FIELDS = BOX_QP_LAW.names
 L_DAMPING = BOX_QP_LAW["damping"].index()
 L_GRADIENT_GAIN = BOX_QP_LAW["gradient_gain"].index()
@@ -47,14 +48,15 @@ _POSTURE_SIZE = POSTURE_QP_LAW.total.coeffs
 
 def pack_law(
     kind: int,
-    scalars: tuple[float, float, float, float, float, float, float],
+    scalars: tuple[float, ...],
     lower: np.ndarray,
     upper: np.ndarray,
     vlim: np.ndarray,
 ) -> np.ndarray:
-    """The law vector (``BOX_QP_LAW``): kind, damping, gradient_gain, influence, stop,
-    damper_gain, task_weight, free_speed, lower (n), upper (n), velocity limits (n)."""
-    names = BOX_QP_LAW.names[1:8]
+    """The law vector (``BOX_QP_LAW``): kind, the gains of ``BOX_QP_GAINS`` (damping,
+    gradient_gain, influence, stop, damper_gain, task_weight, free_speed), lower (n),
+    upper (n), velocity limits (n)."""
+    names = BOX_QP_GAINS
     n = np.asarray(lower).shape[0]
     return BOX_QP_LAW.pack(
         n, 0, kind=float(kind), lower=lower, upper=upper, vlim=vlim,
@@ -428,11 +430,13 @@ def pose_error_sum(frames, T_ref, rows, e6):  # type: ignore[no-untyped-def]
 
 @_jit
 def box_qp_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-untyped-def]
-    """One step of the box-QP plan: the fused step gives J, J+ and xi at q (its own
-    q_dot is discarded), then :func:`qp_velocity_bounded` with nu = v_ref - H1 e (6.4)
-    and the float buffer's acceleration bound (q_dot_prev then becomes this q_dot)."""
+    """One step of the box-QP plan: the step's kinematic state
+    (:func:`~redundancy.control.kernels.kinematic_state`: J, J+ and xi at q), then
+    :func:`qp_velocity_bounded` with nu = v_ref - H1 e (6.4) and the float buffer's
+    acceleration bound (q_dot_prev then becomes this q_dot)."""
     n, m, _, _, _, rows = K.chain_views(fb, ib)
-    CK.step_packed(q, T_ref, v_ref, fb, ib, sc, qdot)
+    CK.check_step_arrays(q, T_ref, v_ref, qdot, n)
+    CK.kinematic_state(q, T_ref, fb, ib, sc)  # J, X, xi, e6 at q: no q_dot of another law
     frames, J, _, _, X, _, xi, e6, _, _, _, info = CK.unpack_scratch(sc, n, m)
     h1 = carve(fb, _H1, n, m)
     nu = np.empty(6)

@@ -50,7 +50,11 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Protocol:
-    """The numbers of the protocol (defaults: Haviland & Corke 2020)."""
+    """The numbers of the protocol (defaults: Haviland & Corke 2020).
+
+    ``acceleration_limits``: step every law under the robot's joint acceleration limits
+    (off by default: the published protocol has none, and its table is run without).
+    """
 
     k: float = 0.27
     gain: float = 1.0
@@ -58,14 +62,30 @@ class Protocol:
     dt: float = 0.05
     max_steps: int = 101
     limit_check: str = "all"
+    acceleration_limits: bool = False
 
     def __post_init__(self) -> None:
-        self.settings()  # the servo's numbers are checked where they are made
+        if not isinstance(self.acceleration_limits, bool):
+            raise InputError(
+                f"protocol acceleration_limits must be True or False, got "
+                f"{self.acceleration_limits!r}"
+            )
+        ReachSettings(gain=self.gain, threshold=self.threshold, dt=self.dt,
+                      max_steps=self.max_steps, limit_check=self.limit_check)  # fmt: skip
 
-    def settings(self) -> ReachSettings:
-        """The servo's numbers for :func:`~redundancy.control.reach.reach`."""
+    def settings(self, robot: Robot | None = None) -> ReachSettings:
+        """The servo's numbers for :func:`~redundancy.control.reach.reach` (with
+        ``acceleration_limits``, those of ``robot``, which must have some)."""
+        acc = None
+        if self.acceleration_limits:
+            if robot is None or not robot.has_acceleration_limits:
+                name = "the robot" if robot is None else repr(robot.name)
+                raise InputError(f"the protocol's acceleration limits need a robot that has "
+                                 f"them; {name} has none")  # fmt: skip
+            acc = tuple(float(a) for a in robot.acceleration_limits)
         return ReachSettings(gain=self.gain, threshold=self.threshold, dt=self.dt,
-                             max_steps=self.max_steps, limit_check=self.limit_check)  # fmt: skip
+                             max_steps=self.max_steps, limit_check=self.limit_check,
+                             acceleration_limits=acc)  # fmt: skip
 
 
 PROTOCOL = Protocol()
@@ -151,7 +171,7 @@ def trial_records(
 ) -> TrialRecords:
     """Each trial is :func:`~redundancy.control.reach.reach` from a start (N, n) to a
     goal pose (N, 4, 4), timed (after untimed reaches that compile what they need)."""
-    settings = protocol.settings()
+    settings = protocol.settings(law.robot if protocol.acceleration_limits else None)
     N = starts.shape[0]
     outcome = np.empty(N, dtype=np.int64)
     steps = np.empty(N, dtype=np.int64)

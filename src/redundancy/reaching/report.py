@@ -142,6 +142,7 @@ class ReachingResult:
     limit_check: str = "all"
     peers: dict[str, dict[str, str]] | None = None
     paired_peers: dict[str, PairedStats] | None = None
+    acceleration_limits: bool = False
 
     @property
     def outcomes(self) -> dict[str, np.ndarray]:
@@ -165,6 +166,7 @@ class ReachingResult:
             "seeds": [self.seed],
             "trials": int(self.all_arrived.shape[0]),
             "limit_check": self.limit_check,
+            "acceleration_limits": self.acceleration_limits,
             "all_arrived_trials": int(self.all_arrived.sum()),
             "controllers": {k: v.as_dict() for k, v in self.controllers.items()},
             "best": self.best,
@@ -237,16 +239,17 @@ def trials_chunk(
     law: str,
     starts: np.ndarray,
     poses: np.ndarray,
-    protocol: tuple[float, float, float, float, int, str],
+    protocol: tuple[float, float, float, float, int, str]
+    | tuple[float, float, float, float, int, str, bool],
 ) -> np.ndarray:
     """One piece of a distributed run: (N, 4 + steps) rows [outcome, steps, seconds,
     plan seconds, w...].
 
     A top-level function of plain values, so that Dask ships it by reference.
     """
-    k, gain, threshold, dt, max_steps, limit_check = protocol
+    k, gain, threshold, dt, max_steps, limit_check, *rest = protocol
     proto = Protocol(k=k, gain=gain, threshold=threshold, dt=dt, max_steps=int(max_steps),
-                     limit_check=limit_check)  # fmt: skip
+                     limit_check=limit_check, acceleration_limits=bool(rest and rest[0]))  # fmt: skip
     r = trial_records(make_law(law, benchmark_robot(robot)), starts, poses, proto)
     return np.column_stack([r.outcome.astype(float), r.steps.astype(float), r.seconds,
                             r.plan_seconds, r.w])  # fmt: skip
@@ -287,6 +290,9 @@ def reaching_benchmark(
     """
     names = names_or_default(controllers)
     peer_laws = []
+    if peers and protocol.acceleration_limits:
+        raise InputError("the peers run without acceleration limits: give the protocol's "
+                         "acceleration limits without peers")  # fmt: skip
     if peers:
         from .peers import check_names, make_peer
 
@@ -309,7 +315,7 @@ def reaching_benchmark(
 
             parts = np.array_split(np.arange(trials), max(1, min(chunks, trials)))
             proto = (protocol.k, protocol.gain, protocol.threshold, protocol.dt, protocol.max_steps,
-                     protocol.limit_check)  # fmt: skip
+                     protocol.limit_check, protocol.acceleration_limits)  # fmt: skip
             args = [(robot, name, starts[idx], poses[idx], proto) for idx in parts]
             rows = np.vstack(run_chunks(trials_chunk, args, key="reaching", scheduler=scheduler))
             records[name] = TrialRecords(rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64),
@@ -371,4 +377,5 @@ def reaching_benchmark(
                     records[best].outcome == ARRIVED, records[law.peer].outcome == ARRIVED,
                 )  # fmt: skip
     return ReachingResult(r.name, seed, stats, records, all_arrived, best, paired,
-                          protocol.limit_check, setups, paired_peers)  # fmt: skip
+                          protocol.limit_check, setups, paired_peers,
+                          protocol.acceleration_limits)  # fmt: skip

@@ -86,6 +86,8 @@ class FollowSettings:
             reaches, move on to the search's posture (the others end "stalled").
         path_step: the largest joint change per step of that path [rad or m].
         limit_band: a joint this close to a limit counts as at it [rad or m].
+        acceleration_limits: a_max (n,) [rad/s^2 or m/s^2] that bound every step of the
+            law (the follow keeps q_dot_prev from one call to the next, from rest), or None.
     """
 
     dt: float = 0.05
@@ -97,10 +99,12 @@ class FollowSettings:
     rescue: tuple[str, ...] = (DEFAULT_LAW,)
     path_step: float = 0.02
     limit_band: float = 1e-3
+    acceleration_limits: tuple[float, ...] | None = None
 
     def reach_settings(self) -> ReachSettings:
         return ReachSettings(gain=self.gain, threshold=self.tolerance, dt=self.dt,
-                             max_steps=self.steps, stop_at_limit=False)  # fmt: skip
+                             max_steps=self.steps, stop_at_limit=False,
+                             acceleration_limits=self.acceleration_limits)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -227,6 +231,7 @@ class Follower:
         self.law = law
         self._controller = self._build(law)
         self._goal: np.ndarray | None = None
+        self._qdot_prev: np.ndarray | None = None  # the last step's q_dot (None: at rest)
         self._reset()
 
     def _build(self, law: str) -> Controller:
@@ -270,6 +275,7 @@ class Follower:
     def clear(self) -> None:
         """No goal: the follow stops."""
         self._goal = None
+        self._qdot_prev = None
 
     @property
     def goal(self) -> np.ndarray | None:
@@ -335,6 +341,7 @@ class Follower:
         goal = self._need_goal()
         s = self.settings
         take, self._path = self._path[: s.steps], self._path[s.steps :]
+        self._qdot_prev = None  # the search's path is not the law's: the law restarts at rest
         if trace is not None:
             trace.extend(p.copy() for p in take)
         q = take[-1]
@@ -365,7 +372,8 @@ class Follower:
         x = self.robot.check_q(q, batch=False)
         if self._start_q is None:
             self._start_q = x.copy()
-        res = reach(self._controller, x, self._goal, self._reach)
+        res = reach(self._controller, x, self._goal, self._reach, qdot_prev=self._qdot_prev)
+        self._qdot_prev = res.qdot_final if res.acceleration_limits else None
         if trace is not None:
             trace.extend(p.copy() for p in res.path[1:])
         self._steps += res.steps
