@@ -2,7 +2,7 @@
 
 Level 1 is the robot's own task (the tool pose or position of ``robot.task``);
 levels 2, 3, ... are further manipulation vectors r_i = f_i(q) with Jacobians
-J_i (:class:`~redundancy.control.task_priority.SecondaryTask`: a link point, a set
+J_i (:class:`~redundancy.control.secondary.SecondaryTask`: a link point, a set
 of joints). Two methods:
 
 ``"recursive"`` (Nakamura, Hanafusa & Yoshikawa 1987; Siciliano & Slotine 1991)::
@@ -52,7 +52,7 @@ from .base import (
 )
 from .criteria import Criterion
 from .projection import damped_pinv
-from .task_priority import SecondaryTask
+from .secondary import SecondaryTask
 
 __all__ = ["METHODS", "PriorityStack", "TaskLevel"]
 
@@ -85,6 +85,8 @@ class PriorityStack(Controller):
         criterion, k1: optional criterion for the null space left by every level.
         feedback: H1 of (6.4) for level 1.
         damping: damped least squares in every inverse (default: SVD pseudo-inverses).
+        rcond: without damping, the SVD's cut: singular values below rcond sigma_max are
+            dropped.
     """
 
     name = "priority"
@@ -99,6 +101,7 @@ class PriorityStack(Controller):
         k1: float = 0.0,
         feedback: float | npt.ArrayLike | None = None,
         damping: Damping | None = None,
+        rcond: float = 1e-10,
     ) -> None:
         if method not in METHODS:
             raise InputError(f"unknown priority method {method!r}; valid: {', '.join(METHODS)}")
@@ -113,6 +116,7 @@ class PriorityStack(Controller):
         self.criterion = criterion
         self.k1 = float(k1)
         self.damping = damping
+        self.rcond = positive_number(rcond, "rcond")
         self._h1 = gains6(robot, feedback)
         c = robot.chain
         self._frames = np.empty((c.n + 1, 4, 4))
@@ -172,15 +176,15 @@ class PriorityStack(Controller):
         if self.method == "recursive":
             for J, v in zip(Js, vs, strict=True):
                 JP = J @ P
-                JPp = damped_pinv(JP, self.damping)
+                JPp = damped_pinv(JP, self.damping, rcond=self.rcond)
                 qdot = qdot + JPp @ (v - J @ qdot)
                 P = P - JPp @ JP
         else:
             stacked = np.zeros((0, n))
             for J, v in zip(Js, vs, strict=True):
-                qdot = qdot + P @ (damped_pinv(J, self.damping) @ v)
+                qdot = qdot + P @ (damped_pinv(J, self.damping, rcond=self.rcond) @ v)
                 stacked = np.vstack([stacked, J])
-                P = np.eye(n) - damped_pinv(stacked) @ stacked
+                P = np.eye(n) - damped_pinv(stacked, rcond=self.rcond) @ stacked
         self._last = [P]
         J1 = Js[0]
         w = float(np.sqrt(max(np.linalg.det(J1 @ J1.T), 0.0)))
