@@ -7,7 +7,17 @@ import math
 import numba as nb
 import numpy as np
 
+from ..kinematics.layout import Layout
+
 _jit = nb.njit(cache=True, nogil=True)
+
+#: one capsule row of the packed link geometry and obstacles: end points a, b [m] and the
+#: radius [m] (a sphere has a = b); the kernels index rows by these fields, not by numbers
+CAPSULE_ROW = Layout.of("capsule row", np.float64, {"a": (3,), "b": (3,), "radius": ()})
+ROW = CAPSULE_ROW.size(0, 0)  # 7
+_A = CAPSULE_ROW["a"].offset(0, 0)
+_B = CAPSULE_ROW["b"].offset(0, 0)
+_R = CAPSULE_ROW["radius"].index()
 
 
 @_jit
@@ -49,8 +59,8 @@ def segment_params(p1, q1, p2, q2):  # type: ignore[no-untyped-def]
 def clearances(frames, base, geo, geo_frame, obs, D, PA, PB):  # type: ignore[no-untyped-def]
     """Signed distance D[l, o] of link capsule l to obstacle o, witnesses PA (link), PB.
 
-    geo: (L, 7) local capsules [ax, ay, az, bx, by, bz, r] fixed to frame
-    geo_frame[l] (-1 = base); obs: (O, 7) world capsules (a sphere has a = b).
+    geo: (L, ROW) local capsules (``CAPSULE_ROW``: a, b, radius) fixed to frame
+    geo_frame[l] (-1 = base); obs: (O, ROW) world capsules (a sphere has a = b).
     """
     L = geo.shape[0]
     n_obs = obs.shape[0]
@@ -60,21 +70,23 @@ def clearances(frames, base, geo, geo_frame, obs, D, PA, PB):  # type: ignore[no
         a = np.empty(3)
         b = np.empty(3)
         for r in range(3):
-            a[r] = F[r, 0] * geo[li, 0] + F[r, 1] * geo[li, 1] + F[r, 2] * geo[li, 2] + F[r, 3]
-            b[r] = F[r, 0] * geo[li, 3] + F[r, 1] * geo[li, 4] + F[r, 2] * geo[li, 5] + F[r, 3]
+            a[r] = (F[r, 0] * geo[li, _A] + F[r, 1] * geo[li, _A + 1] + F[r, 2] * geo[li, _A + 2]
+                    + F[r, 3])  # fmt: skip
+            b[r] = (F[r, 0] * geo[li, _B] + F[r, 1] * geo[li, _B + 1] + F[r, 2] * geo[li, _B + 2]
+                    + F[r, 3])  # fmt: skip
         for oi in range(n_obs):
-            oa = obs[oi, 0:3]
-            ob = obs[oi, 3:6]
+            oa = obs[oi, _A : _A + 3]
+            ob = obs[oi, _B : _B + 3]
             s, t = segment_params(a, b, oa, ob)
             pa = a + s * (b - a)
             pb = oa + t * (ob - oa)
             d = pa - pb
             dist = math.sqrt(d @ d)
             nrm = d / dist if dist > 1e-15 else np.array([0.0, 0.0, 1.0])
-            D[li, oi] = dist - geo[li, 6] - obs[oi, 6]
+            D[li, oi] = dist - geo[li, _R] - obs[oi, _R]
             for r in range(3):
-                PA[li, oi, r] = pa[r] - geo[li, 6] * nrm[r]
-                PB[li, oi, r] = pb[r] + obs[oi, 6] * nrm[r]
+                PA[li, oi, r] = pa[r] - geo[li, _R] * nrm[r]
+                PB[li, oi, r] = pb[r] + obs[oi, _R] * nrm[r]
 
 
 @_jit
@@ -122,25 +134,32 @@ def clearance_criterion(frames, J, types, base, geo, geo_frame, obs, influence, 
 
 
 def pack_geometry(robot: object) -> tuple[np.ndarray, np.ndarray]:
-    """(L, 7) local capsules and (L,) frame indices of a robot's link geometry."""
-    geo = np.array([[*g.capsule.a, *g.capsule.b, g.capsule.radius] for g in robot.geometry],  # type: ignore[attr-defined]
-                   dtype=np.float64).reshape(-1, 7)  # fmt: skip
+    """(L, ROW) local capsules (``CAPSULE_ROW``) and (L,) frame indices of a robot's link
+    geometry."""
+    geo = np.array([_row(g.capsule.a, g.capsule.b, g.capsule.radius) for g in robot.geometry],  # type: ignore[attr-defined]
+                   dtype=np.float64).reshape(-1, ROW)  # fmt: skip
     frames = np.array([g.frame for g in robot.geometry], dtype=np.int64)  # type: ignore[attr-defined]
     return geo, frames
 
 
 def pack_obstacles(obstacles: object) -> np.ndarray | None:
-    """(O, 7) capsule rows, or None when some obstacle is a box (Python path)."""
+    """(O, ROW) capsule rows (``CAPSULE_ROW``), or None when some obstacle is a box (Python
+    path)."""
     from .shapes import Capsule, Sphere
 
     rows = []
     for ob in obstacles:  # type: ignore[attr-defined]
         sh = ob.shape
         if isinstance(sh, Sphere):
-            c = np.asarray(sh.center).tolist()
-            rows.append([*c, *c, sh.radius])
+            rows.append(_row(sh.center, sh.center, sh.radius))
         elif isinstance(sh, Capsule):
-            rows.append([*np.asarray(sh.a).tolist(), *np.asarray(sh.b).tolist(), sh.radius])
+            rows.append(_row(sh.a, sh.b, sh.radius))
         else:
             return None
-    return np.array(rows, dtype=np.float64).reshape(-1, 7)
+    return np.array(rows, dtype=np.float64).reshape(-1, ROW)
+
+
+def _row(a: object, b: object, radius: float) -> np.ndarray:
+    """One ``CAPSULE_ROW``: end points a, b (3,) [m] and the radius [m]."""
+    return CAPSULE_ROW.pack(0, 0, a=np.asarray(a, dtype=float), b=np.asarray(b, dtype=float),
+                            radius=float(radius))  # fmt: skip
