@@ -235,6 +235,8 @@ class QPLaw(Controller):
         self._null = 0.0
         self._geo = None
 
+    _VIEWS = ("_compiled",)  # the box-QP plan steps the kinematic state's buffers
+
     def _bind(self) -> None:
         k = self._kin
         self._compiled: CompiledPlan | None = None
