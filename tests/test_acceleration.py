@@ -220,3 +220,19 @@ def test_cli_flags(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _cli(capsys, "reach", "panda", "--q0", "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4",
                         "--goal", "0.4,0.2,0.5", "--json", "--no-acceleration-limits")  # fmt: skip
     assert code == 0 and json.loads(out)["acceleration_limits"] is False
+
+
+def test_the_reaching_protocol_runs_without_the_bound_unless_asked() -> None:
+    from redundancy.reaching import Protocol, reaching_benchmark
+
+    off = reaching_benchmark("panda", 4, 0, ["park"])
+    on = reaching_benchmark("panda", 4, 0, ["park"], Protocol(acceleration_limits=True))
+    assert off.as_json()["acceleration_limits"] is False
+    assert on.as_json()["acceleration_limits"] is True
+    # the protocol's dt = 0.05 s: park's first step from rest is bounded, so the runs differ
+    assert not np.array_equal(off.records["park"].w, on.records["park"].w, equal_nan=True)
+    with pytest.raises(InputError, match="peers"):
+        reaching_benchmark("panda", 2, 0, ["park"], Protocol(acceleration_limits=True),
+                           peers=["mink"])  # fmt: skip
+    with pytest.raises(InputError):
+        Protocol(acceleration_limits=True).settings(get_model("yoshikawa-fig3"))
