@@ -12,6 +12,8 @@ from ..control.reach import LIMIT_CHECKS
 from ..errors import InputError
 from ..transforms import from_rpy
 from .common import (
+    acceleration_limits_from_args,
+    add_acceleration_arguments,
     add_model_argument,
     add_obstacle_arguments,
     clearance_mode,
@@ -80,6 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "0.02; an ObstacleLimit); a law's reach passes the obstacles to the law (the "
         "clearance and QP laws avoid them) and reports the smallest clearance on its path",
     )
+    add_acceleration_arguments(p)
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     p.set_defaults(run=run)
 
@@ -147,8 +150,10 @@ def run(args: argparse.Namespace) -> int:
     if g.size not in (3, 6):
         raise InputError(f"--goal needs X,Y,Z or X,Y,Z,ROLL,PITCH,YAW, got {g.size} numbers")
     goal = goal_pose(robot, q0, g[:3], g[3:] if g.size == 6 else None)
+    accel = acceleration_limits_from_args(args, robot)
     settings = ReachSettings(gain=args.gain, threshold=args.threshold, dt=args.dt,
-                             max_steps=args.max_steps, limit_check=args.limit_check)  # fmt: skip
+                             max_steps=args.max_steps, limit_check=args.limit_check,
+                             acceleration_limits=None if accel is None else tuple(accel))  # fmt: skip
     # as in `simulate`: the reference-posture law holds the start posture
     ctrl = make_controller(args.controller, robot, q_ref=q0, obstacles=obstacles)
     res = reach(ctrl, q0, goal, settings)
@@ -165,6 +170,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"w               {res.w[0]:.4g} -> {res.w_final:.4g}")
     print(f"within limits   {res.within_limits}")
     _print_clearance(clr)
+    bounded = "bounded by the joints' limits" if res.acceleration_limits else "not bounded"
+    print(f"acceleration    {bounded}")
     print(f"q final         {fmt(res.q_final)}")
     return 0
 
@@ -183,6 +190,7 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
     from ..kinematics.tree import frame_pose
     from ..tasks import reach_frames
 
+    accel = acceleration_limits_from_args(args, robot) is not None  # refuses a flag it can't honour
     for flag, value in (("--controller", args.controller), ("--limit-check", args.limit_check)):
         if value is not None:
             raise InputError(f"{flag} does not apply to frame goals (FRAME=...): they are "
@@ -204,7 +212,8 @@ def _run_frames(args: argparse.Namespace, robot: Robot, q0: np.ndarray,
     res = reach_frames(robot, q0, goals, gain=_given(args.gain, 2.0), dt=_given(args.dt, 0.01),
                        threshold=_given(args.threshold, 1e-3),
                        max_steps=_given(args.max_steps, 1000), obstacles=obstacles,
-                       clearance_mode=mode, d_safe=_given(args.d_safe, 0.02))  # fmt: skip
+                       clearance_mode=mode, d_safe=_given(args.d_safe, 0.02),
+                       acceleration_limits=accel)  # fmt: skip
     if args.json:
         print_json({"model": robot.name, "controller": "tasks", **res.as_dict()})
         return 0

@@ -85,10 +85,13 @@ def _errors(
     return out
 
 
-def frame_limits(robot: Robot) -> tuple[list[Limit], bool]:
-    """The limits of a frames servo: joint position (dampers) and velocity, and the
-    documented acceleration limits where the robot has them; and whether it has."""
+def frame_limits(robot: Robot, acceleration: bool = True) -> tuple[list[Limit], bool]:
+    """The limits of a frames servo: joint position (dampers) and velocity, and (unless
+    ``acceleration`` is False) the documented acceleration limits where the robot has
+    them; and whether they were applied."""
     limits: list[Limit] = [JointPositionLimit(robot), VelocityLimit(robot)]
+    if not acceleration:
+        return limits, False
     try:
         acceleration_limits(robot)
     except InputError:
@@ -110,12 +113,14 @@ def reach_frames(
     obstacles: Sequence[Obstacle] = (),
     clearance_mode: str = "capsules",
     d_safe: float = 0.02,
+    acceleration_limits: bool = True,
 ) -> FramesReach:
     """Move every frame of ``goals`` (name -> (4, 4) world pose) to its goal together.
 
     With ``obstacles``, the links keep ``d_safe`` [m] from them (an
     :class:`~redundancy.tasks.ObstacleLimit` with ``clearance_mode``'s shapes), and the
-    outcome holds the smallest clearance over the run.
+    outcome holds the smallest clearance over the run. ``acceleration_limits=False``
+    leaves out the robot's acceleration limits (applied from rest where it has them).
 
     Raises:
         InputError: no goals, bad numbers, gain dt > 1, or an unknown frame.
@@ -135,7 +140,7 @@ def reach_frames(
     tasks: list[Task] = [FrameTask(f, T, gain=gain * dt) for f, T in goals.items()]
     targets = {t.frame: t.target for t in tasks if isinstance(t, FrameTask)}
     tasks.append(DampingTask(damping))
-    limits, accel = frame_limits(robot)
+    limits, accel = frame_limits(robot, acceleration_limits)
     obstacle_limit = None
     if obstacles:
         from .collision import ObstacleLimit
@@ -228,6 +233,7 @@ def follow_frames(
     dt: float = 0.01,
     damping: float = 1e-4,
     meta: Mapping[str, Any] | None = None,
+    acceleration_limits: bool = True,
 ) -> FramesFollow:
     """Move every frame of ``velocities`` along its line from its start pose, together.
 
@@ -235,7 +241,8 @@ def follow_frames(
     p_f(0) + v_f t and orientation exp([omega_f t]) R_f(0) (world axes; a velocity of
     3 values holds the start orientation). Each frame has a :class:`FrameTrackTask` (its
     full pose, gain alpha = ``gain`` dt, the target's velocity fed forward); the step
-    holds a small damping and the limits of :func:`frame_limits`; one solve per step
+    holds a small damping and the limits of :func:`frame_limits` (the acceleration
+    limits unless ``acceleration_limits`` is False); one solve per step
     (an :class:`~redundancy.tasks.IKSolver` built once), q advanced by explicit Euler,
     starting from rest.
 
@@ -292,7 +299,7 @@ def follow_frames(
 
     tracks = {f: FrameTrackTask(f, start[f], vel[f], gain=gain * dt) for f in frames}
     tasks: list[Task] = [*tracks.values(), DampingTask(damping)]
-    limits, accel = frame_limits(robot)
+    limits, accel = frame_limits(robot, acceleration_limits)
     stack = [(f, "pose") for f in frames]
     n, m = robot.n, 6 * len(frames)
     T_ = steps + 1
