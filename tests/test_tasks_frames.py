@@ -140,6 +140,15 @@ def test_simulate_tool_velocity_keeps_its_law(capsys: pytest.CaptureFixture[str]
     res = json.loads(out)
     assert code == 0 and "frames" not in res
     assert res["summary"]["controller"] == "manipulability"
+    # from rest under the Panda's acceleration limits (on by default) the tool lags its
+    # line by micrometres while the joints speed up; without them it is on the line
+    assert res["acceleration_limits"] is True
+    assert res["summary"]["max_tracking_error"] < 1e-5
+    code, out, _ = _cli(capsys, "simulate", "panda", "--q0", PANDA_Q0, "--velocity",
+                        "0,0.05,0,0,0,0", "--duration", "0.5", "--json",
+                        "--no-acceleration-limits")  # fmt: skip
+    res = json.loads(out)
+    assert code == 0 and res["acceleration_limits"] is False
     assert res["summary"]["max_tracking_error"] < 1e-6
 
 
