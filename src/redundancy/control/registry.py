@@ -36,6 +36,7 @@ from .laws import GradientProjection, PseudoInverse
 from .lookahead import LookaheadQP
 from .mmc import MMC
 from .qp import QPLaw, QPParameters
+from .tasks_law import build_tasks_law
 
 __all__ = [
     "CONTROLLERS",
@@ -359,6 +360,15 @@ register(LawSpec(
     _gradient(lambda r, o: Manipulability() + 0.05 * JointLimits()),
     presets={"k1": 1.0 / LAMBDA_PARK},
     options=_GP,
+))  # fmt: skip
+
+
+register(LawSpec(
+    "tasks-manipulability",
+    "tasks composition: the tool's frame task on the servo's nu (weight 1) + manipulability task "
+    "(w, k_w = 0.01), damping 1e-4, joint dampers within 0.3 rad, velocity limits; one compiled "
+    "IKSolver step (control.tasks_law)",
+    lambda robot, o: build_tasks_law(robot, tuple(o.obstacles)), options=frozenset(),
 ))  # fmt: skip
 
 
