@@ -135,7 +135,7 @@ class TasksManipulability(Controller):
         solver: the :class:`~redundancy.tasks.IKSolver` (``solver.compiled`` is True).
 
     Raises:
-        ModelError: the robot is not a serial chain with finite joint limits.
+        ModelError: the robot is not a serial chain.
     """
 
     name = "tasks-manipulability"
@@ -159,9 +159,6 @@ class TasksManipulability(Controller):
             c = robot.chain
         except InputError as exc:
             raise ModelError(f"the tasks law steps a serial chain: {exc}") from None
-        lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-            raise ModelError(f"robot {robot.name!r}: the tasks law needs finite joint limits")
         self._chain = c
         self._frames = np.empty((c.n + 1, 4, 4))
         self._target = np.eye(4)
