@@ -49,16 +49,27 @@ def _options(robot: rd.Robot, q: np.ndarray) -> dict[str, object]:
 def test_every_registry_law_builds_and_steps(model: str, name: str) -> None:
     robot = rd.get_model(model)
     q = Q_PANDA[: robot.n] if model == "panda" else np.array([0.3, 0.6, 0.9])
+    opts = _options(robot, q)
     try:
-        ctrl = make_controller(name, robot, **_options(robot, q))  # type: ignore[arg-type]
+        make_controller(name, robot, **opts)  # type: ignore[arg-type]
+    except rd.InputError as exc:  # a law with no clearance limit refuses obstacles
+        assert "takes no obstacles" in str(exc)
+        del opts["obstacles"]
+    except rd.ModelError:
+        pass
+    try:
+        ctrl = make_controller(name, robot, **opts)  # type: ignore[arg-type]
     except rd.ModelError as exc:  # a dynamic law on a catalog model without inertia
+        if name == "tasks-manipulability" and model != "panda":  # needs velocity limits
+            assert "velocity limits" in str(exc)
+            return
         assert "no inertial data" in str(exc)
         if model != "panda":
             return
         robot = rd.models.load_urdf(
             erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8"
         )
-        ctrl = make_controller(name, robot, **_options(robot, q))  # type: ignore[arg-type]
+        ctrl = make_controller(name, robot, **opts)  # type: ignore[arg-type]
     assert ctrl.name == name
     assert LAWS[name].description
     pose = rd.tool_pose(robot, q)
@@ -68,7 +79,7 @@ def test_every_registry_law_builds_and_steps(model: str, name: str) -> None:
     assert qdot.shape == (robot.n,) and np.all(np.isfinite(qdot))
     # the task is met to first order: J q_dot = v on the task rows (QP laws: weighted, near)
     J = rd.jacobian(robot, q)
-    tol = 1e-8 if not name.startswith("qp") else 1e-3
+    tol = 1e-8 if not name.startswith(("qp", "tasks")) else 1e-3  # QP laws: weighted
     assert np.allclose(J @ qdot, v[list(robot.task.rows)], atol=tol)
     if ctrl.plan is not None:  # the compiled plan steps to the same q_dot
         out = np.empty(robot.n)

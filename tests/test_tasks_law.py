@@ -16,8 +16,9 @@ from redundancy.control.qp import QPParameters
 from redundancy.control.reach import reach
 from redundancy.control.registry import LAWS, make_controller
 from redundancy.control.tasks_law import TasksManipulability, TasksParameters
-from redundancy.errors import InputError, ShapeError
+from redundancy.errors import InputError, ModelError, ShapeError
 from redundancy.kinematics import jacobian
+from redundancy.models import get_model
 from redundancy.reaching.protocol import (
     DEFAULT_LAWS,
     PROTOCOL,
@@ -65,7 +66,7 @@ def test_compiled_step_equals_the_library_step(robot) -> None:  # type: ignore[n
     for q in starts:
         qd = np.array(law.step(np.ascontiguousarray(q), np.eye(4), nu))
         # the same target through the task object, then qpsolvers' daqp
-        law.frame_task.set_target(np.array(law._view))
+        law.frame_task.set_target(np.array(law.frame_task.target))
         ref = law.solver.solve_state(KinematicState(robot, q, law.solver.frames))
         np.testing.assert_allclose(qd, ref, atol=1e-6 * max(1.0, np.abs(ref).max()))
 
@@ -117,7 +118,7 @@ def test_options_it_does_not_read_are_refused(options: dict[str, object]) -> Non
         {"influence": 0.1, "stop": 0.2},
         {"log": "yes"},
         {"dt": 0.0},
-        {"free_speed": True},
+        {"damper_gain": True},
     ],
 )
 def test_bad_parameters_are_refused(bad: dict[str, object]) -> None:
@@ -153,3 +154,10 @@ def test_same_step_with_numba_disabled() -> None:
                              text=True, timeout=600, check=True)  # fmt: skip
         out.append(np.array(json.loads(res.stdout.strip().splitlines()[-1])))
     np.testing.assert_allclose(out[0], out[1], rtol=1e-9, atol=1e-12)
+
+
+def test_a_robot_without_velocity_limits_is_refused() -> None:
+    """The criterion's pull runs the self-motion at the velocity bounds, so the law needs
+    the robot's own: a planar arm of the paper (none published) is refused by name."""
+    with pytest.raises(ModelError, match="has none on"):
+        make_controller(NAME, get_model("yoshikawa-fig3"))

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from functools import cached_property
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -292,6 +292,16 @@ class Robot:
             )
         object.__setattr__(self, "links", links)
         object.__setattr__(self, "tips", tips)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The robot's fields without what its cached properties computed (the packed
+        tree, the frames' read-only mapping): they are rebuilt on first use, so a robot
+        pickles the same whether or not they were computed."""
+        cached = {k for k, v in vars(type(self)).items() if isinstance(v, cached_property)}
+        return {k: v for k, v in self.__dict__.items() if k not in cached}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
 
     # -- the tree and its frames ----------------------------------------------
     @cached_property

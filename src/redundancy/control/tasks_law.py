@@ -86,7 +86,6 @@ class TasksParameters:
         influence: rho_i, distance from a joint limit where its damper starts [rad or m].
         stop: rho_s < rho_i, distance from the limit where the joint stops [rad or m].
         damper_gain: xi_d, the damper's speed scale [rad/s or m/s] (> 0).
-        free_speed: the velocity bound of a joint without a velocity limit [rad/s or m/s].
         dt: the step the frame task's target is set for [s] (the servo's Euler step).
     """
 
@@ -97,7 +96,6 @@ class TasksParameters:
     influence: float = 0.3
     stop: float = 0.01
     damper_gain: float = 2.0
-    free_speed: float = 2.0
     dt: float = 0.05
 
     def __post_init__(self) -> None:
@@ -114,7 +112,7 @@ class TasksParameters:
                 raise InputError(
                     f"tasks law parameter {f.name} must be a finite number >= 0, got {value!r}"
                 )
-        for name in ("task_weight", "damping", "influence", "damper_gain", "free_speed", "dt"):
+        for name in ("task_weight", "damping", "influence", "damper_gain", "dt"):
             if not getattr(self, name) > 0:
                 raise InputError(
                     f"tasks law parameter {name} must be > 0, got {getattr(self, name)}"
@@ -163,7 +161,14 @@ class TasksManipulability(Controller):
         self._frames = np.empty((c.n + 1, 4, 4))
         self._target = np.eye(4)
         vmax = np.asarray(robot.velocity_limits, float)
-        vmax = np.where(np.isfinite(vmax), vmax, p.free_speed)
+        free = [robot.joint_names[i] for i in np.flatnonzero(~np.isfinite(vmax))]
+        if free:
+            # the criterion's pull (k_w / lambda = 100) runs the self-motion at the velocity
+            # bounds; a made-up bound there would decide the motion (and, on a planar arm,
+            # cut into the task)
+            raise ModelError(f"tasks-manipulability bounds its self-motion by the joints' "
+                             f"velocity limits; robot {robot.name!r} has none on "
+                             f"{', '.join(free)} (use qp-manipulability)")  # fmt: skip
         self.frame_task = FrameTask(TOOL_FRAME, np.eye(4), mask=robot.task, gain=1.0,
                                     weight=p.task_weight)  # fmt: skip
         tasks: list[Task] = [self.frame_task]
@@ -173,16 +178,7 @@ class TasksManipulability(Controller):
         limits = [JointPositionLimit(robot, influence=p.influence, stop=p.stop, gain=p.damper_gain),
                   VelocityLimit(robot, vmax)]  # fmt: skip
         self.solver = IKSolver(robot, tasks, limits, dt=p.dt, solver="compiled", damping=p.damping)
-        self._bind()
         self._q = np.zeros(c.n)
-
-    _VIEWS = ("_view",)
-
-    def _bind(self) -> None:
-        # the solver's packed record of the frame task's target: servo_target writes it
-        views = [r() for r in (self.frame_task._target_views or [])]
-        live = [v for v in views if v is not None and v.shape == (4, 4)]
-        self._view = live[-1] if live else self._target
 
     def step(
         self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
@@ -195,7 +191,8 @@ class TasksManipulability(Controller):
                 and velocity.shape == (6,)):  # fmt: skip
             check_step_inputs(c.n, q, pose, velocity)
         servo_target(q, c.parents, c.axes, c.types, self._frames, velocity, self.params.dt,
-                     self._view)  # fmt: skip
+                     self._target)  # fmt: skip
+        self.frame_task.set_target(self._target)  # one compiled check, then the solver's record
         self._q = q
         return self.solver.solve(q)
 

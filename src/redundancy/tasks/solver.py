@@ -163,6 +163,13 @@ class IKSolver:
         if self.compiled:
             self._pack()
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """An unpickled solver packs its buffers again from its (unpickled) tasks, so
+        that their later targets are written into its own records, not into nothing."""
+        self.__dict__.update(state)
+        if self.compiled:
+            self._pack()
+
     # -- the compiled path's buffers -------------------------------------------------
 
     def _pack(self) -> None:
@@ -248,8 +255,8 @@ class IKSolver:
                 self._views.append(view)
                 task._bind_target(view)
             o += size
-        self._fb = fb
-        self._ib = ib
+        self._floats = fb
+        self._ints = ib
 
     # -- a step ------------------------------------------------------------------------
 
@@ -277,7 +284,7 @@ class IKSolver:
         if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
             raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
         x = np.empty(self.robot.n)
-        status = K.ik_step(qa, qd, self._fb, self._ib, x)
+        status = K.ik_step(qa, qd, self._floats, self._ints, x)
         if status != K.OK:
             # the library path words the error (the joint, the limits, the bad input)
             self._solve_qp(qa, None if qdot_prev is None else qd)
