@@ -569,7 +569,15 @@ def test_cli_simulate_with_w_dynamic(panda: rd.Robot, capsys: pytest.CaptureFixt
     q0 = "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4"
     args = ["simulate", "--controller", "dynamic-manipulability", "--q0", q0,
             "--velocity", "0,0.05,0,0,0,0", "--duration", "2"]  # fmt: skip
+    # the URDF Panda's joint names carry libfranka's acceleration limits, on by default:
+    # from rest the closed-form law's change is scaled to them and the tool lags its line
+    # (no feedback here, so the lag stays); without them the line is followed exactly
     assert main([*args, "--urdf", urdf, "--tip", "panda_link8", "--json"]) == 0
+    limited = json.loads(capsys.readouterr().out)
+    assert limited["acceleration_limits"] is True
+    assert limited["summary"]["completed"] and limited["summary"]["max_tracking_error"] < 1e-3
+    assert main([*args, "--urdf", urdf, "--tip", "panda_link8", "--json",
+                 "--no-acceleration-limits"]) == 0  # fmt: skip
     out = json.loads(capsys.readouterr().out)["summary"]
     assert out["completed"] and out["max_tracking_error"] < 1e-6
     q_end = np.array(out["q_final"])
