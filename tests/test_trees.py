@@ -413,7 +413,9 @@ def test_the_viewer_shows_a_tree_with_an_ellipsoid_per_frame() -> None:
         for name in HANDS.split(","):
             w = KT.stack_manipulability(robot, q, [(name, "position")])
             assert f"{name}: velocity ellipsoid (position), w = {w:.4g}" in viewer.legend.content
-        assert viewer.null_slider.disabled and viewer.follow.disabled
+        # a tree has no single self-motion; its follow drags a target per named frame
+        assert viewer.null_slider.disabled and not viewer.follow.disabled
+        assert list(viewer.targets) == HANDS.split(",")
     finally:
         viewer.close()
     with pytest.raises(rd.InputError, match="has no frame 'nope'"):
