@@ -35,7 +35,7 @@ CHILD = textwrap.dedent(
     import numpy as np
     import redundancy as rd
     from redundancy.control import LAWS, Controller, make_controller
-    from redundancy.errors import ModelError, ShapeError
+    from redundancy.errors import InputError, ModelError, ShapeError
     from redundancy.geometry.shapes import Obstacle, Sphere
 
     q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
@@ -49,7 +49,12 @@ CHILD = textwrap.dedent(
             tool = rd.tool_pose(robot, q)[:3, 3]
             opts = dict(q_ref=q, obstacles=(Obstacle("ball", Sphere(tool + [0, 0.3, 0], 0.05)),))
             try:
-                law = make_controller(name, robot, **opts)
+                try:
+                    law = make_controller(name, robot, **opts)
+                except InputError as exc:  # a law with no clearance limit refuses obstacles
+                    if "takes no obstacles" not in str(exc):
+                        raise
+                    law = make_controller(name, robot, q_ref=q)
                 break
             except ModelError:  # a dynamic law on the catalog model, which has no inertia
                 continue

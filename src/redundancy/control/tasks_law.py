@@ -186,9 +186,16 @@ class TasksManipulability(Controller):
         """q_dot (n,) for q (n,) and the command ``velocity`` = nu (6,) [m/s, rad/s]
         (``pose`` is not read: the servo's nu already holds the pose error)."""
         c = self._chain
-        if not (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (c.n,)
-                and type(velocity) is np.ndarray and velocity.dtype == np.float64
-                and velocity.shape == (6,)):  # fmt: skip
+        if not (
+            type(q) is np.ndarray
+            and q.dtype == np.float64
+            and q.shape == (c.n,)
+            and type(velocity) is np.ndarray
+            and velocity.dtype == np.float64
+            and velocity.shape == (6,)
+            and type(pose) is np.ndarray
+            and pose.shape == (4, 4)
+        ):  # pose is not read, but its shape is checked as every law checks it
             check_step_inputs(c.n, q, pose, velocity)
         servo_target(q, c.parents, c.axes, c.types, self._frames, velocity, self.params.dt,
                      self._target)  # fmt: skip
