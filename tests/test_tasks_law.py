@@ -161,3 +161,23 @@ def test_a_robot_without_velocity_limits_is_refused() -> None:
     the robot's own: a planar arm of the paper (none published) is refused by name."""
     with pytest.raises(ModelError, match="has none on"):
         make_controller(NAME, get_model("yoshikawa-fig3"))
+
+
+def test_the_acceleration_bound_holds_on_the_law() -> None:
+    """Like every law, tasks-manipulability honours limit_acceleration: from rest each
+    step's change of q_dot stays within a_max dt, and the bound off changes nothing."""
+    panda = get_model("panda")
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    free = make_controller(NAME, panda)
+    law = make_controller(NAME, panda)
+    law.limit_acceleration(panda.acceleration_limits, 0.01)
+    nu = np.array([0.3, -0.2, 0.1, 0.0, 0.2, 0.0])
+    prev = np.zeros(7)
+    for _ in range(20):
+        qd = law.step(q, np.eye(4), nu).copy()
+        assert np.all(np.abs(qd - prev) <= panda.acceleration_limits * 0.01 * (1 + 1e-12))
+        prev = qd
+        q = q + 0.01 * qd
+    assert np.max(np.abs(free.step(q, np.eye(4), nu))) > np.max(np.abs(qd))  # it was binding
+    law.limit_acceleration(None)
+    np.testing.assert_array_equal(law.step(q, np.eye(4), nu), free.step(q, np.eye(4), nu))

@@ -201,7 +201,9 @@ class TasksManipulability(Controller):
                      self._target)  # fmt: skip
         self.frame_task.set_target(self._target)  # one compiled check, then the solver's record
         self._q = q
-        return self.solver.solve(q)
+        # under limit_acceleration the change from q_dot_prev is scaled uniformly, as the
+        # closed-form laws do (the IKSolver's box is built once, for its own dt)
+        return self._limit_change(np.array(self.solver.solve(q)))
 
     @property
     def info(self) -> ControlInfo:
