@@ -10,7 +10,8 @@ onto the plane and never crosses it. Joint position and velocity limits and an
 acceleration limit of 5 rad/s² (5 m/s² for the torso) hold at every level, from
 rest. :func:`redundancy.tasks.solve_hierarchy` solves each step by lexicographic
 QPs: the left hand stays put to a few micrometres while the right one is stopped by
-the table, and every joint's |Δq̇|/dt stays within its bound.
+the table, and every joint's change of rate per step, divided by dt, stays within its
+bound.
 """
 
 import numpy as np
