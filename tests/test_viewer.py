@@ -833,6 +833,38 @@ def test_follow_reports_stall() -> None:
         assert status.position_error <= min(dist) + 2e-3
 
 
+@pytest.mark.slow
+def test_pseudoinverse_drag_down_ends_truthfully(browser: Any) -> None:
+    """Before: from the then default posture, an 80 px downward drag of the gizmo under
+    pseudoinverse ended with all seven joints at their limits, 683 mm from the target, and
+    the panel said "the tool holds the closest point it can within the joint limits". Now
+    the same drag (in this page, 80 px moves the target about 13 cm down) ends at the
+    target within 1 mm, within the limits at every step, and the panel says so; a follow
+    that does stop short says "stalled at D mm" (test_follow_reports_stall)."""
+    from redundancy.viewer import RobotViewer, free_port
+
+    panda = rd.get_model("panda")
+    viewer = RobotViewer(panda, port=free_port(), q0=ISSUE_25_Q0, law="pseudoinverse")
+    try:
+        page = _open(browser, viewer)
+        start = viewer.tool_position
+        target = _drag_gizmo(page, viewer, 2, -80)  # down
+        assert target[2] < start[2] - 0.05 and np.linalg.norm((target - start)[:2]) < 1e-6
+        _wait(lambda: viewer.follow_status is not None
+              and viewer.follow_status.state != "moving", timeout=90,
+              what="the follow ended")  # fmt: skip
+        status = viewer.follow_status
+        assert status is not None and status.state == "arrived", status
+        assert status.position_error < 1e-3
+        assert np.linalg.norm(viewer.tool_position - target) < 1e-3
+        assert _within_limits(panda, viewer.follow_trace)
+        page.get_by_text("target reached").first.wait_for(timeout=10_000)
+        assert page.get_by_text("closest point").count() == 0
+        page.close()
+    finally:
+        viewer.close()
+
+
 def test_follow_reaches_what_ik_reaches() -> None:
     """Before: under qp-manipulability the 80 mm upward goal from the default posture
     ended "out of reach" 2.57 mm short (pseudoinverse got there). Now the follow ends at
@@ -1170,8 +1202,12 @@ def test_two_tabs_agree(browser: Any) -> None:
         def shown(page: Any) -> float:
             return float(_number_box(page, name).input_value())
 
-        _wait(lambda: abs(shown(a) - shown(b)) < 1e-9 and abs(shown(a) - viewer.q[0]) < 1e-4,
-              timeout=20, what="both tabs at the viewer's value")  # fmt: skip
+        try:
+            _wait(lambda: abs(shown(a) - shown(b)) < 1e-9 and abs(shown(a) - viewer.q[0]) < 1e-4,
+                  timeout=20, what="both tabs at the viewer's value")  # fmt: skip
+        except TimeoutError as exc:
+            raise AssertionError(f"{exc}: tab a {shown(a)!r}, tab b {shown(b)!r}, viewer "
+                                 f"{viewer.q[0]!r}, slider {viewer.joint_sliders[0].value!r}") from exc  # fmt: skip
         assert abs(viewer.q[0] - PANDA_Q0[0]) > 0.005  # the keys moved the joint
         assert viewer.joint_sliders[0].value == pytest.approx(viewer.q[0], abs=1e-4)
         a.close()

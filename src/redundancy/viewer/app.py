@@ -221,8 +221,10 @@ def _shown(value: object) -> str:
 
 #: seconds without a change to a control before every tab is sent its value [s]
 SETTLE = 0.25
-#: two tabs changing one control this close in time [s] may disagree on it after
-CONFLICT = 2.0
+#: a tab's change that reaches the server this long [s] after the server sent that control's
+#: value to the tab (another tab's change, or an earlier settle) may have crossed it on the
+#: way, and the tab may now show the value it was sent, not the one it changed it to
+CONFLICT = 10.0
 
 
 def _send_value(handle: Any) -> None:
@@ -243,18 +245,25 @@ class _Settle:
 
     viser sends a value a tab changed to the other tabs only, and skips a value set again
     unchanged; so two tabs moving one slider at once each kept the value they sent last
-    (0.304 against 0.302) while the server held one of them (issue 25). Each control
-    changed by two tabs within :data:`CONFLICT` s is sent, as the server holds it, to every
-    tab once the controls have been quiet for :data:`SETTLE` s (at once, or after a change
-    from one tab alone, it would overwrite the keys that tab is still pressing, or a number
-    half typed, with a stale echo; a value the server changes itself, viser sends to every
-    tab).
+    (0.304 against 0.302) while the server held one of them (issue 25). A tab's change can
+    cross, on the way, a value the server sent that tab (another tab's change, or a settle):
+    the tab then shows what it was sent while the server holds what the tab changed it to.
+    On a slow machine the two can be seconds apart (2.4 s was seen, with two tabs
+    rendering on 2 busy cores). So a control that a tab changes within :data:`CONFLICT` s
+    of the server having sent it to that tab is sent, as the server holds it, to every tab
+    once the controls have been quiet for :data:`SETTLE` s; a tab's change that crosses
+    that settle in turn is settled again, until the controls are quiet. (At once, or after
+    every change from one tab alone, it would overwrite the keys that tab is still
+    pressing, or a number half typed, with a stale echo; a value the server changes
+    itself, viser sends to every tab.)
     """
 
-    def __init__(self, delay: float = SETTLE) -> None:
+    def __init__(self, delay: float = SETTLE, window: float = CONFLICT) -> None:
         self._delay = delay
+        self._window = window
         self._pending: dict[int, Any] = {}
         self._last: dict[int, tuple[object, float]] = {}  # the last tab to change each
+        self._settled: dict[int, float] = {}  # when each was last sent to every tab
         self._due = 0.0
         self._cv = threading.Condition()
         self._closed = False
@@ -267,13 +276,16 @@ class _Settle:
         if getattr(impl, "gui_api", None) is None or getattr(impl, "is_button", True):
             return  # a button, or a scene node (a gizmo): nothing to agree on
         now = time.monotonic()
+        key = id(handle)
         with self._cv:
-            last, when = self._last.get(id(handle), (client, -math.inf))
-            self._last[id(handle)] = (client, now)
-            # another tab changed it a moment ago (perhaps before the last settle): the two
-            # may each show their own value, so every tab is sent the server's
-            if last != client and now - when < CONFLICT:
-                self._pending[id(handle)] = handle
+            last, when = self._last.get(key, (client, -math.inf))
+            self._last[key] = (client, now)
+            # the server sent this control to this tab a moment ago (viser, on another
+            # tab's change; or a settle): the two may have crossed, so every tab is sent
+            # the server's value once the controls are quiet
+            other = last != client and now - when < self._window
+            if other or now - self._settled.get(key, -math.inf) < self._window:
+                self._pending[key] = handle
             if self._pending:
                 self._due = now + self._delay
                 self._cv.notify()
@@ -292,6 +304,9 @@ class _Settle:
                 if self._closed:
                     return
                 pending, self._pending = list(self._pending.values()), {}
+                now = time.monotonic()
+                for h in pending:
+                    self._settled[id(h)] = now
             for h in pending:
                 try:
                     _send_value(h)
