@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 
 import redundancy as rd
-from redundancy.errors import InputError, NumericalError
+from redundancy.errors import InputError, ModelError, NumericalError
 from redundancy.models.urdf import load_urdf
 from redundancy.tasks import (
     PANDA_ACCELERATION_LIMITS,
     AccelerationLimit,
     DampingTask,
+    DynamicManipulabilityTask,
     FrameTask,
     JointPositionLimit,
     JointTask,
@@ -210,6 +211,68 @@ def test_manipulability_task_climbs_the_stacks_gradient(tiago: rd.Robot, log: bo
     # a small step along it raises w
     w1 = rd.stack_manipulability(tiago, q + 1e-3 * x / np.linalg.norm(x), stack)
     assert w1 > w
+
+
+@pytest.fixture(scope="module")
+def panda_urdf() -> rd.Robot:
+    return load_urdf(erd_urdf("panda_description/urdf/panda.urdf"), tip="panda_link8")
+
+
+@pytest.mark.parametrize("log", [False, True])
+def test_dynamic_manipulability_task_climbs_w_d(panda_urdf: rd.Robot, log: bool) -> None:
+    """With a damping lambda alone, the step is (k / lambda) grad(w_d) (or grad(log w_d));
+    the gradient matches central differences of the task's value at seeded random
+    postures, and a small step along it raises w_d."""
+    from redundancy.dynamics import dynamic_manipulability, dynamic_manipulability_and_gradient
+
+    rng = np.random.default_rng(21)
+    lam, k = 0.05, 0.3
+    task = DynamicManipulabilityTask(weight=k, log=log)
+    for _ in range(4):
+        q = _random_q(panda_urdf, rng)
+        x = solve_ik(panda_urdf, q, [task, DampingTask(lam)], damping=0.0)
+        w, g = dynamic_manipulability_and_gradient(panda_urdf, q)
+        ref = (k / lam) * (g / w if log else g)
+        np.testing.assert_allclose(x, ref, rtol=1e-8, atol=1e-12)
+        h = 1e-6
+        fd = np.array([
+            (task.value(KinematicState(panda_urdf, q + h * e))
+             - task.value(KinematicState(panda_urdf, q - h * e))) / (2 * h)
+            for e in np.eye(panda_urdf.n)
+        ])  # fmt: skip
+        _, grad = task.value_and_gradient(KinematicState(panda_urdf, q))
+        np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+        step = 1e-3 * x / np.linalg.norm(x)
+        assert dynamic_manipulability(panda_urdf, q + step) > float(w)
+
+
+def test_dynamic_manipulability_task_with_a_frame_task(panda_urdf: rd.Robot) -> None:
+    """Beside a frame task that holds the tool, the w_d task moves the arm in its
+    self-motion: the tool stays put to first order and w_d rises."""
+    from redundancy.dynamics import dynamic_manipulability
+
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    hold = FrameTask(panda_urdf.tips[0], rd.tool_pose(panda_urdf, q), weight=1e3)
+    x = solve_ik(panda_urdf, q, [hold, DynamicManipulabilityTask(weight=0.1), DampingTask(1e-2)])
+    J = rd.jacobian(panda_urdf, q)
+    assert np.linalg.norm(J @ x) < 1e-2 * np.linalg.norm(x)
+    assert dynamic_manipulability(panda_urdf, q + 1e-3 * x / np.linalg.norm(x)) > \
+        dynamic_manipulability(panda_urdf, q)  # fmt: skip
+
+
+def test_dynamic_manipulability_task_refuses(panda: rd.Robot, tiago: rd.Robot) -> None:
+    """A robot without inertia, a tree, a singular posture under log w_d, a bad weight:
+    each is one clear error."""
+    with pytest.raises(InputError, match="weight"):
+        DynamicManipulabilityTask(weight=-1.0)
+    task = [DynamicManipulabilityTask(), DampingTask(0.1)]
+    ur5 = rd.get_model("ur5")
+    with pytest.raises(ModelError, match="no inertial data"):
+        solve_ik(ur5, np.full(ur5.n, 0.3), task)
+    with pytest.raises(NumericalError, match="log w_d is undefined"):
+        solve_ik(panda, np.zeros(panda.n), task)  # stretched out: w_d = 0
+    with pytest.raises(ModelError, match="is a tree"):
+        solve_ik(tiago, _tiago_q0(), task)
 
 
 # --- limits ------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ from .limits import (
     VelocityLimit,
     acceleration_limits,
 )
-from .manipulability import ManipulabilityTask
+from .manipulability import DynamicManipulabilityTask, ManipulabilityTask
 from .priority import solve_hierarchy
 from .reach import FramesFollow, FramesReach, follow_frames, frame_limits, reach_frames
 from .solve import StepQP, build_qp, solve_ik
@@ -36,6 +36,7 @@ __all__ = [
     "BoxLimit",
     "CollisionRow",
     "DampingTask",
+    "DynamicManipulabilityTask",
     "FrameTask",
     "FrameTrackTask",
     "FramesFollow",
