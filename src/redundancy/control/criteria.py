@@ -353,6 +353,14 @@ class Clearance(Criterion):
     def __post_init__(self) -> None:
         if not (math.isfinite(self.influence) and self.influence > 0):
             raise InputError(f"clearance influence distance must be > 0, got {self.influence}")
+        from ..geometry import Obstacle
+
+        bad = [type(ob).__name__ for ob in self.obstacles if not isinstance(ob, Obstacle)]
+        if bad:
+            raise InputError(
+                f"clearance obstacles must be geometry.Obstacle (a name and a shape), got "
+                f"{', '.join(bad)}; wrap a shape as Obstacle(name, shape)"
+            )
 
     def _evaluate(self, robot: Robot, q: np.ndarray) -> tuple[float, np.ndarray]:
         key = (id(robot), q.tobytes())

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from .base import BoxLimit, Limit, Task
 from .collision import CollisionRow, ObstacleLimit, SelfCollisionLimit
+from .criterion import CriterionTask
 from .frame import FrameTask
 from .joint import DampingTask, JointTask, PostureTask
 from .limits import (
@@ -35,6 +36,7 @@ __all__ = [
     "AccelerationLimit",
     "BoxLimit",
     "CollisionRow",
+    "CriterionTask",
     "DampingTask",
     "DynamicManipulabilityTask",
     "FrameTask",

@@ -1,0 +1,147 @@
+"""The paper's laws as compositions of tasks: (5.3), (4.8), (6.3) and (6.4) are a frame
+task with a criterion in its null space (issue 21).
+
+Each registry law is stepped beside the hierarchy built from tasks alone,
+``solve_hierarchy(robot, q, [[FrameTrackTask], [CriterionTask]], method="nullspace")``, at
+seeded random non-singular postures: the joint rates agree to 1e-9 (relative).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+import redundancy as rd
+from redundancy.control.criteria import Clearance, JointLimits, Manipulability, ReferencePosture
+from redundancy.errors import InputError, NumericalError
+from redundancy.geometry import Obstacle, Sphere
+from redundancy.tasks import (
+    CriterionTask,
+    FrameTrackTask,
+    KinematicState,
+    solve_hierarchy,
+    solve_ik,
+)
+
+DT = 0.01
+
+
+def _postures(robot: rd.Robot, seed: int, count: int = 5) -> list[np.ndarray]:
+    """Seeded random postures within the limits, away from singularities (w > 1e-2 of the
+    largest seen)."""
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    Q = rng.uniform(lo + 0.1, hi - 0.1, size=(60, robot.n))
+    w = rd.manipulability(robot, Q)
+    keep = Q[w > 1e-2 * w.max()]
+    return [np.array(q) for q in keep[:count]]
+
+
+def _reference(robot: rd.Robot, q: np.ndarray, rng: np.random.Generator, offset: bool):
+    """A desired pose (the tool's, moved by up to 2 cm along the task's position axes when
+    ``offset``) and a desired velocity on the task's components."""
+    T = rd.tool_pose(robot, q).copy()
+    mask = np.array([c in robot.task.components for c in ("x", "y", "z", "rx", "ry", "rz")])
+    if offset:
+        T[:3, 3] += np.where(mask[:3], rng.uniform(-0.02, 0.02, 3), 0.0)
+    v = np.where(mask, rng.uniform(-0.1, 0.1, 6), 0.0)
+    return T, v
+
+
+def _composed(robot: rd.Robot, q, T, v, criterion, k1: float, h1: float) -> np.ndarray:
+    """The law built from tasks: the tool's frame task (feedback gain h1, the target's
+    velocity fed forward) at level 1, the criterion's rates k1 xi at level 2."""
+    track = FrameTrackTask("tool", T, v, mask=robot.task, gain=h1 * DT)
+    levels: list[list] = [[track]]
+    if criterion is not None:
+        levels.append([CriterionTask(criterion, k1)])
+    return solve_hierarchy(robot, q, levels, method="nullspace", dt=DT)
+
+
+def _stepped(law: rd.Controller, q, T, v) -> np.ndarray:
+    return law.velocity(q, rd.Reference(T, v))
+
+
+CASES: list[tuple[str, str, Callable[[rd.Robot], object], float, float | None]] = [
+    # (name, model, criterion (None: the pseudo-inverse law), k1, feedback H1)
+    ("(5.3)", "yoshikawa-fig2", lambda r: None, 1.0, None),
+    ("(5.3)+(6.4)", "yoshikawa-fig2", lambda r: None, 1.0, 3.0),
+    ("(4.8) w", "yoshikawa-fig2", lambda r: Manipulability(), 5.0, None),
+    ("(4.8) w + (6.4)", "yoshikawa-fig3", lambda r: Manipulability(), 5.0, 3.0),
+    ("(6.3)+(6.4)", "yoshikawa-fig3", lambda r: ReferencePosture(np.full(r.n, 0.4), 0.3), 1.0, 3.0),
+    ("(4.8) joint limits", "panda", lambda r: JointLimits(), 2.0, None),
+    ("(4.8) w, pose", "panda", lambda r: Manipulability(), 5.0, None),
+    ("(6.3) pose", "panda", lambda r: ReferencePosture(np.zeros(r.n), 0.3), 1.0, None),
+    (
+        "clearance + (6.4)",
+        "yoshikawa-fig3",
+        lambda r: Clearance([Obstacle("ball", Sphere([0.5, 0.5, 0.0], 0.1))], 1.5),
+        1.0,
+        3.0,
+    ),
+]
+
+
+@pytest.mark.parametrize(("name", "model", "criterion", "k1", "h1"), CASES,
+                         ids=[c[0] for c in CASES])  # fmt: skip
+def test_paper_law_is_a_frame_task_with_a_criterion_in_its_null_space(
+    name: str, model: str, criterion: Callable[[rd.Robot], object], k1: float, h1: float | None
+) -> None:
+    robot = rd.get_model(model)
+    crit = criterion(robot)
+    if crit is None:
+        law = rd.PseudoInverse(robot, feedback=h1)
+    else:
+        law = rd.GradientProjection(robot, crit, k1, feedback=h1)  # type: ignore[arg-type]
+    rng = np.random.default_rng(4)
+    # with feedback, a pose error (on position rows, where the laws' error and the frame
+    # task's are the same vector); without, the tool's own pose: the law reads no error
+    offset = h1 is not None
+    checked = 0
+    for q in _postures(robot, seed=21):
+        T, v = _reference(robot, q, rng, offset)
+        ours = _composed(robot, q, T, v, crit, k1, h1 if h1 is not None else 1.0 / DT)
+        ref = _stepped(law, q, T, v)
+        np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+        checked += 1
+    assert checked >= 3
+    if crit is not None:  # the criterion term is there: without it the step differs
+        T, v = _reference(robot, q, rng, offset)
+        alone = _composed(robot, q, T, v, None, k1, h1 if h1 is not None else 1.0 / DT)
+        assert np.abs(alone - _stepped(law, q, T, v)).max() > 1e-6
+
+
+def test_criterion_task_in_one_qp_is_its_least_squares_cost() -> None:
+    """In solve_ik the criterion task alone is 1/2 |q_dot - k1 xi|^2: its solution is k1 xi
+    (with no damping); the identity J (I - J+ J) = 0 makes the hierarchy's level 2 leave the
+    tool still."""
+    robot = rd.get_model("panda")
+    q = _postures(robot, seed=3, count=1)[0]
+    task = CriterionTask(Manipulability(), 5.0)
+    x = solve_ik(robot, q, [task], damping=0.0)
+    xi = Manipulability().gradient(robot, q)
+    np.testing.assert_allclose(x, 5.0 * xi, rtol=1e-9, atol=1e-12)
+    hold = FrameTrackTask("tool", rd.tool_pose(robot, q), np.zeros(6), mask=robot.task)
+    y = solve_hierarchy(robot, q, [[hold], [task]], method="nullspace", dt=DT)
+    J = rd.jacobian(robot, q)
+    assert np.abs(J @ y).max() < 1e-10 * np.abs(y).max()
+    assert np.abs(y).max() > 1e-3  # it moves: the self-motion along w
+
+
+def test_criterion_task_refuses() -> None:
+    """Not a criterion, a bad gain, a gradient that is not finite: one clear error each."""
+    with pytest.raises(InputError, match="takes a criterion"):
+        CriterionTask("manipulability", 1.0)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="k1"):
+        CriterionTask(Manipulability(), -1.0)
+    robot = rd.get_model("yoshikawa-fig2")
+
+    class Broken(Manipulability):
+        def gradient(self, robot: rd.Robot, q: np.ndarray) -> np.ndarray:
+            return np.full(robot.n, np.nan)
+
+    with pytest.raises(NumericalError, match="not 3 finite"):
+        CriterionTask(Broken(), 1.0).rates(KinematicState(robot, np.full(3, 0.5)))
