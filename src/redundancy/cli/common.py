@@ -260,12 +260,13 @@ def add_obstacle_arguments(parser: argparse.ArgumentParser, *, mode: bool = True
         return
     parser.add_argument(
         "--clearance-mode",
-        choices=("exact", "capsules"),
+        choices=("exact", "capsules", "fast"),
         default=None,
         help="the links' shapes for the clearance: exact (the URDF's primitives and mesh "
-        "hulls, through coal; the default when coal is installed) or capsules (the "
-        "enclosing capsules: fast, never above the exact value, a few cm below it); a "
-        "catalog model's shapes are its capsules, which enclose the real links",
+        "hulls, through coal; the default when coal is installed) or capsules, also "
+        "named fast (the enclosing capsules: compiled, never above the exact value, a few "
+        "cm below it); a catalog model's shapes are its capsules, which enclose the real "
+        "links",
     )
 
 
@@ -304,12 +305,15 @@ def obstacles_from_args(args: argparse.Namespace) -> list[Any]:
 
 
 def clearance_mode(args: argparse.Namespace) -> str:
-    """``--clearance-mode``, or its default: exact when coal can be imported."""
+    """``--clearance-mode`` ("fast" is "capsules"), or its default: exact when coal can be
+    imported."""
+    from ..geometry.clearance import check_mode
     from ..geometry.exact import available
 
     mode = getattr(args, "clearance_mode", None)
     if mode is None:
         return "exact" if available() else "capsules"
+    mode = check_mode(mode)
     if mode == "exact" and not available():
         raise InputError(
             "--clearance-mode exact needs coal: pip install 'redundancy[geometry]' (or use "

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from ..control import CONTROLLERS, ReachSettings, goal_pose, make_controller, reach
+from ..control import CONTROLLERS, LAWS, ReachSettings, goal_pose, make_controller, reach
 from ..control.reach import LIMIT_CHECKS
 from ..errors import InputError
 from ..transforms import from_rpy
@@ -80,7 +80,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="with frame goals and obstacles: the clearance [m] the links stop at (default "
         "0.02; an ObstacleLimit); a law's reach passes the obstacles to the law (the "
-        "clearance and QP laws avoid them) and reports the smallest clearance on its path",
+        "clearance and QP laws avoid them, in capsules unless --clearance-mode is given) "
+        "and reports the smallest clearance on its path",
     )
     add_acceleration_arguments(p)
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
@@ -119,6 +120,20 @@ def _path_clearance(robot: Robot, path: np.ndarray, obstacles: list[Any], mode: 
             "nearest_obstacle": best.obstacle, "clearance_mode": mode}  # fmt: skip
 
 
+def _law_mode(args: argparse.Namespace, robot: Robot, obstacles: list[Any]) -> str:
+    """The clearance mode of a law's reach: --clearance-mode where given and the law
+    uses clearance (the clearance and QP laws), else capsules (the laws' default; the
+    path's clearance is still measured in --clearance-mode's shapes); capsules for a
+    model whose shapes are its capsules (a catalog model), as the path's clearance."""
+    given = getattr(args, "clearance_mode", None)
+    spec = LAWS.get(str(args.controller).strip().lower())
+    if given is None or not obstacles or spec is None or not spec.takes("clearance_mode"):
+        return "capsules"
+    if all(g.exact is None for g in robot.geometry):
+        return "capsules"
+    return clearance_mode(args)
+
+
 def _given(value: _T | None, default: _T) -> _T:
     return default if value is None else value
 
@@ -155,9 +170,13 @@ def run(args: argparse.Namespace) -> int:
                              max_steps=args.max_steps, limit_check=args.limit_check,
                              acceleration_limits=None if accel is None else tuple(accel))  # fmt: skip
     # as in `simulate`: the reference-posture law holds the start posture
-    ctrl = make_controller(args.controller, robot, q_ref=q0, obstacles=obstacles)
+    law_mode = _law_mode(args, robot, obstacles)
+    ctrl = make_controller(args.controller, robot, q_ref=q0, obstacles=obstacles,
+                           clearance_mode=law_mode)  # fmt: skip
     res = reach(ctrl, q0, goal, settings)
     clr = _path_clearance(robot, res.path, obstacles, mode) if obstacles else {}
+    if obstacles and LAWS[ctrl.name].takes("clearance_mode"):
+        clr["law_clearance_mode"] = law_mode
     if args.json:
         print_json({"model": robot.name, "controller": ctrl.name, **res.as_dict(), **clr})
         return 0

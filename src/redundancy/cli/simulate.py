@@ -96,11 +96,21 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--obstacle",
         action="append",
         metavar="SPEC",
-        help="an obstacle whose clearance to the links (their enclosing capsules) is "
+        help="an obstacle whose clearance to the links (--clearance-mode's shapes) is "
         "measured, repeatable: sphere:X,Y,Z,R, box:X,Y,Z,SX,SY,SZ[,ROLL,PITCH,YAW], "
         "capsule:X1,Y1,Z1,X2,Y2,Z2,R [m, rad]; with a scenario, added to its obstacles",
     )
     add_scene_argument(p)
+    p.add_argument(
+        "--clearance-mode",
+        choices=("capsules", "fast", "exact"),
+        default=None,
+        help="the links' shapes for the obstacles' clearance, in the law that keeps it (the "
+        "clearance and QP laws) and in the recorded clearance: capsules or its other name "
+        "fast (the default: the enclosing capsules, compiled, never above the exact value) "
+        "or exact (the URDF's primitives and mesh hulls through coal, slower); a catalog "
+        "model's shapes are its capsules",
+    )
     add_acceleration_arguments(p)
     p.add_argument("--json", action="store_true", help="print summary and 100 Hz series as JSON")
     p.add_argument(
@@ -235,13 +245,48 @@ def _robot_setup(
                                args.duration)  # fmt: skip
     else:
         trajectory = read_waypoints(args.waypoints, robot.task, tool_pose(robot, q0)[:3, 3])
-    ctrl = make_controller(args.controller or "manipulability", robot, k1=args.k1,
-                           feedback=feedback, damping=damping, rate_limit=rate, q_ref=q0)  # fmt: skip
+    name = args.controller or "manipulability"
+    ctrl = make_controller(name, robot, k1=args.k1, feedback=feedback, damping=damping,
+                           rate_limit=rate, q_ref=q0,
+                           clearance_mode=_law_mode(args, name))  # fmt: skip
     return robot, ctrl, trajectory, q0
 
 
 _NOT_FOR_FRAMES = ("waypoints", "controller", "k1", "damping", "k3", "physics", "kp", "kd",
-                   "contacts", "timestep", "animate", "obstacle", "task")  # fmt: skip
+                   "contacts", "timestep", "animate", "obstacle", "task",
+                   "clearance_mode")  # fmt: skip
+
+
+def _clearance_mode(args: argparse.Namespace) -> str:
+    """``--clearance-mode`` ("capsules" when not given; "fast" is "capsules").
+
+    Raises:
+        InputError: exact without coal installed, or exact with --physics (whose run
+            records the capsules' clearance).
+    """
+    from ..geometry.clearance import check_mode
+
+    mode = check_mode(args.clearance_mode or "capsules")
+    if mode == "exact":
+        if getattr(args, "physics", None) is not None:
+            raise InputError("--clearance-mode exact does not apply with --physics (the "
+                             "MuJoCo run records the capsules' clearance); use capsules")  # fmt: skip
+        from ..geometry.exact import available
+
+        if not available():
+            raise InputError("--clearance-mode exact needs coal: pip install "
+                             "'redundancy[geometry]' (or use --clearance-mode capsules)")  # fmt: skip
+    return mode
+
+
+def _law_mode(args: argparse.Namespace, name: str) -> str:
+    """The clearance mode for law ``name``: --clearance-mode where the law uses clearance
+    (the clearance and QP laws), else the default (the others do not take the option)."""
+    from ..control import LAWS
+
+    spec = LAWS.get(name.strip().lower())
+    takes = spec is not None and spec.takes("clearance_mode")
+    return _clearance_mode(args) if takes else "capsules"
 
 
 def _frame_velocities(args: argparse.Namespace) -> dict[str, np.ndarray] | None:
@@ -272,7 +317,8 @@ def _run_frames(args: argparse.Namespace, velocities: dict[str, np.ndarray]) -> 
     """``--velocity FRAME=...`` repeated: every frame along its line (redundancy.tasks)."""
     from ..tasks import follow_frames
 
-    given = [f"--{f}" for f in _NOT_FOR_FRAMES if getattr(args, f, None) is not None]
+    given = [f"--{f.replace('_', '-')}" for f in _NOT_FOR_FRAMES
+             if getattr(args, f, None) is not None]  # fmt: skip
     if args.method not in (None, "euler"):
         given.append("--method rk4")
     if given:
@@ -378,7 +424,9 @@ def run(args: argparse.Namespace) -> int:
                                                acceleration_limits=accel)  # fmt: skip
             else:
                 law = sc.controller(args.controller, k1=args.k1, feedback=feedback,
-                                    damping=damping, rate_limit=rate)  # fmt: skip
+                                    damping=damping, rate_limit=rate,
+                                    clearance_mode=_law_mode(args, args.controller
+                                                             or sc.default_controller))  # fmt: skip
                 result, physics = _run_physics(
                     law, sc.trajectory, np.asarray(sc.q0), physics_opts,
                     duration=sc.duration if args.duration is None else args.duration,
@@ -389,12 +437,14 @@ def run(args: argparse.Namespace) -> int:
             result = simulate(ctrl, trajectory, q0, duration=args.duration, obstacles=extra,
                               dt=0.01 if args.dt is None else args.dt, method=args.method or "rk4",
                               progress=bar, meta={"model": robot.name},
-                              acceleration_limits=accel)  # fmt: skip
+                              acceleration_limits=accel,
+                              clearance_mode=_clearance_mode(args))  # fmt: skip
         else:
             result = sc.run(args.controller, k1=args.k1, feedback=feedback, damping=damping,
                             rate_limit=rate, dt=args.dt, method=args.method or "rk4",
                             duration=args.duration, progress=bar,
-                            acceleration_limits=accel)  # fmt: skip
+                            acceleration_limits=accel,
+                            clearance_mode=_clearance_mode(args))  # fmt: skip
     except SimulationError as exc:
         if args.out and exc.result is not None:
             files = _write(exc.result, Path(args.out), robot, title, "stopped early")

@@ -336,23 +336,49 @@ def point_jacobian(
 
 @dataclass(frozen=True, eq=False)
 class Clearance(Criterion):
-    """Keep the links away from obstacles (after Maciejewski & Klein 1985).
+    r"""Keep the links away from obstacles (after Maciejewski & Klein 1985).
 
-    p = -1/2 sum over link-obstacle pairs closer than ``influence`` [m] of
-    (influence - d)^2, d the signed distance. Its gradient goes through the
-    Jacobian of each pair's nearest link point: xi = sum (influence - d) n^T J_p,
-    n the unit normal that increases d. The robot's link geometry is used;
-    sphere and capsule obstacles are evaluated by a compiled kernel, boxes in Python.
+    .. math::
+
+        p = -\tfrac12 \sum_{d_k < d_i} (d_i - d_k)^2, \qquad
+        \xi = \sum_{d_k < d_i} (d_i - d_k)\, n_k^T J_{p_k}
+
+    over the link-obstacle pairs k closer than ``influence`` d_i [m], d_k the pair's
+    signed distance, n_k the unit normal that increases it and J_{p_k} (3, n) the
+    Jacobian of the link's witness point (the nearest point, or the deepest when the
+    shapes overlap): the gradient xi (n,) of (4.5) that (4.8) projects, as the
+    taught posture's is in (6.3).
+
+    Attributes:
+        obstacles: the obstacles (world frame).
+        influence: d_i [m], > 0.
+        mode: the links' shapes, as :func:`redundancy.geometry.clearance.clearances`
+            measures them: ``"capsules"`` (the default, alias ``"fast"``: the enclosing
+            link capsules, a compiled kernel for sphere and capsule obstacles, boxes and
+            meshes in Python; never above the exact clearance) or ``"exact"`` (each
+            link's URDF primitive or mesh hull through coal, the gradient from coal's
+            witness points; slower).
+
+    Raises:
+        InputError: influence not > 0, an unknown mode, or "exact" without coal.
     """
 
     obstacles: Sequence[Any]
     influence: float = 0.15
+    mode: str = "capsules"
     name: str = field(default="clearance", init=False)
     _memo: dict[str, Any] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
+        from ..geometry.clearance import check_mode
+
         if not (math.isfinite(self.influence) and self.influence > 0):
             raise InputError(f"clearance influence distance must be > 0, got {self.influence}")
+        object.__setattr__(self, "mode", check_mode(self.mode))
+        if self.mode == "exact":
+            from ..geometry.exact import require
+
+            require()
 
     def _evaluate(self, robot: Robot, q: np.ndarray) -> tuple[float, np.ndarray]:
         key = (id(robot), q.tobytes())
@@ -369,9 +395,8 @@ class Clearance(Criterion):
         J = jacobian(robot, q, full=True)
         if self._memo.get("robot") is not robot:
             geo, gframe = GK.pack_geometry(robot)
-            self._memo.update(
-                robot=robot, geo=geo, gframe=gframe, obs=GK.pack_obstacles(self.obstacles)
-            )
+            obs = GK.pack_obstacles(self.obstacles) if self.mode == "capsules" else None
+            self._memo.update(robot=robot, geo=geo, gframe=gframe, obs=obs)
         obs = self._memo["obs"]
         if obs is not None:
             xi = np.empty(robot.n)
@@ -388,7 +413,7 @@ class Clearance(Criterion):
 
         xi = np.zeros(robot.n)
         p = 0.0
-        for c in clearances(robot, frames, self.obstacles):
+        for c in clearances(robot, frames, self.obstacles, self.mode):
             if c.distance < self.influence:
                 p -= 0.5 * (self.influence - c.distance) ** 2
                 Jp = point_jacobian(robot, frames, J, c.frame, c.point_link)

@@ -182,6 +182,10 @@ class QPLaw(Controller):
         params: the gains (:class:`QPParameters`).
         feedback: H1 of (6.4) per task component (one value or m), or None.
         obstacles: obstacles kept at ``obstacle_stop`` from the robot's link geometry.
+        clearance_mode: the links' shapes for the obstacle rows: ``"capsules"`` (the
+            default, alias ``"fast"``: the enclosing capsules, compiled) or ``"exact"``
+            (URDF primitives and mesh hulls through coal; the rows' Jacobians at coal's
+            witness points).
         solver: the qpsolvers back-end for the general problem (default ``"daqp"``).
         compiled: use the compiled box QP when the problem has bounds only (the default);
             False always goes through the QP library (for tests and comparisons).
@@ -199,8 +203,16 @@ class QPLaw(Controller):
         obstacles: Sequence[Obstacle] = (),
         solver: str = "daqp",
         compiled: bool = True,
+        clearance_mode: str = "capsules",
     ) -> None:
+        from ..geometry.clearance import check_mode
+
         self.robot = robot
+        self.clearance_mode = check_mode(clearance_mode)
+        if self.clearance_mode == "exact":
+            from ..geometry.exact import require
+
+            require()
         self.params = params if params is not None else QPParameters()
         self.criterion = criterion if criterion is not None else Manipulability()
         self.obstacles = tuple(obstacles)
@@ -306,7 +318,7 @@ class QPLaw(Controller):
 
         pr = self.params
         rows, rhs = [], []
-        for cl in clearances(self.robot, frames, self.obstacles):
+        for cl in clearances(self.robot, frames, self.obstacles, self.clearance_mode):
             if cl.distance >= pr.obstacle_influence:
                 continue
             Jp = point_jacobian(self.robot, frames, J, cl.frame, cl.point_link)

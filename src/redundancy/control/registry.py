@@ -62,6 +62,11 @@ class LawOptions:
         obstacles: obstacles (clearance criterion, QP constraints).
         influence: influence distance of the clearance criterion [m].
         qp: gains of the QP laws (None: the law's defaults).
+        clearance_mode: the links' shapes for the clearance the law keeps:
+            ``"capsules"`` (the default, alias ``"fast"``: the enclosing capsules, compiled,
+            never above the exact clearance) or ``"exact"`` (the links' URDF primitives
+            and mesh hulls through coal); read by the laws that use clearance (the
+            clearance criterion, the QP laws' obstacle rows), refused by the others.
     """
 
     k1: float | None = None
@@ -73,11 +78,12 @@ class LawOptions:
     obstacles: Sequence[Any] = ()
     influence: float = 0.2
     qp: QPParameters | None = None
+    clearance_mode: str = "capsules"
 
 
 Builder = Callable[[Robot, LawOptions], Controller]
 
-TUNING = frozenset({"k1", "feedback", "damping", "rate_limit", "influence", "qp"})
+TUNING = frozenset({"k1", "feedback", "damping", "rate_limit", "influence", "qp", "clearance_mode"})
 """The options that tune a law (the others, the taught posture q_ref with its weights h2 and
 the obstacles, describe the situation)."""
 _DEFAULTS = LawOptions()
@@ -88,6 +94,10 @@ def _is_set(opts: LawOptions, name: str) -> bool:
     value, default = getattr(opts, name), getattr(_DEFAULTS, name)
     if default is None:
         return value is not None
+    if name == "clearance_mode":  # a name: "fast" is the default's other name
+        from ..geometry.clearance import check_mode
+
+        return check_mode(value) != default
     try:
         return bool(np.any(np.asarray(value, dtype=float) != default))
     except (TypeError, ValueError):
@@ -182,6 +192,7 @@ def make_controller(
     obstacles: Sequence[Any] = (),
     influence: float = 0.2,
     qp: QPParameters | None = None,
+    clearance_mode: str = "capsules",
 ) -> Controller:
     """Build the registered law ``name`` for ``robot`` (options: :class:`LawOptions`).
 
@@ -193,7 +204,8 @@ def make_controller(
     if key not in _LAWS:
         raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(_LAWS)}")
     opts = LawOptions(k1=k1, feedback=feedback, damping=damping, rate_limit=rate_limit,
-                      q_ref=q_ref, h2=h2, obstacles=tuple(obstacles), influence=influence, qp=qp)  # fmt: skip
+                      q_ref=q_ref, h2=h2, obstacles=tuple(obstacles), influence=influence, qp=qp,
+                      clearance_mode=clearance_mode)  # fmt: skip
     return _LAWS[key].make(robot, opts)
 
 
@@ -221,7 +233,7 @@ def _posture(robot: Robot, o: LawOptions) -> Criterion:
 def _clearance(robot: Robot, o: LawOptions) -> Criterion:
     if not o.obstacles:
         raise InputError("the clearance controller needs obstacles (a scenario that has them)")
-    return Clearance(o.obstacles, o.influence)
+    return Clearance(o.obstacles, o.influence, o.clearance_mode)
 
 
 def _dynamic(robot: Robot, o: LawOptions) -> Criterion:
@@ -250,13 +262,14 @@ def _dynamic_gradient(robot: Robot, o: LawOptions) -> Controller:
 
 def _qp(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
     def build(robot: Robot, o: LawOptions) -> Controller:
-        return QPLaw(robot, criterion(robot, o), o.qp, feedback=o.feedback, obstacles=o.obstacles)
+        return QPLaw(robot, criterion(robot, o), o.qp, feedback=o.feedback, obstacles=o.obstacles,
+                     clearance_mode=o.clearance_mode)  # fmt: skip
 
     return build
 
 
 _GP = frozenset({"k1", "feedback", "damping", "rate_limit"})  # gradient projection's options
-_QP = frozenset({"feedback", "qp"})  # the QP laws' options
+_QP = frozenset({"feedback", "qp", "clearance_mode"})  # the QP laws' options
 
 register(LawSpec("pseudoinverse", "q_dot = J+ r_dot* (5.3)", _pseudoinverse,
                  options=frozenset({"feedback", "damping"})))  # fmt: skip
@@ -282,7 +295,7 @@ register(LawSpec(
     "clearance",
     "gradient projection with the clearance from obstacles (Maciejewski & Klein 1985)",
     _gradient(_clearance),
-    options=_GP | {"influence"},
+    options=_GP | {"influence", "clearance_mode"},
 ))  # fmt: skip
 register(LawSpec(
     "qp-manipulability",

@@ -3,7 +3,8 @@
 Two modes: ``"exact"`` measures each link's own collision shape (its URDF primitive or
 its mesh's convex hull, through coal; a catalog link is its capsule) and ``"capsules"``
 the link capsules, which enclose those shapes, so that their clearance is never above
-the exact one (the fast path of the compiled control laws).
+the exact one (the fast path of the compiled control laws). ``"fast"`` is another name
+for ``"capsules"`` (:func:`check_mode`).
 """
 
 from __future__ import annotations
@@ -19,10 +20,37 @@ from ..robot import Robot
 from .distance import separating_normal, signed_distance
 from .shapes import Capsule, Mesh, Obstacle
 
-__all__ = ["MODES", "Clearance", "clearance", "clearances", "frame_pose", "link_capsules"]
+__all__ = [
+    "MODES",
+    "MODE_ALIASES",
+    "Clearance",
+    "check_mode",
+    "clearance",
+    "clearances",
+    "frame_pose",
+    "link_capsules",
+]
 
 #: The clearance modes: the links' exact shapes (coal), or their enclosing capsules.
 MODES = ("exact", "capsules")
+
+#: Other names of the modes: "fast" is the capsules (the compiled path of the laws).
+MODE_ALIASES = {"fast": "capsules"}
+
+
+def check_mode(mode: object) -> str:
+    """The clearance mode ``mode`` names: "exact" or "capsules" ("fast" is "capsules").
+
+    Raises:
+        InputError: not a mode's name (the message lists the valid ones).
+    """
+    if isinstance(mode, str):
+        key = mode.strip().lower()
+        key = MODE_ALIASES.get(key, key)
+        if key in MODES:
+            return key
+    valid = ", ".join((*MODES, *MODE_ALIASES))
+    raise InputError(f"clearance mode must be one of {valid}, got {mode!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,9 +86,8 @@ def clearances(
     robot: Robot, frames: np.ndarray, obstacles: Sequence[Obstacle], mode: str = "capsules"
 ) -> list[Clearance]:
     """Every link-obstacle pair's signed distance, from the frames (n + 1, 4, 4) of
-    forward kinematics, in ``mode`` ("capsules" or "exact")."""
-    if mode not in MODES:
-        raise InputError(f"clearance mode must be one of {', '.join(MODES)}, got {mode!r}")
+    forward kinematics, in ``mode`` ("capsules", alias "fast", or "exact")."""
+    mode = check_mode(mode)
     if mode == "exact":
         return _exact_clearances(robot, frames, obstacles)
     compiled = _compiled_clearances(robot, frames, obstacles)
@@ -115,7 +142,7 @@ def clearance(
     and witness points; None without obstacles or link geometry.
 
     ``mode``: "exact" (default; the links' own shapes through coal, to about 1e-9 m) or
-    "capsules" (the enclosing link capsules: never above the exact value).
+    "capsules" (alias "fast"; the enclosing link capsules: never above the exact value).
 
     Raises:
         InputError: an unknown mode, bad q, or "exact" without coal installed.
@@ -123,8 +150,7 @@ def clearance(
     """
     from ..kinematics import forward_kinematics
 
-    if mode not in MODES:
-        raise InputError(f"clearance mode must be one of {', '.join(MODES)}, got {mode!r}")
+    mode = check_mode(mode)
     frames = forward_kinematics(robot, np.asarray(q, dtype=float).reshape(-1))
     cs = clearances(robot, frames, obstacles, mode)
     if not cs:

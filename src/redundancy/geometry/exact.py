@@ -17,7 +17,14 @@ from ..errors import InputError
 from .links import ExactShape, LinkGeometry
 from .shapes import Box, Capsule, Mesh, Shape, Sphere
 
-__all__ = ["available", "coal_shape", "obstacle_shape", "pair_distance", "sphere_shape"]
+__all__ = [
+    "available",
+    "coal_shape",
+    "obstacle_shape",
+    "pair_distance",
+    "require",
+    "sphere_shape",
+]
 
 #: GJK/EPA tolerance [m]: well below the 1e-6 m the clearance is stated to.
 TOLERANCE = 1e-9
@@ -32,6 +39,11 @@ def _coal() -> Any:
             "mode='capsules', the link capsules)"
         ) from None
     return coal
+
+
+def require() -> None:
+    """Raise the InputError that says how to install coal, when it cannot be imported."""
+    _coal()
 
 
 def available() -> bool:

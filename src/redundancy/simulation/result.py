@@ -118,6 +118,7 @@ class Result:
             "limit_hit": bool(self.limit_hit.any()),
             "velocity_limit_hit": bool(self.velocity_hit.any()),
             "min_clearance": self.min_clearance,
+            "clearance_mode": self.meta.get("clearance_mode") if self.has_obstacles else None,
             "collision": self.collision,
             "error": self.meta.get("error"),
         }
@@ -376,7 +377,7 @@ def _checked_series(p: Path, arrays: dict[str, np.ndarray]) -> dict[str, np.ndar
 _META_TYPES: dict[str, tuple[type, ...]] = {
     "robot": (str,), "controller": (str,), "scenario": (str, type(None)), "method": (str,),
     "task": (str,), "dt": (int, float), "completed": (bool,), "error": (str, type(None)),
-    "links": (list,), "obstacles": (list,),
+    "links": (list,), "obstacles": (list,), "clearance_mode": (str,),
 }  # fmt: skip
 
 

@@ -71,11 +71,14 @@ class Scenario:
         feedback: float | npt.ArrayLike | None = None,
         damping: Damping | None = None,
         rate_limit: RateLimit | None = None,
+        clearance_mode: str = "capsules",
     ) -> Controller:
         """The named controller with this scenario's defaults for what is not given.
 
         The scenario's own defaults (k1, feedback) go only to a law that reads them;
-        what the caller gives goes as given (a law that does not read it refuses it).
+        what the caller gives goes as given (a law that does not read it refuses it;
+        ``clearance_mode`` other than the default "capsules" goes to a law that uses
+        clearance only, the others refuse it).
         """
         key = (self.default_controller if name is None else name).strip().lower()
         spec = LAWS.get(key)
@@ -93,6 +96,7 @@ class Scenario:
             q_ref=self.q_ref if self.q_ref is not None else self.q0,
             h2=self.h2,
             obstacles=self.obstacles,
+            clearance_mode=clearance_mode,
         )
 
     def run(
@@ -108,17 +112,29 @@ class Scenario:
         duration: float | None = None,
         progress: Callable[[float], None] | None = None,
         acceleration_limits: npt.ArrayLike | None = None,
+        clearance_mode: str = "capsules",
     ) -> Result:
         """Simulate this scenario with a controller (a name or an object); with
-        ``acceleration_limits`` (n,) [rad/s^2] the law's steps are bounded by them."""
+        ``acceleration_limits`` (n,) [rad/s^2] the law's steps are bounded by them.
+
+        ``clearance_mode`` ("capsules", alias "fast", or "exact"): the shapes of the
+        recorded clearance, and of the law's when it uses clearance (a named law; a law
+        object keeps its own)."""
+        from ..geometry.clearance import check_mode
+
+        mode = check_mode(clearance_mode)
+        key = self.default_controller if controller is None else controller
+        uses = (not isinstance(key, Controller) and key.strip().lower() in LAWS
+                and LAWS[key.strip().lower()].takes("clearance_mode"))  # fmt: skip
         ctrl = (controller if isinstance(controller, Controller) else
                 self.controller(controller, k1=k1, feedback=feedback, damping=damping,
-                                rate_limit=rate_limit))  # fmt: skip
+                                rate_limit=rate_limit,
+                                clearance_mode=mode if uses else "capsules"))  # fmt: skip
         return simulate(
             ctrl, self.trajectory, self.q0, duration=self.duration if duration is None else duration,
             dt=self.dt if dt is None else dt, method=method, progress=progress,
             obstacles=self.obstacles, meta={"scenario": self.name},
-            acceleration_limits=acceleration_limits,
+            acceleration_limits=acceleration_limits, clearance_mode=mode,
         )  # fmt: skip
 
 

@@ -102,6 +102,7 @@ def simulate(
     plant: Plant | None = None,
     acceleration_limits: npt.ArrayLike | None = None,
     qdot_prev: npt.ArrayLike | None = None,
+    clearance_mode: str = "capsules",
 ) -> Result:
     """Integrate the controller's q_dot from q0 along the trajectory with a fixed step.
 
@@ -133,6 +134,11 @@ def simulate(
             step's q_dot_prev too, and the step's recorded q_dot (its first stage) becomes
             the next step's q_dot_prev.
         qdot_prev: (n,) q_dot before t = 0 [rad/s or m/s] for the bound; default rest.
+        clearance_mode: the links' shapes for the recorded clearance: ``"capsules"``
+            (the default, alias ``"fast"``: the enclosing capsules, compiled, never above
+            the exact clearance) or ``"exact"`` (the URDF primitives and mesh hulls
+            through coal); with obstacles the run's meta records it. The law keeps its
+            own mode (``LawOptions.clearance_mode``).
 
     Raises:
         InputError: bad step, method, duration or q0.
@@ -174,10 +180,18 @@ def simulate(
     obstacles = tuple(obstacles)
     if obstacles and not robot.geometry:
         raise InputError(f"robot {robot.name!r} has no link geometry to measure clearances with")
+    from ..geometry.clearance import check_mode
+
+    clearance_mode = check_mode(clearance_mode)
+    if clearance_mode == "exact" and obstacles:
+        from ..geometry.exact import require
+
+        require()
     info_meta = {
         "robot": robot.name, "controller": controller.name, "dt": dt, "method": method,
         "task": robot.task.name, "links": [g.name for g in robot.geometry] if obstacles else [],
-        "obstacles": [o.name for o in obstacles], **(meta or {}),
+        "obstacles": [o.name for o in obstacles],
+        **({"clearance_mode": clearance_mode} if obstacles else {}), **(meta or {}),
     }  # fmt: skip
     pose = np.eye(4)
     pose[:3, :3] = R0
@@ -190,7 +204,9 @@ def simulate(
     limited = controller.acceleration_limited
     if limited:  # (a run without the bound keeps the meta it always had)
         info_meta["acceleration_limits"] = True
-    packed_obs = GK.pack_obstacles(obstacles) if obstacles else None
+    packed_obs = (
+        GK.pack_obstacles(obstacles) if obstacles and clearance_mode == "capsules" else None
+    )
     geo, gframe = GK.pack_geometry(robot)
     base = np.ascontiguousarray(robot.base)
     D = np.empty((len(geo), len(obstacles)))
@@ -248,7 +264,8 @@ def simulate(
             rec.clr_link[k] = li
             rec.clr_obs[k] = oi
         elif obstacles:
-            nearest = min(clearances(robot, frames, obstacles), key=lambda c: c.distance)
+            nearest = min(clearances(robot, frames, obstacles, clearance_mode),
+                          key=lambda c: c.distance)  # fmt: skip
             rec.clr[k] = nearest.distance
             rec.clr_link[k] = nearest.link_index
             rec.clr_obs[k] = nearest.obstacle_index

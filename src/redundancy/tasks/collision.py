@@ -14,9 +14,10 @@ the form mink's ``CollisionAvoidanceLimit`` uses). Below ``d_safe`` the row push
 pair apart. The Jacobians are built from the step's :class:`KinematicState` (its joint
 poses, on chains and trees alike).
 
-Shapes (``mode``): ``"capsules"`` (default: the enclosing link capsules, never above the
-exact clearance, the compiled path for spheres and capsules) or ``"exact"`` (the links'
-URDF primitives and mesh hulls, through coal).
+Shapes (``mode``): ``"capsules"`` (alias ``"fast"``; the default: the enclosing link
+capsules, never above the exact clearance, the compiled path for spheres and capsules)
+or ``"exact"`` (the links' URDF primitives and mesh hulls, through coal, with coal's
+witness points for the rows' Jacobians).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import InputError, NumericalError
-from ..geometry.clearance import MODES, Clearance, clearances
+from ..geometry.clearance import Clearance, check_mode, clearances
 from ..geometry.distance import separating_normal, signed_distance
 from ..geometry.shapes import Capsule, Mesh, Obstacle, Sphere
 from .base import Limit, positive
@@ -122,14 +123,13 @@ def _check_distances(d_safe: float, influence: float, gain: float, what: str) ->
 
 
 def _check_mode(mode: str, robot: Robot) -> str:
-    if mode not in MODES:
-        raise InputError(f"clearance mode must be one of {', '.join(MODES)}, got {mode!r}")
+    mode = check_mode(mode)
     if not robot.geometry:
         raise InputError(f"robot {robot.name!r} has no link geometry to keep clear")
     if mode == "exact":
-        from ..geometry.exact import _coal
+        from ..geometry.exact import require
 
-        _coal()  # the InputError that says how to install coal
+        require()  # the InputError that says how to install coal
     return mode
 
 
@@ -188,7 +188,7 @@ class ObstacleLimit(_DamperLimit):
             0.1: at dt = 0.01 s the approach decays at 10/s, which the Panda's
             acceleration limits can follow from about 0.5 m/s; a larger gain with
             acceleration limits can make a fast approach's step infeasible).
-        mode: "capsules" (default) or "exact" (coal).
+        mode: "capsules" (default; alias "fast") or "exact" (coal).
 
     Raises:
         InputError: no obstacles or no link geometry, bad numbers, an unknown mode, or
