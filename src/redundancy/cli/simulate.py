@@ -411,6 +411,7 @@ def run(args: argparse.Namespace) -> int:
     if sc is not None and extra:
         sc = replace(sc, obstacles=(*sc.obstacles, *extra))
     physics_opts = _physics_options(args)
+    cmode = _clearance_mode(args)  # checked here for every run (--physics refuses exact)
     accel = acceleration_limits_from_args(args, robot)
     physics: dict[str, Any] | None = None
     bar = ProgressBar(f"simulate {title}")
@@ -437,14 +438,12 @@ def run(args: argparse.Namespace) -> int:
             result = simulate(ctrl, trajectory, q0, duration=args.duration, obstacles=extra,
                               dt=0.01 if args.dt is None else args.dt, method=args.method or "rk4",
                               progress=bar, meta={"model": robot.name},
-                              acceleration_limits=accel,
-                              clearance_mode=_clearance_mode(args))  # fmt: skip
+                              acceleration_limits=accel, clearance_mode=cmode)  # fmt: skip
         else:
             result = sc.run(args.controller, k1=args.k1, feedback=feedback, damping=damping,
                             rate_limit=rate, dt=args.dt, method=args.method or "rk4",
                             duration=args.duration, progress=bar,
-                            acceleration_limits=accel,
-                            clearance_mode=_clearance_mode(args))  # fmt: skip
+                            acceleration_limits=accel, clearance_mode=cmode)  # fmt: skip
     except SimulationError as exc:
         if args.out and exc.result is not None:
             files = _write(exc.result, Path(args.out), robot, title, "stopped early")
