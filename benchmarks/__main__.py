@@ -331,6 +331,9 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         measured["tree_frames_compiled_vs_cpp"] = ratios["tree_frames_compiled_vs_cpp"]
     if "tick_vs_mj_step" in ratios:  # MuJoCo installed
         measured["tick_vs_mj_step"] = ratios["tick_vs_mj_step"]
+    for key in CLEARANCE_TARGETS:  # where the source before issue 22 is at hand
+        if key in ratios:
+            measured[key] = ratios[key]
     for key in TASKS_TARGETS:  # where the peer is installed
         if key in ratios:
             measured[key] = ratios[key]

@@ -44,6 +44,11 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
         "read -0.115 m (pseudo-inverse), 0.040 m (taught posture) and 0.030 m "
         "(clearance law). The fitted capsules are thinner about several links, so these "
         "read higher now; who hits the ball is unchanged.",
+        "Clearance mode: capsules (the fast mode, the laws' default) for the clearance law "
+        "and for the recorded clearance of every run. These capsules are the catalog "
+        "Panda's own shapes, so clearance_mode='exact' (coal) measures the same capsules "
+        "and reads the same to 1e-6 m (tests/test_clearance_modes.py); the mesh hulls "
+        "themselves are measured on the URDF Panda (analyze --urdf, tests/test_collision.py).",
     ]
     fig = out / "figure8.png"
     plot_stroboscopic(robot, [(label, runs[name]) for name, label in LAWS], every=1.0,
