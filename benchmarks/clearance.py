@@ -74,6 +74,7 @@ for _ in range(7):
 print(statistics.median(times))
 """
 
+
 def _step_in(src: str | None, number: int) -> float:
     """The Figure 8 clearance-law step [s] with the package from ``src``/src (None: this
     process's)."""
