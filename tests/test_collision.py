@@ -537,3 +537,44 @@ def test_the_viewer_draws_mesh_and_turned_box_obstacles() -> None:
     (box_call,) = [c for c in calls if c[0] == "add_box"]
     w = box_call[2]["wxyz"]
     assert np.allclose(np.abs(w), [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)], atol=1e-12)
+
+
+def test_catalog_iiwa14_capsules_enclose_the_mesh_hulls() -> None:
+    """The catalog iiwa14's capsules enclose the convex hulls of rtb-data's LBR iiwa 14
+    R820 collision meshes (example-robot-data has no iiwa; rtb-data comes with
+    roboticstoolbox-python), placed by that URDF's own kinematics at 50 random q within
+    the limits: every hull vertex lies within its link's capsule."""
+    rtbdata = pytest.importorskip("rtbdata")
+    root = os.path.join(os.path.dirname(rtbdata.__file__), "xacro", "kuka_description",
+                        "kuka_lbr_iiwa")  # fmt: skip
+    urdf = yourdfpy.URDF.load(os.path.join(root, "urdf", "lbr_iiwa_14_r820.urdf"),
+                              build_scene_graph=True, load_meshes=False,
+                              load_collision_meshes=False)  # fmt: skip
+    hulls = {}
+    for name, link in urdf.link_map.items():
+        for col in link.collisions:
+            assert col.geometry.mesh is not None
+            rel = col.geometry.mesh.filename.replace("package://kuka_lbr_iiwa_support/", "")
+            hull = trimesh.load(os.path.join(root, rel), force="mesh").convex_hull
+            origin = np.eye(4) if col.origin is None else np.asarray(col.origin)
+            hulls[name] = np.asarray(hull.vertices) @ origin[:3, :3].T + origin[:3, 3]
+    assert set(hulls) == {"base_link", *(f"link_{i}" for i in range(1, 8))}
+    cat = get_model("iiwa14")
+    caps = {g.name: g for g in cat.geometry}
+    own = {"base_link": "base", **{f"link_{i}": f"link{i}" for i in range(1, 8)}}
+    rng = np.random.default_rng(14)
+    worst = -np.inf
+    for _ in range(50):
+        q = rng.uniform(cat.lower, cat.upper)
+        urdf.update_cfg({f"joint_a{i + 1}": float(q[i]) for i in range(7)})
+        F = forward_kinematics(cat, q)
+        tool = urdf.get_transform("tool0", "base_link")
+        assert np.allclose(tool[:3, 3], F[-1][:3, 3], atol=1e-3)  # the same arm, to 1 mm
+        for name, verts in hulls.items():
+            T = urdf.get_transform(name, "base_link")
+            P = verts @ T[:3, :3].T + T[:3, 3]
+            g = caps[own[name]]
+            cap = g.capsule.transformed(frame_pose(cat, F, g.frame))
+            out = _within(P, np.asarray(cap.a), np.asarray(cap.b)) - cap.radius
+            worst = max(worst, float(out.max()))
+    assert worst <= 1e-9, f"a hull vertex {worst:.4f} m outside its capsule"

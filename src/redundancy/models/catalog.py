@@ -216,6 +216,28 @@ def _panda() -> Robot:
     )
 
 
+# The iiwa14's link capsules [m]: (link, frame, end a, end b, radius) in the frame of
+# joint i (-1 = base) of the standard DH model below. Each encloses the convex hull of
+# the link's collision mesh in rtb-data's kuka_lbr_iiwa/urdf/lbr_iiwa_14_r820.urdf
+# (meshes/lbr_iiwa_14_r820/collision/base_link.stl, link_1..7.stl; rtb-data comes with
+# roboticstoolbox-python: example-robot-data has no iiwa), carried into the DH frames.
+# That URDF puts joints 2 and 4 0.436 mm off the axis the published dimensions give, so
+# its links ride the DH frames to within 0.9 mm; the radii carry 1 mm for it. Fitted by
+# geometry.links.enclosing_capsule (400 directions, 300 refinements), ends rounded to
+# 0.1 mm, the radius recomputed from the rounded ends, plus the 1 mm, rounded up;
+# tests/test_collision.py re-derives the enclosure from the meshes.
+_IIWA14_CAPSULES = (
+    ("base", -1, (0.0, -0.0008, 0.0556), (-0.0375, 0.0032, 0.0667), 0.1352),
+    ("link1", 0, (-0.0001, 0.0001, -0.1752), (-0.0002, -0.0315, 0.0032), 0.0919),
+    ("link2", 1, (-0.0023, -0.1422, 0.0021), (0.0002, 0.0011, 0.039), 0.0957),
+    ("link3", 2, (-0.0003, -0.0001, -0.1731), (-0.0004, 0.0382, -0.0023), 0.0814),
+    ("link4", 3, (0.0004, 0.1493, 0.003), (0.0001, -0.0023, 0.0413), 0.0808),
+    ("link5", 4, (0.0001, -0.0002, -0.1945), (-0.0038, -0.0404, -0.0102), 0.0725),
+    ("link6", 5, (0.0002, 0.0241, -0.0046), (0.0, -0.0235, 0.0), 0.0788),
+    ("link7", 6, (0.0001, 0.0, -0.0387), (0.0, 0.0003, -0.038), 0.0537),
+)
+
+
 def _iiwa14() -> Robot:
     d = (0.36, 0.0, 0.42, 0.0, 0.40, 0.0, 0.126)
     alpha = (-_PI2, _PI2, _PI2, -_PI2, -_PI2, _PI2, 0.0)
@@ -238,10 +260,13 @@ def _iiwa14() -> Robot:
         source=(
             "KUKA LBR iiwa 14 R820: standard DH from the published link dimensions "
             "(0.36, 0.42, 0.40 m, flange 0.126 m), axis ranges and rated speeds from "
-            "KUKA's LBR iiwa specification; link capsules sized here to enclose the links"
+            "KUKA's LBR iiwa specification; link capsules fitted to enclose the convex hulls "
+            "of rtb-data's lbr_iiwa_14_r820.urdf collision meshes"
         ),
     )
-    return capsules_along_links(robot, (0.09, 0.08, 0.08, 0.075, 0.07, 0.065, 0.06, 0.05))
+    return robot.with_geometry(
+        [LinkGeometry(name, f, Capsule(a, b, r)) for name, f, a, b, r in _IIWA14_CAPSULES]
+    )
 
 
 def _puma560() -> Robot:
