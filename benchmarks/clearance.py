@@ -104,7 +104,10 @@ def before_source() -> tuple[str | None, str]:
         return None, f"no git checkout holding commit {BEFORE_COMMIT} ({why or exc})"
     tmp = out + f".part{os.getpid()}"
     with tarfile.open(fileobj=io.BytesIO(blob)) as tar:
-        tar.extractall(tmp, filter="data")
+        if hasattr(tarfile, "data_filter"):  # Python 3.11.4 and later
+            tar.extractall(tmp, filter="data")
+        else:  # our own repository's archive
+            tar.extractall(tmp)
     os.replace(tmp, out)
     return out, "extracted"
 

@@ -484,6 +484,11 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"limits        joint limit hit: {s['limit_hit']}, rate limit hit: {s['velocity_limit_hit']}"
     )
+    if s["min_clearance"] is not None:
+        hit = s["collision"]
+        print(f"clearance     min {s['min_clearance']:.4g} m ({s['clearance_mode']} geometry); "
+              + ("no contact" if hit is None else
+                 f"first contact {hit['t']:.3f} s: {hit['link']} in {hit['obstacle']}"))  # fmt: skip
     if physics is not None:
         dist = ", ".join(f"{k} {v:.4g} m" for k, v in physics["min_distance"].items()) or "none"
         contact = physics["first_contact"]

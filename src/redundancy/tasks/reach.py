@@ -118,7 +118,8 @@ def reach_frames(
     """Move every frame of ``goals`` (name -> (4, 4) world pose) to its goal together.
 
     With ``obstacles``, the links keep ``d_safe`` [m] from them (an
-    :class:`~redundancy.tasks.ObstacleLimit` with ``clearance_mode``'s shapes), and the
+    :class:`~redundancy.tasks.ObstacleLimit` with ``clearance_mode``'s shapes: "capsules",
+    alias "fast", or "exact"), and the
     outcome holds the smallest clearance over the run. ``acceleration_limits=False``
     leaves out the robot's acceleration limits (applied from rest where it has them).
 
@@ -143,8 +144,10 @@ def reach_frames(
     limits, accel = frame_limits(robot, acceleration_limits)
     obstacle_limit = None
     if obstacles:
+        from ..geometry.clearance import check_mode
         from .collision import ObstacleLimit
 
+        clearance_mode = check_mode(clearance_mode)  # "fast" is reported as "capsules"
         obstacle_limit = ObstacleLimit(robot, obstacles, d_safe=d_safe, mode=clearance_mode)
         limits.append(obstacle_limit)
     nearest: tuple[float, str, str] | None = None
