@@ -324,13 +324,16 @@ class Combined(Criterion):
 def point_jacobian(
     robot: Robot, frames: np.ndarray, J: np.ndarray, frame: int, point: np.ndarray
 ) -> np.ndarray:
-    """Position Jacobian (3, n) of a world point fixed to geometry frame ``frame`` (-1 = base)."""
+    """Position Jacobian (3, n) of a world point (3,) [m] fixed to geometry frame ``frame``
+    (-1 = base): column i is z_i x (p - o_i) for a revolute joint i up to the frame, z_i
+    (J's linear column) for a prismatic one, 0 past the frame; ``frames`` (n + 1, 4, 4)
+    and ``J`` (6, n) of the same q."""
     Jp = np.zeros((3, robot.n))
-    for i in range(min(frame + 1, robot.n)):
-        if robot.revolute[i]:
-            Jp[:, i] = np.cross(J[3:, i], point - frames[i, :3, 3])
-        else:
-            Jp[:, i] = J[:3, i]
+    k = min(frame + 1, robot.n)
+    if k > 0:
+        C = np.cross(J[3:, :k].T, np.asarray(point, dtype=float) - frames[:k, :3, 3])  # (k, 3)
+        rev = np.asarray(robot.revolute[:k], dtype=bool)
+        Jp[:, :k] = np.where(rev[:, None], C, J[:3, :k].T).T
     return Jp
 
 
