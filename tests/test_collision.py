@@ -308,6 +308,24 @@ def test_simulate_measures_obstacles_from_the_command_line(capsys) -> None:  # t
     assert code == 2
 
 
+def test_simulate_gives_the_command_lines_obstacles_to_the_law(capsys) -> None:  # type: ignore[no-untyped-def]
+    """Before: a model run measured --obstacle but did not give it to the law: the
+    clearance law said it "needs obstacles", and qp-manipulability drove the fingers into
+    a ball beside the tool's path as the pseudo-inverse law does. Now the law keeps clear
+    of it, and a law that cannot keep clearance says so."""
+    args = ["simulate", "panda", "--q0", "0.2,-0.5,0.3,-2.0,0.1,1.6,0.4", "--velocity",
+            "0,0.05,0,0,0,0", "--duration", "3", "--obstacle", "sphere:0.3,0.3,0.5,0.05",
+            "--json"]  # fmt: skip
+    least = {}
+    for law in ("pseudoinverse", "qp-manipulability", "clearance"):
+        assert main([*args, "--controller", law]) == 0, law
+        least[law] = json.loads(capsys.readouterr().out)["summary"]["min_clearance"]
+    assert least["pseudoinverse"] < 0  # the fingers go into the ball
+    assert least["qp-manipulability"] > 0.015  # its clearance rows stop them 2 cm short
+    assert main([*args, "--controller", "tasks-manipulability"]) == 2
+    assert "takes no obstacles" in capsys.readouterr().err
+
+
 def test_self_clearance_is_coal_over_the_srdf_pairs(oracle: MeshOracle, urdf_panda) -> None:  # type: ignore[no-untyped-def]
     """At 100 random q, the self-clearance equals the meshes' hulls' minimum over the
     pairs the SRDF leaves enabled (the oracle's own shapes and poses)."""

@@ -97,7 +97,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         action="append",
         metavar="SPEC",
         help="an obstacle whose clearance to the links (--clearance-mode's shapes) is "
-        "measured, repeatable: sphere:X,Y,Z,R, box:X,Y,Z,SX,SY,SZ[,ROLL,PITCH,YAW], "
+        "measured, and kept by the laws that keep clearance (clearance, the qp- laws), "
+        "repeatable: sphere:X,Y,Z,R, box:X,Y,Z,SX,SY,SZ[,ROLL,PITCH,YAW], "
         "capsule:X1,Y1,Z1,X2,Y2,Z2,R [m, rad]; with a scenario, added to its obstacles",
     )
     add_scene_argument(p)
@@ -246,8 +247,11 @@ def _robot_setup(
     else:
         trajectory = read_waypoints(args.waypoints, robot.task, tool_pose(robot, q0)[:3, 3])
     name = args.controller or "manipulability"
+    # the obstacles go to the law too: the clearance law and the QP laws keep away from
+    # them (a law that cannot says so); the others read none
+    obstacles = tuple(obstacles_from_args(args)) if robot.geometry else ()
     ctrl = make_controller(name, robot, k1=args.k1, feedback=feedback, damping=damping,
-                           rate_limit=rate, q_ref=q0,
+                           rate_limit=rate, q_ref=q0, obstacles=obstacles,
                            clearance_mode=_law_mode(args, name))  # fmt: skip
     return robot, ctrl, trajectory, q0
 
