@@ -107,25 +107,64 @@ def _simulate_json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
+README_LINE = ["simulate", "panda", "--physics", "mujoco", "--q0", Q_PANDA, "--controller",
+               "qp-manipulability", "--velocity", "0,0.05,0,0,0,0", "--duration", "4",
+               "--feedback", "3", "--json"]  # fmt: skip
+
+
 def test_readme_line_in_physics_tracks_within_a_millimetre(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    out = _simulate_json(capsys, [
-        "simulate", "panda", "--physics", "mujoco", "--q0", Q_PANDA, "--controller",
-        "qp-manipulability", "--velocity", "0,0.05,0,0,0,0", "--duration", "4",
-        "--feedback", "3", "--json",
-    ])  # fmt: skip
+    """The issue's command: the true tool error < 1 mm after 0.5 s, the joints inside their
+    limits, no torque clipped, and under the catalog Panda's acceleration limits (on by
+    default) the true joint velocity overshoots its limit by less than 2 % at every MuJoCo
+    step, while the law does command joint 1 at its limit."""
+    out = _simulate_json(capsys, README_LINE)
     s, ph = out["series"], out["physics"]
+    assert out["acceleration_limits"] is True
     t, err = np.array(s["t"]), np.array(s["true_tool_error"])
+    assert t[-1] == pytest.approx(4.0)
     assert err[t >= 0.5].max() < 1e-3
     panda = rd.get_model("panda")
     q = np.array(s["true_q"])
     assert np.all((q >= panda.lower) & (q <= panda.upper))
     assert ph["torque_clipped"] is False and 0 < ph["peak_torque_ratio"] < 1
     assert ph["first_contact"] is None and ph["min_distance"] == {}
-    # the law commands joint 1 at its velocity limit from rest: the true joint overshoots
-    # it (no acceleration limit yet), and the figure says so
-    assert ph["velocity_overshoot"] > 0.05
+    assert ph["reference"] == "ramp" and ph["coriolis"] is True
+    assert ph["commanded_velocity_peak"] == pytest.approx(1.0)  # the law is at a limit
+    assert ph["velocity_overshoot"] < 0.02
+    assert ph["velocity_overshoot"] == pytest.approx(max(ph["velocity_peak"] - 1.0, 0.0))
+
+
+def test_ramped_reference_keeps_the_laws_bounds_the_held_one_overshoots() -> None:
+    """The same run with the plant's two references, side by side: the zero-order hold
+    without the Coriolis term (the plant as first built) overshoots joint 1's velocity limit
+    by over 5 % and its acceleration limit by over 10 %; the ramp keeps both (the true
+    velocity below the commanded peak, the true change per tick within a_max dt), at a
+    tool error still under 1 mm after 0.5 s."""
+    from redundancy.simulation import task_line
+
+    panda = rd.get_model("panda")
+    q0 = np.array([float(x) for x in Q_PANDA.split(",")])
+    a_max = panda.acceleration_limits
+    runs = {}
+    for ref, cor in (("hold", False), ("ramp", True)):
+        law = rd.make_controller("qp-manipulability", panda, feedback=np.full(6, 3.0), q_ref=q0)
+        run = simulate_physics(law, task_line(panda.task, [0, 0.05, 0, 0, 0, 0], 2.0), q0,
+                               duration=2.0, dt=0.01, acceleration_limits=a_max,
+                               reference=ref, coriolis=cor)  # fmt: skip
+        qd = run.series()["qdot"]  # the true velocity at every tick
+        t, err = run.result.t, run.result.tracking_error
+        runs[ref] = (run.physics, float(np.max(np.abs(np.diff(qd, axis=0)) / (0.01 * a_max))),
+                     float(err[t >= 0.5].max()))  # fmt: skip
+    held, held_acc, held_err = runs["hold"]
+    ramp, ramp_acc, ramp_err = runs["ramp"]
+    assert held["commanded_velocity_peak"] == pytest.approx(1.0)
+    assert ramp["commanded_velocity_peak"] == pytest.approx(1.0)
+    assert held["velocity_overshoot"] > 0.05 and held_acc > 1.1
+    assert ramp["velocity_overshoot"] < 0.02 and ramp["velocity_peak"] <= 1.0
+    assert ramp_acc <= 1.01
+    assert ramp_err < 1e-3 and held_err < 1e-3
 
 
 def test_figure8_in_physics_pseudoinverse_hits_the_ball_posture_law_clears_it() -> None:
@@ -186,28 +225,48 @@ def test_benchmark_times_a_tick_against_mj_step() -> None:
 
 
 def test_plant_torque_is_the_computed_torque_clipped_to_the_effort_limits() -> None:
-    """The plant's one compiled call equals M(q) (Kp e + Kd e_dot) + g(q) from the dynamics
-    API, clipped per joint, with the ratio before the clip; wrong sizes are refused."""
+    """The plant's one compiled call (Newton-Euler) equals M(q) (q_ddot_ref + Kp e + Kd
+    e_dot) + C(q, q_dot) q_dot + g(q), with M from the dynamics API and C q_dot + g from
+    MuJoCo's own bias forces, clipped per joint, with the ratio before the clip; without
+    the Coriolis term it is M(q) (...) + g(q); wrong sizes are refused."""
     from redundancy.physics import MujocoPlant
 
     panda = rd.get_model("panda")
-    plant = MujocoPlant(mujoco_model(panda), kp=[400, 900, 1600, 400, 900, 1600, 400], kd=40.0)
+    physics = mujoco_model(panda)
+    kp = [400, 900, 1600, 400, 900, 1600, 400]
+    plant = MujocoPlant(physics, kp=kp, kd=40.0)
+    plain = MujocoPlant(physics, kp=kp, kd=40.0, coriolis=False)
     rng = np.random.default_rng(7)
     effort = np.array([j.effort_limit for j in panda.joints])
     for q in _random_q(panda, 5, seed=3):
-        plant.start(q)
-        plant.data.qvel[:] = rng.normal(0.0, 0.5, panda.n)
+        qd = rng.normal(0.0, 1.0, panda.n)
+        for p in (plant, plain):
+            p.start(q)
+            p.data.qvel[:] = qd
+        mujoco.mj_forward(physics.model, plant.data)
+        bias = plant.data.qfrc_bias.copy()  # C(q, q_dot) q_dot + g(q), MuJoCo's
+        M, g = mass_matrix(panda, q), gravity_torque(panda, q)
         for scale in (0.01, 1.0):  # inside the limits, and far beyond them
             q_ref = q + scale * rng.normal(size=panda.n)
             qd_ref = scale * rng.normal(size=panda.n)
-            tau = plant.torque(q_ref, qd_ref)
-            raw = mass_matrix(panda, q) @ (plant.kp * (q_ref - q) + plant.kd * (
-                qd_ref - plant.data.qvel)) + gravity_torque(panda, q)  # fmt: skip
-            np.testing.assert_allclose(tau, np.clip(raw, -effort, effort), rtol=1e-12, atol=1e-9)
-            assert plant.torque_ratio == pytest.approx(np.max(np.abs(raw) / effort), rel=1e-12)
+            qdd_ref = scale * rng.normal(size=panda.n)
+            a = qdd_ref + plant.kp * (q_ref - q) + plant.kd * (qd_ref - qd)
+            for p, raw in ((plant, M @ a + bias), (plain, M @ a + g)):
+                tau = p.torque(q_ref, qd_ref, qdd_ref)
+                np.testing.assert_allclose(tau, np.clip(raw, -effort, effort), rtol=1e-11,
+                                           atol=1e-9)  # fmt: skip
+                assert p.torque_ratio == pytest.approx(np.max(np.abs(raw) / effort), rel=1e-11)
+        # without q_ddot_ref, and from lists: the same law with q_ddot_ref = 0
+        raw = M @ (plant.kp * (q_ref - q) + plant.kd * (qd_ref - qd)) + bias
+        tau = plant.torque(q_ref.tolist(), qd_ref.tolist())
+        np.testing.assert_allclose(tau, np.clip(raw, -effort, effort), rtol=1e-11, atol=1e-9)
     assert plant.torque_ratio > 1.0  # the far references were clipped
     with pytest.raises(rd.ShapeError, match="need 7 values"):
         plant.torque(np.zeros(6), np.zeros(7))
+    with pytest.raises(rd.ShapeError, match="need 7 values"):
+        plant.torque(np.zeros(7), np.zeros(7), [0.0])
+    with pytest.raises(rd.InputError, match="known: ramp, hold"):
+        MujocoPlant(physics, reference="linear")
 
 
 def test_view_result_replays_a_physics_run_as_the_true_motion() -> None:

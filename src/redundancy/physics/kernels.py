@@ -1,12 +1,39 @@
 """The compiled computed-torque step of the MuJoCo plant, and the layout of its buffers.
 
-One call per MuJoCo step computes, on the project's own model,
+One call per MuJoCo step computes, on the project's own model, the computed torque
 
-    tau = M(q) (Kp (q_ref - q) + Kd (q_dot_ref - q_dot)) + g(q),
+    a   = q_ddot_ref + Kp (q_ref - q) + Kd (q_dot_ref - q_dot)               (1)
+    tau = M(q) a + C(q, q_dot) q_dot + g(q)                                  (2)
 
-clips it to the effort limits and reports the largest |tau_i| / effort_i before the
-clip. A call from Python into numba costs about 0.1 us per array argument, so the
-robot's data, the gains and the work arrays travel in three flat buffers declared
+by the recursive Newton-Euler algorithm (Featherstone 2008, §5.3, here in world
+coordinates: spatial vectors about the world origin, as :mod:`redundancy.dynamics.kernels`
+writes them). With joint i's world motion subspace S_i, body i's world spatial inertia
+I_i and the base accelerating at -a_g (gravity),
+
+    v_i = v_{i-1} + S_i q_dot_i,   a_i = a_{i-1} + S_i a_i' + v_i x S_i q_dot_i,
+    f_i = I_i a_i + v_i x* I_i v_i,   tau_i = S_i . sum_{k >= i} f_k,        (3)
+
+which is (2) in O(n) without forming M. With the Coriolis term off (``coriolis`` 0
+in :data:`PLANT_FLOATS`), v is left out of the bias terms and (3) gives M(q) a + g(q),
+the plant's torque before this module had (2). The torque is then clipped to the
+effort limits, and the largest |tau_i| / effort_i before the clip is reported.
+
+Within a control tick of length T (the law's dt) that started at t_k, the reference
+of (1) comes from the tick's command q_dot_k and the previous one q_dot_{k-1}. With
+``ramp`` 1 (a first-order hold of the law's velocity; s = t - t_k in [0, T]):
+
+    q_dot_ref(s)  = q_dot_{k-1} + (q_dot_k - q_dot_{k-1}) s / T,
+    q_ddot_ref(s) = (q_dot_k - q_dot_{k-1}) / T,                             (4)
+    q_ref(s)      = q_ref(t_k) + q_dot_{k-1} s + (q_dot_k - q_dot_{k-1}) s^2 / (2 T),
+
+so the reference never moves faster than the larger of the two commands and never
+accelerates more than the law's own change per tick (|q_dot_k - q_dot_{k-1}| / T, at
+most a_max under the law's acceleration limits). With ``ramp`` 0 (a zero-order hold)
+q_dot_ref = q_dot_k, q_ddot_ref = 0 and q_ref(s) = q_ref(t_k) + q_dot_k s: the
+reference's velocity jumps at every tick and the PD loop absorbs the jump.
+
+A call from Python into numba costs about 0.1 us plus some 0.03 us per argument, so
+the robot's data, the gains and the work arrays travel in three flat buffers declared
 here (:data:`PLANT_FLOATS`, :data:`PLANT_INTS`, :data:`PLANT_WORK`), with the layout
 machinery of :mod:`redundancy.kinematics.layout`: nobody spells their offsets.
 """
@@ -17,11 +44,20 @@ import numba as nb
 import numpy as np
 
 from ..dynamics import kernels as DK
+from ..kinematics import kernels as KK
 from ..kinematics.layout import Layout, at, carve, n
 
-__all__ = ["INERTIA_RECORD", "PLANT_FLOATS", "PLANT_INTS", "PLANT_WORK", "computed_torque"]
+__all__ = [
+    "PLANT_FLOATS",
+    "PLANT_INTS",
+    "PLANT_WORK",
+    "begin_tick",
+    "computed_torque",
+    "end_tick",
+    "tick_torque",
+]
 
-#: the robot's fixed data and the loop's gains
+#: the robot's fixed data and the loop's gains and options
 PLANT_FLOATS = Layout.of(
     "plant floats",
     np.float64,
@@ -35,70 +71,142 @@ PLANT_FLOATS = Layout.of(
         "kp": (n,),  # [1/s^2]
         "kd": (n,),  # [1/s]
         "effort": (n,),  # [N m or N]; inf: unlimited
+        "velocity": (n,),  # velocity limits [rad/s or m/s]; inf: unlimited
+        "ramp": (),  # 1: first-order hold of the law's q_dot within a tick (4); 0: zero-order
+        "coriolis": (),  # 1: C(q, q_dot) q_dot in (2); 0: M(q) a + g(q) only
     },
 )
 #: the robot's integers
 PLANT_INTS = Layout.of("plant ints", np.int64, {"types": (n,)})
-#: entries of one body's spatial-inertia record, as dynamics.kernels' work arrays hold it
-INERTIA_RECORD = DK.work_arrays(1, 1)[3].shape[1]
 #: what every step writes
 PLANT_WORK = Layout.of(
     "plant work",
     np.float64,
     {
         "frames": (n + 1, 4, 4),
-        "S": (n, 6),
-        "comp": (n, INERTIA_RECORD),
-        "Fc": (n, 6),
-        "M": (n, n),
-        "g": (n,),
+        "S": (n, 6),  # world motion subspaces
+        "f": (n, 6),  # body forces of (3)
+        "acc": (n,),  # a of (1)
         "tau": (n,),  # the torque after the clip
         "ratio": (),  # max |tau_i| / effort_i before the clip (0 with no finite effort)
+        # the control tick (tick_torque): q_ref(t_k), q_dot_{k-1}, q_dot_k
+        "ref0": (n,),
+        "qd0": (n,),
+        "qd1": (n,),
+        # running figures over the tick steps since the plant started
+        "peak_ratio": (),  # max of ratio
+        "clipped": (),  # steps with ratio > 1
+        "peak_speed": (),  # max |q_dot_i| / limit_i of the true velocity at the steps
+        "peak_command": (),  # max |q_dot_k,i| / limit_i of the law's commands
     },
 )
 
 _F = {name: PLANT_FLOATS[name].key for name in PLANT_FLOATS.names}
 PARENTS, AXES, MASS, COM, INERTIA = _F["parents"], _F["axes"], _F["mass"], _F["com"], _F["inertia"]
-GRAVITY, KP, KD, EFFORT = _F["gravity"], _F["kp"], _F["kd"], _F["effort"]
+GRAVITY, KP, KD, EFFORT, VLIM = _F["gravity"], _F["kp"], _F["kd"], _F["effort"], _F["velocity"]
+RAMP, CORIOLIS = PLANT_FLOATS["ramp"].offset.coeffs, PLANT_FLOATS["coriolis"].offset.coeffs
 TYPES = PLANT_INTS["types"].key
 _W = {name: PLANT_WORK[name].key for name in PLANT_WORK.names}
-FRAMES, S_, COMP, FC, M_, G_, TAU = (_W[k] for k in ("frames", "S", "comp", "Fc", "M", "g", "tau"))
+FRAMES, S_, FB, ACC, TAU = (_W[k] for k in ("frames", "S", "f", "acc", "tau"))
+REF0, QD0, QD1 = _W["ref0"], _W["qd0"], _W["qd1"]
 RATIO = PLANT_WORK["ratio"].offset.coeffs
+PEAK_RATIO = PLANT_WORK["peak_ratio"].offset.coeffs
+CLIPPED = PLANT_WORK["clipped"].offset.coeffs
+PEAK_SPEED = PLANT_WORK["peak_speed"].offset.coeffs
+PEAK_COMMAND = PLANT_WORK["peak_command"].offset.coeffs
 FLOATS_SIZE, WORK_SIZE = PLANT_FLOATS.total.coeffs, PLANT_WORK.total.coeffs
 
+_jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
-@nb.njit(cache=True, nogil=True)
-def computed_torque(q, v, q_ref, qd_ref, floats, ints, work):  # type: ignore[no-untyped-def]
-    """The clipped computed torque into ``work``'s ``tau`` (see the module docstring).
 
-    Shapes: q, v, q_ref, qd_ref (n,) with n = ``ints``' length; the buffers at their
-    layouts' sizes for n. Returns False (and writes nothing) when a size disagrees.
-    """
+@_jit
+def _newton_euler(q, v, floats, ints, work):  # type: ignore[no-untyped-def]
+    """(3) into ``work``'s ``tau`` for the joint accelerations in its ``acc``, clipped to
+    the effort limits; returns max |tau_i| / effort_i before the clip."""
     nj = ints.shape[0]
-    if (q.shape[0] != nj or v.shape[0] != nj or q_ref.shape[0] != nj
-            or qd_ref.shape[0] != nj or floats.shape[0] != at(FLOATS_SIZE, nj, 0)
-            or work.shape[0] != at(WORK_SIZE, nj, 0)):  # fmt: skip
-        return False
     types = carve(ints, TYPES, nj, 0)
+    axes = carve(floats, AXES, nj, 0)
     frames = carve(work, FRAMES, nj, 0)
     S = carve(work, S_, nj, 0)
-    comp = carve(work, COMP, nj, 0)
-    M = carve(work, M_, nj, 0)
-    g = carve(work, G_, nj, 0)
-    DK.bodies_in_world(q, carve(floats, PARENTS, nj, 0), carve(floats, AXES, nj, 0), types,
-                       carve(floats, MASS, nj, 0), carve(floats, COM, nj, 0),
-                       carve(floats, INERTIA, nj, 0), frames, S, comp)  # fmt: skip
-    DK.crba(S, comp, carve(work, FC, nj, 0), M)
-    DK.gravity_torque(S, comp, carve(floats, GRAVITY, nj, 0), g)
-    kp = carve(floats, KP, nj, 0)
-    kd = carve(floats, KD, nj, 0)
+    fb = carve(work, FB, nj, 0)
+    acc = carve(work, ACC, nj, 0)
+    mass = carve(floats, MASS, nj, 0)
+    com = carve(floats, COM, nj, 0)
+    inertia = carve(floats, INERTIA, nj, 0)
+    gravity = carve(floats, GRAVITY, nj, 0)
+    coriolis = floats[at(CORIOLIS, nj, 0)] != 0.0
+    KK.forward(q, carve(floats, PARENTS, nj, 0), axes, types, frames)
+    DK.motion_subspaces(frames, axes, types, S)
+    # body velocity (w, u) and acceleration (b, c), spatial, about the world origin
+    wx = wy = wz = ux = uy = uz = 0.0
+    bx = by = bz = 0.0
+    cx = -gravity[0]
+    cy = -gravity[1]
+    cz = -gravity[2]
+    for i in range(nj):
+        s0, s1, s2, s3, s4, s5 = S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5]
+        ai = acc[i]
+        if coriolis:
+            qd = v[i]
+            # v_i = v_{i-1} + S_i q_dot_i, then a_i += v_i x (S_i q_dot_i)
+            wx += s0 * qd
+            wy += s1 * qd
+            wz += s2 * qd
+            ux += s3 * qd
+            uy += s4 * qd
+            uz += s5 * qd
+            m0, m1, m2, m3, m4, m5 = s0 * qd, s1 * qd, s2 * qd, s3 * qd, s4 * qd, s5 * qd
+            bx += wy * m2 - wz * m1
+            by += wz * m0 - wx * m2
+            bz += wx * m1 - wy * m0
+            cx += (wy * m5 - wz * m4) + (uy * m2 - uz * m1)
+            cy += (wz * m3 - wx * m5) + (uz * m0 - ux * m2)
+            cz += (wx * m4 - wy * m3) + (ux * m1 - uy * m0)
+        bx += s0 * ai
+        by += s1 * ai
+        bz += s2 * ai
+        cx += s3 * ai
+        cy += s4 * ai
+        cz += s5 * ai
+        F = frames[i]
+        Ib = inertia[i]
+        m = mass[i]
+        hx, hy, hz, i00, i01, i02, i11, i12, i22 = DK.body_in_world(
+            F[0, 0], F[0, 1], F[0, 2], F[1, 0], F[1, 1], F[1, 2], F[2, 0], F[2, 1], F[2, 2],
+            F[0, 3], F[1, 3], F[2, 3], m, com[i, 0], com[i, 1], com[i, 2],
+            Ib[0, 0], Ib[0, 1], Ib[0, 2], Ib[1, 1], Ib[1, 2], Ib[2, 2],
+        )  # fmt: skip
+        f0, f1, f2, f3, f4, f5 = DK.inertia_times_motion(
+            m, hx, hy, hz, i00, i01, i02, i11, i12, i22, bx, by, bz, cx, cy, cz
+        )
+        if coriolis:  # + v x* (I v) = (w x n + u x f, w x f) for I v = (n, f)
+            n0, n1, n2, g0, g1, g2 = DK.inertia_times_motion(
+                m, hx, hy, hz, i00, i01, i02, i11, i12, i22, wx, wy, wz, ux, uy, uz
+            )
+            f0 += (wy * n2 - wz * n1) + (uy * g2 - uz * g1)
+            f1 += (wz * n0 - wx * n2) + (uz * g0 - ux * g2)
+            f2 += (wx * n1 - wy * n0) + (ux * g1 - uy * g0)
+            f3 += wy * g2 - wz * g1
+            f4 += wz * g0 - wx * g2
+            f5 += wx * g1 - wy * g0
+        fb[i, 0] = f0
+        fb[i, 1] = f1
+        fb[i, 2] = f2
+        fb[i, 3] = f3
+        fb[i, 4] = f4
+        fb[i, 5] = f5
     effort = carve(floats, EFFORT, nj, 0)
     tau = carve(work, TAU, nj, 0)
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     ratio = 0.0
-    for i in range(nj):
-        s = g[i]
-        for j in range(nj):
-            s += M[i, j] * (kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - v[j]))
+    for i in range(nj - 1, -1, -1):
+        t0 += fb[i, 0]
+        t1 += fb[i, 1]
+        t2 += fb[i, 2]
+        t3 += fb[i, 3]
+        t4 += fb[i, 4]
+        t5 += fb[i, 5]
+        s = S[i, 0] * t0 + S[i, 1] * t1 + S[i, 2] * t2 + S[i, 3] * t3 + S[i, 4] * t4 + S[i, 5] * t5
         lim = effort[i]
         if np.isfinite(lim):
             r = abs(s) / lim
@@ -107,4 +215,106 @@ def computed_torque(q, v, q_ref, qd_ref, floats, ints, work):  # type: ignore[no
             s = min(lim, max(-lim, s))
         tau[i] = s
     work[at(RATIO, nj, 0)] = ratio
+    return ratio
+
+
+@_jit
+def computed_torque(q, v, q_ref, qd_ref, qdd_ref, floats, ints, work):  # type: ignore[no-untyped-def]
+    """The clipped computed torque (1)-(2) into ``work``'s ``tau`` (module docstring).
+
+    Shapes: q, v, q_ref, qd_ref, qdd_ref (n,) with n = ``ints``' length [rad, rad/s,
+    rad/s^2 or m, m/s, m/s^2]; the buffers at their layouts' sizes for n. Returns False
+    (and writes nothing) when a size disagrees.
+    """
+    nj = ints.shape[0]
+    if (q.shape[0] != nj or v.shape[0] != nj or q_ref.shape[0] != nj
+            or qd_ref.shape[0] != nj or qdd_ref.shape[0] != nj
+            or floats.shape[0] != at(FLOATS_SIZE, nj, 0)
+            or work.shape[0] != at(WORK_SIZE, nj, 0)):  # fmt: skip
+        return False
+    kp = carve(floats, KP, nj, 0)
+    kd = carve(floats, KD, nj, 0)
+    acc = carve(work, ACC, nj, 0)
+    for j in range(nj):
+        acc[j] = qdd_ref[j] + kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - v[j])
+    _newton_euler(q, v, floats, ints, work)
     return True
+
+
+@_jit
+def begin_tick(qdot, ints, work):  # type: ignore[no-untyped-def]
+    """Take the law's q_dot_k (n,) [rad/s or m/s] as the tick's command; False (nothing
+    written) when it is not n finite values or ``work`` is not the layout's size."""
+    nj = ints.shape[0]
+    if qdot.shape[0] != nj or work.shape[0] != at(WORK_SIZE, nj, 0):
+        return False
+    for j in range(nj):
+        if not np.isfinite(qdot[j]):
+            return False
+    qd1 = carve(work, QD1, nj, 0)
+    for j in range(nj):
+        qd1[j] = qdot[j]
+    return True
+
+
+@_jit
+def tick_torque(q, v, s, T, floats, ints, work, out):  # type: ignore[no-untyped-def]
+    """The clipped computed torque (1)-(2) at time s [s] into the tick of length T [s],
+    under the tick's reference (4) (or its zero-order hold), into ``out`` (n,) (MuJoCo's
+    ``qfrc_applied``) and ``work``'s ``tau``. Updates the running figures: the peak
+    torque ratio, the count of clipped steps, and the peak |q_dot_i| / limit_i of the
+    true velocity v at this step. Sizes are those :func:`begin_tick` checked."""
+    nj = ints.shape[0]
+    kp = carve(floats, KP, nj, 0)
+    kd = carve(floats, KD, nj, 0)
+    vlim = carve(floats, VLIM, nj, 0)
+    ramp = floats[at(RAMP, nj, 0)] != 0.0
+    acc = carve(work, ACC, nj, 0)
+    ref0 = carve(work, REF0, nj, 0)
+    qd0 = carve(work, QD0, nj, 0)
+    qd1 = carve(work, QD1, nj, 0)
+    speed = work[at(PEAK_SPEED, nj, 0)]
+    for j in range(nj):
+        if ramp:
+            d = (qd1[j] - qd0[j]) / T
+            qr = ref0[j] + s * (qd0[j] + 0.5 * d * s)
+            acc[j] = d + kp[j] * (qr - q[j]) + kd[j] * (qd0[j] + d * s - v[j])
+        else:
+            qr = ref0[j] + qd1[j] * s
+            acc[j] = kp[j] * (qr - q[j]) + kd[j] * (qd1[j] - v[j])
+        r = abs(v[j]) / vlim[j]
+        if r > speed:
+            speed = r
+    work[at(PEAK_SPEED, nj, 0)] = speed
+    ratio = _newton_euler(q, v, floats, ints, work)
+    if ratio > work[at(PEAK_RATIO, nj, 0)]:
+        work[at(PEAK_RATIO, nj, 0)] = ratio
+    if ratio > 1.0:
+        work[at(CLIPPED, nj, 0)] += 1.0
+    tau = carve(work, TAU, nj, 0)
+    for j in range(nj):
+        out[j] = tau[j]
+
+
+@_jit
+def end_tick(T, floats, ints, work):  # type: ignore[no-untyped-def]
+    """Close a tick of length T [s]: q_ref(t_k + T) of (4) (or of the hold) becomes the
+    next tick's start, q_dot_k its previous command, and the command's peak |q_dot_k,i|
+    / limit_i goes into ``peak_command``."""
+    nj = ints.shape[0]
+    ramp = floats[at(RAMP, nj, 0)] != 0.0
+    vlim = carve(floats, VLIM, nj, 0)
+    ref0 = carve(work, REF0, nj, 0)
+    qd0 = carve(work, QD0, nj, 0)
+    qd1 = carve(work, QD1, nj, 0)
+    peak = work[at(PEAK_COMMAND, nj, 0)]
+    for j in range(nj):
+        if ramp:
+            ref0[j] += 0.5 * T * (qd0[j] + qd1[j])
+        else:
+            ref0[j] += T * qd1[j]
+        qd0[j] = qd1[j]
+        r = abs(qd1[j]) / vlim[j]
+        if r > peak:
+            peak = r
+    work[at(PEAK_COMMAND, nj, 0)] = peak

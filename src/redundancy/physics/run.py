@@ -67,12 +67,17 @@ def simulate_physics(
     progress: Callable[[float], None] | None = None,
     meta: dict[str, Any] | None = None,
     acceleration_limits: npt.ArrayLike | None = None,
+    reference: str = "ramp",
+    coriolis: bool = True,
 ) -> PhysicsRun:
     """Run ``controller`` on its robot in MuJoCo along ``trajectory`` from rest at q0.
 
     Every control tick dt [s] the law sees the true q; its q_dot is integrated into
     the reference posture that the computed-torque loop (gains kp [1/s^2], kd [1/s])
-    tracks at every MuJoCo step ``timestep`` [s]. ``contacts`` turns the arm-obstacle
+    tracks at every MuJoCo step ``timestep`` [s], with the reference within a tick and
+    the Coriolis term as ``reference`` and ``coriolis`` choose (:class:`MujocoPlant`;
+    by default the law's q_dot ramps across the tick, its change fed forward, and the
+    torque is the full inverse dynamics). ``contacts`` turns the arm-obstacle
     contacts on or off (distances are measured either way). A run does not stop on its
     tracking error unless ``max_tracking_error`` [m] is given: an arm held back by an
     obstacle is what a physics run is there to show. ``acceleration_limits`` bound the
@@ -85,7 +90,7 @@ def simulate_physics(
         SimulationError: the run stopped early (its ``result`` holds the run so far).
     """
     physics = mujoco_model(controller.robot, obstacles, timestep=timestep, contacts=contacts)
-    plant = MujocoPlant(physics, kp=kp, kd=kd)
+    plant = MujocoPlant(physics, kp=kp, kd=kd, reference=reference, coriolis=coriolis)
     info = {"physics": "mujoco", "timestep": timestep, "contacts": contacts, **(meta or {})}
     result = simulate(
         controller, trajectory, q0, duration=duration, dt=dt, method="euler",
