@@ -2,9 +2,12 @@
 
 The project's share of a tick is what a physics run calls of it per MuJoCo step of 1 ms:
 the law's step (``law.step`` of qp-manipulability, from Python) and the computed torque
-(:meth:`redundancy.physics.MujocoPlant.torque`: M(q), g(q), the PD law and the clip to
-the effort limits in one compiled call), each with its Python call. MuJoCo's share is ``mj_step`` at 1 ms on
-the same model. Both are timed in this process, on the same state.
+as the plant applies it before every MuJoCo step
+(:meth:`redundancy.physics.MujocoPlant.apply_torque`: the tick's reference, the full
+inverse dynamics M(q) a + C(q, q_dot) q_dot + g(q), the clip to the effort limits and
+the run's figures in one compiled call, written into MuJoCo's ``qfrc_applied``), each
+with its Python call. MuJoCo's share is ``mj_step`` at 1 ms on the same model, from the
+same state. Both are timed in this process, side by side.
 """
 
 from __future__ import annotations
@@ -37,15 +40,14 @@ def bench_physics(add: Any, scale: float) -> dict[str, float]:
     nu = np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
     plant = MujocoPlant(mujoco_model(panda))
     plant.start(q)
-    qdot = law.step(q, pose, nu).copy()
-    q_ref = q + 0.001 * qdot
+    plant.advance(law.step(q, pose, nu).copy(), 0.01)  # one tick: the arm in motion
     model, data = plant.physics.model, plant.data
     step = law.step
-    torque = plant.torque
+    torque = plant.apply_torque
 
     def ours() -> None:
         step(q, pose, nu)
-        torque(q_ref, qdot)
+        torque(0.003)
 
     saved = (data.qpos.copy(), data.qvel.copy())
 

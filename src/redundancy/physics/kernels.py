@@ -33,9 +33,10 @@ q_dot_ref = q_dot_k, q_ddot_ref = 0 and q_ref(s) = q_ref(t_k) + q_dot_k s: the
 reference's velocity jumps at every tick and the PD loop absorbs the jump.
 
 A call from Python into numba costs about 0.1 us plus some 0.03 us per argument, so
-the robot's data, the gains and the work arrays travel in three flat buffers declared
-here (:data:`PLANT_FLOATS`, :data:`PLANT_INTS`, :data:`PLANT_WORK`), with the layout
-machinery of :mod:`redundancy.kinematics.layout`: nobody spells their offsets.
+the robot's data, the gains, the tick's state and the work arrays travel in two flat
+buffers declared here: :data:`PLANT_WORK` (floats; it begins with the fixed part
+:data:`PLANT_FLOATS`) and :data:`PLANT_INTS`, with the layout machinery of
+:mod:`redundancy.kinematics.layout`: nobody spells their offsets.
 """
 
 from __future__ import annotations
@@ -78,10 +79,9 @@ PLANT_FLOATS = Layout.of(
 )
 #: the robot's integers
 PLANT_INTS = Layout.of("plant ints", np.int64, {"types": (n,)})
-#: what every step writes
-PLANT_WORK = Layout.of(
+#: the plant's float buffer: PLANT_FLOATS, then the tick's state and what every step writes
+PLANT_WORK = PLANT_FLOATS.extend(
     "plant work",
-    np.float64,
     {
         "frames": (n + 1, 4, 4),
         "S": (n, 6),  # world motion subspaces
@@ -89,7 +89,8 @@ PLANT_WORK = Layout.of(
         "acc": (n,),  # a of (1)
         "tau": (n,),  # the torque after the clip
         "ratio": (),  # max |tau_i| / effort_i before the clip (0 with no finite effort)
-        # the control tick (tick_torque): q_ref(t_k), q_dot_{k-1}, q_dot_k
+        # the control tick (tick_torque): its length T [s], q_ref(t_k), q_dot_{k-1}, q_dot_k
+        "T": (),
         "ref0": (n,),
         "qd0": (n,),
         "qd1": (n,),
@@ -114,28 +115,29 @@ PEAK_RATIO = PLANT_WORK["peak_ratio"].offset.coeffs
 CLIPPED = PLANT_WORK["clipped"].offset.coeffs
 PEAK_SPEED = PLANT_WORK["peak_speed"].offset.coeffs
 PEAK_COMMAND = PLANT_WORK["peak_command"].offset.coeffs
-FLOATS_SIZE, WORK_SIZE = PLANT_FLOATS.total.coeffs, PLANT_WORK.total.coeffs
+TICK = PLANT_WORK["T"].offset.coeffs
+WORK_SIZE = PLANT_WORK.total.coeffs
 
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 
 @_jit
-def _newton_euler(q, v, floats, ints, work):  # type: ignore[no-untyped-def]
-    """(3) into ``work``'s ``tau`` for the joint accelerations in its ``acc``, clipped to
+def _newton_euler(q, v, buf, ints):  # type: ignore[no-untyped-def]
+    """(3) into ``buf``'s ``tau`` for the joint accelerations in its ``acc``, clipped to
     the effort limits; returns max |tau_i| / effort_i before the clip."""
     nj = ints.shape[0]
     types = carve(ints, TYPES, nj, 0)
-    axes = carve(floats, AXES, nj, 0)
-    frames = carve(work, FRAMES, nj, 0)
-    S = carve(work, S_, nj, 0)
-    fb = carve(work, FB, nj, 0)
-    acc = carve(work, ACC, nj, 0)
-    mass = carve(floats, MASS, nj, 0)
-    com = carve(floats, COM, nj, 0)
-    inertia = carve(floats, INERTIA, nj, 0)
-    gravity = carve(floats, GRAVITY, nj, 0)
-    coriolis = floats[at(CORIOLIS, nj, 0)] != 0.0
-    KK.forward(q, carve(floats, PARENTS, nj, 0), axes, types, frames)
+    axes = carve(buf, AXES, nj, 0)
+    frames = carve(buf, FRAMES, nj, 0)
+    S = carve(buf, S_, nj, 0)
+    fb = carve(buf, FB, nj, 0)
+    acc = carve(buf, ACC, nj, 0)
+    mass = carve(buf, MASS, nj, 0)
+    com = carve(buf, COM, nj, 0)
+    inertia = carve(buf, INERTIA, nj, 0)
+    gravity = carve(buf, GRAVITY, nj, 0)
+    coriolis = buf[at(CORIOLIS, nj, 0)] != 0.0
+    KK.forward(q, carve(buf, PARENTS, nj, 0), axes, types, frames)
     DK.motion_subspaces(frames, axes, types, S)
     # body velocity (w, u) and acceleration (b, c), spatial, about the world origin
     wx = wy = wz = ux = uy = uz = 0.0
@@ -195,8 +197,8 @@ def _newton_euler(q, v, floats, ints, work):  # type: ignore[no-untyped-def]
         fb[i, 3] = f3
         fb[i, 4] = f4
         fb[i, 5] = f5
-    effort = carve(floats, EFFORT, nj, 0)
-    tau = carve(work, TAU, nj, 0)
+    effort = carve(buf, EFFORT, nj, 0)
+    tau = carve(buf, TAU, nj, 0)
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     ratio = 0.0
     for i in range(nj - 1, -1, -1):
@@ -214,66 +216,67 @@ def _newton_euler(q, v, floats, ints, work):  # type: ignore[no-untyped-def]
                 ratio = r
             s = min(lim, max(-lim, s))
         tau[i] = s
-    work[at(RATIO, nj, 0)] = ratio
+    buf[at(RATIO, nj, 0)] = ratio
     return ratio
 
 
 @_jit
-def computed_torque(q, v, q_ref, qd_ref, qdd_ref, floats, ints, work):  # type: ignore[no-untyped-def]
-    """The clipped computed torque (1)-(2) into ``work``'s ``tau`` (module docstring).
+def computed_torque(q, v, q_ref, qd_ref, qdd_ref, buf, ints):  # type: ignore[no-untyped-def]
+    """The clipped computed torque (1)-(2) into ``buf``'s ``tau`` (module docstring).
 
     Shapes: q, v, q_ref, qd_ref, qdd_ref (n,) with n = ``ints``' length [rad, rad/s,
-    rad/s^2 or m, m/s, m/s^2]; the buffers at their layouts' sizes for n. Returns False
+    rad/s^2 or m, m/s, m/s^2]; ``buf`` at :data:`PLANT_WORK`'s size for n. Returns False
     (and writes nothing) when a size disagrees.
     """
     nj = ints.shape[0]
     if (q.shape[0] != nj or v.shape[0] != nj or q_ref.shape[0] != nj
             or qd_ref.shape[0] != nj or qdd_ref.shape[0] != nj
-            or floats.shape[0] != at(FLOATS_SIZE, nj, 0)
-            or work.shape[0] != at(WORK_SIZE, nj, 0)):  # fmt: skip
+            or buf.shape[0] != at(WORK_SIZE, nj, 0)):  # fmt: skip
         return False
-    kp = carve(floats, KP, nj, 0)
-    kd = carve(floats, KD, nj, 0)
-    acc = carve(work, ACC, nj, 0)
+    kp = carve(buf, KP, nj, 0)
+    kd = carve(buf, KD, nj, 0)
+    acc = carve(buf, ACC, nj, 0)
     for j in range(nj):
         acc[j] = qdd_ref[j] + kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - v[j])
-    _newton_euler(q, v, floats, ints, work)
+    _newton_euler(q, v, buf, ints)
     return True
 
 
 @_jit
-def begin_tick(qdot, ints, work):  # type: ignore[no-untyped-def]
-    """Take the law's q_dot_k (n,) [rad/s or m/s] as the tick's command; False (nothing
-    written) when it is not n finite values or ``work`` is not the layout's size."""
+def begin_tick(qdot, T, buf, ints):  # type: ignore[no-untyped-def]
+    """Start a tick of length T [s] under the law's q_dot_k (n,) [rad/s or m/s]; False
+    (nothing written) when q_dot_k is not n finite values or ``buf`` not the layout's size."""
     nj = ints.shape[0]
-    if qdot.shape[0] != nj or work.shape[0] != at(WORK_SIZE, nj, 0):
+    if qdot.shape[0] != nj or buf.shape[0] != at(WORK_SIZE, nj, 0) or not T > 0.0:
         return False
     for j in range(nj):
         if not np.isfinite(qdot[j]):
             return False
-    qd1 = carve(work, QD1, nj, 0)
+    qd1 = carve(buf, QD1, nj, 0)
     for j in range(nj):
         qd1[j] = qdot[j]
+    buf[at(TICK, nj, 0)] = T
     return True
 
 
 @_jit
-def tick_torque(q, v, s, T, floats, ints, work, out):  # type: ignore[no-untyped-def]
-    """The clipped computed torque (1)-(2) at time s [s] into the tick of length T [s],
-    under the tick's reference (4) (or its zero-order hold), into ``out`` (n,) (MuJoCo's
-    ``qfrc_applied``) and ``work``'s ``tau``. Updates the running figures: the peak
+def tick_torque(q, v, out, s, buf, ints):  # type: ignore[no-untyped-def]
+    """The clipped computed torque (1)-(2) at time s [s] into the tick that
+    :func:`begin_tick` started, under its reference (4) (or its zero-order hold), into
+    ``out`` (n,) (MuJoCo's ``qfrc_applied``) and ``buf``'s ``tau``. Updates the running figures: the peak
     torque ratio, the count of clipped steps, and the peak |q_dot_i| / limit_i of the
     true velocity v at this step. Sizes are those :func:`begin_tick` checked."""
     nj = ints.shape[0]
-    kp = carve(floats, KP, nj, 0)
-    kd = carve(floats, KD, nj, 0)
-    vlim = carve(floats, VLIM, nj, 0)
-    ramp = floats[at(RAMP, nj, 0)] != 0.0
-    acc = carve(work, ACC, nj, 0)
-    ref0 = carve(work, REF0, nj, 0)
-    qd0 = carve(work, QD0, nj, 0)
-    qd1 = carve(work, QD1, nj, 0)
-    speed = work[at(PEAK_SPEED, nj, 0)]
+    kp = carve(buf, KP, nj, 0)
+    kd = carve(buf, KD, nj, 0)
+    vlim = carve(buf, VLIM, nj, 0)
+    ramp = buf[at(RAMP, nj, 0)] != 0.0
+    T = buf[at(TICK, nj, 0)]
+    acc = carve(buf, ACC, nj, 0)
+    ref0 = carve(buf, REF0, nj, 0)
+    qd0 = carve(buf, QD0, nj, 0)
+    qd1 = carve(buf, QD1, nj, 0)
+    speed = buf[at(PEAK_SPEED, nj, 0)]
     for j in range(nj):
         if ramp:
             d = (qd1[j] - qd0[j]) / T
@@ -285,29 +288,30 @@ def tick_torque(q, v, s, T, floats, ints, work, out):  # type: ignore[no-untyped
         r = abs(v[j]) / vlim[j]
         if r > speed:
             speed = r
-    work[at(PEAK_SPEED, nj, 0)] = speed
-    ratio = _newton_euler(q, v, floats, ints, work)
-    if ratio > work[at(PEAK_RATIO, nj, 0)]:
-        work[at(PEAK_RATIO, nj, 0)] = ratio
+    buf[at(PEAK_SPEED, nj, 0)] = speed
+    ratio = _newton_euler(q, v, buf, ints)
+    if ratio > buf[at(PEAK_RATIO, nj, 0)]:
+        buf[at(PEAK_RATIO, nj, 0)] = ratio
     if ratio > 1.0:
-        work[at(CLIPPED, nj, 0)] += 1.0
-    tau = carve(work, TAU, nj, 0)
+        buf[at(CLIPPED, nj, 0)] += 1.0
+    tau = carve(buf, TAU, nj, 0)
     for j in range(nj):
         out[j] = tau[j]
 
 
 @_jit
-def end_tick(T, floats, ints, work):  # type: ignore[no-untyped-def]
-    """Close a tick of length T [s]: q_ref(t_k + T) of (4) (or of the hold) becomes the
+def end_tick(buf, ints):  # type: ignore[no-untyped-def]
+    """Close the tick of length T: q_ref(t_k + T) of (4) (or of the hold) becomes the
     next tick's start, q_dot_k its previous command, and the command's peak |q_dot_k,i|
     / limit_i goes into ``peak_command``."""
     nj = ints.shape[0]
-    ramp = floats[at(RAMP, nj, 0)] != 0.0
-    vlim = carve(floats, VLIM, nj, 0)
-    ref0 = carve(work, REF0, nj, 0)
-    qd0 = carve(work, QD0, nj, 0)
-    qd1 = carve(work, QD1, nj, 0)
-    peak = work[at(PEAK_COMMAND, nj, 0)]
+    ramp = buf[at(RAMP, nj, 0)] != 0.0
+    T = buf[at(TICK, nj, 0)]
+    vlim = carve(buf, VLIM, nj, 0)
+    ref0 = carve(buf, REF0, nj, 0)
+    qd0 = carve(buf, QD0, nj, 0)
+    qd1 = carve(buf, QD1, nj, 0)
+    peak = buf[at(PEAK_COMMAND, nj, 0)]
     for j in range(nj):
         if ramp:
             ref0[j] += 0.5 * T * (qd0[j] + qd1[j])
@@ -317,4 +321,4 @@ def end_tick(T, floats, ints, work):  # type: ignore[no-untyped-def]
         r = abs(qd1[j]) / vlim[j]
         if r > peak:
             peak = r
-    work[at(PEAK_COMMAND, nj, 0)] = peak
+    buf[at(PEAK_COMMAND, nj, 0)] = peak

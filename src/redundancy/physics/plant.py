@@ -140,19 +140,19 @@ class MujocoPlant:
         if inertia is None:  # a PhysicsModel is only built for a robot with inertia
             raise InputError(f"robot {robot.name!r} has no inertia")
         c = robot.chain
-        self._floats = PK.PLANT_FLOATS.pack(
+        self._buf = PK.PLANT_WORK.pack(
             n, 0, parents=c.parents, axes=c.axes, mass=inertia.mass, com=inertia.com,
             inertia=inertia.inertia, gravity=inertia.gravity, kp=self.kp, kd=self.kd,
             effort=self.effort, velocity=self.velocity_limits,
             ramp=1.0 if reference == "ramp" else 0.0, coriolis=1.0 if coriolis else 0.0,
         )  # fmt: skip
+        self._fixed = PK.PLANT_FLOATS.size(n, 0)  # the rest of the buffer is the run's
         self._ints = PK.PLANT_INTS.pack(n, 0, types=c.types)
-        self._work = np.zeros(PK.PLANT_WORK.size(n, 0))
         w = PK.PLANT_WORK
-        self._tau = w.view(self._work, "tau", n, 0)
-        self._ref0 = w.view(self._work, "ref0", n, 0)
+        self._tau = w.view(self._buf, "tau", n, 0)
+        self._ref0 = w.view(self._buf, "ref0", n, 0)
         self._index = {k: w[k].index(n, 0) for k in ("ratio", "peak_ratio", "clipped",
-                                                     "peak_speed", "peak_command")}  # fmt: skip
+                                                     "peak_speed", "peak_command", "T")}  # fmt: skip
         self._zero = np.zeros(n)
         self._fromto = np.empty(6)
         self.record = PhysicsRecord()
@@ -168,7 +168,8 @@ class MujocoPlant:
         d.qpos[:] = q0
         d.qvel[:] = 0.0
         self._mj.mj_forward(self.physics.model, d)
-        self._work[:] = 0.0
+        self._buf[self._fixed :] = 0.0
+        self._buf[self._index["T"]] = self.timestep  # a tick at rest until the first advance
         self._ref0[:] = q0
         self.record = PhysicsRecord()
         self.first_contact = None
@@ -198,8 +199,8 @@ class MujocoPlant:
         """
         qdd = self._zero if qddot_ref is None else qddot_ref
         try:
-            ok = PK.computed_torque(self._qpos, self._qvel, q_ref, qdot_ref, qdd,
-                                    self._floats, self._ints, self._work)  # fmt: skip
+            ok = PK.computed_torque(self._qpos, self._qvel, q_ref, qdot_ref, qdd, self._buf,
+                                    self._ints)  # fmt: skip
         except TypingError:  # not float arrays (a list, ints): convert and call again
             ok = None
         if ok is None or not ok:
@@ -209,12 +210,12 @@ class MujocoPlant:
                 raise ShapeError(f"torque: the references need {self.robot.n} values each, "
                                  f"got shapes {qr.shape}, {qd.shape} and {qa.shape}")  # fmt: skip
             PK.computed_torque(self._qpos, self._qvel, np.ascontiguousarray(qr),
-                               np.ascontiguousarray(qd), np.ascontiguousarray(qa),
-                               self._floats, self._ints, self._work)  # fmt: skip
+                               np.ascontiguousarray(qd), np.ascontiguousarray(qa), self._buf,
+                               self._ints)  # fmt: skip
         return self._tau
 
     def _figure(self, name: str) -> float:
-        return float(self._work[self._index[name]])
+        return float(self._buf[self._index[name]])
 
     @property
     def torque_ratio(self) -> float:
@@ -248,6 +249,15 @@ class MujocoPlant:
         """The largest |q_dot_i| / limit_i - 1 of the true joint velocity, or 0."""
         return max(self.velocity_peak - 1.0, 0.0)
 
+    def apply_torque(self, s: float) -> None:
+        """Write the computed torque at s [s] into the present tick (0 <= s < its length)
+        into MuJoCo's ``qfrc_applied``, at the present state: the call that
+        :meth:`advance` makes before each MuJoCo step ((1)-(2) under the reference (4) of
+        :mod:`.kernels`). It also updates the running figures (peak torque ratio, clipped
+        steps, peak true speed). Before the first :meth:`advance` the tick is the arm at
+        rest at its start."""
+        PK.tick_torque(self._qpos, self._qvel, self._qfrc, s, self._buf, self._ints)
+
     def advance(self, qdot_ref: np.ndarray, dt: float) -> np.ndarray:
         """One control tick of length dt [s] under the law's q_dot_k (n,): the true q (n,)
         after it.
@@ -257,12 +267,15 @@ class MujocoPlant:
             NumericalError: q_dot_k is not finite.
         """
         mj, model, d = self._mj, self.physics.model, self.data
-        floats, ints, work = self._floats, self._ints, self._work
+        buf, ints = self._buf, self._ints
+        steps = max(1, round(dt / self.timestep))
+        h = self.timestep
+        T = steps * h
         try:
-            ok = PK.begin_tick(qdot_ref, ints, work)
+            ok = PK.begin_tick(qdot_ref, T, buf, ints)
         except TypingError:
             qdot_ref = np.ascontiguousarray(qdot_ref, dtype=float)
-            ok = qdot_ref.ndim == 1 and PK.begin_tick(qdot_ref, ints, work)
+            ok = qdot_ref.ndim == 1 and PK.begin_tick(qdot_ref, T, buf, ints)
         if not ok:
             qd = np.asarray(qdot_ref, dtype=float)
             if qd.shape != (self.robot.n,):
@@ -270,20 +283,17 @@ class MujocoPlant:
                     f"advance: q_dot needs {self.robot.n} values, got shape {qd.shape}"
                 )
             raise NumericalError(f"advance: q_dot is not finite: {qd.tolist()}")
-        steps = max(1, round(dt / self.timestep))
-        h = self.timestep
-        T = steps * h
         qpos, qvel, qfrc = self._qpos, self._qvel, self._qfrc
         step, torque = mj.mj_step, PK.tick_torque
         watch = self.first_contact is None and bool(self._obstacle_ids)
         t0 = self._time
         for s in range(steps):
-            torque(qpos, qvel, s * h, T, floats, ints, work, qfrc)
+            torque(qpos, qvel, qfrc, s * h, buf, ints)  # as apply_torque(s * h)
             step(model, d)
             if watch and d.ncon > 0 and self._touches():
                 self.first_contact = t0 + (s + 1) * h
                 watch = False
-        PK.end_tick(T, floats, ints, work)
+        PK.end_tick(buf, ints)
         self._time = t0 + T
         self._observe(self._time, self._tau)
         return np.array(qpos, dtype=float)
@@ -307,7 +317,7 @@ class MujocoPlant:
         rec.qdot.append(qdot)
         rec.tau.append(np.array(tau, dtype=float))
         k = self._index["peak_speed"]
-        self._work[k] = max(self._work[k], float(np.max(np.abs(qdot) / self.velocity_limits)))
+        self._buf[k] = max(self._buf[k], float(np.max(np.abs(qdot) / self.velocity_limits)))
         dist = np.empty(len(self.physics.obstacle_geoms))
         for k, (name, og) in enumerate(self.physics.obstacle_geoms.items()):
             best = self.distance_cutoff
