@@ -134,6 +134,10 @@ def test_readme_line_in_physics_tracks_within_a_millimetre(
     assert ph["commanded_velocity_peak"] == pytest.approx(1.0)  # the law is at a limit
     assert ph["velocity_overshoot"] < 0.02
     assert ph["velocity_overshoot"] == pytest.approx(max(ph["velocity_peak"] - 1.0, 0.0))
+    # the held reference of --reference hold: the same law, the true joint past its limit
+    held = _simulate_json(capsys, [*README_LINE, "--reference", "hold"])["physics"]
+    assert held["reference"] == "hold" and held["commanded_velocity_peak"] == pytest.approx(1.0)
+    assert held["velocity_overshoot"] > 0.02
 
 
 def test_ramped_reference_keeps_the_laws_bounds_the_held_one_overshoots() -> None:
@@ -188,6 +192,7 @@ def test_physics_refusals_are_one_line(
             "--duration", "0.1"]  # fmt: skip
     cases = {
         "go with --physics": [*base, "--kp", "100"],
+        "--reference go with --physics": [*base, "--reference", "hold"],
         "--method does not apply": [*base, "--physics", "mujoco", "--method", "euler"],
         "kp needs": [*base, "--physics", "mujoco", "--kp", "-1"],
         "no inertial data": ["simulate", "ur5", "--q0", "0,-1,1,0,1,0", "--velocity",

@@ -107,7 +107,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--physics",
         choices=("mujoco",),
         help="run the law on the robot in MuJoCo at torque level (pip install "
-        "'redundancy[physics]'): computed torque on the project's M(q), g(q)",
+        "'redundancy[physics]'): computed torque on the project's M(q), C(q, q_dot) q_dot, g(q)",
     )
     p.add_argument("--kp", help="with --physics: PD gain [1/s^2], one value or one per joint")
     p.add_argument("--kd", help="with --physics: PD gain [1/s], one value or one per joint")
@@ -118,6 +118,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument(
         "--timestep", type=float, help="with --physics: MuJoCo's step [s] (default 0.001)"
+    )
+    p.add_argument(
+        "--reference",
+        choices=("ramp", "hold"),
+        help="with --physics: the torque loop's reference within a control tick: ramp (default: "
+        "the law's q_dot ramped from the last command across the tick, its change fed "
+        "forward) or hold (q_dot held, no feed-forward)",
     )
     p.add_argument(
         "--animate",
@@ -134,7 +141,7 @@ def _series(result: Result) -> dict[str, Any]:
             "tracking_error": s.tracking_error, "criterion": s.criterion, "clearance": s.clearance}  # fmt: skip
 
 
-_PHYSICS_FLAGS = ("kp", "kd", "contacts", "timestep")
+_PHYSICS_FLAGS = ("kp", "kd", "contacts", "timestep", "reference")
 
 
 def _physics_options(args: argparse.Namespace) -> dict[str, Any] | None:
@@ -152,6 +159,8 @@ def _physics_options(args: argparse.Namespace) -> dict[str, Any] | None:
             opts[flag] = parse_floats(getattr(args, flag), f"--{flag}")
     if args.timestep is not None:
         opts["timestep"] = args.timestep
+    if args.reference is not None:
+        opts["reference"] = args.reference
     return opts
 
 
@@ -241,7 +250,7 @@ def _robot_setup(
 
 
 _NOT_FOR_FRAMES = ("waypoints", "controller", "k1", "damping", "k3", "physics", "kp", "kd",
-                   "contacts", "timestep", "animate", "obstacle", "task")  # fmt: skip
+                   "contacts", "timestep", "reference", "animate", "obstacle", "task")  # fmt: skip
 
 
 def _frame_velocities(args: argparse.Namespace) -> dict[str, np.ndarray] | None:
@@ -438,13 +447,16 @@ def run(args: argparse.Namespace) -> int:
     if physics is not None:
         dist = ", ".join(f"{k} {v:.4g} m" for k, v in physics["min_distance"].items()) or "none"
         contact = physics["first_contact"]
-        print(f"physics       MuJoCo, step {physics['timestep']:g} s; true minimum distance: {dist}; "
+        print(f"physics       MuJoCo, step {physics['timestep']:g} s, reference {physics['reference']}; "
+              f"true minimum distance: {dist}; "
               f"first contact: {'none' if contact is None else f'{contact:.3f} s'}")  # fmt: skip
         peak = physics["peak_torque_ratio"]
         print(f"torque        peak |tau|/effort {'n/a' if peak is None else f'{peak:.3g}'}"
               + (f", clipped in {physics['torque_clipped_steps']} steps" if physics["torque_clipped"]
                  else ", never clipped")
-              + f"; velocity overshoot {100 * physics['velocity_overshoot']:.3g}%")  # fmt: skip
+              + f"; velocity overshoot {100 * physics['velocity_overshoot']:.3g}% (true peak "
+              f"{physics['velocity_peak']:.4g} of the limit, commanded "
+              f"{physics['commanded_velocity_peak']:.4g})")  # fmt: skip
     if files:
         print("wrote " + ", ".join(str(f) for f in files))
     return 0
