@@ -5,14 +5,16 @@ The same law in the kinematic simulator and in MuJoCo
 The kinematic simulator integrates the law's q_dot exactly: a command that jumps to a
 joint's velocity limit from rest looks perfect there. In physics the arm has mass.
 :func:`~redundancy.physics.simulate_physics` runs the law on the Panda in MuJoCo at torque
-level: each control tick the law sees the true q, its q_dot is integrated into a reference
-posture, and computed torque on the project's own M(q) and g(q) tracks it at every 1 ms
-MuJoCo step (``redundancy simulate panda --physics mujoco ...`` on the command line).
+level: each control tick the law sees the true q, its q_dot is ramped from the last
+command across the tick into a reference (the change fed forward), and computed torque on
+the project's own M(q), C(q, q_dot) q_dot and g(q) tracks it at every 1 ms MuJoCo step
+(``redundancy simulate panda --physics mujoco ...`` on the command line).
 
 The run below is the README's ``qp-manipulability`` line with task feedback H1 = 3. The
 true tool error stays under a millimetre after the start; the joint torques stay well
-inside their limits; joint 1, commanded at its velocity limit from rest, overshoots it
-for a moment (an acceleration limit, issue 21, is what removes that).
+inside their limits; joint 1, commanded at its velocity limit, stays at it (the
+catalog Panda's acceleration limits ramp the command from rest, and the plant's ramped
+reference keeps the true joint at the commanded speed).
 """
 
 import matplotlib.pyplot as plt

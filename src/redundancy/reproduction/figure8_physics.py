@@ -38,7 +38,8 @@ def run(out: Path) -> tuple[list[Comparison], list[Path], list[str]]:
     ]  # fmt: skip
     p = runs["pseudoinverse"].physics
     notes = [
-        "Figure 8 in MuJoCo: computed torque on the project's M(q) and g(q) at 1 kHz "
+        "Figure 8 in MuJoCo: computed torque on the project's M(q), C(q, q_dot) q_dot and "
+        f"g(q) at 1 kHz, the law's q_dot ramped across each tick (reference {p['reference']}) "
         f"(kp {p['kp'][0]:g} 1/s^2, kd {p['kd'][0]:g} 1/s), the law at its dt = {sc.dt:g} s, "
         "contacts on; distances are MuJoCo's mj_geomDistance on the catalog Panda's capsules.",
         f"Pseudo-inverse in MuJoCo: first contact at {p['first_contact']:.3f} s; pushing into "
