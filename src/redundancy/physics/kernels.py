@@ -121,6 +121,38 @@ WORK_SIZE = PLANT_WORK.total.coeffs
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 
+@nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"}, inline="always")
+def _momentum(  # type: ignore[no-untyped-def]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz, m, b00, b01, b02, b11, b12, b22,
+    wx, wy, wz, ux, uy, uz,
+):  # fmt: skip
+    """I (w, u) for a body of mass m, centre of mass o (world) and inertia Ib about it in
+    the frame of world rotation R (rows r..), applied to the motion (w, u) about the world
+    origin: with v_c = u + w x o, p = m v_c and n = R Ib R^T w + o x p, the 6-tuple (n, p)
+    (the same as :func:`redundancy.dynamics.kernels.inertia_times_motion` of the body's
+    world inertia, without forming R Ib R^T)."""
+    vx = ux + (wy * oz - wz * oy)
+    vy = uy + (wz * ox - wx * oz)
+    vz = uz + (wx * oy - wy * ox)
+    px = m * vx
+    py = m * vy
+    pz = m * vz
+    a0 = r00 * wx + r10 * wy + r20 * wz  # R^T w
+    a1 = r01 * wx + r11 * wy + r21 * wz
+    a2 = r02 * wx + r12 * wy + r22 * wz
+    l0 = b00 * a0 + b01 * a1 + b02 * a2  # Ib R^T w
+    l1 = b01 * a0 + b11 * a1 + b12 * a2
+    l2 = b02 * a0 + b12 * a1 + b22 * a2
+    return (
+        r00 * l0 + r01 * l1 + r02 * l2 + (oy * pz - oz * py),
+        r10 * l0 + r11 * l1 + r12 * l2 + (oz * px - ox * pz),
+        r20 * l0 + r21 * l1 + r22 * l2 + (ox * py - oy * px),
+        px,
+        py,
+        pz,
+    )
+
+
 @_jit
 def _newton_euler(q, v, buf, ints):  # type: ignore[no-untyped-def]
     """(3) into ``buf``'s ``tau`` for the joint accelerations in its ``acc``, clipped to
@@ -173,18 +205,23 @@ def _newton_euler(q, v, buf, ints):  # type: ignore[no-untyped-def]
         F = frames[i]
         Ib = inertia[i]
         m = mass[i]
-        hx, hy, hz, i00, i01, i02, i11, i12, i22 = DK.body_in_world(
-            F[0, 0], F[0, 1], F[0, 2], F[1, 0], F[1, 1], F[1, 2], F[2, 0], F[2, 1], F[2, 2],
-            F[0, 3], F[1, 3], F[2, 3], m, com[i, 0], com[i, 1], com[i, 2],
-            Ib[0, 0], Ib[0, 1], Ib[0, 2], Ib[1, 1], Ib[1, 2], Ib[2, 2],
+        r00, r01, r02 = F[0, 0], F[0, 1], F[0, 2]
+        r10, r11, r12 = F[1, 0], F[1, 1], F[1, 2]
+        r20, r21, r22 = F[2, 0], F[2, 1], F[2, 2]
+        lx, ly, lz = com[i, 0], com[i, 1], com[i, 2]
+        ox = r00 * lx + r01 * ly + r02 * lz + F[0, 3]  # the centre of mass, world
+        oy = r10 * lx + r11 * ly + r12 * lz + F[1, 3]
+        oz = r20 * lx + r21 * ly + r22 * lz + F[2, 3]
+        b00, b01, b02, b11, b12, b22 = Ib[0, 0], Ib[0, 1], Ib[0, 2], Ib[1, 1], Ib[1, 2], Ib[2, 2]
+        f0, f1, f2, f3, f4, f5 = _momentum(
+            r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz, m,
+            b00, b01, b02, b11, b12, b22, bx, by, bz, cx, cy, cz,
         )  # fmt: skip
-        f0, f1, f2, f3, f4, f5 = DK.inertia_times_motion(
-            m, hx, hy, hz, i00, i01, i02, i11, i12, i22, bx, by, bz, cx, cy, cz
-        )
         if coriolis:  # + v x* (I v) = (w x n + u x f, w x f) for I v = (n, f)
-            n0, n1, n2, g0, g1, g2 = DK.inertia_times_motion(
-                m, hx, hy, hz, i00, i01, i02, i11, i12, i22, wx, wy, wz, ux, uy, uz
-            )
+            n0, n1, n2, g0, g1, g2 = _momentum(
+                r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz, m,
+                b00, b01, b02, b11, b12, b22, wx, wy, wz, ux, uy, uz,
+            )  # fmt: skip
             f0 += (wy * n2 - wz * n1) + (uy * g2 - uz * g1)
             f1 += (wz * n0 - wx * n2) + (uz * g0 - ux * g2)
             f2 += (wx * n1 - wy * n0) + (ux * g1 - uy * g0)
