@@ -274,6 +274,40 @@ def test_plant_torque_is_the_computed_torque_clipped_to_the_effort_limits() -> N
         MujocoPlant(physics, reference="linear")
 
 
+def test_plant_reference_is_the_hold_of_the_laws_commands() -> None:
+    """After each tick the reference posture is the integral of the law's commands: the
+    trapezoid of the first-order hold (ramp, from rest) or the sum of the zero-order hold;
+    inside a tick with an unchanged command, the applied torque is the computed torque of
+    that reference and the command, with no feed-forward."""
+    from redundancy.physics import MujocoPlant
+
+    panda = rd.get_model("panda")
+    q0 = np.array([float(x) for x in Q_PANDA.split(",")])
+    rng = np.random.default_rng(11)
+    commands = rng.normal(0.0, 0.3, (4, panda.n))
+    physics = mujoco_model(panda)
+    for reference in ("ramp", "hold"):
+        plant = MujocoPlant(physics, reference=reference)
+        plant.start(q0)
+        expected, prev = q0.copy(), np.zeros(panda.n)
+        for c in [*commands, commands[-1]]:
+            plant.advance(c, 0.01)
+            expected += 0.01 * ((prev + c) / 2 if reference == "ramp" else c)
+            prev = c
+            np.testing.assert_allclose(plant.q_ref, expected, rtol=0, atol=1e-14)
+        plant.apply_torque(0.004)  # the last tick's command equals the one before it
+        applied = plant.data.qfrc_applied.copy()
+        np.testing.assert_allclose(applied, plant.torque(expected + 0.004 * prev, prev),
+                                   rtol=1e-12, atol=1e-12)  # fmt: skip
+        assert plant.commanded_velocity_peak == pytest.approx(
+            np.max(np.abs(commands) / panda.velocity_limits), rel=1e-15
+        )
+    with pytest.raises(rd.ShapeError, match="needs 7 values"):
+        plant.advance(np.zeros(6), 0.01)
+    with pytest.raises(rd.NumericalError, match="not finite"):
+        plant.advance(np.full(7, np.nan), 0.01)
+
+
 def test_view_result_replays_a_physics_run_as_the_true_motion() -> None:
     """``view --result`` of a physics run shows MuJoCo's true q and says it is physics."""
     from redundancy.simulation import Line
