@@ -32,11 +32,12 @@ most a_max under the law's acceleration limits). With ``ramp`` 0 (a zero-order h
 q_dot_ref = q_dot_k, q_ddot_ref = 0 and q_ref(s) = q_ref(t_k) + q_dot_k s: the
 reference's velocity jumps at every tick and the PD loop absorbs the jump.
 
-A call from Python into numba costs about 0.1 us plus some 0.03 us per argument, so
-the robot's data, the gains, the tick's state and the work arrays travel in two flat
-buffers declared here: :data:`PLANT_WORK` (floats; it begins with the fixed part
-:data:`PLANT_FLOATS`) and :data:`PLANT_INTS`, with the layout machinery of
-:mod:`redundancy.kinematics.layout`: nobody spells their offsets.
+A call from Python into numba costs about 0.1 us plus some 0.03 us per array argument
+(numba wraps each one on the way in), so the robot's data (its joint count and joint
+types included, as floats), the gains, the tick's state and the work arrays travel in
+one flat float buffer declared here, :data:`PLANT_WORK` (it begins with the fixed part
+:data:`PLANT_FLOATS`), with the layout machinery of :mod:`redundancy.kinematics.layout`:
+nobody spells its offsets.
 """
 
 from __future__ import annotations
@@ -50,7 +51,6 @@ from ..kinematics.layout import Layout, at, carve, n
 
 __all__ = [
     "PLANT_FLOATS",
-    "PLANT_INTS",
     "PLANT_WORK",
     "begin_tick",
     "computed_torque",
@@ -63,6 +63,8 @@ PLANT_FLOATS = Layout.of(
     "plant floats",
     np.float64,
     {
+        "n": (),  # the joint count (first, at a fixed offset: every other offset depends on it)
+        "types": (n,),  # the chain's joint types (0 revolute, 1 prismatic), as floats
         "parents": (n + 1, 4, 4),  # joint origins in their parents (the chain's)
         "axes": (n, 3),
         "mass": (n,),  # [kg]
@@ -77,8 +79,6 @@ PLANT_FLOATS = Layout.of(
         "coriolis": (),  # 1: C(q, q_dot) q_dot in (2); 0: M(q) a + g(q) only
     },
 )
-#: the robot's integers
-PLANT_INTS = Layout.of("plant ints", np.int64, {"types": (n,)})
 #: the plant's float buffer: PLANT_FLOATS, then the tick's state and what every step writes
 PLANT_WORK = PLANT_FLOATS.extend(
     "plant work",
@@ -106,7 +106,8 @@ _F = {name: PLANT_FLOATS[name].key for name in PLANT_FLOATS.names}
 PARENTS, AXES, MASS, COM, INERTIA = _F["parents"], _F["axes"], _F["mass"], _F["com"], _F["inertia"]
 GRAVITY, KP, KD, EFFORT, VLIM = _F["gravity"], _F["kp"], _F["kd"], _F["effort"], _F["velocity"]
 RAMP, CORIOLIS = PLANT_FLOATS["ramp"].offset.coeffs, PLANT_FLOATS["coriolis"].offset.coeffs
-TYPES = PLANT_INTS["types"].key
+TYPES = PLANT_FLOATS["types"].key
+JOINTS = PLANT_FLOATS["n"].offset.coeffs[0]
 _W = {name: PLANT_WORK[name].key for name in PLANT_WORK.names}
 FRAMES, S_, FB, ACC, TAU = (_W[k] for k in ("frames", "S", "f", "acc", "tau"))
 REF0, QD0, QD1 = _W["ref0"], _W["qd0"], _W["qd1"]
@@ -154,11 +155,10 @@ def _momentum(  # type: ignore[no-untyped-def]
 
 
 @_jit
-def _newton_euler(q, v, buf, ints):  # type: ignore[no-untyped-def]
+def _newton_euler(q, v, buf, nj):  # type: ignore[no-untyped-def]
     """(3) into ``buf``'s ``tau`` for the joint accelerations in its ``acc``, clipped to
     the effort limits; returns max |tau_i| / effort_i before the clip."""
-    nj = ints.shape[0]
-    types = carve(ints, TYPES, nj, 0)
+    types = carve(buf, TYPES, nj, 0)
     axes = carve(buf, AXES, nj, 0)
     frames = carve(buf, FRAMES, nj, 0)
     S = carve(buf, S_, nj, 0)
@@ -258,14 +258,16 @@ def _newton_euler(q, v, buf, ints):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def computed_torque(q, v, q_ref, qd_ref, qdd_ref, buf, ints):  # type: ignore[no-untyped-def]
+def computed_torque(q, v, q_ref, qd_ref, qdd_ref, buf):  # type: ignore[no-untyped-def]
     """The clipped computed torque (1)-(2) into ``buf``'s ``tau`` (module docstring).
 
-    Shapes: q, v, q_ref, qd_ref, qdd_ref (n,) with n = ``ints``' length [rad, rad/s,
-    rad/s^2 or m, m/s, m/s^2]; ``buf`` at :data:`PLANT_WORK`'s size for n. Returns False
-    (and writes nothing) when a size disagrees.
+    Shapes: q, v, q_ref, qd_ref, qdd_ref (n,) [rad, rad/s, rad/s^2 or m, m/s, m/s^2],
+    n the joint count written in ``buf``, which has :data:`PLANT_WORK`'s size for n.
+    Returns False (and writes nothing) when a size disagrees.
     """
-    nj = ints.shape[0]
+    if buf.shape[0] <= JOINTS:
+        return False
+    nj = int(buf[JOINTS])
     if (q.shape[0] != nj or v.shape[0] != nj or q_ref.shape[0] != nj
             or qd_ref.shape[0] != nj or qdd_ref.shape[0] != nj
             or buf.shape[0] != at(WORK_SIZE, nj, 0)):  # fmt: skip
@@ -275,15 +277,17 @@ def computed_torque(q, v, q_ref, qd_ref, qdd_ref, buf, ints):  # type: ignore[no
     acc = carve(buf, ACC, nj, 0)
     for j in range(nj):
         acc[j] = qdd_ref[j] + kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - v[j])
-    _newton_euler(q, v, buf, ints)
+    _newton_euler(q, v, buf, nj)
     return True
 
 
 @_jit
-def begin_tick(qdot, T, buf, ints):  # type: ignore[no-untyped-def]
+def begin_tick(qdot, T, buf):  # type: ignore[no-untyped-def]
     """Start a tick of length T [s] under the law's q_dot_k (n,) [rad/s or m/s]; False
     (nothing written) when q_dot_k is not n finite values or ``buf`` not the layout's size."""
-    nj = ints.shape[0]
+    if buf.shape[0] <= JOINTS:
+        return False
+    nj = int(buf[JOINTS])
     if qdot.shape[0] != nj or buf.shape[0] != at(WORK_SIZE, nj, 0) or not T > 0.0:
         return False
     for j in range(nj):
@@ -297,13 +301,13 @@ def begin_tick(qdot, T, buf, ints):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def tick_torque(q, v, out, s, buf, ints):  # type: ignore[no-untyped-def]
+def tick_torque(q, v, out, s, buf):  # type: ignore[no-untyped-def]
     """The clipped computed torque (1)-(2) at time s [s] into the tick that
     :func:`begin_tick` started, under its reference (4) (or its zero-order hold), into
     ``out`` (n,) (MuJoCo's ``qfrc_applied``) and ``buf``'s ``tau``. Updates the running figures: the peak
     torque ratio, the count of clipped steps, and the peak |q_dot_i| / limit_i of the
     true velocity v at this step. Sizes are those :func:`begin_tick` checked."""
-    nj = ints.shape[0]
+    nj = int(buf[JOINTS])
     kp = carve(buf, KP, nj, 0)
     kd = carve(buf, KD, nj, 0)
     vlim = carve(buf, VLIM, nj, 0)
@@ -326,7 +330,7 @@ def tick_torque(q, v, out, s, buf, ints):  # type: ignore[no-untyped-def]
         if r > speed:
             speed = r
     buf[at(PEAK_SPEED, nj, 0)] = speed
-    ratio = _newton_euler(q, v, buf, ints)
+    ratio = _newton_euler(q, v, buf, nj)
     if ratio > buf[at(PEAK_RATIO, nj, 0)]:
         buf[at(PEAK_RATIO, nj, 0)] = ratio
     if ratio > 1.0:
@@ -337,11 +341,11 @@ def tick_torque(q, v, out, s, buf, ints):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def end_tick(buf, ints):  # type: ignore[no-untyped-def]
+def end_tick(buf):  # type: ignore[no-untyped-def]
     """Close the tick of length T: q_ref(t_k + T) of (4) (or of the hold) becomes the
     next tick's start, q_dot_k its previous command, and the command's peak |q_dot_k,i|
     / limit_i goes into ``peak_command``."""
-    nj = ints.shape[0]
+    nj = int(buf[JOINTS])
     ramp = buf[at(RAMP, nj, 0)] != 0.0
     T = buf[at(TICK, nj, 0)]
     vlim = carve(buf, VLIM, nj, 0)

@@ -141,13 +141,12 @@ class MujocoPlant:
             raise InputError(f"robot {robot.name!r} has no inertia")
         c = robot.chain
         self._buf = PK.PLANT_WORK.pack(
-            n, 0, parents=c.parents, axes=c.axes, mass=inertia.mass, com=inertia.com,
+            n, 0, n=float(n), types=np.asarray(c.types, dtype=float), parents=c.parents, axes=c.axes, mass=inertia.mass, com=inertia.com,
             inertia=inertia.inertia, gravity=inertia.gravity, kp=self.kp, kd=self.kd,
             effort=self.effort, velocity=self.velocity_limits,
             ramp=1.0 if reference == "ramp" else 0.0, coriolis=1.0 if coriolis else 0.0,
         )  # fmt: skip
         self._fixed = PK.PLANT_FLOATS.size(n, 0)  # the rest of the buffer is the run's
-        self._ints = PK.PLANT_INTS.pack(n, 0, types=c.types)
         w = PK.PLANT_WORK
         self._tau = w.view(self._buf, "tau", n, 0)
         self._ref0 = w.view(self._buf, "ref0", n, 0)
@@ -199,8 +198,7 @@ class MujocoPlant:
         """
         qdd = self._zero if qddot_ref is None else qddot_ref
         try:
-            ok = PK.computed_torque(self._qpos, self._qvel, q_ref, qdot_ref, qdd, self._buf,
-                                    self._ints)  # fmt: skip
+            ok = PK.computed_torque(self._qpos, self._qvel, q_ref, qdot_ref, qdd, self._buf)
         except TypingError:  # not float arrays (a list, ints): convert and call again
             ok = None
         if ok is None or not ok:
@@ -210,8 +208,8 @@ class MujocoPlant:
                 raise ShapeError(f"torque: the references need {self.robot.n} values each, "
                                  f"got shapes {qr.shape}, {qd.shape} and {qa.shape}")  # fmt: skip
             PK.computed_torque(self._qpos, self._qvel, np.ascontiguousarray(qr),
-                               np.ascontiguousarray(qd), np.ascontiguousarray(qa), self._buf,
-                               self._ints)  # fmt: skip
+                               np.ascontiguousarray(qd), np.ascontiguousarray(qa),
+                               self._buf)  # fmt: skip
         return self._tau
 
     def _figure(self, name: str) -> float:
@@ -256,7 +254,7 @@ class MujocoPlant:
         :mod:`.kernels`). It also updates the running figures (peak torque ratio, clipped
         steps, peak true speed). Before the first :meth:`advance` the tick is the arm at
         rest at its start."""
-        PK.tick_torque(self._qpos, self._qvel, self._qfrc, s, self._buf, self._ints)
+        PK.tick_torque(self._qpos, self._qvel, self._qfrc, s, self._buf)
 
     def advance(self, qdot_ref: np.ndarray, dt: float) -> np.ndarray:
         """One control tick of length dt [s] under the law's q_dot_k (n,): the true q (n,)
@@ -267,15 +265,15 @@ class MujocoPlant:
             NumericalError: q_dot_k is not finite.
         """
         mj, model, d = self._mj, self.physics.model, self.data
-        buf, ints = self._buf, self._ints
+        buf = self._buf
         steps = max(1, round(dt / self.timestep))
         h = self.timestep
         T = steps * h
         try:
-            ok = PK.begin_tick(qdot_ref, T, buf, ints)
+            ok = PK.begin_tick(qdot_ref, T, buf)
         except TypingError:
             qdot_ref = np.ascontiguousarray(qdot_ref, dtype=float)
-            ok = qdot_ref.ndim == 1 and PK.begin_tick(qdot_ref, T, buf, ints)
+            ok = qdot_ref.ndim == 1 and PK.begin_tick(qdot_ref, T, buf)
         if not ok:
             qd = np.asarray(qdot_ref, dtype=float)
             if qd.shape != (self.robot.n,):
@@ -288,12 +286,12 @@ class MujocoPlant:
         watch = self.first_contact is None and bool(self._obstacle_ids)
         t0 = self._time
         for s in range(steps):
-            torque(qpos, qvel, qfrc, s * h, buf, ints)  # as apply_torque(s * h)
+            torque(qpos, qvel, qfrc, s * h, buf)  # as apply_torque(s * h)
             step(model, d)
             if watch and d.ncon > 0 and self._touches():
                 self.first_contact = t0 + (s + 1) * h
                 watch = False
-        PK.end_tick(buf, ints)
+        PK.end_tick(buf)
         self._time = t0 + T
         self._observe(self._time, self._tau)
         return np.array(qpos, dtype=float)
