@@ -2,20 +2,21 @@
 
 One call per MuJoCo step computes, on the project's own model, the computed torque
 
-    a   = q_ddot_ref + Kp (q_ref - q) + Kd (q_dot_ref - q_dot)               (1)
-    tau = M(q) a + C(q, q_dot) q_dot + g(q)                                  (2)
+    u   = q_ddot_ref + Kp (q_ref - q) + Kd (q_dot_ref - q_dot)               (1)
+    tau = M(q) u + C(q, q_dot) q_dot + g(q)                                  (2)
 
 by the recursive Newton-Euler algorithm (Featherstone 2008, §5.3, here in world
 coordinates: spatial vectors about the world origin, as :mod:`redundancy.dynamics.kernels`
 writes them). With joint i's world motion subspace S_i, body i's world spatial inertia
 I_i and the base accelerating at -a_g (gravity),
 
-    v_i = v_{i-1} + S_i q_dot_i,   a_i = a_{i-1} + S_i a_i' + v_i x S_i q_dot_i,
+    v_i = v_{i-1} + S_i q_dot_i,   a_i = a_{i-1} + S_i u_i + v_i x S_i q_dot_i,
     f_i = I_i a_i + v_i x* I_i v_i,   tau_i = S_i . sum_{k >= i} f_k,        (3)
 
-which is (2) in O(n) without forming M. With the Coriolis term off (``coriolis`` 0
-in :data:`PLANT_FLOATS`), v is left out of the bias terms and (3) gives M(q) a + g(q),
-the plant's torque before this module had (2). The torque is then clipped to the
+(v_i, a_i body i's spatial velocity and acceleration, f_i its force), which is (2) in
+O(n) without forming M. With the Coriolis term off (``coriolis`` 0 in
+:data:`PLANT_FLOATS`), v is left out of the bias terms and (3) gives M(q) u + g(q), the
+plant's torque as first built. The torque is then clipped to the
 effort limits, and the largest |tau_i| / effort_i before the clip is reported.
 
 Within a control tick of length T (the law's dt) that started at t_k, the reference
@@ -86,7 +87,7 @@ PLANT_WORK = PLANT_FLOATS.extend(
         "frames": (n + 1, 4, 4),
         "S": (n, 6),  # world motion subspaces
         "f": (n, 6),  # body forces of (3)
-        "acc": (n,),  # a of (1)
+        "acc": (n,),  # u of (1)
         "tau": (n,),  # the torque after the clip
         "ratio": (),  # max |tau_i| / effort_i before the clip (0 with no finite effort)
         # the control tick (tick_torque): its length T [s], q_ref(t_k), q_dot_{k-1}, q_dot_k
