@@ -17,7 +17,12 @@ kernel short:
   fixed transforms become T_{i-1}^T P_i T_i, and the bodies T_i^T c and
   T_i^T I T_i (the world frames of the joints change, their origins, axes
   and bodies in the world do not, so M(q) is the same up to rounding);
-* the fixed transforms and bodies are packed in one float array per joint.
+* the fixed transforms and bodies are packed in one float array per joint
+  (a :data:`JOINT_PACK` row).
+
+The packed rows and the rows of the work buffer are declared once, as layouts
+(:data:`JOINT_PACK`, :data:`BODY_ROWS`, :data:`WORK_ROWS`); the kernel reads them
+by those fields' offsets, compile-time constants, never by a spelled number.
 
 The result equals :func:`.kernels.crba` to rounding (about 1e-16 relative;
 tests assert 1e-12 absolute on example-robot-data arms and random chains).
@@ -30,26 +35,81 @@ import math
 import numba as nb
 import numpy as np
 
+from ..kinematics import layout as LY
+from ..kinematics.layout import Layout, at
 from .kernels import body_in_world, inertia_times_motion
 
 #: configurations processed side by side (a multiple of the SIMD width)
 LANES = 16
 
-# per-joint packed data (pack_bodies): fixed rotation (9, row-major), fixed
-# translation (3), revolute flag (1 or 0), mass, centre of mass (3), inertia
-# about the centre of mass (6: xx, xy, xz, yy, yz, zz)
-PACK = 23
+#: one joint's packed data (:func:`pack_bodies`), a row of ``packed``, in the joint frames
+#: turned so that every joint moves along or about its local z
+JOINT_PACK = Layout.of(
+    "blocked joint",
+    np.float64,
+    {
+        "rotation": (3, 3),  # fixed rotation T_{i-1}^T P_i T_i, row-major
+        "translation": (3,),  # fixed translation T_{i-1}^T p_i [m]
+        "revolute": (),  # 1 revolute, 0 prismatic
+        "mass": (),  # [kg]
+        "com": (3,),  # centre of mass T_i^T c [m]
+        "inertia": (6,),  # T_i^T I T_i about the centre of mass [kg m^2]: xx, xy, xz, yy, yz, zz
+    },
+)
+#: entries of a JOINT_PACK row (the width of ``packed``)
+PACK = JOINT_PACK.size(0, 0)
 
-# rows of the work buffer (each LANES long): fixed ones first
-_R = 0  # joint rotation, row-major (9)
-_O = 9  # joint origin (3)
-_F = 12  # I^c_i S_i (6)
-_ACC = 18  # composite first moment h (3) and inertia about the origin (6)
-_CUR = 27  # this joint's S (6), body h (3), body inertia about the origin (6)
-_X = 42  # joint value
-_PRE = 43  # cos, sin of joint values beyond BIG_ANGLE (math.cos, math.sin)
-_FIXED = 45
-_REC = 15  # per joint: S (6), the body's h (3) and inertia about the origin (6), as _CUR
+#: one body's rows in the work buffer, the current joint's and each joint's record (sizes
+#: in rows of ``LANES`` floats): its motion subspace S, its first moment h = m c [kg m]
+#: and its inertia about the world origin [kg m^2] (xx, xy, xz, yy, yz, zz)
+BODY_ROWS = Layout.of("blocked body rows", np.float64, {"S": (6,), "h": (3,), "I_o": (6,)})
+#: the work buffer's rows (each ``LANES`` long): the fixed ones, then a BODY_ROWS record
+#: per joint, then M (n * n rows); :func:`work_size` floats in all
+WORK_ROWS = Layout.of(
+    "blocked work rows",
+    np.float64,
+    {
+        "R": (3, 3),  # joint rotation, row-major
+        "o": (3,),  # joint origin [m]
+        "F": (6,),  # I^c_i S_i
+        "acc_h": (3,),  # the composite's first moment h [kg m] ...
+        "acc_I_o": (6,),  # ... and inertia about the origin (xx, xy, xz, yy, yz, zz)
+        # this joint's body: the fields of BODY_ROWS, in its order
+        **{f"cur_{f.name}": f.shape for f in BODY_ROWS.fields},
+        "x": (),  # joint value
+        "cos": (),  # cos and sin of joint values beyond BIG_ANGLE (math.cos, math.sin)
+        "sin": (),
+        "records": (LY.n, BODY_ROWS.total),  # per joint: its BODY_ROWS, as cur_*
+        "M": (LY.n, LY.n),
+    },
+)
+
+# the fields as the kernel's compile-time constants: entry k of field F is F + k
+_P_ROT = JOINT_PACK["rotation"].offset(0, 0)
+_P_T = JOINT_PACK["translation"].offset(0, 0)
+_P_REV = JOINT_PACK["revolute"].index()
+_P_MASS = JOINT_PACK["mass"].index()
+_P_COM = JOINT_PACK["com"].offset(0, 0)
+_P_I = JOINT_PACK["inertia"].offset(0, 0)
+_R = WORK_ROWS["R"].offset(0, 0)
+_O = WORK_ROWS["o"].offset(0, 0)
+_F = WORK_ROWS["F"].offset(0, 0)
+_ACC_H = WORK_ROWS["acc_h"].offset(0, 0)
+_ACC_I = WORK_ROWS["acc_I_o"].offset(0, 0)
+_ACC = _ACC_H  # the composite's rows, _ACC_ROWS of them
+_ACC_ROWS = WORK_ROWS["acc_h"].size(0, 0) + WORK_ROWS["acc_I_o"].size(0, 0)
+_CUR_S = WORK_ROWS["cur_S"].offset(0, 0)
+_CUR_H = WORK_ROWS["cur_h"].offset(0, 0)
+_CUR_I = WORK_ROWS["cur_I_o"].offset(0, 0)
+_CUR = _CUR_S  # this joint's BODY_ROWS record
+_X = WORK_ROWS["x"].index()
+_COS = WORK_ROWS["cos"].index()
+_SIN = WORK_ROWS["sin"].index()
+_FIXED = WORK_ROWS["records"].offset(0, 0)  # the first joint's record
+_REC = BODY_ROWS.size(0, 0)  # rows of a record
+_REC_S = BODY_ROWS["S"].offset(0, 0)  # S's rows in a record
+_M_ROWS = WORK_ROWS["M"].offset.coeffs  # where M begins, in n (kinematics.layout.at)
+_WORK_ROWS = WORK_ROWS.total.coeffs
 
 #: |q| above which sin_cos's argument reduction is not exact enough; such
 #: joint values go to math.sin / math.cos
@@ -103,8 +163,9 @@ def pack_bodies(
     com: np.ndarray,
     inertia: np.ndarray,
 ) -> np.ndarray:
-    """(n, PACK) per-joint data of :func:`batch_mass_matrix_blocked`, joint frames turned
-    so that every axis is local z. Arrays as :mod:`.kernels` takes them."""
+    """(n, PACK) per-joint data of :func:`batch_mass_matrix_blocked`, one :data:`JOINT_PACK`
+    row per joint, joint frames turned so that every axis is local z. Arrays as
+    :mod:`.kernels` takes them."""
     n = axes.shape[0]
     packed = np.empty((n, PACK))
     T_prev = np.eye(3)
@@ -115,12 +176,13 @@ def pack_bodies(
         Ib = np.asarray(inertia[i], dtype=float)
         Ib = np.triu(Ib) + np.triu(Ib, 1).T  # the upper triangle, as kernels.composite_inertias
         Ib = T.T @ Ib @ T
-        packed[i, 0:9] = (T_prev.T @ P[:3, :3] @ T).ravel()
-        packed[i, 9:12] = T_prev.T @ P[:3, 3]
-        packed[i, 12] = 0.0 if types[i] == 1 else 1.0
-        packed[i, 13] = mass[i]
-        packed[i, 14:17] = T.T @ com[i]
-        packed[i, 17:23] = Ib[0, 0], Ib[0, 1], Ib[0, 2], Ib[1, 1], Ib[1, 2], Ib[2, 2]
+        row = JOINT_PACK.views(packed[i], 0, 0)
+        row["rotation"][:] = T_prev.T @ P[:3, :3] @ T
+        row["translation"][:] = T_prev.T @ P[:3, 3]
+        row["revolute"][0] = 0.0 if types[i] == 1 else 1.0
+        row["mass"][0] = mass[i]
+        row["com"][:] = T.T @ com[i]
+        row["inertia"][:] = Ib[0, 0], Ib[0, 1], Ib[0, 2], Ib[1, 1], Ib[1, 2], Ib[2, 2]
         T_prev = T
     return packed
 
@@ -150,7 +212,7 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
     n = packed.shape[0]
     L = LANES
     lanes = max(count, 1) if Q.shape[0] < L else L  # = L but for tiny batches
-    MB = (_FIXED + n * _REC) * L  # M (n * n rows)
+    MB = at(_M_ROWS, n, 0) * L  # M (n * n rows)
     for ln in range(L):
         W[_R * L + ln] = 1.0
         W[(_R + 1) * L + ln] = 0.0
@@ -167,30 +229,30 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
     # forward: joint frames, motion subspaces, bodies in the world
     for i in range(n):
         P = packed[i]
-        p00 = P[0]
-        p01 = P[1]
-        p02 = P[2]
-        p10 = P[3]
-        p11 = P[4]
-        p12 = P[5]
-        p20 = P[6]
-        p21 = P[7]
-        p22 = P[8]
-        t0 = P[9]
-        t1 = P[10]
-        t2 = P[11]
-        a = P[12]
+        p00 = P[_P_ROT]
+        p01 = P[_P_ROT + 1]
+        p02 = P[_P_ROT + 2]
+        p10 = P[_P_ROT + 3]
+        p11 = P[_P_ROT + 4]
+        p12 = P[_P_ROT + 5]
+        p20 = P[_P_ROT + 6]
+        p21 = P[_P_ROT + 7]
+        p22 = P[_P_ROT + 8]
+        t0 = P[_P_T]
+        t1 = P[_P_T + 1]
+        t2 = P[_P_T + 2]
+        a = P[_P_REV]
         b = 1.0 - a
-        m = P[13]
-        l0 = P[14]
-        l1 = P[15]
-        l2 = P[16]
-        b00 = P[17]
-        b01 = P[18]
-        b02 = P[19]
-        b11 = P[20]
-        b12 = P[21]
-        b22 = P[22]
+        m = P[_P_MASS]
+        l0 = P[_P_COM]
+        l1 = P[_P_COM + 1]
+        l2 = P[_P_COM + 2]
+        b00 = P[_P_I]
+        b01 = P[_P_I + 1]
+        b02 = P[_P_I + 2]
+        b11 = P[_P_I + 3]
+        b12 = P[_P_I + 4]
+        b22 = P[_P_I + 5]
         big = False
         for ln in range(L):
             x = Q[k0 + ln, i] if ln < count else 0.0
@@ -199,13 +261,13 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
         if big:  # rare: exact sin and cos for the lanes sin_cos cannot take
             for ln in range(L):
                 x = W[_X * L + ln]
-                W[_PRE * L + ln] = math.cos(x)
-                W[(_PRE + 1) * L + ln] = math.sin(x)
+                W[_COS * L + ln] = math.cos(x)
+                W[_SIN * L + ln] = math.sin(x)
         for ln in range(lanes):
             x = W[_X * L + ln]
             s, c = sin_cos(x)
-            big_c = W[_PRE * L + ln]
-            big_s = W[(_PRE + 1) * L + ln]
+            big_c = W[_COS * L + ln]
+            big_s = W[_SIN * L + ln]
             if abs(x) > BIG_ANGLE:
                 c = big_c
                 s = big_s
@@ -254,61 +316,61 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             W[(_O + 1) * L + ln] = o1
             W[(_O + 2) * L + ln] = o2
             # S = (z, o x z) revolute, (0, z) prismatic
-            W[_CUR * L + ln] = a * z0
-            W[(_CUR + 1) * L + ln] = a * z1
-            W[(_CUR + 2) * L + ln] = a * z2
-            W[(_CUR + 3) * L + ln] = a * (o1 * z2 - o2 * z1) + b * z0
-            W[(_CUR + 4) * L + ln] = a * (o2 * z0 - o0 * z2) + b * z1
-            W[(_CUR + 5) * L + ln] = a * (o0 * z1 - o1 * z0) + b * z2
+            W[_CUR_S * L + ln] = a * z0
+            W[(_CUR_S + 1) * L + ln] = a * z1
+            W[(_CUR_S + 2) * L + ln] = a * z2
+            W[(_CUR_S + 3) * L + ln] = a * (o1 * z2 - o2 * z1) + b * z0
+            W[(_CUR_S + 4) * L + ln] = a * (o2 * z0 - o0 * z2) + b * z1
+            W[(_CUR_S + 5) * L + ln] = a * (o0 * z1 - o1 * z0) + b * z2
             # the body: h = m c and its inertia about the world origin
             hx, hy, hz, i00, i01, i02, i11, i12, i22 = body_in_world(
                 x0, y0, z0, x1, y1, z1, x2, y2, z2, o0, o1, o2,
                 m, l0, l1, l2, b00, b01, b02, b11, b12, b22,
             )  # fmt: skip
-            W[(_CUR + 6) * L + ln] = hx
-            W[(_CUR + 7) * L + ln] = hy
-            W[(_CUR + 8) * L + ln] = hz
-            W[(_CUR + 9) * L + ln] = i00
-            W[(_CUR + 10) * L + ln] = i01
-            W[(_CUR + 11) * L + ln] = i02
-            W[(_CUR + 12) * L + ln] = i11
-            W[(_CUR + 13) * L + ln] = i12
-            W[(_CUR + 14) * L + ln] = i22
-        rec = W[(_FIXED + i * _REC) * L : (_FIXED + (i + 1) * _REC) * L]
+            W[_CUR_H * L + ln] = hx
+            W[(_CUR_H + 1) * L + ln] = hy
+            W[(_CUR_H + 2) * L + ln] = hz
+            W[_CUR_I * L + ln] = i00
+            W[(_CUR_I + 1) * L + ln] = i01
+            W[(_CUR_I + 2) * L + ln] = i02
+            W[(_CUR_I + 3) * L + ln] = i11
+            W[(_CUR_I + 4) * L + ln] = i12
+            W[(_CUR_I + 5) * L + ln] = i22
+        rec = W[(_FIXED + i * _REC) * L : (_FIXED + i * _REC + _REC) * L]
         for e in range(_REC * L):
             rec[e] = W[_CUR * L + e]
     # backward: composite inertias, F_i = I^c_i S_i, M_ij = S_j . F_i
-    for e in range(9 * L):
+    for e in range(_ACC_ROWS * L):
         W[_ACC * L + e] = 0.0
     mc = 0.0
     for i in range(n - 1, -1, -1):
-        mc += packed[i, 13]
-        rec = W[(_FIXED + i * _REC) * L : (_FIXED + (i + 1) * _REC) * L]
+        mc += packed[i, _P_MASS]
+        rec = W[(_FIXED + i * _REC) * L : (_FIXED + i * _REC + _REC) * L]
         for e in range(_REC * L):
             W[_CUR * L + e] = rec[e]
         for ln in range(lanes):
-            hx = W[_ACC * L + ln] + W[(_CUR + 6) * L + ln]
-            hy = W[(_ACC + 1) * L + ln] + W[(_CUR + 7) * L + ln]
-            hz = W[(_ACC + 2) * L + ln] + W[(_CUR + 8) * L + ln]
-            i00 = W[(_ACC + 3) * L + ln] + W[(_CUR + 9) * L + ln]
-            i01 = W[(_ACC + 4) * L + ln] + W[(_CUR + 10) * L + ln]
-            i02 = W[(_ACC + 5) * L + ln] + W[(_CUR + 11) * L + ln]
-            i11 = W[(_ACC + 6) * L + ln] + W[(_CUR + 12) * L + ln]
-            i12 = W[(_ACC + 7) * L + ln] + W[(_CUR + 13) * L + ln]
-            i22 = W[(_ACC + 8) * L + ln] + W[(_CUR + 14) * L + ln]
-            W[_ACC * L + ln] = hx
-            W[(_ACC + 1) * L + ln] = hy
-            W[(_ACC + 2) * L + ln] = hz
-            W[(_ACC + 3) * L + ln] = i00
-            W[(_ACC + 4) * L + ln] = i01
-            W[(_ACC + 5) * L + ln] = i02
-            W[(_ACC + 6) * L + ln] = i11
-            W[(_ACC + 7) * L + ln] = i12
-            W[(_ACC + 8) * L + ln] = i22
+            hx = W[_ACC_H * L + ln] + W[_CUR_H * L + ln]
+            hy = W[(_ACC_H + 1) * L + ln] + W[(_CUR_H + 1) * L + ln]
+            hz = W[(_ACC_H + 2) * L + ln] + W[(_CUR_H + 2) * L + ln]
+            i00 = W[_ACC_I * L + ln] + W[_CUR_I * L + ln]
+            i01 = W[(_ACC_I + 1) * L + ln] + W[(_CUR_I + 1) * L + ln]
+            i02 = W[(_ACC_I + 2) * L + ln] + W[(_CUR_I + 2) * L + ln]
+            i11 = W[(_ACC_I + 3) * L + ln] + W[(_CUR_I + 3) * L + ln]
+            i12 = W[(_ACC_I + 4) * L + ln] + W[(_CUR_I + 4) * L + ln]
+            i22 = W[(_ACC_I + 5) * L + ln] + W[(_CUR_I + 5) * L + ln]
+            W[_ACC_H * L + ln] = hx
+            W[(_ACC_H + 1) * L + ln] = hy
+            W[(_ACC_H + 2) * L + ln] = hz
+            W[_ACC_I * L + ln] = i00
+            W[(_ACC_I + 1) * L + ln] = i01
+            W[(_ACC_I + 2) * L + ln] = i02
+            W[(_ACC_I + 3) * L + ln] = i11
+            W[(_ACC_I + 4) * L + ln] = i12
+            W[(_ACC_I + 5) * L + ln] = i22
             f0, f1, f2, f3, f4, f5 = inertia_times_motion(
                 mc, hx, hy, hz, i00, i01, i02, i11, i12, i22,
-                W[_CUR * L + ln], W[(_CUR + 1) * L + ln], W[(_CUR + 2) * L + ln],
-                W[(_CUR + 3) * L + ln], W[(_CUR + 4) * L + ln], W[(_CUR + 5) * L + ln],
+                W[_CUR_S * L + ln], W[(_CUR_S + 1) * L + ln], W[(_CUR_S + 2) * L + ln],
+                W[(_CUR_S + 3) * L + ln], W[(_CUR_S + 4) * L + ln], W[(_CUR_S + 5) * L + ln],
             )  # fmt: skip
             W[_F * L + ln] = f0
             W[(_F + 1) * L + ln] = f1
@@ -317,17 +379,17 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             W[(_F + 4) * L + ln] = f4
             W[(_F + 5) * L + ln] = f5
         for j in range(i + 1):
-            sj = W[(_FIXED + j * _REC) * L : (_FIXED + j * _REC + 6) * L]
-            mij = W[MB + (i * n + j) * L : MB + (i * n + j + 1) * L]
-            mji = W[MB + (j * n + i) * L : MB + (j * n + i + 1) * L]
+            sj = W[(_FIXED + j * _REC) * L : (_FIXED + j * _REC + _REC) * L]  # j's record
+            mij = W[MB + (i * n + j) * L : MB + (i * n + j) * L + L]
+            mji = W[MB + (j * n + i) * L : MB + (j * n + i) * L + L]
             for ln in range(lanes):
                 v = (
-                    sj[ln] * W[_F * L + ln]
-                    + sj[L + ln] * W[(_F + 1) * L + ln]
-                    + sj[2 * L + ln] * W[(_F + 2) * L + ln]
-                    + sj[3 * L + ln] * W[(_F + 3) * L + ln]
-                    + sj[4 * L + ln] * W[(_F + 4) * L + ln]
-                    + sj[5 * L + ln] * W[(_F + 5) * L + ln]
+                    sj[_REC_S * L + ln] * W[_F * L + ln]
+                    + sj[(_REC_S + 1) * L + ln] * W[(_F + 1) * L + ln]
+                    + sj[(_REC_S + 2) * L + ln] * W[(_F + 2) * L + ln]
+                    + sj[(_REC_S + 3) * L + ln] * W[(_F + 3) * L + ln]
+                    + sj[(_REC_S + 4) * L + ln] * W[(_F + 4) * L + ln]
+                    + sj[(_REC_S + 5) * L + ln] * W[(_F + 5) * L + ln]
                 )
                 mij[ln] = v
                 mji[ln] = v
@@ -341,7 +403,7 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
 @nb.njit(cache=True, nogil=True)
 def work_size(n):  # type: ignore[no-untyped-def]
     """Length of the work buffer of the kernels for n joints."""
-    return (_FIXED + n * _REC + n * n) * LANES
+    return at(_WORK_ROWS, n, 0) * LANES
 
 
 @nb.njit(cache=True, nogil=True)

@@ -23,8 +23,10 @@ rest, Pinocchio's ``computeGeneralizedGravity``).
 
 Array conventions: ``mass`` (n,), ``com`` (n, 3) and ``inertia`` (n, 3, 3) in
 the joint frames; ``frames`` (n + 1, 4, 4) from :func:`redundancy.kinematics.kernels.forward`;
-``S`` (n, 6) world motion subspaces; ``Fc`` (n, 6) the F_i; ``comp`` (n, 13)
-composite inertias per joint (m, h (3), I_o (9)).
+``S`` (n, 6) world motion subspaces; ``Fc`` (n, 6) the F_i; ``comp`` (n,
+``INERTIA_WIDTH``) composite inertias per joint, each row a :data:`SPATIAL_INERTIA`
+record (m, h (3), I_o (3, 3)): the kernels read it by that layout's fields, never by
+a spelled number.
 """
 
 from __future__ import annotations
@@ -35,8 +37,22 @@ import numba as nb
 import numpy as np
 
 from ..kinematics import kernels as KK
+from ..kinematics.layout import Layout
 
 PRISMATIC = 1
+
+#: one spatial inertia about the world origin, a row of ``comp``: mass m [kg], first
+#: moment h = m c [kg m] (c the world centre of mass) and rotational inertia I_o
+#: [kg m^2] (3, 3) row-major (symmetric: both triangles are written; the kernels read
+#: the upper one)
+SPATIAL_INERTIA = Layout.of("spatial inertia", np.float64, {"m": (), "h": (3,), "I_o": (3, 3)})
+#: entries of a SPATIAL_INERTIA record (the width of ``comp``)
+INERTIA_WIDTH = SPATIAL_INERTIA.size(0, 0)
+# the record's fields as compile-time constants of the kernels: entry k of field F is
+# F + k (I_o[r, c] at _IO + 3 r + c)
+_M = SPATIAL_INERTIA["m"].index()
+_H = SPATIAL_INERTIA["h"].offset(0, 0)
+_IO = SPATIAL_INERTIA["I_o"].offset(0, 0)
 
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
@@ -87,9 +103,10 @@ def inertia_times_motion(  # type: ignore[no-untyped-def]
 
 @_jit
 def apply_inertia(C, s, out):  # type: ignore[no-untyped-def]
-    """out = I s for a spatial inertia C = (m, h, I_o) (13,) and a motion s (6,)."""
+    """out = I s for a spatial inertia C (a :data:`SPATIAL_INERTIA` record) and a motion s (6,)."""
     f0, f1, f2, f3, f4, f5 = inertia_times_motion(
-        C[0], C[1], C[2], C[3], C[4], C[5], C[6], C[8], C[9], C[12],
+        C[_M], C[_H], C[_H + 1], C[_H + 2],
+        C[_IO], C[_IO + 1], C[_IO + 2], C[_IO + 4], C[_IO + 5], C[_IO + 8],
         s[0], s[1], s[2], s[3], s[4], s[5],
     )  # fmt: skip
     out[0] = f0
@@ -183,19 +200,19 @@ def composite_inertias(frames, mass, com, inertia, comp):
         hy += my
         hz += mz
         C = comp[i]
-        C[0] = m_acc
-        C[1] = hx
-        C[2] = hy
-        C[3] = hz
-        C[4] = i00
-        C[5] = i01
-        C[6] = i02
-        C[7] = i01
-        C[8] = i11
-        C[9] = i12
-        C[10] = i02
-        C[11] = i12
-        C[12] = i22
+        C[_M] = m_acc
+        C[_H] = hx
+        C[_H + 1] = hy
+        C[_H + 2] = hz
+        C[_IO] = i00
+        C[_IO + 1] = i01
+        C[_IO + 2] = i02
+        C[_IO + 3] = i01
+        C[_IO + 4] = i11
+        C[_IO + 5] = i12
+        C[_IO + 6] = i02
+        C[_IO + 7] = i12
+        C[_IO + 8] = i22
 
 
 @_jit
@@ -221,10 +238,10 @@ def gravity_torque(S, comp, gravity, g):  # type: ignore[no-untyped-def]
     gz = gravity[2]
     for i in range(n):
         C = comp[i]
-        m = C[0]
-        hx = C[1]
-        hy = C[2]
-        hz = C[3]
+        m = C[_M]
+        hx = C[_H]
+        hy = C[_H + 1]
+        hz = C[_H + 2]
         nx = hy * gz - hz * gy
         ny = hz * gx - hx * gz
         nz = hx * gy - hy * gx
@@ -381,10 +398,10 @@ def contract_mass_derivative(S, comp, Fc, W, grad):  # type: ignore[no-untyped-d
 @_jit
 def work_arrays(n, m):
     """The work arrays of the w_d kernels for n joints and m task rows, as one tuple:
-    frames (n+1, 4, 4), J (6, n), S (n, 6), comp (n, 13), Fc (n, 6), M, L, Minv (n, n),
+    frames (n+1, 4, 4), J (6, n), S (n, 6), comp (n, INERTIA_WIDTH), Fc (n, 6), M, L, Minv (n, n),
     B, A (6, n), G, Lg (m, m), X (m, n), Y, Z (6, n), W (n, n)."""
     return (
-        np.empty((n + 1, 4, 4)), np.empty((6, n)), np.empty((n, 6)), np.empty((n, 13)),
+        np.empty((n + 1, 4, 4)), np.empty((6, n)), np.empty((n, 6)), np.empty((n, INERTIA_WIDTH)),
         np.empty((n, 6)), np.empty((n, n)), np.zeros((n, n)), np.empty((n, n)),
         np.empty((6, n)), np.empty((6, n)), np.empty((m, m)), np.zeros((m, m)),
         np.empty((m, n)), np.empty((6, n)), np.empty((6, n)), np.empty((n, n)),

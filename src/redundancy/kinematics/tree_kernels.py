@@ -27,8 +27,21 @@ import numba as nb
 import numpy as np
 
 from . import kernels as KK
+from .layout import Layout
 
 PRISMATIC = 1
+
+#: a body's, then its subtree's, spatial inertia about the world origin, a row of
+#: :func:`tree_mass_matrix_gravity`'s composites: mass m [kg], first moment h = m c
+#: [kg m] and the upper triangle of the rotational inertia I_o [kg m^2] (xx, xy, xz, yy,
+#: yz, zz); the kernel reads it by these fields, never by a spelled number
+TREE_INERTIA = Layout.of("tree spatial inertia", np.float64, {"m": (), "h": (3,), "I_o": (6,)})
+#: entries of a TREE_INERTIA record
+TREE_INERTIA_WIDTH = TREE_INERTIA.size(0, 0)
+# the record's fields as compile-time constants: entry k of field F is F + k
+_TI_M = TREE_INERTIA["m"].index()
+_TI_H = TREE_INERTIA["h"].offset(0, 0)
+_TI_I = TREE_INERTIA["I_o"].offset(0, 0)
 
 _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
@@ -281,7 +294,7 @@ def tree_mass_matrix_gravity(poses, parent, types, axes, mass, com, inertia, gra
     for i in range(n):
         for j in range(n):
             M[i, j] = 0.0  # joints on different branches stay 0
-    C = np.zeros((n, 10))  # m, h (3), I_o upper triangle (00, 01, 02, 11, 12, 22)
+    C = np.zeros((n, TREE_INERTIA_WIDTH))  # a TREE_INERTIA record per joint
     S = np.empty((n, 6))
     for i in range(n):
         F = poses[i]
@@ -323,29 +336,29 @@ def tree_mass_matrix_gravity(poses, parent, types, axes, mass, com, inertia, gra
             for c in range(3):
                 W[r, c] = RI[r, 0] * F[c, 0] + RI[r, 1] * F[c, 1] + RI[r, 2] * F[c, 2]
         cc = cx * cx + cy * cy + cz * cz
-        C[i, 0] = mi
-        C[i, 1] = mi * cx
-        C[i, 2] = mi * cy
-        C[i, 3] = mi * cz
-        C[i, 4] = W[0, 0] + mi * (cc - cx * cx)
-        C[i, 5] = W[0, 1] - mi * cx * cy
-        C[i, 6] = W[0, 2] - mi * cx * cz
-        C[i, 7] = W[1, 1] + mi * (cc - cy * cy)
-        C[i, 8] = W[1, 2] - mi * cy * cz
-        C[i, 9] = W[2, 2] + mi * (cc - cz * cz)
+        C[i, _TI_M] = mi
+        C[i, _TI_H] = mi * cx
+        C[i, _TI_H + 1] = mi * cy
+        C[i, _TI_H + 2] = mi * cz
+        C[i, _TI_I] = W[0, 0] + mi * (cc - cx * cx)
+        C[i, _TI_I + 1] = W[0, 1] - mi * cx * cy
+        C[i, _TI_I + 2] = W[0, 2] - mi * cx * cz
+        C[i, _TI_I + 3] = W[1, 1] + mi * (cc - cy * cy)
+        C[i, _TI_I + 4] = W[1, 2] - mi * cy * cz
+        C[i, _TI_I + 5] = W[2, 2] + mi * (cc - cz * cz)
     for i in range(n - 1, -1, -1):
         p = parent[i]
         if p >= 0:
-            for c in range(10):
+            for c in range(TREE_INERTIA_WIDTH):
                 C[p, c] += C[i, c]
     gx = gravity[0]
     gy = gravity[1]
     gz = gravity[2]
     for i in range(n):
-        m_ = C[i, 0]
-        hx = C[i, 1]
-        hy = C[i, 2]
-        hz = C[i, 3]
+        m_ = C[i, _TI_M]
+        hx = C[i, _TI_H]
+        hy = C[i, _TI_H + 1]
+        hz = C[i, _TI_H + 2]
         wx = S[i, 0]
         wy = S[i, 1]
         wz = S[i, 2]
@@ -353,9 +366,15 @@ def tree_mass_matrix_gravity(poses, parent, types, axes, mass, com, inertia, gra
         vy = S[i, 4]
         vz = S[i, 5]
         # F = I (w, v) = (I_o w + h x v, m v - h x w)
-        f0 = C[i, 4] * wx + C[i, 5] * wy + C[i, 6] * wz + (hy * vz - hz * vy)
-        f1 = C[i, 5] * wx + C[i, 7] * wy + C[i, 8] * wz + (hz * vx - hx * vz)
-        f2 = C[i, 6] * wx + C[i, 8] * wy + C[i, 9] * wz + (hx * vy - hy * vx)
+        i00 = C[i, _TI_I]
+        i01 = C[i, _TI_I + 1]
+        i02 = C[i, _TI_I + 2]
+        i11 = C[i, _TI_I + 3]
+        i12 = C[i, _TI_I + 4]
+        i22 = C[i, _TI_I + 5]
+        f0 = i00 * wx + i01 * wy + i02 * wz + (hy * vz - hz * vy)
+        f1 = i01 * wx + i11 * wy + i12 * wz + (hz * vx - hx * vz)
+        f2 = i02 * wx + i12 * wy + i22 * wz + (hx * vy - hy * vx)
         f3 = m_ * vx - (hy * wz - hz * wy)
         f4 = m_ * vy - (hz * wx - hx * wz)
         f5 = m_ * vz - (hx * wy - hy * wx)
