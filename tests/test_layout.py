@@ -15,13 +15,18 @@ import numpy as np
 import pytest
 
 import redundancy as rd
+from redundancy.control import buffers as CB
 from redundancy.control import kernels as CK
 from redundancy.errors import InputError
 from redundancy.kinematics import kernels as K
 from redundancy.kinematics import layout as LY
 
+#: every packed buffer of the laws: the chain's (kinematics.layout), then the control
+#: layouts (control.buffers)
+LAYOUTS = (LY.CHAIN_FLOATS, LY.CHAIN_INTS, LY.W_SCRATCH, *CB.LAYOUTS)
 
-@pytest.mark.parametrize("layout", LY.LAYOUTS, ids=lambda x: x.name)
+
+@pytest.mark.parametrize("layout", LAYOUTS, ids=lambda x: x.name)
 @pytest.mark.parametrize(("n", "m"), [(1, 1), (3, 2), (7, 6), (50, 6)])
 def test_fields_tile_the_buffer(layout: LY.Layout, n: int, m: int) -> None:
     """Fields follow one another without gap or overlap, and end at the buffer's size."""
@@ -36,9 +41,9 @@ def test_fields_tile_the_buffer(layout: LY.Layout, n: int, m: int) -> None:
 
 def test_extended_layouts_begin_with_their_base() -> None:
     for base, ext in (
-        (LY.CHAIN_FLOATS, LY.PLAN_FLOATS),
-        (LY.CHAIN_INTS, LY.PLAN_INTS),
-        (LY.W_SCRATCH, LY.STEP_SCRATCH),
+        (LY.CHAIN_FLOATS, CB.PLAN_FLOATS),
+        (LY.CHAIN_INTS, CB.PLAN_INTS),
+        (LY.W_SCRATCH, CB.STEP_SCRATCH),
     ):
         assert ext.fields[: len(base.fields)] == base.fields
 
@@ -60,11 +65,11 @@ def test_pack_checks_names_and_shapes() -> None:
         LY.CHAIN_FLOATS["axes"].index(2, 1)
 
 
-_F_AXES = LY.PLAN_FLOATS["axes"].key
-_F_PARENTS = LY.PLAN_FLOATS["parents"].key
-_F_K1 = LY.PLAN_FLOATS["k1"].key
-_F_XI_EXTRA = LY.PLAN_FLOATS["xi_extra"].key
-_F_X = LY.STEP_SCRATCH["X"].key
+_F_AXES = CB.PLAN_FLOATS["axes"].key
+_F_PARENTS = CB.PLAN_FLOATS["parents"].key
+_F_K1 = CB.PLAN_FLOATS["k1"].key
+_F_XI_EXTRA = CB.PLAN_FLOATS["xi_extra"].key
+_F_X = CB.STEP_SCRATCH["X"].key
 
 
 @nb.njit(cache=False)
@@ -83,15 +88,15 @@ def _carved(fb, sc, n, m):  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize(("n", "m"), [(3, 2), (7, 6)])
 def test_compiled_views_are_the_python_views(n: int, m: int) -> None:
     rng = np.random.default_rng(n)
-    fb = rng.standard_normal(LY.PLAN_FLOATS.size(n, m))
-    sc = np.zeros(LY.STEP_SCRATCH.size(n, m))
+    fb = rng.standard_normal(CB.PLAN_FLOATS.size(n, m))
+    sc = np.zeros(CB.STEP_SCRATCH.size(n, m))
     parents, axes, xi_extra, k1 = _carved(fb, sc, n, m)
-    py = LY.PLAN_FLOATS.views(fb, n, m)
+    py = CB.PLAN_FLOATS.views(fb, n, m)
     np.testing.assert_array_equal(parents, py["parents"])
     np.testing.assert_array_equal(axes, py["axes"])
     np.testing.assert_array_equal(xi_extra, py["xi_extra"])
-    assert k1 == py["k1"][0] == fb[LY.PLAN_FLOATS["k1"].index(n, m)]
-    assert LY.STEP_SCRATCH.view(sc, "X", n, m)[m - 1, n - 1] == -1.0
+    assert k1 == py["k1"][0] == fb[CB.PLAN_FLOATS["k1"].index(n, m)]
+    assert CB.STEP_SCRATCH.view(sc, "X", n, m)[m - 1, n - 1] == -1.0
     assert np.count_nonzero(sc) == 1
 
 
@@ -104,7 +109,7 @@ def test_pack_plan_puts_each_value_in_its_field() -> None:
         c.parents, c.axes, c.types, c.rows, np.arange(6.0), vals["h2"], vals["q_r"],
         vals["mid"], vals["inv_range2"], 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5,
     )  # fmt: skip
-    f = LY.PLAN_FLOATS.views(fb, n, m)
+    f = CB.PLAN_FLOATS.views(fb, n, m)
     np.testing.assert_array_equal(f["parents"], c.parents)
     np.testing.assert_array_equal(f["axes"], c.axes)
     np.testing.assert_array_equal(f["h1"], np.arange(6.0))
@@ -112,11 +117,11 @@ def test_pack_plan_puts_each_value_in_its_field() -> None:
         np.testing.assert_array_equal(f[k], v)
     for i, k in enumerate(("k1", "c_w", "c_l", "rate_cap", "damp_eps", "damp_lmax2", "c_b")):
         assert f[k][0] == 1.5 + i
-    i = LY.PLAN_INTS.views(ib, n, m)
-    assert (i["n"][0], i["m"][0]) == (n, m)
-    np.testing.assert_array_equal(i["types"], c.types)
-    np.testing.assert_array_equal(i["rows"], c.rows)
-    assert sc.shape == (LY.STEP_SCRATCH.size(n, m),)
+    iv = CB.PLAN_INTS.views(ib, n, m)
+    assert (iv["n"][0], iv["m"][0]) == (n, m)
+    np.testing.assert_array_equal(iv["types"], c.types)
+    np.testing.assert_array_equal(iv["rows"], c.rows)
+    assert sc.shape == (CB.STEP_SCRATCH.size(n, m),)
     assert fb[CK.xi_extra_slice(n)].shape == (n,)
     assert sc[CK.info_slice(n, m)].shape == (CK.INFO_SIZE,)
 
@@ -237,15 +242,15 @@ def test_view_helpers_called_from_python_hold_their_buffers() -> None:
     import gc
 
     n, m = 7, 6
-    fb = np.arange(float(LY.PLAN_FLOATS.size(n, m)))
-    ib = LY.PLAN_INTS.pack(n, m, n=n, m=m, types=np.zeros(n, np.int64), rows=np.arange(m))
-    sc = np.arange(float(LY.STEP_SCRATCH.size(n, m)))
+    fb = np.arange(float(CB.PLAN_FLOATS.size(n, m)))
+    ib = CB.PLAN_INTS.pack(n, m, n=n, m=m, types=np.zeros(n, np.int64), rows=np.arange(m))
+    sc = np.arange(float(CB.STEP_SCRATCH.size(n, m)))
     views = [*K.chain_views(fb, ib)[2:], *K.w_scratch(sc, n, m), *CK.unpack_scratch(sc, n, m)]
     assert K.chain_views(fb, ib)[:2] == (n, m)
     expected = [v.copy() for v in views]
     del fb, ib, sc
     gc.collect()
-    junk = [np.full(LY.STEP_SCRATCH.size(n, m), -1.0) for _ in range(50)]  # reuse freed memory
+    junk = [np.full(CB.STEP_SCRATCH.size(n, m), -1.0) for _ in range(50)]  # reuse freed memory
     for v, e in zip(views, expected, strict=True):
         assert v.base is not None
         np.testing.assert_array_equal(v, e)
@@ -258,9 +263,9 @@ def test_the_state_buffer_holds_the_plan_buffers() -> None:
     plan = law.plan
     assert plan is not None
     n, m = robot.n, robot.m
-    st = np.zeros(LY.STEP_STATE.size(n, m))
+    st = np.zeros(CB.STEP_STATE.size(n, m))
     fb, sc, qdot = CK.state_views(st, n, m)
-    assert fb.size == LY.PLAN_FLOATS.size(n, m) and sc.size == LY.STEP_SCRATCH.size(n, m)
+    assert fb.size == CB.PLAN_FLOATS.size(n, m) and sc.size == CB.STEP_SCRATCH.size(n, m)
     fb[:] = plan.floats
     q = np.linspace(-0.5, 0.5, n)
     pose, v = rd.tool_pose(robot, q), np.full(6, 0.01)

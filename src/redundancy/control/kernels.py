@@ -33,7 +33,7 @@ from .buffers import INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, STEP_STATE
 
 _jit = nb.njit(cache=True, nogil=True)
 
-# indices into the float64 ``info`` vector the step fills (see layout.INFO)
+# indices into the float64 ``info`` vector the step fills (see control.buffers.INFO)
 INFO_W = INFO["w"].index()  # manipulability w of the task Jacobian
 INFO_P = INFO["p"].index()  # value of the built-in criteria
 INFO_K1 = INFO["k1"].index()  # k1 actually used (after the rate limit)

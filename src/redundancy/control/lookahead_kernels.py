@@ -14,11 +14,14 @@ import numba as nb
 import numpy as np
 
 from ..kinematics import kernels as K
+from ..kinematics.layout import carve
 from . import kernels as CK
+from .buffers import STEP_SCRATCH
 from .qp_kernels import box_qp
 from .reach_kernels import servo_command
 
 _jit = nb.njit(cache=True, nogil=True)
+_INFO = STEP_SCRATCH["info"].key  # what each step reports (control.buffers.INFO)
 
 
 @_jit
@@ -85,7 +88,7 @@ def path_w(q0, qg, Tg, fb, ib, sc, points, rate):  # type: ignore[no-untyped-def
     tmp = np.empty(n)
     nu = np.zeros(6)
     q = np.empty(n)
-    info = CK.unpack_scratch(sc, n, m)[11]
+    info = carve(sc, _INFO, n, m)
     total = 0.0
     for k in range(points):
         t = k / (points - 1) if points > 1 else 1.0

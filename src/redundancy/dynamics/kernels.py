@@ -275,7 +275,7 @@ def batch_gravity(Q, parents, axes, types, mass, com, inertia, gravity, g_out, n
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
     for t in nb.prange(nthreads):
-        frames, _, S, comp = work_arrays(n, 1)[:4]
+        frames, _, S, comp, _, _, _, _, _, _, _, _, _, _, _, _ = work_arrays(n, 1)
         for k in range(t * chunk, min(N, (t + 1) * chunk)):
             bodies_in_world(Q[k], parents, axes, types, mass, com, inertia, frames, S, comp)
             gravity_torque(S, comp, gravity, g_out[k])
@@ -412,7 +412,7 @@ def work_arrays(n, m):
 def acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
     """J, M(q), M^-1, B = J M^-1 and A = B diag(scale) into ``work``; False when M(q) is
     singular (:func:`mass_cholesky`: a joint that moves no mass), and then nothing else is valid."""
-    frames, J, S, comp, Fc, M, L, Minv, B, A = work[:10]
+    frames, J, S, comp, Fc, M, L, Minv, B, A, _, _, _, _, _, _ = work
     bodies_in_world(q, parents, axes, types, mass, com, inertia, frames, S, comp)
     KK.jacobian(frames, axes, types, J)
     crba(S, comp, Fc, M)
@@ -464,7 +464,8 @@ def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inerti
     """w_d alone (NaN when M(q) is singular)."""
     if not acceleration_map(q, parents, axes, types, mass, com, inertia, scale, work):
         return math.nan
-    return KK.manipulability_only(work[9], rows, work[10], work[11])
+    _, _, _, _, _, _, _, _, _, A, G, Lg, _, _, _, _ = work
+    return KK.manipulability_only(A, rows, G, Lg)
 
 
 @nb.njit(cache=True, parallel=True)

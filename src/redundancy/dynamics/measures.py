@@ -94,7 +94,7 @@ class _Work:
 
     def __init__(self, n: int, m: int) -> None:
         self.arrays = DK.work_arrays(n, m)
-        self.frames, _, self.S, self.comp, self.Fc, self.M = self.arrays[:6]
+        self.frames, _, self.S, self.comp, self.Fc, self.M, *_ = self.arrays
         self.g = np.empty(n)
 
 

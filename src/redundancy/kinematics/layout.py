@@ -13,7 +13,15 @@ with shapes written in the chain's size ``n`` (joints) and the task's size
   (a borrowed view, valid during the kernel's call: see :mod:`.views`);
 * the Python side's views and packers (``Layout.view``, ``Layout.pack``).
 
-Nobody outside this module spells an offset. Layouts that begin with another
+Nobody outside a layout declaration spells an offset. The declarations: this
+module (the chain's buffers), :mod:`redundancy.control.buffers` (the laws' buffers and
+gains), :mod:`redundancy.tasks.layout` (the IK step's), :mod:`redundancy.physics.kernels`
+(the plant's), :mod:`redundancy.dynamics.kernels` (the spatial-inertia record),
+:mod:`redundancy.dynamics.blocked` (the batch M(q) kernel's packed rows and work rows),
+:mod:`redundancy.kinematics.tree_kernels` (the tree CRBA's composite) and
+:mod:`redundancy.geometry.kernels` (the capsule row); each kernel reads the constants
+its declaration generates (``tests/test_layout_records.py`` scans the kernels for a
+spelled number). Layouts that begin with another
 one (the control step's scratch begins with the w scratch, the control plan's
 buffers with the chain's) are declared with :meth:`Layout.extend`, so a
 kernel that takes the shorter layout accepts the longer buffer.
@@ -405,8 +413,9 @@ W_SCRATCH = Layout.of(
 )
 
 # The control layouts (the plan's floats and ints, the step's scratch and state, the laws'
-# vectors) are declared in redundancy.control.buffers, with the laws. They are still read
-# here by name (a lazy forward: redundancy.control imports this module).
+# vectors and gains) are declared in redundancy.control.buffers, with the laws, and read
+# from there. Their old names here are kept as a lazy forward to those same objects (public
+# names are contracts; redundancy.control imports this module, so the forward is lazy).
 _CONTROL_LAYOUTS = (
     "INFO", "PLAN_FLOATS", "PLAN_INTS", "STEP_SCRATCH", "STEP_STATE", "LAW", "BOX_QP_LAW",
     "POSTURE_QP_LAW",
