@@ -250,3 +250,50 @@ def test_control_layouts_are_declared_in_control() -> None:
         assert getattr(LY, name) is layout
         assert name not in inspect.getsource(LY).split("_CONTROL_LAYOUTS")[0]
     assert CB.BOX_QP_LAW.names[1 : 1 + len(CB.BOX_QP_GAINS)] == CB.BOX_QP_GAINS
+
+
+# -- the pure-Python path ---------------------------------------------------
+
+_SCRIPT = """
+import json
+import numpy as np
+import redundancy as rd
+from redundancy.dynamics import dynamic_manipulability_and_gradient, gravity_torque, mass_matrix
+from redundancy.dynamics.tree import tree_mass_matrix_and_gravity
+from redundancy.models import example_urdf, load_urdf
+
+panda = rd.get_model("panda")
+Q = np.random.default_rng(0).uniform(panda.lower, panda.upper, size=(20, 7))
+w, g = dynamic_manipulability_and_gradient(panda, Q[0])
+tree = load_urdf(example_urdf("panda_description/urdf/panda.urdf"), collision=False)
+Mt, gt = tree_mass_matrix_and_gravity(tree, Q[1])
+out = {"batch": mass_matrix(panda, Q, threads=1).ravel().tolist(),
+       "single": mass_matrix(panda, Q[0]).ravel().tolist(),
+       "gravity": gravity_torque(panda, Q[0]).tolist(), "w_d": [float(w), *g.tolist()],
+       "tree": [*Mt.ravel().tolist(), *gt.tolist()]}
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_pure_python_path_reads_the_records_alike() -> None:
+    """With NUMBA_DISABLE_JIT=1 the record kernels (blocked M(q), the spatial-inertia
+    record, the tree composite) run as plain Python and give the compiled numbers."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    results = []
+    for jit_off in ("1", "0"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=jit_off)
+        proc = subprocess.run([sys.executable, "-c", _SCRIPT], env=env, capture_output=True,
+                              text=True, timeout=600)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    plain, compiled = results
+    assert plain.keys() == compiled.keys()
+    for key in plain:  # equal to rounding: the compiled kernels reassociate sums (fastmath)
+        scale = np.max(np.abs(compiled[key]))  # an entry near 0 is rounding of the others
+        np.testing.assert_allclose(plain[key], compiled[key], rtol=1e-10, atol=1e-13 * scale,
+                                   err_msg=key)  # fmt: skip
