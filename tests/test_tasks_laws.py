@@ -14,13 +14,19 @@ import numpy as np
 import pytest
 
 import redundancy as rd
+from redundancy.control import qp_kernels as QK
 from redundancy.control.criteria import Clearance, JointLimits, Manipulability, ReferencePosture
 from redundancy.errors import InputError, NumericalError
 from redundancy.geometry import Obstacle, Sphere
 from redundancy.tasks import (
     CriterionTask,
+    DampingTask,
     FrameTrackTask,
+    JointPositionLimit,
     KinematicState,
+    ManipulabilityTask,
+    VelocityLimit,
+    build_qp,
     solve_hierarchy,
     solve_ik,
 )
@@ -145,3 +151,40 @@ def test_criterion_task_refuses() -> None:
 
     with pytest.raises(NumericalError, match="not 3 finite"):
         CriterionTask(Broken(), 1.0).rates(KinematicState(robot, np.full(3, 0.5)))
+
+
+def test_qp_manipulability_is_a_composition_of_tasks_and_limits() -> None:
+    """qp-manipulability's QP is one solve of the tool's FrameTrackTask (weight
+    beta = 5 / sum|e|, e the servo error, feedback H1 as the gain H1 dt), a
+    ManipulabilityTask (k_w = 5), a DampingTask (0.01), the joint dampers
+    (JointPositionLimit: 0.7 rad, 0.01 rad, 2 rad/s) and the VelocityLimit: the same H,
+    c and bounds to 1e-12 (relative), and the same joint rates to 1e-8, at seeded random
+    postures of the Panda with a position error and a random desired velocity."""
+    robot = rd.get_model("panda")
+    h1 = 3.0
+    law = rd.make_controller("qp-manipulability", robot, feedback=h1)
+    rng = np.random.default_rng(21)
+    rows = np.arange(6)
+    for _ in range(6):
+        q = rng.uniform(robot.lower + 0.05, robot.upper - 0.05)
+        T = rd.tool_pose(robot, q).copy()
+        T[:3, 3] += rng.uniform(-0.03, 0.03, 3)  # the rotation errors are zero
+        v = rng.uniform(-0.1, 0.1, 6)
+        err = QK.pose_error_sum(rd.forward_kinematics(robot, q), T, rows, np.empty(6))
+        beta = 5.0 / max(float(err), 1e-6)
+        tasks = [
+            FrameTrackTask("tool", T, v, mask=robot.task, gain=h1 * DT, weight=beta),
+            ManipulabilityTask("tool", weight=5.0),
+            DampingTask(0.01),
+        ]
+        limits = [JointPositionLimit(robot), VelocityLimit(robot)]
+        state = KinematicState(robot, q, ["tool"])
+        ours = build_qp(state, tasks, limits, DT)
+        theirs = law.problem(q, T, v)
+        for a, b in ((ours.H, theirs.P), (ours.c, theirs.c)):
+            assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+        np.testing.assert_allclose(ours.lb, theirs.lb, atol=1e-14)
+        np.testing.assert_allclose(ours.ub, theirs.ub, atol=1e-14)
+        x = solve_ik(robot, state, tasks, limits, dt=DT)
+        ref = law.velocity(q, rd.Reference(T, v))
+        assert np.abs(x - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max())
