@@ -97,7 +97,8 @@ def test_spatial_inertia_record_holds_the_composite(panda: rd.Robot) -> None:
     assert DK.SPATIAL_INERTIA.size(0, 0) == DK.INERTIA_WIDTH
     frames, _, S, comp, *_ = DK.work_arrays(n, c.m)
     assert comp.shape == (n, DK.INERTIA_WIDTH)
-    assert PK.PLANT_WORK["comp"].shape_at(n, 0) == (n, DK.INERTIA_WIDTH)
+    # (the MuJoCo plant's Newton-Euler pass keeps no composite record: issue 24)
+    assert "comp" not in PK.PLANT_WORK.names
     q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
     DK.bodies_in_world(q, c.parents, c.axes, c.types, inertia.mass, inertia.com,
                        inertia.inertia, frames, S, comp)  # fmt: skip

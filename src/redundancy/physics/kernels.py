@@ -163,7 +163,7 @@ def _newton_euler(q, v, buf, nj):  # type: ignore[no-untyped-def]
     axes = carve(buf, AXES, nj, 0)
     frames = carve(buf, FRAMES, nj, 0)
     S = carve(buf, S_, nj, 0)
-    fb = carve(buf, FB, nj, 0)
+    force = carve(buf, FB, nj, 0)
     acc = carve(buf, ACC, nj, 0)
     mass = carve(buf, MASS, nj, 0)
     com = carve(buf, COM, nj, 0)
@@ -229,23 +229,23 @@ def _newton_euler(q, v, buf, nj):  # type: ignore[no-untyped-def]
             f3 += wy * g2 - wz * g1
             f4 += wz * g0 - wx * g2
             f5 += wx * g1 - wy * g0
-        fb[i, 0] = f0
-        fb[i, 1] = f1
-        fb[i, 2] = f2
-        fb[i, 3] = f3
-        fb[i, 4] = f4
-        fb[i, 5] = f5
+        force[i, 0] = f0
+        force[i, 1] = f1
+        force[i, 2] = f2
+        force[i, 3] = f3
+        force[i, 4] = f4
+        force[i, 5] = f5
     effort = carve(buf, EFFORT, nj, 0)
     tau = carve(buf, TAU, nj, 0)
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     ratio = 0.0
     for i in range(nj - 1, -1, -1):
-        t0 += fb[i, 0]
-        t1 += fb[i, 1]
-        t2 += fb[i, 2]
-        t3 += fb[i, 3]
-        t4 += fb[i, 4]
-        t5 += fb[i, 5]
+        t0 += force[i, 0]
+        t1 += force[i, 1]
+        t2 += force[i, 2]
+        t3 += force[i, 3]
+        t4 += force[i, 4]
+        t5 += force[i, 5]
         s = S[i, 0] * t0 + S[i, 1] * t1 + S[i, 2] * t2 + S[i, 3] * t3 + S[i, 4] * t4 + S[i, 5] * t5
         lim = effort[i]
         if np.isfinite(lim):
