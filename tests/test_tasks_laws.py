@@ -188,3 +188,53 @@ def test_qp_manipulability_is_a_composition_of_tasks_and_limits() -> None:
         x = solve_ik(robot, state, tasks, limits, dt=DT)
         ref = law.velocity(q, rd.Reference(T, v))
         assert np.abs(x - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max())
+
+
+def _registry_options(name: str, robot: rd.Robot) -> dict[str, object]:
+    if name == "clearance":
+        return {"obstacles": [Obstacle("ball", Sphere([0.5, 0.5, 0.0], 0.1))], "influence": 1.5}
+    if name == "reference-posture":
+        return {"q_ref": np.full(robot.n, 0.4), "h2": 0.3}
+    return {}
+
+
+COMPOSED = [n for n, s in rd.control.LAWS.items() if s.compose is not None]
+
+
+def test_the_registry_names_its_compositions() -> None:
+    """Every law of (5.3), (4.8) and (6.3), their published aliases and qp-manipulability
+    are written as tasks; a law that is not says which are."""
+    assert {"pseudoinverse", "rrmc", "manipulability", "park", "reference-posture",
+            "joint-limits", "clearance", "qp-manipulability"} <= set(COMPOSED)  # fmt: skip
+    robot = rd.get_model("panda")
+    with pytest.raises(InputError, match="is not written as tasks; the laws that are: pseudo"):
+        rd.control.compose("mmc", robot)
+    with pytest.raises(InputError, match="known controllers"):
+        rd.control.compose("nope", robot)
+    with pytest.raises(InputError, match="without damping"):
+        rd.control.compose("park-dls", robot)  # its preset damping has no task form
+
+
+@pytest.mark.parametrize("name", COMPOSED)
+@pytest.mark.parametrize("feedback", [None, 3.0])
+def test_each_registry_composition_steps_as_its_law(name: str, feedback: float | None) -> None:
+    """The registry's law and its composition of tasks give the same joint rates at
+    seeded random postures of a planar arm and of the Panda (1e-9 on the null-space laws,
+    1e-8 on the QP), with and without the feedback (6.4)."""
+    models = ["yoshikawa-fig3"] if name == "clearance" else ["yoshikawa-fig2", "panda"]
+    rng = np.random.default_rng(7)
+    for model in models:
+        robot = rd.get_model(model)
+        opts = _registry_options(name, robot)
+        try:
+            comp = rd.control.compose(name, robot, feedback=feedback, **opts)  # type: ignore[arg-type]
+        except InputError as exc:
+            assert "without damping" in str(exc)  # an alias with preset damping
+            continue
+        law = rd.make_controller(name, robot, feedback=feedback, **opts)  # type: ignore[arg-type]
+        tol = 1e-8 if comp.method == "weighted" else 1e-9
+        for q in _postures(robot, seed=5, count=4):
+            T, v = _reference(robot, q, rng, offset=True)
+            ref = law.velocity(q, rd.Reference(T, v))
+            ours = comp.step(q, T, v, dt=DT)
+            assert np.abs(ours - ref).max() <= tol * max(1.0, np.abs(ref).max()), (model, q)

@@ -6,6 +6,7 @@ all; :func:`reach` servos a tool to a goal under any of them.
 """
 
 from .base import ControlInfo, Controller, Damping, RateLimit, Reference
+from .compositions import Composition
 from .criteria import (
     Clearance,
     Combined,
@@ -23,7 +24,7 @@ from .priority import PriorityStack, TaskLevel
 from .projection import null_space_projector, pseudo_inverse
 from .qp import QPLaw, QPParameters
 from .reach import ReachResult, ReachSettings, goal_pose, reach
-from .registry import CONTROLLERS, LAWS, LawOptions, LawSpec, make_controller
+from .registry import CONTROLLERS, LAWS, LawOptions, LawSpec, compose, make_controller
 from .task_priority import JointSubset, LinkPoint, SecondaryTask, TaskPriority
 
 __all__ = [
@@ -32,6 +33,7 @@ __all__ = [
     "Clearance",
     "Combined",
     "CompiledPlan",
+    "Composition",
     "ControlInfo",
     "Controller",
     "Criterion",
@@ -58,6 +60,7 @@ __all__ = [
     "SecondaryTask",
     "TaskLevel",
     "TaskPriority",
+    "compose",
     "goal_pose",
     "make_controller",
     "null_space_projector",

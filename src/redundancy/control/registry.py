@@ -24,6 +24,7 @@ import numpy.typing as npt
 from ..errors import InputError
 from ..robot import Robot
 from .base import Controller, Damping, RateLimit
+from .compositions import Composition, null_space_composition, qp_composition
 from .criteria import (
     Clearance,
     Criterion,
@@ -43,6 +44,7 @@ __all__ = [
     "LAWS",
     "LawOptions",
     "LawSpec",
+    "compose",
     "law_names",
     "make_controller",
     "register",
@@ -117,6 +119,9 @@ class LawSpec:
         alias_of: for an alias, the name of the entry it presets.
         options: the tuning options of :data:`TUNING` the law reads (None: all of them);
             the situation's ``q_ref``, ``h2`` and ``obstacles`` may always be given.
+        compose: (robot, options) -> the law written as tasks and limits
+            (:class:`~redundancy.control.compositions.Composition`), or None for a law
+            not written so (yet).
     """
 
     name: str
@@ -126,6 +131,7 @@ class LawSpec:
     presets: Mapping[str, Any] = field(default_factory=dict)
     alias_of: str | None = None
     options: frozenset[str] | None = None
+    compose: Callable[[Robot, LawOptions], Composition] | None = None
 
     def takes(self, option: str) -> bool:
         """Whether the law reads ``option`` (a :class:`LawOptions` field)."""
@@ -151,6 +157,21 @@ class LawSpec:
         ctrl.name = self.name
         return ctrl
 
+    def composition(self, robot: Robot, options: LawOptions | None = None) -> Composition:
+        """The law as tasks and limits, with the entry's presets as in :meth:`make`.
+
+        Raises:
+            InputError: the law has no composition, or not with these options.
+        """
+        if self.compose is None:
+            have = ", ".join(n for n, s in _LAWS.items() if s.compose is not None)
+            raise InputError(
+                f"law {self.name!r} is not written as tasks; the laws that are: {have}"
+            )
+        opts = options if options is not None else LawOptions()
+        unset = {k: v for k, v in self.presets.items() if getattr(opts, k) is None}
+        return self.compose(robot, replace(opts, **unset))
+
 
 _LAWS: dict[str, LawSpec] = {}
 LAWS: Mapping[str, LawSpec] = MappingProxyType(_LAWS)
@@ -171,7 +192,8 @@ def alias(
     """Register ``name`` as ``target``'s builder with ``presets``."""
     spec = _LAWS[target]
     return register(LawSpec(name, description, spec.build, published,
-                            {**spec.presets, **presets}, alias_of=target, options=spec.options))  # fmt: skip
+                            {**spec.presets, **presets}, alias_of=target, options=spec.options,
+                            compose=spec.compose))  # fmt: skip
 
 
 def law_names() -> list[str]:
@@ -209,6 +231,34 @@ def make_controller(
     return _LAWS[key].make(robot, opts)
 
 
+def compose(
+    name: str,
+    robot: Robot,
+    *,
+    k1: float | None = None,
+    feedback: float | npt.ArrayLike | None = None,
+    q_ref: npt.ArrayLike | None = None,
+    h2: float | npt.ArrayLike = 1.0,
+    obstacles: Sequence[Any] = (),
+    influence: float = 0.2,
+    qp: QPParameters | None = None,
+) -> Composition:
+    """The registered law ``name`` written as tasks and limits, for ``robot`` (options as
+    :func:`make_controller`'s); ``compose(...).step(q, pose, velocity, dt)`` gives the
+    law's joint rates.
+
+    Raises:
+        InputError: unknown name (the message lists the known ones), or a law not written
+            as tasks (the message lists those that are), or options it cannot take.
+    """
+    key = name.strip().lower() if isinstance(name, str) else name
+    if key not in _LAWS:
+        raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(_LAWS)}")
+    opts = LawOptions(k1=k1, feedback=feedback, q_ref=q_ref, h2=h2, obstacles=tuple(obstacles),
+                      influence=influence, qp=qp)  # fmt: skip
+    return _LAWS[key].composition(robot, opts)
+
+
 # -- the laws ------------------------------------------------------------------
 
 
@@ -218,6 +268,36 @@ def _gradient(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
                                   feedback=o.feedback, damping=o.damping, rate_limit=o.rate_limit)  # fmt: skip
 
     return build
+
+
+def _no_damping(o: LawOptions, what: str) -> None:
+    if o.damping is not None or o.rate_limit is not None:
+        raise InputError(f"{what} is written as tasks without damping or a rate limit on k1 "
+                         "(solve_hierarchy's damping is another one)")  # fmt: skip
+
+
+TaskBuilder = Callable[[Robot, LawOptions], Composition]
+
+
+def _gradient_tasks(criterion: Callable[[Robot, LawOptions], Criterion]) -> TaskBuilder:
+    def build(robot: Robot, o: LawOptions) -> Composition:
+        _no_damping(o, "gradient projection")
+        return null_space_composition(robot, criterion(robot, o), 1.0 if o.k1 is None else o.k1,
+                                      o.feedback)  # type: ignore[arg-type]  # fmt: skip
+
+    return build
+
+
+def _pseudoinverse_tasks(robot: Robot, o: LawOptions) -> Composition:
+    _no_damping(o, "the pseudo-inverse law")
+    return null_space_composition(robot, None, feedback=o.feedback)  # type: ignore[arg-type]
+
+
+def _qp_tasks(robot: Robot, o: LawOptions) -> Composition:
+    if o.obstacles:
+        raise InputError("qp-manipulability is written as tasks without its obstacle rows "
+                         "(give no obstacles, or use make_controller)")  # fmt: skip
+    return qp_composition(robot, o.qp, o.feedback)  # type: ignore[arg-type]
 
 
 def _pseudoinverse(robot: Robot, o: LawOptions) -> Controller:
@@ -272,30 +352,35 @@ _GP = frozenset({"k1", "feedback", "damping", "rate_limit"})  # gradient project
 _QP = frozenset({"feedback", "qp", "clearance_mode"})  # the QP laws' options
 
 register(LawSpec("pseudoinverse", "q_dot = J+ r_dot* (5.3)", _pseudoinverse,
-                 options=frozenset({"feedback", "damping"})))  # fmt: skip
+                 options=frozenset({"feedback", "damping"}),
+                 compose=_pseudoinverse_tasks))  # fmt: skip
 register(LawSpec(
     "manipulability",
     "gradient projection (4.8) with p = w, the measure of manipulability (5.2)",
     _gradient(lambda r, o: Manipulability()),
     options=_GP,
+    compose=_gradient_tasks(lambda r, o: Manipulability()),
 ))  # fmt: skip
 register(LawSpec(
     "reference-posture",
     "gradient projection with p = -1/2 (q - q_r)' H2 (q - q_r) (6.1-6.3)",
     _gradient(_posture),
     options=_GP,
+    compose=_gradient_tasks(_posture),
 ))  # fmt: skip
 register(LawSpec(
     "joint-limits",
     "gradient projection with the distance from the joint limits (Liegeois 1977)",
     _gradient(lambda r, o: JointLimits()),
     options=_GP,
+    compose=_gradient_tasks(lambda r, o: JointLimits()),
 ))  # fmt: skip
 register(LawSpec(
     "clearance",
     "gradient projection with the clearance from obstacles (Maciejewski & Klein 1985)",
     _gradient(_clearance),
     options=_GP | {"influence", "clearance_mode"},
+    compose=_gradient_tasks(_clearance),
 ))  # fmt: skip
 register(LawSpec(
     "qp-manipulability",
@@ -303,6 +388,7 @@ register(LawSpec(
     "within 0.7 rad of a limit, velocity limits, obstacle clearance (control.qp)",
     _qp(lambda r, o: Manipulability()),
     options=_QP,
+    compose=_qp_tasks,
 ))  # fmt: skip
 register(LawSpec(
     "qp-joint-limits",
@@ -373,6 +459,7 @@ register(LawSpec(
     _gradient(lambda r, o: Manipulability() + 0.05 * JointLimits()),
     presets={"k1": 1.0 / LAMBDA_PARK},
     options=_GP,
+    compose=_gradient_tasks(lambda r, o: Manipulability() + 0.05 * JointLimits()),
 ))  # fmt: skip
 
 
