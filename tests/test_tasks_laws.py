@@ -205,10 +205,10 @@ def test_the_registry_names_its_compositions() -> None:
     """Every law of (5.3), (4.8) and (6.3), their published aliases and qp-manipulability
     are written as tasks; a law that is not says which are."""
     assert {"pseudoinverse", "rrmc", "manipulability", "park", "reference-posture",
-            "joint-limits", "clearance", "qp-manipulability"} <= set(COMPOSED)  # fmt: skip
+            "joint-limits", "clearance", "qp-manipulability", "mmc"} <= set(COMPOSED)  # fmt: skip
     robot = rd.get_model("panda")
     with pytest.raises(InputError, match="is not written as tasks; the laws that are: pseudo"):
-        rd.control.compose("mmc", robot)
+        rd.control.compose("qp-lookahead", robot)
     with pytest.raises(InputError, match="known controllers"):
         rd.control.compose("nope", robot)
     with pytest.raises(InputError, match="without damping"):
@@ -226,6 +226,8 @@ def test_each_registry_composition_steps_as_its_law(name: str, feedback: float |
     for model in models:
         robot = rd.get_model(model)
         opts = _registry_options(name, robot)
+        if name == "mmc" and feedback is not None:
+            continue  # mmc takes no options
         try:
             comp = rd.control.compose(name, robot, feedback=feedback, **opts)  # type: ignore[arg-type]
         except InputError as exc:

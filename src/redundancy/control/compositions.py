@@ -11,7 +11,11 @@ alone: at each step it sets the tool's frame task from the reference and solves
   ((5.3) without level 2; (6.3) with the taught posture);
 - for ``qp-manipulability``, one weighted QP of the tool's FrameTrackTask (weight
   beta0 / sum|e|, e the servo error), a ManipulabilityTask (k_w), a DampingTask, the
-  joint dampers (JointPositionLimit) and the VelocityLimit.
+  joint dampers (JointPositionLimit) and the VelocityLimit;
+- for ``mmc`` (Haviland & Corke 2020), one weighted QP of the tool's FrameTrackTask on
+  nu with the weight 1 / sum|e| (their slack delta = nu - J q_dot, whose cost
+  1/2 |delta|^2 / e is this task's), a ManipulabilityTask (weight 1), a DampingTask
+  (0.01) and their joint dampers (0.9 rad, 0.05 rad, gain 1 rad/s).
 
 :func:`~redundancy.control.registry.compose` builds the one a registry entry names;
 ``tests/test_tasks_laws.py`` holds every such entry's law equal to its composition (to
@@ -33,12 +37,13 @@ from ..errors import InputError
 from ..kinematics import forward_kinematics
 from ..robot import Robot
 from .criteria import Criterion, Manipulability
+from .mmc import ZERO_ERROR, MMCParameters
 from .qp import QPParameters
 
 if TYPE_CHECKING:
     from ..tasks import Limit, Task
 
-__all__ = ["Composition", "null_space_composition", "qp_composition"]
+__all__ = ["Composition", "mmc_composition", "null_space_composition", "qp_composition"]
 
 #: the two ways a composition is solved
 METHODS = ("nullspace", "weighted")
@@ -56,7 +61,9 @@ class Composition:
         k1: the null-space gain of (4.8).
         feedback: H1 of (6.4) [1/s] (None: no feedback; the frame task then holds the
             tool's own pose, so that only r_dot* counts, as in the law).
-        qp: the QP laws' gains (``method="weighted"``).
+        qp: the gains of the weighted QP (``method="weighted"``): the QP laws'
+            (:class:`~redundancy.control.qp.QPParameters`) or MMC's
+            (:class:`~redundancy.control.mmc.MMCParameters`).
         description: the composition in one line.
     """
 
@@ -65,7 +72,7 @@ class Composition:
     criterion: Criterion | None = None
     k1: float = 1.0
     feedback: float | None = None
-    qp: QPParameters | None = None
+    qp: QPParameters | MMCParameters | None = None
     description: str = ""
 
     def tasks(
@@ -102,9 +109,18 @@ class Composition:
             return levels, []
         from . import qp_kernels as QK
 
-        p = self.qp if self.qp is not None else QPParameters()
         rows = np.asarray(robot.task.rows, dtype=np.int64)
         err = float(QK.pose_error_sum(frames, T, rows, np.empty(6)))
+        if isinstance(self.qp, MMCParameters):
+            m = self.qp
+            if not err > ZERO_ERROR:  # their slack is 0 there: an equality, not a weight
+                raise InputError("mmc at zero servo error holds J q_dot = nu exactly; its "
+                                 "composition of weighted tasks needs an error > 0")  # fmt: skip
+            mmc: list[Task] = [FrameTrackTask(tip, target, v, mask=robot.task, gain=gain,
+                                              weight=1.0 / err),
+                               ManipulabilityTask(tip, weight=1.0), DampingTask(m.damping)]  # fmt: skip
+            return [mmc], [JointPositionLimit(robot, influence=m.influence, stop=m.stop, gain=1.0)]
+        p = self.qp if self.qp is not None else QPParameters()
         beta = p.task_weight / max(err, 1e-6)
         track = FrameTrackTask(tip, target, v, mask=robot.task, gain=gain, weight=beta)
         vmax = np.where(np.isfinite(robot.velocity_limits), robot.velocity_limits, p.free_speed)
@@ -168,3 +184,11 @@ def qp_composition(
             f"{p.gradient_gain:g}) + DampingTask({p.damping:g}) | JointPositionLimit("
             f"{p.influence:g} rad) + VelocityLimit")  # fmt: skip
     return Composition(robot, "weighted", Manipulability(), 1.0, h1, p, desc)
+
+
+def mmc_composition(robot: Robot, params: MMCParameters | None = None) -> Composition:
+    """``mmc``: one weighted QP of tasks and limits (their slack folded into the task)."""
+    m = params if params is not None else MMCParameters()
+    desc = (f"FrameTrackTask(tool, weight 1/sum|e|) + ManipulabilityTask(1) + DampingTask("
+            f"{m.damping:g}) | JointPositionLimit({m.influence:g} rad, gain 1)")  # fmt: skip
+    return Composition(robot, "weighted", Manipulability(), 1.0, None, m, desc)

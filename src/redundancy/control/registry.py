@@ -24,7 +24,7 @@ import numpy.typing as npt
 from ..errors import InputError
 from ..robot import Robot
 from .base import Controller, Damping, RateLimit
-from .compositions import Composition, null_space_composition, qp_composition
+from .compositions import Composition, mmc_composition, null_space_composition, qp_composition
 from .criteria import (
     Clearance,
     Criterion,
@@ -427,6 +427,7 @@ register(LawSpec(
     "Haviland & Corke's MMC: QP in [q_dot; slack], weights 0.01 I and I/sum|e|, -dw/dq, "
     "J q_dot + slack = nu, dampers within 0.9 rad of a limit (control.mmc, qpsolvers)",
     lambda robot, o: MMC(robot), published=True, options=frozenset(),
+    compose=lambda robot, o: mmc_composition(robot),
 ))  # fmt: skip
 register(LawSpec(
     "qp-lookahead",
