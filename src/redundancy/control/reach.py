@@ -22,12 +22,13 @@ import numpy as np
 import numpy.typing as npt
 
 from ..analysis.manipulability import manipulability
-from ..errors import InputError, NumericalError
+from ..errors import InputError
 from ..kinematics import forward_kinematics
 from ..robot import MAX_OFFSET, Robot
 from ..transforms import from_rpy
 from . import reach_kernels as RK
 from .base import Controller
+from .loop import AT_LIMIT, run_loop
 from .settings import LIMIT_CHECKS, ReachSettings
 
 __all__ = ["LIMIT_CHECKS", "ReachResult", "ReachSettings", "goal_pose", "reach"]
@@ -125,6 +126,8 @@ def reach(
     goal: npt.ArrayLike,
     settings: ReachSettings | None = None,
     qdot_prev: npt.ArrayLike | None = None,
+    *,
+    compiled: bool = True,
 ) -> ReachResult:
     """Servo the tool of ``controller.robot`` from q0 to the goal pose under the law.
 
@@ -137,6 +140,10 @@ def reach(
             (None turns it off).
         qdot_prev: (n,) q_dot before the first step, for the acceleration bound
             [rad/s or m/s]; default rest (0).
+        compiled: run a law that has a compiled plan in the compiled loop
+            (:func:`RK.reach_plan`); False steps it from the Python loop
+            (:func:`~redundancy.control.loop.run_loop`), which gives the same outcome,
+            steps and path.
 
     Returns:
         A :class:`ReachResult`; a goal beyond reach is ``"missed"`` (or ``"failed"``),
@@ -165,7 +172,7 @@ def reach(
         t0 = time.perf_counter()
         controller.prepare(q.copy(), Tg, s)
         plan_time = time.perf_counter() - t0
-    plan = controller.plan
+    plan = controller.plan if compiled else None
     if plan is not None:
         code, k = RK.reach_plan(q, Tg, plan.floats, plan.ints, plan.scratch, plan.law, lo, hi,
                                 checked, s.stop_at_limit, s.dt, s.max_steps, s.gain, s.threshold,
@@ -212,28 +219,27 @@ def _reach_python(
     W: np.ndarray,
     path: np.ndarray,
 ) -> tuple[int, int]:
-    """The loop of :func:`RK.reach_plan` for a law without a compiled plan."""
+    """The servo on :func:`~redundancy.control.loop.run_loop`: the semantics of the
+    compiled :func:`RK.reach_plan`, for any law; q is advanced in place."""
     robot = controller.robot
     rows = np.asarray(robot.task.rows, dtype=np.int64)
     nu = np.zeros(6)
-    for k in range(s.max_steps + 1):
-        frames = forward_kinematics(robot, q)
-        W[k] = float(manipulability(robot, q))
-        path[k] = q
+
+    def observe(k: int, t: float, x: np.ndarray, qd: np.ndarray | None) -> int | None:
+        frames = forward_kinematics(robot, x)
+        W[k] = float(manipulability(robot, x))
+        path[k] = x
         err = RK.servo_command(frames, Tg, rows, s.gain, nu)
-        if err < s.threshold:
-            return RK.ARRIVED, k
-        if k == s.max_steps:
-            return RK.MISSED, k
-        try:
-            qd = np.ascontiguousarray(controller.step(q, Tg, nu.copy()), dtype=float)
-        except NumericalError:
-            return RK.FAILED, k
-        code = RK.advance(q, qd, s.dt, lo, hi, checked)
-        if code == RK.STEP_NONFINITE:
-            return RK.FAILED, k
-        if code == RK.STEP_AT_LIMIT and s.stop_at_limit:
-            W[k + 1] = math.nan
-            path[k + 1] = q
-            return RK.FAILED, k + 1
-    return RK.MISSED, s.max_steps
+        return RK.ARRIVED if err < s.threshold else None
+
+    def step(t: float, x: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        # the law keeps its own q_dot_prev (Controller.limit_acceleration)
+        return controller.step(x, Tg, nu.copy())
+
+    end = run_loop(q, step, observe, dt=s.dt, steps=s.max_steps, lower=lo, upper=hi,
+                   checked=checked, stop_at_limit=s.stop_at_limit)  # fmt: skip
+    q[:] = end.q
+    if end.reason == AT_LIMIT:
+        W[end.steps] = math.nan
+        path[end.steps] = end.q
+    return end.outcome, end.steps
