@@ -43,16 +43,9 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..control.reach_kernels import (
-    ARRIVED,
-    FAILED,
-    MISSED,
-    STEP_AT_LIMIT,
-    STEP_NONFINITE,
-    advance,
-    servo_command,
-)
-from ..errors import InputError, NumericalError
+from ..control.loop import run_loop
+from ..control.reach_kernels import ARRIVED, FAILED, MISSED, servo_command
+from ..errors import InputError
 from ..kinematics.tree import frame_jacobians, frame_poses
 from ..models import get_model
 from ..robot import Robot
@@ -258,43 +251,34 @@ def two_hand_trial(
     ``step_seconds`` is the mean of the law's own step (its :meth:`TwoHandLaw.step`)."""
     robot = law.robot
     s = protocol.settings()
-    lo = np.ascontiguousarray(robot.lower, dtype=float)
-    hi = np.ascontiguousarray(robot.upper, dtype=float)
-    checked = s.checked(robot.n)
     hands = list(law.hands)
-    q = np.array(q0, dtype=float)
     W = np.full(s.max_steps + 2, np.nan)
     nus = np.zeros((len(hands), 6))
-    law.prepare(q.copy())
+    law.prepare(np.array(q0, dtype=float))
+    poses = np.zeros((len(hands), 4, 4))
     spent, taken = 0.0, 0
 
-    def done(code: int, k: int) -> TwoHandTrial:
-        return TwoHandTrial(code, k, W, spent / taken if taken else math.nan)
-
-    for k in range(s.max_steps + 1):
-        T, J = frame_jacobians(robot, q, hands)
+    def observe(k: int, t: float, q: np.ndarray, qd: np.ndarray | None) -> int | None:
+        nonlocal poses
+        poses, J = frame_jacobians(robot, q, hands)
         W[k] = hands_w(J)
-        err = two_hand_errors(T, goals, s.gain, nus)
-        if np.all(err < s.threshold):
-            return done(ARRIVED, k)
-        if k == s.max_steps:
-            return done(MISSED, k)
+        err = two_hand_errors(poses, goals, s.gain, nus)
+        return ARRIVED if np.all(err < s.threshold) else None
+
+    def step(t: float, q: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        nonlocal spent, taken
         t0 = time.perf_counter()
         try:
-            qd = np.ascontiguousarray(law.step(q.copy(), T, nus.copy()), dtype=float)
-        except NumericalError:
-            return done(FAILED, k)
+            return law.step(q.copy(), poses, nus.copy())
         finally:
             spent += time.perf_counter() - t0
             taken += 1
-        if qd.shape != (robot.n,):
-            return done(FAILED, k)
-        code = advance(q, qd, s.dt, lo, hi, checked)
-        if code == STEP_NONFINITE:
-            return done(FAILED, k)
-        if code == STEP_AT_LIMIT and s.stop_at_limit:
-            return done(FAILED, k + 1)
-    return done(MISSED, s.max_steps)
+
+    end = run_loop(q0, step, observe, dt=s.dt, steps=s.max_steps,
+                   lower=np.asarray(robot.lower, dtype=float),
+                   upper=np.asarray(robot.upper, dtype=float), checked=s.checked(robot.n),
+                   stop_at_limit=s.stop_at_limit)  # fmt: skip
+    return TwoHandTrial(end.outcome, end.steps, W, spent / taken if taken else math.nan)
 
 
 def two_hand_records(
