@@ -116,8 +116,9 @@ def test_qdot_prev_is_the_last_step() -> None:
     assert [p[0] for p in prevs] == [7.0, 0.0, 1.0]
     prevs.clear()
     run_loop(np.zeros(1), step, _never, dt=1.0, steps=2, integrator="rk4")
-    # every stage of step k is against q_dot_{k-1}: stages of step 0 see rest, of step 1 see 0
-    assert [p[0] for p in prevs] == [0.0] * 4 + [0.0] * 4
+    # the first stage of step k is against q_dot_{k-1}, the later ones against the first:
+    # step 0 (t = 0): rest, then its q_dot 0; step 1 (t = 1): 0, then its q_dot 1
+    assert [p[0] for p in prevs] == [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0]
 
 
 def test_failures() -> None:

@@ -22,8 +22,9 @@ the configuration's series, and ends the run by returning an outcome (``ARRIVED`
 ``qdot_prev`` the run is given (rest by default): the acceleration bound
 |q_dot_k - q_dot_{k-1}| <= a_max dt is against it, inside the step (a law's
 :meth:`~redundancy.control.base.Controller.limit_acceleration`, the solver's
-:class:`~redundancy.tasks.AccelerationLimit`). With ``"rk4"`` the stages of a step are
-stepped against q_dot_{k-1} too, and the step's q_dot (its first stage) is q_dot_k.
+:class:`~redundancy.tasks.AccelerationLimit`). With ``"rk4"`` the later stages of a step
+are stepped against its first stage, q_dot_k, which is the step's q_dot (recorded, and
+the next step's q_dot_prev).
 
 The other stop conditions, in the order they are checked:
 
@@ -196,9 +197,9 @@ def run_loop(
     if plant is not None:
         plant.start(q.copy())
 
-    def rate(t: float, x: np.ndarray) -> tuple[np.ndarray | None, int, str]:
+    def rate(t: float, x: np.ndarray, before: np.ndarray) -> tuple[np.ndarray | None, int, str]:
         try:
-            out = np.ascontiguousarray(step(t, x, prev), dtype=float)
+            out = np.ascontiguousarray(step(t, x, before), dtype=float)
         except catch as exc:
             return None, ERROR, str(exc)
         if out.shape != (n,):
@@ -216,7 +217,7 @@ def run_loop(
         t = k * dt
         qd: np.ndarray | None = None
         if step_first and (k < steps or step_at_end):
-            qd, why, msg = rate(t, q)
+            qd, why, msg = rate(t, q, prev)
             if qd is None:
                 return end(FAILED, k, why, msg)
         code = observe(k, t, q, qd)
@@ -229,7 +230,7 @@ def run_loop(
                 prev = qd
             return end(MISSED, k)
         if qd is None:
-            qd, why, msg = rate(t, q)
+            qd, why, msg = rate(t, q, prev)
             if qd is None:
                 return end(FAILED, k, why, msg)
         if plant is not None:
@@ -240,13 +241,13 @@ def run_loop(
             if not np.all(np.isfinite(x)):
                 return end(FAILED, k, ERROR, "the plant's joint values are not finite")
         elif rk4:
-            k2, why, msg = rate(t + 0.5 * dt, q + 0.5 * dt * qd)
+            k2, why, msg = rate(t + 0.5 * dt, q + 0.5 * dt * qd, qd)
             if k2 is None:
                 return end(FAILED, k, why, msg)
-            k3, why, msg = rate(t + 0.5 * dt, q + 0.5 * dt * k2)
+            k3, why, msg = rate(t + 0.5 * dt, q + 0.5 * dt * k2, qd)
             if k3 is None:
                 return end(FAILED, k, why, msg)
-            k4, why, msg = rate(t + dt, q + dt * k3)
+            k4, why, msg = rate(t + dt, q + dt * k3, qd)
             if k4 is None:
                 return end(FAILED, k, why, msg)
             x = q + (dt / 6.0) * (qd + 2 * k2 + 2 * k3 + k4)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from ..control.base import Controller
 from ..control.kernels import rotation_error
+from ..control.loop import INTEGRATORS, MISSED, NONFINITE, SPEED, STOPPED, Plant, run_loop
 from ..control.plan import FUSED, CompiledPlan
 from ..errors import InputError, NumericalError, SimulationError
 from ..geometry import kernels as GK
@@ -24,23 +25,7 @@ from .trajectory import Hold, Line, Trajectory
 
 __all__ = ["METHODS", "Plant", "simulate"]
 
-METHODS = ("rk4", "euler")
-
-
-class Plant(Protocol):
-    """What the joints' motion comes from, when not the law's q_dot integrated exactly.
-
-    The simulator samples the law once per step dt at the plant's true q and hands it
-    the law's q_dot; the plant returns the true q after dt (for example a robot in
-    MuJoCo under computed torque: :class:`redundancy.physics.MujocoPlant`).
-    """
-
-    def start(self, q0: np.ndarray) -> None:
-        """Put the plant at rest at q0 (n,)."""
-
-    def advance(self, qdot: np.ndarray, dt: float) -> np.ndarray:
-        """The true q (n,) after dt [s] under the commanded q_dot (n,)."""
-        ...
+METHODS = tuple(sorted(INTEGRATORS, reverse=True))  # ("rk4", "euler")
 
 
 # the largest time series a run may allocate (the recorder holds every step)
@@ -209,14 +194,11 @@ def simulate(
         vel6[:3] = v
         return pose, vel6
 
-    def rate(qq: np.ndarray, t: float) -> np.ndarray:
+    def step(t: float, qq: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        if limited:  # every stage of an rk4 step is bounded against the step's q_dot_prev
+            controller.reset_motion(prev)
         P, V = reference(t)
-        out = np.array(controller.step(qq, P, V, t), dtype=float)
-        if not np.all(np.isfinite(out)):
-            raise _StopError(SK.STOP_NONFINITE, controller.info.w)
-        if float(np.linalg.norm(out)) > max_joint_speed:
-            raise _StopError(SK.STOP_SPEED, controller.info.w)
-        return out
+        return np.array(controller.step(qq, P, V, t), dtype=float)
 
     def record(t: float, qq: np.ndarray, qd: np.ndarray) -> float:
         k = rec.k
@@ -255,69 +237,42 @@ def simulate(
         rec.k = k + 1
         return rec.err[k]
 
-    def fail(t: float, message: str) -> SimulationError:
-        meta_f = info_meta | {"completed": False, "error": message, "t_stop": t}
-        return SimulationError(
-            f"simulation stopped at t = {t:.4g} s: {message}", t=t, result=rec.result(meta_f)
-        )
+    def observe(k: int, t: float, qq: np.ndarray, qd: np.ndarray | None) -> int | None:
+        # (step_first and step_at_end: every configuration comes with its q_dot)
+        stop = qd is not None and record(t, qq, qd) > max_tracking_error
+        return STOPPED if stop else None
 
     report_every = max(1, steps // 100)
-    if plant is not None:
-        plant.start(q.copy())
-    t = 0.0
-    for k in range(steps + 1):
-        t = k * dt
-        try:
-            k1 = rate(q, t)
-        except _StopError as stop:
-            raise fail(t, stop_message(stop.code, stop.w, max_joint_speed)) from None
-        except (NumericalError, InputError) as exc:  # a value the run itself produced
-            raise fail(t, str(exc)) from None
-        err = record(t, q, k1)
-        if err > max_tracking_error:
-            raise fail(t, stop_message(SK.STOP_TRACKING, info_w(rec), max_joint_speed, err,
-                                       max_tracking_error))  # fmt: skip
-        if k == steps:
-            break
-        try:
-            if plant is not None:
-                q = plant.advance(k1, dt)
-                if not np.all(np.isfinite(q)):
-                    raise NumericalError("the plant's joint values are not finite")
-            elif method == "euler":
-                q = q + dt * k1
-            elif not limited:
-                k2 = rate(q + 0.5 * dt * k1, t + 0.5 * dt)
-                k3 = rate(q + 0.5 * dt * k2, t + 0.5 * dt)
-                k4 = rate(q + dt * k3, t + dt)
-                q = q + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            else:  # each stage bounded against k1, which stays the next step's q_dot_prev
-                k2 = rate(q + 0.5 * dt * k1, t + 0.5 * dt)
-                controller.reset_motion(k1)
-                k3 = rate(q + 0.5 * dt * k2, t + 0.5 * dt)
-                controller.reset_motion(k1)
-                k4 = rate(q + dt * k3, t + dt)
-                controller.reset_motion(k1)
-                q = q + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        except _StopError as stop:
-            raise fail(t, stop_message(stop.code, stop.w, max_joint_speed)) from None
-        except (NumericalError, InputError) as exc:  # a value the run itself produced
-            raise fail(t, str(exc)) from None
-        if clamp_to_limits:
-            q = np.clip(q, robot.lower, robot.upper)
+
+    def report(k: int) -> None:
         if progress is not None and k % report_every == 0:
             progress(k / steps)
-    if progress is not None:
-        progress(1.0)
-    return rec.result(info_meta | {"completed": True})
 
-
-class _StopError(Exception):
-    """A stop condition of the Python loop: its code in the table of :func:`stop_message`."""
-
-    def __init__(self, code: int, w: float) -> None:
-        super().__init__(code)
-        self.code, self.w = code, w
+    end = run_loop(q, step, observe, dt=dt, steps=steps, step_first=True,
+                   integrator=plant if plant is not None else method,
+                   lower=robot.lower if clamp_to_limits else None,
+                   upper=robot.upper if clamp_to_limits else None, max_speed=max_joint_speed,
+                   catch=(NumericalError, InputError),
+                   qdot_prev=controller.qdot_prev if limited else None,
+                   progress=report)  # fmt: skip
+    if end.outcome == MISSED:  # the time is up: the run completed
+        if progress is not None:
+            progress(1.0)
+        return rec.result(info_meta | {"completed": True})
+    t = end.steps * dt
+    if end.outcome == STOPPED:
+        message = stop_message(SK.STOP_TRACKING, info_w(rec), max_joint_speed,
+                               float(rec.err[rec.k - 1]), max_tracking_error)  # fmt: skip
+    elif end.reason == NONFINITE:
+        message = stop_message(SK.STOP_NONFINITE, controller.info.w, max_joint_speed)
+    elif end.reason == SPEED:
+        message = stop_message(SK.STOP_SPEED, controller.info.w, max_joint_speed)
+    else:  # a value the run itself produced (a step's or the plant's error)
+        message = end.message
+    meta_f = info_meta | {"completed": False, "error": message, "t_stop": t}
+    raise SimulationError(
+        f"simulation stopped at t = {t:.4g} s: {message}", t=t, result=rec.result(meta_f)
+    )
 
 
 def info_w(rec: _Recorder) -> float:

@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import InputError
+from ..control.loop import ARRIVED, FAILED, MISSED, STOPPED, run_loop
+from ..errors import InputError, NumericalError
 from .base import Limit, Task
 from .frame import FrameTask, rotation_log
 from .joint import DampingTask
@@ -162,23 +163,27 @@ def reach_frames(
             nearest = (c.distance, c.link, c.obstacle)
 
     frames = list(targets)
-    qdot = np.zeros(robot.n)
     within = True
-    steps = 0
     ik = IKSolver(robot, tasks, limits, dt=dt)  # built once: the compiled step
-    state = KinematicState(robot, q, frames, qdot_prev=qdot)
-    errs = _errors(state, targets)
-    series = [errs]
-    measure(state)
-    while steps < max_steps and not all(p + r < threshold for p, r in errs.values()):
-        qdot = ik.solve(q, qdot)
-        q = q + qdot * dt
-        steps += 1
-        within &= bool(np.all(q >= robot.lower) and np.all(q <= robot.upper))
-        state = KinematicState(robot, q, frames, qdot_prev=qdot)
+    series: list[dict[str, tuple[float, float]]] = []
+
+    def observe(k: int, t: float, q: np.ndarray, qd: np.ndarray | None) -> int | None:
+        nonlocal within
+        if k > 0:  # the configurations the steps reached
+            within &= bool(np.all(q >= robot.lower) and np.all(q <= robot.upper))
+        state = KinematicState(robot, q, frames)
         errs = _errors(state, targets)
         series.append(errs)
         measure(state)
+        return ARRIVED if all(p + r < threshold for p, r in errs.values()) else None
+
+    def step(t: float, q: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        return ik.solve(q, prev)
+
+    end = run_loop(q, step, observe, dt=dt, steps=max_steps, catch=())
+    if end.outcome == FAILED:  # (the solver raises where it finds no step)
+        raise NumericalError(f"reach_frames: the step at step {end.steps} is not finite")
+    steps, q, errs = end.steps, end.q, series[-1]
     out = {f: {"position_error": p, "rotation_error": r, "arrived": bool(p + r < threshold)}
            for f, (p, r) in errs.items()}  # fmt: skip
     arrived = all(v["arrived"] for v in out.values())
@@ -251,7 +256,7 @@ def follow_frames(
             gain dt > 1.
         SimulationError: a step's QP failed; its ``result`` holds the run so far.
     """
-    from ..errors import NumericalError, SimulationError
+    from ..errors import SimulationError
     from ..simulation.result import Result
     from .track import FrameTrackTask
 
@@ -325,20 +330,27 @@ def follow_frames(
 
     # built once; FrameTrackTask has no compiled form: each step is build_qp and daqp
     ik = IKSolver(robot, tasks, limits, dt=dt)
-    qdot = np.zeros(n)
-    for k in range(T_):
-        t = k * dt
+    here: list[KinematicState] = [state]  # the state of the configuration being stepped
+    failure = ""
+
+    def at(t: float, q: np.ndarray, prev: np.ndarray | None) -> KinematicState:
+        """The goal source: every frame's target at t; the state at q (n,)."""
+        for f in frames:
+            tracks[f].set_reference(target(f, t), vel[f])
+        here[0] = KinematicState(robot, q, frames, qdot_prev=prev)
+        return here[0]
+
+    def step(t: float, q: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        return ik.solve_state(at(t, q, prev))
+
+    def observe(k: int, t: float, q: np.ndarray, qd: np.ndarray | None) -> int | None:
+        nonlocal failure
+        state = here[0] if qd is not None else at(t, q, None)
         try:
-            for f in frames:
-                tracks[f].set_reference(target(f, t), vel[f])
-            if k < steps:
-                qdot = ik.solve_state(state)
             w[k], _ = state.manipulability_and_gradient(stack)
         except NumericalError as exc:
-            msg = str(exc)
-            raise SimulationError(f"simulation stopped at t = {t:.4g} s: {msg}", t=t,
-                                  result=result(k, {"completed": False, "error": msg,
-                                                    "t_stop": t})) from None  # fmt: skip
+            failure = str(exc)
+            return STOPPED
         worst = 0.0
         for j, f in enumerate(frames):
             P, G = state.pose(f), tracks[f].target
@@ -352,12 +364,18 @@ def follow_frames(
             r_ref[k, 6 * j : 6 * j + 3] = G[:3, 3]
             r_ref[k, 6 * j + 3 : 6 * j + 6] = rotation_log(G[:3, :3] @ R0t)
         ts[k], qs[k], err[k] = t, q, worst
-        qds[k] = qdot if k < steps else 0.0
+        qds[k] = qd if qd is not None else 0.0
         lim[k] = bool(np.any(q < robot.lower) or np.any(q > robot.upper))
         velhit[k] = bool(np.any(np.abs(qds[k]) > robot.velocity_limits + 1e-9))
-        if k < steps:
-            q = q + qdot * dt
-            state = KinematicState(robot, q, frames, qdot_prev=qdot)
+        return None
+
+    end = run_loop(q, step, observe, dt=dt, steps=steps, step_first=True, step_at_end=False)
+    if end.outcome != MISSED:  # a step's QP (FAILED) or the manipulability (STOPPED) failed
+        k, t = end.steps, end.steps * dt
+        msg = failure if end.outcome == STOPPED else end.message or "the step's q_dot is not finite"
+        raise SimulationError(f"simulation stopped at t = {t:.4g} s: {msg}", t=t,
+                              result=result(k, {"completed": False, "error": msg,
+                                                "t_stop": t}))  # fmt: skip
     out = {f: {"position_error": {"max": float(pe[f].max()), "final": float(pe[f][-1])},
                "rotation_error": {"max": float(re[f].max()), "final": float(re[f][-1])}}
            for f in frames}  # fmt: skip
