@@ -2,7 +2,8 @@
 
 Every law is a :class:`Controller` (checked ``velocity``, unchecked ``step``, and
 a :class:`CompiledPlan` where it has a compiled form); :data:`LAWS` names them
-all; :func:`reach` servos a tool to a goal under any of them.
+all; :func:`reach` servos a tool to a goal under any of them, and :func:`run_loop`
+(:mod:`redundancy.control.loop`) is the one stepping loop every run is built on.
 """
 
 from .base import ControlInfo, Controller, Damping, RateLimit, Reference
@@ -18,6 +19,7 @@ from .criteria import (
     ReferencePosture,
 )
 from .laws import GradientProjection, PseudoInverse
+from .loop import LoopEnd, run_loop
 from .plan import CompiledPlan, plan_step
 from .priority import PriorityStack, TaskLevel
 from .projection import null_space_projector, pseudo_inverse
@@ -45,6 +47,7 @@ __all__ = [
     "LawOptions",
     "LawSpec",
     "LinkPoint",
+    "LoopEnd",
     "Manipulability",
     "PriorityStack",
     "PseudoInverse",
@@ -64,4 +67,5 @@ __all__ = [
     "plan_step",
     "pseudo_inverse",
     "reach",
+    "run_loop",
 ]
