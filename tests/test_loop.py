@@ -192,3 +192,37 @@ def test_reach_python_loop_equals_the_compiled_one_under_acceleration_limits() -
         np.testing.assert_allclose(b.path, a.path, rtol=0, atol=1e-12)
         assert a.qdot_final is not None and b.qdot_final is not None
         np.testing.assert_allclose(b.qdot_final, a.qdot_final, rtol=0, atol=1e-12)
+
+
+class _Lagging:
+    """A plant that moves half of what it is told (and NaN once told to)."""
+
+    def __init__(self) -> None:
+        self.q = np.zeros(1)
+        self.started: list[float] = []
+
+    def start(self, q0: np.ndarray) -> None:
+        self.q = q0.copy()
+        self.started.append(float(q0[0]))
+
+    def advance(self, qdot: np.ndarray, dt: float) -> np.ndarray:
+        self.q = self.q + 0.5 * dt * qdot if qdot[0] < 10 else np.full(1, np.nan)
+        return self.q
+
+
+def test_a_plant_is_the_state_update() -> None:
+    plant = _Lagging()
+    qs: list[float] = []
+
+    def observe(k: int, t: float, q: np.ndarray, qd: np.ndarray | None) -> int | None:
+        qs.append(float(q[0]))
+        return None
+
+    end = run_loop(np.full(1, 1.0), _constant(np.ones(1)), observe, dt=0.1, steps=4,
+                   integrator=plant)  # fmt: skip
+    assert plant.started == [1.0] and end.outcome == MISSED
+    np.testing.assert_allclose(qs, [1.0, 1.05, 1.1, 1.15, 1.2], rtol=0, atol=1e-15)
+    end = run_loop(np.zeros(1), _constant(np.full(1, 20.0)), _never, dt=0.1, steps=4,
+                   integrator=_Lagging())  # fmt: skip
+    assert (end.outcome, end.steps, end.reason) == (FAILED, 0, ERROR)
+    assert "not finite" in end.message
