@@ -18,7 +18,9 @@ from redundancy.control.loop import (
     MISSED,
     NONFINITE,
     SPEED,
+    STALLED,
     STOPPED,
+    Stall,
     run_loop,
 )
 from redundancy.errors import InputError, NumericalError
@@ -226,3 +228,27 @@ def test_a_plant_is_the_state_update() -> None:
                    integrator=_Lagging())  # fmt: skip
     assert (end.outcome, end.steps, end.reason) == (FAILED, 0, ERROR)
     assert "not finite" in end.message
+
+
+def test_a_run_stalls_when_its_error_stops_falling() -> None:
+    """The error halves to 1 then stays: no fall of more than 0.01 for 5 steps stalls."""
+    stall = Stall(5, 0.01)
+
+    def step(t: float, q: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        return -(q - 1.0) * 5.0  # dt 0.1: q - 1 halves each step
+
+    def observe(k: int, t: float, q: np.ndarray, qd: np.ndarray | None) -> int | None:
+        return STALLED if stall.see(k, float(q[0]), q) else None
+
+    end = run_loop(np.full(1, 2.0), step, observe, dt=0.1, steps=100)
+    # errors 1 + 2^-k, each falling 2^-k from the last: the last fall above 0.01 is at
+    # k = 6 (2^-6 = 0.0156; 2^-7 = 0.0078), so the run stalls 5 steps later
+    assert end.outcome == STALLED and end.steps == 6 + 5
+    assert stall.best_step == 6 and stall.best == pytest.approx(1 + 2.0**-11, abs=1e-15)
+    assert stall.best_q is not None and stall.best_q[0] == stall.best
+    stall.reset()
+    assert stall.best == math.inf and not stall.see(0, 3.0)
+    with pytest.raises(InputError, match="stall steps"):
+        Stall(0, 0.1)
+    with pytest.raises(InputError, match="stall gain"):
+        Stall(3, -1.0)

@@ -17,8 +17,9 @@ One run, configuration k = 0, 1, ..., ``steps`` at time t_k = k dt [s]::
 
 ``observe`` is the goal source and the recorder in one: it sets the reference the next
 step reads (the servo's command, the trajectory's point, the tasks' targets), records
-the configuration's series, and ends the run by returning an outcome (``ARRIVED``, or
-``STOPPED`` for a caller's own condition such as a tracking error). q_dot_{-1} is the
+the configuration's series, and ends the run by returning an outcome (``ARRIVED``,
+``STALLED`` when a :class:`Stall` says the error has stopped falling, or ``STOPPED`` for
+a caller's own condition such as a tracking error). q_dot_{-1} is the
 ``qdot_prev`` the run is given (rest by default): the acceleration bound
 |q_dot_k - q_dot_{k-1}| <= a_max dt is against it, inside the step (a law's
 :meth:`~redundancy.control.base.Controller.limit_acceleration`, the solver's
@@ -65,9 +66,11 @@ __all__ = [
     "NONE",
     "NONFINITE",
     "SPEED",
+    "STALLED",
     "STOPPED",
     "LoopEnd",
     "Plant",
+    "Stall",
     "run_loop",
 ]
 
@@ -76,6 +79,7 @@ ARRIVED = RK.ARRIVED
 FAILED = RK.FAILED
 MISSED = RK.MISSED
 STOPPED = 3  # observe ended the run on a condition of its own
+STALLED = 4  # observe found the error no longer falling (:class:`Stall`)
 
 # why a run FAILED
 NONE = 0
@@ -109,12 +113,52 @@ class Plant(Protocol):
         ...
 
 
+class Stall:
+    """The stall rule: a run has stalled when its error has not fallen by ``gain`` below
+    its best for ``steps`` steps.
+
+    ``observe`` hands it each configuration's error (:meth:`see`) and returns
+    ``STALLED`` when it says so; it keeps the best configuration seen. A watch can span
+    several runs (a follow that steps a few steps per frame): give :meth:`see` a step
+    count that goes on across them, and :meth:`reset` it for a new goal.
+
+    Args:
+        steps: steps without progress before the run has stalled (>= 1).
+        gain: the fall of the error that counts as progress [the error's unit, >= 0].
+    """
+
+    def __init__(self, steps: int, gain: float) -> None:
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise InputError(f"stall steps must be a whole number >= 1, got {steps!r}")
+        if not (math.isfinite(gain) and gain >= 0):
+            raise InputError(f"stall gain must be a finite number >= 0, got {gain!r}")
+        self.steps, self.gain = steps, float(gain)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the errors seen (a new goal)."""
+        self.best = math.inf
+        self.best_step = 0
+        self.best_q: np.ndarray | None = None
+
+    def see(self, step: int, error: float, q: np.ndarray | None = None) -> bool:
+        """Whether the run has stalled at ``step`` with this ``error``; an error below the
+        best so far becomes the best (with its q (n,), copied), and one below it by more
+        than ``gain`` is progress."""
+        if error < self.best:
+            if error < self.best - self.gain:
+                self.best_step = step
+            self.best = error
+            self.best_q = None if q is None else np.array(q, dtype=float)
+        return step - self.best_step >= self.steps
+
+
 @dataclass(frozen=True, eq=False)
 class LoopEnd:
     """How a run of :func:`run_loop` ended.
 
     Attributes:
-        outcome: ``ARRIVED``, ``FAILED``, ``MISSED`` or ``STOPPED``.
+        outcome: ``ARRIVED``, ``FAILED``, ``MISSED``, ``STALLED`` or ``STOPPED``.
         steps: the configuration index k the run ended at (k steps taken; k + 1
             configurations, the last one observed unless the run failed before it).
         q: (n,) the joint values at the end (clamped to the limits, if given).
