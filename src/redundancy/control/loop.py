@@ -21,7 +21,7 @@ the configuration's series, and ends the run by returning an outcome (``ARRIVED`
 ``STALLED`` when a :class:`Stall` says the error has stopped falling, or ``STOPPED`` for
 a caller's own condition such as a tracking error). q_dot_{-1} is the
 ``qdot_prev`` the run is given (rest by default): the acceleration bound
-|q_dot_k - q_dot_{k-1}| <= a_max dt is against it, inside the step (a law's
+abs(q_dot_k - q_dot_{k-1}) <= a_max dt is against it, inside the step (a law's
 :meth:`~redundancy.control.base.Controller.limit_acceleration`, the solver's
 :class:`~redundancy.tasks.AccelerationLimit`). With ``"rk4"`` the later stages of a step
 are stepped against its first stage, q_dot_k, which is the step's q_dot (recorded, and
@@ -30,7 +30,7 @@ the next step's q_dot_prev).
 The other stop conditions, in the order they are checked:
 
 * a step that raises one of ``catch`` (default :class:`~redundancy.errors.NumericalError`),
-  or whose q_dot is not finite, or faster than ``max_speed`` (|q_dot|, 2-norm): ``FAILED``
+  or whose q_dot is not finite, or faster than ``max_speed`` (the 2-norm of q_dot): ``FAILED``
   at k (reason ``ERROR``, ``NONFINITE`` or ``SPEED``);
 * after the update, q outside [lower, upper] on a ``checked`` joint (q is clamped to the
   limits whenever they are given): ``FAILED`` at k + 1 when ``stop_at_limit`` (reason
@@ -213,7 +213,7 @@ def run_loop(
             neither).
         checked: (n,) bool, the joints whose limits count for ``AT_LIMIT`` (default none).
         stop_at_limit: end the run ``FAILED`` when a checked joint reaches its limit.
-        max_speed: the largest |q_dot| (2-norm) [rad/s] before the run fails.
+        max_speed: the largest 2-norm of q_dot [rad/s] before the run fails.
         catch: the errors of a step that end the run ``FAILED`` (others propagate).
         qdot_prev: (n,) q_dot before the first step (default rest).
         progress: called with k after each update.
