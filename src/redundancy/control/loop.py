@@ -53,6 +53,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from ..checks import all_finite
 from ..errors import InputError, NumericalError
 from . import reach_kernels as RK
 
@@ -248,7 +249,7 @@ def run_loop(
             return None, ERROR, str(exc)
         if out.shape != (n,):
             return None, ERROR, f"the step returned shape {out.shape}, not ({n},)"
-        if not np.all(np.isfinite(out)):
+        if not all_finite(out):
             return None, NONFINITE, ""
         if max_speed < math.inf and float(np.linalg.norm(out)) > max_speed:
             return None, SPEED, ""
@@ -295,13 +296,16 @@ def run_loop(
             if k4 is None:
                 return end(FAILED, k, why, msg)
             x = q + (dt / 6.0) * (qd + 2 * k2 + 2 * k3 + k4)
+        elif lo is not None and hi is not None:  # the servo's step, compiled
+            x = q.copy()
+            at_limit = RK.advance(x, qd, dt, lo, hi, chk) == RK.STEP_AT_LIMIT
         else:
             x = q + dt * qd
         prev = qd
-        at_limit = False
-        if lo is not None and hi is not None:
-            at_limit = bool(np.any(chk & ((x <= lo) | (x >= hi))))
-            x = np.minimum(np.maximum(x, lo), hi)
+        if (plant is not None or rk4) and lo is not None and hi is not None:
+            at_limit = RK.clamp(x, lo, hi, chk)
+        elif lo is None:
+            at_limit = False
         q = x
         if at_limit and stop_at_limit:
             return end(FAILED, k + 1, AT_LIMIT)

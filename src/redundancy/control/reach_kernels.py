@@ -81,6 +81,18 @@ def advance(q, qd, dt, lower, upper, checked):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def clamp(q, lower, upper, checked):  # type: ignore[no-untyped-def]
+    """q (n,) clamped in place to [lower, upper]; returns whether a ``checked`` joint
+    reached or passed its limit (the rule of :func:`advance`, after any update)."""
+    at_limit = False
+    for i in range(q.shape[0]):
+        if checked[i] and (q[i] <= lower[i] or q[i] >= upper[i]):
+            at_limit = True
+        q[i] = min(max(q[i], lower[i]), upper[i])
+    return at_limit
+
+
+@_jit
 def reach_plan(  # type: ignore[no-untyped-def]
     q,
     Tg,
