@@ -15,6 +15,7 @@ from redundancy.control.loop import (
     AT_LIMIT,
     ERROR,
     FAILED,
+    INTEGRATORS,
     MISSED,
     NONFINITE,
     SPEED,
@@ -25,6 +26,7 @@ from redundancy.control.loop import (
 )
 from redundancy.errors import InputError, NumericalError
 from redundancy.reaching.protocol import PROTOCOL, benchmark_robot, sample_trials
+from redundancy.simulation import METHODS
 
 
 def _constant(v: np.ndarray):  # type: ignore[no-untyped-def]
@@ -154,6 +156,7 @@ def test_limits_clamp_and_fail_on_checked_joints() -> None:
 
 
 def test_bad_arguments_are_refused() -> None:
+    assert set(METHODS) == set(INTEGRATORS)  # simulate's methods are the loop's updates
     with pytest.raises(InputError, match="euler, rk4"):
         run_loop(np.zeros(1), _constant(np.ones(1)), _never, dt=0.1, steps=1, integrator="rk2")
     with pytest.raises(InputError, match="dt must be > 0"):

@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from ..control.base import Controller
 from ..control.kernels import rotation_error
-from ..control.loop import INTEGRATORS, MISSED, NONFINITE, SPEED, STOPPED, Plant, run_loop
+from ..control.loop import MISSED, NONFINITE, SPEED, STOPPED, Plant, run_loop
 from ..control.plan import FUSED, CompiledPlan
 from ..errors import InputError, NumericalError, SimulationError
 from ..geometry import kernels as GK
@@ -25,7 +25,7 @@ from .trajectory import Hold, Line, Trajectory
 
 __all__ = ["METHODS", "Plant", "simulate"]
 
-METHODS = tuple(sorted(INTEGRATORS, reverse=True))  # ("rk4", "euler")
+METHODS = ("rk4", "euler")  # control.loop.INTEGRATORS, the default first
 
 
 # the largest time series a run may allocate (the recorder holds every step)
