@@ -165,7 +165,7 @@ def test_bad_arguments_are_refused() -> None:
         run_loop(np.zeros(1), _constant(np.ones(1)), _never, dt=0.1, steps=1, lower=np.zeros(1))
 
 
-@pytest.mark.parametrize("law", ["rrmc", "park", "qp-manipulability"])
+@pytest.mark.parametrize("law", ["rrmc", "park", "qp-manipulability", "qp-lookahead"])
 def test_reach_python_loop_equals_the_compiled_one(law: str) -> None:
     """The compiled servo loop and run_loop step the same law to the same trials."""
     robot = benchmark_robot("panda")
