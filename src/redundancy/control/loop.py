@@ -32,9 +32,11 @@ The other stop conditions, in the order they are checked:
 * a step that raises one of ``catch`` (default :class:`~redundancy.errors.NumericalError`),
   or whose q_dot is not finite, or faster than ``max_speed`` (the 2-norm of q_dot): ``FAILED``
   at k (reason ``ERROR``, ``NONFINITE`` or ``SPEED``);
-* after the update, q outside [lower, upper] on a ``checked`` joint (q is clamped to the
-  limits whenever they are given): ``FAILED`` at k + 1 when ``stop_at_limit`` (reason
-  ``AT_LIMIT``);
+* a plant that raises one of ``catch`` or returns a q that is not finite: ``FAILED`` at
+  k (reason ``ERROR``);
+* after the update, a ``checked`` joint at or past its limit (q is clamped to
+  [lower, upper] whenever they are given): ``FAILED`` at k + 1 when ``stop_at_limit``
+  (reason ``AT_LIMIT``);
 * the last configuration (k = ``steps``) observed: ``MISSED`` (the time is up).
 
 The compiled loops (:func:`~redundancy.control.reach_kernels.reach_plan` for a law's
