@@ -18,8 +18,10 @@ from redundancy.reaching.two_hands import (
     hands_w,
     make_two_hand_law,
     sample_two_hand_trials,
+    two_hand_errors,
     two_hand_robot,
     two_hand_trial,
+    world_twist_target,
 )
 
 try:
@@ -119,6 +121,25 @@ def test_the_laws_step_commands_each_hands_twist(tiago: rd.Robot, name: str) -> 
     twist = np.einsum("hij,j->hi", J, qd)
     # damping 1e-3 (and the manipulability task) move it off nu by a little
     assert np.abs(twist - nus).max() < 0.05 * np.abs(nus).max()
+
+
+@pytest.mark.parametrize("name", list(TWO_HAND_LAWS))
+def test_the_laws_one_call_step_is_set_target_then_solve(tiago: rd.Robot, name: str) -> None:
+    # the compiled step (targets, checks, QP in one call) gives the bits of the two
+    # set_target calls and the solve it replaces, so the benchmark's outcomes stay
+    law = make_two_hand_law(name, tiago, 0.01)
+    ref = make_two_hand_law(name, tiago, 0.01)
+    starts, _, goals = sample_two_hand_trials(tiago, 3, 5)
+    nus = np.empty((2, 6))
+    for i in range(3):
+        q = starts[i]
+        T, _ = frame_jacobians(tiago, q, list(HANDS))
+        two_hand_errors(T, goals[i], 1.0, nus)
+        for task, h in zip(ref.frame_tasks, range(2), strict=True):
+            task.set_target(world_twist_target(T[h], nus[h], 0.01))
+        np.testing.assert_array_equal(law.step(q, T, nus), ref.ik.solve(q))
+        for a, b in zip(law.frame_tasks, ref.frame_tasks, strict=True):
+            np.testing.assert_array_equal(a.target, b.target)
 
 
 def test_our_law_arrives_on_a_few_trials(tiago: rd.Robot) -> None:

@@ -392,3 +392,103 @@ def test_set_target_fast_check_refuses_what_the_general_check_refuses() -> None:
         with pytest.raises(rd.InputError, match=r"finite|rotation"):
             task.set_target(T)
         assert K.pose_defect(T) > 1e-6, what
+
+
+def _twist_problem(seed: int) -> tuple[rd.Robot, np.ndarray, np.ndarray, np.ndarray]:
+    """TIAGo dual at a random q: (robot, q, both hands' poses (2, 4, 4), twists (2, 6))."""
+    from redundancy.kinematics.tree import frame_jacobians
+
+    robot = _robot("tiago_dual")
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(robot.lower + 0.1, robot.upper - 0.1)
+    T, _ = frame_jacobians(robot, q, list(HANDS))
+    return robot, q, np.ascontiguousarray(T), rng.normal(scale=0.5, size=(2, 6))
+
+
+def _twist_solver(robot: rd.Robot) -> tuple[IKSolver, list[FrameTask]]:
+    hands = [FrameTask(h, np.eye(4)) for h in HANDS]
+    tasks: list[Task] = [*hands, DampingTask(1e-3)]
+    limits: list[Limit] = [JointPositionLimit(robot), VelocityLimit(robot)]
+    return IKSolver(robot, tasks, limits, dt=0.01), hands
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_solve_twists_is_set_target_then_solve_to_the_last_bit(seed: int) -> None:
+    from redundancy.tasks.frame import rotation_log
+    from redundancy.tasks.kernels import twist_targets
+
+    robot, q, T, V = _twist_problem(seed)
+    ik, hands = _twist_solver(robot)
+    ref, ref_hands = _twist_solver(robot)
+    targets = np.empty((2, 4, 4))
+    twist_targets(T, V, 0.01, targets)
+    for task, G in zip(ref_hands, targets, strict=True):
+        task.set_target(G)
+    want = ref.solve(q)
+    got = ik.solve_twists(q, T, V)
+    np.testing.assert_array_equal(got, want)
+    for task, G in zip(hands, targets, strict=True):
+        np.testing.assert_array_equal(task.target, G)
+        assert not task.target.flags.writeable
+    # the targets command the twists: p* = p + dt v, R* = exp(dt omega) R
+    np.testing.assert_allclose(targets[:, :3, 3], T[:, :3, 3] + 0.01 * V[:, :3], atol=1e-15)
+    for h in range(2):
+        phi = rotation_log(targets[h, :3, :3] @ T[h, :3, :3].T)
+        np.testing.assert_allclose(phi, 0.01 * V[h, 3:], rtol=1e-9, atol=1e-15)
+    # the library path of the same solver takes the same targets
+    lib = ik.solve_state(KinematicState(robot, q, ik.frames))
+    np.testing.assert_allclose(got, lib, rtol=0, atol=1e-8)
+
+
+def test_solve_twists_then_set_target_then_solve_twists() -> None:
+    robot, q, T, V = _twist_problem(7)
+    ik, hands = _twist_solver(robot)
+    first = ik.solve_twists(q, T, V)
+    kept = hands[0].target.copy()
+    G = np.array(hands[0].target)
+    G[0, 3] += 0.02
+    hands[0].set_target(G)  # the task's own target again, into the solver's record
+    np.testing.assert_array_equal(hands[0].target, G)
+    moved = ik.solve(q)
+    assert np.abs(moved - first).max() > 1e-3
+    again = ik.solve_twists(q, T, V)
+    np.testing.assert_array_equal(again, first)
+    np.testing.assert_array_equal(hands[0].target, kept)
+
+
+def test_solve_twists_refuses_bad_twists_and_poses_and_sets_nothing() -> None:
+    robot, q, T, V = _twist_problem(8)
+    ik, hands = _twist_solver(robot)
+    first = ik.solve_twists(q, T, V)
+    before = [np.array(h.target) for h in hands]
+    bad = V.copy()
+    bad[1, 4] = np.nan
+    with pytest.raises(InputError, match=r"target 1 .*arm_right_tool_link"):
+        ik.solve_twists(q, T, bad)
+    flipped = T.copy()
+    flipped[0, :3, 0] *= -1.0  # a reflection
+    with pytest.raises(InputError, match=r"target 0 .*arm_left_tool_link"):
+        ik.solve_twists(q, flipped, V)
+    for task, G in zip(hands, before, strict=True):
+        np.testing.assert_array_equal(task.target, G)
+    np.testing.assert_array_equal(ik.solve(q), first)  # the records kept them too
+    with pytest.raises(InputError, match=r"shape \(2, 6\)"):
+        ik.solve_twists(q, T, V[:, :3])
+    with pytest.raises(InputError, match=r"shape \(2, 4, 4\)"):
+        ik.solve_twists(q, T[:1], V)
+    with pytest.raises(ShapeError):
+        ik.solve_twists(q[:-1], T, V)
+
+
+def test_solve_twists_on_the_library_path_and_after_pickling() -> None:
+    import pickle
+
+    robot, q, T, V = _twist_problem(9)
+    ik, _ = _twist_solver(robot)
+    want = ik.solve_twists(q, T, V)
+    lib = IKSolver(robot, list(ik.tasks), list(ik.limits), dt=0.01, solver="daqp")
+    assert not lib.compiled
+    np.testing.assert_allclose(lib.solve_twists(q, T, V), want, rtol=0, atol=1e-8)
+    copy = pickle.loads(pickle.dumps(ik))
+    np.testing.assert_array_equal(copy.solve_twists(q, T, V), want)
+    np.testing.assert_array_equal(copy.frame_tasks[1].target, ik.frame_tasks[1].target)

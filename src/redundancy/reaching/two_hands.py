@@ -40,7 +40,6 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 
 from ..control.reach_kernels import (
@@ -57,6 +56,7 @@ from ..kinematics.tree import frame_jacobians, frame_poses
 from ..models import get_model
 from ..robot import Robot
 from ..seeding import generator
+from ..tasks.kernels import twist_targets
 from .protocol import PROTOCOL, Protocol, TrialRecords, sampling_bounds
 
 __all__ = [
@@ -76,7 +76,6 @@ __all__ = [
     "world_twist_target",
 ]
 
-_jit = nb.njit(cache=True, nogil=True)
 
 #: the two-arm robots of the benchmark (their two tips are the hands)
 TWO_HAND_ROBOTS = ("tiago_dual",)
@@ -116,36 +115,12 @@ def sample_two_hand_trials(
     return starts, goals, poses
 
 
-@_jit
-def _twist_targets(poses, nus, dt, out):  # type: ignore[no-untyped-def]
-    """out[h] = [p_h + dt v_h, exp(dt omega_h) R_h] for each hand h (Rodrigues' formula)."""
-    for h in range(poses.shape[0]):
-        wx, wy, wz = dt * nus[h, 3], dt * nus[h, 4], dt * nus[h, 5]
-        th = math.sqrt(wx * wx + wy * wy + wz * wz)
-        if th < 1e-8:
-            a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
-        else:
-            a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
-        W = np.array([[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]])
-        E = np.eye(3) + a * W + b * (W @ W)
-        for i in range(4):
-            for j in range(4):
-                out[h, i, j] = 0.0
-        out[h, 3, 3] = 1.0
-        for i in range(3):
-            out[h, i, 3] = poses[h, i, 3] + dt * nus[h, i]
-            for j in range(3):
-                out[h, i, j] = (
-                    E[i, 0] * poses[h, 0, j] + E[i, 1] * poses[h, 1, j] + E[i, 2] * poses[h, 2, j]
-                )
-
-
 def world_twist_target(Te: np.ndarray, nu: np.ndarray, dt: float) -> np.ndarray:
     """(4, 4) [p + dt v, exp(dt omega) R]: the target of a world-axes frame task (error
     [p - p*; log(R R*^T)]) that commands the base-frame twist nu (6,) with gain 1 over dt."""
     out = np.empty((1, 4, 4))
-    _twist_targets(np.ascontiguousarray(Te, dtype=float)[None],
-                   np.ascontiguousarray(nu, dtype=float)[None], float(dt), out)  # fmt: skip
+    twist_targets(np.ascontiguousarray(Te, dtype=float)[None],
+                  np.ascontiguousarray(nu, dtype=float)[None], float(dt), out)  # fmt: skip
     return out[0]
 
 
@@ -215,13 +190,11 @@ class TasksTwoHands(TwoHandLaw):
             tasks.append(ManipulabilityTask(list(self.hands), weight=MANIPULABILITY_WEIGHT,
                                             log=True))  # fmt: skip
         self.ik = IKSolver(robot, tasks, [JointPositionLimit(robot), VelocityLimit(robot)], dt=dt)
-        self._targets = np.empty((len(self.hands), 4, 4))
 
     def step(self, q: np.ndarray, poses: np.ndarray, nus: np.ndarray) -> np.ndarray:
-        _twist_targets(poses, nus, self.dt, self._targets)
-        for task, T in zip(self.frame_tasks, self._targets, strict=True):
-            task.set_target(T)
-        return self.ik.solve(q)
+        """Each hand's target [p_h + dt v_h, exp(dt omega_h) R_h], its checks and the QP,
+        in one compiled call (:meth:`~redundancy.tasks.IKSolver.solve_twists`)."""
+        return self.ik.solve_twists(q, poses, nus)
 
 
 #: the project's two-hand laws: name -> whether the manipulability task is on

@@ -539,3 +539,82 @@ def pose_defect(T):  # type: ignore[no-untyped-def]
            - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
            + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))  # fmt: skip
     return worst if det > 0.0 else math.inf
+
+
+#: ik_step_targets' return value for a target that is not a pose (besides ik_step's)
+BAD_TARGET = 4
+
+
+# fastmath=False said, not left out: a kernel called from a fast-math one inherits its
+# flags unless it sets its own, and these targets must be the arithmetic's own bits
+@nb.njit(cache=True, nogil=True, fastmath=False)
+def twist_targets(poses, twists, dt, out):  # type: ignore[no-untyped-def]
+    """out[h] = [p_h + dt v_h, exp(dt omega_h) R_h] (4, 4) for each pose ``poses[h]``
+    (k, 4, 4) and world twist ``twists[h]`` = [v; omega] (k, 6) [m/s; rad/s], dt [s]
+    (Rodrigues' formula): the target with which a world-axes frame task (error
+    [p - p*; log(R R*^T)]) of gain 1 commands that twist over one step."""
+    for h in range(poses.shape[0]):
+        wx, wy, wz = dt * twists[h, 3], dt * twists[h, 4], dt * twists[h, 5]
+        th = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if th < 1e-8:
+            a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
+        else:
+            a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+        W = np.array([[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]])
+        E = np.eye(3) + a * W + b * (W @ W)
+        for i in range(4):
+            for j in range(4):
+                out[h, i, j] = 0.0
+        out[h, 3, 3] = 1.0
+        for i in range(3):
+            out[h, i, 3] = poses[h, i, 3] + dt * twists[h, i]
+            for j in range(3):
+                out[h, i, j] = (
+                    E[i, 0] * poses[h, 0, j] + E[i, 1] * poses[h, 1, j] + E[i, 2] * poses[h, 2, j]
+                )
+
+
+@_jit
+def ik_step_targets(q, qdot_prev, fb, ib, targets, offsets, x):  # type: ignore[no-untyped-def]
+    """:func:`ik_step` after writing k frame tasks' new targets ``targets`` (k, 4, 4) into
+    their records (the 16 floats of ``targets[h]``, row by row, at ``fb[offsets[h]:]``,
+    offsets (k,) int64), each checked first as :meth:`FrameTask.set_target` checks a pose
+    (:func:`pose_defect` <= 1e-6).
+
+    Returns as :func:`ik_step`, or BAD_TARGET (nothing written, nothing solved) where a
+    target is not a finite pose with a rotation. Raises ShapeError for arrays of the
+    wrong shape or an offset outside ``fb``.
+    """
+    k = targets.shape[0]
+    if targets.shape[1] != 4 or targets.shape[2] != 4:
+        raise ShapeError("entries of a frame target", targets.shape[1] * targets.shape[2], 16)
+    if offsets.shape[0] != k:
+        raise ShapeError("frame targets", k, offsets.shape[0])
+    for h in range(k):
+        o = offsets[h]
+        if o < 0 or o + 16 > fb.shape[0]:
+            raise ShapeError("frame target offset", o, fb.shape[0] - 16)
+        if not pose_defect(targets[h]) <= 1e-6:
+            return BAD_TARGET
+    for h in range(k):
+        o = offsets[h]
+        for i in range(4):
+            for j in range(4):
+                fb[o + 4 * i + j] = targets[h, i, j]
+    return ik_step(q, qdot_prev, fb, ib, x)
+
+
+@_jit
+def ik_step_twists(q, qdot_prev, fb, ib, poses, twists, dt, offsets, targets, x):  # type: ignore[no-untyped-def]
+    """:func:`ik_step_targets` of the targets :func:`twist_targets` makes from ``poses``
+    (k, 4, 4) and world twists ``twists`` (k, 6) over dt [s], written into ``targets``
+    (k, 4, 4) as well. Returns and raises as :func:`ik_step_targets`."""
+    k = targets.shape[0]
+    if poses.shape[0] != k or twists.shape[0] != k:
+        raise ShapeError("poses and twists", poses.shape[0] + twists.shape[0], 2 * k)
+    if poses.shape[1] != 4 or poses.shape[2] != 4 or twists.shape[1] != 6:
+        raise ShapeError("pose and twist entries", poses.shape[1] * poses.shape[2] + twists.shape[1], 22)  # fmt: skip
+    if targets.shape[1] != 4 or targets.shape[2] != 4:
+        raise ShapeError("entries of a frame target", targets.shape[1] * targets.shape[2], 16)
+    twist_targets(poses, twists, dt, targets)
+    return ik_step_targets(q, qdot_prev, fb, ib, targets, offsets, x)

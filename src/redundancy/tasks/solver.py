@@ -92,6 +92,8 @@ class IKSolver:
     Attributes:
         compiled: True where each step runs the compiled kernel.
         reason: why the compiled path was not taken (None where it was).
+        frame_tasks: the :class:`FrameTask` s among ``tasks``, in order (the targets of
+            :meth:`solve_twists`).
 
     Raises:
         InputError: bad dt, damping, solver or terms (a frame that the robot lacks, a
@@ -158,6 +160,9 @@ class IKSolver:
         self.reason: str | None = reason
         self.compiled: bool = reason is None
         self._backend = "daqp" if self.solver in (AUTO, COMPILED) else self.solver
+        self.frame_tasks: tuple[FrameTask, ...] = tuple(
+            t for t in tasks if isinstance(t, FrameTask)
+        )
         self._zeros = np.zeros(robot.n)
         self._zeros.setflags(write=False)
         if self.compiled:
@@ -240,6 +245,7 @@ class IKSolver:
             fjoint=t.fjoint[sel], sel=np.arange(m, dtype=np.int64),
         )  # fmt: skip
         self._views: list[np.ndarray] = []  # the targets' views (held here, weakly by tasks)
+        offsets: list[int] = []
         o = head_f
         for k, ((kind, lay, ints, values, task), size) in enumerate(zip(records, sizes,
                                                                         strict=True)):  # fmt: skip
@@ -250,6 +256,8 @@ class IKSolver:
                 data += stacks[k].shape[0]
             ib[head_i + k * tsize : head_i + (k + 1) * tsize] = L.TERM.pack(n, m, **row)
             fb[o : o + size] = lay.pack(n, m, **values)
+            if isinstance(task, FrameTask):  # where solve_targets writes its target
+                offsets.append(o + lay.field("target").slice(n, m).start)
             if task is not None:  # the task writes later targets into its record
                 view = lay.view(fb[o : o + size], "target", n, m)
                 self._views.append(view)
@@ -257,6 +265,14 @@ class IKSolver:
             o += size
         self._floats = fb
         self._ints = ib
+        self._target_offsets = np.array(offsets, dtype=np.int64)
+        # solve_twists' targets: the kernel writes them here; the tasks read them through
+        # read-only views (their ``target``) once a solve_twists has set them
+        k = len(self.frame_tasks)
+        self._twist_buf = np.array([t.target for t in self.frame_tasks]).reshape(k, 4, 4)
+        self._twist_views = tuple(self._twist_buf[h] for h in range(k))
+        for v in self._twist_views:
+            v.setflags(write=False)
 
     # -- a step ------------------------------------------------------------------------
 
@@ -291,6 +307,100 @@ class IKSolver:
             raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
                                  f"(status {status}) where the QP library did not")  # fmt: skip
         return x
+
+    def solve_twists(
+        self,
+        q: npt.ArrayLike,
+        poses: npt.ArrayLike,
+        twists: npt.ArrayLike,
+        qdot_prev: npt.ArrayLike | None = None,
+    ) -> np.ndarray:
+        """Set each frame task's target to T*_h = [p_h + dt v_h, exp(dt omega_h) R_h] and
+        solve, in one compiled call on the compiled path (the targets
+        (:func:`.kernels.twist_targets`), their checks and :func:`.kernels.ik_step`): the
+        same q_dot, to the last bit, as ``set_target`` of those targets then :meth:`solve`.
+
+        ``poses`` (k, 4, 4) are the k frame tasks' frames' world poses at q (as the
+        caller computed them) and ``twists`` (k, 6) the world twists [v; omega]
+        [m/s; rad/s] to command: for a world-axes frame task of gain alpha on the full
+        pose, the error at q is then -dt [v; omega] and the task commands alpha [v; omega]
+        (the servo of the reaching protocol, :mod:`redundancy.reaching.two_hands`).
+
+        The tasks' ``target`` then read this solver's targets through read-only views
+        that the next ``solve_twists`` updates in place (copy one to keep it); another
+        solver that holds the same tasks keeps its old targets (``set_target`` writes
+        into every solver).
+
+        Raises:
+            InputError: ``poses`` not (k, 4, 4) or ``twists`` not (k, 6), or a target not
+                a finite pose with a rotation (a twist or pose not finite; no target is
+                then set).
+            ShapeError, NumericalError: as :meth:`solve`.
+        """
+        P = self._check_poses(poses, "poses")
+        V = twists if type(twists) is np.ndarray and twists.dtype == np.float64 \
+            else np.asarray(twists, dtype=float)  # fmt: skip
+        k = len(self.frame_tasks)
+        if V.shape != (k, 6):
+            raise InputError(f"twists: a [v; omega] for each of the {k} frame tasks, shape "
+                             f"({k}, 6); got shape {V.shape}")  # fmt: skip
+        if not self.compiled:
+            Tn = np.empty((k, 4, 4))
+            K.twist_targets(np.ascontiguousarray(P), np.ascontiguousarray(V), self.dt, Tn)
+            self._check_targets(Tn)
+            for task, Th in zip(self.frame_tasks, Tn, strict=True):
+                task.set_target(Th)
+            return self.solve(q, qdot_prev)
+        qa, qd = self._vectors(q, qdot_prev)
+        x = np.empty(self.robot.n)
+        buf = self._twist_buf
+        status = K.ik_step_twists(qa, qd, self._floats, self._ints, P, V, self.dt,
+                                  self._target_offsets, buf, x)  # fmt: skip
+        if status == K.BAD_TARGET:
+            bad = buf.copy()
+            for h, o in enumerate(self._target_offsets):  # the records kept the old ones
+                buf[h] = self._floats[o : o + 16].reshape(4, 4)
+            self._check_targets(bad)
+        for task, view in zip(self.frame_tasks, self._twist_views, strict=True):
+            if task._target is not view:
+                task._target = view  # its record in this solver holds it already
+        if status != K.OK:
+            # the library path words the error (the joint, the limits, the bad input)
+            self._solve_qp(qa, None if qdot_prev is None else qd)
+            raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
+                                 f"(status {status}) where the QP library did not")  # fmt: skip
+        return x
+
+    def _check_poses(self, poses: npt.ArrayLike, what: str) -> np.ndarray:
+        k = len(self.frame_tasks)
+        P = poses if type(poses) is np.ndarray and poses.dtype == np.float64 \
+            else np.asarray(poses, dtype=float)  # fmt: skip
+        if P.shape != (k, 4, 4):
+            raise InputError(f"{what}: one (4, 4) pose for each of the {k} frame tasks, "
+                             f"shape ({k}, 4, 4); got shape {P.shape}")  # fmt: skip
+        return P
+
+    def _check_targets(self, T: np.ndarray) -> None:
+        """InputError naming the first of the targets (k, 4, 4) that is not a pose."""
+        for h in range(T.shape[0]):
+            if not K.pose_defect(np.ascontiguousarray(T[h])) <= 1e-6:
+                raise InputError(
+                    f"target {h} (frame task of {self.frame_tasks[h].frame!r}) is not a "
+                    "finite pose whose rotation is a rotation matrix (R^T R = I to 1e-6, "
+                    "det R > 0); no target was set"
+                )
+
+    def _vectors(self, q: npt.ArrayLike, qdot_prev: npt.ArrayLike | None) -> tuple[Any, Any]:
+        qa = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, float)
+        if qdot_prev is None:
+            qd: Any = self._zeros
+        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype == np.float64:
+            qd = qdot_prev
+        else:
+            qd = np.asarray(qdot_prev, dtype=float)
+        if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
+            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
+        return qa, qd
 
     def _solve_qp(self, q: npt.ArrayLike, qdot_prev: npt.ArrayLike | None) -> np.ndarray:
         return self.solve_state(KinematicState(self.robot, q, self.frames, qdot_prev=qdot_prev))
