@@ -35,6 +35,8 @@ from .tasks_step import TARGETS as TASKS_TARGETS
 from .tasks_step import bench_tasks
 from .timing import median_seconds
 from .trees import bench_trees
+from .two_hands_step import TARGETS as TWO_HANDS_TARGETS
+from .two_hands_step import bench_two_hands
 
 # (target, "max" when the measured value must stay below it, "min" when above)
 TARGETS: dict[str, tuple[float, str]] = {
@@ -57,6 +59,8 @@ TARGETS: dict[str, tuple[float, str]] = {
     # issue 21: the tasks step against mink, pink (20x the faster) and PlaCo (2x)
     **TASKS_TARGETS,
     **CLEARANCE_TARGETS,
+    # issue 23: the two-hand reaching step on TIAGo dual against mink's and pink's (20x)
+    **TWO_HANDS_TARGETS,
 }
 
 
@@ -252,6 +256,9 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     clearance = bench_clearance(
         add, scale
     )  # both clearance modes, Figure 8 (benchmarks/clearance.py)
+    two_hands = bench_two_hands(
+        add, scale
+    )  # the two-hand reaching step against mink's and pink's (benchmarks/two_hands_step.py)
 
     _bench_chains(add, scale)
     has_cpp = with_cpp and _bench_cpp(add, scale, Q)
@@ -304,6 +311,7 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
         **physics,
         **tasks,
         **clearance,
+        **two_hands,
     }
     if has_cpp:
         ratios["compiled_step_vs_cpp"] = med("step/panda", "pinocchio-cpp-linear") / med(
@@ -332,6 +340,9 @@ def run(quick: bool, skip_cold: bool, with_cpp: bool = False) -> dict[str, Any]:
     if "tick_vs_mj_step" in ratios:  # MuJoCo installed
         measured["tick_vs_mj_step"] = ratios["tick_vs_mj_step"]
     for key in TASKS_TARGETS:  # where the peer is installed
+        if key in ratios:
+            measured[key] = ratios[key]
+    for key in TWO_HANDS_TARGETS:  # where the peer is installed
         if key in ratios:
             measured[key] = ratios[key]
     if not skip_cold:

@@ -29,6 +29,10 @@ The project's laws here are compositions of the tasks package
   :class:`~redundancy.tasks.ManipulabilityTask` of both hands' stack (log w, weight
   :data:`MANIPULABILITY_WEIGHT`), which climbs w with what the frame tasks leave free.
 
+A law's step is one compiled call (:meth:`~redundancy.tasks.IKSolver.solve_twists`):
+both hands' targets, their checks, the kinematics, the terms and the QP; the same bits
+as two ``set_target`` calls and :meth:`~redundancy.tasks.IKSolver.solve`.
+
 The peers (mink, pink) run two frame tasks of theirs (:mod:`.peers.two_hands`).
 """
 

@@ -16,6 +16,8 @@ pass, every term, the bounds and the box QP, over the buffers of :mod:`.layout`.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -545,14 +547,56 @@ def pose_defect(T):  # type: ignore[no-untyped-def]
 BAD_TARGET = 4
 
 
+def _fma_intrinsic() -> Any:
+    from llvmlite import ir  # type: ignore[import-untyped]
+    from numba.core import cgutils
+    from numba.core import types as nbt
+    from numba.extending import intrinsic
+
+    def fma(typingctx, a, b, c):
+        sig = nbt.float64(nbt.float64, nbt.float64, nbt.float64)
+
+        def codegen(context, builder, signature, args):
+            d = ir.DoubleType()
+            fn = cgutils.get_or_insert_function(  # type: ignore[no-untyped-call]
+                builder.module, ir.FunctionType(d, [d, d, d]), "llvm.fma.f64"
+            )
+            return builder.call(fn, args)
+
+        return sig, codegen
+
+    return intrinsic(fma)
+
+
+def _fma_py(a: float, b: float, c: float) -> float:
+    """a b + c rounded once, exactly (numba's pure-Python mode)."""
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        return a * b + c
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+#: ``fma(a, b, c)``: a b + c rounded once (LLVM's ``llvm.fma.f64``: the CPU's instruction,
+#: else libm's; exact fractions in numba's pure-Python mode)
+fma: Any = _fma_py if nb.config.DISABLE_JIT else _fma_intrinsic()  # type: ignore[attr-defined]
+
+
 # fastmath=False said, not left out: a kernel called from a fast-math one inherits its
 # flags unless it sets its own, and these targets must be the arithmetic's own bits
 @nb.njit(cache=True, nogil=True, fastmath=False)
 def twist_targets(poses, twists, dt, out):  # type: ignore[no-untyped-def]
     """out[h] = [p_h + dt v_h, exp(dt omega_h) R_h] (4, 4) for each pose ``poses[h]``
-    (k, 4, 4) and world twist ``twists[h]`` = [v; omega] (k, 6) [m/s; rad/s], dt [s]
-    (Rodrigues' formula): the target with which a world-axes frame task (error
-    [p - p*; log(R R*^T)]) of gain 1 commands that twist over one step."""
+    (k, 4, 4) and world twist ``twists[h]`` = [v; omega] (k, 6) [m/s; rad/s], dt [s]:
+    the target with which a world-axes frame task (error [p - p*; log(R R*^T)]) of gain
+    1 commands that twist over one step.
+
+    exp(phi) = I + a [phi]x + b [phi]x^2 (Rodrigues' formula, a = sin t / t,
+    b = (1 - cos t) / t^2, t = |phi|; their series below t = 1e-8); the square's entries
+    are fused multiply-adds fma(W_i2, W_2j, fma(W_i1, W_1j, W_i0 W_0j)), the bits that a
+    BLAS dgemm gave the 3 x 3 product on this project's machines (tested), now the same
+    on any CPU and with no allocation.
+    """
+    W = np.empty((3, 3))
+    E = np.empty((3, 3))
     for h in range(poses.shape[0]):
         wx, wy, wz = dt * twists[h, 3], dt * twists[h, 4], dt * twists[h, 5]
         th = math.sqrt(wx * wx + wy * wy + wz * wz)
@@ -560,8 +604,13 @@ def twist_targets(poses, twists, dt, out):  # type: ignore[no-untyped-def]
             a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
         else:
             a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
-        W = np.array([[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]])
-        E = np.eye(3) + a * W + b * (W @ W)
+        W[0, 0], W[0, 1], W[0, 2] = 0.0, -wz, wy
+        W[1, 0], W[1, 1], W[1, 2] = wz, 0.0, -wx
+        W[2, 0], W[2, 1], W[2, 2] = -wy, wx, 0.0
+        for i in range(3):
+            for j in range(3):
+                sq = fma(W[i, 2], W[2, j], fma(W[i, 1], W[1, j], W[i, 0] * W[0, j]))
+                E[i, j] = ((1.0 if i == j else 0.0) + a * W[i, j]) + b * sq
         for i in range(4):
             for j in range(4):
                 out[h, i, j] = 0.0

@@ -11,6 +11,10 @@ it exactly by active sets on the Cholesky factor of H (:func:`.kernels.box_qp_pd
 Otherwise (a user's own task or limit, a subclass of a built-in one, general rows
 G x <= h) each step goes through :func:`.solve.build_qp` and qpsolvers, unchanged.
 
+:meth:`IKSolver.solve_twists` sets every frame task's target from a pose and a twist
+and solves in the same one compiled call (:func:`.kernels.ik_step_twists`): a servo's
+whole step, e.g. the two-hand reaching law's.
+
 The compiled path reads its data from packed buffers (:mod:`.layout`) written at
 construction; a target set later through the task's ``set_target`` (or by assigning
 ``task.target``) is written into them too, so the next :meth:`IKSolver.solve` sees it.
@@ -256,7 +260,7 @@ class IKSolver:
                 data += stacks[k].shape[0]
             ib[head_i + k * tsize : head_i + (k + 1) * tsize] = L.TERM.pack(n, m, **row)
             fb[o : o + size] = lay.pack(n, m, **values)
-            if isinstance(task, FrameTask):  # where solve_targets writes its target
+            if isinstance(task, FrameTask):  # where solve_twists writes its target
                 offsets.append(o + lay.field("target").slice(n, m).start)
             if task is not None:  # the task writes later targets into its record
                 view = lay.view(fb[o : o + size], "target", n, m)
@@ -321,8 +325,8 @@ class IKSolver:
         same q_dot, to the last bit, as ``set_target`` of those targets then :meth:`solve`.
 
         ``poses`` (k, 4, 4) are the k frame tasks' frames' world poses at q (as the
-        caller computed them) and ``twists`` (k, 6) the world twists [v; omega]
-        [m/s; rad/s] to command: for a world-axes frame task of gain alpha on the full
+        caller computed them; in ``relative_to``'s frame for a relative task) and
+        ``twists`` (k, 6) the twists [v; omega] [m/s; rad/s] in the same axes to command: for a world-axes frame task of gain alpha on the full
         pose, the error at q is then -dt [v; omega] and the task commands alpha [v; omega]
         (the servo of the reaching protocol, :mod:`redundancy.reaching.two_hands`).
 
@@ -337,10 +341,14 @@ class IKSolver:
                 then set).
             ShapeError, NumericalError: as :meth:`solve`.
         """
-        P = self._check_poses(poses, "poses")
+        k = len(self.frame_tasks)
+        P = poses if type(poses) is np.ndarray and poses.dtype == np.float64 \
+            else np.asarray(poses, dtype=float)  # fmt: skip
         V = twists if type(twists) is np.ndarray and twists.dtype == np.float64 \
             else np.asarray(twists, dtype=float)  # fmt: skip
-        k = len(self.frame_tasks)
+        if P.shape != (k, 4, 4):
+            raise InputError(f"poses: one (4, 4) pose for each of the {k} frame tasks, "
+                             f"shape ({k}, 4, 4); got shape {P.shape}")  # fmt: skip
         if V.shape != (k, 6):
             raise InputError(f"twists: a [v; omega] for each of the {k} frame tasks, shape "
                              f"({k}, 6); got shape {V.shape}")  # fmt: skip
@@ -351,34 +359,35 @@ class IKSolver:
             for task, Th in zip(self.frame_tasks, Tn, strict=True):
                 task.set_target(Th)
             return self.solve(q, qdot_prev)
-        qa, qd = self._vectors(q, qdot_prev)
+        qa = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, float)
+        if qdot_prev is None:
+            qd: Any = self._zeros
+        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype == np.float64:
+            qd = qdot_prev
+        else:
+            qd = np.asarray(qdot_prev, dtype=float)
+        if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
+            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
         x = np.empty(self.robot.n)
         buf = self._twist_buf
         status = K.ik_step_twists(qa, qd, self._floats, self._ints, P, V, self.dt,
                                   self._target_offsets, buf, x)  # fmt: skip
+        if status == K.OK:
+            for task, view in zip(self.frame_tasks, self._twist_views, strict=True):
+                if task._target is not view:
+                    task._target = view  # its record in this solver holds it already
+            return x
         if status == K.BAD_TARGET:
             bad = buf.copy()
             for h, o in enumerate(self._target_offsets):  # the records kept the old ones
                 buf[h] = self._floats[o : o + 16].reshape(4, 4)
-            self._check_targets(bad)
+            self._check_targets(bad)  # raises, naming the target
         for task, view in zip(self.frame_tasks, self._twist_views, strict=True):
-            if task._target is not view:
-                task._target = view  # its record in this solver holds it already
-        if status != K.OK:
-            # the library path words the error (the joint, the limits, the bad input)
-            self._solve_qp(qa, None if qdot_prev is None else qd)
-            raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
-                                 f"(status {status}) where the QP library did not")  # fmt: skip
-        return x
-
-    def _check_poses(self, poses: npt.ArrayLike, what: str) -> np.ndarray:
-        k = len(self.frame_tasks)
-        P = poses if type(poses) is np.ndarray and poses.dtype == np.float64 \
-            else np.asarray(poses, dtype=float)  # fmt: skip
-        if P.shape != (k, 4, 4):
-            raise InputError(f"{what}: one (4, 4) pose for each of the {k} frame tasks, "
-                             f"shape ({k}, 4, 4); got shape {P.shape}")  # fmt: skip
-        return P
+            task._target = view
+        # the library path words the error (the joint, the limits, the bad input)
+        self._solve_qp(qa, None if qdot_prev is None else qd)
+        raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
+                             f"(status {status}) where the QP library did not")  # fmt: skip
 
     def _check_targets(self, T: np.ndarray) -> None:
         """InputError naming the first of the targets (k, 4, 4) that is not a pose."""
@@ -389,18 +398,6 @@ class IKSolver:
                     "finite pose whose rotation is a rotation matrix (R^T R = I to 1e-6, "
                     "det R > 0); no target was set"
                 )
-
-    def _vectors(self, q: npt.ArrayLike, qdot_prev: npt.ArrayLike | None) -> tuple[Any, Any]:
-        qa = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, float)
-        if qdot_prev is None:
-            qd: Any = self._zeros
-        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype == np.float64:
-            qd = qdot_prev
-        else:
-            qd = np.asarray(qdot_prev, dtype=float)
-        if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
-            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
-        return qa, qd
 
     def _solve_qp(self, q: npt.ArrayLike, qdot_prev: npt.ArrayLike | None) -> np.ndarray:
         return self.solve_state(KinematicState(self.robot, q, self.frames, qdot_prev=qdot_prev))
