@@ -241,3 +241,24 @@ def test_benchmark_reaching_on_tiago_dual_json(capsys: pytest.CaptureFixture[str
     assert out["best"] in TWO_HAND_LAWS
     for s in out["controllers"].values():
         assert s["arrived"] + s["failed"] + s["missed"] == pytest.approx(1.0)
+
+
+def test_the_step_benchmark_steps_through_our_laws_trials(tiago: rd.Robot) -> None:
+    # benchmarks/two_hands_step.py times every law on the states tasks-two-hands passes
+    # through: those of the protocol's own trials (same starts, same steps)
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from benchmarks.two_hands_step import _states
+
+    law = make_two_hand_law("tasks-two-hands", tiago, 0.05)
+    states = _states(law, tiago, 2)
+    starts, _, goals = sample_two_hand_trials(tiago, 2, 0)
+    runs = [two_hand_trial(law, starts[i], goals[i]) for i in range(2)]
+    assert len(states) == sum(r.steps for r in runs)
+    np.testing.assert_array_equal(states[0][0], starts[0])
+    np.testing.assert_array_equal(states[runs[0].steps][0], starts[1])
+    for q, T, nus in states[:3]:
+        np.testing.assert_allclose(T, frame_poses(tiago, q, list(HANDS)), atol=1e-12)
+        assert nus.shape == (2, 6) and np.abs(nus).max() > 0
