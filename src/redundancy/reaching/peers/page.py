@@ -97,13 +97,21 @@ model is the project's tree written as kinematic MJCF (`mujoco_xml(robot,
 sites=hands, kinematic=True)`, the writer `benchmarks/tasks_step.py` uses too); pink's
 is example-robot-data's URDF with the joints the model does not move locked. PlaCo has
 no two-hand adapter yet and is skipped with a note. Every law's time per step here is
-its own step: the target update and the solve (the peers' whole step: their FK, the
-targets and their solve).
+its own step: for the project's laws one compiled call that sets both hands' targets,
+checks them and solves the QP (`IKSolver.solve_twists`); for the peers their whole
+step (their FK, the targets and their solve). The timer is the same wall clock around
+`law.step` for both.
 
 The committed runs below were measured on a shared two-core machine with other work
-running (a load near 3 per core), so their times are loose, a peer's more than a law's
-(its Python steps suffer more from a busy machine); the outcomes and w do not depend on
-it. Rerun the command on an idle machine for the times.
+running (a load near 4 per core), so their times are loose, a peer's more than a law's:
+the wall clock charges a long Python step for the time it waited for a core far more
+often than a 5 µs compiled one, so the ratios in these tables (44-98×) overstate the
+ratio of the work. `python -m benchmarks.two_hands_step` times the same steps on the
+same states in thread CPU time, which a busy machine does not inflate; there the
+project's step measured 5.3-5.5 µs against mink's 111-116 µs and pink's 124-132 µs:
+21× and 24× (the `two_hands_vs_mink` and `two_hands_vs_pink` ratios of
+`python -m benchmarks`), over the 20× aimed for but not by much. The outcomes and w do not depend
+on the load. Rerun the command on an idle machine for the times.
 """
 
 
