@@ -190,7 +190,7 @@ def test_the_mujoco_tree_writer_matches_our_fk(tiago: rd.Robot) -> None:
         mujoco_xml(tiago, sites=["no_such_link"], kinematic=True)
 
 
-@pytest.mark.parametrize("peer", ["mink", "pink"])
+@pytest.mark.parametrize("peer", ["mink", "pink", "placo"])
 def test_peer_fk_of_both_hands_is_ours(tiago: rd.Robot, peer: str) -> None:
     if importlib.util.find_spec(peer) is None:
         pytest.skip(f"{peer} not installed")
@@ -212,7 +212,7 @@ def test_peer_fk_of_both_hands_is_ours(tiago: rd.Robot, peer: str) -> None:
     assert "arm_right_tool_link" in str(exc.value) and "1e-06" in str(exc.value)
 
 
-@pytest.mark.parametrize("peer", ["mink", "pink"])
+@pytest.mark.parametrize("peer", ["mink", "pink", "placo"])
 def test_a_frame_task_only_peer_step_commands_each_hands_twist(tiago: rd.Robot, peer: str) -> None:
     if importlib.util.find_spec(peer) is None:
         pytest.skip(f"{peer} not installed")

@@ -95,23 +95,37 @@ a TIAGo example of differential IK), their targets T_h·exp(dt·V_h); the FK of 
 is checked equal to the project's at 10 random q (1e-9) before any trial. mink's MuJoCo
 model is the project's tree written as kinematic MJCF (`mujoco_xml(robot,
 sites=hands, kinematic=True)`, the writer `benchmarks/tasks_step.py` uses too); pink's
-is example-robot-data's URDF with the joints the model does not move locked. PlaCo has
-no two-hand adapter yet and is skipped with a note. Every law's time per step here is
-its own step: for the project's laws one compiled call that sets both hands' targets,
-checks them and solves the QP (`IKSolver.solve_twists`); for the peers their whole
-step (their FK, the targets and their solve). The timer is the same wall clock around
-`law.step` for both.
+is example-robot-data's URDF with the joints the model does not move locked. PlaCo runs
+its arm example's setup with a frame task per hand (its velocity limits off, as in the
+example) on example-robot-data's URDF with the project's limits and the other joints
+masked. It pins its own Pinocchio (`pin==3.8.0`), under which pink's outcomes move a
+little (seed 0: 97.40% arrived against 97.45%), so the tables below are the `test`
+environment's runs of mink and pink, and PlaCo's runs in its own environment (the same
+command with `--peers mink,pink,placo`, 2,000 trials of seeds 0 and 1, kept in
+`data/placo-tiago_dual-seed0.json` and `-seed1.json`) are summed up here. PlaCo arrived
+in 62.15% and 63.5% and failed in 37.85% and 36.5% (with its velocity limits off its
+steps are large: the first of seed 0's first trial drives the torso lift at 0.73 m/s,
+ten times its limit). But on the trials all arrived in (1195 and 1230) its
+mean w was higher than tasks-two-hands' (0.0085 against 0.0081 and 0.0080; paired over
+the trials both arrived in, tasks-two-hands' is lower by 0.00043 and 0.00047, standard
+error 0.00004): against PlaCo the project's law does not lead on mean w. PlaCo's step
+took 21 µs there (4× the law's).
 
-The committed runs below were measured on a shared two-core machine with other work
-running (a load near 4 per core), so their times are loose, a peer's more than a law's:
+Every law's time per step here is its own step: for the project's laws one compiled
+call that sets both hands' targets, checks them and solves the QP
+(`IKSolver.solve_twists`); for the peers their whole step (their FK, the targets and
+their solve). The timer is the same wall clock around `law.step` for both.
+
+The committed runs below were measured on a shared two-core machine at a quiet moment
+(a load near 0.5 per core): there the wall clock gives tasks-two-hands' step 22-23×
+mink's and 25× pink's. The same code under a load near 4 per core gave 44-98×, because
 the wall clock charges a long Python step for the time it waited for a core far more
-often than a 5 µs compiled one, so the ratios in these tables (44-98×) overstate the
-ratio of the work. `python -m benchmarks.two_hands_step` times the same steps on the
-same states in thread CPU time, which a busy machine does not inflate; there the
-project's step measured 5.3-5.5 µs against mink's 111-116 µs and pink's 124-132 µs:
-21× and 24× (the `two_hands_vs_mink` and `two_hands_vs_pink` ratios of
-`python -m benchmarks`), over the 20× aimed for but not by much. The outcomes and w do not depend
-on the load. Rerun the command on an idle machine for the times.
+often than a 5 µs compiled one. `python -m benchmarks.two_hands_step` times the same
+steps on the same states in thread CPU time, which a busy machine does not inflate: the
+project's step measured 5.2-5.5 µs against mink's 111-116 µs and pink's 124-132 µs,
+20.5-21.6× and 23.6-24.3× (the `two_hands_vs_mink` and `two_hands_vs_pink` ratios of
+`python -m benchmarks`), over the 20× aimed for, against mink not by much. The outcomes
+and w do not depend on the load.
 """
 
 

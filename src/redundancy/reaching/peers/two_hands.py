@@ -1,7 +1,8 @@
-"""mink and pink on the two-hand protocol (:mod:`redundancy.reaching.two_hands`).
+"""mink, pink and PlaCo on the two-hand protocol (:mod:`redundancy.reaching.two_hands`).
 
-Neither library has a TIAGo dual example of differential IK, so each runs its Panda
-example's setup (:mod:`.mink_peer`, :mod:`.pink_peer`) with one frame task per hand:
+None of them has a TIAGo dual example of differential IK, so mink and pink run their
+Panda example's setup (:mod:`.mink_peer`, :mod:`.pink_peer`) and PlaCo its arm
+example's (:mod:`.placo_peer`), each with one frame task per hand:
 
 * **mink** (``examples/arm_panda.py``): a ``FrameTask`` per hand site (position and
   orientation costs 1.0, ``lm_damping=1.0``), a ``PostureTask`` of cost 1e-2 whose target
@@ -15,12 +16,19 @@ example's setup (:mod:`.mink_peer`, :mod:`.pink_peer`) with one frame task per h
   example-robot-data's ``tiago_dual.urdf`` with every joint the project's model does not
   move (wheels, head, grippers) locked at zero.
 
-Each step sets each hand's target to T_h exp(dt V_h), V_h the body twist of the hand's
-command (their frame tasks' errors are in the frame's own frame), so that with gain 1
-the tasks command the protocol's nu_h. Before any trial :func:`check_same_model_hands`
-compares the peer's FK of both hands with the project's at 10 random q (1e-9).
-PlaCo is not run on two hands (it lives in an environment of its own, see
-``docs/guide/peers.md``).
+* **PlaCo** (``kinematics/6axis_basic.py``): ``RobotWrapper(urdf,
+  Flags.ignore_collisions)``, a ``KinematicsSolver`` with the floating base masked, a
+  frame task per hand configured ``"soft"`` with weights 1.0, ``solver.dt`` the step and
+  the solver's defaults otherwise (its joint limits on, its velocity limits off). The
+  model is example-robot-data's ``tiago_dual.urdf`` with the project's joint limits and
+  every other joint masked (at zero). PlaCo pins its own Pinocchio, so it runs in an
+  environment of its own (``docs/guide/peers.md``).
+
+mink's and pink's step sets each hand's target to T_h exp(dt V_h), V_h the body twist of
+the hand's command (their frame tasks' errors are in the frame's own frame); PlaCo's to
+[p_h + dt v_h, exp(dt omega_h) R_h] (its errors are in the world): with gain 1 the tasks
+command the protocol's nu_h. Before any trial :func:`check_same_model_hands` compares
+the peer's FK of both hands with the project's at 10 random q (1e-9).
 """
 
 from __future__ import annotations
@@ -34,19 +42,20 @@ from ...errors import InputError, ModelError, NumericalError
 from ...kinematics.tree import frame_poses
 from ...robot import Robot
 from ...seeding import generator
-from ..two_hands import TwoHandLaw
+from ..two_hands import TwoHandLaw, world_twist_target
 from . import FK_TOLERANCE, PEERS, available, body_twist_target, check_names
 
 __all__ = [
     "TWO_HAND_PEERS",
     "MinkTwoHands",
     "PinkTwoHands",
+    "PlacoTwoHands",
     "check_same_model_hands",
     "make_two_hand_peer",
 ]  # fmt: skip
 
 #: the peers that run the two-hand protocol
-TWO_HAND_PEERS = ("mink", "pink")
+TWO_HAND_PEERS = ("mink", "pink", "placo")
 
 
 class TwoHandPeer(TwoHandLaw):
@@ -238,6 +247,88 @@ class PinkTwoHands(TwoHandPeer):
         return np.asarray(v, dtype=float)[self._vi]
 
 
+class PlacoTwoHands(TwoHandPeer):
+    peer = "placo"
+    source = "placo-examples kinematics/6axis_basic.py (two frame tasks)"
+
+    def __init__(self, robot: Robot, dt: float) -> None:
+        super().__init__(robot, dt)
+        import os
+
+        import placo
+
+        from ...models import example_urdf
+        from ...models.catalog import TIAGO_DUAL_URDF
+        from .arms import ros_package_share
+
+        if robot.name != "tiago_dual":
+            raise ModelError(f"PlaCo's two-hand model is TIAGo dual's URDF, not {robot.name!r}")
+        urdf = str(example_urdf(TIAGO_DUAL_URDF))
+        share = ros_package_share(urdf)
+        old = os.environ.get("ROS_PACKAGE_PATH")
+        if share is not None:
+            os.environ["ROS_PACKAGE_PATH"] = share
+        try:
+            self.wrapper = placo.RobotWrapper(urdf, placo.Flags.ignore_collisions)
+        finally:
+            if old is None:
+                os.environ.pop("ROS_PACKAGE_PATH", None)
+            else:
+                os.environ["ROS_PACKAGE_PATH"] = old
+        self.joints = list(robot.joint_names)
+        names = list(self.wrapper.joint_names())
+        missing = [j for j in self.joints if j not in names]
+        if missing:
+            raise ModelError(f"PlaCo's model of {robot.name!r} lacks the joints {missing}")
+        for j in robot.joints:  # the project's limits
+            self.wrapper.set_joint_limits(j.name, float(j.lower), float(j.upper))
+        self.solver = placo.KinematicsSolver(self.wrapper)
+        self.solver.mask_fbase(True)
+        self.locked = [j for j in names if j not in set(self.joints)]
+        for name in self.locked:  # wheels, head, grippers: at 0, as pink's reduced model
+            self.solver.mask_dof(name)
+        self.tasks_hands = []
+        for h in self.hands:
+            task = self.solver.add_frame_task(h, np.eye(4))
+            task.configure(h, "soft", 1.0, 1.0)
+            self.tasks_hands.append(task)
+        self.solver.dt = self.dt
+        self._v = np.array([self.wrapper.get_joint_v_offset(j) for j in self.joints])
+        self._update(np.zeros(robot.n))
+        self.setup = ("RobotWrapper(urdf, Flags.ignore_collisions); KinematicsSolver with "
+                      "mask_fbase(True); add_frame_task(hand).configure(hand, 'soft', 1.0, "
+                      "1.0) per hand; solver.dt = the step; the solver's default joint "
+                      "limits and regularization")  # fmt: skip
+        self.departures = ("PlaCo has no two-arm example, so this is its arm example's setup "
+                           "with a frame task per hand; model: example-robot-data's "
+                           "tiago_dual.urdf with the project's joint limits, the joints the "
+                           "project's model does not move masked (at zero); solve(False) and "
+                           "q_dot = dq / dt, stepped by the protocol's Euler step; the frame "
+                           "tasks' errors are in the world frame, so each hand's target is "
+                           "[p_h + dt v_h, exp(dt omega_h) R_h]")  # fmt: skip
+
+    def _update(self, q: np.ndarray) -> None:
+        w = self.wrapper
+        for name, value in zip(self.joints, q, strict=True):
+            w.set_joint(name, float(value))
+        w.update_kinematics()
+
+    def hand_poses(self, q: np.ndarray) -> np.ndarray:
+        self._update(q)
+        return np.array([np.asarray(self.wrapper.get_T_world_frame(h)) for h in self.hands])
+
+    def step(self, q: np.ndarray, poses: np.ndarray, nus: np.ndarray) -> np.ndarray:
+        self._update(q)
+        for task, h, nu in zip(self.tasks_hands, self.hands, nus, strict=True):
+            Te = np.asarray(self.wrapper.get_T_world_frame(h))
+            task.T_world_frame = world_twist_target(Te, nu, self.dt)
+        try:
+            dq = np.asarray(self.solver.solve(False))
+        except RuntimeError as exc:  # PlaCo raises its QP's failure as a RuntimeError
+            raise NumericalError(f"PlaCo found no step: {exc}") from None
+        return dq[self._v] / self.dt
+
+
 def check_same_model_hands(
     law: TwoHandPeer, robot: Robot, samples: int = 10, seed: int = 0, tol: float = FK_TOLERANCE
 ) -> float:
@@ -277,7 +368,9 @@ def make_two_hand_peer(name: str, robot: Robot, dt: float, check: bool = True) -
     if not available(name):
         raise InputError(f"peer {name!r} needs {PEERS[name].distribution}, which is not "
                          "installed: pip install 'redundancy[peers]'")  # fmt: skip
-    law: TwoHandPeer = (MinkTwoHands if name == "mink" else PinkTwoHands)(robot, dt)
+    kinds: dict[str, type[TwoHandPeer]] = {"mink": MinkTwoHands, "pink": PinkTwoHands,
+                                           "placo": PlacoTwoHands}  # fmt: skip
+    law = kinds[name](robot, dt)
     if check:
         check_same_model_hands(law, robot)
     return law
