@@ -34,7 +34,9 @@ TARGETS: dict[str, tuple[float, str]] = {
 TRIALS = 4  # the trials whose states are stepped through (about 60 steps each)
 
 
-def _states(law: Any, robot: Any, trials: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+def trial_states(
+    law: Any, robot: Any, trials: int
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """(q, hands' poses (2, 4, 4), commands (2, 6)) of every step of our law's first trials."""
     from redundancy.control.reach_kernels import advance
     from redundancy.kinematics.tree import frame_jacobians
@@ -74,7 +76,7 @@ def bench_two_hands(add: Any, scale: float) -> dict[str, float]:
         return {}
     dt = PROTOCOL.dt
     ours = make_two_hand_law("tasks-two-hands", robot, dt)
-    states = _states(ours, robot, max(1, int(TRIALS * scale)))
+    states = trial_states(ours, robot, max(1, int(TRIALS * scale)))
     q0 = states[0][0]
 
     def steps(law: Any) -> Any:

@@ -250,10 +250,10 @@ def test_the_step_benchmark_steps_through_our_laws_trials(tiago: rd.Robot) -> No
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from benchmarks.two_hands_step import _states
+    from benchmarks.two_hands_step import trial_states
 
     law = make_two_hand_law("tasks-two-hands", tiago, 0.05)
-    states = _states(law, tiago, 2)
+    states = trial_states(law, tiago, 2)
     starts, _, goals = sample_two_hand_trials(tiago, 2, 0)
     runs = [two_hand_trial(law, starts[i], goals[i]) for i in range(2)]
     assert len(states) == sum(r.steps for r in runs)
