@@ -18,8 +18,10 @@ from redundancy.reaching.two_hands import (
     hands_w,
     make_two_hand_law,
     sample_two_hand_trials,
+    two_hand_errors,
     two_hand_robot,
     two_hand_trial,
+    world_twist_target,
 )
 
 try:
@@ -121,6 +123,25 @@ def test_the_laws_step_commands_each_hands_twist(tiago: rd.Robot, name: str) -> 
     assert np.abs(twist - nus).max() < 0.05 * np.abs(nus).max()
 
 
+@pytest.mark.parametrize("name", list(TWO_HAND_LAWS))
+def test_the_laws_one_call_step_is_set_target_then_solve(tiago: rd.Robot, name: str) -> None:
+    # the compiled step (targets, checks, QP in one call) gives the bits of the two
+    # set_target calls and the solve it replaces, so the benchmark's outcomes stay
+    law = make_two_hand_law(name, tiago, 0.01)
+    ref = make_two_hand_law(name, tiago, 0.01)
+    starts, _, goals = sample_two_hand_trials(tiago, 3, 5)
+    nus = np.empty((2, 6))
+    for i in range(3):
+        q = starts[i]
+        T, _ = frame_jacobians(tiago, q, list(HANDS))
+        two_hand_errors(T, goals[i], 1.0, nus)
+        for task, h in zip(ref.frame_tasks, range(2), strict=True):
+            task.set_target(world_twist_target(T[h], nus[h], 0.01))
+        np.testing.assert_array_equal(law.step(q, T, nus), ref.ik.solve(q))
+        for a, b in zip(law.frame_tasks, ref.frame_tasks, strict=True):
+            np.testing.assert_array_equal(a.target, b.target)
+
+
 def test_our_law_arrives_on_a_few_trials(tiago: rd.Robot) -> None:
     starts, _, poses = sample_two_hand_trials(tiago, 4, 0)
     law = make_two_hand_law("tasks-two-hands-manipulability", tiago, 0.05)
@@ -169,7 +190,7 @@ def test_the_mujoco_tree_writer_matches_our_fk(tiago: rd.Robot) -> None:
         mujoco_xml(tiago, sites=["no_such_link"], kinematic=True)
 
 
-@pytest.mark.parametrize("peer", ["mink", "pink"])
+@pytest.mark.parametrize("peer", ["mink", "pink", "placo"])
 def test_peer_fk_of_both_hands_is_ours(tiago: rd.Robot, peer: str) -> None:
     if importlib.util.find_spec(peer) is None:
         pytest.skip(f"{peer} not installed")
@@ -191,7 +212,7 @@ def test_peer_fk_of_both_hands_is_ours(tiago: rd.Robot, peer: str) -> None:
     assert "arm_right_tool_link" in str(exc.value) and "1e-06" in str(exc.value)
 
 
-@pytest.mark.parametrize("peer", ["mink", "pink"])
+@pytest.mark.parametrize("peer", ["mink", "pink", "placo"])
 def test_a_frame_task_only_peer_step_commands_each_hands_twist(tiago: rd.Robot, peer: str) -> None:
     if importlib.util.find_spec(peer) is None:
         pytest.skip(f"{peer} not installed")
@@ -220,3 +241,24 @@ def test_benchmark_reaching_on_tiago_dual_json(capsys: pytest.CaptureFixture[str
     assert out["best"] in TWO_HAND_LAWS
     for s in out["controllers"].values():
         assert s["arrived"] + s["failed"] + s["missed"] == pytest.approx(1.0)
+
+
+def test_the_step_benchmark_steps_through_our_laws_trials(tiago: rd.Robot) -> None:
+    # benchmarks/two_hands_step.py times every law on the states tasks-two-hands passes
+    # through: those of the protocol's own trials (same starts, same steps)
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from benchmarks.two_hands_step import trial_states
+
+    law = make_two_hand_law("tasks-two-hands", tiago, 0.05)
+    states = trial_states(law, tiago, 2)
+    starts, _, goals = sample_two_hand_trials(tiago, 2, 0)
+    runs = [two_hand_trial(law, starts[i], goals[i]) for i in range(2)]
+    assert len(states) == sum(r.steps for r in runs)
+    np.testing.assert_array_equal(states[0][0], starts[0])
+    np.testing.assert_array_equal(states[runs[0].steps][0], starts[1])
+    for q, T, nus in states[:3]:
+        np.testing.assert_allclose(T, frame_poses(tiago, q, list(HANDS)), atol=1e-12)
+        assert nus.shape == (2, 6) and np.abs(nus).max() > 0
