@@ -6,7 +6,9 @@ benchmark's trial (:func:`~redundancy.control.reach.reach`, and the viewer's
 drag-follow through it), the two-hand trial
 (:func:`~redundancy.reaching.two_hands.two_hand_trial`), ``redundancy simulate``
 (:func:`~redundancy.simulation.simulate`) and the several-frame runs
-(:func:`~redundancy.tasks.reach_frames`, :func:`~redundancy.tasks.follow_frames`).
+(:func:`~redundancy.tasks.reach_frames`, :func:`~redundancy.tasks.follow_frames`), and
+the viewer's drag-follow of a tree's frames
+(:meth:`~redundancy.viewer.follow.FramesFollower.advance`).
 
 One run, configuration k = 0, 1, ..., ``steps`` at time t_k = k dt [s]::
 

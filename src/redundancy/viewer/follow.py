@@ -40,7 +40,7 @@ from ..control.base import Controller
 from ..control.reach import ReachSettings, reach
 from ..control.reach_kernels import servo_command
 from ..control.registry import law_names, make_controller
-from ..errors import InputError, NumericalError, RedundancyError
+from ..errors import InputError, RedundancyError
 from ..kinematics import forward_kinematics, tool_pose
 from ..robot import Robot
 
@@ -474,10 +474,10 @@ class FramesFollower:
         self._reset()
 
     def _reset(self) -> None:
+        from ..control.loop import Stall
+
         self._steps = 0
-        self._best = math.inf
-        self._best_step = 0
-        self._best_q: np.ndarray | None = None
+        self._stall = Stall(self.stall_steps, self.stall_gain)  # the best posture, kept
         self._qdot = np.zeros(self.robot.n)
 
     def hold(self, q: npt.ArrayLike) -> None:
@@ -561,33 +561,38 @@ class FramesFollower:
     def advance(
         self, q: npt.ArrayLike, trace: MutableSequence[np.ndarray] | None = None
     ) -> tuple[np.ndarray, FollowStatus]:
-        """Up to ``steps`` QP steps from q (n,) (q kept within the joint limits); the new q
-        and the status ("moving", "arrived", "stalled" or "failed")."""
+        """Up to ``steps`` QP steps from q (n,) (q kept within the joint limits), stepped by
+        the project's one loop (:func:`~redundancy.control.loop.run_loop`); the new q and
+        the status ("moving", "arrived", "stalled" or "failed")."""
+        from ..control.loop import ARRIVED, FAILED, run_loop
         from ..tasks import solve_ik
 
         if self._active is None:
             raise InputError("the frames follower has no target: call set_target first")
         r = self.robot
-        x = r.check_q(q, batch=False).copy()
         tasks = [*self._tasks, self._damping]
-        for _ in range(self.steps):
-            try:
-                qdot = solve_ik(r, x, tasks, self._limits, dt=self.dt)
-            except NumericalError:
-                best = self._best_q if self._best_q is not None else x
-                return best, self._status("failed", best)
-            x = np.clip(x + qdot * self.dt, r.lower, r.upper)
+
+        def step(t: float, x: np.ndarray, qdot_prev: np.ndarray) -> np.ndarray:
+            return solve_ik(r, x, tasks, self._limits, dt=self.dt)
+
+        def observe(k: int, t: float, x: np.ndarray, qdot: np.ndarray | None) -> int | None:
+            if k == 0:  # the start: stepped first, as a drag has just moved the target
+                return None
             self._steps += 1
             if trace is not None:
                 trace.append(x.copy())
             err = max(p + a for _, p, a in self.errors(x))
-            if err < self._best:
-                if err < self._best - self.stall_gain:
-                    self._best_step = self._steps
-                self._best, self._best_q = err, x.copy()
-            if err < self.tolerance:
-                return x, self._status("arrived", x)
-        if self._steps - self._best_step >= self.stall_steps:
-            best = self._best_q if self._best_q is not None else x
+            self._stall.see(self._steps, err, x)
+            return ARRIVED if err < self.tolerance else None
+
+        end = run_loop(q, step, observe, dt=self.dt, steps=self.steps, lower=r.lower,
+                       upper=r.upper)  # fmt: skip
+        x = end.q
+        best = self._stall.best_q if self._stall.best_q is not None else x
+        if end.outcome == ARRIVED:
+            return x, self._status("arrived", x)
+        if end.outcome == FAILED:
+            return best, self._status("failed", best)
+        if self._steps - self._stall.best_step >= self.stall_steps:
             return best, self._status("stalled", best)
         return x, self._status("moving", x)
