@@ -212,6 +212,231 @@ def stack_w_gradient(J, fj, parent, types, slot, comp, grad):  # type: ignore[no
     """w = sqrt(det(J_t J_t^T)) of the stacked task and dw/dq into ``grad``; returns w.
 
     ``J`` (k, 6, n) are the frames' Jacobians (joints ``fj`` (k,)); row a of the stacked
+    task J_t (m, n) is row ``comp[a]`` of frame ``slot[a]``. Where the frames' paths share
+    a trunk and then part (two hands on a torso), :func:`stack_w_gradient_branched`;
+    otherwise, or where a branch's own Gram matrix is near singular,
+    :func:`stack_w_gradient_dense`. Both give the same w and gradient up to rounding.
+    """
+    w = stack_w_gradient_branched(J, fj, parent, types, slot, comp, grad)
+    if w < 0.0:
+        w = stack_w_gradient_dense(J, fj, parent, types, slot, comp, grad)
+    return w
+
+
+@_jit
+def _cho_solve_block(X, ms, lc, c0, c1):  # type: ignore[no-untyped-def]
+    """Solve (L L^T) B = B in place: L (ms, ms) in X[:ms, lc : lc + ms] with 1 / l_aa on
+    its diagonal (as :func:`.kernels.cholesky` writes it), B = X[:ms, c0:c1]; the same
+    operations, in the same order, as :func:`.kernels.cho_solve_columns`."""
+    for a in range(ms):
+        for b in range(a):
+            lab = X[a, lc + b]
+            for c in range(c0, c1):
+                X[a, c] -= lab * X[b, c]
+        d = X[a, lc + a]
+        for c in range(c0, c1):
+            X[a, c] *= d
+    for a in range(ms - 1, -1, -1):
+        for b in range(a + 1, ms):
+            lba = X[b, lc + a]
+            for c in range(c0, c1):
+                X[a, c] -= lba * X[b, c]
+        d = X[a, lc + a]
+        for c in range(c0, c1):
+            X[a, c] *= d
+
+
+@_jit
+def _cholesky_block(X, ms, c0, c1, lc, tol):  # type: ignore[no-untyped-def]
+    """Cholesky factor of the Gram matrix of the rows X[:ms, c0:c1] (plus I where ``c1``
+    < ``c0``: then the matrix is X[:ms, -c1 - 1 + [0, ms)] + I, a p x p S) into
+    X[:ms, lc : lc + ms], 1 / l_aa on the diagonal. False where a pivot is <= tol or
+    below ``CHOLESKY_REL_TOL`` of the largest diagonal entry (as :func:`.kernels.cholesky`)."""
+    dmax = 0.0
+    for x in range(ms):
+        acc = 0.0
+        if c1 >= c0:
+            for t in range(c0, c1):
+                acc += X[x, t] * X[x, t]
+        else:
+            acc = 1.0 + X[x, -c1 - 1 + x]
+        dmax = max(dmax, acc)
+    tol = max(tol, KK.CHOLESKY_REL_TOL * dmax)
+    for x in range(ms):
+        for y in range(x + 1):
+            acc = 0.0
+            if c1 >= c0:
+                for t in range(c0, c1):
+                    acc += X[x, t] * X[y, t]
+            else:
+                acc = X[x, -c1 - 1 + y] + (1.0 if x == y else 0.0)
+            for t in range(y):
+                acc -= X[x, lc + t] * X[y, lc + t]
+            if x == y:
+                if acc <= tol:
+                    return False
+                X[x, lc + x] = 1.0 / math.sqrt(acc)
+            else:
+                X[x, lc + y] = acc * X[y, lc + y]
+    return True
+
+
+@_jit
+def stack_w_gradient_branched(J, fj, parent, types, slot, comp, grad):  # type: ignore[no-untyped-def]
+    """:func:`stack_w_gradient_dense`'s w and dw/dq for frames on branches of one trunk;
+    returns w, or -1.0 (``grad`` then unspecified) where it does not apply.
+
+    The frames' paths (base first) share their first p joints (the trunk, p >= 0) and
+    are disjoint after it (each frame's branch, n_s joints). Then J_t = [V, A] with V
+    (m, p) the trunk's columns and A = blockdiag(A_s), A_s (m_s, n_s) frame s's rows on
+    its branch, so G = J_t J_t^T = D + V V^T with D = blockdiag(D_s), D_s = A_s A_s^T.
+    With U = D^-1 V and S = I_p + V^T U (Woodbury): det G = det S prod det D_s, and
+    Y = w G^-1 J_t is w U S^-1 on the trunk and w (D_s^-1 A_s - U_s S^-1 V^T_s D_s^-1
+    A_s) on frame s's rows along its branch, the only entries the frames' kinematic
+    Hessians (:func:`.kernels.contract_hessian`) read. For two hands (6 rows each, 7
+    joints each) on a torso lift it is about a third of the dense path's work, in four
+    allocations.
+
+    It does not apply (returns -1.0) where two frames share a joint past the trunk, a
+    frame has more rows than branch joints, or a pivot of D_s or S falls below
+    ``CHOLESKY_REL_TOL`` of its largest diagonal entry or of G's (near a singularity the
+    dense path's SVD limit is used).
+    """
+    k = J.shape[0]
+    n = J.shape[2]
+    m = slot.shape[0]
+    # per frame: its path base first [0, n), the joints' types along it [n, 2n), its
+    # rows of the stack [2n, 2n + 6), the path's length and the rows' count
+    I = np.empty((k, 2 * n + 8), dtype=np.int64)  # noqa: E741
+    ROWS = 2 * n
+    PLEN = 2 * n + 6
+    CNT = 2 * n + 7
+    for s in range(k):
+        d = 0
+        i = fj[s]
+        while i >= 0:
+            d += 1
+            i = parent[i]
+        I[s, PLEN] = d
+        I[s, CNT] = 0
+        i = fj[s]
+        for t in range(d - 1, -1, -1):
+            I[s, t] = i
+            I[s, n + t] = types[i]
+            i = parent[i]
+    # the trunk: the longest prefix common to all paths
+    p = I[0, PLEN]
+    for s in range(1, k):
+        c = 0
+        while c < p and c < I[s, PLEN] and I[s, c] == I[0, c]:
+            c += 1
+        p = c
+    # past the trunk, paths of a tree that part never meet again: the first joints differ
+    for s in range(k):
+        for u in range(s + 1, k):
+            if I[s, PLEN] > p and I[u, PLEN] > p and I[s, p] == I[u, p]:
+                return -1.0
+    for a in range(m):
+        s = slot[a]
+        if I[s, CNT] == 6:
+            return -1.0
+        I[s, ROWS + I[s, CNT]] = a
+        I[s, CNT] += 1
+    gmax = 0.0  # the largest diagonal entry of G
+    for a in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += J[slot[a], comp[a], i] * J[slot[a], comp[a], i]
+        gmax = max(gmax, acc)
+    if not gmax > 0.0:
+        return -1.0
+    tol = KK.CHOLESKY_REL_TOL * gmax
+    # per frame, its rows: A_s then Z_s = D_s^-1 A_s [0, ns), U_s [ns, ns + p),
+    # V_s [ns + p, ns + 2p), the factor of D_s [ns + 2p, ns + 2p + ms)
+    X = np.empty((k, 6, 2 * n + 6))
+    pp = max(p, 1)
+    # S^T U_s^T ... : P[:, 0:p] holds V^T U summed (S - I), [p, 2p) the factor of S,
+    # [2p, 2p + 6) W_s^T = S^-1 U_s^T
+    P = np.zeros((pp, 2 * pp + 6))
+    w = 1.0
+    for s in range(k):
+        ms = I[s, CNT]
+        ns = I[s, PLEN] - p
+        if ms > ns:
+            return -1.0
+        Xs = X[s]
+        for x in range(ms):
+            a = I[s, ROWS + x]
+            r = comp[a]
+            for y in range(ns):
+                Xs[x, y] = J[s, r, I[s, p + y]]
+            for z in range(p):
+                Xs[x, ns + z] = J[s, r, I[s, z]]
+                Xs[x, ns + p + z] = Xs[x, ns + z]
+        lc = ns + 2 * p
+        if not _cholesky_block(Xs, ms, 0, ns, lc, tol):
+            return -1.0
+        for x in range(ms):
+            w /= Xs[x, lc + x]
+        _cho_solve_block(Xs, ms, lc, 0, ns + p)  # Z_s and U_s
+        for x in range(p):
+            for y in range(p):
+                acc = 0.0
+                for t in range(ms):
+                    acc += Xs[t, ns + p + x] * Xs[t, ns + y]
+                P[x, y] += acc
+    if p > 0:
+        if not _cholesky_block(P, p, 0, -1, p, 0.0):
+            return -1.0
+        for x in range(p):
+            w /= P[x, p + x]
+    for i in range(n):
+        grad[i] = 0.0
+    M = np.empty((13, n))  # the frame's path Jacobian [0, 6), its Y [6, 12), gradient 12
+    for s in range(k):
+        ms = I[s, CNT]
+        d = I[s, PLEN]
+        ns = d - p
+        Xs = X[s]
+        # W_s^T = S^-1 U_s^T (p, ms): the trunk's Y is w W_s
+        for z in range(p):
+            for x in range(ms):
+                P[z, 2 * p + x] = Xs[x, ns + z]
+        if p > 0:
+            _cho_solve_block(P, p, p, 2 * p, 2 * p + ms)
+        for r in range(6):
+            for t in range(d):
+                M[r, t] = J[s, r, I[s, t]]
+                M[6 + r, t] = 0.0
+        for x in range(ms):
+            r = comp[I[s, ROWS + x]]
+            for z in range(p):
+                M[6 + r, z] = w * P[z, 2 * p + x]
+        # the branch's Y: w (Z_s - W_s (V_s^T Z_s))
+        for y in range(ns):
+            for z in range(p):  # (V_s^T Z_s)[:, y], in M's gradient row until it is written
+                acc = 0.0
+                for t in range(ms):
+                    acc += Xs[t, ns + p + z] * Xs[t, y]
+                M[12, z] = acc
+            for z in range(p):
+                for x in range(ms):
+                    Xs[x, y] -= P[z, 2 * p + x] * M[12, z]
+        for x in range(ms):
+            r = comp[I[s, ROWS + x]]
+            for y in range(ns):
+                M[6 + r, p + y] = w * Xs[x, y]
+        KK.contract_hessian(M[0:6, :d], I[s, n : n + d], M[6:12, :d], M[12, :d])
+        for t in range(d):
+            grad[I[s, t]] += M[12, t]
+    return w
+
+
+@_jit
+def stack_w_gradient_dense(J, fj, parent, types, slot, comp, grad):  # type: ignore[no-untyped-def]
+    """w = sqrt(det(J_t J_t^T)) of the stacked task and dw/dq into ``grad``; returns w.
+
+    ``J`` (k, 6, n) are the frames' Jacobians (joints ``fj`` (k,)); row a of the stacked
     task J_t (m, n) is row ``comp[a]`` of frame ``slot[a]``. The gradient contracts
     Y = w (J_t J_t^T)^-1 J_t with each frame's kinematic Hessian along the frame's path
     (:func:`.kernels.contract_hessian`), O(n) per frame. Near a singularity the SVD
