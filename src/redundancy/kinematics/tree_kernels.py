@@ -294,8 +294,7 @@ def stack_w_gradient_branched(J, fj, parent, types, slot, comp, grad):  # type: 
     Y = w G^-1 J_t is w U S^-1 on the trunk and w (D_s^-1 A_s - U_s S^-1 V^T_s D_s^-1
     A_s) on frame s's rows along its branch, the only entries the frames' kinematic
     Hessians (:func:`.kernels.contract_hessian`) read. For two hands (6 rows each, 7
-    joints each) on a torso lift it is about a third of the dense path's work, in four
-    allocations.
+    joints each) on a torso lift it is about a third of the dense path's work.
 
     It does not apply (returns -1.0) where two frames share a joint past the trunk, a
     frame has more rows than branch joints, or a pivot of D_s or S falls below
@@ -342,23 +341,10 @@ def stack_w_gradient_branched(J, fj, parent, types, slot, comp, grad):  # type: 
             return -1.0
         I[s, ROWS + I[s, CNT]] = a
         I[s, CNT] += 1
-    gmax = 0.0  # the largest diagonal entry of G
-    for a in range(m):
-        acc = 0.0
-        for i in range(n):
-            acc += J[slot[a], comp[a], i] * J[slot[a], comp[a], i]
-        gmax = max(gmax, acc)
-    if not gmax > 0.0:
-        return -1.0
-    tol = KK.CHOLESKY_REL_TOL * gmax
     # per frame, its rows: A_s then Z_s = D_s^-1 A_s [0, ns), U_s [ns, ns + p),
     # V_s [ns + p, ns + 2p), the factor of D_s [ns + 2p, ns + 2p + ms)
     X = np.empty((k, 6, 2 * n + 6))
-    pp = max(p, 1)
-    # S^T U_s^T ... : P[:, 0:p] holds V^T U summed (S - I), [p, 2p) the factor of S,
-    # [2p, 2p + 6) W_s^T = S^-1 U_s^T
-    P = np.zeros((pp, 2 * pp + 6))
-    w = 1.0
+    gmax = 0.0  # the largest diagonal entry of G (a row's entries off its path are 0)
     for s in range(k):
         ms = I[s, CNT]
         ns = I[s, PLEN] - p
@@ -366,13 +352,30 @@ def stack_w_gradient_branched(J, fj, parent, types, slot, comp, grad):  # type: 
             return -1.0
         Xs = X[s]
         for x in range(ms):
-            a = I[s, ROWS + x]
-            r = comp[a]
+            r = comp[I[s, ROWS + x]]
+            acc = 0.0
             for y in range(ns):
-                Xs[x, y] = J[s, r, I[s, p + y]]
+                v = J[s, r, I[s, p + y]]
+                Xs[x, y] = v
+                acc += v * v
             for z in range(p):
-                Xs[x, ns + z] = J[s, r, I[s, z]]
-                Xs[x, ns + p + z] = Xs[x, ns + z]
+                v = J[s, r, I[s, z]]
+                Xs[x, ns + z] = v
+                Xs[x, ns + p + z] = v
+                acc += v * v
+            gmax = max(gmax, acc)
+    if not gmax > 0.0:
+        return -1.0
+    tol = KK.CHOLESKY_REL_TOL * gmax
+    pp = max(p, 1)
+    # P[:, 0:p] sums V_s^T U_s (S - I), [p, 2p) holds the factor of S, [2p, 2p + 6)
+    # W_s^T = S^-1 U_s^T
+    P = np.zeros((pp, 2 * pp + 6))
+    w = 1.0
+    for s in range(k):
+        ms = I[s, CNT]
+        ns = I[s, PLEN] - p
+        Xs = X[s]
         lc = ns + 2 * p
         if not _cholesky_block(Xs, ms, 0, ns, lc, tol):
             return -1.0
@@ -392,43 +395,47 @@ def stack_w_gradient_branched(J, fj, parent, types, slot, comp, grad):  # type: 
             w /= P[x, p + x]
     for i in range(n):
         grad[i] = 0.0
-    M = np.empty((13, n))  # the frame's path Jacobian [0, 6), its Y [6, 12), gradient 12
     for s in range(k):
         ms = I[s, CNT]
         d = I[s, PLEN]
         ns = d - p
         Xs = X[s]
+        Jp = np.empty((6, d))  # the frame's Jacobian along its path, base first
+        Yp = np.zeros((6, d))  # its Y
+        gp = np.empty(d)  # (V_s^T Z_s)[:, y] below, then the path's gradient
+        tp = np.empty(d, dtype=np.int64)
         # W_s^T = S^-1 U_s^T (p, ms): the trunk's Y is w W_s
         for z in range(p):
             for x in range(ms):
                 P[z, 2 * p + x] = Xs[x, ns + z]
         if p > 0:
             _cho_solve_block(P, p, p, 2 * p, 2 * p + ms)
-        for r in range(6):
-            for t in range(d):
-                M[r, t] = J[s, r, I[s, t]]
-                M[6 + r, t] = 0.0
+        for t in range(d):
+            j = I[s, t]
+            tp[t] = I[s, n + t]
+            for r in range(6):
+                Jp[r, t] = J[s, r, j]
         for x in range(ms):
             r = comp[I[s, ROWS + x]]
             for z in range(p):
-                M[6 + r, z] = w * P[z, 2 * p + x]
+                Yp[r, z] = w * P[z, 2 * p + x]
         # the branch's Y: w (Z_s - W_s (V_s^T Z_s))
         for y in range(ns):
-            for z in range(p):  # (V_s^T Z_s)[:, y], in M's gradient row until it is written
+            for z in range(p):
                 acc = 0.0
                 for t in range(ms):
                     acc += Xs[t, ns + p + z] * Xs[t, y]
-                M[12, z] = acc
+                gp[z] = acc
             for z in range(p):
                 for x in range(ms):
-                    Xs[x, y] -= P[z, 2 * p + x] * M[12, z]
+                    Xs[x, y] -= P[z, 2 * p + x] * gp[z]
         for x in range(ms):
             r = comp[I[s, ROWS + x]]
             for y in range(ns):
-                M[6 + r, p + y] = w * Xs[x, y]
-        KK.contract_hessian(M[0:6, :d], I[s, n : n + d], M[6:12, :d], M[12, :d])
+                Yp[r, p + y] = w * Xs[x, y]
+        KK.contract_hessian(Jp, tp, Yp, gp)
         for t in range(d):
-            grad[I[s, t]] += M[12, t]
+            grad[I[s, t]] += gp[t]
     return w
 
 

@@ -464,9 +464,15 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             kr = carve(ib[d:], _ST_ROWS, 0, 0)
             stack = ib[d : d + at(_ST_SIZE, kf, kr)]
             slots = carve(stack, _ST_SLOTS, kf, kr)
-            Js = np.empty((kf, 6, n))
+            same = kf == jac.shape[0]  # the stack is the step's frames, in their order
             for a in range(kf):
-                Js[a] = jac[slots[a]]
+                same = same and slots[a] == a
+            if same:
+                Js = jac
+            else:
+                Js = np.empty((kf, 6, n))
+                for a in range(kf):
+                    Js[a] = jac[slots[a]]
             grad = np.empty(n)
             w = TK.stack_w_gradient(Js, carve(stack, _ST_FJOINT, kf, kr), parent, types,
                                     carve(stack, _ST_SLOT, kf, kr),
