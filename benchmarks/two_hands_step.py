@@ -1,4 +1,5 @@
-"""The two-hand reaching step on TIAGo dual: tasks-two-hands against mink's and pink's (issue 23).
+"""The two-hand reaching step on TIAGo dual: tasks-two-hands and
+tasks-two-hands-manipulability against mink's and pink's (issue 23).
 
 The same steps the reaching benchmark times (``redundancy benchmark reaching --robot
 tiago_dual --peers mink,pink``, :mod:`redundancy.reaching.two_hands`), each law's own
@@ -13,7 +14,8 @@ them; its time per step is the thread CPU time (``time.thread_time``, median of 
 on a shared machine a peer's long Python step is not charged the time it waited for a
 core, which the reaching benchmark's wall clock does charge. Run it alone with
 ``python -m benchmarks.two_hands_step``; ``python -m benchmarks`` reports the ratios
-``two_hands_vs_mink`` and ``two_hands_vs_pink`` (peer / ours, at least 20).
+``two_hands_vs_mink`` and ``two_hands_vs_pink`` (peer / ours, at least 20), and the same
+for the manipulability law, ``two_hands_manipulability_vs_mink`` and ``_vs_pink``.
 """
 
 from __future__ import annotations
@@ -25,10 +27,13 @@ import numpy as np
 
 from .timing import median_seconds
 
-#: (target, "min"): our two-hand step against each peer's (issue 23: 20x mink and pink)
+#: (target, "min"): our two-hand steps against each peer's (issue 23: 20x mink and pink);
+#: ``two_hands_*`` is tasks-two-hands, ``two_hands_manipulability_*`` its manipulability law
 TARGETS: dict[str, tuple[float, str]] = {
     "two_hands_vs_mink": (20.0, "min"),
     "two_hands_vs_pink": (20.0, "min"),
+    "two_hands_manipulability_vs_mink": (20.0, "min"),
+    "two_hands_manipulability_vs_pink": (20.0, "min"),
 }
 
 TRIALS = 4  # the trials whose states are stepped through (about 60 steps each)
@@ -86,6 +91,11 @@ def bench_two_hands(add: Any, scale: float) -> dict[str, float]:
     work = "two_hands_step/tiago_dual"
     t_ours = median_seconds(steps(ours), number=max(2, int(20 * scale))) / len(states)
     add(work, "redundancy", t_ours, states=len(states))
+    # the manipulability law on the same states (q, poses, commands): its step is timed
+    # where tasks-two-hands went, which is the protocol's path up to a few steps
+    manip = make_two_hand_law("tasks-two-hands-manipulability", robot, dt)
+    t_manip = median_seconds(steps(manip), number=max(2, int(20 * scale))) / len(states)
+    add(work, "redundancy-manipulability", t_manip, states=len(states))
     ratios: dict[str, float] = {}
     for peer in ("mink", "pink"):
         try:
@@ -96,17 +106,18 @@ def bench_two_hands(add: Any, scale: float) -> dict[str, float]:
         t = median_seconds(steps(law), number=1) / len(states)
         add(work, peer, t, states=len(states))
         ratios[f"two_hands_vs_{peer}"] = t / t_ours
+        ratios[f"two_hands_manipulability_vs_{peer}"] = t / t_manip
     return ratios
 
 
 def main() -> None:
     def add(work: str, impl: str, seconds: float, **extra: Any) -> None:
-        print(f"  {work:<26} {impl:<11} {1e6 * seconds:9.2f} us", flush=True)
+        print(f"  {work:<26} {impl:<26} {1e6 * seconds:9.2f} us", flush=True)
 
     quick = "--quick" in sys.argv[1:]
     for k, v in bench_two_hands(add, 0.25 if quick else 1.0).items():
         want = TARGETS[k][0]
-        print(f"  {k:<28} {v:8.2f}x  (target >= {want:g}: {'met' if v >= want else 'NOT met'})")
+        print(f"  {k:<34} {v:8.2f}x  (target >= {want:g}: {'met' if v >= want else 'NOT met'})")
 
 
 if __name__ == "__main__":
