@@ -49,6 +49,11 @@ if TYPE_CHECKING:
 
 __all__ = ["IKSolver"]
 
+#: float64's dtype (a singleton: ``dtype is _F8`` is the per-step test of a float array)
+_F8 = np.dtype(np.float64)
+#: the compiled step, bound once (a module attribute lookup less per step)
+_ik_step = K.ik_step
+
 #: the solver names besides qpsolvers' backends
 AUTO = "auto"
 COMPILED = "compiled"
@@ -167,6 +172,7 @@ class IKSolver:
         self.frame_tasks: tuple[FrameTask, ...] = tuple(
             t for t in tasks if isinstance(t, FrameTask)
         )
+        self._n: int = robot.n
         self._zeros = np.zeros(robot.n)
         self._zeros.setflags(write=False)
         if self.compiled:
@@ -294,18 +300,21 @@ class IKSolver:
         """
         if not self.compiled:
             return self._solve_qp(q, qdot_prev)
-        qa = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, float)
+        # the per-step path: identity tests of the type and dtype (no dtype comparison),
+        # the scratch and the kernel read from the instance (a user's loop calls this
+        # every step, so its Python is part of the step's time)
+        qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
         if qdot_prev is None:
             qd: Any = self._zeros
-        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype == np.float64:
+        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8:
             qd = qdot_prev
         else:
             qd = np.asarray(qdot_prev, dtype=float)
         if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
             raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
-        x = np.empty(self.robot.n)
-        status = K.ik_step(qa, qd, self._floats, self._ints, x)
-        if status != K.OK:
+        x = np.empty(self._n)
+        status = _ik_step(qa, qd, self._floats, self._ints, x)
+        if status:  # not K.OK (0)
             # the library path words the error (the joint, the limits, the bad input)
             self._solve_qp(qa, None if qdot_prev is None else qd)
             raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
