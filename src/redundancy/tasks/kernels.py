@@ -285,6 +285,18 @@ def _solve_free(H, f, state, x, A, b, free):  # type: ignore[no-untyped-def]
         b[a] = s
         for c in range(a + 1):
             A[a, c] = H[ia, free[c]]
+    if not _cholesky(A, nf):
+        return False
+    _cholesky_solve(A, b, nf)
+    for a in range(nf):
+        x[free[a]] = b[a]
+    return True
+
+
+@_jit
+def _cholesky(A, nf):  # type: ignore[no-untyped-def]
+    """A[:nf, :nf]'s lower triangle := its Cholesky factor L, in place; False where a
+    pivot is not positive."""
     for j in range(nf):
         s = A[j, j]
         for k in range(j):
@@ -298,6 +310,12 @@ def _solve_free(H, f, state, x, A, b, free):  # type: ignore[no-untyped-def]
             for k in range(j):
                 s -= A[i, k] * A[j, k]
             A[i, j] = s / d
+    return True
+
+
+@_jit
+def _cholesky_solve(A, b, nf):  # type: ignore[no-untyped-def]
+    """b[:nf] := (L L^T)^-1 b[:nf] for the factor L of :func:`_cholesky` in A."""
     for i in range(nf):
         s = b[i]
         for k in range(i):
@@ -308,8 +326,36 @@ def _solve_free(H, f, state, x, A, b, free):  # type: ignore[no-untyped-def]
         for k in range(i + 1, nf):
             s -= A[k, i] * b[k]
         b[i] = s / A[i, i]
-    for a in range(nf):
-        x[free[a]] = b[a]
+
+
+@_jit
+def _first_sets_solve(H, f, A, b, r, x):  # type: ignore[no-untyped-def]
+    """x = -H^-1 f (H's lower triangle; every variable free), for :func:`box_qp_pdas`'s
+    first sets only: A and b hold what :func:`_solve_free` would factor and solve (L of
+    H in A, b = -f; :func:`_cholesky_solve` of them is its x, bit for bit), but x is
+    solved by reciprocal pivots r (n,) and L^T's rows (contiguous loops, no step waiting
+    on a division), so it is rounded differently. False (x untouched) where a pivot is
+    not positive."""
+    n = f.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            A[i, j] = H[i, j]
+        b[i] = -f[i]
+    if not _cholesky(A, n):
+        return False
+    for i in range(n):
+        r[i] = 1.0 / A[i, i]
+    # x = L^-1 b by rows of L, then x = L^-T x by rows of L (axpys)
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s * r[i]
+    for i in range(n - 1, -1, -1):
+        x[i] *= r[i]
+        xi = x[i]
+        for k in range(i):
+            x[k] -= A[i, k] * xi
     return True
 
 
@@ -328,22 +374,43 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     Nocedal & Wright's Algorithm 16.3, whose objective falls at every step) ends the
     solve from the last point, clipped into the box. Returns the number of solves
     (negative: the fallback's count, which ended it).
+
+    The first solve (every variable free) only picks the first sets, so it runs the
+    faster :func:`_first_sets_solve`; the x returned is always the one :func:`_solve_free`
+    (or, every variable free, its same factor and solve) gives on the final sets, so
+    the result is the same, to the last bit, as with every solve by :func:`_solve_free`.
     """
     n = f.shape[0]
-    state = np.zeros(n, dtype=np.int64)
-    new = np.empty(n, dtype=np.int64)
-    free = np.empty(n, dtype=np.int64)
-    A = np.empty((n, n))
-    b = np.empty(n)
-    prev = np.full(n, 2, dtype=np.int64)  # the sets two solves ago (a 2-cycle's mark)
+    # two allocations for the six work arrays (each allocation costs as much as a
+    # small solve's arithmetic)
+    sets = np.empty(4 * n, dtype=np.int64)
+    state = sets[:n]
+    new = sets[n : 2 * n]
+    free = sets[2 * n : 3 * n]
+    prev = sets[3 * n :]  # the sets two solves ago (a 2-cycle's mark)
+    for i in range(n):
+        state[i] = 0
+        prev[i] = 2
+    work = np.empty(n * n + 2 * n)
+    A = work[: n * n].reshape(n, n)
+    b = work[n * n : n * n + n]
+    r = work[n * n + n :]
     cap = 2 * n + 10
+    first = False
     for it in range(cap):
         for i in range(n):
             if state[i] < 0:
                 x[i] = lo[i]
             elif state[i] > 0:
                 x[i] = hi[i]
-        if not _solve_free(H, f, state, x, A, b, free):
+        if it == 0:
+            # every variable free: the unconstrained minimiser only picks the first
+            # sets, so a faster factorization solves it (rounded otherwise; where the
+            # sets stay free, x is solved again below as every later solve is)
+            first = _first_sets_solve(H, f, A, b, r, x)
+            if not first and not _solve_free(H, f, state, x, A, b, free):
+                break
+        elif not _solve_free(H, f, state, x, A, b, free):
             break
         changed = False
         for i in range(n):
@@ -361,6 +428,10 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
             if new[i] != state[i]:
                 changed = True
         if not changed:
+            if it == 0 and first:  # every variable free: x as _solve_free solves it
+                _cholesky_solve(A, b, n)
+                for i in range(n):
+                    x[i] = b[i]
             return it + 1
         cycle = True
         for i in range(n):
