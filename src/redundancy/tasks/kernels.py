@@ -378,7 +378,9 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     The first solve (every variable free) only picks the first sets, so it runs the
     faster :func:`_first_sets_solve`; the x returned is always the one :func:`_solve_free`
     (or, every variable free, its same factor and solve) gives on the final sets, so
-    the result is the same, to the last bit, as with every solve by :func:`_solve_free`.
+    the result is the same, to the last bit, as with every solve by :func:`_solve_free`
+    wherever the two first solves pick the same first sets (all but an unconstrained
+    minimiser within rounding of a bound; tested in tests/test_tasks_box_qp.py).
     """
     n = f.shape[0]
     # two allocations for the six work arrays (each allocation costs as much as a
