@@ -173,8 +173,10 @@ class IKSolver:
             t for t in tasks if isinstance(t, FrameTask)
         )
         self._n: int = robot.n
+        # q_dot_prev's default (from rest): private, and read only by the kernels; left
+        # writeable, so that it has the type of a user's q_dot_prev (one compiled
+        # signature, and the dispatcher's quicker writeable-array check each step)
         self._zeros = np.zeros(robot.n)
-        self._zeros.setflags(write=False)
         if self.compiled:
             self._pack()
 
