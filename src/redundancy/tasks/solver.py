@@ -184,6 +184,7 @@ class IKSolver:
         """An unpickled solver packs its buffers again from its (unpickled) tasks, so
         that their later targets are written into its own records, not into nothing."""
         self.__dict__.update(state)
+        self.__dict__.setdefault("_n", self.robot.n)  # a solver pickled before _n
         if self.compiled:
             self._pack()
 
@@ -302,9 +303,9 @@ class IKSolver:
         """
         if not self.compiled:
             return self._solve_qp(q, qdot_prev)
-        # the per-step path: identity tests of the type and dtype (no dtype comparison),
-        # the scratch and the kernel read from the instance (a user's loop calls this
-        # every step, so its Python is part of the step's time)
+        # the per-step path (a user's loop calls it every step, so its Python is part of
+        # the step's time): identity tests of the type and dtype, n read from the
+        # instance, the kernel bound at import
         qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
         if qdot_prev is None:
             qd: Any = self._zeros
