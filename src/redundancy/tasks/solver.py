@@ -49,6 +49,11 @@ if TYPE_CHECKING:
 
 __all__ = ["IKSolver"]
 
+#: float64's dtype (a singleton: ``dtype is _F8`` is the per-step test of a float array)
+_F8 = np.dtype(np.float64)
+#: the compiled step, bound once (a module attribute lookup less per step)
+_ik_step = K.ik_step
+
 #: the solver names besides qpsolvers' backends
 AUTO = "auto"
 COMPILED = "compiled"
@@ -167,8 +172,11 @@ class IKSolver:
         self.frame_tasks: tuple[FrameTask, ...] = tuple(
             t for t in tasks if isinstance(t, FrameTask)
         )
+        self._n: int = robot.n
+        # q_dot_prev's default (from rest): private, and read only by the kernels; left
+        # writeable, so that it has the type of a user's q_dot_prev (one compiled
+        # signature, and the dispatcher's quicker writeable-array check each step)
         self._zeros = np.zeros(robot.n)
-        self._zeros.setflags(write=False)
         if self.compiled:
             self._pack()
 
@@ -176,6 +184,7 @@ class IKSolver:
         """An unpickled solver packs its buffers again from its (unpickled) tasks, so
         that their later targets are written into its own records, not into nothing."""
         self.__dict__.update(state)
+        self.__dict__.setdefault("_n", self.robot.n)  # a solver pickled before _n
         if self.compiled:
             self._pack()
 
@@ -294,18 +303,21 @@ class IKSolver:
         """
         if not self.compiled:
             return self._solve_qp(q, qdot_prev)
-        qa = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, float)
+        # the per-step path (a user's loop calls it every step, so its Python is part of
+        # the step's time): identity tests of the type and dtype, n read from the
+        # instance, the kernel bound at import
+        qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
         if qdot_prev is None:
             qd: Any = self._zeros
-        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype == np.float64:
+        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8:
             qd = qdot_prev
         else:
             qd = np.asarray(qdot_prev, dtype=float)
         if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
             raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
-        x = np.empty(self.robot.n)
-        status = K.ik_step(qa, qd, self._floats, self._ints, x)
-        if status != K.OK:
+        x = np.empty(self._n)
+        status = _ik_step(qa, qd, self._floats, self._ints, x)
+        if status:  # not K.OK (0)
             # the library path words the error (the joint, the limits, the bad input)
             self._solve_qp(qa, None if qdot_prev is None else qd)
             raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
