@@ -982,9 +982,12 @@ class RobotViewer:
             plot = curve_plot(s, w, "self-motion (slider units)")
             with self._lock:
                 if self._curve_q is q:  # not superseded meanwhile
-                    self._curve = plot
-                    self._draw_marker()
                     self.self_motion_note.visible = False
+                    if not self._closed:
+                        self._w_plot.image = plot.with_cursor(self._null_value)
+                    # last: whoever sees the plot (self_motion_plot) sees it drawn, the
+                    # note gone (CI once read the note still visible after the plot)
+                    self._curve = plot
             log.debug("self-motion plot sent")
 
         self._curves.submit(job)
