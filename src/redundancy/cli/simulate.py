@@ -236,8 +236,10 @@ def _robot_setup(
     feedback: np.ndarray | None,
     damping: Damping | None,
     rate: RateLimit | None,
+    obstacles: tuple[Any, ...],
 ) -> tuple[Robot, Controller, Trajectory, np.ndarray]:
-    """A robot along --velocity or --waypoints: (robot, controller, trajectory, q0)."""
+    """A robot along --velocity or --waypoints: (robot, controller, trajectory, q0); the
+    law is given ``obstacles`` (--obstacle, --scene) where the robot has link geometry."""
     args.model = None if args.urdf else args.target
     robot = resolve_model(args)
     if args.q0 is None:
@@ -258,9 +260,9 @@ def _robot_setup(
     name = args.controller or "manipulability"
     # the obstacles go to the law too: the clearance law and the QP laws keep away from
     # them (a law that cannot says so); the others read none
-    obstacles = tuple(obstacles_from_args(args)) if robot.geometry else ()
     ctrl = make_controller(name, robot, k1=args.k1, feedback=feedback, damping=damping,
-                           rate_limit=rate, q_ref=q0, obstacles=obstacles,
+                           rate_limit=rate, q_ref=q0,
+                           obstacles=obstacles if robot.geometry else (),
                            clearance_mode=_law_mode(args, name))  # fmt: skip
     return robot, ctrl, trajectory, q0
 
@@ -404,8 +406,9 @@ def run(args: argparse.Namespace) -> int:
     damping = Damping(threshold=args.damping) if args.damping is not None else None
     rate = RateLimit(k3=args.k3) if args.k3 is not None else None
     sc: Scenario | None = None
+    extra = tuple(obstacles_from_args(args))
     if _robot_mode(args):
-        robot, ctrl, trajectory, q0 = _robot_setup(args, feedback, damping, rate)
+        robot, ctrl, trajectory, q0 = _robot_setup(args, feedback, damping, rate, extra)
         title = robot.name
     else:
         for flag in ("urdf", "base", "tip", "task", "q0"):
@@ -418,7 +421,6 @@ def run(args: argparse.Namespace) -> int:
                 )  # fmt: skip
         sc = get_scenario(args.target)
         robot, title = sc.robot(), sc.name
-    extra = tuple(obstacles_from_args(args))
     if extra and not robot.geometry:
         raise InputError(f"model {robot.name!r} has no link geometry to measure --obstacle by")
     if sc is not None and extra:

@@ -36,7 +36,7 @@ import numpy.typing as npt
 from ..errors import InputError
 from ..kinematics import forward_kinematics
 from ..robot import Robot
-from .criteria import Criterion, Manipulability
+from .criteria import Criterion
 from .mmc import ZERO_ERROR, MMCParameters
 from .qp import QPParameters
 
@@ -57,7 +57,8 @@ class Composition:
         robot: a serial chain (its tool frame is the frame task's).
         method: ``"nullspace"`` (strict priorities, :func:`~redundancy.tasks.solve_hierarchy`)
             or ``"weighted"`` (one QP, :func:`~redundancy.tasks.solve_ik`).
-        criterion: the criterion of level 2 (null space) or None.
+        criterion: the criterion of level 2 (``"nullspace"``; None for (5.3)); None for
+            ``"weighted"``, whose criterion is the tool's ManipulabilityTask.
         k1: the null-space gain of (4.8).
         feedback: H1 of (6.4) [1/s] (None: no feedback; the frame task then holds the
             tool's own pose, so that only r_dot* counts, as in the law).
@@ -183,7 +184,7 @@ def qp_composition(
     desc = (f"FrameTrackTask(tool, weight {p.task_weight:g}/sum|e|) + ManipulabilityTask(k_w "
             f"{p.gradient_gain:g}) + DampingTask({p.damping:g}) | JointPositionLimit("
             f"{p.influence:g} rad) + VelocityLimit")  # fmt: skip
-    return Composition(robot, "weighted", Manipulability(), 1.0, h1, p, desc)
+    return Composition(robot, "weighted", None, 1.0, h1, p, desc)
 
 
 def mmc_composition(robot: Robot, params: MMCParameters | None = None) -> Composition:
@@ -191,4 +192,4 @@ def mmc_composition(robot: Robot, params: MMCParameters | None = None) -> Compos
     m = params if params is not None else MMCParameters()
     desc = (f"FrameTrackTask(tool, weight 1/sum|e|) + ManipulabilityTask(1) + DampingTask("
             f"{m.damping:g}) | JointPositionLimit({m.influence:g} rad, gain 1)")  # fmt: skip
-    return Composition(robot, "weighted", Manipulability(), 1.0, None, m, desc)
+    return Composition(robot, "weighted", None, 1.0, None, m, desc)

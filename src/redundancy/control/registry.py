@@ -152,10 +152,14 @@ class LawSpec:
                 f"law {self.name!r} does not take {', '.join(ignored)} (its tuning options: "
                 f"{valid})"
             )
-        unset = {k: v for k, v in self.presets.items() if getattr(opts, k) is None}
-        ctrl = self.build(robot, replace(opts, **unset))
+        ctrl = self.build(robot, self._preset(opts))
         ctrl.name = self.name
         return ctrl
+
+    def _preset(self, opts: LawOptions) -> LawOptions:
+        """``opts`` with the entry's presets filling the options left unset."""
+        unset = {k: v for k, v in self.presets.items() if getattr(opts, k) is None}
+        return replace(opts, **unset)
 
     def composition(self, robot: Robot, options: LawOptions | None = None) -> Composition:
         """The law as tasks and limits, with the entry's presets as in :meth:`make`.
@@ -168,9 +172,7 @@ class LawSpec:
             raise InputError(
                 f"law {self.name!r} is not written as tasks; the laws that are: {have}"
             )
-        opts = options if options is not None else LawOptions()
-        unset = {k: v for k, v in self.presets.items() if getattr(opts, k) is None}
-        return self.compose(robot, replace(opts, **unset))
+        return self.compose(robot, self._preset(options if options is not None else LawOptions()))
 
 
 _LAWS: dict[str, LawSpec] = {}
@@ -201,6 +203,18 @@ def law_names() -> list[str]:
     return list(_LAWS)
 
 
+def _spec(name: str) -> LawSpec:
+    """The entry named ``name`` (any case, spaces around it ignored).
+
+    Raises:
+        InputError: no such law (the message lists the known ones).
+    """
+    key = name.strip().lower()
+    if key not in _LAWS:
+        raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(_LAWS)}")
+    return _LAWS[key]
+
+
 def make_controller(
     name: str,
     robot: Robot,
@@ -222,13 +236,11 @@ def make_controller(
         InputError: unknown name (the message lists the known ones), or an option the
             law needs is missing (a taught posture, obstacles).
     """
-    key = name.strip().lower()
-    if key not in _LAWS:
-        raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(_LAWS)}")
+    spec = _spec(name)
     opts = LawOptions(k1=k1, feedback=feedback, damping=damping, rate_limit=rate_limit,
                       q_ref=q_ref, h2=h2, obstacles=tuple(obstacles), influence=influence, qp=qp,
                       clearance_mode=clearance_mode)  # fmt: skip
-    return _LAWS[key].make(robot, opts)
+    return spec.make(robot, opts)
 
 
 def compose(
@@ -251,12 +263,10 @@ def compose(
         InputError: unknown name (the message lists the known ones), or a law not written
             as tasks (the message lists those that are), or options it cannot take.
     """
-    key = name.strip().lower() if isinstance(name, str) else name
-    if key not in _LAWS:
-        raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(_LAWS)}")
+    spec = _spec(name)
     opts = LawOptions(k1=k1, feedback=feedback, q_ref=q_ref, h2=h2, obstacles=tuple(obstacles),
                       influence=influence, qp=qp)  # fmt: skip
-    return _LAWS[key].composition(robot, opts)
+    return spec.composition(robot, opts)
 
 
 # -- the laws ------------------------------------------------------------------

@@ -37,6 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..control.base import Controller
+from ..control.loop import ARRIVED, FAILED, Stall, run_loop
 from ..control.reach import ReachSettings, reach
 from ..control.reach_kernels import servo_command
 from ..control.registry import law_names, make_controller
@@ -474,8 +475,6 @@ class FramesFollower:
         self._reset()
 
     def _reset(self) -> None:
-        from ..control.loop import Stall
-
         self._steps = 0
         self._stall = Stall(self.stall_steps, self.stall_gain)  # the best posture, kept
         self._qdot = np.zeros(self.robot.n)
@@ -564,7 +563,6 @@ class FramesFollower:
         """Up to ``steps`` QP steps from q (n,) (q kept within the joint limits), stepped by
         the project's one loop (:func:`~redundancy.control.loop.run_loop`); the new q and
         the status ("moving", "arrived", "stalled" or "failed")."""
-        from ..control.loop import ARRIVED, FAILED, run_loop
         from ..tasks import solve_ik
 
         if self._active is None:

@@ -27,6 +27,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -157,3 +158,22 @@ def ros_package_share(urdf: str) -> str | None:
     or None for a URDF outside example-robot-data."""
     key = os.sep + "example-robot-data" + os.sep
     return urdf.split(key)[0] if key in urdf else None
+
+
+def placo_robot(urdf: str) -> Any:
+    """PlaCo's ``RobotWrapper(urdf, Flags.ignore_collisions)``, with ROS_PACKAGE_PATH set to
+    the URDF's example-robot-data share while it loads (its meshes are named
+    ``package://example-robot-data/...``) and restored after."""
+    import placo
+
+    share = ros_package_share(urdf)
+    old = os.environ.get("ROS_PACKAGE_PATH")
+    if share is not None:
+        os.environ["ROS_PACKAGE_PATH"] = share
+    try:
+        return placo.RobotWrapper(urdf, placo.Flags.ignore_collisions)
+    finally:
+        if old is None:
+            os.environ.pop("ROS_PACKAGE_PATH", None)
+        else:
+            os.environ["ROS_PACKAGE_PATH"] = old

@@ -16,14 +16,12 @@ joint, at 0 as in the reduced model of the other Pinocchio peer).
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from ...errors import ModelError, NumericalError
 from ...robot import Robot
 from . import PeerLaw, se3_exp
-from .arms import peer_arm, ros_package_share
+from .arms import peer_arm, placo_robot
 
 
 class PlacoPeer(PeerLaw):
@@ -40,18 +38,7 @@ class PlacoPeer(PeerLaw):
         arm = peer_arm(robot)
         self.frame = arm.frame
         urdf = arm.urdf
-        # an example-robot-data URDF names its meshes package://example-robot-data/...
-        share = ros_package_share(urdf)
-        old = os.environ.get("ROS_PACKAGE_PATH")
-        if share is not None:
-            os.environ["ROS_PACKAGE_PATH"] = share
-        try:
-            self.wrapper = placo.RobotWrapper(urdf, placo.Flags.ignore_collisions)
-        finally:
-            if old is None:
-                os.environ.pop("ROS_PACKAGE_PATH", None)
-            else:
-                os.environ["ROS_PACKAGE_PATH"] = old
+        self.wrapper = placo_robot(urdf)
         self.joints = [j.name for j in robot.joints]
         names = list(self.wrapper.joint_names())
         if names[: robot.n] != self.joints:

@@ -253,28 +253,16 @@ class PlacoTwoHands(TwoHandPeer):
 
     def __init__(self, robot: Robot, dt: float) -> None:
         super().__init__(robot, dt)
-        import os
-
         import placo
 
         from ...models import example_urdf
         from ...models.catalog import TIAGO_DUAL_URDF
-        from .arms import ros_package_share
+        from .arms import placo_robot
 
         if robot.name != "tiago_dual":
             raise ModelError(f"PlaCo's two-hand model is TIAGo dual's URDF, not {robot.name!r}")
         urdf = str(example_urdf(TIAGO_DUAL_URDF))
-        share = ros_package_share(urdf)
-        old = os.environ.get("ROS_PACKAGE_PATH")
-        if share is not None:
-            os.environ["ROS_PACKAGE_PATH"] = share
-        try:
-            self.wrapper = placo.RobotWrapper(urdf, placo.Flags.ignore_collisions)
-        finally:
-            if old is None:
-                os.environ.pop("ROS_PACKAGE_PATH", None)
-            else:
-                os.environ["ROS_PACKAGE_PATH"] = old
+        self.wrapper = placo_robot(urdf)
         self.joints = list(robot.joint_names)
         names = list(self.wrapper.joint_names())
         missing = [j for j in self.joints if j not in names]
