@@ -28,6 +28,7 @@ __all__ = [
     "DAMPER_RECORD",
     "DIAGONAL_RECORD",
     "FRAME_RECORD",
+    "FRAME_SERIES",
     "IK_FLOATS",
     "IK_INTS",
     "JOINT_RECORD",
@@ -153,3 +154,9 @@ MANIPULABILITY_RECORD: Layout = Layout.of(
 
 #: |q_dot - q_dot_prev| <= step (= a_max dt)
 RATE_RECORD: Layout = Layout.of("ik acceleration limit", np.float64, {"step": (n,)})
+
+#: one frame's entries in a several-frame time series (the r and r_ref of
+#: :func:`~redundancy.tasks.follow_frames`): the position [m] and the rotation vector
+#: log(R R0^T) [rad] from the frame's start orientation; frame j's entries of a step are
+#: the j-th block of this width
+FRAME_SERIES: Layout = Layout.of("frame series", np.float64, {"position": (3,), "rotation": (3,)})

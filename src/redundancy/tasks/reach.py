@@ -23,6 +23,7 @@ from ..errors import InputError, NumericalError
 from .base import Limit, Task
 from .frame import FrameTask, rotation_log
 from .joint import DampingTask
+from .layout import FRAME_SERIES
 from .limits import AccelerationLimit, JointPositionLimit, VelocityLimit, acceleration_limits
 from .solver import IKSolver
 from .state import KinematicState
@@ -309,10 +310,14 @@ def follow_frames(
     tasks: list[Task] = [*tracks.values(), DampingTask(damping)]
     limits, accel = frame_limits(robot, acceleration_limits)
     stack = [(f, "pose") for f in frames]
-    n, m = robot.n, 6 * len(frames)
+    n, width = robot.n, FRAME_SERIES.size(0, 0)
     T_ = steps + 1
     ts, qs, qds = np.zeros(T_), np.zeros((T_, n)), np.zeros((T_, n))
-    r, r_ref, err, w = np.zeros((T_, m)), np.zeros((T_, m)), np.zeros(T_), np.zeros(T_)
+    r, r_ref = np.zeros((T_, width * len(frames))), np.zeros((T_, width * len(frames)))
+    err, w = np.zeros(T_), np.zeros(T_)
+    # r and r_ref as (steps, frames, FRAME_SERIES) views: frame j's entries of step k
+    pose, pose_ref = r.reshape(T_, len(frames), width), r_ref.reshape(T_, len(frames), width)
+    at_p, at_r = FRAME_SERIES["position"].slice(0, 0), FRAME_SERIES["rotation"].slice(0, 0)
     lim, velhit = np.zeros(T_, dtype=bool), np.zeros(T_, dtype=bool)
     pe = {f: np.zeros(T_) for f in frames}
     re = {f: np.zeros(T_) for f in frames}
@@ -362,10 +367,10 @@ def follow_frames(
             pe[f][k], re[f][k] = float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
             worst = max(worst, float(np.linalg.norm(np.concatenate([dp, dr]))))
             R0t = start[f][:3, :3].T
-            r[k, 6 * j : 6 * j + 3] = P[:3, 3]
-            r[k, 6 * j + 3 : 6 * j + 6] = rotation_log(P[:3, :3] @ R0t)
-            r_ref[k, 6 * j : 6 * j + 3] = G[:3, 3]
-            r_ref[k, 6 * j + 3 : 6 * j + 6] = rotation_log(G[:3, :3] @ R0t)
+            pose[k, j, at_p] = P[:3, 3]
+            pose[k, j, at_r] = rotation_log(P[:3, :3] @ R0t)
+            pose_ref[k, j, at_p] = G[:3, 3]
+            pose_ref[k, j, at_r] = rotation_log(G[:3, :3] @ R0t)
         ts[k], qs[k], err[k] = t, q, worst
         qds[k] = qd if qd is not None else 0.0
         lim[k] = bool(np.any(q < robot.lower) or np.any(q > robot.upper))
