@@ -31,7 +31,7 @@ from ..kinematics.kernels import (
 from ..kinematics.layout import carve, carve_readonly
 from .buffers import INFO, PLAN_FLOATS, PLAN_INTS, STEP_SCRATCH, STEP_STATE
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
 
 # indices into the float64 ``info`` vector the step fills (see control.buffers.INFO)
 INFO_W = INFO["w"].index()  # manipulability w of the task Jacobian
@@ -94,7 +94,7 @@ def task_error(frames, T_ref, e6):  # type: ignore[no-untyped-def]
     rotation_error(frames[n, :3, :3], T_ref[:3, :3], e6[3:])
 
 
-@nb.njit(cache=True, nogil=True, inline="never")
+@nb.njit(cache=True, nogil=True, inline="never", fastmath=False)
 def damped_inverse(J, rows, G, L, X, B, U, S, damp_eps, damp_lmax2, info):  # type: ignore[no-untyped-def]
     """X = (J_t J_t^T + lambda^2 I)^-1 J_t with lambda^2 from the smallest singular value."""
     m = rows.shape[0]

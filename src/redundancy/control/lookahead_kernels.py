@@ -20,7 +20,7 @@ from .buffers import STEP_SCRATCH
 from .qp_kernels import box_qp
 from .reach_kernels import servo_command
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
 _INFO = STEP_SCRATCH["info"].key  # what each step reports (control.buffers.INFO)
 
 

@@ -85,7 +85,7 @@ class CompiledPlan:
         plan_step(q, pose, velocity, self.floats, self.ints, self.scratch, self.law, qdot)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath=False)
 def plan_step(q, T_ref, v_ref, fb, ib, sc, law, qdot):  # type: ignore[no-untyped-def]
     """q_dot (n,) of the plan's law at q for the desired pose T_ref (4, 4) and velocity v_ref (6,).
 

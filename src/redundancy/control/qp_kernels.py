@@ -22,7 +22,7 @@ from ..kinematics.layout import at, carve
 from . import kernels as CK
 from .buffers import BOX_QP_GAINS, BOX_QP_LAW, PLAN_FLOATS, POSTURE_QP_LAW
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
 
 # the law vector of a box-QP plan: laid out by control.buffers.BOX_QP_LAW
 LAW_FIELDS = BOX_QP_LAW.names

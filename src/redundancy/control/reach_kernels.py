@@ -18,7 +18,7 @@ from . import kernels as CK
 from .plan import plan_step
 from .qp_kernels import servo_error
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
 
 ARRIVED = 0
 FAILED = 1

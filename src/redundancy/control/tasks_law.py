@@ -41,7 +41,7 @@ if TYPE_CHECKING:
 
 __all__ = ["TasksManipulability", "TasksParameters", "build_tasks_law", "servo_target"]
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
 
 
 @_jit

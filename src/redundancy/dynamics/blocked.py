@@ -400,13 +400,13 @@ def _block(Q, k0, count, packed, W, out):  # type: ignore[no-untyped-def]
             out[ln, e] = mb[e * L + ln]
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath=False)
 def work_size(n):  # type: ignore[no-untyped-def]
     """Length of the work buffer of the kernels for n joints."""
     return at(_WORK_ROWS, n, 0) * LANES
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath=False)
 def mass_matrix_blocks(Q, start, stop, packed, W, flat):  # type: ignore[no-untyped-def]
     """M(q) of Q[start:stop] into ``flat`` (N, n * n), block by block; ``start`` a
     multiple of ``LANES``, ``W`` a work buffer of :func:`work_size` (n)."""
@@ -415,14 +415,14 @@ def mass_matrix_blocks(Q, start, stop, packed, W, flat):  # type: ignore[no-unty
         _block(Q, k0, count, packed, W, flat[k0 : k0 + count])
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath=False)
 def batch_mass_matrix_serial(Q, packed, M_out):  # type: ignore[no-untyped-def]
     """M(q) (N, n, n) for every row of Q (N, n) in the calling thread."""
     N, n = Q.shape
     mass_matrix_blocks(Q, 0, N, packed, np.empty(work_size(n)), M_out.reshape((N, n * n)))
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_mass_matrix_parallel(Q, packed, M_out, nthreads):  # type: ignore[no-untyped-def]
     """M(q) (N, n, n) for every row of Q (N, n), one contiguous run of blocks per thread."""
     N, n = Q.shape

@@ -269,7 +269,7 @@ def mass_matrix_gravity(
     gravity_torque(S, comp, gravity, g)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_gravity(Q, parents, axes, types, mass, com, inertia, gravity, g_out, nthreads):  # type: ignore[no-untyped-def]
     """g(q) (N, n) for every row of Q."""
     N, n = Q.shape
@@ -468,7 +468,7 @@ def dynamic_manipulability_only(q, parents, axes, types, rows, mass, com, inerti
     return KK.manipulability_only(A, rows, G, Lg)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_dynamic_manipulability(
     Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, nthreads
 ):  # type: ignore[no-untyped-def]
@@ -483,7 +483,7 @@ def batch_dynamic_manipulability(
             )
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_dynamic_w_gradient(
     Q, parents, axes, types, rows, mass, com, inertia, scale, w_out, grad_out, nthreads
 ):  # type: ignore[no-untyped-def]

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..kinematics.layout import Layout
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
 
 #: one capsule row of the packed link geometry and obstacles: end points a, b [m] and the
 #: radius [m] (a sphere has a = b); the kernels index rows by these fields, not by numbers

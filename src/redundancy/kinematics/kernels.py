@@ -699,14 +699,14 @@ def manipulability_only(J, rows, G, L):  # type: ignore[no-untyped-def]
 # batch kernels: one chunk of configurations per thread
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_forward(Q, parents, axes, types, frames_out):  # type: ignore[no-untyped-def]
     N = Q.shape[0]
     for k in nb.prange(N):
         forward(Q[k], parents, axes, types, frames_out[k])
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_jacobian(Q, parents, axes, types, J_out, nthreads):  # type: ignore[no-untyped-def]
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
@@ -717,7 +717,7 @@ def batch_jacobian(Q, parents, axes, types, J_out, nthreads):  # type: ignore[no
             jacobian(frames, axes, types, J_out[k])
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_hessian(Q, parents, axes, types, H_out, nthreads):  # type: ignore[no-untyped-def]
     N, n = Q.shape
     chunk = (N + nthreads - 1) // nthreads
@@ -730,7 +730,7 @@ def batch_hessian(Q, parents, axes, types, H_out, nthreads):  # type: ignore[no-
             hessian(J, types, H_out[k])
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_w_gradient(Q, parents, axes, types, rows, w_out, grad_out, nthreads):  # type: ignore[no-untyped-def]
     N, n = Q.shape
     m = rows.shape[0]
@@ -748,7 +748,7 @@ def batch_w_gradient(Q, parents, axes, types, rows, w_out, grad_out, nthreads): 
             )
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_manipulability(Q, parents, axes, types, rows, w_out, nthreads):  # type: ignore[no-untyped-def]
     N, n = Q.shape
     m = rows.shape[0]
@@ -857,7 +857,7 @@ def serial_manipulability(Q, fb, ib, sc, w_out):  # type: ignore[no-untyped-def]
         w_out[k] = w_gradient_flat(Q[k], fb, ib, sc, grad)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_singular_values(Q, parents, axes, types, rows, S_out, U_out, nthreads):  # type: ignore[no-untyped-def]
     """Sorted singular values (N, m) and left singular vectors (N, m, m) of the task Jacobians."""
     N, n = Q.shape

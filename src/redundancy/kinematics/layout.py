@@ -292,7 +292,7 @@ class Layout:
 # the compiled side
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always", fastmath=False)
 def at(c, n, m):  # type: ignore[no-untyped-def]
     """A :class:`Size`'s value from its coefficients ``c`` (numba and Python)."""
     return c[0] + c[1] * n + c[2] * m + c[3] * n * n + c[4] * n * m + c[5] * m * m

@@ -626,7 +626,7 @@ def tree_mass_matrix_gravity(poses, parent, types, axes, mass, com, inertia, gra
         g[i] = -(wx * n0 + wy * n1 + wz * n2 + vx * m_ * gx + vy * m_ * gy + vz * m_ * gz)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=False)
 def batch_frames_kinematics(Q, parent, origins, axes, types, fjoint, foffset, sel, fposes, J):  # type: ignore[no-untyped-def]
     """:func:`frames_kinematics` for every row of Q (N, n), on all cores: poses (N, k, 4, 4)
     and Jacobians (N, k, 6, n) of frames ``sel``."""

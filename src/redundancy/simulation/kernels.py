@@ -27,7 +27,7 @@ STOP_SPEED = 2
 STOP_TRACKING = 3
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath=False)
 def _reference(pose, R0, start, vel, t):  # type: ignore[no-untyped-def]
     for a in range(3):
         for b in range(3):
@@ -39,7 +39,7 @@ def _reference(pose, R0, start, vel, t):  # type: ignore[no-untyped-def]
     pose[3, 3] = 1.0
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath=False)
 def _rate(q, t, pose, v6, R0, start, vel, fb, ib, sc, out, max_speed):  # type: ignore[no-untyped-def]
     _reference(pose, R0, start, vel, t)
     CK.step_packed(q, pose, v6, fb, ib, sc, out)
@@ -53,7 +53,7 @@ def _rate(q, t, pose, v6, R0, start, vel, fb, ib, sc, out, max_speed):  # type: 
     return STOP_NONE
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath=False)
 def integrate_line(  # type: ignore[no-untyped-def]
     q0,
     R0,
