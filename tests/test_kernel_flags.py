@@ -46,7 +46,10 @@ def _fast_math_code(kernel: object) -> bool:
                for r in overloads)  # fmt: skip
 
 
-@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="numba's pure-Python mode compiles nothing")
+@pytest.mark.skipif(
+    os.environ.get("NUMBA_DISABLE_JIT", "0") != "0",
+    reason="numba's pure-Python mode compiles nothing",
+)
 def test_a_stated_flag_is_not_inherited() -> None:
     # the property the scan relies on: a callee that states fastmath=False keeps exact
     # code when a fast-math kernel compiles it first; one that states nothing does not
