@@ -89,8 +89,8 @@ def test_every_registry_law_builds_and_steps(model: str, name: str) -> None:
 
 
 def test_aliases_are_the_registry_entries_with_presets() -> None:
-    assert LAWS["rrmc"].build is LAWS["pseudoinverse"].build
-    assert LAWS["park"].build is LAWS["manipulability"].build
+    assert LAWS["rrmc"].compose is LAWS["pseudoinverse"].compose
+    assert LAWS["park"].compose is LAWS["manipulability"].compose
     assert LAWS["park"].alias_of == "manipulability" and LAWS["park"].published
     park = make_controller("park", rd.get_model("panda"))
     assert park.k1 == pytest.approx(100.0)  # type: ignore[attr-defined]

@@ -16,7 +16,7 @@ import pytest
 import redundancy as rd
 from redundancy.control import qp_kernels as QK
 from redundancy.control.criteria import Clearance, JointLimits, Manipulability, ReferencePosture
-from redundancy.errors import InputError, NumericalError
+from redundancy.errors import InputError, ModelError, NumericalError
 from redundancy.geometry import Obstacle, Sphere
 from redundancy.tasks import (
     CriterionTask,
@@ -25,6 +25,7 @@ from redundancy.tasks import (
     JointPositionLimit,
     KinematicState,
     ManipulabilityTask,
+    PostureTask,
     VelocityLimit,
     build_qp,
     solve_hierarchy,
@@ -198,45 +199,157 @@ def _registry_options(name: str, robot: rd.Robot) -> dict[str, object]:
     return {}
 
 
-COMPOSED = [n for n, s in rd.control.LAWS.items() if s.compose is not None]
+def _near_singular(robot: rd.Robot, seed: int, count: int = 2) -> list[np.ndarray]:
+    """Seeded random postures where damped least squares is on (0.01 < sigma_min < 0.035,
+    below Damping()'s threshold 0.04) and the arm is still not singular."""
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    Q = rng.uniform(lo + 0.1, hi - 0.1, size=(3000, robot.n))
+    s = np.linalg.svd(rd.jacobian(robot, Q), compute_uv=False).min(axis=1)
+    return [np.array(q) for q in Q[(s > 0.01) & (s < 0.035)][:count]]
 
 
 def test_the_registry_names_its_compositions() -> None:
-    """Every law of (5.3), (4.8) and (6.3), their published aliases and qp-manipulability
-    are written as tasks; a law that is not says which are."""
-    assert {"pseudoinverse", "rrmc", "manipulability", "park", "reference-posture",
-            "joint-limits", "clearance", "qp-manipulability", "mmc"} <= set(COMPOSED)  # fmt: skip
+    """Every registered law is a composition, and its controller holds it: the law is made
+    from it (law_names(), LAWS and compose agree); an unknown name says which are known."""
+    from redundancy.control.registry import law_names
+
     robot = rd.get_model("panda")
-    with pytest.raises(InputError, match="is not written as tasks; the laws that are: pseudo"):
-        rd.control.compose("qp-lookahead", robot)
+    for name in law_names():
+        comp = rd.control.compose(name, robot, **_registry_options(name, robot))  # type: ignore[arg-type]
+        assert isinstance(comp, rd.control.Composition) and comp.description
+        law = rd.make_controller(name, robot, **_registry_options(name, robot))  # type: ignore[arg-type]
+        held = law.composition
+        assert held is not None  # the same definition
+        assert (held.method, held.description, held.k1, type(held.criterion), type(held.qp)) == (
+            comp.method,
+            comp.description,
+            comp.k1,
+            type(comp.criterion),
+            type(comp.qp),
+        )
+        assert law.composition is not None and type(law.composition.law()) is type(law)
     with pytest.raises(InputError, match="known controllers"):
         rd.control.compose("nope", robot)
-    with pytest.raises(InputError, match="without damping"):
-        rd.control.compose("park-dls", robot)  # its preset damping has no task form
+    with pytest.raises(InputError, match="does not take"):
+        rd.control.compose("mmc", robot, k1=2.0)  # the refusal of an option the law ignores
 
 
-@pytest.mark.parametrize("name", COMPOSED)
-@pytest.mark.parametrize("feedback", [None, 3.0])
-def test_each_registry_composition_steps_as_its_law(name: str, feedback: float | None) -> None:
-    """The registry's law and its composition of tasks give the same joint rates at
-    seeded random postures of a planar arm and of the Panda (1e-9 on the null-space laws,
-    1e-8 on the QP), with and without the feedback (6.4)."""
-    models = ["yoshikawa-fig3"] if name == "clearance" else ["yoshikawa-fig2", "panda"]
-    rng = np.random.default_rng(7)
-    for model in models:
-        robot = rd.get_model(model)
-        opts = _registry_options(name, robot)
-        if name == "mmc" and feedback is not None:
-            continue  # mmc takes no options
-        try:
-            comp = rd.control.compose(name, robot, feedback=feedback, **opts)  # type: ignore[arg-type]
-        except InputError as exc:
-            assert "without damping" in str(exc)  # an alias with preset damping
-            continue
-        law = rd.make_controller(name, robot, feedback=feedback, **opts)  # type: ignore[arg-type]
-        tol = 1e-8 if comp.method == "weighted" else 1e-9
-        for q in _postures(robot, seed=5, count=4):
-            T, v = _reference(robot, q, rng, offset=True)
-            ref = law.velocity(q, rd.Reference(T, v))
-            ours = comp.step(q, T, v, dt=DT)
-            assert np.abs(ours - ref).max() <= tol * max(1.0, np.abs(ref).max()), (model, q)
+MODELS = ("yoshikawa-fig2", "panda")
+
+
+def test_every_registered_law_steps_as_its_composition() -> None:
+    """Every law of the registry (law_names()) beside its composition, at seeded random
+    non-singular postures of a planar arm and of the Panda, with a pose error and a random
+    desired velocity, with and without feedback (6.4) where the law takes it, and at
+    postures where damped least squares is on: the same joint rates to 1e-9 (null-space
+    laws) and 1e-8 (QP laws, relative to max(1, |q_dot|)). A model is skipped only where
+    the law itself cannot be built on it (no inertia, no velocity limits), and each law
+    runs on at least one model; the damping and the k1 rate limit are seen acting."""
+    from redundancy.control.registry import law_names
+
+    damped = rate_limited = 0
+    skipped: list[str] = []
+    for name in law_names():
+        spec = rd.control.LAWS[name]
+        ran = 0
+        for model in ["yoshikawa-fig3"] if name == "clearance" else MODELS:
+            robot = rd.get_model(model)
+            opts = _registry_options(name, robot)
+            for feedback in (None, 3.0) if spec.takes("feedback") else (None,):
+                try:
+                    law = rd.make_controller(name, robot, feedback=feedback, **opts)  # type: ignore[arg-type]
+                except ModelError as exc:  # the law is not for this model
+                    skipped.append(f"{name} on {model}: {exc}")
+                    break
+                comp = law.composition
+                assert comp is not None
+                tol = 1e-8 if comp.method == "weighted" else 1e-9
+                rng = np.random.default_rng(7)
+                for q in _postures(robot, seed=5, count=3) + _near_singular(robot, seed=5):
+                    T, v = _reference(robot, q, rng, offset=True)
+                    ref = law.velocity(q, rd.Reference(T, v)).copy()
+                    info = law.info
+                    ours = comp.step(q, T, v, dt=DT)
+                    err = np.abs(ours - ref).max() / max(1.0, np.abs(ref).max())
+                    assert err <= tol, (name, model, feedback, q.tolist(), err)
+                    damped += comp.damping is not None and info.damping > 0
+                    rate_limited += comp.rate_limit is not None and info.k1 < comp.k1
+                ran += 1
+        assert ran, f"{name} ran on no model: {skipped}"
+    assert damped >= 4 and rate_limited >= 4, (damped, rate_limited)
+    # only the laws that need inertia or velocity limits skip the planar arm
+    assert all(s.split(" on ")[0] in {"dynamic-manipulability", "qp-dynamic-manipulability",
+                                      "tasks-manipulability"} for s in skipped), skipped  # fmt: skip
+
+
+def test_qp_with_obstacles_is_its_composition() -> None:
+    """qp-manipulability with an obstacle near the Panda's links: the composition's
+    ClearanceRows are the law's obstacle rows (the same joint rates to 1e-8)."""
+    robot = rd.get_model("panda")
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    p = rd.tool_pose(robot, q)[:3, 3]
+    obstacles = [Obstacle("ball", Sphere(p + np.array([0.0, 0.0, -0.15]), 0.05))]
+    law = rd.make_controller("qp-manipulability", robot, obstacles=obstacles)
+    comp = law.composition
+    assert comp is not None and comp.obstacles
+    rng = np.random.default_rng(2)
+    active = 0
+    for _ in range(4):
+        qq = q + rng.uniform(-0.05, 0.05, robot.n)
+        T, v = _reference(robot, qq, rng, offset=True)
+        T[:3, 3] += np.array([0.0, 0.0, -0.05])  # towards the ball
+        ref = law.velocity(qq, rd.Reference(T, v))
+        ours = comp.step(qq, T, v, dt=DT)
+        assert np.abs(ours - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max())
+        _, limits = comp.tasks(qq, T, v, DT)
+        G, _ = limits[-1].constraint(KinematicState(robot, qq, ["tool"]), DT)
+        active += G.shape[0] > 0
+    assert active  # the rows were there
+
+
+def _lookahead_reaches() -> tuple[rd.Robot, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The benchmark's Panda and, from its seed-0 trials, the first reach whose plan is
+    the reactive law and the first whose plan is a goal posture."""
+    from redundancy.reaching.protocol import benchmark_robot, sample_trials
+
+    robot = benchmark_robot("panda")
+    starts, _, poses = sample_trials(robot, 60, seed=0)
+    law = rd.make_controller("qp-lookahead", robot)
+    found: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for q0, goal in zip(starts, poses, strict=True):
+        law.prepare(q0, goal, rd.control.ReachSettings())
+        found.setdefault(law.planned, (q0, goal))  # type: ignore[attr-defined]
+        if len(found) == 2:
+            break
+    return robot, found
+
+
+def test_qp_lookahead_is_a_composition_with_a_plan() -> None:
+    """qp-lookahead's composition plans as the law does (prepare runs the law's own
+    planner) and then steps as the law to 1e-8, on a reach whose plan is the reactive law
+    and on one whose plan is a goal posture (the PostureTask then in the QP)."""
+    robot, found = _lookahead_reaches()
+    assert set(found) == {"reactive", "posture"}
+    rng = np.random.default_rng(11)
+    for kind, (q0, goal) in found.items():
+        law = rd.make_controller("qp-lookahead", robot)
+        comp = rd.control.compose("qp-lookahead", robot)
+        assert comp.plans_ahead
+        settings = rd.control.ReachSettings()
+        law.prepare(q0, goal, settings)
+        comp.prepare(q0, goal, settings)
+        assert comp.plan is not None and comp.plan.kind == kind == law.planned  # type: ignore[attr-defined]
+        if kind == "posture":
+            assert comp.plan.q_goal is not None
+            np.testing.assert_array_equal(comp.plan.q_goal, law.goal_posture_planned)  # type: ignore[attr-defined]
+        levels, _ = comp.tasks(q0, goal, np.zeros(6), DT)
+        assert any(isinstance(t, PostureTask) for t in levels[0]) == (kind == "posture")
+        for _ in range(4):
+            q = np.clip(q0 + rng.uniform(-0.1, 0.1, robot.n), robot.lower + 0.02,
+                        robot.upper - 0.02)  # fmt: skip
+            v = rng.uniform(-0.1, 0.1, 6)
+            ref = law.velocity(q, rd.Reference(goal, v))
+            ours = comp.step(q, goal, v, dt=DT)
+            assert np.abs(ours - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max()), kind

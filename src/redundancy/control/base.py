@@ -17,6 +17,7 @@ from . import kernels as CK
 from .settings import ReachSettings
 
 if TYPE_CHECKING:
+    from .compositions import Composition
     from .plan import CompiledPlan
 
 __all__ = ["ControlInfo", "Controller", "Damping", "RateLimit", "Reference"]
@@ -159,6 +160,11 @@ class Controller(ABC):
     robot: Robot
     plans_ahead: bool = False
     """True for a law that plans once per goal in :meth:`prepare` (its name says so)."""
+    composition: Composition | None = None
+    """The law's definition as tasks and limits: every controller the registry makes
+    (:func:`~redundancy.control.make_controller`) is built from it by
+    :meth:`~redundancy.control.compositions.Composition.law` and holds it here; None for a
+    law built directly from its class."""
 
     @abstractmethod
     def step(

@@ -1,33 +1,54 @@
-"""The registry's laws written as compositions of tasks and limits (issue 21).
+"""Every registered law is a composition of tasks and limits (issue 21).
 
-A :class:`Composition` is one law's step built from the :mod:`redundancy.tasks` package
-alone: at each step it sets the tool's frame task from the reference and solves
+A :class:`Composition` is one law's step written with the :mod:`redundancy.tasks` package
+alone, and the registry builds each law *from* its composition:
+:meth:`Composition.law` makes the compiled fast path (a fused kernel or a compiled QP
+plan) from the composition's own fields (criterion, k1, feedback, damping, rate limit,
+gains), so that a law cannot drift from its definition; every controller that
+:func:`~redundancy.control.make_controller` returns holds it as ``.composition``. At each
+step a composition sets the tool's frame task from the reference and solves
 
-- for the gradient-projection family, the null-space hierarchy::
+- for the gradient-projection family ((5.3), (4.8), (6.3) with (6.4)), the null-space
+  hierarchy::
 
       level 1: FrameTrackTask(tool, r*, r_dot*, gain = H1 dt)    r_dot*_M = r_dot* - H1 (r - r*)  (6.4)
       level 2: CriterionTask(p, k1)                               k1 (I - J^+ J) xi               (4.8)
 
-  ((5.3) without level 2; (6.3) with the taught posture);
-- for ``qp-manipulability``, one weighted QP of the tool's FrameTrackTask (weight
-  beta0 / sum|e|, e the servo error), a ManipulabilityTask (k_w), a DampingTask, the
-  joint dampers (JointPositionLimit) and the VelocityLimit;
+  ((5.3) without level 2; (6.3) with the taught posture). With damped least squares
+  (:class:`~redundancy.control.base.Damping`, lambda^2 from the smallest singular value of
+  J) the law is q_dot = k1 xi + J# (r_dot*_M - J k1 xi), J# = J^T (J J^T + lambda^2 I)^-1,
+  the minimiser of |J q_dot - r_dot*_M|^2 + lambda^2 |q_dot - k1 xi|^2: level 1 then also
+  holds ``CriterionTask(p, k1, weight=lambda^2)`` (for (5.3), solve_hierarchy's own
+  ``damping=lambda``). The paper's rate limit on k1
+  (:class:`~redundancy.control.base.RateLimit`) sets the criterion task's k1 each step to
+  min(k1, k3 q_dot_H / |(I - J# J) xi|);
+- for ``qp-manipulability`` and the QP laws, one weighted QP of the tool's FrameTrackTask
+  (weight beta0 / sum|e|, e the servo error), the criterion's linear cost (a
+  ManipulabilityTask for w, a :class:`~redundancy.tasks.GradientTask` for any other, both
+  weighted k_w), a DampingTask, the joint dampers (JointPositionLimit), the VelocityLimit
+  and, with obstacles, the QP law's clearance rows (:class:`ClearanceRows`);
 - for ``mmc`` (Haviland & Corke 2020), one weighted QP of the tool's FrameTrackTask on
   nu with the weight 1 / sum|e| (their slack delta = nu - J q_dot, whose cost
   1/2 |delta|^2 / e is this task's), a ManipulabilityTask (weight 1), a DampingTask
-  (0.01) and their joint dampers (0.9 rad, 0.05 rad, gain 1 rad/s).
+  (0.01) and their joint dampers (0.9 rad, 0.05 rad, gain 1 rad/s);
+- for ``qp-lookahead``, a composition with a plan: :meth:`Composition.prepare` runs the
+  law's own compiled planner (the look-ahead with the reactive QP, then the goal posture
+  q_g), and the step is the QP composition with the reactive gains, or with the posture
+  gains plus a PostureTask(q_g, gain dt, weight k_p), the term 1/2 k_p |q_dot - (q_g - q)|^2;
+- for ``tasks-manipulability``, its own tasks: a FrameTask on the servo's target, a
+  ManipulabilityTask, the solver's damping, JointPositionLimit and VelocityLimit.
 
-:func:`~redundancy.control.registry.compose` builds the one a registry entry names;
-``tests/test_tasks_laws.py`` holds every such entry's law equal to its composition (to
-1e-9 on the null-space laws, 1e-8 on the QP). The registry's laws themselves run fused
-compiled kernels, 100x and more faster than these Python compositions; a composition is
-the definition that a reader can take apart and extend.
+``tests/test_tasks_laws.py`` steps every registered law beside its composition (to 1e-9
+on the null-space laws, 1e-8 on the QP). The laws run fused compiled kernels, 100x and
+more faster than these Python compositions; a composition is the definition that a
+reader can take apart and extend.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -35,81 +56,271 @@ import numpy.typing as npt
 
 from ..errors import InputError
 from ..kinematics import forward_kinematics
+from ..kinematics import jacobian as tool_jacobian
 from ..robot import Robot
-from .criteria import Criterion
+from ..tasks.base import Limit
+from .base import Controller, Damping, RateLimit, gains6
+from .criteria import Criterion, Manipulability, point_jacobian
+from .lookahead import POSTURE, REACTIVE, LookaheadParameters
 from .mmc import ZERO_ERROR, MMCParameters
 from .qp import QPParameters
+from .tasks_law import TasksParameters
 
 if TYPE_CHECKING:
-    from ..tasks import Limit, Task
+    from ..tasks import KinematicState, Task
+    from .settings import ReachSettings
 
-__all__ = ["Composition", "mmc_composition", "null_space_composition", "qp_composition"]
+__all__ = [
+    "ClearanceRows",
+    "Composition",
+    "LookaheadPlan",
+    "lookahead_composition",
+    "mmc_composition",
+    "null_space_composition",
+    "qp_composition",
+    "tasks_composition",
+]
 
 #: the two ways a composition is solved
 METHODS = ("nullspace", "weighted")
 
+#: the weighted compositions' gains: the QP laws', MMC's, qp-lookahead's, tasks-manipulability's
+Gains = QPParameters | MMCParameters | LookaheadParameters | TasksParameters
+
+
+@dataclass
+class LookaheadPlan:
+    """What :meth:`Composition.prepare` planned for ``qp-lookahead`` (mutable: one per reach).
+
+    Attributes:
+        goal: the goal pose (4, 4) planned for (None: no plan yet; the step is reactive).
+        kind: ``"reactive"`` or ``"posture"``.
+        q_goal: the goal posture q_g (n,) of a ``"posture"`` plan, else None.
+    """
+
+    goal: np.ndarray | None = None
+    kind: str = REACTIVE
+    q_goal: np.ndarray | None = None
+
+
+class ClearanceRows(Limit):
+    """The QP law's obstacle rows (:class:`~redundancy.control.qp.QPLaw`): for each
+    link-obstacle pair with clearance d < d_i, ``-n^T J_p q_dot <= xi_o (d - d_s) / (d_i - d_s)``
+    (n the unit normal from the obstacle, J_p (3, n) the witness point's Jacobian).
+
+    Args:
+        robot: a serial chain with link geometry.
+        obstacles: the obstacles (world frame).
+        params: d_i, d_s and xi_o are ``obstacle_influence``, ``obstacle_stop`` and
+            ``obstacle_gain`` [m, m, m/s].
+        mode: the links' shapes, ``"capsules"`` or ``"exact"``.
+    """
+
+    def __init__(
+        self, robot: Robot, obstacles: Sequence[Any], params: QPParameters, mode: str
+    ) -> None:
+        from ..geometry.clearance import check_mode
+
+        self.robot = robot
+        self.obstacles = tuple(obstacles)
+        self.params = params
+        self.mode = check_mode(mode)
+
+    def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        from ..geometry.clearance import clearances
+
+        robot, pr = self.robot, self.params
+        frames = forward_kinematics(robot, state.q)
+        J = tool_jacobian(robot, state.q, full=True)
+        rows, rhs = [], []
+        for cl in clearances(robot, frames, self.obstacles, self.mode):
+            if cl.distance >= pr.obstacle_influence:
+                continue
+            rows.append(-(cl.normal @ point_jacobian(robot, frames, J, cl.frame, cl.point_link)))
+            rhs.append(pr.obstacle_gain * (cl.distance - pr.obstacle_stop)
+                       / (pr.obstacle_influence - pr.obstacle_stop))  # fmt: skip
+        return np.array(rows).reshape(-1, state.n), np.array(rhs, dtype=float)
+
 
 @dataclass(frozen=True)
 class Composition:
-    """A law as tasks and limits (see the module's docstring).
+    """A law as tasks and limits (see the module's docstring), and the definition its
+    compiled fast path (:meth:`law`) is made from.
 
     Attributes:
         robot: a serial chain (its tool frame is the frame task's).
         method: ``"nullspace"`` (strict priorities, :func:`~redundancy.tasks.solve_hierarchy`)
             or ``"weighted"`` (one QP, :func:`~redundancy.tasks.solve_ik`).
-        criterion: the criterion of level 2 (``"nullspace"``; None for (5.3)); None for
-            ``"weighted"``, whose criterion is the tool's ManipulabilityTask.
+        criterion: p of the criterion term: level 2's (``"nullspace"``; None for (5.3)), or
+            the one whose gradient the QP laws climb (``"weighted"`` with
+            :class:`~redundancy.control.qp.QPParameters`; None there is w).
         k1: the null-space gain of (4.8).
-        feedback: H1 of (6.4) [1/s] (None: no feedback; the frame task then holds the
-            tool's own pose, so that only r_dot* counts, as in the law).
+        feedback: H1 of (6.4) [1/s] as given (None: no feedback; the frame task then holds
+            the tool's own pose, so that only r_dot* counts, as in the law). The law takes
+            one value or one per task component; the tasks take one value (the frame
+            task's gain H1 dt).
         qp: the gains of the weighted QP (``method="weighted"``): the QP laws'
-            (:class:`~redundancy.control.qp.QPParameters`) or MMC's
-            (:class:`~redundancy.control.mmc.MMCParameters`).
+            (:class:`~redundancy.control.qp.QPParameters`), MMC's
+            (:class:`~redundancy.control.mmc.MMCParameters`), qp-lookahead's
+            (:class:`~redundancy.control.lookahead.LookaheadParameters`) or
+            tasks-manipulability's (:class:`~redundancy.control.tasks_law.TasksParameters`).
         description: the composition in one line.
+        damping: damped least squares near a singularity (``"nullspace"``), or None.
+        rate_limit: the paper's limit on k1 (``"nullspace"``), or None.
+        obstacles: the QP laws' obstacles (their :class:`ClearanceRows`).
+        clearance_mode: the links' shapes for those rows (``"capsules"`` or ``"exact"``).
+        plan: qp-lookahead's plan (:meth:`prepare` fills it); None for the other laws.
     """
 
     robot: Robot
     method: str
     criterion: Criterion | None = None
     k1: float = 1.0
-    feedback: float | None = None
-    qp: QPParameters | MMCParameters | None = None
+    feedback: float | npt.ArrayLike | None = None
+    qp: Gains | None = None
     description: str = ""
+    damping: Damping | None = None
+    rate_limit: RateLimit | None = None
+    obstacles: tuple[Any, ...] = ()
+    clearance_mode: str = "capsules"
+    plan: LookaheadPlan | None = field(default=None, compare=False)
+
+    # -- the compiled fast path ---------------------------------------------
+    def law(self) -> Controller:
+        """The compiled law made from this composition's fields: GradientProjection or
+        PseudoInverse (``"nullspace"``), QPLaw, MMC, LookaheadQP or TasksManipulability
+        (``"weighted"``, by the type of :attr:`qp`). Its ``.composition`` is this one."""
+        from .laws import GradientProjection, PseudoInverse
+        from .lookahead import LookaheadQP
+        from .mmc import MMC
+        from .qp import QPLaw
+        from .tasks_law import TasksManipulability
+
+        robot, g = self.robot, self.qp
+        ctrl: Controller
+        if self.method == "nullspace":
+            if self.criterion is None:
+                ctrl = PseudoInverse(robot, feedback=self.feedback, damping=self.damping)
+            else:
+                ctrl = GradientProjection(robot, self.criterion, self.k1, feedback=self.feedback,
+                                          damping=self.damping, rate_limit=self.rate_limit)  # fmt: skip
+        elif isinstance(g, MMCParameters):
+            ctrl = MMC(robot, g)
+        elif isinstance(g, LookaheadParameters):
+            ctrl = LookaheadQP(robot, g)
+        elif isinstance(g, TasksParameters):
+            ctrl = TasksManipulability(robot, g)
+        else:
+            crit = self.criterion if self.criterion is not None else Manipulability()
+            ctrl = QPLaw(robot, crit, g, feedback=self.feedback, obstacles=self.obstacles,
+                         clearance_mode=self.clearance_mode)  # fmt: skip
+        ctrl.composition = self
+        return ctrl
+
+    # -- the plan -------------------------------------------------------------
+    @property
+    def plans_ahead(self) -> bool:
+        """True for a composition with a plan (``qp-lookahead``): call :meth:`prepare`."""
+        return self.plan is not None
+
+    def prepare(self, q0: npt.ArrayLike, goal: npt.ArrayLike, settings: ReachSettings) -> None:
+        """Plan a reach from q0 (n,) to the goal pose (4, 4) as the law's ``prepare`` does
+        (a composition without a plan has nothing to prepare): qp-lookahead's compiled
+        planner looks ahead with the reactive QP over the whole reach and, if that would
+        not arrive, plans a goal posture q_g."""
+        if self.plan is None or not isinstance(self.qp, LookaheadParameters):
+            return
+        from .lookahead import LookaheadQP
+
+        planner = LookaheadQP(self.robot, self.qp)  # the law's own planner, from rest
+        Tg = np.array(goal, dtype=float)
+        planner.prepare(self.robot.check_q(q0, batch=False), Tg, settings)
+        self.plan.goal = Tg
+        self.plan.kind = planner.planned
+        self.plan.q_goal = planner.goal_posture_planned
+
+    # -- the step -------------------------------------------------------------
+    def _h1(self) -> float | None:
+        return _scalar_feedback(self.feedback, f"the {self.method} composition")
 
     def tasks(
         self, q: npt.ArrayLike, pose: npt.ArrayLike, velocity: npt.ArrayLike, dt: float
     ) -> tuple[list[list[Task]], list[Limit]]:
         """The step's levels of tasks (one level for ``"weighted"``) and its limits."""
-        from ..tasks import (
-            DampingTask,
-            FrameTrackTask,
-            JointPositionLimit,
-            ManipulabilityTask,
-            VelocityLimit,
-        )
-
         robot = self.robot
         Q = robot.check_q(q, batch=False)
         T = np.asarray(pose, dtype=float)
         v = np.asarray(velocity, dtype=float)
+        if isinstance(self.qp, TasksParameters):
+            return self._tasks_law(Q, v)
         frames = forward_kinematics(robot, Q)
-        tip = robot.tips[0]
-        if self.feedback is None:  # the law reads no pose error: hold the tool's own pose
+        h1 = self._h1()
+        if h1 is None:  # the law reads no pose error: hold the tool's own pose
             target, gain = frames[-1], 1.0
         else:
-            target, gain = T, self.feedback * dt
+            target, gain = T, h1 * dt
             if not 0 < gain <= 1:
-                raise InputError(f"feedback H1 = {self.feedback} needs dt <= 1 / H1, got dt = {dt}")
+                raise InputError(f"feedback H1 = {h1} needs dt <= 1 / H1, got dt = {dt}")
         if self.method == "nullspace":
-            track = FrameTrackTask(tip, target, v, mask=robot.task, gain=gain)
-            levels: list[list[Task]] = [[track]]
-            if self.criterion is not None:
-                from ..tasks import CriterionTask
+            return self._null_space(Q, target, v, gain), []
+        return self._weighted(Q, frames, T, target, v, gain, dt)
 
-                levels.append([CriterionTask(self.criterion, self.k1)])
-            return levels, []
+    def _null_space(
+        self, q: np.ndarray, target: np.ndarray, v: np.ndarray, gain: float
+    ) -> list[list[Task]]:
+        from ..tasks import CriterionTask, FrameTrackTask
+
+        robot = self.robot
+        track = FrameTrackTask(robot.tips[0], target, v, mask=robot.task, gain=gain)
+        if self.criterion is None:
+            return [[track]]
+        lam2 = self.damping_at(q)
+        k1 = self.k1_at(q, lam2)
+        if lam2 > 0:  # min |J q_dot - r_dot*_M|^2 + lambda^2 |q_dot - k1 xi|^2: one level
+            return [[track, CriterionTask(self.criterion, k1, weight=lam2)]]
+        return [[track], [CriterionTask(self.criterion, k1)]]
+
+    def damping_at(self, q: npt.ArrayLike) -> float:
+        """lambda^2 of the damped least squares at q: max_damping^2 (1 - (sigma_min /
+        threshold)^2) where sigma_min of the tool's task Jacobian is below the threshold,
+        else 0 (0 without :attr:`damping`)."""
+        d = self.damping
+        if d is None:
+            return 0.0
+        smin = float(np.linalg.svd(tool_jacobian(self.robot, q), compute_uv=False).min())
+        return d.max_damping**2 * (1.0 - (smin / d.threshold) ** 2) if smin < d.threshold else 0.0
+
+    def k1_at(self, q: npt.ArrayLike, lam2: float = 0.0) -> float:
+        """The null-space gain used at q: k1, lowered by :attr:`rate_limit` to
+        k3 q_dot_H / |(I - J# J) xi| where k1 |(I - J# J) xi| exceeds k3 q_dot_H (J# damped
+        by ``lam2`` = lambda^2)."""
+        if self.rate_limit is None or self.criterion is None:
+            return self.k1
+        Q = self.robot.check_q(q, batch=False)
+        J = tool_jacobian(self.robot, Q)
+        xi = np.asarray(self.criterion.gradient(self.robot, Q), dtype=float)
+        null = xi - J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(J.shape[0]), J @ xi)
+        nn = float(np.linalg.norm(null))
+        cap = self.rate_limit.cap(self.robot)
+        return cap / nn if self.k1 * nn > cap else self.k1
+
+    def _weighted(
+        self, q: np.ndarray, frames: np.ndarray, T: np.ndarray, target: np.ndarray,
+        v: np.ndarray, gain: float, dt: float,
+    ) -> tuple[list[list[Task]], list[Limit]]:  # fmt: skip
+        from ..tasks import (
+            DampingTask,
+            FrameTrackTask,
+            GradientTask,
+            JointPositionLimit,
+            ManipulabilityTask,
+            PostureTask,
+            VelocityLimit,
+        )
         from . import qp_kernels as QK
 
+        robot = self.robot
+        tip = robot.tips[0]
         rows = np.asarray(robot.task.rows, dtype=np.int64)
         err = float(QK.pose_error_sum(frames, T, rows, np.empty(6)))
         if isinstance(self.qp, MMCParameters):
@@ -121,15 +332,63 @@ class Composition:
                                               weight=1.0 / err),
                                ManipulabilityTask(tip, weight=1.0), DampingTask(m.damping)]  # fmt: skip
             return [mmc], [JointPositionLimit(robot, influence=m.influence, stop=m.stop, gain=1.0)]
-        p = self.qp if self.qp is not None else QPParameters()
+        extra: list[Task] = []
+        if isinstance(self.qp, LookaheadParameters):
+            plan, lp = self.plan, self.qp
+            planned = (plan is not None and plan.kind == POSTURE and plan.q_goal is not None
+                       and plan.goal is not None and np.array_equal(T, plan.goal))  # fmt: skip
+            p = lp.posture if planned else lp.reactive
+            if planned and plan is not None and plan.q_goal is not None:
+                extra.append(PostureTask(robot, plan.q_goal, gain=dt, weight=lp.posture_gain))
+        elif isinstance(self.qp, QPParameters):
+            p = self.qp
+        else:
+            p = QPParameters()
+        if p.task != "weighted" or not p.task_weight > 0:
+            raise InputError("the QP composition is of the weighted task with task_weight > 0 "
+                             f"(beta = beta0 / sum|e|), got task {p.task!r}, task_weight "
+                             f"{p.task_weight}")  # fmt: skip
         beta = p.task_weight / max(err, 1e-6)
-        track = FrameTrackTask(tip, target, v, mask=robot.task, gain=gain, weight=beta)
+        tasks: list[Task] = [FrameTrackTask(tip, target, v, mask=robot.task, gain=gain,
+                                            weight=beta)]  # fmt: skip
+        if p.gradient_gain > 0:
+            crit = self.criterion
+            if crit is None or type(crit) is Manipulability:
+                tasks.append(ManipulabilityTask(tip, weight=p.gradient_gain))
+            else:
+                tasks.append(GradientTask(crit, weight=p.gradient_gain))
+        tasks.append(DampingTask(p.damping))
+        tasks += extra
         vmax = np.where(np.isfinite(robot.velocity_limits), robot.velocity_limits, p.free_speed)
-        tasks: list[Task] = [track, ManipulabilityTask(tip, weight=p.gradient_gain),
-                             DampingTask(p.damping)]  # fmt: skip
         limits: list[Limit] = [
             JointPositionLimit(robot, influence=p.influence, stop=p.stop, gain=p.damper_gain),
             VelocityLimit(robot, vmax),
+        ]
+        if self.obstacles:
+            limits.append(ClearanceRows(robot, self.obstacles, p, self.clearance_mode))
+        return [tasks], limits
+
+    def _tasks_law(self, q: np.ndarray, v: np.ndarray) -> tuple[list[list[Task]], list[Limit]]:
+        from ..robot import TOOL_FRAME
+        from ..tasks import FrameTask, JointPositionLimit, ManipulabilityTask, VelocityLimit
+        from .tasks_law import servo_target
+
+        robot = self.robot
+        p = self.qp
+        if not isinstance(p, TasksParameters):
+            raise InputError("tasks-manipulability's composition needs TasksParameters")
+        c = robot.chain
+        target = np.eye(4)
+        servo_target(q, c.parents, c.axes, c.types, np.empty((c.n + 1, 4, 4)),
+                     np.ascontiguousarray(v, dtype=float), p.dt, target)  # fmt: skip
+        tasks: list[Task] = [FrameTask(TOOL_FRAME, target, mask=robot.task, gain=1.0,
+                                       weight=p.task_weight)]  # fmt: skip
+        if p.gradient_gain > 0:
+            tasks.append(ManipulabilityTask((TOOL_FRAME, robot.task), weight=p.gradient_gain,
+                                            log=p.log))  # fmt: skip
+        limits: list[Limit] = [
+            JointPositionLimit(robot, influence=p.influence, stop=p.stop, gain=p.damper_gain),
+            VelocityLimit(robot, np.asarray(robot.velocity_limits, float)),
         ]
         return [tasks], limits
 
@@ -137,13 +396,28 @@ class Composition:
         self, q: npt.ArrayLike, pose: npt.ArrayLike, velocity: npt.ArrayLike, dt: float = 0.01
     ) -> np.ndarray:
         """q_dot (n,) [rad/s or m/s] of one step for the desired tool pose (4, 4) and
-        velocity (6,) [m/s, rad/s], the tasks' gains read for a step of dt [s]."""
+        velocity (6,) [m/s, rad/s], the tasks' gains read for a step of dt [s]
+        (tasks-manipulability's are read for its own ``TasksParameters.dt``).
+
+        Solved through the library (qpsolvers' daqp for a QP, numpy for the null-space
+        hierarchy), never through the law's compiled path."""
         from ..tasks import solve_hierarchy, solve_ik
 
         levels, limits = self.tasks(q, pose, velocity, dt)
         if self.method == "nullspace":
-            return solve_hierarchy(self.robot, q, levels, method="nullspace", dt=dt)
-        return solve_ik(self.robot, q, levels[0], limits, dt=dt)
+            lam2 = self.damping_at(q)
+            if lam2 > 0 and self.criterion is None:  # (5.3) damped: J# = the damped J^+
+                return solve_hierarchy(self.robot, q, levels, method="nullspace", dt=dt,
+                                       damping=math.sqrt(lam2))  # fmt: skip
+            # damped (4.8) is one level of full rank: every singular value is >= lambda,
+            # lambda^2 >= lmax^2 2^-53 where it is on, so none may be taken for zero
+            tol = 1e-15 if lam2 > 0 else 1e-9
+            return solve_hierarchy(self.robot, q, levels, method="nullspace", dt=dt,
+                                   rank_tolerance=tol)  # fmt: skip
+        if isinstance(self.qp, TasksParameters):
+            return solve_ik(self.robot, q, levels[0], limits, dt=self.qp.dt, solver="daqp",
+                            damping=self.qp.damping)  # fmt: skip
+        return solve_ik(self.robot, q, levels[0], limits, dt=dt, solver="daqp")
 
 
 def _scalar_feedback(feedback: Any, what: str) -> float | None:
@@ -156,35 +430,57 @@ def _scalar_feedback(feedback: Any, what: str) -> float | None:
     return float(h[0])
 
 
+def _name(criterion: Criterion) -> str:
+    return str(getattr(criterion, "name", type(criterion).__name__))
+
+
 def null_space_composition(
     robot: Robot,
     criterion: Criterion | None,
     k1: float = 1.0,
-    feedback: float | Sequence[float] | None = None,
+    feedback: float | npt.ArrayLike | None = None,
+    *,
+    damping: Damping | None = None,
+    rate_limit: RateLimit | None = None,
 ) -> Composition:
-    """(5.3) (criterion None) or (4.8) with ``criterion``, with (6.4) where ``feedback``."""
-    h1 = _scalar_feedback(feedback, "null-space composition")
-    fb = "" if h1 is None else f", gain {h1:g} dt (6.4)"
+    """(5.3) (criterion None) or (4.8) with ``criterion``, with (6.4) where ``feedback``,
+    damped least squares where ``damping`` and the k1 rate limit where ``rate_limit``."""
+    gains6(robot, feedback)  # the law's own check of H1 (one value or one per component)
+    fb = "" if feedback is None else ", gain H1 dt (6.4)"
     desc = f"FrameTrackTask(tool{fb})"
     if criterion is not None:
-        desc += (
-            f" > CriterionTask({getattr(criterion, 'name', type(criterion).__name__)}, k1 {k1:g})"
-        )
-    return Composition(robot, "nullspace", criterion, float(k1), h1, None, desc)
+        desc += f" > CriterionTask({_name(criterion)}, k1 {k1:g}"
+        desc += ", rate-limited)" if rate_limit is not None else ")"
+    if damping is not None:
+        desc += f", damped least squares below sigma_min {damping.threshold:g}"
+    return Composition(robot, "nullspace", criterion, float(k1), feedback, None, desc,
+                       damping=damping, rate_limit=rate_limit)  # fmt: skip
 
 
 def qp_composition(
-    robot: Robot, qp: QPParameters | None = None, feedback: float | Sequence[float] | None = None
+    robot: Robot,
+    qp: QPParameters | None = None,
+    feedback: float | npt.ArrayLike | None = None,
+    *,
+    criterion: Criterion | None = None,
+    obstacles: Sequence[Any] = (),
+    clearance_mode: str = "capsules",
 ) -> Composition:
-    """``qp-manipulability``: one weighted QP of tasks and limits."""
+    """A QP law (``qp-manipulability`` with ``criterion`` None = w): one weighted QP of
+    tasks and limits."""
     p = qp if qp is not None else QPParameters()
-    if p.task != "weighted":
-        raise InputError(f"the QP composition is of the weighted task, not {p.task!r}")
-    h1 = _scalar_feedback(feedback, "QP composition")
-    desc = (f"FrameTrackTask(tool, weight {p.task_weight:g}/sum|e|) + ManipulabilityTask(k_w "
-            f"{p.gradient_gain:g}) + DampingTask({p.damping:g}) | JointPositionLimit("
-            f"{p.influence:g} rad) + VelocityLimit")  # fmt: skip
-    return Composition(robot, "weighted", None, 1.0, h1, p, desc)
+    gains6(robot, feedback)
+    term = ("ManipulabilityTask" if criterion is None or type(criterion) is Manipulability
+            else f"GradientTask({_name(criterion)},")  # fmt: skip
+    term = f"{term}(k_w {p.gradient_gain:g})" if term.endswith("Task") else \
+        f"{term} k_w {p.gradient_gain:g})"  # fmt: skip
+    desc = (f"FrameTrackTask(tool, weight {p.task_weight:g}/sum|e|) + {term} + DampingTask("
+            f"{p.damping:g}) | JointPositionLimit({p.influence:g} rad) + VelocityLimit")  # fmt: skip
+    if obstacles:
+        desc += " + ClearanceRows"
+    crit = None if criterion is None or type(criterion) is Manipulability else criterion
+    return Composition(robot, "weighted", crit, 1.0, feedback, p, desc,
+                       obstacles=tuple(obstacles), clearance_mode=clearance_mode)  # fmt: skip
 
 
 def mmc_composition(robot: Robot, params: MMCParameters | None = None) -> Composition:
@@ -193,3 +489,24 @@ def mmc_composition(robot: Robot, params: MMCParameters | None = None) -> Compos
     desc = (f"FrameTrackTask(tool, weight 1/sum|e|) + ManipulabilityTask(1) + DampingTask("
             f"{m.damping:g}) | JointPositionLimit({m.influence:g} rad, gain 1)")  # fmt: skip
     return Composition(robot, "weighted", None, 1.0, None, m, desc)
+
+
+def lookahead_composition(robot: Robot, params: LookaheadParameters | None = None) -> Composition:
+    """``qp-lookahead``: the QP composition with a plan (see :meth:`Composition.prepare`)."""
+    p = params if params is not None else LookaheadParameters()
+    r, g = p.reactive, p.posture
+    desc = (f"plan (look-ahead, goal posture q_g); FrameTrackTask(tool, weight "
+            f"{r.task_weight:g}/sum|e|) + ManipulabilityTask(k_w {r.gradient_gain:g}), or with a "
+            f"posture plan weight {g.task_weight:g}/sum|e|, k_w {g.gradient_gain:g} + "
+            f"PostureTask(q_g, k_p {p.posture_gain:g}); + DampingTask({r.damping:g}) | "
+            f"JointPositionLimit({r.influence:g} rad) + VelocityLimit")  # fmt: skip
+    return Composition(robot, "weighted", None, 1.0, None, p, desc, plan=LookaheadPlan())
+
+
+def tasks_composition(robot: Robot, params: TasksParameters | None = None) -> Composition:
+    """``tasks-manipulability``: its own tasks and limits, in one QP."""
+    p = params if params is not None else TasksParameters()
+    desc = (f"FrameTask(tool on the servo's target, weight {p.task_weight:g}) + "
+            f"ManipulabilityTask({'log w' if p.log else 'w'}, k_w {p.gradient_gain:g}), damping "
+            f"{p.damping:g} | JointPositionLimit({p.influence:g} rad) + VelocityLimit")  # fmt: skip
+    return Composition(robot, "weighted", None, 1.0, None, p, desc)

@@ -7,8 +7,12 @@ scenarios, the viewer and the reaching benchmark all build their laws here::
     for name, spec in LAWS.items():
         print(name, spec.description)
 
-An alias (the benchmark's ``rrmc`` and ``park``) is the target law's own entry
-with preset options, not a copy.
+Each entry's definition is a composition of tasks and limits
+(:mod:`redundancy.control.compositions`): :meth:`LawSpec.make` builds the composition
+and makes the law, the compiled fast path, from its fields, so that a law cannot
+drift from its composition; the controller holds it as ``.composition``, and
+:func:`compose` gives it alone. An alias (the benchmark's ``rrmc`` and ``park``) is the
+target law's own entry with preset options, not a copy.
 """
 
 from __future__ import annotations
@@ -24,7 +28,14 @@ import numpy.typing as npt
 from ..errors import InputError
 from ..robot import Robot
 from .base import Controller, Damping, RateLimit
-from .compositions import Composition, mmc_composition, null_space_composition, qp_composition
+from .compositions import (
+    Composition,
+    lookahead_composition,
+    mmc_composition,
+    null_space_composition,
+    qp_composition,
+    tasks_composition,
+)
 from .criteria import (
     Clearance,
     Criterion,
@@ -33,11 +44,7 @@ from .criteria import (
     Manipulability,
     ReferencePosture,
 )
-from .laws import GradientProjection, PseudoInverse
-from .lookahead import LookaheadQP
-from .mmc import MMC
-from .qp import QPLaw, QPParameters
-from .tasks_law import build_tasks_law
+from .qp import QPParameters
 
 __all__ = [
     "CONTROLLERS",
@@ -83,7 +90,8 @@ class LawOptions:
     clearance_mode: str = "capsules"
 
 
-Builder = Callable[[Robot, LawOptions], Controller]
+Builder = Callable[[Robot, LawOptions], Composition]
+"""(robot, options) -> the law's composition: a registry entry's definition."""
 
 TUNING = frozenset({"k1", "feedback", "damping", "rate_limit", "influence", "qp", "clearance_mode"})
 """The options that tune a law (the others, the taught posture q_ref with its weights h2 and
@@ -108,43 +116,35 @@ def _is_set(opts: LawOptions, name: str) -> bool:
 
 @dataclass(frozen=True)
 class LawSpec:
-    """A law in the registry.
+    """A law in the registry, defined by its composition of tasks and limits.
 
     Attributes:
         name: the registry name.
         description: one line: what the law is (with the paper's equation number).
-        build: (robot, options) -> controller.
+        compose: (robot, options) -> the law written as tasks and limits
+            (:class:`~redundancy.control.compositions.Composition`): the definition, from
+            which :meth:`make` makes the compiled law
+            (:meth:`~redundancy.control.compositions.Composition.law`).
         published: True for a published law run as published (not tuned here).
         presets: options the entry fixes (an alias's k1, say), applied before the caller's.
         alias_of: for an alias, the name of the entry it presets.
         options: the tuning options of :data:`TUNING` the law reads (None: all of them);
             the situation's ``q_ref``, ``h2`` and ``obstacles`` may always be given.
-        compose: (robot, options) -> the law written as tasks and limits
-            (:class:`~redundancy.control.compositions.Composition`), or None for a law
-            not written so (yet).
     """
 
     name: str
     description: str
-    build: Builder
+    compose: Builder
     published: bool = False
     presets: Mapping[str, Any] = field(default_factory=dict)
     alias_of: str | None = None
     options: frozenset[str] | None = None
-    compose: Callable[[Robot, LawOptions], Composition] | None = None
 
     def takes(self, option: str) -> bool:
         """Whether the law reads ``option`` (a :class:`LawOptions` field)."""
         return option not in TUNING or self.options is None or option in self.options
 
-    def make(self, robot: Robot, options: LawOptions | None = None) -> Controller:
-        """The controller for ``robot``; the entry's presets fill options left unset.
-
-        Raises:
-            InputError: a tuning option is set that the law does not read (it would be
-                ignored without a word).
-        """
-        opts = options if options is not None else LawOptions()
+    def _refuse_ignored(self, opts: LawOptions) -> None:
         ignored = [k for k in sorted(TUNING) if not self.takes(k) and _is_set(opts, k)]
         if ignored:
             valid = ", ".join(sorted(self.options or ())) or "none"
@@ -152,9 +152,23 @@ class LawSpec:
                 f"law {self.name!r} does not take {', '.join(ignored)} (its tuning options: "
                 f"{valid})"
             )
-        ctrl = self.build(robot, self._preset(opts))
+
+    def make(self, robot: Robot, options: LawOptions | None = None) -> Controller:
+        """The controller for ``robot``, made from the entry's composition (held as its
+        ``.composition``); the entry's presets fill options left unset.
+
+        Raises:
+            InputError: a tuning option is set that the law does not read (it would be
+                ignored without a word).
+        """
+        ctrl = self.composition(robot, options).law()
         ctrl.name = self.name
         return ctrl
+
+    def build(self, robot: Robot, options: LawOptions) -> Controller:
+        """The law from its composition for ``options`` as given (no presets, no
+        refusals: :meth:`make` is the checked call)."""
+        return self.compose(robot, options).law()
 
     def _preset(self, opts: LawOptions) -> LawOptions:
         """``opts`` with the entry's presets filling the options left unset."""
@@ -165,14 +179,12 @@ class LawSpec:
         """The law as tasks and limits, with the entry's presets as in :meth:`make`.
 
         Raises:
-            InputError: the law has no composition, or not with these options.
+            InputError: a tuning option is set that the law does not read, or options the
+                law cannot take.
         """
-        if self.compose is None:
-            have = ", ".join(n for n, s in _LAWS.items() if s.compose is not None)
-            raise InputError(
-                f"law {self.name!r} is not written as tasks; the laws that are: {have}"
-            )
-        return self.compose(robot, self._preset(options if options is not None else LawOptions()))
+        opts = options if options is not None else LawOptions()
+        self._refuse_ignored(opts)
+        return self.compose(robot, self._preset(opts))
 
 
 _LAWS: dict[str, LawSpec] = {}
@@ -193,9 +205,9 @@ def alias(
 ) -> LawSpec:
     """Register ``name`` as ``target``'s builder with ``presets``."""
     spec = _LAWS[target]
-    return register(LawSpec(name, description, spec.build, published,
-                            {**spec.presets, **presets}, alias_of=target, options=spec.options,
-                            compose=spec.compose))  # fmt: skip
+    return register(LawSpec(name, description, spec.compose, published,
+                            {**spec.presets, **presets}, alias_of=target,
+                            options=spec.options))  # fmt: skip
 
 
 def law_names() -> list[str]:
@@ -249,69 +261,47 @@ def compose(
     *,
     k1: float | None = None,
     feedback: float | npt.ArrayLike | None = None,
+    damping: Damping | None = None,
+    rate_limit: RateLimit | None = None,
     q_ref: npt.ArrayLike | None = None,
     h2: float | npt.ArrayLike = 1.0,
     obstacles: Sequence[Any] = (),
     influence: float = 0.2,
     qp: QPParameters | None = None,
+    clearance_mode: str = "capsules",
 ) -> Composition:
     """The registered law ``name`` written as tasks and limits, for ``robot`` (options as
     :func:`make_controller`'s); ``compose(...).step(q, pose, velocity, dt)`` gives the
-    law's joint rates.
+    law's joint rates, ``compose(...).law()`` the compiled law.
+
+    Every registered law has one; ``make_controller`` makes the law from it.
 
     Raises:
-        InputError: unknown name (the message lists the known ones), or a law not written
-            as tasks (the message lists those that are), or options it cannot take.
+        InputError: unknown name (the message lists the known ones), or options the law
+            does not take.
     """
     spec = _spec(name)
-    opts = LawOptions(k1=k1, feedback=feedback, q_ref=q_ref, h2=h2, obstacles=tuple(obstacles),
-                      influence=influence, qp=qp)  # fmt: skip
+    opts = LawOptions(k1=k1, feedback=feedback, damping=damping, rate_limit=rate_limit,
+                      q_ref=q_ref, h2=h2, obstacles=tuple(obstacles), influence=influence, qp=qp,
+                      clearance_mode=clearance_mode)  # fmt: skip
     return spec.composition(robot, opts)
 
 
-# -- the laws ------------------------------------------------------------------
+# -- the laws: each entry's composition -----------------------------------------
 
 
 def _gradient(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
-    def build(robot: Robot, o: LawOptions) -> Controller:
-        return GradientProjection(robot, criterion(robot, o), 1.0 if o.k1 is None else o.k1,
-                                  feedback=o.feedback, damping=o.damping, rate_limit=o.rate_limit)  # fmt: skip
+    """Gradient projection (4.8) with the criterion: the frame task, the criterion below."""
 
-    return build
-
-
-def _no_damping(o: LawOptions, what: str) -> None:
-    if o.damping is not None or o.rate_limit is not None:
-        raise InputError(f"{what} is written as tasks without damping or a rate limit on k1 "
-                         "(solve_hierarchy's damping is another one)")  # fmt: skip
-
-
-TaskBuilder = Callable[[Robot, LawOptions], Composition]
-
-
-def _gradient_tasks(criterion: Callable[[Robot, LawOptions], Criterion]) -> TaskBuilder:
     def build(robot: Robot, o: LawOptions) -> Composition:
-        _no_damping(o, "gradient projection")
         return null_space_composition(robot, criterion(robot, o), 1.0 if o.k1 is None else o.k1,
-                                      o.feedback)  # type: ignore[arg-type]  # fmt: skip
+                                      o.feedback, damping=o.damping, rate_limit=o.rate_limit)  # fmt: skip
 
     return build
 
 
-def _pseudoinverse_tasks(robot: Robot, o: LawOptions) -> Composition:
-    _no_damping(o, "the pseudo-inverse law")
-    return null_space_composition(robot, None, feedback=o.feedback)  # type: ignore[arg-type]
-
-
-def _qp_tasks(robot: Robot, o: LawOptions) -> Composition:
-    if o.obstacles:
-        raise InputError("qp-manipulability is written as tasks without its obstacle rows "
-                         "(give no obstacles, or use make_controller)")  # fmt: skip
-    return qp_composition(robot, o.qp, o.feedback)  # type: ignore[arg-type]
-
-
-def _pseudoinverse(robot: Robot, o: LawOptions) -> Controller:
-    return PseudoInverse(robot, feedback=o.feedback, damping=o.damping)
+def _pseudoinverse(robot: Robot, o: LawOptions) -> Composition:
+    return null_space_composition(robot, None, feedback=o.feedback, damping=o.damping)
 
 
 def _posture(robot: Robot, o: LawOptions) -> Criterion:
@@ -332,7 +322,7 @@ def _dynamic(robot: Robot, o: LawOptions) -> Criterion:
     return crit
 
 
-def _dynamic_gradient(robot: Robot, o: LawOptions) -> Controller:
+def _dynamic_gradient(robot: Robot, o: LawOptions) -> Composition:
     """Gradient projection on log w_d, damped and rate-limited unless told otherwise.
 
     Near a kinematic singularity both terms of (4.8) grow without bound: J^+ r_dot* as
@@ -351,46 +341,50 @@ def _dynamic_gradient(robot: Robot, o: LawOptions) -> Controller:
 
 
 def _qp(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
-    def build(robot: Robot, o: LawOptions) -> Controller:
-        return QPLaw(robot, criterion(robot, o), o.qp, feedback=o.feedback, obstacles=o.obstacles,
-                     clearance_mode=o.clearance_mode)  # fmt: skip
+    """A QP law with the criterion's gradient as its linear cost."""
+
+    def build(robot: Robot, o: LawOptions) -> Composition:
+        return qp_composition(robot, o.qp, o.feedback, criterion=criterion(robot, o),
+                              obstacles=o.obstacles, clearance_mode=o.clearance_mode)  # fmt: skip
 
     return build
+
+
+def _tasks_law(robot: Robot, o: LawOptions) -> Composition:
+    if o.obstacles:
+        raise InputError("tasks-manipulability has no clearance limit: it takes no obstacles "
+                         "(use qp-manipulability for a scene with obstacles)")  # fmt: skip
+    return tasks_composition(robot)
 
 
 _GP = frozenset({"k1", "feedback", "damping", "rate_limit"})  # gradient projection's options
 _QP = frozenset({"feedback", "qp", "clearance_mode"})  # the QP laws' options
 
 register(LawSpec("pseudoinverse", "q_dot = J+ r_dot* (5.3)", _pseudoinverse,
-                 options=frozenset({"feedback", "damping"}),
-                 compose=_pseudoinverse_tasks))  # fmt: skip
+                 options=frozenset({"feedback", "damping"})))  # fmt: skip
 register(LawSpec(
     "manipulability",
     "gradient projection (4.8) with p = w, the measure of manipulability (5.2)",
     _gradient(lambda r, o: Manipulability()),
     options=_GP,
-    compose=_gradient_tasks(lambda r, o: Manipulability()),
 ))  # fmt: skip
 register(LawSpec(
     "reference-posture",
     "gradient projection with p = -1/2 (q - q_r)' H2 (q - q_r) (6.1-6.3)",
     _gradient(_posture),
     options=_GP,
-    compose=_gradient_tasks(_posture),
 ))  # fmt: skip
 register(LawSpec(
     "joint-limits",
     "gradient projection with the distance from the joint limits (Liegeois 1977)",
     _gradient(lambda r, o: JointLimits()),
     options=_GP,
-    compose=_gradient_tasks(lambda r, o: JointLimits()),
 ))  # fmt: skip
 register(LawSpec(
     "clearance",
     "gradient projection with the clearance from obstacles (Maciejewski & Klein 1985)",
     _gradient(_clearance),
     options=_GP | {"influence", "clearance_mode"},
-    compose=_gradient_tasks(_clearance),
 ))  # fmt: skip
 register(LawSpec(
     "qp-manipulability",
@@ -398,7 +392,6 @@ register(LawSpec(
     "within 0.7 rad of a limit, velocity limits, obstacle clearance (control.qp)",
     _qp(lambda r, o: Manipulability()),
     options=_QP,
-    compose=_qp_tasks,
 ))  # fmt: skip
 register(LawSpec(
     "qp-joint-limits",
@@ -436,24 +429,24 @@ register(LawSpec(
     "mmc",
     "Haviland & Corke's MMC: QP in [q_dot; slack], weights 0.01 I and I/sum|e|, -dw/dq, "
     "J q_dot + slack = nu, dampers within 0.9 rad of a limit (control.mmc, qpsolvers)",
-    lambda robot, o: MMC(robot), published=True, options=frozenset(),
-    compose=lambda robot, o: mmc_composition(robot),
+    lambda robot, o: mmc_composition(robot), published=True, options=frozenset(),
 ))  # fmt: skip
 register(LawSpec(
     "qp-lookahead",
     "plans ahead once per goal: looks ahead with a QP law (qp-manipulability, k_w = 10) over "
     "the whole reach; if it would not arrive, plans a goal posture (multi-start IK) and "
     "follows it with a QP (control.lookahead)",
-    lambda robot, o: LookaheadQP(robot), options=frozenset(),
+    lambda robot, o: lookahead_composition(robot), options=frozenset(),
 ))  # fmt: skip
 
 
-def _park_rate(robot: Robot, o: LawOptions) -> Controller:
+def _park_rate(robot: Robot, o: LawOptions) -> Composition:
     # q_dot_H: the smallest joint velocity limit, 1 rad/s for a model that has none
     limited = bool(np.any(np.isfinite(robot.velocity_limits)))
     rate = o.rate_limit or RateLimit(k3=0.5, qdot_h=None if limited else 1.0)
-    return GradientProjection(robot, Manipulability(), 1.0 / LAMBDA_PARK if o.k1 is None else o.k1,
-                              feedback=o.feedback, damping=o.damping, rate_limit=rate)  # fmt: skip
+    return null_space_composition(robot, Manipulability(),
+                                  1.0 / LAMBDA_PARK if o.k1 is None else o.k1, o.feedback,
+                                  damping=o.damping, rate_limit=rate)  # fmt: skip
 
 
 register(LawSpec(
@@ -470,7 +463,6 @@ register(LawSpec(
     _gradient(lambda r, o: Manipulability() + 0.05 * JointLimits()),
     presets={"k1": 1.0 / LAMBDA_PARK},
     options=_GP,
-    compose=_gradient_tasks(lambda r, o: Manipulability() + 0.05 * JointLimits()),
 ))  # fmt: skip
 
 
@@ -479,7 +471,7 @@ register(LawSpec(
     "tasks composition: the tool's frame task on the servo's nu (weight 1) + manipulability task "
     "(w, k_w = 0.01), damping 1e-4, joint dampers within 0.3 rad, velocity limits; one compiled "
     "IKSolver step (control.tasks_law)",
-    lambda robot, o: build_tasks_law(robot, tuple(o.obstacles)), options=frozenset(),
+    _tasks_law, options=frozenset(),
 ))  # fmt: skip
 
 

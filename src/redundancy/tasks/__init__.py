@@ -15,6 +15,7 @@ from .base import BoxLimit, Limit, Task
 from .collision import CollisionRow, ObstacleLimit, SelfCollisionLimit
 from .criterion import CriterionTask
 from .frame import FrameTask
+from .gradient import GradientTask
 from .joint import DampingTask, JointTask, PostureTask
 from .limits import (
     PANDA_ACCELERATION_LIMITS,
@@ -43,6 +44,7 @@ __all__ = [
     "FrameTrackTask",
     "FramesFollow",
     "FramesReach",
+    "GradientTask",
     "IKSolver",
     "JointPositionLimit",
     "JointTask",
