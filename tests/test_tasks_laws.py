@@ -1,9 +1,11 @@
 """The paper's laws as compositions of tasks: (5.3), (4.8), (6.3) and (6.4) are a frame
 task with a criterion in its null space (issue 21).
 
-Each registry law is stepped beside the hierarchy built from tasks alone,
+Each paper law is stepped beside the hierarchy built from tasks alone,
 ``solve_hierarchy(robot, q, [[FrameTrackTask], [CriterionTask]], method="nullspace")``, at
-seeded random non-singular postures: the joint rates agree to 1e-9 (relative).
+seeded random non-singular postures: the joint rates agree to 1e-9 (relative). Every
+registered law (``law_names()``) is made from its composition, and is stepped beside it
+(1e-9 on the null-space laws, 1e-8 on the QP laws).
 """
 
 from __future__ import annotations

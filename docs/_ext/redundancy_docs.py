@@ -347,6 +347,30 @@ def controllers_table(report: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def compositions_table() -> str:
+    """Each registered law's composition of tasks and limits, as the registry builds it for
+    the Panda (the situation options a law needs: a taught posture of zeros, one ball)."""
+    import numpy as np
+
+    import redundancy as rd
+    from redundancy.control.registry import law_names
+    from redundancy.geometry import Obstacle, Sphere
+
+    panda = rd.get_model("panda")
+    situation: dict[str, dict[str, Any]] = {
+        "reference-posture": {"q_ref": np.zeros(panda.n)},
+        "clearance": {"obstacles": [Obstacle("ball", Sphere([0.5, 0.0, 0.3], 0.1))]},
+    }
+    lines = ["| controller | solved as | its composition (the Panda) | compiled fast path |",
+             "|---|---|---|---|"]  # fmt: skip
+    for name in law_names():
+        comp = rd.control.compose(name, panda, **situation.get(name, {}))
+        law = type(comp.law()).__name__
+        method = "null-space hierarchy" if comp.method == "nullspace" else "one weighted QP"
+        lines.append(f"| `{name}` | {method} | {_cell(comp.description)} | `{law}` |")
+    return "\n".join(lines) + "\n"
+
+
 def scenarios_table(report: dict[str, Any]) -> str:
     lines = ["| scenario | model | duration | default controller | what it is | source |"]
     lines.append("|---|---|---|---|---|---|")
@@ -435,6 +459,7 @@ def write_command_tables() -> None:
     _write_if_changed(GENERATED / "models.md", models_table(models))
     scenarios = run_json("scenarios")
     _write_if_changed(GENERATED / "controllers.md", controllers_table(scenarios))
+    _write_if_changed(GENERATED / "compositions.md", compositions_table())
     _write_if_changed(GENERATED / "scenarios.md", scenarios_table(scenarios))
     laws = [name for name in REACHING_LAWS if name in LAWS]
     args = (*REACHING_ARGS, "--controllers", ",".join(laws))
