@@ -60,10 +60,10 @@ from ..kinematics import jacobian as tool_jacobian
 from ..robot import Robot
 from ..tasks.base import Limit
 from .base import Controller, Damping, RateLimit, gains6
-from .criteria import Criterion, Manipulability, point_jacobian
+from .criteria import Criterion, Manipulability
 from .lookahead import POSTURE, REACTIVE, LookaheadParameters
 from .mmc import ZERO_ERROR, MMCParameters
-from .qp import QPParameters
+from .qp import QPParameters, obstacle_rows
 from .tasks_law import TasksParameters
 
 if TYPE_CHECKING:
@@ -127,19 +127,12 @@ class ClearanceRows(Limit):
         self.mode = check_mode(mode)
 
     def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        from ..geometry.clearance import clearances
-
-        robot, pr = self.robot, self.params
-        frames = forward_kinematics(robot, state.q)
-        J = tool_jacobian(robot, state.q, full=True)
-        rows, rhs = [], []
-        for cl in clearances(robot, frames, self.obstacles, self.mode):
-            if cl.distance >= pr.obstacle_influence:
-                continue
-            rows.append(-(cl.normal @ point_jacobian(robot, frames, J, cl.frame, cl.point_link)))
-            rhs.append(pr.obstacle_gain * (cl.distance - pr.obstacle_stop)
-                       / (pr.obstacle_influence - pr.obstacle_stop))  # fmt: skip
-        return np.array(rows).reshape(-1, state.n), np.array(rhs, dtype=float)
+        frames = forward_kinematics(self.robot, state.q)
+        J = tool_jacobian(self.robot, state.q, full=True)
+        G, h = obstacle_rows(self.robot, frames, J, self.obstacles, self.params, self.mode)
+        if G is None or h is None:
+            return np.zeros((0, state.n)), np.zeros(0)
+        return G, h
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,7 @@ from .criteria import Criterion, Manipulability, point_jacobian
 from .kinematic_step import KinematicStep
 from .plan import BOX_QP, CompiledPlan, plan_step
 
-__all__ = ["TASK_MODES", "QPLaw", "QPParameters", "QPProblem", "solve_box_qp"]
+__all__ = ["TASK_MODES", "QPLaw", "QPParameters", "QPProblem", "obstacle_rows", "solve_box_qp"]
 
 TASK_MODES = ("weighted", "equality")
 
@@ -171,6 +171,42 @@ def solve_box_qp(
     x = np.zeros(n)
     QK.box_qp(Hm, fv, lo, hi, x)
     return x
+
+
+def obstacle_rows(
+    robot: Robot,
+    frames: np.ndarray,
+    J: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    params: QPParameters,
+    mode: str = "capsules",
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The QP law's obstacle rows G q_dot <= h: for each link-obstacle pair with clearance
+    d < d_i, ``-n^T J_p q_dot <= xi_o (d - d_s) / (d_i - d_s)`` (n (3,) the unit normal
+    from the obstacle, J_p (3, n) the witness point's position Jacobian; d_i, d_s, xi_o
+    [m, m, m/s] are ``params``' obstacle_influence, obstacle_stop, obstacle_gain).
+
+    Args:
+        frames: (n + 1, 4, 4) the joint frames at q; J: (6, n) the tool's full Jacobian.
+        mode: the links' shapes, ``"capsules"`` or ``"exact"``.
+
+    Returns:
+        G (k, n) and h (k,), or (None, None) where no pair is within d_i.
+    """
+    from ..geometry.clearance import clearances
+
+    pr = params
+    rows, rhs = [], []
+    for cl in clearances(robot, frames, obstacles, mode):
+        if cl.distance >= pr.obstacle_influence:
+            continue
+        Jp = point_jacobian(robot, frames, J, cl.frame, cl.point_link)
+        rows.append(-(cl.normal @ Jp))
+        rhs.append(pr.obstacle_gain * (cl.distance - pr.obstacle_stop)
+                   / (pr.obstacle_influence - pr.obstacle_stop))  # fmt: skip
+    if not rows:
+        return None, None
+    return np.array(rows), np.array(rhs)
 
 
 class QPLaw(Controller):
@@ -314,20 +350,8 @@ class QPLaw(Controller):
     ) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self.obstacles:
             return None, None
-        from ..geometry.clearance import clearances
-
-        pr = self.params
-        rows, rhs = [], []
-        for cl in clearances(self.robot, frames, self.obstacles, self.clearance_mode):
-            if cl.distance >= pr.obstacle_influence:
-                continue
-            Jp = point_jacobian(self.robot, frames, J, cl.frame, cl.point_link)
-            rows.append(-(cl.normal @ Jp))
-            rhs.append(pr.obstacle_gain * (cl.distance - pr.obstacle_stop)
-                       / (pr.obstacle_influence - pr.obstacle_stop))  # fmt: skip
-        if not rows:
-            return None, None
-        return np.array(rows), np.array(rhs)
+        return obstacle_rows(self.robot, frames, J, self.obstacles, self.params,
+                             self.clearance_mode)  # fmt: skip
 
     def _solve(self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         x = self.problem(q, pose, velocity).solve(self.solver)
