@@ -24,6 +24,7 @@ from redundancy.tasks import (
     CriterionTask,
     DampingTask,
     FrameTrackTask,
+    GradientTask,
     JointPositionLimit,
     KinematicState,
     ManipulabilityTask,
@@ -154,6 +155,34 @@ def test_criterion_task_refuses() -> None:
 
     with pytest.raises(NumericalError, match="not 3 finite"):
         CriterionTask(Broken(), 1.0).rates(KinematicState(robot, np.full(3, 0.5)))
+
+
+def test_gradient_task_is_the_criterions_linear_cost() -> None:
+    """GradientTask(p, weight=k) adds c = -k dp/dq and no curvature; with a damping lambda
+    alone the step is (k / lambda) xi; bad input is refused by name."""
+    robot = rd.get_model("panda")
+    q = _postures(robot, seed=3, count=1)[0]
+    crit = JointLimits()
+    task = GradientTask(crit, weight=2.5)
+    state = KinematicState(robot, q, ["tool"])
+    H, c = task.qp_terms(state, DT)
+    xi = crit.gradient(robot, q)
+    assert H is None and np.abs(xi).max() > 1e-3
+    np.testing.assert_allclose(c, -2.5 * xi, rtol=1e-15, atol=0)
+    assert task.value(state) == pytest.approx(crit.value(robot, q), rel=1e-15)
+    x = solve_ik(robot, q, [task, DampingTask(0.5)], solver="daqp")
+    np.testing.assert_allclose(x, (2.5 / 0.5) * xi, rtol=1e-9, atol=1e-12)
+    with pytest.raises(InputError, match="takes a criterion"):
+        GradientTask("joint-limits")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="weight"):
+        GradientTask(crit, weight=0.0)
+
+    class Broken(JointLimits):
+        def gradient(self, robot: rd.Robot, q: np.ndarray) -> np.ndarray:
+            return np.full(robot.n, np.inf)
+
+    with pytest.raises(NumericalError, match="not 7 finite"):
+        GradientTask(Broken()).qp_terms(state, DT)
 
 
 def test_qp_manipulability_is_a_composition_of_tasks_and_limits() -> None:

@@ -443,7 +443,7 @@ def null_space_composition(
     desc = f"FrameTrackTask(tool{fb})"
     if criterion is not None:
         desc += f" > CriterionTask({_name(criterion)}, k1 {k1:g}"
-        desc += ", rate-limited)" if rate_limit is not None else ")"
+        desc += f", rate limit k3 {rate_limit.k3:g})" if rate_limit is not None else ")"
     if damping is not None:
         desc += f", damped least squares below sigma_min {damping.threshold:g}"
     return Composition(robot, "nullspace", criterion, float(k1), feedback, None, desc,
@@ -463,15 +463,14 @@ def qp_composition(
     tasks and limits."""
     p = qp if qp is not None else QPParameters()
     gains6(robot, feedback)
-    term = ("ManipulabilityTask" if criterion is None or type(criterion) is Manipulability
-            else f"GradientTask({_name(criterion)},")  # fmt: skip
-    term = f"{term}(k_w {p.gradient_gain:g})" if term.endswith("Task") else \
-        f"{term} k_w {p.gradient_gain:g})"  # fmt: skip
+    plain = criterion is None or type(criterion) is Manipulability
+    term = (f"ManipulabilityTask(k_w {p.gradient_gain:g})" if plain
+            else f"GradientTask({_name(criterion)}, k_w {p.gradient_gain:g})")  # type: ignore[arg-type]  # fmt: skip
     desc = (f"FrameTrackTask(tool, weight {p.task_weight:g}/sum|e|) + {term} + DampingTask("
             f"{p.damping:g}) | JointPositionLimit({p.influence:g} rad) + VelocityLimit")  # fmt: skip
     if obstacles:
         desc += " + ClearanceRows"
-    crit = None if criterion is None or type(criterion) is Manipulability else criterion
+    crit = None if plain else criterion
     return Composition(robot, "weighted", crit, 1.0, feedback, p, desc,
                        obstacles=tuple(obstacles), clearance_mode=clearance_mode)  # fmt: skip
 
