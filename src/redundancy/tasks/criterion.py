@@ -28,7 +28,39 @@ from .state import KinematicState
 if TYPE_CHECKING:
     from ..control.criteria import Criterion
 
-__all__ = ["CriterionTask"]
+__all__ = ["CriterionTask", "check_criterion", "criterion_gradient"]
+
+
+def check_criterion(criterion: Criterion, what: str) -> Criterion:
+    """``criterion`` if it is a criterion of :mod:`redundancy.control.criteria`.
+
+    Raises:
+        InputError: it is not (the message names ``what`` and the criteria there are).
+    """
+    from ..control.criteria import Criterion
+
+    if not isinstance(criterion, Criterion):
+        raise InputError(
+            f"{what} takes a criterion of redundancy.control.criteria (Manipulability, "
+            f"ReferencePosture, JointLimits, Clearance, DynamicManipulability, a weighted sum "
+            f"of them, or a CustomCriterion), got {type(criterion).__name__}"
+        )
+    return criterion
+
+
+def criterion_gradient(criterion: Criterion, state: KinematicState) -> np.ndarray:
+    """xi = dp/dq (n,) of the criterion at the state.
+
+    Raises:
+        NumericalError: the gradient is not n finite numbers.
+    """
+    xi = np.asarray(criterion.gradient(state.robot, state.q), dtype=float)
+    if xi.shape != (state.n,) or not np.all(np.isfinite(xi)):
+        raise NumericalError(
+            f"criterion {getattr(criterion, 'name', type(criterion).__name__)}: "
+            f"its gradient is not {state.n} finite numbers at q = {state.q.tolist()}"
+        )
+    return xi
 
 
 class CriterionTask(Task):
@@ -48,27 +80,13 @@ class CriterionTask(Task):
     """
 
     def __init__(self, criterion: Criterion, k1: float = 1.0, *, weight: npt.ArrayLike = 1.0):
-        from ..control.criteria import Criterion
-
-        if not isinstance(criterion, Criterion):
-            raise InputError(
-                f"a criterion task takes a criterion of redundancy.control.criteria "
-                f"(Manipulability, ReferencePosture, JointLimits, Clearance), got "
-                f"{type(criterion).__name__}"
-            )
-        self.criterion = criterion
+        self.criterion = check_criterion(criterion, "a criterion task")
         self.k1 = positive(k1, "criterion task k1")
         self.weight = check_weight(weight, "criterion task")
 
     def rates(self, state: KinematicState) -> np.ndarray:
         """k1 xi(q) (n,) [rad/s or m/s] at the state."""
-        xi = np.asarray(self.criterion.gradient(state.robot, state.q), dtype=float)
-        if xi.shape != (state.n,) or not np.all(np.isfinite(xi)):
-            raise NumericalError(
-                f"criterion {getattr(self.criterion, 'name', type(self.criterion).__name__)}: "
-                f"its gradient is not {state.n} finite numbers at q = {state.q.tolist()}"
-            )
-        return self.k1 * xi
+        return self.k1 * criterion_gradient(self.criterion, state)
 
     def error(self, state: KinematicState) -> np.ndarray:
         return np.zeros(state.n)

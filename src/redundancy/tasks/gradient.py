@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import InputError, NumericalError
 from .base import Task, positive
+from .criterion import check_criterion, criterion_gradient
 from .state import KinematicState
 
 if TYPE_CHECKING:
@@ -33,26 +33,12 @@ class GradientTask(Task):
     """
 
     def __init__(self, criterion: Criterion, *, weight: float = 1.0) -> None:
-        from ..control.criteria import Criterion
-
-        if not isinstance(criterion, Criterion):
-            raise InputError(
-                f"a gradient task takes a criterion of redundancy.control.criteria "
-                f"(JointLimits, ReferencePosture, DynamicManipulability, ...), got "
-                f"{type(criterion).__name__}"
-            )
-        self.criterion = criterion
+        self.criterion = check_criterion(criterion, "a gradient task")
         self.k = positive(weight, "gradient task weight")
 
     def gradient(self, state: KinematicState) -> np.ndarray:
         """xi = dp/dq (n,) at the state."""
-        xi = np.asarray(self.criterion.gradient(state.robot, state.q), dtype=float)
-        if xi.shape != (state.n,) or not np.all(np.isfinite(xi)):
-            raise NumericalError(
-                f"criterion {getattr(self.criterion, 'name', type(self.criterion).__name__)}: "
-                f"its gradient is not {state.n} finite numbers at q = {state.q.tolist()}"
-            )
-        return xi
+        return criterion_gradient(self.criterion, state)
 
     def value(self, state: KinematicState) -> float:
         """p(q) at the state."""
