@@ -495,8 +495,17 @@ def lookahead_composition(robot: Robot, params: LookaheadParameters | None = Non
     return Composition(robot, "weighted", None, 1.0, None, p, desc, plan=LookaheadPlan())
 
 
-def tasks_composition(robot: Robot, params: TasksParameters | None = None) -> Composition:
-    """``tasks-manipulability``: its own tasks and limits, in one QP."""
+def tasks_composition(
+    robot: Robot, params: TasksParameters | None = None, *, obstacles: Sequence[Any] = ()
+) -> Composition:
+    """``tasks-manipulability``: its own tasks and limits, in one QP.
+
+    Raises:
+        InputError: obstacles were given (the law has no clearance limit).
+    """
+    if obstacles:
+        raise InputError("tasks-manipulability has no clearance limit: it takes no obstacles "
+                         "(use qp-manipulability for a scene with obstacles)")  # fmt: skip
     p = params if params is not None else TasksParameters()
     desc = (f"FrameTask(tool on the servo's target, weight {p.task_weight:g}) + "
             f"ManipulabilityTask({'log w' if p.log else 'w'}, k_w {p.gradient_gain:g}), damping "

@@ -351,10 +351,7 @@ def _qp(criterion: Callable[[Robot, LawOptions], Criterion]) -> Builder:
 
 
 def _tasks_law(robot: Robot, o: LawOptions) -> Composition:
-    if o.obstacles:
-        raise InputError("tasks-manipulability has no clearance limit: it takes no obstacles "
-                         "(use qp-manipulability for a scene with obstacles)")  # fmt: skip
-    return tasks_composition(robot)
+    return tasks_composition(robot, obstacles=o.obstacles)
 
 
 _GP = frozenset({"k1", "feedback", "damping", "rate_limit"})  # gradient projection's options

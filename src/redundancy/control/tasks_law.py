@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numba as nb
 import numpy as np
@@ -215,12 +215,13 @@ class TasksManipulability(Controller):
 
 
 def build_tasks_law(robot: Robot, obstacles: tuple[object, ...] = ()) -> TasksManipulability:
-    """The registry's ``tasks-manipulability`` (no tuning options; no obstacles).
+    """The registry's ``tasks-manipulability`` (no tuning options; no obstacles), made
+    from its composition (:func:`~redundancy.control.compositions.tasks_composition`)
+    as the registry makes it.
 
     Raises:
         InputError: obstacles were given (the law has no clearance limit).
     """
-    if obstacles:
-        raise InputError("tasks-manipulability has no clearance limit: it takes no obstacles "
-                         "(use qp-manipulability for a scene with obstacles)")  # fmt: skip
-    return TasksManipulability(robot)
+    from .compositions import tasks_composition
+
+    return cast(TasksManipulability, tasks_composition(robot, obstacles=obstacles).law())
