@@ -272,15 +272,20 @@ MODELS = ("yoshikawa-fig2", "panda")
 
 def test_every_registered_law_steps_as_its_composition() -> None:
     """Every law of the registry (law_names()) beside its composition, at seeded random
-    non-singular postures of a planar arm and of the Panda, with a pose error and a random
-    desired velocity, with and without feedback (6.4) where the law takes it, and at
-    postures where damped least squares is on: the same joint rates to 1e-9 (null-space
-    laws) and 1e-8 (QP laws, relative to max(1, |q_dot|)). A model is skipped only where
-    the law itself cannot be built on it (no inertia, no velocity limits), and each law
-    runs on at least one model; the damping and the k1 rate limit are seen acting."""
+    non-singular postures of a planar arm and of the Panda, with a position error (the
+    target's orientation is the tool's: see the guide for a rotation error with feedback)
+    and a random desired velocity, with and without feedback (6.4) where the law takes it,
+    and at postures where damped least squares is on: the same joint rates to 1e-9
+    (null-space laws) and 1e-8 (QP laws, relative to max(1, |q_dot|)). A model is skipped
+    only where the law itself cannot be built on it (no inertia, no velocity limits), and
+    each law runs on at least one model; every law with damping or the k1 rate limit is
+    seen damping and lowering k1 at one posture at least."""
     from redundancy.control.registry import law_names
 
-    damped = rate_limited = 0
+    damped: set[str] = set()
+    rate_limited: set[str] = set()
+    with_damping: set[str] = set()
+    with_rate_limit: set[str] = set()
     skipped: list[str] = []
     for name in law_names():
         spec = rd.control.LAWS[name]
@@ -305,11 +310,22 @@ def test_every_registered_law_steps_as_its_composition() -> None:
                     ours = comp.step(q, T, v, dt=DT)
                     err = np.abs(ours - ref).max() / max(1.0, np.abs(ref).max())
                     assert err <= tol, (name, model, feedback, q.tolist(), err)
-                    damped += comp.damping is not None and info.damping > 0
-                    rate_limited += comp.rate_limit is not None and info.k1 < comp.k1
+                    if comp.damping is not None:
+                        with_damping.add(name)
+                        if info.damping > 0:
+                            damped.add(name)
+                    if comp.rate_limit is not None:
+                        with_rate_limit.add(name)
+                        if info.k1 < comp.k1:
+                            rate_limited.add(name)
                 ran += 1
         assert ran, f"{name} ran on no model: {skipped}"
-    assert damped >= 4 and rate_limited >= 4, (damped, rate_limited)
+    assert {"park-dls", "dynamic-manipulability"} <= with_damping
+    assert {"park-rate-limit", "dynamic-manipulability"} <= with_rate_limit
+    assert damped == with_damping and rate_limited == with_rate_limit, (
+        with_damping - damped,
+        with_rate_limit - rate_limited,
+    )
     # only the laws that need inertia or velocity limits skip the planar arm
     assert all(s.split(" on ")[0] in {"dynamic-manipulability", "qp-dynamic-manipulability",
                                       "tasks-manipulability"} for s in skipped), skipped  # fmt: skip
