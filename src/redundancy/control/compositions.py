@@ -163,6 +163,9 @@ class Composition:
         obstacles: the QP laws' obstacles (their :class:`ClearanceRows`).
         clearance_mode: the links' shapes for those rows (``"capsules"`` or ``"exact"``).
         plan: qp-lookahead's plan (:meth:`prepare` fills it); None for the other laws.
+            The law made by :meth:`law` plans for itself: its own ``prepare`` does not
+            fill the plan of the composition it holds, so call the composition's
+            :meth:`prepare` too before stepping it beside the law.
     """
 
     robot: Robot
