@@ -265,6 +265,8 @@ def test_the_registry_names_its_compositions() -> None:
         rd.control.compose("nope", robot)
     with pytest.raises(InputError, match="does not take"):
         rd.control.compose("mmc", robot, k1=2.0)  # the refusal of an option the law ignores
+    with pytest.raises(InputError, match="k1 must be a positive number"):
+        rd.control.compose("manipulability", robot, k1=-1.0)  # when composed, not at a step
 
 
 MODELS = ("yoshikawa-fig2", "panda")

@@ -59,7 +59,7 @@ from ..kinematics import forward_kinematics
 from ..kinematics import jacobian as tool_jacobian
 from ..robot import Robot
 from ..tasks.base import Limit
-from .base import Controller, Damping, RateLimit, gains6
+from .base import Controller, Damping, RateLimit, gains6, positive_number
 from .criteria import Criterion, Manipulability
 from .lookahead import POSTURE, REACTIVE, LookaheadParameters
 from .mmc import ZERO_ERROR, MMCParameters
@@ -440,8 +440,15 @@ def null_space_composition(
     rate_limit: RateLimit | None = None,
 ) -> Composition:
     """(5.3) (criterion None) or (4.8) with ``criterion``, with (6.4) where ``feedback``,
-    damped least squares where ``damping`` and the k1 rate limit where ``rate_limit``."""
+    damped least squares where ``damping`` and the k1 rate limit where ``rate_limit``.
+
+    Raises:
+        InputError: H1 is not one value > 0 or one per task component, or k1 is not > 0
+            (both as the law checks them).
+    """
     gains6(robot, feedback)  # the law's own check of H1 (one value or one per component)
+    if criterion is not None:
+        k1 = positive_number(k1, "k1")  # the law's own check, when composed, not at a step
     fb = "" if feedback is None else ", gain H1 dt (6.4)"
     desc = f"FrameTrackTask(tool{fb})"
     if criterion is not None:
