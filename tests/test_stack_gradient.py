@@ -134,9 +134,11 @@ def test_where_it_does_not_apply_the_dense_kernel_answers(tmp_path: Path) -> Non
     for stack in cases:
         w_b, _, w_d, g_d = both(robot, q, stack)
         assert w_b == -1.0
+        # the dispatcher answers with the one m x m factor there (tests/test_w_gradient.py)
         w, grad = KT.stack_manipulability_and_gradient(robot, q, stack)
-        assert w == w_d and w == pytest.approx(numpy_w(robot, q, stack), rel=1e-10)
-        np.testing.assert_array_equal(grad, g_d)
+        assert w == pytest.approx(w_d, rel=1e-12)
+        assert w == pytest.approx(numpy_w(robot, q, stack), rel=1e-10)
+        np.testing.assert_allclose(grad, g_d, rtol=0.0, atol=1e-10 * np.abs(g_d).max())
 
 
 def test_at_a_singularity_the_svd_limit_is_used(tmp_path: Path) -> None:

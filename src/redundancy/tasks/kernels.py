@@ -547,14 +547,14 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
                 for a in range(kf):
                     Js[a] = jac[slots[a]]
             grad = np.empty(n)
-            w = TK.stack_w_gradient(Js, carve(stack, _ST_FJOINT, kf, kr), parent, types,
-                                    carve(stack, _ST_SLOT, kf, kr),
-                                    carve(stack, _ST_COMP, kf, kr), grad)  # fmt: skip
+            log = carve(rec, _MN_LOG, n, m) != 0.0
+            # d log w/dq straight from the kernel (no division by w here)
+            w = TK.stack_w_log_gradient(Js, carve(stack, _ST_FJOINT, kf, kr), parent, types,
+                                        carve(stack, _ST_SLOT, kf, kr),
+                                        carve(stack, _ST_COMP, kf, kr), grad, log)  # fmt: skip
+            if log and not w > 0.0:
+                return NOT_FINITE
             gain = carve(rec, _MN_WEIGHT, n, m)
-            if carve(rec, _MN_LOG, n, m) != 0.0:
-                if not w > 0.0:
-                    return NOT_FINITE
-                gain = gain / w
             for i in range(n):
                 c[i] -= gain * grad[i]
         elif kind == KIND_DAMPER:
