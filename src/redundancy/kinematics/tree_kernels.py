@@ -487,11 +487,13 @@ def stack_w_gradient_woodbury(J, fj, parent, types, slot, comp, grad, log):  # t
     # on the branch, then the a's), V_s [n, n + p), D_s's factor [n + pp, n + pp + 6)
     VC = n
     LC = n + pp
-    # block k: a frame's a's by component (6, n) and om_t . S_t (n); block k + 1: S - I
+    # block k: a frame's a's by component (6, n) and om_t . S_t (n), or V_s^T D_s^-1 A_s
+    # (p, n) (so max(7, p) rows); block k + 1: S - I
     # [0, p), S's factor [p, 2p) and S^-1 [2p, 3p) (p rows); one allocation
     X = np.empty((k + 2, max(7, pp), max(n + pp + 6, 3 * pp)))
     Y = X[k, :6]
     h = X[k, 6]
+    H = X[k]  # V_s^T D_s^-1 A_s (p rows) before the frame's a's are formed
     P = X[k + 1]
     for x in range(p):
         for y in range(p):
@@ -567,18 +569,20 @@ def stack_w_gradient_woodbury(J, fj, parent, types, slot, comp, grad, log):  # t
                     h[z] = acc
                 for z in range(p):
                     Xs[x, z] = h[z]
-            # the branch's: D_s^-1 A_s - W_s (V_s^T D_s^-1 A_s)
-            for y in range(p, d):
-                for z in range(p):
-                    acc = 0.0
-                    for x in range(ms):
-                        acc += Xs[x, VC + z] * Xs[x, y]
-                    h[z] = acc
+            # the branch's: D_s^-1 A_s - W_s (V_s^T D_s^-1 A_s), V_s^T D_s^-1 A_s (p, n_s)
+            # in block k's rows first (its columns [p, d)), then the update
+            for z in range(p):
+                for y in range(p, d):
+                    H[z, y] = 0.0
                 for x in range(ms):
-                    acc = Xs[x, y]
-                    for z in range(p):
-                        acc -= Xs[x, z] * h[z]
-                    Xs[x, y] = acc
+                    v = Xs[x, VC + z]
+                    for y in range(p, d):
+                        H[z, y] += v * Xs[x, y]
+            for x in range(ms):
+                for z in range(p):
+                    wxz = Xs[x, z]
+                    for y in range(p, d):
+                        Xs[x, y] -= wxz * H[z, y]
         pose = ms == 6  # the rows are the six components in order: the a's are Xs
         for x in range(ms):
             pose = pose and comp[I[s, ROWS + x]] == x
