@@ -109,42 +109,66 @@ ten times its limit). But on the trials all arrived in (1195 and 1230) its
 mean w was higher than tasks-two-hands' (0.0085 against 0.0081 and 0.0080; paired over
 the trials both arrived in, tasks-two-hands' is lower by 0.00043 and 0.00047, standard
 error 0.00004): against PlaCo that law does not lead on mean w. PlaCo's step
-took 21 µs there (4× the law's). tasks-two-hands-manipulability does lead it: on the
+took 32-33 µs there (4× the law's, under the load described below).
+tasks-two-hands-manipulability does lead it: on the
 same trials its mean w was 0.0117 (both seeds), and paired with PlaCo over the trials
 both arrived in (1242 and 1270; its own run with `--controllers
 tasks-two-hands-manipulability --peers placo` in PlaCo's environment, kept in
 `data/placo-manipulability-tiago_dual-seed0.json` and `-seed1.json`) its mean w is
-higher by 0.0032 on both seeds (standard error 0.00007), where it arrived in 98.25% and
-97.6% with no joint-limit failure.
+higher by 0.0032 on both seeds (+0.00319 and +0.00321, standard errors 0.00007 and
+0.00006), where it arrived in 98.25% and 97.6% with no joint-limit failure.
 
 Every law's time per step here is its own step: for the project's laws one compiled
 call that sets both hands' targets, checks them and solves the QP
 (`IKSolver.solve_twists`); for the peers their whole step (their FK, the targets and
 their solve). The timer is the same wall clock around `law.step` for both.
 
-The committed runs below were measured on a shared two-core machine under a load of
-about 1-1.5 per core (at a quiet moment, a load near 0.5 per core, the wall clock gave
-tasks-two-hands' step 22-23× mink's and 25× pink's; in these runs it gives 23× mink's
-and 27-39× pink's, and seed 1's steps all took about half as long again). The same code under a load near 4 per core gave 44-98×, because
-the wall clock charges a long Python step for the time it waited for a core far more
+The committed runs below were measured on a shared two-core machine at a load average
+of about 2-3 (1-1.5 per core). In them the wall clock gives tasks-two-hands' step
+22-25× mink's and 62-65× pink's, and tasks-two-hands-manipulability's 18-21× mink's and
+52-54× pink's: pink's wall-clock step (472-484 µs) is more than twice its thread time
+there. (Earlier runs of the same laws at a quieter moment, a load near 0.5 per core,
+gave tasks-two-hands 22-23× mink's and 25× pink's; under a load near 4 per core, 44-98×.)
+The wall clock charges a long Python step for the time it waited for a core far more
 often than a 5 µs compiled one. `python -m benchmarks.two_hands_step` times the same
-steps on the same states in thread CPU time, which a busy machine does not inflate: the
-project's step measured 5.2-5.5 µs against mink's 111-116 µs and pink's 124-132 µs,
-20.5-21.6× and 23.6-24.3× (the `two_hands_vs_mink` and `two_hands_vs_pink` ratios of
-`python -m benchmarks`), over the 20× aimed for, against mink not by much. The outcomes
-and w do not depend on the load.
+steps on the same states in thread CPU time, which a busy machine inflates much less:
+at a quiet moment the project's step measured 5.2-5.5 µs against mink's 111-116 µs and
+pink's 124-132 µs, 20.5-21.6× and 23.6-24.3× (the `two_hands_vs_mink` and
+`two_hands_vs_pink` ratios of `python -m benchmarks`), over the 20× aimed for, against
+mink not by much. The outcomes and w do not depend on the load.
 
-tasks-two-hands-manipulability leads every peer on arrivals, failures and mean w, but
-not on speed: its step adds the gradient of w of both hands' 12 × 15 stack to
-tasks-two-hands'. That gradient runs the branched kernel
-(`redundancy.kinematics.tree_kernels.stack_w_gradient_branched`: the two arms share
-only the torso lift, so G = J Jᵀ is two 6 × 6 blocks plus a rank-1 term, solved by
-Woodbury), about 1.15 µs against the dense kernel's 1.7 µs, with the same outcomes on
-every trial of both seeds and w to 1e-13. In thread CPU time at a quiet moment its step
-measured 6.7 µs against mink's 113 µs and pink's 123 µs, 16.9× and 18.4×
-(`two_hands_manipulability_vs_mink` and `_vs_pink` of `python -m
-benchmarks.two_hands_step`): under the 20× aimed for. The wall clock of the tables below
-gives it 17-18× mink and 21-28× pink.
+tasks-two-hands-manipulability leads every peer on arrivals, failures and mean w. On
+speed it is at the 20× bar against mink, not reliably over it. Its step adds the
+gradient of log w of both hands' 12 × 15 stack to tasks-two-hands'. That gradient is
+`redundancy.kinematics.tree_kernels.stack_w_gradient_woodbury`, O(n m) (its docstring
+has the derivation):
+
+- The two arms share only the torso lift, so G = J Jᵀ = D + V Vᵀ, with D two 6 × 6
+  blocks and V the torso's column.
+- Each block is factored as L diag(e) Lᵀ, with its solve held in registers; det G and
+  G⁻¹ J follow from Woodbury's identity.
+- d log w/dq_i = Σ_f (ω_i · S^f_i + Jv^f_i · P^f_i), where S and P are one suffix sum and
+  one prefix sum along each hand's path.
+
+It replaced the branched kernel of the same structure (`stack_w_gradient_branched`).
+Outcomes and steps are the same on every trial of both seeds, and mean w agrees to
+1e-15 relative.
+
+Measured in thread time:
+
+- **The gradient alone** (`python -m benchmarks.stack_gradient`, the kernels
+  interleaved over the 266 states of `benchmarks/two_hands_step.py`, load average near
+  4): 1.09 µs, against the branched kernel's 1.71-1.72 µs (1.56-1.58× faster), one
+  12 × 12 factor's 2.41-2.43 µs and the dense kernel's 2.53-2.56 µs.
+- **The whole step** (`python -m benchmarks.two_hands_step`, three runs alternated with
+  the code before this kernel, load average 1.8-3.3): 8.45-8.99 µs against mink's
+  161-175 µs and pink's 182-203 µs. That is 19.0-20.1× mink and 21.6-23.0× pink; the
+  code before measured 9.96-10.05 µs, 16.5-17.5× and 18.5-21.6×.
+
+So 20× holds against pink. Against mink it was met in one run of three, and missed by
+up to 5% in the other two. The step still costs about 1 µs more than tasks-two-hands'.
+Nearly all of that is the gradient kernel: its two factors and solves, gathering each
+hand's rows along its path, the two sums, and the kernel's bookkeeping and scratch.
 """
 
 
