@@ -320,8 +320,9 @@ def stack_w_gradient_cholesky(J, fj, parent, types, slot, comp, grad, log):  # t
                 c += 1
             I[s, C + u] = c
             I[u, C + s] = c
-    # one block of scratch: the path Jacobians Jp (k, 6, dm), G then G^-1 (m, m), L with
-    # its inverse on and below the diagonal (m, m), the frame's a's (6, dm), om . S (dm)
+    # scratch: the path Jacobians Jp (k, 6, dm) (a prismatic joint's om zeroed); G (m, m),
+    # its lower triangle, then M = L^-1 transposed above its diagonal; L (m, m), the
+    # factor, then G^-1's lower triangle; a frame's a's by component (6, dm); om . S (dm)
     Jp = np.empty((k, 6, max(dm, 1)))
     G = np.empty((m, m))
     L = np.empty((m, m))
@@ -846,6 +847,10 @@ def _cholesky_block(X, ms, c0, c1, lc, tol):  # type: ignore[no-untyped-def]
 def stack_w_gradient_branched(J, fj, parent, types, slot, comp, grad):  # type: ignore[no-untyped-def]
     """:func:`stack_w_gradient_dense`'s w and dw/dq for frames on branches of one trunk;
     returns w, or -1.0 (``grad`` then unspecified) where it does not apply.
+
+    The step's kernel before :func:`stack_w_gradient_woodbury` (the same structure, each
+    frame's gradient by :func:`.kernels.contract_hessian` on gathered copies); kept for
+    the tests and ``python -m benchmarks.stack_gradient``, no longer dispatched to.
 
     The frames' paths (base first) share their first p joints (the trunk, p >= 0) and
     are disjoint after it (each frame's branch, n_s joints). Then J_t = [V, A] with V
