@@ -157,16 +157,18 @@ Outcomes and steps are the same on every trial of both seeds, and mean w agrees 
 Measured in thread time:
 
 - **The gradient alone** (`python -m benchmarks.stack_gradient`, the kernels
-  interleaved over the 266 states of `benchmarks/two_hands_step.py`, load average near
-  4): 1.09 µs, against the branched kernel's 1.71-1.72 µs (1.56-1.58× faster), one
-  12 × 12 factor's 2.41-2.43 µs and the dense kernel's 2.53-2.56 µs.
-- **The whole step** (`python -m benchmarks.two_hands_step`, three runs alternated with
-  the code before this kernel, load average 1.8-3.3): 8.45-8.99 µs against mink's
-  161-175 µs and pink's 182-203 µs. That is 19.0-20.1× mink and 21.6-23.0× pink; the
-  code before measured 9.96-10.05 µs, 16.5-17.5× and 18.5-21.6×.
+  interleaved over the 266 states of `benchmarks/two_hands_step.py`):
+  - at a load average near 2: 0.76 µs, against the branched kernel's 1.24 µs (1.63×
+    faster), one 12 × 12 factor's 1.75 µs and the dense kernel's 1.84 µs;
+  - at a load average near 4: 1.09 µs against 1.71-1.72 µs (1.56-1.58×).
+- **The whole step** (`python -m benchmarks.two_hands_step`, five runs alternated with
+  the code before this kernel, load average 1.6-3.3): 6.62-8.99 µs against mink's
+  117-175 µs and pink's 136-203 µs. That is 17.7-20.1× mink and 20.5-23.0× pink; the
+  code before measured 7.00-10.05 µs, 16.1-17.5× and 18.5-21.6×. The two quietest runs
+  gave the lowest ratios against mink (17.7× and 19.0×).
 
-So 20× holds against pink. Against mink it was met in one run of three, and missed by
-up to 5% in the other two. The step still costs about 1 µs more than tasks-two-hands'.
+So 20× holds against pink in all five runs. Against mink it was met in one run of five,
+and missed by up to 12% in the others. The step still costs about 1 µs more than tasks-two-hands'.
 Nearly all of that is the gradient kernel: its two factors and solves, gathering each
 hand's rows along its path, the two sums, and the kernel's bookkeeping and scratch.
 """
