@@ -52,94 +52,140 @@ _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 
 @_jit
-def rotation_log(R, out):  # type: ignore[no-untyped-def]
-    """out (3,) = log(R) [rad], ``|out| <= pi`` (near pi, the axis from R's symmetric part)."""
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+def _log_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):  # type: ignore[no-untyped-def]
+    """log(R) (3 floats) [rad] of R's entries r_ij, as :func:`rotation_log` (no array)."""
+    c = 0.5 * (r00 + r11 + r22 - 1.0)
     c = min(1.0, max(-1.0, c))
     th = math.acos(c)
-    vx = R[2, 1] - R[1, 2]
-    vy = R[0, 2] - R[2, 0]
-    vz = R[1, 0] - R[0, 1]
+    vx = r21 - r12
+    vy = r02 - r20
+    vz = r10 - r01
     if th < 1e-9:
-        out[0], out[1], out[2] = 0.5 * vx, 0.5 * vy, 0.5 * vz
-    elif math.pi - th < 1e-6:
-        k = 0
-        for i in range(1, 3):
-            if R[i, i] > R[k, k]:
-                k = i
-        a0 = 0.5 * (R[0, k] + (1.0 if k == 0 else 0.0))
-        a1 = 0.5 * (R[1, k] + (1.0 if k == 1 else 0.0))
-        a2 = 0.5 * (R[2, k] + (1.0 if k == 2 else 0.0))
+        return 0.5 * vx, 0.5 * vy, 0.5 * vz
+    if math.pi - th < 1e-6:
+        # the axis from R's symmetric part: the column k of the largest diagonal entry
+        if r00 >= r11 and r00 >= r22:
+            a0, a1, a2 = 0.5 * (r00 + 1.0), 0.5 * r10, 0.5 * r20
+        elif r11 >= r22:
+            a0, a1, a2 = 0.5 * r01, 0.5 * (r11 + 1.0), 0.5 * r21
+        else:
+            a0, a1, a2 = 0.5 * r02, 0.5 * r12, 0.5 * (r22 + 1.0)
         nrm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
         if a0 * vx + a1 * vy + a2 * vz < 0:
             nrm = -nrm
-        out[0], out[1], out[2] = th * a0 / nrm, th * a1 / nrm, th * a2 / nrm
-    else:
-        s = th / (2.0 * math.sin(th))
-        out[0], out[1], out[2] = s * vx, s * vy, s * vz
+        return th * a0 / nrm, th * a1 / nrm, th * a2 / nrm
+    s = th / (2.0 * math.sin(th))
+    return s * vx, s * vy, s * vz
+
+
+@_jit
+def rotation_log(R, out):  # type: ignore[no-untyped-def]
+    """out (3,) = log(R) [rad], ``|out| <= pi`` (near pi, the axis from R's symmetric part)."""
+    out[0], out[1], out[2] = _log_entries(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1],
+                                          R[1, 2], R[2, 0], R[2, 1], R[2, 2])  # fmt: skip
+
+
+@_jit
+def _inverse_left_entries(x, y, z):  # type: ignore[no-untyped-def]
+    """The 9 entries (row by row) of J_l^{-1}(p) for p = (x, y, z), as
+    :func:`inverse_left_jacobian` (no array): [p]x^2 = p p^T - |p|^2 I, so
+    J_l^{-1} = (1 - b |p|^2) I - [p]x / 2 + b p p^T."""
+    t2 = x * x + y * y + z * z
+    th = math.sqrt(t2)
+    b = 1.0 / 12.0 if th < 1e-6 else 1.0 / t2 - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
+    d = 1.0 - b * t2
+    bx, by, bz = b * x, b * y, b * z
+    return (d + bx * x, bx * y + 0.5 * z, bx * z - 0.5 * y,
+            by * x - 0.5 * z, d + by * y, by * z + 0.5 * x,
+            bz * x + 0.5 * y, bz * y - 0.5 * x, d + bz * z)  # fmt: skip
 
 
 @_jit
 def inverse_left_jacobian(p, out):  # type: ignore[no-untyped-def]
     """out (3, 3) = J_l^{-1}(p) = I - [p]x / 2 + b [p]x^2 of SO(3)."""
-    th = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
-    if th < 1e-6:
-        b = 1.0 / 12.0
-    else:
-        b = 1.0 / (th * th) - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
-    K = np.zeros((3, 3))
-    K[0, 1], K[0, 2], K[1, 0] = -p[2], p[1], p[2]
-    K[1, 2], K[2, 0], K[2, 1] = -p[0], -p[1], p[0]
+    L = _inverse_left_entries(p[0], p[1], p[2])
     for i in range(3):
         for j in range(3):
-            kk = 0.0
-            for m in range(3):
-                kk += K[i, m] * K[m, j]
-            out[i, j] = (1.0 if i == j else 0.0) - 0.5 * K[i, j] + b * kk
+            out[i, j] = L[3 * i + j]
+
+
+@_jit
+def frame_rows(T, target, J, rows, w, scale, H, c, Jr, cols, lower):  # type: ignore[no-untyped-def]
+    """:func:`frame_terms` with its work arrays given and no allocation: Jr (>= k, n)
+    receives J' (the mask's k rows), cols (n,) int64 the columns of J' that are not zero.
+    With ``lower`` True, only H's lower triangle (j <= i) is added to (the caller mirrors
+    it); else all of H. Columns of J' that are zero (the joints that do not move the
+    frame) add nothing and are skipped."""
+    n = J.shape[1]
+    e0 = T[0, 3] - target[0, 3]
+    e1 = T[1, 3] - target[1, 3]
+    e2 = T[2, 3] - target[2, 3]
+    # M = R R*^T
+    m00 = T[0, 0] * target[0, 0] + T[0, 1] * target[0, 1] + T[0, 2] * target[0, 2]
+    m01 = T[0, 0] * target[1, 0] + T[0, 1] * target[1, 1] + T[0, 2] * target[1, 2]
+    m02 = T[0, 0] * target[2, 0] + T[0, 1] * target[2, 1] + T[0, 2] * target[2, 2]
+    m10 = T[1, 0] * target[0, 0] + T[1, 1] * target[0, 1] + T[1, 2] * target[0, 2]
+    m11 = T[1, 0] * target[1, 0] + T[1, 1] * target[1, 1] + T[1, 2] * target[1, 2]
+    m12 = T[1, 0] * target[2, 0] + T[1, 1] * target[2, 1] + T[1, 2] * target[2, 2]
+    m20 = T[2, 0] * target[0, 0] + T[2, 1] * target[0, 1] + T[2, 2] * target[0, 2]
+    m21 = T[2, 0] * target[1, 0] + T[2, 1] * target[1, 1] + T[2, 2] * target[1, 2]
+    m22 = T[2, 0] * target[2, 0] + T[2, 1] * target[2, 1] + T[2, 2] * target[2, 2]
+    e3, e4, e5 = _log_entries(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+    k = rows.shape[0]
+    need_rot = False
+    for r in range(k):
+        if rows[r] >= 3:
+            need_rot = True
+    L = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    if need_rot:
+        L = _inverse_left_entries(e3, e4, e5)
+    for r in range(k):
+        row = rows[r]
+        Jrr = Jr[r]
+        if row < 3:
+            Jrow = J[row]
+            for j in range(n):
+                Jrr[j] = Jrow[j]
+        else:
+            a = 3 * (row - 3)
+            l0, l1, l2 = L[a], L[a + 1], L[a + 2]
+            for j in range(n):
+                Jrr[j] = l0 * J[3, j] + l1 * J[4, j] + l2 * J[5, j]
+    nz = 0
+    for j in range(n):
+        used = False
+        for r in range(k):
+            if Jr[r, j] != 0.0:
+                used = True
+        if used:
+            cols[nz] = j
+            nz += 1
+    for r in range(k):
+        row = rows[r]
+        er = e0 if row == 0 else e1 if row == 1 else e2 if row == 2 else \
+            e3 if row == 3 else e4 if row == 4 else e5  # fmt: skip
+        er *= scale * w[r]
+        Jrr = Jr[r]
+        for a in range(nz):
+            i = cols[a]
+            c[i] += er * Jrr[i]
+    for a in range(nz):
+        i = cols[a]
+        top = a + 1 if lower else nz
+        for b in range(top):
+            j = cols[b]
+            s = 0.0
+            for r in range(k):
+                s += w[r] * Jr[r, i] * Jr[r, j]
+            H[i, j] += s
 
 
 @_jit
 def frame_terms(T, target, J, rows, w, scale, H, c):  # type: ignore[no-untyped-def]
     """Add a frame task's terms to H (n, n) and c (n,) (see the module's docstring)."""
     n = J.shape[1]
-    e = np.empty(6)
-    for i in range(3):
-        e[i] = T[i, 3] - target[i, 3]
-    M = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for m in range(3):
-                s += T[i, m] * target[j, m]
-            M[i, j] = s
-    rotation_log(M, e[3:])
-    k = rows.shape[0]
-    Jr = np.empty((k, n))
-    need_rot = False
-    for r in range(k):
-        if rows[r] >= 3:
-            need_rot = True
-    L = np.eye(3)
-    if need_rot:
-        inverse_left_jacobian(e[3:], L)
-    for r in range(k):
-        row = rows[r]
-        if row < 3:
-            for j in range(n):
-                Jr[r, j] = J[row, j]
-        else:
-            a = row - 3
-            for j in range(n):
-                Jr[r, j] = L[a, 0] * J[3, j] + L[a, 1] * J[4, j] + L[a, 2] * J[5, j]
-    for r in range(k):
-        wr = w[r]
-        er = scale * wr * e[rows[r]]
-        for i in range(n):
-            a = wr * Jr[r, i]
-            c[i] += er * Jr[r, i]
-            if a != 0.0:
-                for j in range(n):
-                    H[i, j] += a * Jr[r, j]
+    frame_rows(T, target, J, rows, w, scale, H, c, np.empty((rows.shape[0], n)),
+               np.empty(n, dtype=np.int64), False)  # fmt: skip
 
 
 @_jit
@@ -172,6 +218,8 @@ _PARENT = IK_INTS["parent"].key
 _TYPES = IK_INTS["types"].key
 _FJOINT = IK_INTS["fjoint"].key
 _SEL = IK_INTS["sel"].key
+_COLUMNS = IK_INTS["columns"].key
+_QP_SETS = IK_INTS["qp_sets"].key
 _INTS_END = IK_INTS.total.coeffs
 _TERM_SIZE = TERM.total.coeffs
 _T_KIND = TERM["kind"].key
@@ -202,6 +250,10 @@ _H = IK_FLOATS["H"].key
 _C = IK_FLOATS["c"].key
 _LB = IK_FLOATS["lb"].key
 _UB = IK_FLOATS["ub"].key
+_ROWS = IK_FLOATS["rows"].key
+_QP_FACTOR = IK_FLOATS["qp_factor"].key
+_QP_RHS = IK_FLOATS["qp_rhs"].key
+_QP_PIVOTS = IK_FLOATS["qp_pivots"].key
 _FR_SCALE = FRAME_RECORD["scale"].key
 _FR_TARGET = FRAME_RECORD["target"].key
 _FR_WEIGHT = FRAME_RECORD["weight"].key
@@ -385,18 +437,26 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     n = f.shape[0]
     # two allocations for the six work arrays (each allocation costs as much as a
     # small solve's arithmetic)
-    sets = np.empty(4 * n, dtype=np.int64)
-    state = sets[:n]
-    new = sets[n : 2 * n]
-    free = sets[2 * n : 3 * n]
-    prev = sets[3 * n :]  # the sets two solves ago (a 2-cycle's mark)
+    work = np.empty(n * n + 2 * n)
+    return box_qp_pdas_work(H, f, lo, hi, x, np.empty((4, n), dtype=np.int64),
+                            work[: n * n].reshape(n, n), work[n * n : n * n + n],
+                            work[n * n + n :])  # fmt: skip
+
+
+@_jit
+def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r):  # type: ignore[no-untyped-def]
+    """:func:`box_qp_pdas` in the caller's work arrays (no allocation): sets (4, n)
+    int64, A (n, n), b (n,) and r (n,) float64, their contents on entry unused. Only
+    H's lower triangle and diagonal are read by the factorizations; the multipliers
+    read whole rows of H (so H must be symmetric in full)."""
+    n = f.shape[0]
+    state = sets[0]
+    new = sets[1]
+    free = sets[2]
+    prev = sets[3]  # the sets two solves ago (a 2-cycle's mark)
     for i in range(n):
         state[i] = 0
         prev[i] = 2
-    work = np.empty(n * n + 2 * n)
-    A = work[: n * n].reshape(n, n)
-    b = work[n * n : n * n + n]
-    r = work[n * n + n :]
     cap = 2 * n + 10
     first = False
     for it in range(cap):
@@ -490,11 +550,17 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     lb = carve(fb, _LB, n, m)
     ub = carve(fb, _UB, n, m)
     damping = carve(fb, _DAMPING, n, m)
+    Jr = carve(fb, _ROWS, n, m)
+    cols = carve(ib, _COLUMNS, n, m)
     if m > 0:
-        TK.frames_kinematics(q, parent, origins, axes, types, fjoint, foffset, sel,
-                             joint_poses, poses, jac)  # fmt: skip
+        # TK.frames_kinematics, with the frames pre-selected (sel = 0 .. m - 1, so
+        # fjoint is already the frames' joints: no gather, no allocation)
+        TK.tree_forward(q, parent, origins, axes, types, joint_poses)
+        TK.frame_poses(joint_poses, fjoint, foffset, sel, poses)
+        TK.frame_jacobians(joint_poses, parent, axes, types, fjoint, poses, jac)
+    # H's lower triangle is summed (a term may add to all of H), then mirrored
     for i in range(n):
-        for j in range(n):
+        for j in range(i):
             H[i, j] = 0.0
         H[i, i] = damping
         c[i] = 0.0
@@ -516,7 +582,7 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             target = carve(rec, _FR_TARGET, n, m)
             scale = carve(rec, _FR_SCALE, n, m)
             if b < 0:
-                frame_terms(poses[f], target, jac[f], rows, w, scale, H, c)
+                frame_rows(poses[f], target, jac[f], rows, w, scale, H, c, Jr, cols, True)
             else:
                 relative_frame_terms(poses[f], jac[f], poses[b], jac[b], target, rows, w,
                                      scale, H, c)  # fmt: skip
@@ -589,10 +655,12 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             return CROSSED
         if not (math.isfinite(c[i]) and lb[i] == lb[i] and ub[i] == ub[i]):
             return NOT_FINITE
-        for j in range(n):
+        for j in range(i + 1):
             if not math.isfinite(H[i, j]):
                 return NOT_FINITE
-    box_qp_pdas(H, c, lb, ub, x)
+            H[j, i] = H[i, j]
+    box_qp_pdas_work(H, c, lb, ub, x, carve(ib, _QP_SETS, n, m), carve(fb, _QP_FACTOR, n, m),
+                     carve(fb, _QP_RHS, n, m), carve(fb, _QP_PIVOTS, n, m))  # fmt: skip
     for i in range(n):
         if not math.isfinite(x[i]):
             return NOT_FINITE

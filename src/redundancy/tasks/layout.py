@@ -68,6 +68,8 @@ IK_INTS: Layout = Layout.of(
         "types": (n,),  # REVOLUTE or PRISMATIC
         "fjoint": (m,),  # joint carrying each computed frame (-1: the base)
         "sel": (m,),  # 0 .. m - 1 (the frames are pre-selected)
+        "columns": (n,),  # scratch: a frame task's nonzero columns
+        "qp_sets": (4, n),  # scratch: the box QP's active sets
     },
 )
 
@@ -117,6 +119,10 @@ IK_FLOATS: Layout = Layout.of(
         "c": (n,),
         "lb": (n,),
         "ub": (n,),
+        "rows": (6, n),  # a frame task's rows of J' (scratch, as everything below)
+        "qp_factor": (n, n),  # the box QP's Cholesky factor
+        "qp_rhs": (n,),  # ... its right-hand side
+        "qp_pivots": (n,),  # ... and its reciprocal pivots
     },
 )
 
