@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import numpy.typing as npt
 
@@ -63,6 +65,11 @@ class FrameTask(Task):
             is still in world axes, and its Jacobian holds B's motion too.
     """
 
+    #: how many frame targets have been set, by any task (a count, only ever increased):
+    #: an IKSolver whose tasks last read its solve_twists views at this count knows
+    #: that no target has been set since, and skips binding them again
+    _retargets: ClassVar[int] = 0
+
     def __init__(
         self,
         frame: str,
@@ -98,6 +105,7 @@ class FrameTask(Task):
             if K.pose_defect(T) <= 1e-6:
                 T.setflags(write=False)
                 self._target = T
+                FrameTask._retargets += 1
                 self._write_target(T)
                 return
         T = np.array(target, dtype=float)
@@ -117,6 +125,7 @@ class FrameTask(Task):
         T = np.ascontiguousarray(T)
         T.setflags(write=False)
         self._target = T
+        FrameTask._retargets += 1
         self._write_target(T)
 
     @property

@@ -218,6 +218,9 @@ _PARENT = IK_INTS["parent"].key
 _TYPES = IK_INTS["types"].key
 _FJOINT = IK_INTS["fjoint"].key
 _SEL = IK_INTS["sel"].key
+_FRAME_TASKS = IK_INTS["frame_tasks"].key
+_OFFSETS_AT = IK_INTS["offsets_at"].key
+_TARGETS_AT = IK_INTS["targets_at"].key
 _COLUMNS = IK_INTS["columns"].key
 _QP_SETS = IK_INTS["qp_sets"].key
 _INTS_END = IK_INTS.total.coeffs
@@ -240,6 +243,7 @@ _MN_WEIGHT = MANIPULABILITY_RECORD["weight"].key
 _MN_LOG = MANIPULABILITY_RECORD["log"].key
 _MN_SIZE = MANIPULABILITY_RECORD.total.coeffs
 _DAMPING = IK_FLOATS["damping"].key
+_DT = IK_FLOATS["dt"].key
 _ORIGINS = IK_FLOATS["origins"].key
 _AXES = IK_FLOATS["axes"].key
 _FOFFSET = IK_FLOATS["foffset"].key
@@ -814,3 +818,20 @@ def ik_step_twists(q, qdot_prev, fb, ib, poses, twists, dt, offsets, targets, x)
         raise ShapeError("entries of a frame target", targets.shape[1] * targets.shape[2], 16)
     twist_targets(poses, twists, dt, targets)
     return ik_step_targets(q, qdot_prev, fb, ib, targets, offsets, x)
+
+
+# -- the entry point of IKSolver.solve_twists -----------------------------------
+
+
+@_jit
+def ik_solve_twists(q, qdot_prev, fb, ib, poses, twists, x):  # type: ignore[no-untyped-def]
+    """:func:`ik_step_twists` with dt, the k frame tasks' record offsets and their twist
+    targets (k, 4, 4) (written here, read by the tasks) read from the buffers (IK_FLOATS'
+    ``dt``, IK_INTS' ``frame_tasks``, ``offsets_at`` and ``targets_at``): three array
+    arguments less to pass from Python."""
+    k = carve(ib, _FRAME_TASKS, 0, 0)  # the head's scalars sit before any sized field
+    oa = carve(ib, _OFFSETS_AT, 0, 0)
+    ta = carve(ib, _TARGETS_AT, 0, 0)
+    targets = fb[ta : ta + 16 * k].reshape((k, 4, 4))
+    return ik_step_twists(q, qdot_prev, fb, ib, poses, twists, carve(fb, _DT, 0, 0),
+                          ib[oa : oa + k], targets, x)  # fmt: skip

@@ -7,9 +7,13 @@ field of them is declared here once, with the house's :class:`~redundancy.kinema
 nobody else spells an offset.
 
 The int buffer is :data:`IK_INTS` (a header, the tree's ints), then one :data:`TERM` row
-per task or limit, then the terms' own ints (a manipulability task's :data:`STACK`). The float buffer is :data:`IK_FLOATS` (the tree's floats and the
-step's scratch), then each term's record, laid out by the record of its kind
-(:data:`FRAME_RECORD`, :data:`DIAGONAL_RECORD`, ...). A term row holds its kind (one of
+per task or limit, then the terms' own ints (a manipulability task's :data:`STACK`),
+then the frame tasks' record offsets of their targets. The float buffer is
+:data:`IK_FLOATS` (the tree's floats and the step's scratch), then each term's record,
+laid out by the record of its kind (:data:`FRAME_RECORD`, :data:`DIAGONAL_RECORD`,
+...), then the frame tasks' twist targets (k, 4, 4) (so that
+:func:`.kernels.ik_solve_twists` takes neither them, nor their offsets, nor dt: a Python
+call into numba costs about 45 ns per array argument). A term row holds its kind (one of
 the ``KIND_*`` numbers below) and the offset of its record in the float buffer.
 
 Note: numba caches :mod:`.kernels` against its own source file only, and the offsets
@@ -64,6 +68,9 @@ IK_INTS: Layout = Layout.of(
         "n": (),  # joints
         "m": (),  # frames computed
         "terms": (),  # term rows after this layout
+        "frame_tasks": (),  # k, the frame tasks (the targets of IKSolver.solve_twists)
+        "offsets_at": (),  # where (here) their k record offsets of "target" sit
+        "targets_at": (),  # where (in the float buffer) their k (4, 4) twist targets sit
         "parent": (n,),  # parent joint of each joint (-1: the base)
         "types": (n,),  # REVOLUTE or PRISMATIC
         "fjoint": (m,),  # joint carrying each computed frame (-1: the base)
@@ -109,6 +116,7 @@ IK_FLOATS: Layout = Layout.of(
     np.float64,
     {
         "damping": (),  # H starts at damping I
+        "dt": (),  # the step [s]
         "origins": (n, 4, 4),
         "axes": (n, 3),
         "foffset": (m, 4, 4),  # the computed frames' offsets in their joints' frames

@@ -51,8 +51,9 @@ __all__ = ["IKSolver"]
 
 #: float64's dtype (a singleton: ``dtype is _F8`` is the per-step test of a float array)
 _F8 = np.dtype(np.float64)
-#: the compiled step, bound once (a module attribute lookup less per step)
+#: the compiled steps, bound once (a module attribute lookup less per step)
 _ik_step = K.ik_step
+_ik_solve_twists = K.ik_solve_twists
 
 #: the solver names besides qpsolvers' backends
 AUTO = "auto"
@@ -247,15 +248,21 @@ class IKSolver:
         head_i = L.IK_INTS.size(n, m)
         tsize = L.TERM.size(n, m)
         sizes = [lay.size(n, m) for _, lay, _, _, _ in records]
-        fb = np.zeros(head_f + sum(sizes))
+        kt = len(self.frame_tasks)
+        targets_at = head_f + sum(sizes)  # the twist targets (kt, 4, 4) close it
+        f_size = targets_at + 16 * kt  # (the float buffer's size)
         data = head_i + tsize * len(records)  # the terms' own ints start here
-        ib = np.zeros(data + sum(a.shape[0] for a in stacks.values()), dtype=np.int64)
+        offsets_at = data + sum(a.shape[0] for a in stacks.values())
+        fb = np.zeros(f_size)
+        ib = np.zeros(offsets_at + kt, dtype=np.int64)
         fb[:head_f] = L.IK_FLOATS.pack(
-            n, m, damping=self.damping, origins=t.origins, axes=t.axes, foffset=t.foffset[sel]
-        )
+            n, m, damping=self.damping, dt=self.dt, origins=t.origins,
+            axes=t.axes, foffset=t.foffset[sel],
+        )  # fmt: skip
         ib[:head_i] = L.IK_INTS.pack(
-            n, m, n=n, m=m, terms=len(records), parent=t.parent, types=t.types,
-            fjoint=t.fjoint[sel], sel=np.arange(m, dtype=np.int64),
+            n, m, n=n, m=m, terms=len(records), frame_tasks=kt, offsets_at=offsets_at,
+            targets_at=targets_at, parent=t.parent, types=t.types, fjoint=t.fjoint[sel],
+            sel=np.arange(m, dtype=np.int64),
         )  # fmt: skip
         self._views: list[np.ndarray] = []  # the targets' views (held here, weakly by tasks)
         offsets: list[int] = []
@@ -278,14 +285,18 @@ class IKSolver:
             o += size
         self._floats = fb
         self._ints = ib
-        self._target_offsets = np.array(offsets, dtype=np.int64)
-        # solve_twists' targets: the kernel writes them here; the tasks read them through
-        # read-only views (their ``target``) once a solve_twists has set them
-        k = len(self.frame_tasks)
-        self._twist_buf = np.array([t.target for t in self.frame_tasks]).reshape(k, 4, 4)
-        self._twist_views = tuple(self._twist_buf[h] for h in range(k))
+        ib[offsets_at : offsets_at + kt] = offsets
+        self._target_offsets = ib[offsets_at : offsets_at + kt]
+        # solve_twists' targets: the kernel writes them here (in the buffer); the tasks
+        # read them through read-only views (their ``target``) once a solve_twists has
+        # set them
+        self._twist_buf = fb[targets_at:f_size].reshape(kt, 4, 4)
+        for h, task in enumerate(self.frame_tasks):
+            self._twist_buf[h] = task.target
+        self._twist_views = tuple(self._twist_buf[h] for h in range(kt))
         for v in self._twist_views:
             v.setflags(write=False)
+        self._bound_at = -1  # FrameTask.retargets when the tasks last read these views
 
     # -- a step ------------------------------------------------------------------------
 
@@ -308,14 +319,16 @@ class IKSolver:
         # instance, the kernel bound at import
         qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
         if qdot_prev is None:
-            qd: Any = self._zeros
-        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8:
-            qd = qdot_prev
+            qd: Any = self._zeros  # a vector
+            if qa.ndim != 1:  # the kernel is compiled for vectors only
+                raise ShapeError("q dimensions", qa.ndim, 1)
         else:
-            qd = np.asarray(qdot_prev, dtype=float)
-        if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
-            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
-        x = np.empty(self._n)
+            qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
+                else np.asarray(qdot_prev, dtype=float)  # fmt: skip
+            if qa.ndim != 1 or qd.ndim != 1:
+                raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}",
+                                 "1 and 1")  # fmt: skip
+        x = np.empty(self._n)  # a new array each step: a q_dot the caller keeps stays
         status = _ik_step(qa, qd, self._floats, self._ints, x)
         if status:  # not K.OK (0)
             # the library path words the error (the joint, the limits, the bad input)
@@ -354,9 +367,9 @@ class IKSolver:
             ShapeError, NumericalError: as :meth:`solve`.
         """
         k = len(self.frame_tasks)
-        P = poses if type(poses) is np.ndarray and poses.dtype == np.float64 \
+        P = poses if type(poses) is np.ndarray and poses.dtype is _F8 \
             else np.asarray(poses, dtype=float)  # fmt: skip
-        V = twists if type(twists) is np.ndarray and twists.dtype == np.float64 \
+        V = twists if type(twists) is np.ndarray and twists.dtype is _F8 \
             else np.asarray(twists, dtype=float)  # fmt: skip
         if P.shape != (k, 4, 4):
             raise InputError(f"poses: one (4, 4) pose for each of the {k} frame tasks, "
@@ -371,24 +384,27 @@ class IKSolver:
             for task, Th in zip(self.frame_tasks, Tn, strict=True):
                 task.set_target(Th)
             return self.solve(q, qdot_prev)
-        qa = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, float)
+        qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
         if qdot_prev is None:
-            qd: Any = self._zeros
-        elif type(qdot_prev) is np.ndarray and qdot_prev.dtype == np.float64:
-            qd = qdot_prev
+            qd: Any = self._zeros  # a vector
+            if qa.ndim != 1:  # the kernel is compiled for vectors only
+                raise ShapeError("q dimensions", qa.ndim, 1)
         else:
-            qd = np.asarray(qdot_prev, dtype=float)
-        if qa.ndim != 1 or qd.ndim != 1:  # the kernel is compiled for vectors only
-            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}", "1 and 1")
-        x = np.empty(self.robot.n)
-        buf = self._twist_buf
-        status = K.ik_step_twists(qa, qd, self._floats, self._ints, P, V, self.dt,
-                                  self._target_offsets, buf, x)  # fmt: skip
-        if status == K.OK:
-            for task, view in zip(self.frame_tasks, self._twist_views, strict=True):
-                if task._target is not view:
+            qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
+                else np.asarray(qdot_prev, dtype=float)  # fmt: skip
+            if qa.ndim != 1 or qd.ndim != 1:
+                raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}",
+                                 "1 and 1")  # fmt: skip
+        x = np.empty(self._n)  # a new array each step: a q_dot the caller keeps stays
+        status = _ik_solve_twists(qa, qd, self._floats, self._ints, P, V, x)
+        if not status:  # K.OK
+            if self._bound_at != FrameTask._retargets:  # a target was set since: bind again
+                for task, view in zip(self.frame_tasks, self._twist_views, strict=True):
                     task._target = view  # its record in this solver holds it already
+                FrameTask._retargets += 1  # another solver's tasks no longer read its own
+                self._bound_at = FrameTask._retargets
             return x
+        buf = self._twist_buf
         if status == K.BAD_TARGET:
             bad = buf.copy()
             for h, o in enumerate(self._target_offsets):  # the records kept the old ones
@@ -396,6 +412,7 @@ class IKSolver:
             self._check_targets(bad)  # raises, naming the target
         for task, view in zip(self.frame_tasks, self._twist_views, strict=True):
             task._target = view
+        FrameTask._retargets += 1
         # the library path words the error (the joint, the limits, the bad input)
         self._solve_qp(qa, None if qdot_prev is None else qd)
         raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
