@@ -86,18 +86,26 @@ def rotation_log(R, out):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def _inverse_left_entries(x, y, z):  # type: ignore[no-untyped-def]
-    """The 9 entries (row by row) of J_l^{-1}(p) for p = (x, y, z), as
-    :func:`inverse_left_jacobian` (no array): [p]x^2 = p p^T - |p|^2 I, so
-    J_l^{-1} = (1 - b |p|^2) I - [p]x / 2 + b p p^T."""
-    t2 = x * x + y * y + z * z
-    th = math.sqrt(t2)
-    b = 1.0 / 12.0 if th < 1e-6 else 1.0 / t2 - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
+def _inverse_left_from(x, y, z, t2, th, cth, sth):  # type: ignore[no-untyped-def]
+    """The 9 entries (row by row) of J_l^{-1}(p) for p = (x, y, z), given t2 = |p|^2,
+    th = |p|, cth = cos th and sth = sin th: [p]x^2 = p p^T - |p|^2 I, so
+    J_l^{-1} = (1 - b |p|^2) I - [p]x / 2 + b p p^T,
+    b = 1 / th^2 - (1 + cos th) / (2 th sin th) (1/12 below th = 1e-6)."""
+    b = 1.0 / 12.0 if th < 1e-6 else 1.0 / t2 - (1.0 + cth) / (2.0 * th * sth)
     d = 1.0 - b * t2
     bx, by, bz = b * x, b * y, b * z
     return (d + bx * x, bx * y + 0.5 * z, bx * z - 0.5 * y,
             by * x - 0.5 * z, d + by * y, by * z + 0.5 * x,
             bz * x + 0.5 * y, bz * y - 0.5 * x, d + bz * z)  # fmt: skip
+
+
+@_jit
+def _inverse_left_entries(x, y, z):  # type: ignore[no-untyped-def]
+    """The 9 entries (row by row) of J_l^{-1}(p) for p = (x, y, z), as
+    :func:`inverse_left_jacobian` (no array)."""
+    t2 = x * x + y * y + z * z
+    th = math.sqrt(t2)
+    return _inverse_left_from(x, y, z, t2, th, math.cos(th), math.sin(th))
 
 
 @_jit
@@ -130,15 +138,27 @@ def frame_rows(T, target, J, rows, w, scale, H, c, Jr, cols, lower):  # type: ig
     m20 = T[2, 0] * target[0, 0] + T[2, 1] * target[0, 1] + T[2, 2] * target[0, 2]
     m21 = T[2, 0] * target[1, 0] + T[2, 1] * target[1, 1] + T[2, 2] * target[1, 2]
     m22 = T[2, 0] * target[2, 0] + T[2, 1] * target[2, 1] + T[2, 2] * target[2, 2]
-    e3, e4, e5 = _log_entries(m00, m01, m02, m10, m11, m12, m20, m21, m22)
     k = rows.shape[0]
     need_rot = False
     for r in range(k):
         if rows[r] >= 3:
             need_rot = True
     L = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-    if need_rot:
-        L = _inverse_left_entries(e3, e4, e5)
+    # log(M) as _log_entries, and J_l^-1 of it from the same angle: away from 0 and pi,
+    # th = acos(ct) = |log M|, cos th = ct and sin th = sqrt((1 - ct)(1 + ct)) (one acos and
+    # one sqrt for both, no sin or cos)
+    ct = min(1.0, max(-1.0, 0.5 * (m00 + m11 + m22 - 1.0)))
+    th = math.acos(ct)
+    if th < 1e-9 or math.pi - th < 1e-6:
+        e3, e4, e5 = _log_entries(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+        if need_rot:
+            L = _inverse_left_entries(e3, e4, e5)
+    else:
+        sth = math.sqrt((1.0 - ct) * (1.0 + ct))
+        sc = th / (2.0 * sth)
+        e3, e4, e5 = sc * (m21 - m12), sc * (m02 - m20), sc * (m10 - m01)
+        if need_rot:
+            L = _inverse_left_from(e3, e4, e5, th * th, th, ct, sth)
     for r in range(k):
         row = rows[r]
         Jrr = Jr[r]
@@ -292,6 +312,14 @@ NOT_FINITE = 3  #: a term or the solution is not finite
 
 
 @_jit
+def _part(buf, o, size):  # type: ignore[no-untyped-def]
+    """buf[o : o + size] as a borrowed view (:func:`~redundancy.kinematics.layout.carve`
+    of a field placed at run time): no reference count taken or dropped, where a slice
+    of ``buf`` takes and drops one (two atomic operations); it must not outlive the call."""
+    return carve(buf, ((o, 0, 0, 0, 0, 0), ((size, 0, 0, 0, 0, 0),)), 0, 0)
+
+
+@_jit
 def relative_frame_terms(T, J, TB, JB, target, rows, w, scale, H, c):  # type: ignore[no-untyped-def]
     """:func:`frame_terms` for a target ``target`` (4, 4) in frame B (pose TB, Jacobian JB):
     the world target TB target, and the Jacobian of :meth:`FrameTask.jacobian` (B's motion)."""
@@ -351,21 +379,22 @@ def _solve_free(H, f, state, x, A, b, free):  # type: ignore[no-untyped-def]
 
 @_jit
 def _cholesky(A, nf):  # type: ignore[no-untyped-def]
-    """A[:nf, :nf]'s lower triangle := its Cholesky factor L, in place; False where a
-    pivot is not positive."""
+    """A[:nf, :nf]'s lower triangle := its Cholesky factor L, in place, with 1 / l_jj on
+    the diagonal (products, not divisions, in the solves); False where a pivot is not
+    positive."""
     for j in range(nf):
         s = A[j, j]
         for k in range(j):
             s -= A[j, k] * A[j, k]
         if not s > 0.0:
             return False
-        d = math.sqrt(s)
-        A[j, j] = d
+        rd = 1.0 / math.sqrt(s)
+        A[j, j] = rd
         for i in range(j + 1, nf):
             s = A[i, j]
             for k in range(j):
                 s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
+            A[i, j] = s * rd
     return True
 
 
@@ -376,12 +405,12 @@ def _cholesky_solve(A, b, nf):  # type: ignore[no-untyped-def]
         s = b[i]
         for k in range(i):
             s -= A[i, k] * b[k]
-        b[i] = s / A[i, i]
+        b[i] = s * A[i, i]
     for i in range(nf - 1, -1, -1):
         s = b[i]
         for k in range(i + 1, nf):
             s -= A[k, i] * b[k]
-        b[i] = s / A[i, i]
+        b[i] = s * A[i, i]
 
 
 @_jit
@@ -389,9 +418,9 @@ def _first_sets_solve(H, f, A, b, r, x):  # type: ignore[no-untyped-def]
     """x = -H^-1 f (H's lower triangle; every variable free), for :func:`box_qp_pdas`'s
     first sets only: A and b hold what :func:`_solve_free` would factor and solve (L of
     H in A, b = -f; :func:`_cholesky_solve` of them is its x, bit for bit), but x is
-    solved by reciprocal pivots r (n,) and L^T's rows (contiguous loops, no step waiting
-    on a division), so it is rounded differently. False (x untouched) where a pivot is
-    not positive."""
+    solved with the reciprocal pivots copied to r (n,) and by L^T's rows (contiguous
+    loops), so it is rounded differently. False (x untouched) where a pivot is not
+    positive."""
     n = f.shape[0]
     for i in range(n):
         for j in range(i + 1):
@@ -400,7 +429,7 @@ def _first_sets_solve(H, f, A, b, r, x):  # type: ignore[no-untyped-def]
     if not _cholesky(A, n):
         return False
     for i in range(n):
-        r[i] = 1.0 / A[i, i]
+        r[i] = A[i, i]  # 1 / l_ii
     # x = L^-1 b by rows of L, then x = L^-T x by rows of L (axpys)
     for i in range(n):
         s = b[i]
@@ -573,11 +602,11 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     base = at(_INTS_END, n, m)
     tsize = at(_TERM_SIZE, n, m)
     for k in range(nterms):
-        row = ib[base + k * tsize : base + (k + 1) * tsize]
+        row = _part(ib, base + k * tsize, tsize)
         kind = carve(row, _T_KIND, n, m)
         o = carve(row, _T_RECORD, n, m)
         if kind == KIND_FRAME:
-            rec = fb[o : o + at(_FR_SIZE, n, m)]
+            rec = _part(fb, o, at(_FR_SIZE, n, m))
             f = carve(row, _T_FRAME, n, m)
             b = carve(row, _T_RELATIVE, n, m)
             nr = carve(row, _T_ROWS, n, m)
@@ -591,11 +620,11 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
                 relative_frame_terms(poses[f], jac[f], poses[b], jac[b], target, rows, w,
                                      scale, H, c)  # fmt: skip
         elif kind == KIND_DIAGONAL:
-            rec = fb[o : o + at(_DG_SIZE, n, m)]
+            rec = _part(fb, o, at(_DG_SIZE, n, m))
             diagonal_terms(carve(rec, _DG_WEIGHT, n, m), carve(rec, _DG_SCALE, n, m), q,
                            carve(rec, _DG_TARGET, n, m), H, c)  # fmt: skip
         elif kind == KIND_JOINT:
-            rec = fb[o : o + at(_JT_SIZE, n, m)]
+            rec = _part(fb, o, at(_JT_SIZE, n, m))
             j = carve(row, _T_FRAME, n, m)
             wj = carve(rec, _JT_WEIGHT, n, m)
             H[j, j] += wj
@@ -628,7 +657,7 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             for i in range(n):
                 c[i] -= gain * grad[i]
         elif kind == KIND_DAMPER:
-            rec = fb[o : o + at(_DP_SIZE, n, m)]
+            rec = _part(fb, o, at(_DP_SIZE, n, m))
             lower = carve(rec, _DP_LOWER, n, m)
             upper = carve(rec, _DP_UPPER, n, m)
             influence = carve(rec, _DP_INFLUENCE, n, m)
@@ -642,14 +671,14 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
                 if du < influence:
                     ub[i] = min(ub[i], s * (du - stop))
         elif kind == KIND_VELOCITY:
-            rec = fb[o : o + at(_VL_SIZE, n, m)]
+            rec = _part(fb, o, at(_VL_SIZE, n, m))
             lo = carve(rec, _VL_LO, n, m)
             hi = carve(rec, _VL_HI, n, m)
             for i in range(n):
                 lb[i] = max(lb[i], lo[i])
                 ub[i] = min(ub[i], hi[i])
         elif kind == KIND_ACCELERATION:
-            rec = fb[o : o + at(_RT_SIZE, n, m)]
+            rec = _part(fb, o, at(_RT_SIZE, n, m))
             d = carve(rec, _RT_STEP, n, m)
             for i in range(n):
                 lb[i] = max(lb[i], qdot_prev[i] - d[i])
