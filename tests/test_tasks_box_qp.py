@@ -104,3 +104,47 @@ def test_box_qp_gives_the_same_bits_whichever_first_sets() -> None:
         assert np.array_equal(x, x2), np.abs(x - x2).max()
         checked += 1
     assert checked >= 5, checked
+
+
+@pytest.mark.parametrize("n", [3, 7, 15])
+def test_box_qp_from_any_start_ends_on_the_same_bits(n: int) -> None:
+    """The start sets (a servo's previous step's) change the path, not the answer: from
+    random starts and from the final sets themselves, x is the cold start's to the last
+    bit wherever both end by themselves; the final sets are handed back, and from them
+    one solve ends it."""
+    rng = np.random.default_rng(n)
+    checked = 0
+    for seed in range(40):
+        H, f, lo, hi = _problem(seed, n, width=float(rng.uniform(0.05, 1.0)))
+        H += 5.0 * np.eye(n)  # well conditioned: the active-set method ends by itself
+        x = np.empty(n)
+        if K.box_qp_pdas(H, f, lo, hi, x) < 0:
+            continue  # ended by the fallback (from its last point: path-dependent)
+        final = np.where(np.isclose(x, lo, rtol=0, atol=0), -1,
+                         np.where(np.isclose(x, hi, rtol=0, atol=0), 1, 0))  # fmt: skip
+        starts = [rng.integers(-1, 2, size=n) for _ in range(3)] + [final.copy()]
+        for start in starts:
+            warm = np.ascontiguousarray(start, dtype=np.int64)
+            y = np.empty(n)
+            solves = K.box_qp_pdas_work(H, f, lo, hi, y, np.empty((4, n), dtype=np.int64),
+                                        np.empty((n, n)), np.empty(n), np.empty(n), warm)  # fmt: skip
+            if solves < 0:
+                assert not warm.any()  # the fallback: the next start is cold
+                continue
+            assert np.array_equal(x, y), np.abs(x - y).max()
+            np.testing.assert_array_equal(warm, final)
+            if start is starts[-1]:
+                assert solves == 1
+            checked += 1
+    assert checked >= 20, checked
+
+
+def test_box_qp_start_at_an_infinite_bound_is_free() -> None:
+    H, f, _, _ = _problem(3, 5, width=1.0)
+    lo, hi = np.full(5, -BIG), np.full(5, BIG)
+    x = np.empty(5)
+    warm = np.array([1, -1, 1, -1, 1], dtype=np.int64)  # every bound infinite
+    assert K.box_qp_pdas_work(H, f, lo, hi, x, np.empty((4, 5), dtype=np.int64),
+                              np.empty((5, 5)), np.empty(5), np.empty(5), warm) == 1  # fmt: skip
+    np.testing.assert_allclose(x, np.linalg.solve(H, -f), rtol=1e-9, atol=1e-12)
+    assert not warm.any()

@@ -38,6 +38,7 @@ from redundancy.tasks import (
     VelocityLimit,
     build_qp,
 )
+from redundancy.transforms import translation
 from robot_data import erd_urdf
 
 TIAGO = "tiago_description/robots/tiago_dual.urdf"
@@ -492,3 +493,27 @@ def test_solve_twists_on_the_library_path_and_after_pickling() -> None:
     copy = pickle.loads(pickle.dumps(ik))
     np.testing.assert_array_equal(copy.solve_twists(q, T, V), want)
     np.testing.assert_array_equal(copy.frame_tasks[1].target, ik.frame_tasks[1].target)
+
+
+def test_a_step_is_the_same_whatever_steps_came_before() -> None:
+    """The box QP starts from the previous step's active sets: along a path of states
+    (saturated: most joints at a velocity bound), each step equals a new solver's first
+    step at that state, to the last bit, and after reset() as well."""
+    robot = _robot("panda")
+    q = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    goal = FrameTask("tool", rd.frame_pose(robot, q, "tool") @ translation(0.1, 0.05, -0.05))
+    terms = [goal, PostureTask(robot, q, weight=1e-3)]
+    lims = [JointPositionLimit(robot), VelocityLimit(robot)]
+    ik = IKSolver(robot, terms, lims, dt=0.01)
+    rng = np.random.default_rng(0)
+    states = [q + rng.normal(scale=0.05, size=robot.n) for _ in range(12)]
+    held = 0
+    for k, qk in enumerate([*states, states[0], *states[::-1]]):
+        got = ik.solve(qk)
+        held += int(np.count_nonzero(ik._ints[ik._warm]))  # the next step's start
+        want = IKSolver(robot, terms, lims, dt=0.01).solve(qk)
+        np.testing.assert_array_equal(got, want)
+        if k % 5 == 4:
+            ik.reset()
+            assert not ik._ints[ik._warm].any()
+    assert held > 0  # some steps did start with joints at a bound

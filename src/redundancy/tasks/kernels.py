@@ -243,6 +243,7 @@ _OFFSETS_AT = IK_INTS["offsets_at"].key
 _TARGETS_AT = IK_INTS["targets_at"].key
 _COLUMNS = IK_INTS["columns"].key
 _QP_SETS = IK_INTS["qp_sets"].key
+_QP_WARM = IK_INTS["qp_warm"].key
 _INTS_END = IK_INTS.total.coeffs
 _TERM_SIZE = TERM.total.coeffs
 _T_KIND = TERM["kind"].key
@@ -473,22 +474,36 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     work = np.empty(n * n + 2 * n)
     return box_qp_pdas_work(H, f, lo, hi, x, np.empty((4, n), dtype=np.int64),
                             work[: n * n].reshape(n, n), work[n * n : n * n + n],
-                            work[n * n + n :])  # fmt: skip
+                            work[n * n + n :], np.zeros(n, dtype=np.int64))  # fmt: skip
 
 
 @_jit
-def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r):  # type: ignore[no-untyped-def]
+def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r, warm):  # type: ignore[no-untyped-def]
     """:func:`box_qp_pdas` in the caller's work arrays (no allocation): sets (4, n)
     int64, A (n, n), b (n,) and r (n,) float64, their contents on entry unused. Only
     H's lower triangle and diagonal are read by the factorizations; the multipliers
-    read whole rows of H (so H must be symmetric in full)."""
+    read whole rows of H (so H must be symmetric in full).
+
+    ``warm`` (n,) int64 holds the sets to start from (-1 at lo, 1 at hi, 0 free: all 0
+    is :func:`box_qp_pdas`'s start) and receives the sets the solve ended on (all 0
+    where the fallback ended it), so that a servo's next step, whose sets seldom change,
+    starts from them. The start only changes the path: where the active-set method ends
+    by itself, x is solved on the final sets, so it is the same, to the last bit,
+    whatever the start that reaches those sets (as for the first sets; tested)."""
     n = f.shape[0]
     state = sets[0]
     new = sets[1]
     free = sets[2]
     prev = sets[3]  # the sets two solves ago (a 2-cycle's mark)
+    cold = True
     for i in range(n):
-        state[i] = 0
+        s = warm[i]
+        # a start at an infinite bound (daqp's 1e30) would only cost a solve: free
+        if (s < 0 and lo[i] > -_BIG) or (s > 0 and hi[i] < _BIG):
+            state[i] = -1 if s < 0 else 1
+            cold = False
+        else:
+            state[i] = 0
         prev[i] = 2
     cap = 2 * n + 10
     first = False
@@ -498,7 +513,7 @@ def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r):  # type: ignore[no-untyped
                 x[i] = lo[i]
             elif state[i] > 0:
                 x[i] = hi[i]
-        if it == 0:
+        if it == 0 and cold:
             # every variable free: the unconstrained minimiser only picks the first
             # sets, so a faster factorization solves it (rounded otherwise; where the
             # sets stay free, x is solved again below as every later solve is)
@@ -527,6 +542,8 @@ def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r):  # type: ignore[no-untyped
                 _cholesky_solve(A, b, n)
                 for i in range(n):
                     x[i] = b[i]
+            for i in range(n):
+                warm[i] = state[i]
             return it + 1
         cycle = True
         for i in range(n):
@@ -539,6 +556,7 @@ def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r):  # type: ignore[no-untyped
     # from the last point, clipped into the box: the primal active-set method with
     # feasible iterates, whose objective falls at every step (so it ends, exactly)
     for i in range(n):
+        warm[i] = 0
         if not math.isfinite(x[i]):
             x[i] = 0.0
     return -box_qp_feasible(H, f, lo, hi, x)
@@ -693,7 +711,8 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
                 return NOT_FINITE
             H[j, i] = H[i, j]
     box_qp_pdas_work(H, c, lb, ub, x, carve(ib, _QP_SETS, n, m), carve(fb, _QP_FACTOR, n, m),
-                     carve(fb, _QP_RHS, n, m), carve(fb, _QP_PIVOTS, n, m))  # fmt: skip
+                     carve(fb, _QP_RHS, n, m), carve(fb, _QP_PIVOTS, n, m),
+                     carve(ib, _QP_WARM, n, m))  # fmt: skip
     for i in range(n):
         if not math.isfinite(x[i]):
             return NOT_FINITE

@@ -77,6 +77,7 @@ IK_INTS: Layout = Layout.of(
         "sel": (m,),  # 0 .. m - 1 (the frames are pre-selected)
         "columns": (n,),  # scratch: a frame task's nonzero columns
         "qp_sets": (4, n),  # scratch: the box QP's active sets
+        "qp_warm": (n,),  # the active sets the last step's box QP ended on (its next start)
     },
 )
 

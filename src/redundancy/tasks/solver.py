@@ -97,7 +97,13 @@ class IKSolver:
             definite (> 0 on the compiled path).
 
     A solver's compiled step works in scratch buffers of its own: use one solver per
-    thread.
+    thread. Its box QP starts from the active sets (the joints held at a bound) that
+    the solver's previous step ended on, since a servo's sets seldom change from one
+    step to the next (the first step, and the step after :meth:`reset`, start with
+    every joint free). The start changes the number of solves, not the answer: the
+    q_dot returned is solved on the final sets, the same, to the last bit, as from
+    any other start that ends on those sets (where the active-set method ends by
+    itself, as it does but on a set that cycles; see :func:`.kernels.box_qp_pdas_work`).
 
     Attributes:
         compiled: True where each step runs the compiled kernel.
@@ -285,6 +291,7 @@ class IKSolver:
             o += size
         self._floats = fb
         self._ints = ib
+        self._warm = L.IK_INTS.field("qp_warm").slice(n, m)  # the QP's next start
         ib[offsets_at : offsets_at + kt] = offsets
         self._target_offsets = ib[offsets_at : offsets_at + kt]
         # solve_twists' targets: the kernel writes them here (in the buffer); the tasks
@@ -336,6 +343,13 @@ class IKSolver:
             raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
                                  f"(status {status}) where the QP library did not")  # fmt: skip
         return x
+
+    def reset(self) -> None:
+        """Forget the active sets of the previous step: the next step's box QP starts
+        with every joint free, as a new solver's first step does (compiled path; no
+        effect on the library path, which keeps no state)."""
+        if self.compiled:
+            self._ints[self._warm] = 0
 
     def solve_twists(
         self,
