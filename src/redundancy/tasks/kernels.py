@@ -118,6 +118,15 @@ def inverse_left_jacobian(p, out):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def _row_dot(A, i, B, j):  # type: ignore[no-untyped-def]
+    """sum_k A[i, k] B[j, k] over k < 3, summed from 0."""
+    s = 0.0
+    for k in range(3):
+        s += A[i, k] * B[j, k]
+    return s
+
+
+@_jit
 def frame_rows(T, target, J, rows, w, scale, H, c, Jr, cols, lower):  # type: ignore[no-untyped-def]
     """:func:`frame_terms` with its work arrays given and no allocation: Jr (>= k, n)
     receives J' (the mask's k rows), cols (n,) int64 the columns of J' that are not zero.
@@ -128,16 +137,11 @@ def frame_rows(T, target, J, rows, w, scale, H, c, Jr, cols, lower):  # type: ig
     e0 = T[0, 3] - target[0, 3]
     e1 = T[1, 3] - target[1, 3]
     e2 = T[2, 3] - target[2, 3]
-    # M = R R*^T
-    m00 = T[0, 0] * target[0, 0] + T[0, 1] * target[0, 1] + T[0, 2] * target[0, 2]
-    m01 = T[0, 0] * target[1, 0] + T[0, 1] * target[1, 1] + T[0, 2] * target[1, 2]
-    m02 = T[0, 0] * target[2, 0] + T[0, 1] * target[2, 1] + T[0, 2] * target[2, 2]
-    m10 = T[1, 0] * target[0, 0] + T[1, 1] * target[0, 1] + T[1, 2] * target[0, 2]
-    m11 = T[1, 0] * target[1, 0] + T[1, 1] * target[1, 1] + T[1, 2] * target[1, 2]
-    m12 = T[1, 0] * target[2, 0] + T[1, 1] * target[2, 1] + T[1, 2] * target[2, 2]
-    m20 = T[2, 0] * target[0, 0] + T[2, 1] * target[0, 1] + T[2, 2] * target[0, 2]
-    m21 = T[2, 0] * target[1, 0] + T[2, 1] * target[1, 1] + T[2, 2] * target[1, 2]
-    m22 = T[2, 0] * target[2, 0] + T[2, 1] * target[2, 1] + T[2, 2] * target[2, 2]
+    # M = R R*^T (each entry summed as a loop from 0, as numpy's generic path rounds it
+    # closest: near th = pi, acos magnifies an ulp of the trace 1e7 times)
+    m00, m01, m02 = _row_dot(T, 0, target, 0), _row_dot(T, 0, target, 1), _row_dot(T, 0, target, 2)
+    m10, m11, m12 = _row_dot(T, 1, target, 0), _row_dot(T, 1, target, 1), _row_dot(T, 1, target, 2)
+    m20, m21, m22 = _row_dot(T, 2, target, 0), _row_dot(T, 2, target, 1), _row_dot(T, 2, target, 2)
     k = rows.shape[0]
     need_rot = False
     for r in range(k):
