@@ -8,7 +8,12 @@ TIAGo dual (example-robot-data's URDF, the torso and both 7-joint arms, frames
 ``arm_left_tool_link`` and ``arm_right_tool_link``; the other joints locked at zero).
 
 - ours: :class:`redundancy.tasks.IKSolver` built once, then ``ik.solve(q)``: the whole
-  step (the kinematic state of the frames, every term, the bounds and the QP);
+  step (the kinematic state of the frames, every term, the bounds and the QP). Its box
+  QP starts from the active sets the previous step ended on, here the same problem's,
+  so it ends in one solve; ``redundancy-cold`` times ``ik.reset(); ik.solve(q)``, every
+  step from all joints free (not in the ratios, which time the step as a servo runs
+  it; ``benchmarks/two_hands_step.py`` times it along trajectories, where the sets do
+  change);
 - mink: ``configuration.update(q)`` + ``mink.solve_ik(configuration, tasks, dt, "daqp",
   limits=[ConfigurationLimit, VelocityLimit])``, on a MuJoCo model written from the same
   URDF's tree (:func:`mujoco_model`: the library's kinematic MJCF writer, a body per
@@ -127,7 +132,8 @@ def _pinocchio_model(path: str, robot: Robot) -> Any:
 # -- the steps -------------------------------------------------------------------------
 
 
-def _ours(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray]) -> Any:
+def _ours(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray],
+          cold: bool = False) -> Any:  # fmt: skip
     from redundancy.tasks import FrameTask, IKSolver, JointPositionLimit, PostureTask, VelocityLimit
 
     tasks = [FrameTask(f, T) for f, T in zip(frames, goals, strict=True)]
@@ -135,6 +141,13 @@ def _ours(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.n
                   [JointPositionLimit(robot), VelocityLimit(robot)], dt=DT)  # fmt: skip
     if not ik.compiled:
         raise SystemExit(f"benchmark aborted: the tasks step is not compiled: {ik.reason}")
+    if cold:  # every step's box QP from all joints free, as a first step's (+ reset's call)
+
+        def step() -> np.ndarray:
+            ik.reset()
+            return ik.solve(q)
+
+        return step
     return lambda: ik.solve(q)
 
 
@@ -243,6 +256,11 @@ def bench_tasks(add: Any, scale: float) -> dict[str, float]:
         work = f"tasks_step/{name}"
         t_ours = median_seconds(_ours(robot, q, frames, goals), number=max(200, int(5000 * scale)))
         add(work, "redundancy", t_ours, n=robot.n, frames=len(frames))
+        # the same step with no start from the previous step's active sets (the repeated
+        # step above starts from its own final sets): what a step costs where they changed
+        t_cold = median_seconds(_ours(robot, q, frames, goals, cold=True),
+                                number=max(200, int(5000 * scale)))  # fmt: skip
+        add(work, "redundancy-cold", t_cold, n=robot.n, frames=len(frames))
         slow = max(20, int(300 * scale))
         for peer in ("mink", "pink"):
             try:
