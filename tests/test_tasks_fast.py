@@ -517,3 +517,16 @@ def test_a_step_is_the_same_whatever_steps_came_before() -> None:
             ik.reset()
             assert not ik._ints[ik._warm].any()
     assert held > 0  # some steps did start with joints at a bound
+
+
+def test_each_step_returns_a_new_array() -> None:
+    """A q_dot the caller keeps is not written by the next step (solve or solve_twists)."""
+    robot, q, T, V = _twist_problem(3)
+    ik, _ = _twist_solver(robot)
+    first = ik.solve_twists(q, T, V)
+    kept = first.copy()
+    second = ik.solve_twists(q, T, -V)
+    third = ik.solve(q + 0.01)
+    assert first is not second and second is not third
+    np.testing.assert_array_equal(first, kept)
+    assert np.abs(second - first).max() > 1e-6

@@ -179,6 +179,9 @@ class IKSolver:
         self.frame_tasks: tuple[FrameTask, ...] = tuple(
             t for t in tasks if isinstance(t, FrameTask)
         )
+        k = len(self.frame_tasks)
+        self._poses_shape = (k, 4, 4)  # solve_twists' shapes, built once
+        self._twists_shape = (k, 6)
         self._n: int = robot.n
         # q_dot_prev's default (from rest): private, and read only by the kernels; left
         # writeable, so that it has the type of a user's q_dot_prev (one compiled
@@ -192,6 +195,9 @@ class IKSolver:
         that their later targets are written into its own records, not into nothing."""
         self.__dict__.update(state)
         self.__dict__.setdefault("_n", self.robot.n)  # a solver pickled before _n
+        k = len(self.frame_tasks)  # ... or before solve_twists' shapes
+        self.__dict__.setdefault("_poses_shape", (k, 4, 4))
+        self.__dict__.setdefault("_twists_shape", (k, 6))
         if self.compiled:
             self._pack()
 
@@ -380,15 +386,15 @@ class IKSolver:
                 then set).
             ShapeError, NumericalError: as :meth:`solve`.
         """
-        k = len(self.frame_tasks)
         P = poses if type(poses) is np.ndarray and poses.dtype is _F8 \
             else np.asarray(poses, dtype=float)  # fmt: skip
         V = twists if type(twists) is np.ndarray and twists.dtype is _F8 \
             else np.asarray(twists, dtype=float)  # fmt: skip
-        if P.shape != (k, 4, 4):
+        k = len(self.frame_tasks)
+        if P.shape != self._poses_shape:  # (k, 4, 4), made once
             raise InputError(f"poses: one (4, 4) pose for each of the {k} frame tasks, "
                              f"shape ({k}, 4, 4); got shape {P.shape}")  # fmt: skip
-        if V.shape != (k, 6):
+        if V.shape != self._twists_shape:  # (k, 6)
             raise InputError(f"twists: a [v; omega] for each of the {k} frame tasks, shape "
                              f"({k}, 6); got shape {V.shape}")  # fmt: skip
         if not self.compiled:
