@@ -52,94 +52,164 @@ _jit = nb.njit(cache=True, nogil=True, fastmath={"contract", "arcp", "reassoc"})
 
 
 @_jit
-def rotation_log(R, out):  # type: ignore[no-untyped-def]
-    """out (3,) = log(R) [rad], ``|out| <= pi`` (near pi, the axis from R's symmetric part)."""
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+def _log_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):  # type: ignore[no-untyped-def]
+    """log(R) (3 floats) [rad] of R's entries r_ij, as :func:`rotation_log` (no array)."""
+    c = 0.5 * (r00 + r11 + r22 - 1.0)
     c = min(1.0, max(-1.0, c))
     th = math.acos(c)
-    vx = R[2, 1] - R[1, 2]
-    vy = R[0, 2] - R[2, 0]
-    vz = R[1, 0] - R[0, 1]
+    vx = r21 - r12
+    vy = r02 - r20
+    vz = r10 - r01
     if th < 1e-9:
-        out[0], out[1], out[2] = 0.5 * vx, 0.5 * vy, 0.5 * vz
-    elif math.pi - th < 1e-6:
-        k = 0
-        for i in range(1, 3):
-            if R[i, i] > R[k, k]:
-                k = i
-        a0 = 0.5 * (R[0, k] + (1.0 if k == 0 else 0.0))
-        a1 = 0.5 * (R[1, k] + (1.0 if k == 1 else 0.0))
-        a2 = 0.5 * (R[2, k] + (1.0 if k == 2 else 0.0))
+        return 0.5 * vx, 0.5 * vy, 0.5 * vz
+    if math.pi - th < 1e-6:
+        # the axis from R's symmetric part: the column k of the largest diagonal entry
+        if r00 >= r11 and r00 >= r22:
+            a0, a1, a2 = 0.5 * (r00 + 1.0), 0.5 * r10, 0.5 * r20
+        elif r11 >= r22:
+            a0, a1, a2 = 0.5 * r01, 0.5 * (r11 + 1.0), 0.5 * r21
+        else:
+            a0, a1, a2 = 0.5 * r02, 0.5 * r12, 0.5 * (r22 + 1.0)
         nrm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
         if a0 * vx + a1 * vy + a2 * vz < 0:
             nrm = -nrm
-        out[0], out[1], out[2] = th * a0 / nrm, th * a1 / nrm, th * a2 / nrm
-    else:
-        s = th / (2.0 * math.sin(th))
-        out[0], out[1], out[2] = s * vx, s * vy, s * vz
+        return th * a0 / nrm, th * a1 / nrm, th * a2 / nrm
+    s = th / (2.0 * math.sin(th))
+    return s * vx, s * vy, s * vz
+
+
+@_jit
+def rotation_log(R, out):  # type: ignore[no-untyped-def]
+    """out (3,) = log(R) [rad], ``|out| <= pi`` (near pi, the axis from R's symmetric part)."""
+    out[0], out[1], out[2] = _log_entries(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1],
+                                          R[1, 2], R[2, 0], R[2, 1], R[2, 2])  # fmt: skip
+
+
+@_jit
+def _inverse_left_from(x, y, z, t2, th, cth, sth):  # type: ignore[no-untyped-def]
+    """The 9 entries (row by row) of J_l^{-1}(p) for p = (x, y, z), given t2 = |p|^2,
+    th = |p|, cth = cos th and sth = sin th: [p]x^2 = p p^T - |p|^2 I, so
+    J_l^{-1} = (1 - b |p|^2) I - [p]x / 2 + b p p^T,
+    b = 1 / th^2 - (1 + cos th) / (2 th sin th) (1/12 below th = 1e-6)."""
+    b = 1.0 / 12.0 if th < 1e-6 else 1.0 / t2 - (1.0 + cth) / (2.0 * th * sth)
+    d = 1.0 - b * t2
+    bx, by, bz = b * x, b * y, b * z
+    return (d + bx * x, bx * y + 0.5 * z, bx * z - 0.5 * y,
+            by * x - 0.5 * z, d + by * y, by * z + 0.5 * x,
+            bz * x + 0.5 * y, bz * y - 0.5 * x, d + bz * z)  # fmt: skip
+
+
+@_jit
+def _inverse_left_entries(x, y, z):  # type: ignore[no-untyped-def]
+    """The 9 entries (row by row) of J_l^{-1}(p) for p = (x, y, z), as
+    :func:`inverse_left_jacobian` (no array)."""
+    t2 = x * x + y * y + z * z
+    th = math.sqrt(t2)
+    return _inverse_left_from(x, y, z, t2, th, math.cos(th), math.sin(th))
 
 
 @_jit
 def inverse_left_jacobian(p, out):  # type: ignore[no-untyped-def]
     """out (3, 3) = J_l^{-1}(p) = I - [p]x / 2 + b [p]x^2 of SO(3)."""
-    th = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
-    if th < 1e-6:
-        b = 1.0 / 12.0
-    else:
-        b = 1.0 / (th * th) - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
-    K = np.zeros((3, 3))
-    K[0, 1], K[0, 2], K[1, 0] = -p[2], p[1], p[2]
-    K[1, 2], K[2, 0], K[2, 1] = -p[0], -p[1], p[0]
+    L = _inverse_left_entries(p[0], p[1], p[2])
     for i in range(3):
         for j in range(3):
-            kk = 0.0
-            for m in range(3):
-                kk += K[i, m] * K[m, j]
-            out[i, j] = (1.0 if i == j else 0.0) - 0.5 * K[i, j] + b * kk
+            out[i, j] = L[3 * i + j]
+
+
+@_jit
+def _row_dot(A, i, B, j):  # type: ignore[no-untyped-def]
+    """sum_k A[i, k] B[j, k] over k < 3, summed from 0."""
+    s = 0.0
+    for k in range(3):
+        s += A[i, k] * B[j, k]
+    return s
+
+
+@_jit
+def frame_rows(T, target, J, rows, w, scale, H, c, Jr, cols, lower):  # type: ignore[no-untyped-def]
+    """:func:`frame_terms` with its work arrays given and no allocation: Jr (>= k, n)
+    receives J' (the mask's k rows), cols (n,) int64 the columns of J' that are not zero.
+    With ``lower`` True, only H's lower triangle (j <= i) is added to (the caller mirrors
+    it); else all of H. Columns of J' that are zero (the joints that do not move the
+    frame) add nothing and are skipped."""
+    n = J.shape[1]
+    e0 = T[0, 3] - target[0, 3]
+    e1 = T[1, 3] - target[1, 3]
+    e2 = T[2, 3] - target[2, 3]
+    # M = R R*^T (each entry summed as a loop from 0, as numpy's generic path rounds it
+    # closest: near th = pi, acos magnifies an ulp of the trace 1e7 times)
+    m00, m01, m02 = _row_dot(T, 0, target, 0), _row_dot(T, 0, target, 1), _row_dot(T, 0, target, 2)
+    m10, m11, m12 = _row_dot(T, 1, target, 0), _row_dot(T, 1, target, 1), _row_dot(T, 1, target, 2)
+    m20, m21, m22 = _row_dot(T, 2, target, 0), _row_dot(T, 2, target, 1), _row_dot(T, 2, target, 2)
+    k = rows.shape[0]
+    need_rot = False
+    for r in range(k):
+        if rows[r] >= 3:
+            need_rot = True
+    L = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    # log(M) as _log_entries, and J_l^-1 of it from the same angle: away from 0 and pi,
+    # th = acos(ct) = |log M|, cos th = ct and sin th = sqrt((1 - ct)(1 + ct)) (one acos and
+    # one sqrt for both, no sin or cos)
+    ct = min(1.0, max(-1.0, 0.5 * (m00 + m11 + m22 - 1.0)))
+    th = math.acos(ct)
+    if th < 1e-9 or math.pi - th < 1e-6:
+        e3, e4, e5 = _log_entries(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+        if need_rot:
+            L = _inverse_left_entries(e3, e4, e5)
+    else:
+        sth = math.sqrt((1.0 - ct) * (1.0 + ct))
+        sc = th / (2.0 * sth)
+        e3, e4, e5 = sc * (m21 - m12), sc * (m02 - m20), sc * (m10 - m01)
+        if need_rot:
+            L = _inverse_left_from(e3, e4, e5, th * th, th, ct, sth)
+    for r in range(k):
+        row = rows[r]
+        Jrr = Jr[r]
+        if row < 3:
+            Jrow = J[row]
+            for j in range(n):
+                Jrr[j] = Jrow[j]
+        else:
+            a = 3 * (row - 3)
+            l0, l1, l2 = L[a], L[a + 1], L[a + 2]
+            for j in range(n):
+                Jrr[j] = l0 * J[3, j] + l1 * J[4, j] + l2 * J[5, j]
+    nz = 0
+    for j in range(n):
+        used = False
+        for r in range(k):
+            if Jr[r, j] != 0.0:
+                used = True
+        if used:
+            cols[nz] = j
+            nz += 1
+    for r in range(k):
+        row = rows[r]
+        er = e0 if row == 0 else e1 if row == 1 else e2 if row == 2 else \
+            e3 if row == 3 else e4 if row == 4 else e5  # fmt: skip
+        er *= scale * w[r]
+        Jrr = Jr[r]
+        for a in range(nz):
+            i = cols[a]
+            c[i] += er * Jrr[i]
+    for a in range(nz):
+        i = cols[a]
+        top = a + 1 if lower else nz
+        for b in range(top):
+            j = cols[b]
+            s = 0.0
+            for r in range(k):
+                s += w[r] * Jr[r, i] * Jr[r, j]
+            H[i, j] += s
 
 
 @_jit
 def frame_terms(T, target, J, rows, w, scale, H, c):  # type: ignore[no-untyped-def]
     """Add a frame task's terms to H (n, n) and c (n,) (see the module's docstring)."""
     n = J.shape[1]
-    e = np.empty(6)
-    for i in range(3):
-        e[i] = T[i, 3] - target[i, 3]
-    M = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for m in range(3):
-                s += T[i, m] * target[j, m]
-            M[i, j] = s
-    rotation_log(M, e[3:])
-    k = rows.shape[0]
-    Jr = np.empty((k, n))
-    need_rot = False
-    for r in range(k):
-        if rows[r] >= 3:
-            need_rot = True
-    L = np.eye(3)
-    if need_rot:
-        inverse_left_jacobian(e[3:], L)
-    for r in range(k):
-        row = rows[r]
-        if row < 3:
-            for j in range(n):
-                Jr[r, j] = J[row, j]
-        else:
-            a = row - 3
-            for j in range(n):
-                Jr[r, j] = L[a, 0] * J[3, j] + L[a, 1] * J[4, j] + L[a, 2] * J[5, j]
-    for r in range(k):
-        wr = w[r]
-        er = scale * wr * e[rows[r]]
-        for i in range(n):
-            a = wr * Jr[r, i]
-            c[i] += er * Jr[r, i]
-            if a != 0.0:
-                for j in range(n):
-                    H[i, j] += a * Jr[r, j]
+    frame_rows(T, target, J, rows, w, scale, H, c, np.empty((rows.shape[0], n)),
+               np.empty(n, dtype=np.int64), False)  # fmt: skip
 
 
 @_jit
@@ -172,6 +242,12 @@ _PARENT = IK_INTS["parent"].key
 _TYPES = IK_INTS["types"].key
 _FJOINT = IK_INTS["fjoint"].key
 _SEL = IK_INTS["sel"].key
+_FRAME_TASKS = IK_INTS["frame_tasks"].key
+_OFFSETS_AT = IK_INTS["offsets_at"].key
+_TARGETS_AT = IK_INTS["targets_at"].key
+_COLUMNS = IK_INTS["columns"].key
+_QP_SETS = IK_INTS["qp_sets"].key
+_QP_WARM = IK_INTS["qp_warm"].key
 _INTS_END = IK_INTS.total.coeffs
 _TERM_SIZE = TERM.total.coeffs
 _T_KIND = TERM["kind"].key
@@ -192,6 +268,7 @@ _MN_WEIGHT = MANIPULABILITY_RECORD["weight"].key
 _MN_LOG = MANIPULABILITY_RECORD["log"].key
 _MN_SIZE = MANIPULABILITY_RECORD.total.coeffs
 _DAMPING = IK_FLOATS["damping"].key
+_DT = IK_FLOATS["dt"].key
 _ORIGINS = IK_FLOATS["origins"].key
 _AXES = IK_FLOATS["axes"].key
 _FOFFSET = IK_FLOATS["foffset"].key
@@ -202,6 +279,10 @@ _H = IK_FLOATS["H"].key
 _C = IK_FLOATS["c"].key
 _LB = IK_FLOATS["lb"].key
 _UB = IK_FLOATS["ub"].key
+_ROWS = IK_FLOATS["rows"].key
+_QP_FACTOR = IK_FLOATS["qp_factor"].key
+_QP_RHS = IK_FLOATS["qp_rhs"].key
+_QP_PIVOTS = IK_FLOATS["qp_pivots"].key
 _FR_SCALE = FRAME_RECORD["scale"].key
 _FR_TARGET = FRAME_RECORD["target"].key
 _FR_WEIGHT = FRAME_RECORD["weight"].key
@@ -233,6 +314,14 @@ OK = 0
 BAD_INPUT = 1  #: q or q_dot_prev not finite
 CROSSED = 2  #: a joint's bounds cross
 NOT_FINITE = 3  #: a term or the solution is not finite
+
+
+@_jit
+def _part(buf, o, size):  # type: ignore[no-untyped-def]
+    """buf[o : o + size] as a borrowed view (:func:`~redundancy.kinematics.layout.carve`
+    of a field placed at run time): no reference count taken or dropped, where a slice
+    of ``buf`` takes and drops one (two atomic operations); it must not outlive the call."""
+    return carve(buf, ((o, 0, 0, 0, 0, 0), ((size, 0, 0, 0, 0, 0),)), 0, 0)
 
 
 @_jit
@@ -295,21 +384,22 @@ def _solve_free(H, f, state, x, A, b, free):  # type: ignore[no-untyped-def]
 
 @_jit
 def _cholesky(A, nf):  # type: ignore[no-untyped-def]
-    """A[:nf, :nf]'s lower triangle := its Cholesky factor L, in place; False where a
-    pivot is not positive."""
+    """A[:nf, :nf]'s lower triangle := its Cholesky factor L, in place, with 1 / l_jj on
+    the diagonal (products, not divisions, in the solves); False where a pivot is not
+    positive."""
     for j in range(nf):
         s = A[j, j]
         for k in range(j):
             s -= A[j, k] * A[j, k]
         if not s > 0.0:
             return False
-        d = math.sqrt(s)
-        A[j, j] = d
+        rd = 1.0 / math.sqrt(s)
+        A[j, j] = rd
         for i in range(j + 1, nf):
             s = A[i, j]
             for k in range(j):
                 s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
+            A[i, j] = s * rd
     return True
 
 
@@ -320,12 +410,12 @@ def _cholesky_solve(A, b, nf):  # type: ignore[no-untyped-def]
         s = b[i]
         for k in range(i):
             s -= A[i, k] * b[k]
-        b[i] = s / A[i, i]
+        b[i] = s * A[i, i]
     for i in range(nf - 1, -1, -1):
         s = b[i]
         for k in range(i + 1, nf):
             s -= A[k, i] * b[k]
-        b[i] = s / A[i, i]
+        b[i] = s * A[i, i]
 
 
 @_jit
@@ -333,9 +423,9 @@ def _first_sets_solve(H, f, A, b, r, x):  # type: ignore[no-untyped-def]
     """x = -H^-1 f (H's lower triangle; every variable free), for :func:`box_qp_pdas`'s
     first sets only: A and b hold what :func:`_solve_free` would factor and solve (L of
     H in A, b = -f; :func:`_cholesky_solve` of them is its x, bit for bit), but x is
-    solved by reciprocal pivots r (n,) and L^T's rows (contiguous loops, no step waiting
-    on a division), so it is rounded differently. False (x untouched) where a pivot is
-    not positive."""
+    solved with the reciprocal pivots copied to r (n,) and by L^T's rows (contiguous
+    loops), so it is rounded differently. False (x untouched) where a pivot is not
+    positive."""
     n = f.shape[0]
     for i in range(n):
         for j in range(i + 1):
@@ -344,7 +434,7 @@ def _first_sets_solve(H, f, A, b, r, x):  # type: ignore[no-untyped-def]
     if not _cholesky(A, n):
         return False
     for i in range(n):
-        r[i] = 1.0 / A[i, i]
+        r[i] = A[i, i]  # 1 / l_ii
     # x = L^-1 b by rows of L, then x = L^-T x by rows of L (axpys)
     for i in range(n):
         s = b[i]
@@ -385,18 +475,40 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     n = f.shape[0]
     # two allocations for the six work arrays (each allocation costs as much as a
     # small solve's arithmetic)
-    sets = np.empty(4 * n, dtype=np.int64)
-    state = sets[:n]
-    new = sets[n : 2 * n]
-    free = sets[2 * n : 3 * n]
-    prev = sets[3 * n :]  # the sets two solves ago (a 2-cycle's mark)
-    for i in range(n):
-        state[i] = 0
-        prev[i] = 2
     work = np.empty(n * n + 2 * n)
-    A = work[: n * n].reshape(n, n)
-    b = work[n * n : n * n + n]
-    r = work[n * n + n :]
+    return box_qp_pdas_work(H, f, lo, hi, x, np.empty((4, n), dtype=np.int64),
+                            work[: n * n].reshape(n, n), work[n * n : n * n + n],
+                            work[n * n + n :], np.zeros(n, dtype=np.int64))  # fmt: skip
+
+
+@_jit
+def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r, warm):  # type: ignore[no-untyped-def]
+    """:func:`box_qp_pdas` in the caller's work arrays (no allocation): sets (4, n)
+    int64, A (n, n), b (n,) and r (n,) float64, their contents on entry unused. Only
+    H's lower triangle and diagonal are read by the factorizations; the multipliers
+    read whole rows of H (so H must be symmetric in full).
+
+    ``warm`` (n,) int64 holds the sets to start from (-1 at lo, 1 at hi, 0 free: all 0
+    is :func:`box_qp_pdas`'s start) and receives the sets the solve ended on (all 0
+    where the fallback ended it), so that a servo's next step, whose sets seldom change,
+    starts from them. The start only changes the path: where the active-set method ends
+    by itself, x is solved on the final sets, so it is the same, to the last bit,
+    whatever the start that reaches those sets (as for the first sets; tested)."""
+    n = f.shape[0]
+    state = sets[0]
+    new = sets[1]
+    free = sets[2]
+    prev = sets[3]  # the sets two solves ago (a 2-cycle's mark)
+    cold = True
+    for i in range(n):
+        s = warm[i]
+        # a start at an infinite bound (daqp's 1e30) would only cost a solve: free
+        if (s < 0 and lo[i] > -_BIG) or (s > 0 and hi[i] < _BIG):
+            state[i] = -1 if s < 0 else 1
+            cold = False
+        else:
+            state[i] = 0
+        prev[i] = 2
     cap = 2 * n + 10
     first = False
     for it in range(cap):
@@ -405,7 +517,7 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
                 x[i] = lo[i]
             elif state[i] > 0:
                 x[i] = hi[i]
-        if it == 0:
+        if it == 0 and cold:
             # every variable free: the unconstrained minimiser only picks the first
             # sets, so a faster factorization solves it (rounded otherwise; where the
             # sets stay free, x is solved again below as every later solve is)
@@ -434,6 +546,8 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
                 _cholesky_solve(A, b, n)
                 for i in range(n):
                     x[i] = b[i]
+            for i in range(n):
+                warm[i] = state[i]
             return it + 1
         cycle = True
         for i in range(n):
@@ -446,6 +560,7 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     # from the last point, clipped into the box: the primal active-set method with
     # feasible iterates, whose objective falls at every step (so it ends, exactly)
     for i in range(n):
+        warm[i] = 0
         if not math.isfinite(x[i]):
             x[i] = 0.0
     return -box_qp_feasible(H, f, lo, hi, x)
@@ -490,11 +605,17 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     lb = carve(fb, _LB, n, m)
     ub = carve(fb, _UB, n, m)
     damping = carve(fb, _DAMPING, n, m)
+    Jr = carve(fb, _ROWS, n, m)
+    cols = carve(ib, _COLUMNS, n, m)
     if m > 0:
-        TK.frames_kinematics(q, parent, origins, axes, types, fjoint, foffset, sel,
-                             joint_poses, poses, jac)  # fmt: skip
+        # TK.frames_kinematics, with the frames pre-selected (sel = 0 .. m - 1, so
+        # fjoint is already the frames' joints: no gather, no allocation)
+        TK.tree_forward(q, parent, origins, axes, types, joint_poses)
+        TK.frame_poses(joint_poses, fjoint, foffset, sel, poses)
+        TK.frame_jacobians(joint_poses, parent, axes, types, fjoint, poses, jac)
+    # H's lower triangle is summed (a term may add to all of H), then mirrored
     for i in range(n):
-        for j in range(n):
+        for j in range(i):
             H[i, j] = 0.0
         H[i, i] = damping
         c[i] = 0.0
@@ -503,11 +624,11 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     base = at(_INTS_END, n, m)
     tsize = at(_TERM_SIZE, n, m)
     for k in range(nterms):
-        row = ib[base + k * tsize : base + (k + 1) * tsize]
+        row = _part(ib, base + k * tsize, tsize)
         kind = carve(row, _T_KIND, n, m)
         o = carve(row, _T_RECORD, n, m)
         if kind == KIND_FRAME:
-            rec = fb[o : o + at(_FR_SIZE, n, m)]
+            rec = _part(fb, o, at(_FR_SIZE, n, m))
             f = carve(row, _T_FRAME, n, m)
             b = carve(row, _T_RELATIVE, n, m)
             nr = carve(row, _T_ROWS, n, m)
@@ -516,16 +637,16 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             target = carve(rec, _FR_TARGET, n, m)
             scale = carve(rec, _FR_SCALE, n, m)
             if b < 0:
-                frame_terms(poses[f], target, jac[f], rows, w, scale, H, c)
+                frame_rows(poses[f], target, jac[f], rows, w, scale, H, c, Jr, cols, True)
             else:
                 relative_frame_terms(poses[f], jac[f], poses[b], jac[b], target, rows, w,
                                      scale, H, c)  # fmt: skip
         elif kind == KIND_DIAGONAL:
-            rec = fb[o : o + at(_DG_SIZE, n, m)]
+            rec = _part(fb, o, at(_DG_SIZE, n, m))
             diagonal_terms(carve(rec, _DG_WEIGHT, n, m), carve(rec, _DG_SCALE, n, m), q,
                            carve(rec, _DG_TARGET, n, m), H, c)  # fmt: skip
         elif kind == KIND_JOINT:
-            rec = fb[o : o + at(_JT_SIZE, n, m)]
+            rec = _part(fb, o, at(_JT_SIZE, n, m))
             j = carve(row, _T_FRAME, n, m)
             wj = carve(rec, _JT_WEIGHT, n, m)
             H[j, j] += wj
@@ -558,7 +679,7 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             for i in range(n):
                 c[i] -= gain * grad[i]
         elif kind == KIND_DAMPER:
-            rec = fb[o : o + at(_DP_SIZE, n, m)]
+            rec = _part(fb, o, at(_DP_SIZE, n, m))
             lower = carve(rec, _DP_LOWER, n, m)
             upper = carve(rec, _DP_UPPER, n, m)
             influence = carve(rec, _DP_INFLUENCE, n, m)
@@ -572,14 +693,14 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
                 if du < influence:
                     ub[i] = min(ub[i], s * (du - stop))
         elif kind == KIND_VELOCITY:
-            rec = fb[o : o + at(_VL_SIZE, n, m)]
+            rec = _part(fb, o, at(_VL_SIZE, n, m))
             lo = carve(rec, _VL_LO, n, m)
             hi = carve(rec, _VL_HI, n, m)
             for i in range(n):
                 lb[i] = max(lb[i], lo[i])
                 ub[i] = min(ub[i], hi[i])
         elif kind == KIND_ACCELERATION:
-            rec = fb[o : o + at(_RT_SIZE, n, m)]
+            rec = _part(fb, o, at(_RT_SIZE, n, m))
             d = carve(rec, _RT_STEP, n, m)
             for i in range(n):
                 lb[i] = max(lb[i], qdot_prev[i] - d[i])
@@ -589,10 +710,13 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             return CROSSED
         if not (math.isfinite(c[i]) and lb[i] == lb[i] and ub[i] == ub[i]):
             return NOT_FINITE
-        for j in range(n):
+        for j in range(i + 1):
             if not math.isfinite(H[i, j]):
                 return NOT_FINITE
-    box_qp_pdas(H, c, lb, ub, x)
+            H[j, i] = H[i, j]
+    box_qp_pdas_work(H, c, lb, ub, x, carve(ib, _QP_SETS, n, m), carve(fb, _QP_FACTOR, n, m),
+                     carve(fb, _QP_RHS, n, m), carve(fb, _QP_PIVOTS, n, m),
+                     carve(ib, _QP_WARM, n, m))  # fmt: skip
     for i in range(n):
         if not math.isfinite(x[i]):
             return NOT_FINITE
@@ -746,3 +870,20 @@ def ik_step_twists(q, qdot_prev, fb, ib, poses, twists, dt, offsets, targets, x)
         raise ShapeError("entries of a frame target", targets.shape[1] * targets.shape[2], 16)
     twist_targets(poses, twists, dt, targets)
     return ik_step_targets(q, qdot_prev, fb, ib, targets, offsets, x)
+
+
+# -- the entry point of IKSolver.solve_twists -----------------------------------
+
+
+@_jit
+def ik_solve_twists(q, qdot_prev, fb, ib, poses, twists, x):  # type: ignore[no-untyped-def]
+    """:func:`ik_step_twists` with dt, the k frame tasks' record offsets and their twist
+    targets (k, 4, 4) (written here, read by the tasks) read from the buffers (IK_FLOATS'
+    ``dt``, IK_INTS' ``frame_tasks``, ``offsets_at`` and ``targets_at``): three array
+    arguments less to pass from Python."""
+    k = carve(ib, _FRAME_TASKS, 0, 0)  # the head's scalars sit before any sized field
+    oa = carve(ib, _OFFSETS_AT, 0, 0)
+    ta = carve(ib, _TARGETS_AT, 0, 0)
+    targets = fb[ta : ta + 16 * k].reshape((k, 4, 4))
+    return ik_step_twists(q, qdot_prev, fb, ib, poses, twists, carve(fb, _DT, 0, 0),
+                          ib[oa : oa + k], targets, x)  # fmt: skip
