@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import redundancy as rd
@@ -128,6 +128,26 @@ def test_no_private_name_of_control_is_used_outside_it() -> None:
 # -- the QP law -------------------------------------------------------------------
 
 
+def _check_box_qp_answer(
+    H: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, ref: np.ndarray
+) -> None:
+    """x is the box QP's optimum (its KKT conditions hold) and agrees with the library's
+    answer ref: the same point to 1e-8, an objective as low to 1e-10 relative (the
+    library stops at its own tolerance: at an objective of -474 and a condition of 5e5,
+    daqp's was 1.0e-8 above ours)."""
+    prob = QPProblem(P=H, c=f, G=None, h=None, A=None, b=None, lb=lo, ub=hi)
+    assert np.all(x >= lo - 1e-12) and np.all(x <= hi + 1e-12)
+    g = H @ x + f  # at the optimum: 0 on a free joint, >= 0 at a lower bound, <= 0 at an upper
+    tol = 1e-8 * (1.0 + np.abs(H).max() * np.abs(x).max() + np.abs(f).max())
+    at_lo, at_hi = x <= lo + 1e-12, x >= hi - 1e-12
+    free = ~(at_lo | at_hi)
+    assert np.all(np.abs(g[free]) <= tol)
+    assert np.all(g[at_lo & ~at_hi] >= -tol) and np.all(g[at_hi & ~at_lo] <= tol)
+    assert np.allclose(x, ref, atol=1e-8)
+    best = prob.objective(ref)
+    assert prob.objective(x) == pytest.approx(best, rel=1e-10, abs=1e-8)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(2, 9))
 def test_box_qp_matches_the_qp_library(seed: int, n: int) -> None:
@@ -142,12 +162,12 @@ def test_box_qp_matches_the_qp_library(seed: int, n: int) -> None:
     prob = QPProblem(P=H, c=f, G=None, h=None, A=None, b=None, lb=lo, ub=hi)
     ref = prob.solve("daqp")
     assert ref is not None
-    assert np.allclose(x, ref, atol=1e-8)
-    assert prob.objective(x) == pytest.approx(prob.objective(ref), abs=1e-8)
+    _check_box_qp_answer(H, f, lo, hi, x, ref)
 
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from([(7, 3), (9, 3), (7, 6), (3, 2)]))
+@example(3272, (9, 3))  # daqp's objective 1.0e-8 above ours (-474.05, condition 5e5)
 def test_box_qp_matches_the_library_on_the_qp_laws_ill_conditioned_problems(
     seed: int, shape: tuple[int, int]
 ) -> None:
@@ -163,8 +183,7 @@ def test_box_qp_matches_the_library_on_the_qp_laws_ill_conditioned_problems(
     prob = QPProblem(P=H, c=f, G=None, h=None, A=None, b=None, lb=-b, ub=b)
     ref = prob.solve("daqp")
     assert ref is not None
-    assert np.allclose(x, ref, atol=1e-8)
-    assert prob.objective(x) == pytest.approx(prob.objective(ref), abs=1e-8)
+    _check_box_qp_answer(H, f, -b, b, x, ref)
 
 
 def test_box_qp_a_problem_where_active_sets_cycle() -> None:
