@@ -402,3 +402,100 @@ def test_qp_lookahead_is_a_composition_with_a_plan() -> None:
             ref = law.velocity(q, rd.Reference(goal, v))
             ours = comp.step(q, goal, v, dt=DT)
             assert np.abs(ours - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max()), kind
+
+
+class _NumpyNullSpaceLaw(rd.control.Controller):
+    """A user's own law, as a user would write it: (4.8) in numpy,
+    q_dot = J+ r_dot* + k1 (I - J+ J) xi, read from a composition without feedback
+    (its ``maker``: the class takes the composition)."""
+
+    name = "numpy-null-space"
+
+    def __init__(self, comp: rd.control.Composition) -> None:
+        if comp.criterion is None or comp.feedback is not None:
+            raise InputError("this law is (4.8) without feedback")
+        self.robot = comp.robot
+        self.criterion = comp.criterion
+        self.k1 = comp.k1
+        self._info = rd.control.ControlInfo(0.0, 0.0, self.k1, 0.0)
+
+    def step(
+        self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
+    ) -> np.ndarray:
+        J = rd.jacobian(self.robot, q)
+        Jp = np.linalg.pinv(J)
+        xi = np.asarray(self.criterion.gradient(self.robot, q), dtype=float)
+        null = self.k1 * (xi - Jp @ (J @ xi))
+        w = float(rd.manipulability(self.robot, q))
+        self._info = rd.control.ControlInfo(w, float(self.criterion.value(self.robot, q)), self.k1,
+                                    float(np.linalg.norm(null)))  # fmt: skip
+        return np.asarray(Jp @ velocity[list(self.robot.task.rows)] + null)
+
+    @property
+    def info(self) -> rd.control.ControlInfo:
+        return self._info
+
+
+def test_a_users_law_is_registered_with_its_own_maker() -> None:
+    """A law of one's own: a Controller class (numpy (4.8)) and a composition of the
+    project's tasks (the frame task over the joint-limit criterion), registered with
+    ``LawSpec(..., maker=...)`` without editing the project; make_controller makes the
+    user's class from the composition, compose(...).law() makes the same, an alias
+    presets it, and it steps as its composition (1e-9). Then it leaves the registry."""
+    from redundancy.control.registry import LawSpec, alias, law_names, register, unregister
+
+    name, other = "test-user-numpy-joint-limits", "test-user-numpy-joint-limits-k4"
+
+    def compose_it(robot: rd.Robot, o: rd.control.LawOptions) -> rd.control.Composition:
+        return rd.control.compositions.null_space_composition(
+            robot, JointLimits(), 2.0 if o.k1 is None else o.k1
+        )
+
+    register(LawSpec(name=name, description="(4.8) with the joint-limit criterion, in numpy",
+                     compose=compose_it, options=frozenset({"k1"}),
+                     maker=_NumpyNullSpaceLaw))  # fmt: skip
+    try:
+        alias(other, name, "the same with k1 = 4", k1=4.0)
+        robot = rd.get_model("panda")
+        law = rd.make_controller(name, robot, k1=3.0)
+        assert isinstance(law, _NumpyNullSpaceLaw) and law.name == name
+        comp = law.composition
+        assert comp is not None and comp.maker is _NumpyNullSpaceLaw and comp.k1 == 3.0
+        assert type(rd.control.compose(name, robot).law()) is _NumpyNullSpaceLaw
+        preset = rd.make_controller(other, robot)
+        assert isinstance(preset, _NumpyNullSpaceLaw) and preset.k1 == 4.0
+        with pytest.raises(InputError, match="does not take"):
+            rd.make_controller(name, robot, feedback=3.0)  # an option the law does not read
+        rng = np.random.default_rng(8)
+        for q in _postures(robot, seed=9, count=4):
+            T, v = _reference(robot, q, rng, offset=False)
+            ref = law.velocity(q, rd.Reference(T, v))
+            ours = comp.step(q, T, v, dt=DT)
+            assert np.abs(ours - ref).max() <= 1e-9 * max(1.0, np.abs(ref).max())
+            assert law.info.null_speed > 0  # the criterion term is there
+        with pytest.raises(InputError, match="unregister them first"):
+            unregister(name)  # the alias presets it
+    finally:
+        for k in (other, name):
+            if k in rd.control.LAWS:
+                unregister(k)
+    assert name not in law_names() and other not in rd.control.LAWS
+    with pytest.raises(InputError, match="no law named"):
+        unregister(name)
+
+
+def test_a_composition_with_a_maker_that_is_not_a_law_is_refused() -> None:
+    """with_maker gives a composition whose law() calls the maker; a maker that returns no
+    Controller is refused by name; with_maker(None) is the project's law again."""
+    robot = rd.get_model("panda")
+    comp = rd.control.compose("joint-limits", robot)
+    mine = comp.with_maker(_NumpyNullSpaceLaw)
+    assert type(mine.law()) is _NumpyNullSpaceLaw and mine.law().composition is mine
+    assert comp.maker is None and type(comp.law()) is rd.GradientProjection
+    with pytest.raises(InputError, match="not a Controller"):
+        comp.with_maker(lambda c: "a law").law()  # type: ignore[arg-type,return-value]
+    assert type(mine.with_maker(None).law()) is rd.GradientProjection
+    with pytest.raises(InputError, match="lower case"):
+        from redundancy.control.registry import LawSpec, register
+
+        register(LawSpec("Mine", "bad name", lambda r, o: comp))

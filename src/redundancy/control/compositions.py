@@ -47,8 +47,8 @@ reader can take apart and extend.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -73,6 +73,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ClearanceRows",
     "Composition",
+    "LawMaker",
     "LookaheadPlan",
     "lookahead_composition",
     "mmc_composition",
@@ -86,6 +87,11 @@ METHODS = ("nullspace", "weighted")
 
 #: the weighted compositions' gains: the QP laws', MMC's, qp-lookahead's, tasks-manipulability's
 Gains = QPParameters | MMCParameters | LookaheadParameters | TasksParameters
+
+LawMaker = Callable[["Composition"], Controller]
+"""composition -> its compiled law: what :meth:`Composition.law` calls when the composition
+carries one (:attr:`Composition.maker`), e.g. a user's own Controller class whose
+``__init__`` takes the composition."""
 
 
 @dataclass
@@ -166,6 +172,9 @@ class Composition:
             The law made by :meth:`law` plans for itself: its own ``prepare`` does not
             fill the plan of the composition it holds, so call the composition's
             :meth:`prepare` too before stepping it beside the law.
+        maker: what makes the compiled law (:data:`LawMaker`: the composition -> a
+            :class:`~redundancy.control.base.Controller`), for a law of one's own; None
+            (the default) makes the project's law for the fields (see :meth:`law`).
     """
 
     robot: Robot
@@ -180,12 +189,37 @@ class Composition:
     obstacles: tuple[Any, ...] = ()
     clearance_mode: str = "capsules"
     plan: LookaheadPlan | None = field(default=None, compare=False)
+    maker: LawMaker | None = field(default=None, compare=False)
 
     # -- the compiled fast path ---------------------------------------------
     def law(self) -> Controller:
-        """The compiled law made from this composition's fields: GradientProjection or
-        PseudoInverse (``"nullspace"``), QPLaw, MMC, LookaheadQP or TasksManipulability
-        (``"weighted"``, by the type of :attr:`qp`). Its ``.composition`` is this one."""
+        """The compiled law made from this composition: ``maker(self)`` where the
+        composition carries a :attr:`maker`, else the project's law for its fields:
+        GradientProjection or PseudoInverse (``"nullspace"``), QPLaw, MMC, LookaheadQP or
+        TasksManipulability (``"weighted"``, by the type of :attr:`qp`). Its
+        ``.composition`` is this one.
+
+        Raises:
+            InputError: the maker did not return a Controller.
+        """
+        if self.maker is None:
+            ctrl = self._project_law()
+        else:
+            ctrl = self.maker(self)
+            if not isinstance(ctrl, Controller):
+                raise InputError(f"the composition's maker {self.maker!r} returned a "
+                                 f"{type(ctrl).__name__}, not a Controller")  # fmt: skip
+        ctrl.composition = self
+        return ctrl
+
+    def with_maker(self, maker: LawMaker | None) -> Composition:
+        """This composition whose compiled law :meth:`law` makes with ``maker`` (None: the
+        project's law for the fields); a composition with a plan gets a plan of its own."""
+        plan = None if self.plan is None else LookaheadPlan()
+        return replace(self, maker=maker, plan=plan)
+
+    def _project_law(self) -> Controller:
+        """The project's compiled law for this composition's fields."""
         from .laws import GradientProjection, PseudoInverse
         from .lookahead import LookaheadQP
         from .mmc import MMC
@@ -210,7 +244,6 @@ class Composition:
             crit = self.criterion if self.criterion is not None else Manipulability()
             ctrl = QPLaw(robot, crit, g, feedback=self.feedback, obstacles=self.obstacles,
                          clearance_mode=self.clearance_mode)  # fmt: skip
-        ctrl.composition = self
         return ctrl
 
     # -- the plan -------------------------------------------------------------

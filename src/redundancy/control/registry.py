@@ -30,6 +30,7 @@ from ..robot import Robot
 from .base import Controller, Damping, RateLimit
 from .compositions import (
     Composition,
+    LawMaker,
     lookahead_composition,
     mmc_composition,
     null_space_composition,
@@ -55,6 +56,7 @@ __all__ = [
     "law_names",
     "make_controller",
     "register",
+    "unregister",
 ]
 
 
@@ -130,6 +132,12 @@ class LawSpec:
         alias_of: for an alias, the name of the entry it presets.
         options: the tuning options of :data:`TUNING` the law reads (None: all of them);
             the situation's ``q_ref``, ``h2`` and ``obstacles`` may always be given.
+        maker: what makes the compiled law from the composition
+            (:data:`~redundancy.control.compositions.LawMaker`, e.g. a user's own
+            Controller class taking the composition); None: the composition's own
+            (:attr:`~redundancy.control.compositions.Composition.maker`, or the project's
+            law for its fields). The entry's compositions carry it, so that
+            ``compose(name, robot).law()`` makes the same law as :meth:`make`.
     """
 
     name: str
@@ -139,6 +147,7 @@ class LawSpec:
     presets: Mapping[str, Any] = field(default_factory=dict)
     alias_of: str | None = None
     options: frozenset[str] | None = None
+    maker: LawMaker | None = None
 
     def takes(self, option: str) -> bool:
         """Whether the law reads ``option`` (a :class:`LawOptions` field)."""
@@ -168,7 +177,11 @@ class LawSpec:
     def build(self, robot: Robot, options: LawOptions) -> Controller:
         """The law from its composition for ``options`` as given (no presets, no
         refusals: :meth:`make` is the checked call)."""
-        return self.compose(robot, options).law()
+        return self._with_maker(self.compose(robot, options)).law()
+
+    def _with_maker(self, comp: Composition) -> Composition:
+        """``comp`` carrying the entry's :attr:`maker` (unchanged without one)."""
+        return comp if self.maker is None else comp.with_maker(self.maker)
 
     def _preset(self, opts: LawOptions) -> LawOptions:
         """``opts`` with the entry's presets filling the options left unset."""
@@ -184,7 +197,7 @@ class LawSpec:
         """
         opts = options if options is not None else LawOptions()
         self._refuse_ignored(opts)
-        return self.compose(robot, self._preset(opts))
+        return self._with_maker(self.compose(robot, self._preset(opts)))
 
 
 _LAWS: dict[str, LawSpec] = {}
@@ -193,11 +206,35 @@ LAWS: Mapping[str, LawSpec] = MappingProxyType(_LAWS)
 
 
 def register(spec: LawSpec) -> LawSpec:
-    """Add a law to the registry (its name must be new)."""
+    """Add a law to the registry (its name must be new).
+
+    Raises:
+        InputError: the name is taken, or it is not lower case without spaces around it
+            (:func:`make_controller` looks names up that way).
+    """
     if spec.name in _LAWS:
         raise InputError(f"a law named {spec.name!r} is already registered")
+    if spec.name != spec.name.strip().lower() or not spec.name:
+        raise InputError(f"a law's name is lower case without spaces around it, got "
+                         f"{spec.name!r}")  # fmt: skip
     _LAWS[spec.name] = spec
     return spec
+
+
+def unregister(name: str) -> LawSpec:
+    """Remove the law ``name`` from the registry (a law one registered, say in a test)
+    and return its entry.
+
+    Raises:
+        InputError: no law of that name, or an alias presets it (remove the alias first).
+    """
+    if name not in _LAWS:
+        raise InputError(f"no law named {name!r} is registered; registered: {', '.join(_LAWS)}")
+    users = [k for k, s in _LAWS.items() if s.alias_of == name]
+    if users:
+        raise InputError(f"law {name!r} is preset by the alias(es) {', '.join(users)}: "
+                         "unregister them first")  # fmt: skip
+    return _LAWS.pop(name)
 
 
 def alias(
@@ -207,7 +244,7 @@ def alias(
     spec = _LAWS[target]
     return register(LawSpec(name, description, spec.compose, published,
                             {**spec.presets, **presets}, alias_of=target,
-                            options=spec.options))  # fmt: skip
+                            options=spec.options, maker=spec.maker))  # fmt: skip
 
 
 def law_names() -> list[str]:
