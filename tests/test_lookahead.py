@@ -8,6 +8,8 @@ import pytest
 import redundancy as rd
 from redundancy.control import lookahead_kernels as LK
 from redundancy.control import qp_kernels as QK
+from redundancy.control.criteria import Manipulability
+from redundancy.control.kinematic_step import KinematicStep
 from redundancy.control.lookahead import LookaheadParameters, LookaheadQP
 from redundancy.control.plan import BOX_QP
 from redundancy.control.qp import QPLaw, QPParameters, QPProblem
@@ -71,7 +73,7 @@ def test_goal_posture_reaches_the_pose_inside_the_margins(panda: rd.Robot) -> No
         assert np.abs(T - pose).max() < 1e-3
     # the path score is the mean of w at the stated points
     q0, qg = starts[0], goals[0]
-    k = ctrl._kin
+    k = KinematicStep(panda, Manipulability())  # path_w's own buffers
     got = LK.path_w(q0, qg, poses[0], k.floats, k.ints, k.scratch, 5, 0.0)
     want = np.mean([rd.manipulability(panda, q0 + a * (qg - q0)) for a in np.linspace(0, 1, 5)])
     assert got == pytest.approx(want, rel=1e-12)

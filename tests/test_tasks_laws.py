@@ -376,32 +376,83 @@ def _lookahead_reaches() -> tuple[rd.Robot, dict[str, tuple[np.ndarray, np.ndarr
 
 
 def test_qp_lookahead_is_a_composition_with_a_plan() -> None:
-    """qp-lookahead's composition plans as the law does (prepare runs the law's own
-    planner) and then steps as the law to 1e-8, on a reach whose plan is the reactive law
-    and on one whose plan is a goal posture (the PostureTask then in the QP)."""
+    """qp-lookahead's composition plans as the law does (both with one GoalPlanner, which
+    holds no law) and then steps as the law to 1e-8, on a reach whose plan is the reactive
+    law and on one whose plan is a goal posture (the PostureTask then in the QP): the
+    composition prepared on its own, and the law's own .composition after law.prepare
+    alone (it follows the plan the law made)."""
+    from redundancy.control.planner import GoalPlan, GoalPlanner
+
     robot, found = _lookahead_reaches()
     assert set(found) == {"reactive", "posture"}
     rng = np.random.default_rng(11)
     for kind, (q0, goal) in found.items():
         law = rd.make_controller("qp-lookahead", robot)
+        held = law.composition
+        assert held is not None and held.plans_ahead and held.plan is not None
+        assert isinstance(held.planner, GoalPlanner) and law.planner is held.planner  # type: ignore[attr-defined]
+        assert not any(isinstance(v, rd.control.Controller) for v in vars(held.planner).values())
+        assert held.plan.value is None and held.plan.kind == "reactive"  # no plan yet
         comp = rd.control.compose("qp-lookahead", robot)
         assert comp.plans_ahead
         settings = rd.control.ReachSettings()
         law.prepare(q0, goal, settings)
+        made = law.goal_plan  # type: ignore[attr-defined]
+        assert isinstance(made, GoalPlan) and made.kind == kind == law.planned  # type: ignore[attr-defined]
+        assert held.plan.value is made  # the law's composition follows the law's plan
         comp.prepare(q0, goal, settings)
-        assert comp.plan is not None and comp.plan.kind == kind == law.planned  # type: ignore[attr-defined]
+        assert comp.plan is not None and comp.plan.kind == kind
         if kind == "posture":
-            assert comp.plan.q_goal is not None
+            assert comp.plan.q_goal is not None and made.q_goal is not None
             np.testing.assert_array_equal(comp.plan.q_goal, law.goal_posture_planned)  # type: ignore[attr-defined]
-        levels, _ = comp.tasks(q0, goal, np.zeros(6), DT)
-        assert any(isinstance(t, PostureTask) for t in levels[0]) == (kind == "posture")
+            np.testing.assert_array_equal(made.q_goal, comp.plan.q_goal)
+        else:
+            assert made.q_goal is None and comp.plan.q_goal is None
+        for c in (comp, held):
+            levels, _ = c.tasks(q0, goal, np.zeros(6), DT)
+            assert any(isinstance(t, PostureTask) for t in levels[0]) == (kind == "posture")
         for _ in range(4):
             q = np.clip(q0 + rng.uniform(-0.1, 0.1, robot.n), robot.lower + 0.02,
                         robot.upper - 0.02)  # fmt: skip
             v = rng.uniform(-0.1, 0.1, 6)
             ref = law.velocity(q, rd.Reference(goal, v))
-            ours = comp.step(q, goal, v, dt=DT)
-            assert np.abs(ours - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max()), kind
+            for c in (comp, held):
+                ours = c.step(q, goal, v, dt=DT)
+                assert np.abs(ours - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max()), kind
+
+
+def test_a_goal_plan_is_an_immutable_value() -> None:
+    """GoalPlan keeps read-only copies; its kind and q_goal must agree; the planner's plan
+    does not touch the law's kinematic state or its q_dot_prev, and refuses bad input."""
+    from redundancy.control.planner import GoalPlan, GoalPlanner
+
+    robot, found = _lookahead_reaches()
+    q0, goal = found["posture"]
+    planner = GoalPlanner(robot)
+    plan = planner.plan(q0, goal, rd.control.ReachSettings())
+    assert plan.kind == "posture" and plan.q_goal is not None and plan.is_for(goal)
+    for a in (plan.goal, plan.q_goal):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError):
+            a[0] = 1.0
+    with pytest.raises(AttributeError):
+        plan.kind = "reactive"  # type: ignore[misc]
+    with pytest.raises(InputError, match="kind is one of"):
+        GoalPlan(goal, "sideways")
+    with pytest.raises(InputError, match="posture plan has a goal posture"):
+        GoalPlan(goal, "posture")
+    with pytest.raises(InputError, match="change_bound"):
+        planner.plan(q0, goal, rd.control.ReachSettings(), change_bound=np.zeros(robot.n))
+    # the same plan again: deterministic, and the same as the law's
+    again = planner.plan(q0, goal, rd.control.ReachSettings())
+    np.testing.assert_array_equal(again.q_goal, plan.q_goal)  # type: ignore[arg-type]
+    law = rd.make_controller("qp-lookahead", robot)
+    law.limit_acceleration(5.0, 0.05, qdot_prev=np.full(robot.n, 0.1))
+    law.prepare(q0, goal, rd.control.ReachSettings())
+    np.testing.assert_array_equal(law.qdot_prev, np.full(robot.n, 0.1))  # untouched
+    bounded = planner.plan(q0, goal, rd.control.ReachSettings(), qdot_prev=np.full(robot.n, 0.1),
+                           change_bound=np.full(robot.n, 5.0 * 0.05))  # fmt: skip
+    assert law.goal_plan.kind == bounded.kind  # type: ignore[attr-defined]
 
 
 class _NumpyNullSpaceLaw(rd.control.Controller):

@@ -31,9 +31,10 @@ step a composition sets the tool's frame task from the reference and solves
   nu with the weight 1 / sum|e| (their slack delta = nu - J q_dot, whose cost
   1/2 |delta|^2 / e is this task's), a ManipulabilityTask (weight 1), a DampingTask
   (0.01) and their joint dampers (0.9 rad, 0.05 rad, gain 1 rad/s);
-- for ``qp-lookahead``, a composition with a plan: :meth:`Composition.prepare` runs the
-  law's own compiled planner (the look-ahead with the reactive QP, then the goal posture
-  q_g), and the step is the QP composition with the reactive gains, or with the posture
+- for ``qp-lookahead``, a composition with a plan: :meth:`Composition.prepare` (or the
+  ``prepare`` of the law made from it) plans with the composition's
+  :class:`~redundancy.control.planner.GoalPlanner` (the look-ahead with the reactive QP,
+  then the goal posture q_g; no law is built), and the step is the QP composition with the reactive gains, or with the posture
   gains plus a PostureTask(q_g, gain dt, weight k_p), the term 1/2 k_p |q_dot - (q_g - q)|^2;
 - for ``tasks-manipulability``, its own tasks: a FrameTask on the servo's target, a
   ManipulabilityTask, the solver's damping, JointPositionLimit and VelocityLimit.
@@ -61,8 +62,8 @@ from ..robot import Robot
 from ..tasks.base import Limit
 from .base import Controller, Damping, RateLimit, gains6, positive_number
 from .criteria import Criterion, Manipulability
-from .lookahead import POSTURE, REACTIVE, LookaheadParameters
 from .mmc import ZERO_ERROR, MMCParameters
+from .planner import POSTURE, REACTIVE, GoalPlan, GoalPlanner, LookaheadParameters
 from .qp import QPParameters, obstacle_rows
 from .tasks_law import TasksParameters
 
@@ -94,19 +95,35 @@ carries one (:attr:`Composition.maker`), e.g. a user's own Controller class whos
 ``__init__`` takes the composition."""
 
 
-@dataclass
 class LookaheadPlan:
-    """What :meth:`Composition.prepare` planned for ``qp-lookahead`` (mutable: one per reach).
+    """Where a ``qp-lookahead`` composition keeps its plan (one per composition).
+
+    :meth:`Composition.prepare` sets :attr:`value`, and so does the ``prepare`` of the law
+    made from the composition (the plan that law made); both plan with the same
+    :class:`~redundancy.control.planner.GoalPlanner`.
 
     Attributes:
-        goal: the goal pose (4, 4) planned for (None: no plan yet; the step is reactive).
-        kind: ``"reactive"`` or ``"posture"``.
-        q_goal: the goal posture q_g (n,) of a ``"posture"`` plan, else None.
+        value: the plan (an immutable :class:`~redundancy.control.planner.GoalPlan`), or
+            None before any (the step is then reactive).
     """
 
-    goal: np.ndarray | None = None
-    kind: str = REACTIVE
-    q_goal: np.ndarray | None = None
+    def __init__(self, value: GoalPlan | None = None) -> None:
+        self.value = value
+
+    @property
+    def goal(self) -> np.ndarray | None:
+        """The goal pose (4, 4) planned for (read-only), or None: no plan yet."""
+        return None if self.value is None else self.value.goal
+
+    @property
+    def kind(self) -> str:
+        """``"reactive"`` or ``"posture"`` (reactive before any plan)."""
+        return REACTIVE if self.value is None else self.value.kind
+
+    @property
+    def q_goal(self) -> np.ndarray | None:
+        """The goal posture q_g (n,) of a ``"posture"`` plan (read-only), else None."""
+        return None if self.value is None else self.value.q_goal
 
 
 class ClearanceRows(Limit):
@@ -168,10 +185,12 @@ class Composition:
         rate_limit: the paper's limit on k1 (``"nullspace"``), or None.
         obstacles: the QP laws' obstacles (their :class:`ClearanceRows`).
         clearance_mode: the links' shapes for those rows (``"capsules"`` or ``"exact"``).
-        plan: qp-lookahead's plan (:meth:`prepare` fills it); None for the other laws.
-            The law made by :meth:`law` plans for itself: its own ``prepare`` does not
-            fill the plan of the composition it holds, so call the composition's
-            :meth:`prepare` too before stepping it beside the law.
+        plan: where qp-lookahead's plan is kept (:class:`LookaheadPlan`); None for the
+            other laws. :meth:`prepare` fills it, and so does the ``prepare`` of the law
+            made by :meth:`law` (the law holds this composition): after ``law.prepare``
+            the law's ``.composition`` steps by the plan that the law made.
+        planner: qp-lookahead's :class:`~redundancy.control.planner.GoalPlanner`, which
+            both :meth:`prepare` and the law plan with; None for the other laws.
         maker: what makes the compiled law (:data:`LawMaker`: the composition -> a
             :class:`~redundancy.control.base.Controller`), for a law of one's own; None
             (the default) makes the project's law for the fields (see :meth:`law`).
@@ -190,6 +209,7 @@ class Composition:
     clearance_mode: str = "capsules"
     plan: LookaheadPlan | None = field(default=None, compare=False)
     maker: LawMaker | None = field(default=None, compare=False)
+    planner: GoalPlanner | None = field(default=None, compare=False)
 
     # -- the compiled fast path ---------------------------------------------
     def law(self) -> Controller:
@@ -237,7 +257,7 @@ class Composition:
         elif isinstance(g, MMCParameters):
             ctrl = MMC(robot, g)
         elif isinstance(g, LookaheadParameters):
-            ctrl = LookaheadQP(robot, g)
+            ctrl = LookaheadQP(robot, g, planner=self.planner)
         elif isinstance(g, TasksParameters):
             ctrl = TasksManipulability(robot, g)
         else:
@@ -252,21 +272,24 @@ class Composition:
         """True for a composition with a plan (``qp-lookahead``): call :meth:`prepare`."""
         return self.plan is not None
 
-    def prepare(self, q0: npt.ArrayLike, goal: npt.ArrayLike, settings: ReachSettings) -> None:
+    def prepare(
+        self,
+        q0: npt.ArrayLike,
+        goal: npt.ArrayLike,
+        settings: ReachSettings,
+        *,
+        qdot_prev: npt.ArrayLike | None = None,
+    ) -> None:
         """Plan a reach from q0 (n,) to the goal pose (4, 4) as the law's ``prepare`` does
-        (a composition without a plan has nothing to prepare): qp-lookahead's compiled
-        planner looks ahead with the reactive QP over the whole reach and, if that would
-        not arrive, plans a goal posture q_g."""
+        (a composition without a plan has nothing to prepare): the
+        :class:`~redundancy.control.planner.GoalPlanner` looks ahead with the reactive QP
+        over the whole reach (under the settings' acceleration limits, from ``qdot_prev``,
+        default rest) and, if that would not arrive, plans a goal posture q_g; the plan is
+        kept in :attr:`plan`."""
         if self.plan is None or not isinstance(self.qp, LookaheadParameters):
             return
-        from .lookahead import LookaheadQP
-
-        planner = LookaheadQP(self.robot, self.qp)  # the law's own planner, from rest
-        Tg = np.array(goal, dtype=float)
-        planner.prepare(self.robot.check_q(q0, batch=False), Tg, settings)
-        self.plan.goal = Tg
-        self.plan.kind = planner.planned
-        self.plan.q_goal = planner.goal_posture_planned
+        planner = self.planner if self.planner is not None else GoalPlanner(self.robot, self.qp)
+        self.plan.value = planner.plan(q0, goal, settings, qdot_prev=qdot_prev)
 
     # -- the step -------------------------------------------------------------
     def _h1(self) -> float | None:
@@ -363,12 +386,13 @@ class Composition:
             return [mmc], [JointPositionLimit(robot, influence=m.influence, stop=m.stop, gain=1.0)]
         extra: list[Task] = []
         if isinstance(self.qp, LookaheadParameters):
-            plan, lp = self.plan, self.qp
-            planned = (plan is not None and plan.kind == POSTURE and plan.q_goal is not None
-                       and plan.goal is not None and np.array_equal(T, plan.goal))  # fmt: skip
-            p = lp.posture if planned else lp.reactive
-            if planned and plan is not None and plan.q_goal is not None:
-                extra.append(PostureTask(robot, plan.q_goal, gain=dt, weight=lp.posture_gain))
+            lp = self.qp
+            gp = None if self.plan is None else self.plan.value
+            if gp is not None and gp.kind == POSTURE and gp.q_goal is not None and gp.is_for(T):
+                p = lp.posture
+                extra.append(PostureTask(robot, gp.q_goal, gain=dt, weight=lp.posture_gain))
+            else:
+                p = lp.reactive
         elif isinstance(self.qp, QPParameters):
             p = self.qp
         else:
@@ -535,7 +559,8 @@ def lookahead_composition(robot: Robot, params: LookaheadParameters | None = Non
             f"posture plan weight {g.task_weight:g}/sum|e|, k_w {g.gradient_gain:g} + "
             f"PostureTask(q_g, k_p {p.posture_gain:g}); + DampingTask({r.damping:g}) | "
             f"JointPositionLimit({r.influence:g} rad) + VelocityLimit")  # fmt: skip
-    return Composition(robot, "weighted", None, 1.0, None, p, desc, plan=LookaheadPlan())
+    return Composition(robot, "weighted", None, 1.0, None, p, desc, plan=LookaheadPlan(),
+                       planner=GoalPlanner(robot, p))  # fmt: skip
 
 
 def tasks_composition(
