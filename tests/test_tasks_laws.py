@@ -358,6 +358,39 @@ def test_qp_with_obstacles_is_its_composition() -> None:
     assert active  # the rows were there
 
 
+def test_clearance_rows_read_the_steps_state() -> None:
+    """ClearanceRows reads the step's KinematicState (its joint poses; a state computed
+    for no frame at all will do): the rows are the QP law's obstacle_rows from forward
+    kinematics and the full Jacobian (to 1e-12); a state of another robot is refused."""
+    from redundancy.control.compositions import ClearanceRows
+    from redundancy.control.qp import QPParameters, obstacle_rows
+
+    robot = rd.get_model("panda")
+    q0 = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    p = rd.tool_pose(robot, q0)[:3, 3]
+    obstacles = [Obstacle("ball", Sphere(p + np.array([0.0, 0.0, -0.15]), 0.05))]
+    params = QPParameters()
+    limit = ClearanceRows(robot, obstacles, params, "capsules")
+    rng = np.random.default_rng(3)
+    seen = 0
+    for _ in range(4):
+        q = q0 + rng.uniform(-0.05, 0.05, robot.n)
+        G0, h0 = obstacle_rows(robot, rd.forward_kinematics(robot, q),
+                               rd.jacobian(robot, q, full=True), obstacles, params)  # fmt: skip
+        for frames in ((), ("tool",)):
+            G, h = limit.constraint(KinematicState(robot, q, frames), DT)
+            if G0 is None or h0 is None:
+                assert G.shape == (0, robot.n) and h.shape == (0,)
+                continue
+            assert G.shape == G0.shape and np.abs(G - G0).max() <= 1e-12 * np.abs(G0).max()
+            np.testing.assert_allclose(h, h0, rtol=1e-12, atol=1e-15)
+            seen += 1
+    assert seen  # pairs within the influence distance were there
+    other = rd.get_model("yoshikawa-fig3")
+    with pytest.raises(InputError, match=r"another robot \('yoshikawa-fig3'\)"):
+        limit.constraint(KinematicState(other, np.zeros(other.n)), DT)
+
+
 def _lookahead_reaches() -> tuple[rd.Robot, dict[str, tuple[np.ndarray, np.ndarray]]]:
     """The benchmark's Panda and, from its seed-0 trials, the first reach whose plan is
     the reactive law and the first whose plan is a goal posture."""

@@ -64,7 +64,7 @@ from .base import Controller, Damping, RateLimit, gains6, positive_number
 from .criteria import Criterion, Manipulability
 from .mmc import ZERO_ERROR, MMCParameters
 from .planner import POSTURE, REACTIVE, GoalPlan, GoalPlanner, LookaheadParameters
-from .qp import QPParameters, obstacle_rows
+from .qp import QPParameters, clearance_damper_rows
 from .tasks_law import TasksParameters
 
 if TYPE_CHECKING:
@@ -131,6 +131,12 @@ class ClearanceRows(Limit):
     link-obstacle pair with clearance d < d_i, ``-n^T J_p q_dot <= xi_o (d - d_s) / (d_i - d_s)``
     (n the unit normal from the obstacle, J_p (3, n) the witness point's Jacobian).
 
+    The rows are read from the step's shared
+    :class:`~redundancy.tasks.KinematicState` (its joint poses give the geometry frames
+    and the witness points' Jacobians, :func:`~redundancy.tasks.collision.geometry_frames`
+    and :func:`~redundancy.tasks.collision.point_jacobian`): no kinematics is computed
+    again, and the state needs no frame of its own.
+
     Args:
         robot: a serial chain with link geometry.
         obstacles: the obstacles (world frame).
@@ -150,9 +156,23 @@ class ClearanceRows(Limit):
         self.mode = check_mode(mode)
 
     def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        frames = forward_kinematics(self.robot, state.q)
-        J = tool_jacobian(self.robot, state.q, full=True)
-        G, h = obstacle_rows(self.robot, frames, J, self.obstacles, self.params, self.mode)
+        """G (k, n), h (k,) of the pairs within d_i at the state (k = 0 where none is).
+
+        Raises:
+            InputError: the state was computed for another robot than the limit's.
+        """
+        from ..geometry.clearance import clearances
+        from ..tasks.collision import geometry_frames, point_jacobian
+
+        if state.robot is not self.robot:
+            raise InputError(
+                f"ClearanceRows is for robot {self.robot.name!r}, but the state was computed "
+                f"for another robot ({state.robot.name!r}); compute the step's "
+                "KinematicState with the limit's robot"
+            )
+        found = clearances(self.robot, geometry_frames(state), self.obstacles, self.mode)
+        G, h = clearance_damper_rows(found, self.params,
+                                     lambda cl: point_jacobian(state, cl.frame, cl.point_link))  # fmt: skip
         if G is None or h is None:
             return np.zeros((0, state.n)), np.zeros(0)
         return G, h

@@ -35,8 +35,9 @@ obstacles, the QP has bounds only, and a compiled active-set solver
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -52,7 +53,18 @@ from .criteria import Criterion, Manipulability, point_jacobian
 from .kinematic_step import KinematicStep
 from .plan import BOX_QP, CompiledPlan, plan_step
 
-__all__ = ["TASK_MODES", "QPLaw", "QPParameters", "QPProblem", "obstacle_rows", "solve_box_qp"]
+if TYPE_CHECKING:
+    from ..geometry.clearance import Clearance as ClearancePair
+
+__all__ = [
+    "TASK_MODES",
+    "QPLaw",
+    "QPParameters",
+    "QPProblem",
+    "clearance_damper_rows",
+    "obstacle_rows",
+    "solve_box_qp",
+]
 
 TASK_MODES = ("weighted", "equality")
 
@@ -195,12 +207,30 @@ def obstacle_rows(
     """
     from ..geometry.clearance import clearances
 
+    found = clearances(robot, frames, obstacles, mode)
+    return clearance_damper_rows(
+        found, params, lambda cl: point_jacobian(robot, frames, J, cl.frame, cl.point_link)
+    )
+
+
+def clearance_damper_rows(
+    found: Iterable[ClearancePair],
+    params: QPParameters,
+    point_jacobian_of: Callable[[ClearancePair], np.ndarray],
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The rows of :func:`obstacle_rows` for the link-obstacle pairs ``found``, each
+    pair's witness-point Jacobian (3, n) given by ``point_jacobian_of(pair)``: for each
+    pair with d < d_i, ``-n^T J_p q_dot <= xi_o (d - d_s) / (d_i - d_s)``.
+
+    Returns:
+        G (k, n) and h (k,), or (None, None) where no pair is within d_i.
+    """
     pr = params
     rows, rhs = [], []
-    for cl in clearances(robot, frames, obstacles, mode):
+    for cl in found:
         if cl.distance >= pr.obstacle_influence:
             continue
-        Jp = point_jacobian(robot, frames, J, cl.frame, cl.point_link)
+        Jp = point_jacobian_of(cl)
         rows.append(-(cl.normal @ Jp))
         rhs.append(pr.obstacle_gain * (cl.distance - pr.obstacle_stop)
                    / (pr.obstacle_influence - pr.obstacle_stop))  # fmt: skip
