@@ -583,3 +583,33 @@ def test_a_composition_with_a_maker_that_is_not_a_law_is_refused() -> None:
         from redundancy.control.registry import LawSpec, register
 
         register(LawSpec("Mine", "bad name", lambda r, o: comp))
+
+
+def test_a_composition_is_hashable_and_compared_by_identity() -> None:
+    """A composition with one feedback gain per task component (an array) hashes and
+    compares as itself (eq=False: == is identity, never an ambiguous array truth value);
+    it keeps the gains as a tuple copy, and the law made from it steps bit for bit as the
+    law built from the array."""
+    robot = rd.get_model("panda")
+    h1 = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    comp = rd.control.compose("manipulability", robot, feedback=h1)
+    other = rd.control.compose("manipulability", robot, feedback=h1)
+    assert isinstance(hash(comp), int) and hash(comp) == hash(comp)
+    assert comp == comp and comp != other and len({comp, other, comp}) == 2
+    assert {comp: 1}[comp] == 1
+    assert comp.feedback == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    h1[0] = 100.0  # the caller's array changes: the composition does not
+    assert comp.feedback == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    one = rd.control.compose("manipulability", robot, feedback=np.float64(3.0))
+    assert one.feedback == 3.0 and isinstance(one.feedback, float)
+    law = comp.law()
+    direct = rd.GradientProjection(robot, Manipulability(), 1.0,
+                                   feedback=np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]))  # fmt: skip
+    rng = np.random.default_rng(12)
+    for q in _postures(robot, seed=13, count=3):
+        T, v = _reference(robot, q, rng, offset=True)
+        a = law.step(q, T, v).copy()
+        b = direct.step(q, T, v).copy()
+        assert np.array_equal(a.view(np.uint64), b.view(np.uint64))
+    with pytest.raises(InputError, match="must be numbers"):
+        rd.control.Composition(robot, "nullspace", feedback="fast")  # type: ignore[arg-type]

@@ -178,7 +178,7 @@ class ClearanceRows(Limit):
         return G, h
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Composition:
     """A law as tasks and limits (see the module's docstring), and the definition its
     compiled fast path (:meth:`law`) is made from.
@@ -191,10 +191,11 @@ class Composition:
             the one whose gradient the QP laws climb (``"weighted"`` with
             :class:`~redundancy.control.qp.QPParameters`; None there is w).
         k1: the null-space gain of (4.8).
-        feedback: H1 of (6.4) [1/s] as given (None: no feedback; the frame task then holds
-            the tool's own pose, so that only r_dot* counts, as in the law). The law takes
-            one value or one per task component; the tasks take one value (the frame
-            task's gain H1 dt).
+        feedback: H1 of (6.4) [1/s] (None: no feedback; the frame task then holds the
+            tool's own pose, so that only r_dot* counts, as in the law), kept as a float or,
+            for one value per task component, a tuple of floats (a copy: changing the array
+            given changes nothing here). The law takes one value or one per task
+            component; the tasks take one value (the frame task's gain H1 dt).
         qp: the gains of the weighted QP (``method="weighted"``): the QP laws'
             (:class:`~redundancy.control.qp.QPParameters`), MMC's
             (:class:`~redundancy.control.mmc.MMCParameters`), qp-lookahead's
@@ -230,6 +231,22 @@ class Composition:
     plan: LookaheadPlan | None = field(default=None, compare=False)
     maker: LawMaker | None = field(default=None, compare=False)
     planner: GoalPlanner | None = field(default=None, compare=False)
+
+    # a composition is a value held by identity (eq=False): == is ``is``, and hash() is the
+    # object's, whatever its fields hold (a criterion with arrays, obstacles, a plan)
+
+    def __post_init__(self) -> None:
+        fb = self.feedback
+        if fb is None or isinstance(fb, float):
+            return
+        try:
+            a = np.array(fb, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"feedback gains H1 must be numbers, got {fb!r}") from None
+        kept: float | tuple[float, ...] = (
+            float(a) if a.ndim == 0 else tuple(float(x) for x in a.reshape(-1))
+        )
+        object.__setattr__(self, "feedback", kept)
 
     # -- the compiled fast path ---------------------------------------------
     def law(self) -> Controller:
