@@ -474,6 +474,11 @@ def test_a_goal_plan_is_an_immutable_value() -> None:
         GoalPlan(goal, "sideways")
     with pytest.raises(InputError, match="posture plan has a goal posture"):
         GoalPlan(goal, "posture")
+    from redundancy.control.compositions import LookaheadPlan
+
+    held = LookaheadPlan(goal=goal, kind="posture", q_goal=plan.q_goal)  # the earlier keywords
+    assert isinstance(held.value, GoalPlan) and held.kind == "posture" and held.value.is_for(goal)
+    assert LookaheadPlan().kind == "reactive" and LookaheadPlan().q_goal is None
     with pytest.raises(InputError, match="change_bound"):
         planner.plan(q0, goal, rd.control.ReachSettings(), change_bound=np.zeros(robot.n))
     # the same plan again: deterministic, and the same as the law's

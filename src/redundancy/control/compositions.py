@@ -34,8 +34,9 @@ step a composition sets the tool's frame task from the reference and solves
 - for ``qp-lookahead``, a composition with a plan: :meth:`Composition.prepare` (or the
   ``prepare`` of the law made from it) plans with the composition's
   :class:`~redundancy.control.planner.GoalPlanner` (the look-ahead with the reactive QP,
-  then the goal posture q_g; no law is built), and the step is the QP composition with the reactive gains, or with the posture
-  gains plus a PostureTask(q_g, gain dt, weight k_p), the term 1/2 k_p |q_dot - (q_g - q)|^2;
+  then the goal posture q_g; no law is built), and the step is the QP composition with
+  the reactive gains, or with the posture gains plus a PostureTask(q_g, gain dt, weight
+  k_p), the term 1/2 k_p |q_dot - (q_g - q)|^2;
 - for ``tasks-manipulability``, its own tasks: a FrameTask on the servo's target, a
   ManipulabilityTask, the solver's damping, JointPositionLimit and VelocityLimit.
 
@@ -105,9 +106,22 @@ class LookaheadPlan:
     Attributes:
         value: the plan (an immutable :class:`~redundancy.control.planner.GoalPlan`), or
             None before any (the step is then reactive).
+
+    ``LookaheadPlan(goal=T, kind=..., q_goal=...)`` (the keywords of the earlier form)
+    holds ``GoalPlan(T, kind, q_goal)``.
     """
 
-    def __init__(self, value: GoalPlan | None = None) -> None:
+    def __init__(
+        self,
+        value: GoalPlan | None = None,
+        *,
+        goal: npt.ArrayLike | None = None,
+        kind: str = REACTIVE,
+        q_goal: npt.ArrayLike | None = None,
+    ) -> None:
+        if value is None and goal is not None:
+            value = GoalPlan(np.asarray(goal, dtype=float), kind,
+                             None if q_goal is None else np.asarray(q_goal, dtype=float))  # fmt: skip
         self.value = value
 
     @property
