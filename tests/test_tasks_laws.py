@@ -358,6 +358,39 @@ def test_qp_with_obstacles_is_its_composition() -> None:
     assert active  # the rows were there
 
 
+def test_clearance_rows_read_the_steps_state() -> None:
+    """ClearanceRows reads the step's KinematicState (its joint poses; a state computed
+    for no frame at all will do): the rows are the QP law's obstacle_rows from forward
+    kinematics and the full Jacobian (to 1e-12); a state of another robot is refused."""
+    from redundancy.control.compositions import ClearanceRows
+    from redundancy.control.qp import QPParameters, obstacle_rows
+
+    robot = rd.get_model("panda")
+    q0 = np.array([0.2, -0.5, 0.3, -2.0, 0.1, 1.6, 0.4])
+    p = rd.tool_pose(robot, q0)[:3, 3]
+    obstacles = [Obstacle("ball", Sphere(p + np.array([0.0, 0.0, -0.15]), 0.05))]
+    params = QPParameters()
+    limit = ClearanceRows(robot, obstacles, params, "capsules")
+    rng = np.random.default_rng(3)
+    seen = 0
+    for _ in range(4):
+        q = q0 + rng.uniform(-0.05, 0.05, robot.n)
+        G0, h0 = obstacle_rows(robot, rd.forward_kinematics(robot, q),
+                               rd.jacobian(robot, q, full=True), obstacles, params)  # fmt: skip
+        for frames in ((), ("tool",)):
+            G, h = limit.constraint(KinematicState(robot, q, frames), DT)
+            if G0 is None or h0 is None:
+                assert G.shape == (0, robot.n) and h.shape == (0,)
+                continue
+            assert G.shape == G0.shape and np.abs(G - G0).max() <= 1e-12 * np.abs(G0).max()
+            np.testing.assert_allclose(h, h0, rtol=1e-12, atol=1e-15)
+            seen += 1
+    assert seen  # pairs within the influence distance were there
+    other = rd.get_model("yoshikawa-fig3")
+    with pytest.raises(InputError, match=r"another robot \('yoshikawa-fig3'\)"):
+        limit.constraint(KinematicState(other, np.zeros(other.n)), DT)
+
+
 def _lookahead_reaches() -> tuple[rd.Robot, dict[str, tuple[np.ndarray, np.ndarray]]]:
     """The benchmark's Panda and, from its seed-0 trials, the first reach whose plan is
     the reactive law and the first whose plan is a goal posture."""
@@ -376,29 +409,212 @@ def _lookahead_reaches() -> tuple[rd.Robot, dict[str, tuple[np.ndarray, np.ndarr
 
 
 def test_qp_lookahead_is_a_composition_with_a_plan() -> None:
-    """qp-lookahead's composition plans as the law does (prepare runs the law's own
-    planner) and then steps as the law to 1e-8, on a reach whose plan is the reactive law
-    and on one whose plan is a goal posture (the PostureTask then in the QP)."""
+    """qp-lookahead's composition plans as the law does (both with one GoalPlanner, which
+    holds no law) and then steps as the law to 1e-8, on a reach whose plan is the reactive
+    law and on one whose plan is a goal posture (the PostureTask then in the QP): the
+    composition prepared on its own, and the law's own .composition after law.prepare
+    alone (it follows the plan the law made)."""
+    from redundancy.control.planner import GoalPlan, GoalPlanner
+
     robot, found = _lookahead_reaches()
     assert set(found) == {"reactive", "posture"}
     rng = np.random.default_rng(11)
     for kind, (q0, goal) in found.items():
         law = rd.make_controller("qp-lookahead", robot)
+        held = law.composition
+        assert held is not None and held.plans_ahead and held.plan is not None
+        assert isinstance(held.planner, GoalPlanner) and law.planner is held.planner  # type: ignore[attr-defined]
+        assert not any(isinstance(v, rd.control.Controller) for v in vars(held.planner).values())
+        assert held.plan.value is None and held.plan.kind == "reactive"  # no plan yet
         comp = rd.control.compose("qp-lookahead", robot)
         assert comp.plans_ahead
         settings = rd.control.ReachSettings()
         law.prepare(q0, goal, settings)
+        made = law.goal_plan  # type: ignore[attr-defined]
+        assert isinstance(made, GoalPlan) and made.kind == kind == law.planned  # type: ignore[attr-defined]
+        assert held.plan.value is made  # the law's composition follows the law's plan
         comp.prepare(q0, goal, settings)
-        assert comp.plan is not None and comp.plan.kind == kind == law.planned  # type: ignore[attr-defined]
+        assert comp.plan is not None and comp.plan.kind == kind
         if kind == "posture":
-            assert comp.plan.q_goal is not None
+            assert comp.plan.q_goal is not None and made.q_goal is not None
             np.testing.assert_array_equal(comp.plan.q_goal, law.goal_posture_planned)  # type: ignore[attr-defined]
-        levels, _ = comp.tasks(q0, goal, np.zeros(6), DT)
-        assert any(isinstance(t, PostureTask) for t in levels[0]) == (kind == "posture")
+            np.testing.assert_array_equal(made.q_goal, comp.plan.q_goal)
+        else:
+            assert made.q_goal is None and comp.plan.q_goal is None
+        for c in (comp, held):
+            levels, _ = c.tasks(q0, goal, np.zeros(6), DT)
+            assert any(isinstance(t, PostureTask) for t in levels[0]) == (kind == "posture")
         for _ in range(4):
             q = np.clip(q0 + rng.uniform(-0.1, 0.1, robot.n), robot.lower + 0.02,
                         robot.upper - 0.02)  # fmt: skip
             v = rng.uniform(-0.1, 0.1, 6)
             ref = law.velocity(q, rd.Reference(goal, v))
-            ours = comp.step(q, goal, v, dt=DT)
-            assert np.abs(ours - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max()), kind
+            for c in (comp, held):
+                ours = c.step(q, goal, v, dt=DT)
+                assert np.abs(ours - ref).max() <= 1e-8 * max(1.0, np.abs(ref).max()), kind
+
+
+def test_a_goal_plan_is_an_immutable_value() -> None:
+    """GoalPlan keeps read-only copies; its kind and q_goal must agree; the planner's plan
+    does not touch the law's kinematic state or its q_dot_prev, and refuses bad input."""
+    from redundancy.control.planner import GoalPlan, GoalPlanner
+
+    robot, found = _lookahead_reaches()
+    q0, goal = found["posture"]
+    planner = GoalPlanner(robot)
+    plan = planner.plan(q0, goal, rd.control.ReachSettings())
+    assert plan.kind == "posture" and plan.q_goal is not None and plan.is_for(goal)
+    for a in (plan.goal, plan.q_goal):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError):
+            a[0] = 1.0
+    with pytest.raises(AttributeError):
+        plan.kind = "reactive"  # type: ignore[misc]
+    with pytest.raises(InputError, match="kind is one of"):
+        GoalPlan(goal, "sideways")
+    with pytest.raises(InputError, match="posture plan has a goal posture"):
+        GoalPlan(goal, "posture")
+    from redundancy.control.compositions import LookaheadPlan
+
+    held = LookaheadPlan(goal=goal, kind="posture", q_goal=plan.q_goal)  # the earlier keywords
+    assert isinstance(held.value, GoalPlan) and held.kind == "posture" and held.value.is_for(goal)
+    assert LookaheadPlan().kind == "reactive" and LookaheadPlan().q_goal is None
+    with pytest.raises(InputError, match="change_bound"):
+        planner.plan(q0, goal, rd.control.ReachSettings(), change_bound=np.zeros(robot.n))
+    # the same plan again: deterministic, and the same as the law's
+    again = planner.plan(q0, goal, rd.control.ReachSettings())
+    np.testing.assert_array_equal(again.q_goal, plan.q_goal)  # type: ignore[arg-type]
+    law = rd.make_controller("qp-lookahead", robot)
+    law.limit_acceleration(5.0, 0.05, qdot_prev=np.full(robot.n, 0.1))
+    law.prepare(q0, goal, rd.control.ReachSettings())
+    np.testing.assert_array_equal(law.qdot_prev, np.full(robot.n, 0.1))  # untouched
+    bounded = planner.plan(q0, goal, rd.control.ReachSettings(), qdot_prev=np.full(robot.n, 0.1),
+                           change_bound=np.full(robot.n, 5.0 * 0.05))  # fmt: skip
+    assert law.goal_plan.kind == bounded.kind  # type: ignore[attr-defined]
+
+
+class _NumpyNullSpaceLaw(rd.control.Controller):
+    """A user's own law, as a user would write it: (4.8) in numpy,
+    q_dot = J+ r_dot* + k1 (I - J+ J) xi, read from a composition without feedback
+    (its ``maker``: the class takes the composition)."""
+
+    name = "numpy-null-space"
+
+    def __init__(self, comp: rd.control.Composition) -> None:
+        if comp.criterion is None or comp.feedback is not None:
+            raise InputError("this law is (4.8) without feedback")
+        self.robot = comp.robot
+        self.criterion = comp.criterion
+        self.k1 = comp.k1
+        self._info = rd.control.ControlInfo(0.0, 0.0, self.k1, 0.0)
+
+    def step(
+        self, q: np.ndarray, pose: np.ndarray, velocity: np.ndarray, t: float = 0.0
+    ) -> np.ndarray:
+        J = rd.jacobian(self.robot, q)
+        Jp = np.linalg.pinv(J)
+        xi = np.asarray(self.criterion.gradient(self.robot, q), dtype=float)
+        null = self.k1 * (xi - Jp @ (J @ xi))
+        w = float(rd.manipulability(self.robot, q))
+        self._info = rd.control.ControlInfo(w, float(self.criterion.value(self.robot, q)), self.k1,
+                                    float(np.linalg.norm(null)))  # fmt: skip
+        return np.asarray(Jp @ velocity[list(self.robot.task.rows)] + null)
+
+    @property
+    def info(self) -> rd.control.ControlInfo:
+        return self._info
+
+
+def test_a_users_law_is_registered_with_its_own_maker() -> None:
+    """A law of one's own: a Controller class (numpy (4.8)) and a composition of the
+    project's tasks (the frame task over the joint-limit criterion), registered with
+    ``LawSpec(..., maker=...)`` without editing the project; make_controller makes the
+    user's class from the composition, compose(...).law() makes the same, an alias
+    presets it, and it steps as its composition (1e-9). Then it leaves the registry."""
+    from redundancy.control.registry import LawSpec, alias, law_names, register, unregister
+
+    name, other = "test-user-numpy-joint-limits", "test-user-numpy-joint-limits-k4"
+
+    def compose_it(robot: rd.Robot, o: rd.control.LawOptions) -> rd.control.Composition:
+        return rd.control.compositions.null_space_composition(
+            robot, JointLimits(), 2.0 if o.k1 is None else o.k1
+        )
+
+    register(LawSpec(name=name, description="(4.8) with the joint-limit criterion, in numpy",
+                     compose=compose_it, options=frozenset({"k1"}),
+                     maker=_NumpyNullSpaceLaw))  # fmt: skip
+    try:
+        alias(other, name, "the same with k1 = 4", k1=4.0)
+        robot = rd.get_model("panda")
+        law = rd.make_controller(name, robot, k1=3.0)
+        assert isinstance(law, _NumpyNullSpaceLaw) and law.name == name
+        comp = law.composition
+        assert comp is not None and comp.maker is _NumpyNullSpaceLaw and comp.k1 == 3.0
+        assert type(rd.control.compose(name, robot).law()) is _NumpyNullSpaceLaw
+        preset = rd.make_controller(other, robot)
+        assert isinstance(preset, _NumpyNullSpaceLaw) and preset.k1 == 4.0
+        with pytest.raises(InputError, match="does not take"):
+            rd.make_controller(name, robot, feedback=3.0)  # an option the law does not read
+        rng = np.random.default_rng(8)
+        for q in _postures(robot, seed=9, count=4):
+            T, v = _reference(robot, q, rng, offset=False)
+            ref = law.velocity(q, rd.Reference(T, v))
+            ours = comp.step(q, T, v, dt=DT)
+            assert np.abs(ours - ref).max() <= 1e-9 * max(1.0, np.abs(ref).max())
+            assert law.info.null_speed > 0  # the criterion term is there
+        with pytest.raises(InputError, match="unregister them first"):
+            unregister(name)  # the alias presets it
+    finally:
+        for k in (other, name):
+            if k in rd.control.LAWS:
+                unregister(k)
+    assert name not in law_names() and other not in rd.control.LAWS
+    with pytest.raises(InputError, match="no law named"):
+        unregister(name)
+
+
+def test_a_composition_with_a_maker_that_is_not_a_law_is_refused() -> None:
+    """with_maker gives a composition whose law() calls the maker; a maker that returns no
+    Controller is refused by name; with_maker(None) is the project's law again."""
+    robot = rd.get_model("panda")
+    comp = rd.control.compose("joint-limits", robot)
+    mine = comp.with_maker(_NumpyNullSpaceLaw)
+    assert type(mine.law()) is _NumpyNullSpaceLaw and mine.law().composition is mine
+    assert comp.maker is None and type(comp.law()) is rd.GradientProjection
+    with pytest.raises(InputError, match="not a Controller"):
+        comp.with_maker(lambda c: "a law").law()  # type: ignore[arg-type,return-value]
+    assert type(mine.with_maker(None).law()) is rd.GradientProjection
+    with pytest.raises(InputError, match="lower case"):
+        from redundancy.control.registry import LawSpec, register
+
+        register(LawSpec("Mine", "bad name", lambda r, o: comp))
+
+
+def test_a_composition_is_hashable_and_compared_by_identity() -> None:
+    """A composition with one feedback gain per task component (an array) hashes and
+    compares as itself (eq=False: == is identity, never an ambiguous array truth value);
+    it keeps the gains as a tuple copy, and the law made from it steps bit for bit as the
+    law built from the array."""
+    robot = rd.get_model("panda")
+    h1 = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    comp = rd.control.compose("manipulability", robot, feedback=h1)
+    other = rd.control.compose("manipulability", robot, feedback=h1)
+    assert isinstance(hash(comp), int) and hash(comp) == hash(comp)
+    assert comp == comp and comp != other and len({comp, other, comp}) == 2
+    assert {comp: 1}[comp] == 1
+    assert comp.feedback == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    h1[0] = 100.0  # the caller's array changes: the composition does not
+    assert comp.feedback == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    one = rd.control.compose("manipulability", robot, feedback=np.float64(3.0))
+    assert one.feedback == 3.0 and isinstance(one.feedback, float)
+    law = comp.law()
+    direct = rd.GradientProjection(robot, Manipulability(), 1.0,
+                                   feedback=np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]))  # fmt: skip
+    rng = np.random.default_rng(12)
+    for q in _postures(robot, seed=13, count=3):
+        T, v = _reference(robot, q, rng, offset=True)
+        a = law.step(q, T, v).copy()
+        b = direct.step(q, T, v).copy()
+        assert np.array_equal(a.view(np.uint64), b.view(np.uint64))
+    with pytest.raises(InputError, match="must be numbers"):
+        rd.control.Composition(robot, "nullspace", feedback="fast")  # type: ignore[arg-type]

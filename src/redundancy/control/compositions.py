@@ -31,10 +31,12 @@ step a composition sets the tool's frame task from the reference and solves
   nu with the weight 1 / sum|e| (their slack delta = nu - J q_dot, whose cost
   1/2 |delta|^2 / e is this task's), a ManipulabilityTask (weight 1), a DampingTask
   (0.01) and their joint dampers (0.9 rad, 0.05 rad, gain 1 rad/s);
-- for ``qp-lookahead``, a composition with a plan: :meth:`Composition.prepare` runs the
-  law's own compiled planner (the look-ahead with the reactive QP, then the goal posture
-  q_g), and the step is the QP composition with the reactive gains, or with the posture
-  gains plus a PostureTask(q_g, gain dt, weight k_p), the term 1/2 k_p |q_dot - (q_g - q)|^2;
+- for ``qp-lookahead``, a composition with a plan: :meth:`Composition.prepare` (or the
+  ``prepare`` of the law made from it) plans with the composition's
+  :class:`~redundancy.control.planner.GoalPlanner` (the look-ahead with the reactive QP,
+  then the goal posture q_g; no law is built), and the step is the QP composition with
+  the reactive gains, or with the posture gains plus a PostureTask(q_g, gain dt, weight
+  k_p), the term 1/2 k_p |q_dot - (q_g - q)|^2;
 - for ``tasks-manipulability``, its own tasks: a FrameTask on the servo's target, a
   ManipulabilityTask, the solver's damping, JointPositionLimit and VelocityLimit.
 
@@ -47,8 +49,8 @@ reader can take apart and extend.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -61,9 +63,9 @@ from ..robot import Robot
 from ..tasks.base import Limit
 from .base import Controller, Damping, RateLimit, gains6, positive_number
 from .criteria import Criterion, Manipulability
-from .lookahead import POSTURE, REACTIVE, LookaheadParameters
 from .mmc import ZERO_ERROR, MMCParameters
-from .qp import QPParameters, obstacle_rows
+from .planner import POSTURE, REACTIVE, GoalPlan, GoalPlanner, LookaheadParameters
+from .qp import QPParameters, clearance_damper_rows
 from .tasks_law import TasksParameters
 
 if TYPE_CHECKING:
@@ -73,6 +75,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ClearanceRows",
     "Composition",
+    "LawMaker",
     "LookaheadPlan",
     "lookahead_composition",
     "mmc_composition",
@@ -87,26 +90,66 @@ METHODS = ("nullspace", "weighted")
 #: the weighted compositions' gains: the QP laws', MMC's, qp-lookahead's, tasks-manipulability's
 Gains = QPParameters | MMCParameters | LookaheadParameters | TasksParameters
 
+LawMaker = Callable[["Composition"], Controller]
+"""composition -> its compiled law: what :meth:`Composition.law` calls when the composition
+carries one (:attr:`Composition.maker`), e.g. a user's own Controller class whose
+``__init__`` takes the composition."""
 
-@dataclass
+
 class LookaheadPlan:
-    """What :meth:`Composition.prepare` planned for ``qp-lookahead`` (mutable: one per reach).
+    """Where a ``qp-lookahead`` composition keeps its plan (one per composition).
+
+    :meth:`Composition.prepare` sets :attr:`value`, and so does the ``prepare`` of the law
+    made from the composition (the plan that law made); both plan with the same
+    :class:`~redundancy.control.planner.GoalPlanner`.
 
     Attributes:
-        goal: the goal pose (4, 4) planned for (None: no plan yet; the step is reactive).
-        kind: ``"reactive"`` or ``"posture"``.
-        q_goal: the goal posture q_g (n,) of a ``"posture"`` plan, else None.
+        value: the plan (an immutable :class:`~redundancy.control.planner.GoalPlan`), or
+            None before any (the step is then reactive).
+
+    ``LookaheadPlan(goal=T, kind=..., q_goal=...)`` (the keywords of the earlier form)
+    holds ``GoalPlan(T, kind, q_goal)``.
     """
 
-    goal: np.ndarray | None = None
-    kind: str = REACTIVE
-    q_goal: np.ndarray | None = None
+    def __init__(
+        self,
+        value: GoalPlan | None = None,
+        *,
+        goal: npt.ArrayLike | None = None,
+        kind: str = REACTIVE,
+        q_goal: npt.ArrayLike | None = None,
+    ) -> None:
+        if value is None and goal is not None:
+            value = GoalPlan(np.asarray(goal, dtype=float), kind,
+                             None if q_goal is None else np.asarray(q_goal, dtype=float))  # fmt: skip
+        self.value = value
+
+    @property
+    def goal(self) -> np.ndarray | None:
+        """The goal pose (4, 4) planned for (read-only), or None: no plan yet."""
+        return None if self.value is None else self.value.goal
+
+    @property
+    def kind(self) -> str:
+        """``"reactive"`` or ``"posture"`` (reactive before any plan)."""
+        return REACTIVE if self.value is None else self.value.kind
+
+    @property
+    def q_goal(self) -> np.ndarray | None:
+        """The goal posture q_g (n,) of a ``"posture"`` plan (read-only), else None."""
+        return None if self.value is None else self.value.q_goal
 
 
 class ClearanceRows(Limit):
     """The QP law's obstacle rows (:class:`~redundancy.control.qp.QPLaw`): for each
     link-obstacle pair with clearance d < d_i, ``-n^T J_p q_dot <= xi_o (d - d_s) / (d_i - d_s)``
     (n the unit normal from the obstacle, J_p (3, n) the witness point's Jacobian).
+
+    The rows are read from the step's shared
+    :class:`~redundancy.tasks.KinematicState` (its joint poses give the geometry frames
+    and the witness points' Jacobians, :func:`~redundancy.tasks.collision.geometry_frames`
+    and :func:`~redundancy.tasks.collision.point_jacobian`): no kinematics is computed
+    again, and the state needs no frame of its own.
 
     Args:
         robot: a serial chain with link geometry.
@@ -127,15 +170,29 @@ class ClearanceRows(Limit):
         self.mode = check_mode(mode)
 
     def constraint(self, state: KinematicState, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        frames = forward_kinematics(self.robot, state.q)
-        J = tool_jacobian(self.robot, state.q, full=True)
-        G, h = obstacle_rows(self.robot, frames, J, self.obstacles, self.params, self.mode)
+        """G (k, n), h (k,) of the pairs within d_i at the state (k = 0 where none is).
+
+        Raises:
+            InputError: the state was computed for another robot than the limit's.
+        """
+        from ..geometry.clearance import clearances
+        from ..tasks.collision import geometry_frames, point_jacobian
+
+        if state.robot is not self.robot:
+            raise InputError(
+                f"ClearanceRows is for robot {self.robot.name!r}, but the state was computed "
+                f"for another robot ({state.robot.name!r}); compute the step's "
+                "KinematicState with the limit's robot"
+            )
+        found = clearances(self.robot, geometry_frames(state), self.obstacles, self.mode)
+        G, h = clearance_damper_rows(found, self.params,
+                                     lambda cl: point_jacobian(state, cl.frame, cl.point_link))  # fmt: skip
         if G is None or h is None:
             return np.zeros((0, state.n)), np.zeros(0)
         return G, h
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Composition:
     """A law as tasks and limits (see the module's docstring), and the definition its
     compiled fast path (:meth:`law`) is made from.
@@ -148,10 +205,11 @@ class Composition:
             the one whose gradient the QP laws climb (``"weighted"`` with
             :class:`~redundancy.control.qp.QPParameters`; None there is w).
         k1: the null-space gain of (4.8).
-        feedback: H1 of (6.4) [1/s] as given (None: no feedback; the frame task then holds
-            the tool's own pose, so that only r_dot* counts, as in the law). The law takes
-            one value or one per task component; the tasks take one value (the frame
-            task's gain H1 dt).
+        feedback: H1 of (6.4) [1/s] (None: no feedback; the frame task then holds the
+            tool's own pose, so that only r_dot* counts, as in the law), kept as a float or,
+            for one value per task component, a tuple of floats (a copy: changing the array
+            given changes nothing here). The law takes one value or one per task
+            component; the tasks take one value (the frame task's gain H1 dt).
         qp: the gains of the weighted QP (``method="weighted"``): the QP laws'
             (:class:`~redundancy.control.qp.QPParameters`), MMC's
             (:class:`~redundancy.control.mmc.MMCParameters`), qp-lookahead's
@@ -162,10 +220,15 @@ class Composition:
         rate_limit: the paper's limit on k1 (``"nullspace"``), or None.
         obstacles: the QP laws' obstacles (their :class:`ClearanceRows`).
         clearance_mode: the links' shapes for those rows (``"capsules"`` or ``"exact"``).
-        plan: qp-lookahead's plan (:meth:`prepare` fills it); None for the other laws.
-            The law made by :meth:`law` plans for itself: its own ``prepare`` does not
-            fill the plan of the composition it holds, so call the composition's
-            :meth:`prepare` too before stepping it beside the law.
+        plan: where qp-lookahead's plan is kept (:class:`LookaheadPlan`); None for the
+            other laws. :meth:`prepare` fills it, and so does the ``prepare`` of the law
+            made by :meth:`law` (the law holds this composition): after ``law.prepare``
+            the law's ``.composition`` steps by the plan that the law made.
+        planner: qp-lookahead's :class:`~redundancy.control.planner.GoalPlanner`, which
+            both :meth:`prepare` and the law plan with; None for the other laws.
+        maker: what makes the compiled law (:data:`LawMaker`: the composition -> a
+            :class:`~redundancy.control.base.Controller`), for a law of one's own; None
+            (the default) makes the project's law for the fields (see :meth:`law`).
     """
 
     robot: Robot
@@ -180,12 +243,54 @@ class Composition:
     obstacles: tuple[Any, ...] = ()
     clearance_mode: str = "capsules"
     plan: LookaheadPlan | None = field(default=None, compare=False)
+    maker: LawMaker | None = field(default=None, compare=False)
+    planner: GoalPlanner | None = field(default=None, compare=False)
+
+    # a composition is a value held by identity (eq=False): == is ``is``, and hash() is the
+    # object's, whatever its fields hold (a criterion with arrays, obstacles, a plan)
+
+    def __post_init__(self) -> None:
+        fb = self.feedback
+        if fb is None or isinstance(fb, float):
+            return
+        try:
+            a = np.array(fb, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"feedback gains H1 must be numbers, got {fb!r}") from None
+        kept: float | tuple[float, ...] = (
+            float(a) if a.ndim == 0 else tuple(float(x) for x in a.reshape(-1))
+        )
+        object.__setattr__(self, "feedback", kept)
 
     # -- the compiled fast path ---------------------------------------------
     def law(self) -> Controller:
-        """The compiled law made from this composition's fields: GradientProjection or
-        PseudoInverse (``"nullspace"``), QPLaw, MMC, LookaheadQP or TasksManipulability
-        (``"weighted"``, by the type of :attr:`qp`). Its ``.composition`` is this one."""
+        """The compiled law made from this composition: ``maker(self)`` where the
+        composition carries a :attr:`maker`, else the project's law for its fields:
+        GradientProjection or PseudoInverse (``"nullspace"``), QPLaw, MMC, LookaheadQP or
+        TasksManipulability (``"weighted"``, by the type of :attr:`qp`). Its
+        ``.composition`` is this one.
+
+        Raises:
+            InputError: the maker did not return a Controller.
+        """
+        if self.maker is None:
+            ctrl = self._project_law()
+        else:
+            ctrl = self.maker(self)
+            if not isinstance(ctrl, Controller):
+                raise InputError(f"the composition's maker {self.maker!r} returned a "
+                                 f"{type(ctrl).__name__}, not a Controller")  # fmt: skip
+        ctrl.composition = self
+        return ctrl
+
+    def with_maker(self, maker: LawMaker | None) -> Composition:
+        """This composition whose compiled law :meth:`law` makes with ``maker`` (None: the
+        project's law for the fields); a composition with a plan gets a plan of its own."""
+        plan = None if self.plan is None else LookaheadPlan()
+        return replace(self, maker=maker, plan=plan)
+
+    def _project_law(self) -> Controller:
+        """The project's compiled law for this composition's fields."""
         from .laws import GradientProjection, PseudoInverse
         from .lookahead import LookaheadQP
         from .mmc import MMC
@@ -203,14 +308,13 @@ class Composition:
         elif isinstance(g, MMCParameters):
             ctrl = MMC(robot, g)
         elif isinstance(g, LookaheadParameters):
-            ctrl = LookaheadQP(robot, g)
+            ctrl = LookaheadQP(robot, g, planner=self.planner)
         elif isinstance(g, TasksParameters):
             ctrl = TasksManipulability(robot, g)
         else:
             crit = self.criterion if self.criterion is not None else Manipulability()
             ctrl = QPLaw(robot, crit, g, feedback=self.feedback, obstacles=self.obstacles,
                          clearance_mode=self.clearance_mode)  # fmt: skip
-        ctrl.composition = self
         return ctrl
 
     # -- the plan -------------------------------------------------------------
@@ -219,21 +323,24 @@ class Composition:
         """True for a composition with a plan (``qp-lookahead``): call :meth:`prepare`."""
         return self.plan is not None
 
-    def prepare(self, q0: npt.ArrayLike, goal: npt.ArrayLike, settings: ReachSettings) -> None:
+    def prepare(
+        self,
+        q0: npt.ArrayLike,
+        goal: npt.ArrayLike,
+        settings: ReachSettings,
+        *,
+        qdot_prev: npt.ArrayLike | None = None,
+    ) -> None:
         """Plan a reach from q0 (n,) to the goal pose (4, 4) as the law's ``prepare`` does
-        (a composition without a plan has nothing to prepare): qp-lookahead's compiled
-        planner looks ahead with the reactive QP over the whole reach and, if that would
-        not arrive, plans a goal posture q_g."""
+        (a composition without a plan has nothing to prepare): the
+        :class:`~redundancy.control.planner.GoalPlanner` looks ahead with the reactive QP
+        over the whole reach (under the settings' acceleration limits, from ``qdot_prev``,
+        default rest) and, if that would not arrive, plans a goal posture q_g; the plan is
+        kept in :attr:`plan`."""
         if self.plan is None or not isinstance(self.qp, LookaheadParameters):
             return
-        from .lookahead import LookaheadQP
-
-        planner = LookaheadQP(self.robot, self.qp)  # the law's own planner, from rest
-        Tg = np.array(goal, dtype=float)
-        planner.prepare(self.robot.check_q(q0, batch=False), Tg, settings)
-        self.plan.goal = Tg
-        self.plan.kind = planner.planned
-        self.plan.q_goal = planner.goal_posture_planned
+        planner = self.planner if self.planner is not None else GoalPlanner(self.robot, self.qp)
+        self.plan.value = planner.plan(q0, goal, settings, qdot_prev=qdot_prev)
 
     # -- the step -------------------------------------------------------------
     def _h1(self) -> float | None:
@@ -330,12 +437,13 @@ class Composition:
             return [mmc], [JointPositionLimit(robot, influence=m.influence, stop=m.stop, gain=1.0)]
         extra: list[Task] = []
         if isinstance(self.qp, LookaheadParameters):
-            plan, lp = self.plan, self.qp
-            planned = (plan is not None and plan.kind == POSTURE and plan.q_goal is not None
-                       and plan.goal is not None and np.array_equal(T, plan.goal))  # fmt: skip
-            p = lp.posture if planned else lp.reactive
-            if planned and plan is not None and plan.q_goal is not None:
-                extra.append(PostureTask(robot, plan.q_goal, gain=dt, weight=lp.posture_gain))
+            lp = self.qp
+            gp = None if self.plan is None else self.plan.value
+            if gp is not None and gp.kind == POSTURE and gp.q_goal is not None and gp.is_for(T):
+                p = lp.posture
+                extra.append(PostureTask(robot, gp.q_goal, gain=dt, weight=lp.posture_gain))
+            else:
+                p = lp.reactive
         elif isinstance(self.qp, QPParameters):
             p = self.qp
         else:
@@ -502,7 +610,8 @@ def lookahead_composition(robot: Robot, params: LookaheadParameters | None = Non
             f"posture plan weight {g.task_weight:g}/sum|e|, k_w {g.gradient_gain:g} + "
             f"PostureTask(q_g, k_p {p.posture_gain:g}); + DampingTask({r.damping:g}) | "
             f"JointPositionLimit({r.influence:g} rad) + VelocityLimit")  # fmt: skip
-    return Composition(robot, "weighted", None, 1.0, None, p, desc, plan=LookaheadPlan())
+    return Composition(robot, "weighted", None, 1.0, None, p, desc, plan=LookaheadPlan(),
+                       planner=GoalPlanner(robot, p))  # fmt: skip
 
 
 def tasks_composition(
