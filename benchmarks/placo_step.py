@@ -8,11 +8,14 @@ the median time of a step [s]. It imports neither the project nor anything but P
 and NumPy.
 
 The step is PlaCo's loop as its examples write it (placo-examples ``kinematics/``): set
-the state, ``update_kinematics()``, ``solve(False)`` (the step is not applied, so each
-call solves the same problem), with the problem: a soft frame task per frame (position
-and orientation weights 1.0), a soft joints task on the posture (weight ``posture``),
-the joint limits and the velocity limits on, the floating base and the joints that the
-problem leaves out masked.
+the state, ``update_kinematics()``, ``solve(False)`` (the step is not applied: the next
+state comes from the problem), with the problem: a soft frame task per frame (position
+and orientation weights 1.0), a soft joints task on the posture ``q`` (weight
+``posture``), the joint limits and the velocity limits on, the floating base and the
+joints that the problem leaves out masked. The states are ``states`` (K, n), in the
+problem's joint order (default: ``q`` alone); one timed call solves all K in order, and
+the time reported is per step (the call's thread CPU time / K, median of ``repeat``).
+The poses reported are the frames' at every state ([state][frame], each (4, 4)).
 """
 
 from __future__ import annotations
@@ -35,11 +38,14 @@ def main() -> None:
     joints = p["joints"]
     for name in robot.joint_names():
         robot.set_joint(name, 0.0)
-    for name, v in zip(joints, p["q"], strict=True):
-        robot.set_joint(name, float(v))
-    robot.update_kinematics()
-    qfull = np.array(robot.state.q)
-    poses = [np.asarray(robot.get_T_world_frame(f)).tolist() for f in p["frames"]]
+    states = p.get("states", [p["q"]])
+    qfull, poses = [], []
+    for q in states:  # each state's full configuration and frame poses, before any timing
+        for name, v in zip(joints, q, strict=True):
+            robot.set_joint(name, float(v))
+        robot.update_kinematics()
+        qfull.append(np.array(robot.state.q))
+        poses.append([np.asarray(robot.get_T_world_frame(f)).tolist() for f in p["frames"]])
 
     solver = placo.KinematicsSolver(robot)
     solver.mask_fbase(True)
@@ -56,18 +62,22 @@ def main() -> None:
     solver.enable_velocity_limits(True)
     solver.dt = float(p["dt"])
 
-    def step() -> object:
-        robot.state.q = qfull
-        robot.update_kinematics()
-        return solver.solve(False)
+    def run() -> object:
+        x = None
+        for qf in qfull:
+            robot.state.q = qf
+            robot.update_kinematics()
+            x = solver.solve(False)
+        return x
 
-    step()
+    run()
     times = []
+    number = int(p["number"])
     for _ in range(int(p["repeat"])):
         t0 = time.thread_time()
-        for _ in range(int(p["number"])):
-            step()
-        times.append((time.thread_time() - t0) / int(p["number"]))
+        for _ in range(number):
+            run()
+        times.append((time.thread_time() - t0) / (number * len(qfull)))
     json.dump({"poses": poses, "median_s": statistics.median(times),
                "placo": getattr(placo, "__version__", None)}, sys.stdout)  # fmt: skip
 

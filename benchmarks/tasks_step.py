@@ -1,32 +1,40 @@
-"""One IK step built with our tasks and with mink's, pink's and PlaCo's (issue 21).
+"""The IK step built with our tasks and with mink's, pink's and PlaCo's (issue 21), timed
+along one trajectory that every library steps through in order.
 
 The same problem in each library: a frame task per hand (full pose, position and
-orientation cost 1), a posture task (cost 1e-3, target the configuration q), the joint
-position limits and the joint velocity limits, one QP by daqp (PlaCo: its own solver),
-dt = 0.01 s. On the Panda (example-robot-data's URDF, frame ``panda_link8``) and on
-TIAGo dual (example-robot-data's URDF, the torso and both 7-joint arms, frames
-``arm_left_tool_link`` and ``arm_right_tool_link``; the other joints locked at zero).
+orientation cost 1), a posture task (cost 1e-3, target the benchmark's first
+configuration q0), the joint position limits and the joint velocity limits, one QP by
+daqp (PlaCo: its own solver), dt = 0.01 s. On the Panda (example-robot-data's URDF,
+frame ``panda_link8``) and on TIAGo dual (example-robot-data's URDF, the torso and both
+7-joint arms, frames ``arm_left_tool_link`` and ``arm_right_tool_link``; the other joints
+locked at zero).
 
-- ours: :class:`redundancy.tasks.IKSolver` built once, then ``ik.solve(q)``: the whole
-  step (the kinematic state of the frames, every term, the bounds and the QP). Its box
-  QP starts from the active sets the previous step ended on, here the same problem's,
-  so it ends in one solve; ``redundancy-cold`` times ``ik.reset(); ik.solve(q)``, every
-  step from all joints free (not in the ratios, which time the step as a servo runs
-  it; ``benchmarks/two_hands_step.py`` times it along trajectories, where the sets do
-  change);
-- mink: ``configuration.update(q)`` + ``mink.solve_ik(configuration, tasks, dt, "daqp",
-  limits=[ConfigurationLimit, VelocityLimit])``, on a MuJoCo model written from the same
-  URDF's tree (:func:`mujoco_model`: the library's kinematic MJCF writer, a body per
-  joint, a site per frame);
-- pink: ``pink.Configuration(model, data, q)`` + ``pink.solve_ik(configuration, tasks, dt,
-  solver="daqp", limits=[ConfigurationLimit, VelocityLimit])``, on Pinocchio's model of
-  the URDF with the other joints locked;
-- PlaCo: in a subprocess of its own environment (it pins its Pinocchio): see
-  ``benchmarks/placo_step.py``.
+The states: :func:`trajectory` runs our own :class:`redundancy.tasks.IKSolver` on this
+problem for ``STEPS`` (K = 60) steps from q0, q_{k+1} = q_k + dt q_dot_k, and keeps
+q_0 ... q_{K-1} (K, n). It is built once; then each library solves the K states in
+order, as a control loop sees them (the goals and the posture target stay fixed), and
+its time per step is the thread CPU time of the whole sequence / K (median of 7
+repeats). A library keeps whatever its natural code keeps between solves:
 
-Before any timing, every peer's world pose of every frame at q is checked equal to ours
-to 1e-12. Times are the thread CPU time per step (median of 7). Run it alone with
-``python -m benchmarks.tasks_step``; ``python -m benchmarks`` reports the ratios
+- ours: one ``IKSolver`` built once; each repeat starts with ``ik.reset()`` (every
+  joint free, as a new solver's first step) and then runs ``ik.solve(q_k)`` for k = 0 ..
+  K-1, the whole step (the kinematic state of the frames, every term, the bounds and the
+  QP), its box QP starting from the active sets of the previous state's solve;
+  ``redundancy-cold`` runs ``ik.reset(); ik.solve(q_k)`` at every state (an extra row,
+  not in the ratios);
+- mink: ``configuration.update(q_k)`` + ``mink.solve_ik(configuration, tasks, dt,
+  "daqp", limits=[ConfigurationLimit, VelocityLimit])``, on a MuJoCo model written from
+  the same URDF's tree (:func:`mujoco_model`: the library's kinematic MJCF writer, a
+  body per joint, a site per frame);
+- pink: ``pink.Configuration(model, data, q_k)`` + ``pink.solve_ik(configuration,
+  tasks, dt, solver="daqp", limits=[ConfigurationLimit, VelocityLimit])``, on
+  Pinocchio's model of the URDF with the other joints locked;
+- PlaCo: in a subprocess of its own environment (it pins its Pinocchio), the K states
+  passed in the JSON problem: see ``benchmarks/placo_step.py``.
+
+Before any timing, every peer's world pose of every frame is checked equal to ours to
+1e-12 at every state of the sequence. Run it alone with ``python -m
+benchmarks.tasks_step``; ``python -m benchmarks`` reports the ratios (peer / ours)
 ``tasks_vs_mink``, ``tasks_vs_pink``, ``tasks_vs_placo`` (the Panda) and the same ending
 in ``_tiago_dual``.
 """
@@ -66,6 +74,7 @@ PROBLEMS: dict[str, tuple[str, tuple[str, ...]]] = {
 DT = 0.01
 POSTURE_COST = 1e-3
 FK_TOL = 1e-12
+STEPS = 60  # K: the states of the trajectory every library solves in order
 PLACO_PYTHON = os.environ.get("REDUNDANCY_PLACO_PYTHON", "/work/venv-placo/bin/python")
 
 
@@ -129,30 +138,74 @@ def _pinocchio_model(path: str, robot: Robot) -> Any:
     return model
 
 
-# -- the steps -------------------------------------------------------------------------
+# -- the states -----------------------------------------------------------------------
 
 
-def _ours(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray],
-          cold: bool = False) -> Any:  # fmt: skip
+def _solver(robot: Robot, q0: np.ndarray, frames: tuple[str, ...],
+            goals: list[np.ndarray]) -> Any:  # fmt: skip
+    """Our compiled IKSolver of the benchmark's problem (posture target q0)."""
     from redundancy.tasks import FrameTask, IKSolver, JointPositionLimit, PostureTask, VelocityLimit
 
     tasks = [FrameTask(f, T) for f, T in zip(frames, goals, strict=True)]
-    ik = IKSolver(robot, [*tasks, PostureTask(robot, q, weight=POSTURE_COST)],
+    ik = IKSolver(robot, [*tasks, PostureTask(robot, q0, weight=POSTURE_COST)],
                   [JointPositionLimit(robot), VelocityLimit(robot)], dt=DT)  # fmt: skip
     if not ik.compiled:
         raise SystemExit(f"benchmark aborted: the tasks step is not compiled: {ik.reason}")
+    return ik
+
+
+def trajectory(robot: Robot, q0: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray],
+               steps: int = STEPS) -> np.ndarray:  # fmt: skip
+    """The states (steps, n) [rad or m] that our IKSolver passes through from q0 (n,)
+    toward the goals: q_0 = q0, q_{k+1} = q_k + dt q_dot_k (explicit Euler, dt = DT)."""
+    ik = _solver(robot, q0, frames, goals)
+    qs = np.empty((steps, robot.n))
+    q = np.array(q0, dtype=float)
+    for k in range(steps):
+        qs[k] = q
+        q = q + DT * ik.solve(q)
+    return qs
+
+
+def _poses(robot: Robot, qs: np.ndarray, frames: tuple[str, ...]) -> list[list[np.ndarray]]:
+    """Our world pose (4, 4) of every frame at every state: [state][frame]."""
+    import redundancy as rd
+
+    return [[rd.frame_pose(robot, q, f).copy() for f in frames] for q in qs]
+
+
+# -- the steps -------------------------------------------------------------------------
+
+
+def _ours(robot: Robot, qs: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray],
+          cold: bool = False) -> Any:  # fmt: skip
+    """A call that solves every state of qs (K, n) in order, from a reset solver; with
+    ``cold``, reset before every state. Returns the last q_dot (n,)."""
+    ik = _solver(robot, qs[0], frames, goals)
+    states = [np.ascontiguousarray(q) for q in qs]
     if cold:  # every step's box QP from all joints free, as a first step's (+ reset's call)
 
-        def step() -> np.ndarray:
-            ik.reset()
-            return ik.solve(q)
+        def run_cold() -> np.ndarray:
+            x = np.empty(0)
+            for q in states:
+                ik.reset()
+                x = ik.solve(q)
+            return x
 
-        return step
-    return lambda: ik.solve(q)
+        return run_cold
+
+    def run() -> np.ndarray:
+        ik.reset()  # each repeat starts cold at the first state
+        x = np.empty(0)
+        for q in states:
+            x = ik.solve(q)
+        return x
+
+    return run
 
 
-def _mink(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray],
-          ours: list[np.ndarray]) -> Any:  # fmt: skip
+def _mink(robot: Robot, qs: np.ndarray, frames: tuple[str, ...], goals: list[np.ndarray],
+          ours: list[list[np.ndarray]]) -> Any:  # fmt: skip
     try:
         import mink
         import mujoco
@@ -161,12 +214,16 @@ def _mink(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.n
     model = mujoco_model(robot, frames)
     adr = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, nm)]
                     for nm in robot.joint_names])  # fmt: skip
-    qm = np.zeros(model.nq)
-    qm[adr] = q
+    states = []
+    for q in qs:
+        qm = np.zeros(model.nq)
+        qm[adr] = q
+        states.append(qm)
     conf = mink.Configuration(model)
-    conf.update(qm)
-    _check_fk(ours, [conf.get_transform_frame_to_world(f, "site").as_matrix() for f in frames],
-              "mink", frames)  # fmt: skip
+    for qm, pose in zip(states, ours, strict=True):
+        conf.update(qm)
+        _check_fk(pose, [conf.get_transform_frame_to_world(f, "site").as_matrix()
+                         for f in frames], "mink", frames)  # fmt: skip
     tasks: list[Any] = []
     for f, T in zip(frames, goals, strict=True):
         task = mink.FrameTask(frame_name=f, frame_type="site", position_cost=1.0,
@@ -174,20 +231,23 @@ def _mink(robot: Robot, q: np.ndarray, frames: tuple[str, ...], goals: list[np.n
         task.set_target(mink.SE3.from_matrix(T))
         tasks.append(task)
     posture = mink.PostureTask(model=model, cost=POSTURE_COST)
-    posture.set_target(qm)
+    posture.set_target(states[0])
     tasks.append(posture)
     vmax = dict(zip(robot.joint_names, robot.velocity_limits.tolist(), strict=True))
     limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, vmax)]
 
-    def step() -> np.ndarray:
-        conf.update(qm)
-        return mink.solve_ik(conf, tasks, DT, "daqp", limits=limits)
+    def run() -> np.ndarray:
+        x = np.empty(0)
+        for qm in states:
+            conf.update(qm)
+            x = mink.solve_ik(conf, tasks, DT, "daqp", limits=limits)
+        return x
 
-    return step
+    return run
 
 
-def _pink(robot: Robot, path: str, q: np.ndarray, frames: tuple[str, ...],
-          goals: list[np.ndarray], ours: list[np.ndarray]) -> Any:  # fmt: skip
+def _pink(robot: Robot, path: str, qs: np.ndarray, frames: tuple[str, ...],
+          goals: list[np.ndarray], ours: list[list[np.ndarray]]) -> Any:  # fmt: skip
     try:
         import pink
         import pinocchio as pin
@@ -196,38 +256,47 @@ def _pink(robot: Robot, path: str, q: np.ndarray, frames: tuple[str, ...],
         raise UnavailableError(f"pink not installed ({exc})") from None
     model = _pinocchio_model(path, robot)
     data = model.createData()
-    qp = np.zeros(model.nq)
-    for nm, v in zip(robot.joint_names, q, strict=True):
-        qp[model.joints[model.getJointId(nm)].idx_q] = v
-    conf = pink.Configuration(model, data, qp)
-    _check_fk(ours, [conf.get_transform_frame_to_world(f).homogeneous for f in frames], "pink",
-              frames)  # fmt: skip
+    idx = [model.joints[model.getJointId(nm)].idx_q for nm in robot.joint_names]
+    states = []
+    for q in qs:
+        qp = np.zeros(model.nq)
+        qp[idx] = q
+        states.append(qp)
+    for qp, pose in zip(states, ours, strict=True):
+        conf = pink.Configuration(model, data, qp)
+        _check_fk(pose, [conf.get_transform_frame_to_world(f).homogeneous for f in frames],
+                  "pink", frames)  # fmt: skip
     tasks: list[Any] = []
     for f, T in zip(frames, goals, strict=True):
         task = pink.tasks.FrameTask(f, position_cost=1.0, orientation_cost=1.0)
         task.set_target(pin.SE3(T[:3, :3], T[:3, 3]))
         tasks.append(task)
     posture = pink.tasks.PostureTask(cost=POSTURE_COST)
-    posture.set_target(qp)
+    posture.set_target(states[0])
     tasks.append(posture)
     limits = [ConfigurationLimit(model), VelocityLimit(model)]
 
-    def step() -> np.ndarray:
-        c = pink.Configuration(model, data, qp)
-        return np.asarray(pink.solve_ik(c, tasks, DT, solver="daqp", limits=limits))
+    def run() -> np.ndarray:
+        x = np.empty(0)
+        for qp in states:
+            c = pink.Configuration(model, data, qp)
+            x = np.asarray(pink.solve_ik(c, tasks, DT, solver="daqp", limits=limits))
+        return x
 
-    return step
+    return run
 
 
-def _placo(robot: Robot, path: str, q: np.ndarray, frames: tuple[str, ...],
-           goals: list[np.ndarray], ours: list[np.ndarray], number: int) -> float:  # fmt: skip
+def _placo(robot: Robot, path: str, qs: np.ndarray, frames: tuple[str, ...],
+           goals: list[np.ndarray], ours: list[list[np.ndarray]], number: int) -> float:  # fmt: skip
+    """PlaCo's time per step [s] over the states qs (K, n), from its own environment."""
     if not Path(PLACO_PYTHON).exists():
         raise UnavailableError(
             f"no PlaCo environment at {PLACO_PYTHON} (set REDUNDANCY_PLACO_PYTHON)"
         )
-    problem = {"urdf": path, "joints": list(robot.joint_names), "q": q.tolist(),
-               "frames": list(frames), "goals": [g.tolist() for g in goals],
-               "posture": POSTURE_COST, "dt": DT, "number": number, "repeat": 7}  # fmt: skip
+    problem = {"urdf": path, "joints": list(robot.joint_names), "q": qs[0].tolist(),
+               "states": qs.tolist(), "frames": list(frames),
+               "goals": [g.tolist() for g in goals], "posture": POSTURE_COST, "dt": DT,
+               "number": number, "repeat": 7}  # fmt: skip
     script = str(Path(__file__).with_name("placo_step.py"))
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     out = subprocess.run([PLACO_PYTHON, script], input=json.dumps(problem), text=True,
@@ -236,50 +305,55 @@ def _placo(robot: Robot, path: str, q: np.ndarray, frames: tuple[str, ...],
         last = (out.stderr.strip().splitlines() or ["no output"])[-1]
         raise UnavailableError(f"PlaCo's run failed: {last}")
     res = json.loads(out.stdout)
-    _check_fk(ours, [np.array(p) for p in res["poses"]], "PlaCo", frames)
+    if len(res["poses"]) != len(ours):
+        raise SystemExit(f"benchmark aborted: PlaCo gave poses at {len(res['poses'])} "
+                         f"states, not {len(ours)}")  # fmt: skip
+    for pose, theirs in zip(ours, res["poses"], strict=True):
+        _check_fk(pose, [np.array(p) for p in theirs], "PlaCo", frames)
     return float(res["median_s"])
 
 
 def bench_tasks(add: Any, scale: float) -> dict[str, float]:
-    """Time the step of each library on each robot; returns the ratios (peer / ours)."""
-    import redundancy as rd
-
+    """Time the step of each library along the same states on each robot; returns the
+    ratios (peer / ours), each time per step [s] the sequence's time / K."""
     ratios: dict[str, float] = {}
     for name, (suffix, frames) in PROBLEMS.items():
         path = str(example_urdf(suffix))
         robot = (load_urdf(path, tip=frames[0], collision=False) if len(frames) == 1
                  else load_urdf(path, tips=list(frames), collision=False))  # fmt: skip
-        q = _config(robot)
-        goals = _goals(robot, q, frames)
-        ours_fk = [rd.frame_pose(robot, q, f) for f in frames]
+        q0 = _config(robot)
+        goals = _goals(robot, q0, frames)
+        qs = trajectory(robot, q0, frames, goals)
+        ours_fk = _poses(robot, qs, frames)
+        K = len(qs)
         key = "" if name == "panda" else f"_{name}"
         work = f"tasks_step/{name}"
-        t_ours = median_seconds(_ours(robot, q, frames, goals), number=max(200, int(5000 * scale)))
-        add(work, "redundancy", t_ours, n=robot.n, frames=len(frames))
-        # the same step with no start from the previous step's active sets (the repeated
-        # step above starts from its own final sets): what a step costs where they changed
-        t_cold = median_seconds(_ours(robot, q, frames, goals, cold=True),
-                                number=max(200, int(5000 * scale)))  # fmt: skip
-        add(work, "redundancy-cold", t_cold, n=robot.n, frames=len(frames))
-        slow = max(20, int(300 * scale))
+        fast = max(4, int(100 * scale))  # sequences: 100 x 60 steps at scale 1
+        t_ours = median_seconds(_ours(robot, qs, frames, goals), number=fast) / K
+        add(work, "redundancy", t_ours, n=robot.n, frames=len(frames), states=K)
+        # every step reset (its box QP from all joints free): what a step costs with no
+        # start from the previous state's active sets
+        t_cold = median_seconds(_ours(robot, qs, frames, goals, cold=True), number=fast) / K
+        add(work, "redundancy-cold", t_cold, n=robot.n, frames=len(frames), states=K)
+        slow = max(1, int(5 * scale))  # sequences: 5 x 60 = 300 steps at scale 1
         for peer in ("mink", "pink"):
             try:
                 if peer == "mink":
-                    step = _mink(robot, q, frames, goals, ours_fk)
+                    run = _mink(robot, qs, frames, goals, ours_fk)
                 else:
-                    step = _pink(robot, path, q, frames, goals, ours_fk)
+                    run = _pink(robot, path, qs, frames, goals, ours_fk)
             except UnavailableError as exc:
                 print(f"benchmarks: tasks_vs_{peer}{key} left out: {exc}", file=sys.stderr)
                 continue
-            t = median_seconds(step, number=slow)
-            add(work, peer, t)
+            t = median_seconds(run, number=slow) / K
+            add(work, peer, t, states=K)
             ratios[f"tasks_vs_{peer}{key}"] = t / t_ours
         try:
-            t = _placo(robot, path, q, frames, goals, ours_fk, slow)
+            t = _placo(robot, path, qs, frames, goals, ours_fk, slow)
         except UnavailableError as exc:
             print(f"benchmarks: tasks_vs_placo{key} left out: {exc}", file=sys.stderr)
         else:
-            add(work, "placo", t)
+            add(work, "placo", t, states=K)
             ratios[f"tasks_vs_placo{key}"] = t / t_ours
     return ratios
 

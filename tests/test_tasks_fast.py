@@ -360,15 +360,45 @@ def test_the_step_benchmark_builds_the_same_robot_for_each_peer(name: str) -> No
         lo, hi = robot.lower, robot.upper
         q = lo + (0.1 + 0.8 * rng.random(robot.n)) * (hi - lo)
         goals = B._goals(robot, q, frames)
-        ours = [rd.frame_pose(robot, q, f) for f in frames]
-        for step in (B._mink(robot, q, frames, goals, ours),
-                     B._pink(robot, str(path), q, frames, goals, ours), B._ours(robot, q, frames, goals)):  # fmt: skip
+        qs = B.trajectory(robot, q, frames, goals, steps=4)
+        ours = B._poses(robot, qs, frames)
+        for step in (B._mink(robot, qs, frames, goals, ours),
+                     B._pink(robot, str(path), qs, frames, goals, ours), B._ours(robot, qs, frames, goals)):  # fmt: skip
             assert np.all(np.isfinite(step()))
-    # a model that differs is refused, naming the frame
-    bad = [T.copy() for T in ours]
-    bad[-1][0, 3] += 1e-9
+    # a model that differs at any state is refused, naming the frame
+    bad = [[T.copy() for T in pose] for pose in ours]
+    bad[-1][-1][0, 3] += 1e-9
     with pytest.raises(SystemExit, match=f"mink's pose of {frames[-1]}"):
-        B._mink(robot, q, frames, goals, bad)
+        B._mink(robot, qs, frames, goals, bad)
+
+
+def test_the_step_benchmark_trajectory_is_our_solvers_and_each_repeat_starts_cold() -> None:
+    """benchmarks/tasks_step.py's states are q_{k+1} = q_k + dt q_dot_k of our solver from
+    q0 toward the goals (the first is q0, the steps move), and its timed sequence,
+    reset at each call, gives the same last q_dot on every call and the one a fresh
+    solver gives along the states."""
+    root = str(Path(__file__).resolve().parents[1])  # the benchmarks package
+    if root not in sys.path:
+        sys.path.insert(0, root)
+    from benchmarks import tasks_step as B
+
+    suffix, frames = B.PROBLEMS["panda"]
+    robot = load_urdf(erd_urdf(suffix), tip=frames[0], collision=False)
+    q0 = B._config(robot)
+    goals = B._goals(robot, q0, frames)
+    qs = B.trajectory(robot, q0, frames, goals, steps=12)
+    assert qs.shape == (12, robot.n)
+    np.testing.assert_array_equal(qs[0], q0)
+    assert np.all(np.abs(np.diff(qs, axis=0)).max(axis=1) > 0)  # every step moves
+    assert np.all(qs >= robot.lower) and np.all(qs <= robot.upper)
+    ik = B._solver(robot, q0, frames, goals)
+    for k in range(11):  # the states are the solver's own Euler steps
+        np.testing.assert_allclose(qs[k + 1], qs[k] + B.DT * ik.solve(qs[k]), atol=1e-15)
+    last = ik.solve(qs[-1])
+    run = B._ours(robot, qs, frames, goals)
+    np.testing.assert_allclose(run(), last, atol=1e-12)
+    np.testing.assert_allclose(run(), last, atol=1e-12)  # the second call reset too
+    np.testing.assert_allclose(B._ours(robot, qs, frames, goals, cold=True)(), last, atol=1e-9)
 
 
 def test_set_target_fast_check_refuses_what_the_general_check_refuses() -> None:
