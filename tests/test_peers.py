@@ -210,3 +210,24 @@ def test_docs_page_marks_a_count_the_best_law_loses() -> None:
     res["controllers"]["qp-lookahead"] = stats(0.99, 0.0, 0.10, 1e-4)  # 10x faster only
     line = _claims(res)
     assert "more trials than every peer: yes" in line and "20× faster than mink: **no**" in line
+
+
+def test_docs_page_gives_every_project_law_its_line_of_the_four_counts() -> None:
+    """A law that is not the best gets its own line: the one that leads on all four counts
+    is seen even where the best law (by failures, then arrivals) loses one."""
+    from redundancy.reaching.peers.page import _claims
+
+    def stats(arrived: float, w: float, t: float) -> dict[str, float]:
+        return {"arrived": arrived, "failed": 0.0, "missed": 1 - arrived, "mean_w": w,
+                "step_time": t}  # fmt: skip
+
+    res = {"best": "tasks-two-hands", "peers": {"mink": {}, "placo": {}},
+           "controllers": {"tasks-two-hands": stats(0.984, 0.0081, 5e-6),
+                           "tasks-two-hands-manipulability": stats(0.982, 0.0116, 6e-6),
+                           "mink": stats(0.77, 0.0074, 1.5e-4),
+                           "placo": stats(0.62, 0.0085, 2.5e-5)}}  # fmt: skip
+    best, other = _claims(res).splitlines()
+    assert best.startswith("- The best law (tasks-two-hands)")
+    assert "higher mean w than every peer: **no**" in best
+    assert other.startswith("- tasks-two-hands-manipulability against the peers")
+    assert "**no**" not in other

@@ -65,10 +65,11 @@ setups are listed per robot at the end of the page.
   the compiled loop. The "planning" column of a peer is setting its posture target from
   the trial's start.
 
-Under each table, one line says for the best of the project's laws in that run whether
-it leads every peer on the issue's four counts (arrivals, no joint-limit failures, mean w
-on the trials all arrived in, a step 20× faster than mink and pink); a **no** is a count
-it does not lead, and the table shows by how much.
+Under each table, one line per project's law in that run (the best first: the fewest
+failures, then the most arrivals, then the highest mean w) says whether it leads every
+peer on the issue's four counts (arrivals, no joint-limit failures, mean w on the trials
+all arrived in, a step 20× faster than mink and pink); a **no** is a count it does not
+lead, and the table shows by how much.
 
 ## The two-hand protocol on TIAGo dual
 
@@ -109,7 +110,7 @@ ten times its limit). But on the trials all arrived in (1195 and 1230) its
 mean w was higher than tasks-two-hands' (0.0085 against 0.0081 and 0.0080; paired over
 the trials both arrived in, tasks-two-hands' is lower by 0.00043 and 0.00047, standard
 error 0.00004): against PlaCo that law does not lead on mean w. PlaCo's step
-took 32-33 µs there (4× the law's, under the load described below).
+took 25-29 µs there (wall clock, under the load described below: 3.8-5.1× the laws').
 tasks-two-hands-manipulability does lead it: on the
 same trials its mean w was 0.0117 (both seeds), and paired with PlaCo over the trials
 both arrived in (1242 and 1270; its own run with `--controllers
@@ -123,54 +124,49 @@ call that sets both hands' targets, checks them and solves the QP
 (`IKSolver.solve_twists`); for the peers their whole step (their FK, the targets and
 their solve). The timer is the same wall clock around `law.step` for both.
 
-The committed runs below were measured on a shared two-core machine at a load average
-of about 2-3 (1-1.5 per core). In them the wall clock gives tasks-two-hands' step
-22-25× mink's and 62-65× pink's, and tasks-two-hands-manipulability's 18-21× mink's and
-52-54× pink's: pink's wall-clock step (472-484 µs) is more than twice its thread time
-there. (Earlier runs of the same laws at a quieter moment, a load near 0.5 per core,
-gave tasks-two-hands 22-23× mink's and 25× pink's; under a load near 4 per core, 44-98×.)
-The wall clock charges a long Python step for the time it waited for a core far more
-often than a 5 µs compiled one. `python -m benchmarks.two_hands_step` times the same
-steps on the same states in thread CPU time, which a busy machine inflates much less:
-at a quiet moment the project's step measured 5.2-5.5 µs against mink's 111-116 µs and
-pink's 124-132 µs, 20.5-21.6× and 23.6-24.3× (the `two_hands_vs_mink` and
-`two_hands_vs_pink` ratios of `python -m benchmarks`), over the 20× aimed for, against
-mink not by much. The outcomes and w do not depend on the load.
+The committed runs below were measured on a shared two-core machine, two runs at a time
+beside other work (a load average of about 3-4). In them the wall clock gives
+tasks-two-hands' step 29-45× mink's and 25-32× pink's, and tasks-two-hands-manipulability's
+24-48× mink's and 26× pink's; mink's wall-clock step swung from 161 to 327 µs between the
+seeds. The wall clock charges a long Python step for the time it waited for a core far
+more often than a 5 µs compiled one, so these ratios flatter the project. `python -m
+benchmarks.two_hands_step` times the same steps on the same states in thread CPU time,
+which a busy machine inflates much less, and is the speed claim (the `two_hands_vs_mink`,
+`two_hands_vs_pink`, `two_hands_manipulability_vs_mink` and `_vs_pink` ratios of `python -m
+benchmarks`). The outcomes and w do not depend on the load.
 
-tasks-two-hands-manipulability leads every peer on arrivals, failures and mean w. On
-speed it is at the 20× bar against mink, not reliably over it. Its step adds the
-gradient of log w of both hands' 12 × 15 stack to tasks-two-hands'. That gradient is
-`redundancy.kinematics.tree_kernels.stack_w_gradient_woodbury`, O(n m) (its docstring
-has the derivation):
+Two changes made the steps faster than in the last committed runs, and neither changed an
+outcome or a step count on any trial of either seed (mean w agrees to 1e-13):
 
-- The two arms share only the torso lift, so G = J Jᵀ = D + V Vᵀ, with D two 6 × 6
-  blocks and V the torso's column.
-- Each block is factored as L diag(e) Lᵀ, with its solve held in registers; det G and
-  G⁻¹ J follow from Woodbury's identity.
-- d log w/dq_i = Σ_f (ω_i · S^f_i + Jv^f_i · P^f_i), where S and P are one suffix sum and
-  one prefix sum along each hand's path.
+- **The QP starts where the last step ended.** The compiled step's box QP starts from the
+  active sets of the law's previous step, and is solved on its final sets (the same answer
+  as from a cold start whenever it ends on the same sets); `IKSolver.solve_twists` passes
+  fewer arrays and binds the tasks' target views only after a target was set.
+- **The gradient of log w of both hands' 12 × 15 stack is O(n m):**
+  `redundancy.kinematics.tree_kernels.stack_w_gradient_woodbury` (its docstring has the
+  derivation).
+  - The two arms share only the torso lift, so G = J Jᵀ = D + V Vᵀ, with D two 6 × 6
+    blocks and V the torso's column.
+  - Each block is factored as L diag(e) Lᵀ, with its solve held in registers; det G and
+    G⁻¹ J follow from Woodbury's identity.
+  - d log w/dq_i = Σ_f (ω_i · S^f_i + Jv^f_i · P^f_i), where S and P are one suffix sum and
+    one prefix sum along each hand's path.
+  - Alone (`python -m benchmarks.stack_gradient`, over the 266 states of
+    `benchmarks/two_hands_step.py`, at a load average near 2) it takes 0.76 µs, against
+    the branched kernel's 1.24 µs that it replaced, one 12 × 12 factor's 1.75 µs and the
+    dense kernel's 1.84 µs.
 
-It replaced the branched kernel of the same structure (`stack_w_gradient_branched`).
-Outcomes and steps are the same on every trial of both seeds, and mean w agrees to
-1e-15 relative.
+With both, in thread time (`python -m benchmarks.two_hands_step`, three runs at a load
+average of 0.3-1.4): tasks-two-hands 4.9-5.9 µs, 31-36× mink's step (153-213 µs) and
+35-42× pink's (173-248 µs); tasks-two-hands-manipulability 6.1-8.5 µs, 22.4-28.4× mink's
+and 22.0-32.9× pink's. Both laws are over the 20× bar against both peers in every run,
+the manipulability law by 12% in its worst run. (Before these changes, at a quiet
+moment, tasks-two-hands-manipulability measured 6.66 µs, 16.9× mink and 18.4× pink.)
 
-Measured in thread time:
-
-- **The gradient alone** (`python -m benchmarks.stack_gradient`, the kernels
-  interleaved over the 266 states of `benchmarks/two_hands_step.py`):
-  - at a load average near 2: 0.76 µs, against the branched kernel's 1.24 µs (1.63×
-    faster), one 12 × 12 factor's 1.75 µs and the dense kernel's 1.84 µs;
-  - at a load average near 4: 1.09 µs against 1.71-1.72 µs (1.56-1.58×).
-- **The whole step** (`python -m benchmarks.two_hands_step`, five runs alternated with
-  the code before this kernel, load average 1.6-3.3): 6.62-8.99 µs against mink's
-  117-175 µs and pink's 136-203 µs. That is 17.7-20.1× mink and 20.5-23.0× pink; the
-  code before measured 7.00-10.05 µs, 16.1-17.5× and 18.5-21.6×. The two quietest runs
-  gave the lowest ratios against mink (17.7× and 19.0×).
-
-So 20× holds against pink in all five runs. Against mink it was met in one run of five,
-and missed by up to 12% in the others. The step still costs about 1 µs more than tasks-two-hands'.
-Nearly all of that is the gradient kernel: its two factors and solves, gathering each
-hand's rows along its path, the two sums, and the kernel's bookkeeping and scratch.
+So on TIAGo dual one law, tasks-two-hands-manipulability, leads every peer on all four
+counts on both seeds: it arrives in more trials than each (98.25% and 97.6%), has no
+joint-limit failure, has a higher mean w on the trials all arrived in (against PlaCo
+paired, above), and its step is over 20× faster than mink's and pink's.
 """
 
 
@@ -209,24 +205,30 @@ def _order(res: dict[str, Any]) -> tuple[int, str, int]:
 
 
 def _claims(res: dict[str, Any]) -> str:
-    """The issue's four counts of the best law against the peers, each held or not."""
+    """The issue's four counts of each of the project's laws in the run against the peers,
+    each held or not: one line per law, the best law (``res["best"]``) first."""
     ctrl, peers, best = res["controllers"], list(res.get("peers") or {}), res["best"]
     if best not in ctrl or not peers:
         return ""
-    b = ctrl[best]
     slow = [p for p in peers if p in ("mink", "pink")]
+    ours = [best, *(n for n in ctrl if n not in peers and n != best)]
 
     def mark(ok: bool) -> str:
         return "yes" if ok else "**no**"
 
-    arr = mark(all(b["arrived"] > ctrl[p]["arrived"] for p in peers))
-    fail = mark(b["failed"] == 0.0)
-    w = mark(all(b["mean_w"] > ctrl[p]["mean_w"] for p in peers))
-    fast = mark(all(ctrl[p]["step_time"] >= 20 * b["step_time"] for p in slow))
-    return (f"- The best law ({best}) against the peers: arrives in more trials than every "
-            f"peer: {arr}; no joint-limit failures: {fail}; higher mean w than every peer: "
-            f"{w}; a step at least 20× faster than {' and '.join(slow) or 'mink and pink'}: "
-            f"{fast}.")  # fmt: skip
+    lines = []
+    for name in ours:
+        b = ctrl[name]
+        arr = mark(all(b["arrived"] > ctrl[p]["arrived"] for p in peers))
+        fail = mark(b["failed"] == 0.0)
+        w = mark(all(b["mean_w"] > ctrl[p]["mean_w"] for p in peers))
+        fast = mark(all(ctrl[p]["step_time"] >= 20 * b["step_time"] for p in slow))
+        who = f"The best law ({name})" if name == best else f"{name}"
+        lines.append(f"- {who} against the peers: arrives in more trials than every peer: "
+                     f"{arr}; no joint-limit failures: {fail}; higher mean w than every peer: "
+                     f"{w}; a step at least 20× faster than "
+                     f"{' and '.join(slow) or 'mink and pink'}: {fast}.")  # fmt: skip
+    return "\n".join(lines)
 
 
 def render(results: Sequence[dict[str, Any]]) -> str:
