@@ -21,6 +21,7 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from numba.extending import overload
 
 from ..control.kernels import require_float64
 from ..control.qp_kernels import box_qp_feasible
@@ -316,12 +317,19 @@ CROSSED = 2  #: a joint's bounds cross
 NOT_FINITE = 3  #: a term or the solution is not finite
 
 
-@_jit
-def _part(buf, o, size):  # type: ignore[no-untyped-def]
-    """buf[o : o + size] as a borrowed view (:func:`~redundancy.kinematics.layout.carve`
-    of a field placed at run time): no reference count taken or dropped, where a slice
-    of ``buf`` takes and drops one (two atomic operations); it must not outlive the call."""
+def _part(buf: np.ndarray, o: int, size: int) -> Any:
+    """buf[o : o + size]: inside a kernel a borrowed view (:func:`~redundancy.kinematics.layout.carve`
+    of a field placed at run time, the overload below): no reference count taken or
+    dropped, where a slice of ``buf`` takes and drops one (two atomic operations); it must
+    not outlive the kernel's call. Called from Python it is a NumPy view, which holds
+    ``buf`` (a compiled function must not hand a borrowed view to Python)."""
     return carve(buf, ((o, 0, 0, 0, 0, 0), ((size, 0, 0, 0, 0, 0),)), 0, 0)
+
+
+# numba wants the typing function's signature, annotations included, to be the body's
+@overload(_part)
+def _part_compiled(buf: np.ndarray, o: int, size: int) -> Any:
+    return _part
 
 
 @_jit
