@@ -560,3 +560,32 @@ def test_each_step_returns_a_new_array() -> None:
     assert first is not second and second is not third
     np.testing.assert_array_equal(first, kept)
     assert np.abs(second - first).max() > 1e-6
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_step_from_rest_is_the_step_with_zero_previous_rates(seed: int) -> None:
+    """solve(q) (the kernel from rest, its entry point called without numba's dispatch)
+    gives the bits of solve(q, zeros), for any q layout, and refuses what solve refuses."""
+    robot, q, _, tasks, limits, dt = _problem("panda", seed)
+    limits = [*limits, AccelerationLimit(robot, np.full(robot.n, 10.0))]  # reads q_dot_prev
+    ik = IKSolver(robot, tasks, limits, dt=dt)
+    assert ik.compiled
+    a = ik.solve(q)
+    ik.reset()
+    b = ik.solve(q, np.zeros(robot.n))
+    assert np.array_equal(a, b)
+    assert np.abs(a).max() <= 10.0 * dt + 1e-12  # |q_dot - 0| <= a_max dt, from rest
+    strided = np.repeat(q, 2)[::2]  # not contiguous: copied before the entry point
+    assert not strided.flags.c_contiguous
+    ik.reset()
+    assert np.array_equal(ik.solve(strided), a)
+    ik.reset()
+    assert np.array_equal(ik.solve(list(q)), a)
+    bad = q.copy()
+    bad[3] = math.nan
+    with pytest.raises(InputError, match="finite"):
+        ik.solve(bad)
+    with pytest.raises(ShapeError, match="q values"):
+        ik.solve(q[:-1])
+    with pytest.raises(ShapeError, match="q dimensions"):
+        ik.solve(q.reshape(-1, 1))

@@ -575,19 +575,35 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     Returns OK, or BAD_INPUT / CROSSED / NOT_FINITE (the caller then words the error).
     Raises ShapeError for arrays of the wrong rank or length (nothing is read out of bounds).
     """
-    require_float64(q, 1)
     require_float64(qdot_prev, 1)
+    n = carve(ib, _N, 0, 0)
+    if qdot_prev.shape[0] != n:
+        raise ShapeError("q_dot_prev values", qdot_prev.shape[0], n)
+    return _ik_step_body(q, qdot_prev, False, fb, ib, x)
+
+
+@_jit
+def ik_step_rest(q, fb, ib, x):  # type: ignore[no-untyped-def]
+    """:func:`ik_step` from rest (q_dot_prev = 0, the acceleration limit's bounds
+    +-a_max dt), the same x to the last bit as ``ik_step(q, zeros(n), fb, ib, x)``: one
+    array argument less to pass from Python (:meth:`IKSolver.solve` without a q_dot_prev).
+    Returns and raises as :func:`ik_step`."""
+    return _ik_step_body(q, q, True, fb, ib, x)
+
+
+@_jit
+def _ik_step_body(q, qdot_prev, rest, fb, ib, x):  # type: ignore[no-untyped-def]
+    """:func:`ik_step`, with ``rest`` True: q_dot_prev is zeros (``qdot_prev`` unread)."""
+    require_float64(q, 1)
     require_float64(x, 1)
     n = carve(ib, _N, 0, 0)  # the head's scalars sit before any sized field
     m = carve(ib, _M, 0, 0)
     if q.shape[0] != n:
         raise ShapeError("q values", q.shape[0], n)
-    if qdot_prev.shape[0] != n:
-        raise ShapeError("q_dot_prev values", qdot_prev.shape[0], n)
     if x.shape[0] != n:
         raise ShapeError("q_dot values", x.shape[0], n)
     for i in range(n):
-        if not (math.isfinite(q[i]) and math.isfinite(qdot_prev[i])):
+        if not (math.isfinite(q[i]) and (rest or math.isfinite(qdot_prev[i]))):
             return BAD_INPUT
     nterms = carve(ib, _TERMS, n, m)
     parent = carve(ib, _PARENT, n, m)
@@ -703,8 +719,9 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             rec = _part(fb, o, at(_RT_SIZE, n, m))
             d = carve(rec, _RT_STEP, n, m)
             for i in range(n):
-                lb[i] = max(lb[i], qdot_prev[i] - d[i])
-                ub[i] = min(ub[i], qdot_prev[i] + d[i])
+                p = 0.0 if rest else qdot_prev[i]
+                lb[i] = max(lb[i], p - d[i])
+                ub[i] = min(ub[i], p + d[i])
     for i in range(n):
         if lb[i] > ub[i]:
             return CROSSED

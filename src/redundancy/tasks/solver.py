@@ -55,6 +55,21 @@ _F8 = np.dtype(np.float64)
 _ik_step = K.ik_step
 _ik_solve_twists = K.ik_solve_twists
 
+
+def _entry(kernel: Any, *args: np.ndarray) -> Any:
+    """The compiled ``kernel`` for the types of ``args`` (numba's ``Dispatcher.compile``,
+    from the on-disk cache where it is there): its entry point, called with no type
+    dispatch (each call ~150 ns less than the dispatcher's, which types every argument).
+    It unboxes its arrays as the types given here, with no check of contiguity: its
+    caller passes C-contiguous float64 vectors only. The plain function where numba's
+    JIT is off."""
+    if not hasattr(kernel, "compile"):  # NUMBA_DISABLE_JIT
+        return kernel
+    import numba as nb
+
+    return kernel.compile(tuple(nb.typeof(a) for a in args))  # type: ignore[no-untyped-call]
+
+
 #: the solver names besides qpsolvers' backends
 AUTO = "auto"
 COMPILED = "compiled"
@@ -190,6 +205,12 @@ class IKSolver:
         if self.compiled:
             self._pack()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The solver's state without its compiled entry points (made again on unpickling)."""
+        state = self.__dict__.copy()
+        state.pop("_step_rest", None)
+        return state
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         """An unpickled solver packs its buffers again from its (unpickled) tasks, so
         that their later targets are written into its own records, not into nothing."""
@@ -310,6 +331,9 @@ class IKSolver:
         for v in self._twist_views:
             v.setflags(write=False)
         self._bound_at = -1  # FrameTask.retargets when the tasks last read these views
+        # the step from rest (no q_dot_prev), called without numba's type dispatch: its
+        # q is checked to be a C-contiguous float64 vector first (solve)
+        self._step_rest = _entry(K.ik_step_rest, self._zeros, fb, ib, self._zeros)
 
     # -- a step ------------------------------------------------------------------------
 
@@ -331,18 +355,21 @@ class IKSolver:
         # the step's time): identity tests of the type and dtype, n read from the
         # instance, the kernel bound at import
         qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
+        x = np.empty(self._n)  # a new array each step: a q_dot the caller keeps stays
         if qdot_prev is None:
-            qd: Any = self._zeros  # a vector
             if qa.ndim != 1:  # the kernel is compiled for vectors only
                 raise ShapeError("q dimensions", qa.ndim, 1)
+            if not qa.flags.c_contiguous:  # the entry point unboxes C-contiguous arrays
+                qa = np.ascontiguousarray(qa)
+            # K.ik_step_rest: q_dot_prev = 0 (from rest) said by the kernel, not passed
+            status = self._step_rest(qa, self._floats, self._ints, x)
         else:
             qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
                 else np.asarray(qdot_prev, dtype=float)  # fmt: skip
             if qa.ndim != 1 or qd.ndim != 1:
                 raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}",
                                  "1 and 1")  # fmt: skip
-        x = np.empty(self._n)  # a new array each step: a q_dot the caller keeps stays
-        status = _ik_step(qa, qd, self._floats, self._ints, x)
+            status = _ik_step(qa, qd, self._floats, self._ints, x)
         if status:  # not K.OK (0)
             # the library path words the error (the joint, the limits, the bad input)
             self._solve_qp(qa, None if qdot_prev is None else qd)
