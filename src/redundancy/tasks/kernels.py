@@ -193,6 +193,19 @@ def frame_rows(T, target, J, rows, w, scale, H, c, Jr, cols, lower):  # type: ig
         for a in range(nz):
             i = cols[a]
             c[i] += er * Jrr[i]
+    if k == 6:  # the full pose: the six rows' products unrolled, w_r J'_ri once per i
+        J0, J1, J2, J3, J4, J5 = Jr[0], Jr[1], Jr[2], Jr[3], Jr[4], Jr[5]
+        for a in range(nz):
+            i = cols[a]
+            a0, a1, a2 = w[0] * J0[i], w[1] * J1[i], w[2] * J2[i]
+            a3, a4, a5 = w[3] * J3[i], w[4] * J4[i], w[5] * J5[i]
+            top = a + 1 if lower else nz
+            for b in range(top):
+                j = cols[b]
+                # summed in the order of the loop below: ((w_0 J'_0i) J'_0j + ...) + ...
+                H[i, j] += a0 * J0[j] + a1 * J1[j] + a2 * J2[j] + a3 * J3[j] + a4 * J4[j] \
+                    + a5 * J5[j]  # fmt: skip
+        return
     for a in range(nz):
         i = cols[a]
         top = a + 1 if lower else nz
@@ -283,6 +296,7 @@ _ROWS = IK_FLOATS["rows"].key
 _QP_FACTOR = IK_FLOATS["qp_factor"].key
 _QP_RHS = IK_FLOATS["qp_rhs"].key
 _QP_PIVOTS = IK_FLOATS["qp_pivots"].key
+_Q_DOT = IK_FLOATS["q_dot"].key
 _FR_SCALE = FRAME_RECORD["scale"].key
 _FR_TARGET = FRAME_RECORD["target"].key
 _FR_WEIGHT = FRAME_RECORD["weight"].key
@@ -583,12 +597,15 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def ik_step_rest(q, fb, ib, x):  # type: ignore[no-untyped-def]
+def ik_step_rest(q, fb, ib):  # type: ignore[no-untyped-def]
     """:func:`ik_step` from rest (q_dot_prev = 0, the acceleration limit's bounds
-    +-a_max dt), the same x to the last bit as ``ik_step(q, zeros(n), fb, ib, x)``: one
-    array argument less to pass from Python (:meth:`IKSolver.solve` without a q_dot_prev).
+    +-a_max dt) into IK_FLOATS' ``q_dot`` (n,) of ``fb``: the same q_dot to the last bit
+    as ``ik_step(q, zeros(n), fb, ib, x)``, with two array arguments less to pass from
+    Python (:meth:`IKSolver.solve` without a q_dot_prev, which returns a copy of it).
     Returns and raises as :func:`ik_step`."""
-    return _ik_step_body(q, q, True, fb, ib, x)
+    n = carve(ib, _N, 0, 0)  # the head's scalars sit before any sized field
+    m = carve(ib, _M, 0, 0)
+    return _ik_step_body(q, q, True, fb, ib, carve(fb, _Q_DOT, n, m))
 
 
 @_jit

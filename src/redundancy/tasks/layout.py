@@ -133,6 +133,7 @@ IK_FLOATS: Layout = Layout.of(
         "qp_factor": (n, n),  # the box QP's Cholesky factor
         "qp_rhs": (n,),  # ... its right-hand side
         "qp_pivots": (n,),  # ... and its reciprocal pivots
+        "q_dot": (n,),  # ik_step_rest's solution (IKSolver.solve returns a copy)
     },
 )
 

@@ -333,7 +333,8 @@ class IKSolver:
         self._bound_at = -1  # FrameTask.retargets when the tasks last read these views
         # the step from rest (no q_dot_prev), called without numba's type dispatch: its
         # q is checked to be a C-contiguous float64 vector first (solve)
-        self._step_rest = _entry(K.ik_step_rest, self._zeros, fb, ib, self._zeros)
+        self._step_rest = _entry(K.ik_step_rest, self._zeros, fb, ib)
+        self._q_dot = L.IK_FLOATS.view(fb, "q_dot", n, m)  # where ik_step_rest solves
 
     # -- a step ------------------------------------------------------------------------
 
@@ -355,24 +356,29 @@ class IKSolver:
         # the step's time): identity tests of the type and dtype, n read from the
         # instance, the kernel bound at import
         qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
-        x = np.empty(self._n)  # a new array each step: a q_dot the caller keeps stays
         if qdot_prev is None:
             if qa.ndim != 1:  # the kernel is compiled for vectors only
                 raise ShapeError("q dimensions", qa.ndim, 1)
             if not qa.flags.c_contiguous:  # the entry point unboxes C-contiguous arrays
                 qa = np.ascontiguousarray(qa)
-            # K.ik_step_rest: q_dot_prev = 0 (from rest) said by the kernel, not passed
-            status = self._step_rest(qa, self._floats, self._ints, x)
-        else:
-            qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
-                else np.asarray(qdot_prev, dtype=float)  # fmt: skip
-            if qa.ndim != 1 or qd.ndim != 1:
-                raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}",
-                                 "1 and 1")  # fmt: skip
-            status = _ik_step(qa, qd, self._floats, self._ints, x)
+            # K.ik_step_rest: q_dot_prev = 0 (from rest) said by the kernel, not passed,
+            # and q_dot solved in the float buffer: a copy of it returned (a new array
+            # each step: a q_dot the caller keeps stays)
+            if self._step_rest(qa, self._floats, self._ints):  # not K.OK (0)
+                self._solve_qp(qa, None)  # the library path words the error
+                raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
+                                     "where the QP library did not")  # fmt: skip
+            return self._q_dot.copy()
+        qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
+            else np.asarray(qdot_prev, dtype=float)  # fmt: skip
+        if qa.ndim != 1 or qd.ndim != 1:
+            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}",
+                             "1 and 1")  # fmt: skip
+        x = np.empty(self._n)  # a new array each step: a q_dot the caller keeps stays
+        status = _ik_step(qa, qd, self._floats, self._ints, x)
         if status:  # not K.OK (0)
             # the library path words the error (the joint, the limits, the bad input)
-            self._solve_qp(qa, None if qdot_prev is None else qd)
+            self._solve_qp(qa, qd)
             raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
                                  f"(status {status}) where the QP library did not")  # fmt: skip
         return x
