@@ -596,15 +596,27 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     return _ik_step_body(q, qdot_prev, False, fb, ib, x)
 
 
+#: ik_step_rest's return value for a q whose entries are not contiguous (nothing solved)
+STRIDED = 5
+
+
 @_jit
 def ik_step_rest(q, fb, ib):  # type: ignore[no-untyped-def]
     """:func:`ik_step` from rest (q_dot_prev = 0, the acceleration limit's bounds
     +-a_max dt) into IK_FLOATS' ``q_dot`` (n,) of ``fb``: the same q_dot to the last bit
     as ``ik_step(q, zeros(n), fb, ib, x)``, with two array arguments less to pass from
     Python (:meth:`IKSolver.solve` without a q_dot_prev, which returns a copy of it).
-    Returns and raises as :func:`ik_step`."""
+
+    The contract with its caller, which calls the compiled entry point of a C-contiguous
+    float64 vector's type with no type dispatch: q must be a float64 array of rank 1
+    (the caller checks; numba's unboxing does not); its stride is checked here, and a
+    q whose entries are not contiguous gets STRIDED (nothing read past q[0], nothing
+    solved: the caller passes a contiguous copy). Else returns and raises as
+    :func:`ik_step`."""
     n = carve(ib, _N, 0, 0)  # the head's scalars sit before any sized field
     m = carve(ib, _M, 0, 0)
+    if q.shape[0] > 1 and q.strides[0] != 8:
+        return STRIDED
     return _ik_step_body(q, q, True, fb, ib, carve(fb, _Q_DOT, n, m))
 
 

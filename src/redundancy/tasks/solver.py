@@ -350,25 +350,27 @@ class IKSolver:
             NumericalError: the limits cross (the message names the joint and the
                 limits), or the QP is infeasible or not finite.
         """
-        if not self.compiled:
-            return self._solve_qp(q, qdot_prev)
         # the per-step path (a user's loop calls it every step, so its Python is part of
         # the step's time): identity tests of the type and dtype, n read from the
         # instance, the kernel bound at import
-        qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
-        if qdot_prev is None:
-            if qa.ndim != 1:  # the kernel is compiled for vectors only
-                raise ShapeError("q dimensions", qa.ndim, 1)
-            if not qa.flags.c_contiguous:  # the entry point unboxes C-contiguous arrays
-                qa = np.ascontiguousarray(qa)
+        if qdot_prev is None and self.compiled:
+            qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
+            if qa.ndim != 1:  # the kernel is compiled for vectors only (and its entry
+                raise ShapeError("q dimensions", qa.ndim, 1)  # point checks no rank)
             # K.ik_step_rest: q_dot_prev = 0 (from rest) said by the kernel, not passed,
             # and q_dot solved in the float buffer: a copy of it returned (a new array
             # each step: a q_dot the caller keeps stays)
-            if self._step_rest(qa, self._floats, self._ints):  # not K.OK (0)
-                self._solve_qp(qa, None)  # the library path words the error
-                raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
-                                     "where the QP library did not")  # fmt: skip
-            return self._q_dot.copy()
+            status = self._step_rest(qa, self._floats, self._ints)
+            if not status:  # K.OK
+                return self._q_dot.copy()
+            if status == K.STRIDED:  # the entry point reads contiguous entries only
+                return self.solve(np.ascontiguousarray(qa))
+            self._solve_qp(qa, None)  # the library path words the error
+            raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
+                                 f"(status {status}) where the QP library did not")  # fmt: skip
+        if not self.compiled:
+            return self._solve_qp(q, qdot_prev)
+        qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
         qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
             else np.asarray(qdot_prev, dtype=float)  # fmt: skip
         if qa.ndim != 1 or qd.ndim != 1:
