@@ -434,33 +434,17 @@ def _cholesky_solve(A, b, nf):  # type: ignore[no-untyped-def]
 
 @_jit
 def _first_sets_solve(H, f, A, b, r, x):  # type: ignore[no-untyped-def]
-    """x = -H^-1 f (H's lower triangle; every variable free), for :func:`box_qp_pdas`'s
-    first sets only: A and b hold what :func:`_solve_free` would factor and solve (L of
-    H in A, b = -f; :func:`_cholesky_solve` of them is its x, bit for bit), but x is
-    solved with the reciprocal pivots copied to r (n,) and by L^T's rows (contiguous
-    loops), so it is rounded differently. False (x untouched) where a pivot is not
-    positive."""
+    """The factor of :func:`box_qp_pdas`'s first solve (every variable free): A := L of
+    H (H's lower triangle, as :func:`_cholesky`) and b := -f, what :func:`_solve_free`
+    factors with no gather of the free variables; :func:`_cholesky_solve` of them is
+    then x = -H^-1 f, bit for bit as :func:`_solve_free`'s. r and x are not touched.
+    False where a pivot is not positive."""
     n = f.shape[0]
     for i in range(n):
         for j in range(i + 1):
             A[i, j] = H[i, j]
         b[i] = -f[i]
-    if not _cholesky(A, n):
-        return False
-    for i in range(n):
-        r[i] = A[i, i]  # 1 / l_ii
-    # x = L^-1 b by rows of L, then x = L^-T x by rows of L (axpys)
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= A[i, k] * x[k]
-        x[i] = s * r[i]
-    for i in range(n - 1, -1, -1):
-        x[i] *= r[i]
-        xi = x[i]
-        for k in range(i):
-            x[k] -= A[i, k] * xi
-    return True
+    return _cholesky(A, n)
 
 
 @_jit
@@ -479,12 +463,10 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     solve from the last point, clipped into the box. Returns the number of solves
     (negative: the fallback's count, which ended it).
 
-    The first solve (every variable free) only picks the first sets, so it runs the
-    faster :func:`_first_sets_solve`; the x returned is always the one :func:`_solve_free`
-    (or, every variable free, its same factor and solve) gives on the final sets, so
-    the result is the same, to the last bit, as with every solve by :func:`_solve_free`
-    wherever the two first solves pick the same first sets (all but an unconstrained
-    minimiser within rounding of a bound; tested in tests/test_tasks_box_qp.py).
+    The first solve (every variable free) factors H with no gather of the free
+    variables (:func:`_first_sets_solve`) and solves as :func:`_solve_free` does, so
+    the x returned is always the one :func:`_solve_free` gives on the final sets, to
+    the last bit (tested in tests/test_tasks_box_qp.py).
     """
     n = f.shape[0]
     # two allocations for the six work arrays (each allocation costs as much as a
@@ -532,12 +514,15 @@ def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r, warm):  # type: ignore[no-u
             elif state[i] > 0:
                 x[i] = hi[i]
         if it == 0 and cold:
-            # every variable free: the unconstrained minimiser only picks the first
-            # sets, so a faster factorization solves it (rounded otherwise; where the
-            # sets stay free, x is solved again below as every later solve is)
+            # every variable free: H factored with no gather, then solved as
+            # _solve_free solves (its bits: no second solve where the sets stay free)
             first = _first_sets_solve(H, f, A, b, r, x)
             if not first and not _solve_free(H, f, state, x, A, b, free):
                 break
+            if first:
+                _cholesky_solve(A, b, n)
+                for i in range(n):
+                    x[i] = b[i]
         elif not _solve_free(H, f, state, x, A, b, free):
             break
         changed = False
@@ -556,10 +541,6 @@ def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r, warm):  # type: ignore[no-u
             if new[i] != state[i]:
                 changed = True
         if not changed:
-            if it == 0 and first:  # every variable free: x as _solve_free solves it
-                _cholesky_solve(A, b, n)
-                for i in range(n):
-                    x[i] = b[i]
             for i in range(n):
                 warm[i] = state[i]
             return it + 1
