@@ -208,7 +208,7 @@ class IKSolver:
     def __getstate__(self) -> dict[str, Any]:
         """The solver's state without its compiled entry points (made again on unpickling)."""
         state = self.__dict__.copy()
-        state.pop("_step_rest", None)
+        state.pop("_rest", None)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -333,8 +333,9 @@ class IKSolver:
         self._bound_at = -1  # FrameTask.retargets when the tasks last read these views
         # the step from rest (no q_dot_prev), called without numba's type dispatch: its
         # q is checked to be a C-contiguous float64 vector first (solve)
-        self._step_rest = _entry(K.ik_step_rest, self._zeros, fb, ib)
-        self._q_dot = L.IK_FLOATS.view(fb, "q_dot", n, m)  # where ik_step_rest solves
+        # (entry point, float buffer, int buffer, the q_dot field where it solves)
+        self._rest = (_entry(K.ik_step_rest, self._zeros, fb, ib), fb, ib,
+                      L.IK_FLOATS.view(fb, "q_dot", n, m))  # fmt: skip
 
     # -- a step ------------------------------------------------------------------------
 
@@ -360,9 +361,10 @@ class IKSolver:
             # K.ik_step_rest: q_dot_prev = 0 (from rest) said by the kernel, not passed,
             # and q_dot solved in the float buffer: a copy of it returned (a new array
             # each step: a q_dot the caller keeps stays)
-            status = self._step_rest(qa, self._floats, self._ints)
+            step, fb, ib, out = self._rest  # one attribute lookup for the four
+            status = step(qa, fb, ib)
             if not status:  # K.OK
-                return self._q_dot.copy()
+                return out.copy()
             if status == K.STRIDED:  # the entry point reads contiguous entries only
                 return self.solve(np.ascontiguousarray(qa))
             self._solve_qp(qa, None)  # the library path words the error
