@@ -15,6 +15,15 @@ G x <= h) each step goes through :func:`.solve.build_qp` and qpsolvers, unchange
 and solves in the same one compiled call (:func:`.kernels.ik_step_twists`): a servo's
 whole step, e.g. the two-hand reaching law's.
 
+:meth:`IKSolver.solve` without a ``qdot_prev`` (from rest) calls
+:func:`.kernels.ik_step_rest` through its compiled entry point (numba's
+``Dispatcher.compile`` for a C-contiguous float64 vector, called with no type
+dispatch): the contract is that solve passes a float64 array of rank 1 (checked here:
+the entry point's unboxing checks neither dtype nor rank), the kernel refuses a
+non-contiguous one (STRIDED: solve passes a contiguous copy), checks the length and
+the finiteness of q as :func:`.kernels.ik_step` does (a NaN q is refused), and solves
+into the float buffer's ``q_dot`` field, of which solve returns a new copy each step.
+
 The compiled path reads its data from packed buffers (:mod:`.layout`) written at
 construction; a target set later through the task's ``set_target`` (or by assigning
 ``task.target``) is written into them too, so the next :meth:`IKSolver.solve` sees it.
