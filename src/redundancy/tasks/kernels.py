@@ -194,6 +194,19 @@ def frame_rows(T, target, J, rows, w, scale, H, c, Jr, cols, lower):  # type: ig
         for a in range(nz):
             i = cols[a]
             c[i] += er * Jrr[i]
+    if k == 6:  # the full pose: the six rows' products unrolled, w_r J'_ri once per i
+        J0, J1, J2, J3, J4, J5 = Jr[0], Jr[1], Jr[2], Jr[3], Jr[4], Jr[5]
+        for a in range(nz):
+            i = cols[a]
+            a0, a1, a2 = w[0] * J0[i], w[1] * J1[i], w[2] * J2[i]
+            a3, a4, a5 = w[3] * J3[i], w[4] * J4[i], w[5] * J5[i]
+            top = a + 1 if lower else nz
+            for b in range(top):
+                j = cols[b]
+                # summed in the order of the loop below: ((w_0 J'_0i) J'_0j + ...) + ...
+                H[i, j] += a0 * J0[j] + a1 * J1[j] + a2 * J2[j] + a3 * J3[j] + a4 * J4[j] \
+                    + a5 * J5[j]  # fmt: skip
+        return
     for a in range(nz):
         i = cols[a]
         top = a + 1 if lower else nz
@@ -284,6 +297,7 @@ _ROWS = IK_FLOATS["rows"].key
 _QP_FACTOR = IK_FLOATS["qp_factor"].key
 _QP_RHS = IK_FLOATS["qp_rhs"].key
 _QP_PIVOTS = IK_FLOATS["qp_pivots"].key
+_Q_DOT = IK_FLOATS["q_dot"].key
 _FR_SCALE = FRAME_RECORD["scale"].key
 _FR_TARGET = FRAME_RECORD["target"].key
 _FR_WEIGHT = FRAME_RECORD["weight"].key
@@ -428,33 +442,17 @@ def _cholesky_solve(A, b, nf):  # type: ignore[no-untyped-def]
 
 @_jit
 def _first_sets_solve(H, f, A, b, r, x):  # type: ignore[no-untyped-def]
-    """x = -H^-1 f (H's lower triangle; every variable free), for :func:`box_qp_pdas`'s
-    first sets only: A and b hold what :func:`_solve_free` would factor and solve (L of
-    H in A, b = -f; :func:`_cholesky_solve` of them is its x, bit for bit), but x is
-    solved with the reciprocal pivots copied to r (n,) and by L^T's rows (contiguous
-    loops), so it is rounded differently. False (x untouched) where a pivot is not
-    positive."""
+    """The factor of :func:`box_qp_pdas`'s first solve (every variable free): A := L of
+    H (H's lower triangle, as :func:`_cholesky`) and b := -f, what :func:`_solve_free`
+    factors with no gather of the free variables; :func:`_cholesky_solve` of them is
+    then x = -H^-1 f, bit for bit as :func:`_solve_free`'s. r and x are not touched.
+    False where a pivot is not positive."""
     n = f.shape[0]
     for i in range(n):
         for j in range(i + 1):
             A[i, j] = H[i, j]
         b[i] = -f[i]
-    if not _cholesky(A, n):
-        return False
-    for i in range(n):
-        r[i] = A[i, i]  # 1 / l_ii
-    # x = L^-1 b by rows of L, then x = L^-T x by rows of L (axpys)
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= A[i, k] * x[k]
-        x[i] = s * r[i]
-    for i in range(n - 1, -1, -1):
-        x[i] *= r[i]
-        xi = x[i]
-        for k in range(i):
-            x[k] -= A[i, k] * xi
-    return True
+    return _cholesky(A, n)
 
 
 @_jit
@@ -473,12 +471,10 @@ def box_qp_pdas(H, f, lo, hi, x):  # type: ignore[no-untyped-def]
     solve from the last point, clipped into the box. Returns the number of solves
     (negative: the fallback's count, which ended it).
 
-    The first solve (every variable free) only picks the first sets, so it runs the
-    faster :func:`_first_sets_solve`; the x returned is always the one :func:`_solve_free`
-    (or, every variable free, its same factor and solve) gives on the final sets, so
-    the result is the same, to the last bit, as with every solve by :func:`_solve_free`
-    wherever the two first solves pick the same first sets (all but an unconstrained
-    minimiser within rounding of a bound; tested in tests/test_tasks_box_qp.py).
+    The first solve (every variable free) factors H with no gather of the free
+    variables (:func:`_first_sets_solve`) and solves as :func:`_solve_free` does, so
+    the x returned is always the one :func:`_solve_free` gives on the final sets, to
+    the last bit (tested in tests/test_tasks_box_qp.py).
     """
     n = f.shape[0]
     # two allocations for the six work arrays (each allocation costs as much as a
@@ -526,12 +522,15 @@ def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r, warm):  # type: ignore[no-u
             elif state[i] > 0:
                 x[i] = hi[i]
         if it == 0 and cold:
-            # every variable free: the unconstrained minimiser only picks the first
-            # sets, so a faster factorization solves it (rounded otherwise; where the
-            # sets stay free, x is solved again below as every later solve is)
+            # every variable free: H factored with no gather, then solved as
+            # _solve_free solves (its bits: no second solve where the sets stay free)
             first = _first_sets_solve(H, f, A, b, r, x)
             if not first and not _solve_free(H, f, state, x, A, b, free):
                 break
+            if first:
+                _cholesky_solve(A, b, n)
+                for i in range(n):
+                    x[i] = b[i]
         elif not _solve_free(H, f, state, x, A, b, free):
             break
         changed = False
@@ -550,10 +549,6 @@ def box_qp_pdas_work(H, f, lo, hi, x, sets, A, b, r, warm):  # type: ignore[no-u
             if new[i] != state[i]:
                 changed = True
         if not changed:
-            if it == 0 and first:  # every variable free: x as _solve_free solves it
-                _cholesky_solve(A, b, n)
-                for i in range(n):
-                    x[i] = b[i]
             for i in range(n):
                 warm[i] = state[i]
             return it + 1
@@ -583,19 +578,50 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
     Returns OK, or BAD_INPUT / CROSSED / NOT_FINITE (the caller then words the error).
     Raises ShapeError for arrays of the wrong rank or length (nothing is read out of bounds).
     """
-    require_float64(q, 1)
     require_float64(qdot_prev, 1)
+    n = carve(ib, _N, 0, 0)
+    if qdot_prev.shape[0] != n:
+        raise ShapeError("q_dot_prev values", qdot_prev.shape[0], n)
+    return _ik_step_body(q, qdot_prev, False, fb, ib, x)
+
+
+#: ik_step_rest's return value for a q whose entries are not contiguous (nothing solved)
+STRIDED = 5
+
+
+@_jit
+def ik_step_rest(q, fb, ib):  # type: ignore[no-untyped-def]
+    """:func:`ik_step` from rest (q_dot_prev = 0, the acceleration limit's bounds
+    +-a_max dt) into IK_FLOATS' ``q_dot`` (n,) of ``fb``: the same q_dot to the last bit
+    as ``ik_step(q, zeros(n), fb, ib, x)``, with two array arguments less to pass from
+    Python (:meth:`IKSolver.solve` without a q_dot_prev, which returns a copy of it).
+
+    The contract with its caller, which calls the compiled entry point of a C-contiguous
+    float64 vector's type with no type dispatch: q must be a float64 array of rank 1
+    (the caller checks; numba's unboxing does not); its stride is checked here, and a
+    q whose entries are not contiguous gets STRIDED (nothing read past q[0], nothing
+    solved: the caller passes a contiguous copy). Else returns and raises as
+    :func:`ik_step`."""
+    n = carve(ib, _N, 0, 0)  # the head's scalars sit before any sized field
+    m = carve(ib, _M, 0, 0)
+    if q.shape[0] > 1 and q.strides[0] != 8:
+        return STRIDED
+    return _ik_step_body(q, q, True, fb, ib, carve(fb, _Q_DOT, n, m))
+
+
+@_jit
+def _ik_step_body(q, qdot_prev, rest, fb, ib, x):  # type: ignore[no-untyped-def]
+    """:func:`ik_step`, with ``rest`` True: q_dot_prev is zeros (``qdot_prev`` unread)."""
+    require_float64(q, 1)
     require_float64(x, 1)
     n = carve(ib, _N, 0, 0)  # the head's scalars sit before any sized field
     m = carve(ib, _M, 0, 0)
     if q.shape[0] != n:
         raise ShapeError("q values", q.shape[0], n)
-    if qdot_prev.shape[0] != n:
-        raise ShapeError("q_dot_prev values", qdot_prev.shape[0], n)
     if x.shape[0] != n:
         raise ShapeError("q_dot values", x.shape[0], n)
     for i in range(n):
-        if not (math.isfinite(q[i]) and math.isfinite(qdot_prev[i])):
+        if not (math.isfinite(q[i]) and (rest or math.isfinite(qdot_prev[i]))):
             return BAD_INPUT
     nterms = carve(ib, _TERMS, n, m)
     parent = carve(ib, _PARENT, n, m)
@@ -711,8 +737,9 @@ def ik_step(q, qdot_prev, fb, ib, x):  # type: ignore[no-untyped-def]
             rec = _part(fb, o, at(_RT_SIZE, n, m))
             d = carve(rec, _RT_STEP, n, m)
             for i in range(n):
-                lb[i] = max(lb[i], qdot_prev[i] - d[i])
-                ub[i] = min(ub[i], qdot_prev[i] + d[i])
+                p = 0.0 if rest else qdot_prev[i]
+                lb[i] = max(lb[i], p - d[i])
+                ub[i] = min(ub[i], p + d[i])
     for i in range(n):
         if lb[i] > ub[i]:
             return CROSSED

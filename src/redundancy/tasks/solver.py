@@ -15,6 +15,15 @@ G x <= h) each step goes through :func:`.solve.build_qp` and qpsolvers, unchange
 and solves in the same one compiled call (:func:`.kernels.ik_step_twists`): a servo's
 whole step, e.g. the two-hand reaching law's.
 
+:meth:`IKSolver.solve` without a ``qdot_prev`` (from rest) calls
+:func:`.kernels.ik_step_rest` through its compiled entry point (numba's
+``Dispatcher.compile`` for a C-contiguous float64 vector, called with no type
+dispatch): the contract is that solve passes a float64 array of rank 1 (checked here:
+the entry point's unboxing checks neither dtype nor rank), the kernel refuses a
+non-contiguous one (STRIDED: solve passes a contiguous copy), checks the length and
+the finiteness of q as :func:`.kernels.ik_step` does (a NaN q is refused), and solves
+into the float buffer's ``q_dot`` field, of which solve returns a new copy each step.
+
 The compiled path reads its data from packed buffers (:mod:`.layout`) written at
 construction; a target set later through the task's ``set_target`` (or by assigning
 ``task.target``) is written into them too, so the next :meth:`IKSolver.solve` sees it.
@@ -54,6 +63,21 @@ _F8 = np.dtype(np.float64)
 #: the compiled steps, bound once (a module attribute lookup less per step)
 _ik_step = K.ik_step
 _ik_solve_twists = K.ik_solve_twists
+
+
+def _entry(kernel: Any, *args: np.ndarray) -> Any:
+    """The compiled ``kernel`` for the types of ``args`` (numba's ``Dispatcher.compile``,
+    from the on-disk cache where it is there): its entry point, called with no type
+    dispatch (each call ~150 ns less than the dispatcher's, which types every argument).
+    It unboxes its arrays as the types given here, with no check of contiguity: its
+    caller passes C-contiguous float64 vectors only. The plain function where numba's
+    JIT is off."""
+    if not hasattr(kernel, "compile"):  # NUMBA_DISABLE_JIT
+        return kernel
+    import numba as nb
+
+    return kernel.compile(tuple(nb.typeof(a) for a in args))  # type: ignore[no-untyped-call]
+
 
 #: the solver names besides qpsolvers' backends
 AUTO = "auto"
@@ -190,6 +214,12 @@ class IKSolver:
         if self.compiled:
             self._pack()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The solver's state without its compiled entry points (made again on unpickling)."""
+        state = self.__dict__.copy()
+        state.pop("_rest", None)
+        return state
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         """An unpickled solver packs its buffers again from its (unpickled) tasks, so
         that their later targets are written into its own records, not into nothing."""
@@ -310,6 +340,11 @@ class IKSolver:
         for v in self._twist_views:
             v.setflags(write=False)
         self._bound_at = -1  # FrameTask.retargets when the tasks last read these views
+        # the step from rest (no q_dot_prev), called without numba's type dispatch: its
+        # q is checked to be a C-contiguous float64 vector first (solve)
+        # (entry point, float buffer, int buffer, the q_dot field where it solves)
+        self._rest = (_entry(K.ik_step_rest, self._zeros, fb, ib), fb, ib,
+                      L.IK_FLOATS.view(fb, "q_dot", n, m))  # fmt: skip
 
     # -- a step ------------------------------------------------------------------------
 
@@ -325,27 +360,38 @@ class IKSolver:
             NumericalError: the limits cross (the message names the joint and the
                 limits), or the QP is infeasible or not finite.
         """
-        if not self.compiled:
-            return self._solve_qp(q, qdot_prev)
         # the per-step path (a user's loop calls it every step, so its Python is part of
         # the step's time): identity tests of the type and dtype, n read from the
         # instance, the kernel bound at import
+        if qdot_prev is None and self.compiled:
+            qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
+            if qa.ndim != 1:  # the kernel is compiled for vectors only (and its entry
+                raise ShapeError("q dimensions", qa.ndim, 1)  # point checks no rank)
+            # K.ik_step_rest: q_dot_prev = 0 (from rest) said by the kernel, not passed,
+            # and q_dot solved in the float buffer: a copy of it returned (a new array
+            # each step: a q_dot the caller keeps stays)
+            step, fb, ib, out = self._rest  # one attribute lookup for the four
+            status = step(qa, fb, ib)
+            if not status:  # K.OK
+                return out.copy()
+            if status == K.STRIDED:  # the entry point reads contiguous entries only
+                return self.solve(np.ascontiguousarray(qa))
+            self._solve_qp(qa, None)  # the library path words the error
+            raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
+                                 f"(status {status}) where the QP library did not")  # fmt: skip
+        if not self.compiled:
+            return self._solve_qp(q, qdot_prev)
         qa = q if type(q) is np.ndarray and q.dtype is _F8 else np.asarray(q, float)
-        if qdot_prev is None:
-            qd: Any = self._zeros  # a vector
-            if qa.ndim != 1:  # the kernel is compiled for vectors only
-                raise ShapeError("q dimensions", qa.ndim, 1)
-        else:
-            qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
-                else np.asarray(qdot_prev, dtype=float)  # fmt: skip
-            if qa.ndim != 1 or qd.ndim != 1:
-                raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}",
-                                 "1 and 1")  # fmt: skip
+        qd = qdot_prev if type(qdot_prev) is np.ndarray and qdot_prev.dtype is _F8 \
+            else np.asarray(qdot_prev, dtype=float)  # fmt: skip
+        if qa.ndim != 1 or qd.ndim != 1:
+            raise ShapeError("q and q_dot_prev dimensions", f"{qa.ndim} and {qd.ndim}",
+                             "1 and 1")  # fmt: skip
         x = np.empty(self._n)  # a new array each step: a q_dot the caller keeps stays
         status = _ik_step(qa, qd, self._floats, self._ints, x)
         if status:  # not K.OK (0)
             # the library path words the error (the joint, the limits, the bad input)
-            self._solve_qp(qa, None if qdot_prev is None else qd)
+            self._solve_qp(qa, qd)
             raise NumericalError(f"robot {self.robot.name!r}: the compiled step failed "
                                  f"(status {status}) where the QP library did not")  # fmt: skip
         return x
