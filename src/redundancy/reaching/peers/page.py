@@ -156,12 +156,12 @@ outcome or a step count on any trial of either seed (mean w agrees to 1e-13):
     the branched kernel's 1.24 µs that it replaced, one 12 × 12 factor's 1.75 µs and the
     dense kernel's 1.84 µs.
 
-With both, in thread time (`python -m benchmarks.two_hands_step`, three runs at a load
-average of 0.3-1.4): tasks-two-hands 4.9-5.9 µs, 31-36× mink's step (153-213 µs) and
-35-42× pink's (173-248 µs); tasks-two-hands-manipulability 6.1-8.5 µs, 22.4-28.4× mink's
-and 22.0-32.9× pink's. Both laws are over the 20× bar against both peers in every run,
-the manipulability law by 12% in its worst run. (Before these changes, at a quiet
-moment, tasks-two-hands-manipulability measured 6.66 µs, 16.9× mink and 18.4× pink.)
+With both, in thread time (`python -m benchmarks.two_hands_step`, three runs on a quiet
+machine, load average 0.4): tasks-two-hands 3.8 µs, 32.8-33.7× mink's step (124-128 µs)
+and 37.4-38.1× pink's (142-143 µs); tasks-two-hands-manipulability 4.7-4.9 µs,
+26.1-26.2× mink's and 29.0-30.0× pink's. (Three runs under a load of 0.3-1.4 gave
+22.4-28.4× and 22.0-32.9× for the manipulability law; before these changes, at a quiet
+moment, it measured 6.66 µs, 16.9× mink and 18.4× pink.)
 
 So on TIAGo dual one law, tasks-two-hands-manipulability, leads every peer on all four
 counts on both seeds: it arrives in more trials than each (98.25% and 97.6%), has no
