@@ -274,7 +274,9 @@ class Composition:
             InputError: the maker did not return a Controller.
         """
         if self.maker is None:
-            ctrl = self._project_law()
+            from .registry import project_law  # the registry builds the project's laws
+
+            ctrl = project_law(self)
         else:
             ctrl = self.maker(self)
             if not isinstance(ctrl, Controller):
@@ -288,34 +290,6 @@ class Composition:
         project's law for the fields); a composition with a plan gets a plan of its own."""
         plan = None if self.plan is None else LookaheadPlan()
         return replace(self, maker=maker, plan=plan)
-
-    def _project_law(self) -> Controller:
-        """The project's compiled law for this composition's fields."""
-        from .laws import GradientProjection, PseudoInverse
-        from .lookahead import LookaheadQP
-        from .mmc import MMC
-        from .qp import QPLaw
-        from .tasks_law import TasksManipulability
-
-        robot, g = self.robot, self.qp
-        ctrl: Controller
-        if self.method == "nullspace":
-            if self.criterion is None:
-                ctrl = PseudoInverse(robot, feedback=self.feedback, damping=self.damping)
-            else:
-                ctrl = GradientProjection(robot, self.criterion, self.k1, feedback=self.feedback,
-                                          damping=self.damping, rate_limit=self.rate_limit)  # fmt: skip
-        elif isinstance(g, MMCParameters):
-            ctrl = MMC(robot, g)
-        elif isinstance(g, LookaheadParameters):
-            ctrl = LookaheadQP(robot, g, planner=self.planner)
-        elif isinstance(g, TasksParameters):
-            ctrl = TasksManipulability(robot, g)
-        else:
-            crit = self.criterion if self.criterion is not None else Manipulability()
-            ctrl = QPLaw(robot, crit, g, feedback=self.feedback, obstacles=self.obstacles,
-                         clearance_mode=self.clearance_mode)  # fmt: skip
-        return ctrl
 
     # -- the plan -------------------------------------------------------------
     @property

@@ -45,7 +45,10 @@ from .criteria import (
     Manipulability,
     ReferencePosture,
 )
+from .mmc import MMCParameters
+from .planner import LookaheadParameters
 from .qp import QPParameters
+from .tasks_law import TasksParameters
 
 __all__ = [
     "CONTROLLERS",
@@ -250,6 +253,33 @@ def alias(
 def law_names() -> list[str]:
     """The registered names, in registration order."""
     return list(_LAWS)
+
+
+def project_law(composition: Composition) -> Controller:
+    """The project's compiled law for ``composition``'s fields (what
+    :meth:`Composition.law` makes when the composition carries no maker)."""
+    from .laws import GradientProjection, PseudoInverse
+    from .lookahead import LookaheadQP
+    from .mmc import MMC
+    from .qp import QPLaw
+    from .tasks_law import TasksManipulability
+
+    c = composition
+    robot, g = c.robot, c.qp
+    if c.method == "nullspace":
+        if c.criterion is None:
+            return PseudoInverse(robot, feedback=c.feedback, damping=c.damping)
+        return GradientProjection(robot, c.criterion, c.k1, feedback=c.feedback,
+                                  damping=c.damping, rate_limit=c.rate_limit)  # fmt: skip
+    if isinstance(g, MMCParameters):
+        return MMC(robot, g)
+    if isinstance(g, LookaheadParameters):
+        return LookaheadQP(robot, g, planner=c.planner)
+    if isinstance(g, TasksParameters):
+        return TasksManipulability(robot, g)
+    crit = c.criterion if c.criterion is not None else Manipulability()
+    return QPLaw(robot, crit, g, feedback=c.feedback, obstacles=c.obstacles,
+                 clearance_mode=c.clearance_mode)  # fmt: skip
 
 
 def _spec(name: str) -> LawSpec:
